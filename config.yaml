@@ -1,0 +1,128 @@
+# Embedded default configuration (validated on load: `gcs config check [FILE]`).
+# SI units, world frame z up (converted to MAVLink NED only at the link boundary).
+seed: 0
+
+vehicle:                      # Parrot Bebop 2
+  dynamics: rigid_body        # rigid_body (6-DOF) | reduced_z (thesis eq. 5.8/5.9)
+  mass_kg: 0.5
+  arm_length_m: 0.12
+  rotor_radius_m: 0.0762
+  inertia_kg_m2: [0.0022, 0.0022, 0.004]
+  thrust_to_weight: 2.5
+  torque_to_thrust_m: 0.016
+  motor_time_constant_s: 0.02
+  gravity_m_s2: 9.81
+
+world:
+  boxes: []                   # e.g. [{x_min_m: 1, x_max_m: 2, y_min_m: -0.5, y_max_m: 0.5, height_m: 0.7}]
+  ceiling_m: null
+  floor_texture: procedural   # procedural (seeded) or an image file path
+  texture_size_m: 8.0
+  texture_px_per_m: 200.0
+
+ground_effect:                # plugins.ground_effect: `gcs plugins` lists them
+  name: thesis                # eq. (5.36), R = 4 r
+  params: {}
+
+effects: []                   # other effects, e.g. [{name: linear_drag, params: {coefficient: 0.1}}]
+
+altimeter:
+  period_s: 0.2               # Bebop 2 publishes its altitude every 0.2 s
+  noise_m: 0.002
+  range_weight: 0.9           # fusion weight of the downward range sensor vs barometer
+  fault:
+    name: stochastic_ge
+    params: {}
+
+inner_loop:
+  rate_hz: 100
+  kp_vz: 10.0                 # thesis: k_p2 = k_i2 = 10
+  ki_vz: 10.0
+  max_vz_m_s: 1.0
+  max_vxy_m_s: 1.0
+  max_tilt_deg: 25.0
+  kp_vxy: 2.0
+  ki_vxy: 0.5
+  kp_att: 8.0
+  kp_rate: 0.15
+  max_yaw_rate_deg_s: 90.0
+
+camera:
+  enabled: true
+  width_px: 320
+  height_px: 240
+  hfov_deg: 70.0
+  pitch_deg: -83.0
+  rate_hz: 15.0
+  jpeg_quality: 70
+  noise_std: 2.0
+  motion_blur: false
+
+autopilot:
+  personality: px4            # px4 | ardupilot
+  system_id: 1
+  component_id: 1
+  urls: ["udpout://127.0.0.1:14540", "udpout://127.0.0.1:14550"]
+  takeoff_altitude_m: 1.0
+  failsafe:
+    com_of_loss_t_s: 1.0      # PX4 COM_OF_LOSS_T
+    hold_before_land_s: 2.0
+    guid_timeout_s: 3.0       # ArduPilot GUID_TIMEOUT
+    offboard_min_rate_hz: 2.0
+    offboard_warmup_s: 1.0
+
+clock:
+  mode: realtime              # realtime | lockstep
+  speed_factor: 1.0
+  physics_dt_s: 0.001
+
+link:
+  url: udpin://0.0.0.0:14540
+  backend: pymavlink          # pymavlink | mavsdk
+  target_system: 1
+  target_component: 1
+  own_system: 255
+  own_component: 190
+  heartbeat_timeout_s: 5.0
+  signing_key_hex: null
+
+slam:
+  n_features: 600
+  init_altitude_m: 1.0
+  keyframe_translation_m: 0.1
+  min_inliers: 25
+  refine: false
+
+detector:
+  name: residual              # eq. (5.18)-(5.20)
+  params: {}
+
+controller:
+  name: ftc1                  # pd | ftc1 | ftc2 | multi
+  params: {}
+
+safety:
+  min_altitude_m: 0.15
+  max_altitude_m: 3.0
+  max_vz_m_s: 0.5
+  max_vxy_m_s: 0.5
+  setpoint_rate_hz: 20.0
+  vision_timeout_s: 0.5
+  land_timeout_s: 3.0
+
+scenario:
+  name: bebop-hover
+  start_altitude_m: 1.0
+  reference_m: 0.48
+  duration_s: 30.0
+  outer_period_s: 0.05
+  vision_noise_m: 0.003
+  vision_delay_s: 0.0
+  vision_period_s: 0.05
+
+rerun:
+  mode: file                  # off | spawn | connect | file
+  address: null
+
+record:
+  directory: runs

@@ -1,0 +1,42 @@
+"""The ``gcs`` command line. Each sub-command lives in the module that does the work."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from gcs.settings import ConfigError, load_settings
+
+app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
+config_app = typer.Typer(no_args_is_help=True, help="Configuration files.")
+app.add_typer(config_app, name="config")
+console = Console()
+
+
+@config_app.command("check")
+def config_check(
+    file: Annotated[Path | None, typer.Argument(help="YAML file; default: the embedded config")] = None,
+) -> None:
+    """Validate a configuration file; exit 2 with the offending key on error."""
+    try:
+        load_settings(file)
+    except ConfigError as err:
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
+    console.print(f"{file or 'embedded default config.yaml'}: ok")
+
+
+@app.command("plugins")
+def list_plugins() -> None:
+    """List every registered plugin by kind."""
+    from plugins.controllers import CONTROLLERS
+    from plugins.detectors import DETECTORS
+    from plugins.effects import EFFECTS
+    from plugins.faults import ALTIMETER_FAULTS
+    from plugins.ground_effect import GROUND_EFFECTS
+
+    for reg in (GROUND_EFFECTS, ALTIMETER_FAULTS, EFFECTS, CONTROLLERS, DETECTORS):
+        console.print(f"[bold]{reg.kind}[/bold]: {', '.join(reg.names())}")

@@ -1,0 +1,206 @@
+"""The whole configuration: ``config.yaml`` loaded into validated, typed settings.
+
+A wrong key, type or range raises :class:`ConfigError` whose message names the key path
+and the allowed values. ``load_settings()`` with no argument reads the embedded default.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import Field, ValidationError, model_validator
+
+from sitl.settings import (
+    AltimeterSettings,
+    AutopilotSettings,
+    CameraSettings,
+    ClockSettings,
+    InnerLoopSettings,
+    PluginChoice,
+    Strict,
+    VehicleSettings,
+    WorldSettings,
+)
+
+
+class ConfigError(ValueError):
+    """A configuration file that cannot be used; the message says which key and why."""
+
+
+class LinkSettings(Strict):
+    """The GCS side of the MAVLink link (mavsdk URL convention)."""
+
+    url: str = "udpin://0.0.0.0:14540"
+    backend: Literal["pymavlink", "mavsdk"] = "pymavlink"
+    target_system: int = Field(1, ge=1, le=254)
+    target_component: int = Field(1, ge=1, le=254)
+    own_system: int = Field(255, ge=1, le=255)
+    own_component: int = Field(190, ge=1, le=255)
+    heartbeat_timeout_s: float = Field(5.0, gt=0.0)
+    signing_key_hex: str | None = None
+
+
+class SlamSettings(Strict):
+    """Metric monocular SLAM (ORB + ground-plane initialisation, thesis 2.6.1)."""
+
+    n_features: int = Field(600, ge=50, le=5000)
+    init_altitude_m: float = Field(1.0, gt=0.1)
+    keyframe_translation_m: float = Field(0.1, gt=0.0)
+    min_inliers: int = Field(25, ge=6)
+    refine: bool = False
+
+
+class SafetySettings(Strict):
+    """Clamps and watchdogs applied after the controller plugin; a plugin cannot bypass them."""
+
+    min_altitude_m: float = Field(0.15, ge=0.0)
+    max_altitude_m: float = Field(3.0, gt=0.0)
+    max_vz_m_s: float = Field(0.5, gt=0.0)
+    max_vxy_m_s: float = Field(0.5, gt=0.0)
+    setpoint_rate_hz: float = Field(20.0, ge=20.0, le=200.0)
+    vision_timeout_s: float = Field(0.5, gt=0.0)
+    land_timeout_s: float = Field(3.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _altitudes(self) -> SafetySettings:
+        if self.max_altitude_m <= self.min_altitude_m:
+            raise ValueError("max_altitude_m must be greater than min_altitude_m")
+        return self
+
+
+class ScenarioSettings(Strict):
+    """Reference trajectory of a hover-near-the-ground flight (thesis 5.2.3)."""
+
+    name: str = "bebop-hover"
+    start_altitude_m: float = Field(1.0, gt=0.0)
+    reference_m: float = Field(0.48, gt=0.0)
+    duration_s: float = Field(30.0, gt=0.0)
+    outer_period_s: float = Field(0.05, gt=0.0)
+    vision_noise_m: float = Field(0.003, ge=0.0)
+    vision_delay_s: float = Field(0.0, ge=0.0)
+    vision_period_s: float = Field(0.05, gt=0.0)
+
+
+class RerunSettings(Strict):
+    mode: Literal["off", "spawn", "connect", "file"] = "file"
+    address: str | None = None
+
+
+class RecordSettings(Strict):
+    directory: str = "runs"
+
+
+class Settings(Strict):
+    """Root of ``config.yaml``."""
+
+    seed: int = Field(0, ge=0)
+    vehicle: VehicleSettings = Field(default_factory=VehicleSettings)
+    world: WorldSettings = Field(default_factory=WorldSettings)
+    ground_effect: PluginChoice = Field(default_factory=lambda: PluginChoice(name="thesis"))
+    effects: list[PluginChoice] = Field(default_factory=list)
+    altimeter: AltimeterSettings = Field(default_factory=AltimeterSettings)
+    inner_loop: InnerLoopSettings = Field(default_factory=InnerLoopSettings)
+    camera: CameraSettings = Field(default_factory=CameraSettings)
+    autopilot: AutopilotSettings = Field(default_factory=AutopilotSettings)
+    clock: ClockSettings = Field(default_factory=ClockSettings)
+    link: LinkSettings = Field(default_factory=LinkSettings)
+    slam: SlamSettings = Field(default_factory=SlamSettings)
+    detector: PluginChoice = Field(default_factory=lambda: PluginChoice(name="residual"))
+    controller: PluginChoice = Field(default_factory=lambda: PluginChoice(name="ftc1"))
+    safety: SafetySettings = Field(default_factory=SafetySettings)
+    scenario: ScenarioSettings = Field(default_factory=ScenarioSettings)
+    rerun: RerunSettings = Field(default_factory=RerunSettings)
+    record: RecordSettings = Field(default_factory=RecordSettings)
+
+    def check_plugins(self) -> None:
+        """Check every plugin name against its registry (raises ValueError naming the key)."""
+        from plugins.controllers import CONTROLLERS
+        from plugins.detectors import DETECTORS
+        from plugins.effects import EFFECTS
+        from plugins.faults import ALTIMETER_FAULTS
+        from plugins.ground_effect import GROUND_EFFECTS
+
+        self.ground_effect.check(GROUND_EFFECTS, "ground_effect")
+        self.altimeter.fault.check(ALTIMETER_FAULTS, "altimeter.fault")
+        self.detector.check(DETECTORS, "detector")
+        self.controller.check(CONTROLLERS, "controller")
+        for i, effect in enumerate(self.effects):
+            effect.check(EFFECTS, f"effects[{i}]")
+
+
+def _describe(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        key = ".".join(str(p) for p in e["loc"]) or "<root>"
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif e["type"] == "literal_error":
+            msg = f"{msg} (got {e.get('input')!r})"
+        lines.append(f"  {key}: {msg}")
+    return "\n".join(lines)
+
+
+def _allowed_keys(model: type[Strict], loc: tuple[Any, ...]) -> str:
+    """The keys allowed at the parent of ``loc`` (for 'unknown key' messages)."""
+    cls: Any = model
+    for part in loc[:-1]:
+        field = cls.model_fields.get(str(part)) if hasattr(cls, "model_fields") else None
+        if field is None or not hasattr(field.annotation, "model_fields"):
+            return ""
+        cls = field.annotation
+    return ", ".join(cls.model_fields)
+
+
+def parse_settings(data: Any, source: str = "<dict>") -> Settings:
+    """Validate a mapping (already parsed YAML) into :class:`Settings`."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping of sections")
+    try:
+        settings = Settings.model_validate(data)
+        settings.check_plugins()
+    except ValidationError as err:
+        extra = []
+        for e in err.errors():
+            if e["type"] == "extra_forbidden":
+                allowed = _allowed_keys(Settings, tuple(e["loc"]))
+                if allowed:
+                    key = ".".join(str(p) for p in e["loc"])
+                    extra.append(f"  {key}: allowed keys here: {allowed}")
+        raise ConfigError(f"{source}: invalid configuration\n{_describe(err)}"
+                          + ("\n" + "\n".join(extra) if extra else "")) from None
+    except ValueError as err:
+        raise ConfigError(f"{source}: invalid configuration\n  {err}") from None
+    return settings
+
+
+def default_config_text() -> str:
+    """The embedded default ``config.yaml`` (shipped inside the package)."""
+    return resources.files("gcs").joinpath("data/config.yaml").read_text(encoding="utf-8")
+
+
+def load_settings(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Settings:
+    """Load ``path`` (or the embedded default), apply dotted ``overrides``, validate."""
+    if path is None:
+        text, source = default_config_text(), "config.yaml (embedded default)"
+    else:
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"{p}: no such configuration file")
+        text, source = p.read_text(encoding="utf-8"), str(p)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{source}: not valid YAML: {err}") from None
+    for dotted, value in (overrides or {}).items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return parse_settings(data, source)

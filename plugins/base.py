@@ -1,0 +1,134 @@
+"""Tiny interfaces shared by every plugin kind. SI units, world frame z up."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class ParamSpec:
+    """A fittable plugin parameter: default value and the bounds a fit may search in."""
+
+    default: float
+    lower: float
+    upper: float
+    unit: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class RotorGeometry:
+    """Geometry a proximity-effect model may need.
+
+    rotor_radius_m: propeller radius r; arm_length_m: centre of mass to rotor axis.
+    """
+
+    rotor_radius_m: float
+    arm_length_m: float
+    n_rotors: int = 4
+
+    @property
+    def adjacent_spacing_m(self) -> float:
+        """d in thesis eq. (3.13): distance between adjacent rotor axes."""
+        return 2.0 * self.arm_length_m * math.sin(math.pi / self.n_rotors)
+
+    @property
+    def diagonal_spacing_m(self) -> float:
+        """b in thesis eq. (3.13): distance between opposite rotor axes."""
+        return 2.0 * self.arm_length_m
+
+
+@runtime_checkable
+class GroundEffectModel(Protocol):
+    """Thrust ratio T_IGE / T_OGE of each rotor from its hub height above the surface below."""
+
+    parameters: ClassVar[dict[str, ParamSpec]]
+
+    def thrust_ratio(self, height_m: ArrayLike, airspeed_m_s: float = 0.0) -> FloatArray: ...
+
+
+@dataclass(frozen=True, slots=True)
+class AltimeterContext:
+    """What an altimeter fault model sees at one sample.
+
+    height_m: true height of the sensor above the surface directly below it;
+    altitude_m: true height above the floor (the quantity the altimeter should report);
+    surface_m: height of the surface below the sensor above the floor (0 on the floor).
+    """
+
+    t_s: float
+    altitude_m: float
+    height_m: float
+    surface_m: float
+    vz_m_s: float
+    rotor_radius_m: float
+
+
+@runtime_checkable
+class AltimeterFault(Protocol):
+    """Additive altimeter fault: y_r = z + delta (thesis eq. 5.17). Stateful, seeded by reset."""
+
+    def reset(self, rng: np.random.Generator) -> None: ...
+
+    def delta(self, ctx: AltimeterContext) -> float: ...
+
+
+@dataclass(frozen=True, slots=True)
+class AltitudeMeasurements:
+    """Outer-loop inputs (thesis eq. 5.17): y_r altimeter [m], y_i inertial vz [m/s], y_v vision [m]."""
+
+    t_s: float
+    y_r_m: float
+    y_i_m_s: float
+    y_v_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """Altitude reference z_ref [m] with its first and second derivatives."""
+
+    z_m: float
+    vz_m_s: float = 0.0
+    az_m_s2: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """A detector's verdict at one outer-loop step.
+
+    residual: (r1, r2) of eq. (5.18) [m, m/s]; j: eq. (5.19); delta_m / delta_rate_m_s: the
+    estimated altimeter bias and its rate (r2 for the residual detector) used by FTC 1.
+    """
+
+    fault: bool
+    j: float
+    residual: tuple[float, float]
+    delta_m: float
+    delta_rate_m_s: float
+
+
+NO_DETECTION = Detection(fault=False, j=0.0, residual=(0.0, 0.0), delta_m=0.0, delta_rate_m_s=0.0)
+
+
+@runtime_checkable
+class Detector(Protocol):
+    """Altimeter fault detector run at the outer-loop rate."""
+
+    def reset(self) -> None: ...
+
+    def update(self, meas: AltitudeMeasurements) -> Detection: ...
+
+
+@runtime_checkable
+class OuterLoop(Protocol):
+    """Outer-loop law: returns the vertical velocity command v_ref [m/s] sent to the inner loop."""
+
+    def reset(self) -> None: ...
+
+    def update(self, meas: AltitudeMeasurements, ref: Reference, detection: Detection) -> float: ...

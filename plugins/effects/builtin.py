@@ -1,0 +1,1 @@
+"""Imports the built-in plugins so that they register themselves."""
