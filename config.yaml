@@ -108,6 +108,7 @@ safety:
   max_vxy_m_s: 0.5
   setpoint_rate_hz: 20.0
   vision_timeout_s: 0.5
+  link_timeout_s: 1.0
   land_timeout_s: 3.0
 
 scenario:

@@ -51,6 +51,15 @@ class SlamSettings(Strict):
     keyframe_translation_m: float = Field(0.1, gt=0.0)
     min_inliers: int = Field(25, ge=6)
     refine: bool = False
+    n_levels: int = Field(6, ge=1, le=12)
+    scale_factor: float = Field(1.2, gt=1.0, le=2.0)
+    fast_threshold: int = Field(12, ge=1, le=100)
+    match_radius_px: float = Field(8.0, gt=0.0)
+    reprojection_px: float = Field(2.0, gt=0.0)
+    ransac_iterations: int = Field(50, ge=1)
+    keyframe_inlier_ratio: float = Field(0.6, gt=0.0, lt=1.0)
+    min_parallax_deg: float = Field(1.0, ge=0.0)
+    refine_window: int = Field(5, ge=2)
 
 
 class SafetySettings(Strict):
@@ -62,6 +71,7 @@ class SafetySettings(Strict):
     max_vxy_m_s: float = Field(0.5, gt=0.0)
     setpoint_rate_hz: float = Field(20.0, ge=20.0, le=200.0)
     vision_timeout_s: float = Field(0.5, gt=0.0)
+    link_timeout_s: float = Field(1.0, gt=0.0)
     land_timeout_s: float = Field(3.0, gt=0.0)
 
     @model_validator(mode="after")

@@ -22,6 +22,23 @@ class ParamSpec:
     unit: str = ""
 
 
+def resolve_params(
+    owner: str, specs: dict[str, ParamSpec], params: dict[str, float]
+) -> dict[str, float]:
+    """Every parameter of ``specs`` as a float: given value or default, checked in bounds.
+
+    Unknown names and out-of-bounds values raise ValueError naming ``owner`` and the key.
+    """
+    unknown = sorted(set(params) - set(specs))
+    if unknown:
+        raise ValueError(f"{owner}: unknown parameter(s) {unknown}; allowed: {sorted(specs)}")
+    values = {k: float(params.get(k, spec.default)) for k, spec in specs.items()}
+    for k, v in values.items():
+        if not specs[k].lower <= v <= specs[k].upper:
+            raise ValueError(f"{owner}: {k}={v} outside [{specs[k].lower}, {specs[k].upper}]")
+    return values
+
+
 @dataclass(frozen=True, slots=True)
 class RotorGeometry:
     """Geometry a proximity-effect model may need.
@@ -81,12 +98,20 @@ class AltimeterFault(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class AltitudeMeasurements:
-    """Outer-loop inputs (thesis eq. 5.17): y_r altimeter [m], y_i inertial vz [m/s], y_v vision [m]."""
+    """Outer-loop inputs (thesis eq. 5.17): y_r altimeter [m], y_i inertial vz [m/s], y_v vision [m].
+
+    t_r_s / t_v_s: when the held y_r / y_v were sampled (the altimeter publishes every 0.2 s,
+    vision at its own rate); None means "sampled at t_s". Rates d/dt y_r and d/dt y_v are taken
+    over the real interval between two new samples, so callers that hold a value must say when
+    it was sampled.
+    """
 
     t_s: float
     y_r_m: float
     y_i_m_s: float
     y_v_m: float
+    t_r_s: float | None = None
+    t_v_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -43,6 +43,12 @@ class VehicleSettings(Strict):
     torque_to_thrust_m: float = Field(0.016, ge=0.0, le=0.2)
     motor_time_constant_s: float = Field(0.02, ge=0.0, le=1.0)
     gravity_m_s2: float = Field(9.81, gt=0.0)
+    rest_height_m: float = Field(
+        0.05, ge=0.0, le=1.0, description="centre of mass and rotor hubs above ground when landed"
+    )
+    imu_accel_noise_m_s2: float = Field(0.05, ge=0.0, le=10.0)
+    imu_gyro_noise_rad_s: float = Field(0.002, ge=0.0, le=1.0)
+    baro_noise_pa: float = Field(1.0, ge=0.0, le=1000.0)
 
 
 class BoxSettings(Strict):
@@ -102,6 +108,12 @@ class InnerLoopSettings(Strict):
     kp_att: float = Field(8.0, gt=0.0)
     kp_rate: float = Field(0.15, gt=0.0)
     max_yaw_rate_deg_s: float = Field(90.0, gt=0.0)
+    attitude_rate_hz: float = Field(
+        500.0, gt=0.0, le=2000.0, description="attitude + rate loops and IMU sampling"
+    )
+    kp_yaw_rate: float = Field(0.1, gt=0.0, description="yaw rate P gain [N m / (rad/s)]")
+    flow_pos_noise_m: float = Field(0.005, ge=0.0, le=1.0, description="xy estimate noise")
+    flow_vel_noise_m_s: float = Field(0.01, ge=0.0, le=1.0, description="vxy estimate noise")
 
 
 class CameraSettings(Strict):
@@ -116,6 +128,9 @@ class CameraSettings(Strict):
     jpeg_quality: int = Field(70, ge=10, le=100)
     noise_std: float = Field(2.0, ge=0.0, le=50.0)
     motion_blur: bool = False
+    color: Literal["gray", "bgr"] = "gray"
+    exposure_s: float = Field(0.01, gt=0.0, le=0.2, description="motion-blur exposure time")
+    offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class FailsafeSettings(Strict):
@@ -126,6 +141,13 @@ class FailsafeSettings(Strict):
     guid_timeout_s: float = Field(3.0, gt=0.0, le=60.0, description="ArduPilot GUID_TIMEOUT")
     offboard_min_rate_hz: float = Field(2.0, gt=0.0)
     offboard_warmup_s: float = Field(1.0, ge=0.0)
+    offboard_loss_action: Literal["land", "hold"] = Field(
+        "land", description="PX4 COM_OBL_RC_ACT (4 = Land, 5 = Hold) after hold_before_land_s"
+    )
+    disarm_after_land_s: float = Field(2.0, ge=0.0, le=60.0, description="PX4 COM_DISARM_LAND")
+    disarm_preflight_s: float = Field(
+        10.0, ge=0.0, le=600.0, description="PX4 COM_DISARM_PRFLT / ArduPilot DISARM_DELAY"
+    )
 
 
 class AutopilotSettings(Strict):
@@ -139,6 +161,46 @@ class AutopilotSettings(Strict):
     )
     failsafe: FailsafeSettings = Field(default_factory=FailsafeSettings)
     takeoff_altitude_m: float = Field(1.0, gt=0.1, le=100.0)
+    takeoff_speed_m_s: float = Field(0.5, gt=0.0, le=10.0, description="PX4 MPC_TKO_SPEED")
+    land_speed_m_s: float = Field(0.4, gt=0.0, le=5.0, description="PX4 MPC_LAND_SPEED")
+    home_lat_deg: float = Field(47.397742, ge=-90.0, le=90.0)
+    home_lon_deg: float = Field(8.545594, ge=-180.0, le=180.0)
+    home_alt_amsl_m: float = Field(488.0, ge=-500.0, le=9000.0)
+    stream_rates_hz: dict[str, float] = Field(
+        default_factory=lambda: {
+            "HEARTBEAT": 1.0,
+            "SYS_STATUS": 1.0,
+            "ATTITUDE": 50.0,
+            "LOCAL_POSITION_NED": 30.0,
+            "ALTITUDE": 10.0,
+            "DISTANCE_SENSOR": 10.0,
+            "SCALED_PRESSURE": 10.0,
+            "HIGHRES_IMU": 50.0,
+            "EXTENDED_SYS_STATE": 2.0,
+            "HOME_POSITION": 0.5,
+            "SIM_STATE": 30.0,
+        },
+        description="simulation-time rates; a client changes them with SET_MESSAGE_INTERVAL",
+    )
+
+    @field_validator("stream_rates_hz")
+    @classmethod
+    def _stream_rates(cls, v: dict[str, float]) -> dict[str, float]:
+        from sitl.mavlink.streams import default_rates
+
+        default_rates(v)  # raises ValueError naming the message that cannot be streamed
+        if any(rate < 0.0 for rate in v.values()):
+            raise ValueError("stream rates must be >= 0 (0 = off)")
+        return v
+
+    @field_validator("urls")
+    @classmethod
+    def _urls(cls, v: list[str]) -> list[str]:
+        from sitl.mavlink.urls import parse_url
+
+        for url in v:
+            parse_url(url)  # raises ValueError saying which URL and why
+        return v
 
 
 class ClockSettings(Strict):

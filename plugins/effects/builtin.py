@@ -1,1 +1,5 @@
 """Imports the built-in plugins so that they register themselves."""
+
+from plugins.effects import actuator_lag, altimeter_ge_bias, ceiling, drag, latency, thrust_drift
+
+__all__ = ["actuator_lag", "altimeter_ge_bias", "ceiling", "drag", "latency", "thrust_drift"]

@@ -6,7 +6,7 @@ from typing import ClassVar
 
 from numpy.typing import ArrayLike
 
-from plugins.base import FloatArray, ParamSpec, RotorGeometry
+from plugins.base import FloatArray, ParamSpec, RotorGeometry, resolve_params
 from plugins.ground_effect import GROUND_EFFECTS
 from plugins.ground_effect.heights import clamped_heights, positive
 
@@ -27,11 +27,9 @@ class CheesemanBennett:
         "radius_scale": ParamSpec(default=1.0, lower=0.25, upper=8.0, unit="-"),
     }
 
-    def __init__(self, geometry: RotorGeometry, radius_scale: float | None = None) -> None:
-        scale = self.parameters["radius_scale"].default if radius_scale is None else radius_scale
-        self.radius_m = positive("radius_scale", scale) * positive(
-            "rotor_radius_m", geometry.rotor_radius_m
-        )
+    def __init__(self, geometry: RotorGeometry, **params: float) -> None:
+        scale = resolve_params(type(self).__name__, self.parameters, params)["radius_scale"]
+        self.radius_m = scale * positive("rotor_radius_m", geometry.rotor_radius_m)
 
     def thrust_ratio(self, height_m: ArrayLike, airspeed_m_s: float = 0.0) -> FloatArray:
         """T_IGE / T_OGE per rotor for hub heights ``height_m`` [m]; airspeed is ignored."""

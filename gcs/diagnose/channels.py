@@ -1,0 +1,276 @@
+"""Residual channels, kept apart so that a sensor problem is never blamed on the dynamics.
+
+- ``dynamics`` [m/s^2]: vertical specific force measured from the true (or best) altitude by
+  Savitzky-Golay differentiation, minus the nominal model's T_max * thrust_cmd * cos(tilt) *
+  ratio_GE0(z) / m at the logged state and command.
+- ``altimeter`` [m]: the autopilot altitude (at its own update instants) minus truth (or
+  vision when there is no truth).
+- ``vision`` [m]: the vision altitude (at its update instants) minus truth.
+- ``closed_loop`` [m]: see :mod:`gcs.diagnose.closed_loop`.
+
+Every channel lives on its own time grid (at most ``ANALYSIS_RATE_HZ``) and carries the
+inputs the candidate effects need to predict it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gcs.diagnose.logs import FlightLog, MissingColumnsError, uniform_time
+from gcs.diagnose.signals import (
+    first_order_lag,
+    is_held,
+    moving_average,
+    savgol_derivative,
+    update_mask,
+)
+from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription, estimate_thrust_map
+from plugins.base import FloatArray
+from plugins.ground_effect import GROUND_EFFECTS
+
+ANALYSIS_RATE_HZ = 50.0
+SMOOTHING_WINDOW_S = {"truth_z": 0.25, "az": 0.25, "z_vision": 1.0, "alt": 1.0}
+"""Savitzky-Golay window per acceleration source (noisier sources need longer windows)."""
+FAR_Z_OVER_R = 8.0
+"""Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
+LANDED_MARGIN_M = 0.02
+CHANNEL_UNITS = {"dynamics": "m/s^2", "altimeter": "m", "vision": "m", "closed_loop": "m"}
+
+
+@dataclass(frozen=True, slots=True)
+class Channel:
+    """One residual channel of one flight.
+
+    measured / nominal: the logged quantity and what the nominal simulator predicts for it
+    (residual = measured - nominal); height_m: best height above the floor for binning;
+    vz_m_s: best vertical speed; inputs: named series the candidate effects need;
+    constants: scalars of the nominal model (e.g. max_thrust_n); source: how measured was got.
+    """
+
+    name: str
+    log: str
+    t: FloatArray
+    measured: FloatArray
+    nominal: FloatArray
+    height_m: FloatArray
+    vz_m_s: FloatArray
+    inputs: Mapping[str, FloatArray] = field(default_factory=dict)
+    constants: Mapping[str, float] = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def residual(self) -> FloatArray:
+        return self.measured - self.nominal
+
+    @property
+    def unit(self) -> str:
+        return CHANNEL_UNITS[self.name]
+
+    @property
+    def dt_s(self) -> float:
+        return float(np.median(np.diff(self.t))) if len(self.t) > 1 else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class FlightSignals:
+    """A log on the analysis grid, with the best height, speed and acceleration sources.
+
+    t: analysis grid [s]; height_m / vz_m_s: truth, else vision, else altimeter; az_m_s2:
+    vertical specific force a + g measured (None without an altitude source); cmd: thrust_cmd
+    (anti-aliased) or None; cos_tilt: cos(roll) cos(pitch) or ones.
+    """
+
+    log: FlightLog
+    t: FloatArray
+    height_m: FloatArray
+    vz_m_s: FloatArray
+    height_source: str
+    specific_force_m_s2: FloatArray | None
+    accel_source: str
+    cmd: FloatArray | None
+    cos_tilt: FloatArray
+    landed: np.ndarray
+
+
+def _unhold(t: FloatArray, x: FloatArray) -> FloatArray:
+    """A sample-and-hold series linearly interpolated through its update instants."""
+    if not is_held(x):
+        return x
+    m = update_mask(x)
+    return np.interp(t, t[m], x[m])
+
+
+def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals:
+    """Best height/speed/acceleration of one log, decimated to the analysis grid."""
+    log = uniform_time(log)
+    t_full = log["t"]
+    dt = float(np.median(np.diff(t_full)))
+    step = max(1, int(round(1.0 / (ANALYSIS_RATE_HZ * dt))))
+    for source in ("truth_z", "z_vision", "alt"):
+        if log.has(source):
+            height_full = _unhold(t_full, log[source])
+            break
+    else:
+        raise MissingColumnsError(
+            f"{log.name}: every analysis needs a height column (truth_z, z_vision or alt)"
+        )
+    window = SMOOTHING_WINDOW_S[source]
+    vz_full = (
+        log["truth_vz"]
+        if source == "truth_z" and log.has("truth_vz")
+        else savgol_derivative(height_full, dt, 1, window)
+    )
+    if source == "truth_z":
+        accel_source = "truth_z (Savitzky-Golay 2nd derivative)"
+        f_full = savgol_derivative(height_full, dt, 2, window) + vehicle.gravity_m_s2
+    elif log.has("az"):
+        accel_source, window = "az (IMU specific force, smoothed)", SMOOTHING_WINDOW_S["az"]
+        f_full = savgol_derivative(log["az"], dt, 0, window)
+    else:
+        accel_source = f"{source} (Savitzky-Golay 2nd derivative)"
+        f_full = savgol_derivative(height_full, dt, 2, window) + vehicle.gravity_m_s2
+    cos_full = np.ones_like(t_full)
+    if log.has("roll"):
+        cos_full = cos_full * np.cos(log["roll"])
+    if log.has("pitch"):
+        cos_full = cos_full * np.cos(log["pitch"])
+    cmd = None
+    if log.has("thrust_cmd"):
+        lagged = first_order_lag(log["thrust_cmd"], dt, vehicle.motor_time_constant_s)
+        # the same smoothing as the measured side, so a fast command is not read as lag
+        cmd = savgol_derivative(lagged * cos_full, dt, 0, window)[::step]
+    sl = slice(None, None, step)
+    height = height_full[sl]
+    vz = moving_average(vz_full, step)[sl]
+    landed = (height - float(np.min(height)) < LANDED_MARGIN_M) & (np.abs(vz) < 0.05)
+    return FlightSignals(
+        log=log,
+        t=t_full[sl],
+        height_m=height,
+        vz_m_s=vz,
+        height_source=source,
+        specific_force_m_s2=f_full[sl],
+        accel_source=accel_source,
+        cmd=cmd,
+        cos_tilt=cos_full[sl],
+        landed=landed,
+    )
+
+
+def nominal_ground_ratio(vehicle: VehicleDescription, height_m: FloatArray) -> FloatArray:
+    """T_IGE / T_OGE of the GE model the simulator already has (1 for "none")."""
+    model = GROUND_EFFECTS.create(vehicle.ground_effect, geometry=vehicle.geometry)
+    return model.thrust_ratio(np.maximum(height_m, 0.0))
+
+
+def _in_flight(sig: FlightSignals, vehicle: VehicleDescription, max_thrust_n: float) -> np.ndarray:
+    """Samples not resting on the ground (contact forces are no part of the model)."""
+    assert sig.cmd is not None and sig.specific_force_m_s2 is not None
+    predicted = max_thrust_n * sig.cmd / vehicle.mass_kg
+    resting = sig.landed & (predicted < 0.9 * vehicle.gravity_m_s2)
+    return ~resting
+
+
+def estimate_vehicle_thrust(
+    signals: list[FlightSignals], vehicle: VehicleDescription
+) -> ThrustMapEstimate:
+    """The thrust map from data far from the ground (or the given one, marked as given)."""
+    if vehicle.max_thrust_n is not None:
+        k = vehicle.max_thrust_n
+        return ThrustMapEstimate(k, (k, k), vehicle.weight_n / k, 0, FAR_Z_OVER_R, given=True)
+    us, fs = [], []
+    for sig in signals:
+        if sig.cmd is None or sig.specific_force_m_s2 is None:
+            continue
+        far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
+        ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
+        us.append(sig.cmd[far] * ratio0)
+        fs.append(sig.specific_force_m_s2[far])
+    if not us:
+        raise MissingColumnsError(
+            "the dynamics channel needs column thrust_cmd and a height column (truth_z best)"
+        )
+    block = int(round(1.0 * ANALYSIS_RATE_HZ))
+    return estimate_thrust_map(
+        np.concatenate(us), np.concatenate(fs), vehicle, FAR_Z_OVER_R, block
+    )
+
+
+def dynamics_channel(
+    sig: FlightSignals, vehicle: VehicleDescription, max_thrust_n: float
+) -> Channel | None:
+    """The dynamics residual, or None if the log has no thrust command."""
+    if sig.cmd is None or sig.specific_force_m_s2 is None:
+        return None
+    keep = _in_flight(sig, vehicle, max_thrust_n)
+    height = sig.height_m[keep]
+    cmd = sig.cmd[keep]
+    nominal = max_thrust_n * cmd * nominal_ground_ratio(vehicle, height) / vehicle.mass_kg
+    return Channel(
+        name="dynamics",
+        log=sig.log.name,
+        t=sig.t[keep],
+        measured=sig.specific_force_m_s2[keep],
+        nominal=nominal,
+        height_m=height,
+        vz_m_s=sig.vz_m_s[keep],
+        inputs={"cmd": cmd},
+        constants={"max_thrust_n": max_thrust_n, "mass_kg": vehicle.mass_kg},
+        source=sig.accel_source,
+    )
+
+
+def sensor_channel(sig: FlightSignals, name: str, column: str) -> Channel | None:
+    """``column`` minus the reference height at the sensor's own update instants.
+
+    The reference is truth (for the altimeter: vision when there is no truth). None when the
+    log lacks the column or a reference that is not the column itself.
+    """
+    log = sig.log
+    if not log.has(column):
+        return None
+    ref_col = "truth_z" if log.has("truth_z") else "z_vision"
+    if ref_col == column or not log.has(ref_col):
+        return None
+    t, x, ref = log["t"], log[column], log[ref_col]
+    if ref_col == "z_vision":
+        ref = _unhold(t, ref)
+    if is_held(x):
+        m = update_mask(x)
+    else:
+        dt = float(np.median(np.diff(t)))
+        step = max(1, int(round(1.0 / (ANALYSIS_RATE_HZ * dt))))
+        x, ref = moving_average(x, step), moving_average(ref, step)
+        m = np.zeros(len(t), dtype=bool)
+        m[::step] = True
+    vz = np.interp(t[m], sig.t, sig.vz_m_s)
+    inputs = {"t_full": t, "ref_full": ref}
+    for extra in ("x", "y"):
+        if log.has(extra):
+            inputs[extra] = log[extra][m]
+    return Channel(
+        name=name,
+        log=log.name,
+        t=t[m],
+        measured=x[m],
+        nominal=ref[m],
+        height_m=ref[m],
+        vz_m_s=vz,
+        inputs=inputs,
+        source=f"{column} - {ref_col} at {column} updates",
+    )
+
+
+def build_channels(
+    sig: FlightSignals, vehicle: VehicleDescription, thrust: ThrustMapEstimate | None
+) -> dict[str, Channel]:
+    """Every channel this log supports, by name."""
+    channels: dict[str, Channel | None] = {
+        "dynamics": dynamics_channel(sig, vehicle, thrust.max_thrust_n) if thrust else None,
+        "altimeter": sensor_channel(sig, "altimeter", "alt"),
+        "vision": sensor_channel(sig, "vision", "z_vision"),
+    }
+    return {k: v for k, v in channels.items() if v is not None and len(v.t) >= 10}

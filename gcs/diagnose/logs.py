@@ -1,0 +1,338 @@
+"""The flight-log contract (design.md) and loading of CSV / Parquet logs into it.
+
+A log holds one row per sample; only ``t`` [s] is mandatory. Columns are SI, world frame z up:
+``z_ref`` [m], ``vz_cmd`` [m/s], ``thrust_cmd`` [0-1], ``alt`` [m] (autopilot altitude, the
+faulty y_r), ``vz`` [m/s] (y_i), ``z_vision`` [m] (y_v), ``az`` [m/s^2] (vertical specific
+force, +g at rest), ``roll``, ``pitch`` [rad], ``x``, ``y`` [m], ``truth_z`` [m],
+``truth_vz`` [m/s]. Rows with NaN in a kept column, rows whose time does not increase and a
+truncated last line are dropped and counted, never fatal.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+
+from plugins.base import FloatArray
+
+CONTRACT_COLUMNS: tuple[str, ...] = (
+    "t",
+    "z_ref",
+    "vz_cmd",
+    "thrust_cmd",
+    "alt",
+    "vz",
+    "z_vision",
+    "az",
+    "roll",
+    "pitch",
+    "x",
+    "y",
+    "truth_z",
+    "truth_vz",
+)
+NEGATED_WHEN_Z_DOWN: frozenset[str] = frozenset(
+    {"z_ref", "vz_cmd", "alt", "vz", "z_vision", "az", "truth_z", "truth_vz", "y", "pitch"}
+)
+"""NED/FRD -> z-up/FLU: (x, y, z) -> (x, -y, -z); roll kept, pitch negated."""
+ANGLE_COLUMNS: frozenset[str] = frozenset({"roll", "pitch"})
+TIME_SCALE_S: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+SPARSE_COLUMN_FRACTION = 0.5
+"""A column that is NaN in more than this fraction of rows is dropped (not its rows)."""
+
+TimeUnit = Literal["s", "ms", "us"]
+AngleUnit = Literal["rad", "deg"]
+
+
+class LogFormatError(ValueError):
+    """A file that cannot be read as a flight log; the message names the file and the problem."""
+
+
+class MissingColumnsError(ValueError):
+    """An analysis needs columns a log lacks; the message names the analysis and the columns."""
+
+
+@dataclass(frozen=True, slots=True)
+class LoadOptions:
+    """How to turn a foreign file into the contract.
+
+    column_map: contract name -> name in the file (``--map truth_z=z``); names: header for a
+    header-less file; angles: unit of roll/pitch; z_down: the file is NED (z down);
+    time_unit: unit of ``t``.
+    """
+
+    column_map: Mapping[str, str] = field(default_factory=dict)
+    names: tuple[str, ...] | None = None
+    angles: AngleUnit = "rad"
+    z_down: bool = False
+    time_unit: TimeUnit = "s"
+
+
+@dataclass(frozen=True, slots=True)
+class FlightLog:
+    """One flight in the contract: column name -> float64 array, all of the same length.
+
+    dropped_rows: rows removed while loading, by reason (``nan:<column>``, ``time``,
+    ``truncated``); dropped_columns: columns removed because they were mostly NaN.
+    """
+
+    name: str
+    columns: Mapping[str, FloatArray]
+    source: str = ""
+    dropped_rows: Mapping[str, int] = field(default_factory=dict)
+    dropped_columns: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if "t" not in self.columns:
+            raise MissingColumnsError(f"{self.name}: a flight log needs the column 't'")
+        n = len(self.columns["t"])
+        bad = [k for k, v in self.columns.items() if len(v) != n]
+        if bad:
+            raise LogFormatError(f"{self.name}: columns {bad} do not have {n} rows like 't'")
+
+    def __getitem__(self, column: str) -> FloatArray:
+        return self.columns[column]
+
+    def has(self, *columns: str) -> bool:
+        return all(c in self.columns for c in columns)
+
+    @property
+    def n(self) -> int:
+        return len(self.columns["t"])
+
+    @property
+    def duration_s(self) -> float:
+        t = self.columns["t"]
+        return float(t[-1] - t[0]) if len(t) > 1 else 0.0
+
+    def require(self, analysis: str, *columns: str) -> None:
+        """Raise :class:`MissingColumnsError` naming ``analysis`` unless every column exists."""
+        missing = [c for c in columns if c not in self.columns]
+        if missing:
+            raise MissingColumnsError(
+                f"{self.name}: the {analysis} needs column(s) {', '.join(missing)}; "
+                f"the log has {', '.join(self.columns)} "
+                "(map foreign names with --map contract=name)"
+            )
+
+    def with_columns(self, **columns: FloatArray) -> FlightLog:
+        """A copy with columns added or replaced."""
+        return FlightLog(
+            self.name,
+            {**self.columns, **columns},
+            self.source,
+            self.dropped_rows,
+            self.dropped_columns,
+        )
+
+    def dropped_summary(self) -> str:
+        """One line: what was dropped while loading (empty if nothing)."""
+        parts = [f"{n} row(s) ({why})" for why, n in self.dropped_rows.items() if n]
+        parts += [f"column {c} (mostly NaN)" for c in self.dropped_columns]
+        return f"{self.name}: dropped " + ", ".join(parts) if parts else ""
+
+
+def parse_column_map(text: str | None) -> dict[str, str]:
+    """``"truth_z=z,thrust_cmd=thrust_command"`` -> {"truth_z": "z", ...}; checks the names."""
+    if not text:
+        return {}
+    mapping: dict[str, str] = {}
+    for item in text.split(","):
+        if not item.strip():
+            continue
+        contract, sep, source = (s.strip() for s in item.partition("="))
+        if not sep or not contract or not source:
+            raise ValueError(f"--map item {item!r} must look like contract_name=file_name")
+        if contract not in CONTRACT_COLUMNS:
+            raise ValueError(
+                f"--map: {contract!r} is not a contract column; "
+                f"choose from {', '.join(CONTRACT_COLUMNS)}"
+            )
+        mapping[contract] = source
+    return mapping
+
+
+def parse_names(text: str | None) -> tuple[str, ...] | None:
+    """``"t,alt,truth_z"`` -> ("t", "alt", "truth_z") for header-less files."""
+    if not text:
+        return None
+    names = tuple(s.strip() for s in text.split(","))
+    if any(not s for s in names) or len(set(names)) != len(names):
+        raise ValueError(f"--names {text!r} must be distinct, non-empty, comma-separated names")
+    return names
+
+
+def read_table(path: Path, options: LoadOptions) -> tuple[pd.DataFrame, int]:
+    """The raw table of a CSV or Parquet file and the number of truncated lines dropped."""
+    suffix = path.suffix.lower()
+    if suffix in (".parquet", ".pq"):
+        return pd.read_parquet(path), 0
+    if suffix not in (".csv", ".txt", ".tsv", ""):
+        raise LogFormatError(f"{path}: unknown log format {suffix!r} (csv, parquet, tlog, ulg)")
+    text = path.read_text(encoding="utf-8", errors="replace")
+    truncated = 0
+    if text and not text.endswith("\n"):
+        text, _, last = text.rpartition("\n")
+        expected = _field_count(text)
+        if expected is not None and _field_count(last) == expected and _all_numeric(last):
+            text = text + "\n" + last  # a complete last line merely lacks its newline
+        else:
+            truncated = 1
+    from io import StringIO
+
+    sep = "\t" if suffix == ".tsv" else ","
+    try:
+        frame = pd.read_csv(
+            StringIO(text),
+            sep=sep,
+            header=None if options.names else "infer",
+            names=list(options.names) if options.names else None,
+            skipinitialspace=True,
+            on_bad_lines="skip",
+        )
+    except pd.errors.EmptyDataError:
+        raise LogFormatError(f"{path}: the file holds no table") from None
+    return frame, truncated
+
+
+def _field_count(text: str) -> int | None:
+    first = text.splitlines()[0] if text else ""
+    return first.count(",") + 1 if first else None
+
+
+def _all_numeric(line: str) -> bool:
+    try:
+        [float(v) for v in line.split(",")]
+    except ValueError:
+        return False
+    return True
+
+
+def to_contract(
+    frame: pd.DataFrame, name: str, options: LoadOptions, source: str = "", truncated: int = 0
+) -> FlightLog:
+    """Map, convert units and frames, drop bad rows (counted): the contract ``FlightLog``."""
+    frame = frame.rename(columns=lambda c: str(c).strip())
+    missing_sources = [s for s in options.column_map.values() if s not in frame.columns]
+    if missing_sources:
+        raise LogFormatError(
+            f"{source or name}: --map names column(s) {missing_sources} that the file lacks; "
+            f"it has {', '.join(map(str, frame.columns))}"
+        )
+    reverse = {src: dst for dst, src in options.column_map.items()}
+    mapped = {reverse.get(c, c): c for c in frame.columns}
+    kept = [c for c in CONTRACT_COLUMNS if c in mapped]
+    if "t" not in kept:
+        raise MissingColumnsError(
+            f"{source or name}: a flight log needs a time column 't'; the file has "
+            f"{', '.join(map(str, frame.columns))} (use --map t=<name>, or --names)"
+        )
+    values = {c: pd.to_numeric(frame[mapped[c]], errors="coerce").to_numpy(np.float64) for c in kept}
+    n_rows = len(values["t"])
+    dropped_columns = tuple(
+        c
+        for c in kept
+        if c != "t" and n_rows and np.isnan(values[c]).mean() > SPARSE_COLUMN_FRACTION
+    )
+    for c in dropped_columns:
+        del values[c]
+    dropped: dict[str, int] = {"truncated": truncated}
+    keep = np.ones(n_rows, dtype=bool)
+    for c, v in values.items():
+        bad = np.isnan(v) & keep
+        dropped[f"nan:{c}"] = int(bad.sum())
+        keep &= ~np.isnan(v)
+    values = {c: v[keep] for c, v in values.items()}
+    values["t"] = values["t"] * TIME_SCALE_S[options.time_unit]
+    increasing = _strictly_increasing_mask(values["t"])
+    dropped["time"] = int((~increasing).sum())
+    values = {c: v[increasing] for c, v in values.items()}
+    if options.angles == "deg":
+        for c in ANGLE_COLUMNS & values.keys():
+            values[c] = np.deg2rad(values[c])
+    if options.z_down:
+        for c in NEGATED_WHEN_Z_DOWN & values.keys():
+            values[c] = -values[c]
+    if len(values["t"]) < 2:
+        raise LogFormatError(f"{source or name}: fewer than 2 usable rows after dropping bad ones")
+    return FlightLog(
+        name,
+        values,
+        source,
+        {k: v for k, v in dropped.items() if v},
+        dropped_columns,
+    )
+
+
+def _strictly_increasing_mask(t: FloatArray) -> np.ndarray:
+    """Keep a row only if its time exceeds every earlier kept time."""
+    running_max = np.maximum.accumulate(np.concatenate(([-math.inf], t[:-1])))
+    return t > running_max
+
+
+def load_log(path: str | Path, options: LoadOptions | None = None) -> FlightLog:
+    """Load one flight from CSV, Parquet, MAVLink .tlog or PX4 .ulg into the contract."""
+    p = Path(path)
+    options = options or LoadOptions()
+    if not p.is_file():
+        raise LogFormatError(f"{p}: no such log file")
+    suffix = p.suffix.lower()
+    if suffix in (".tlog", ".ulg"):
+        from gcs.diagnose.importers import import_tlog, import_ulog
+
+        frame = import_tlog(p) if suffix == ".tlog" else import_ulog(p)
+        # importers already deliver SI, z up, seconds and contract names
+        return to_contract(frame, p.stem, LoadOptions(), str(p))
+    frame, truncated = read_table(p, options)
+    return to_contract(frame, p.stem, options, str(p), truncated)
+
+
+def load_logs(paths: Iterable[str | Path], options: LoadOptions | None = None) -> list[FlightLog]:
+    """Load several flights; names are made unique (file stem, then a numeric suffix)."""
+    logs: list[FlightLog] = []
+    seen: set[str] = set()
+    for path in paths:
+        log = load_log(path, options)
+        name, k = log.name, 1
+        while name in seen:
+            k += 1
+            name = f"{log.name}-{k}"
+        seen.add(name)
+        logs.append(
+            FlightLog(name, log.columns, log.source, log.dropped_rows, log.dropped_columns)
+        )
+    return logs
+
+
+def write_log(log: FlightLog, path: str | Path) -> None:
+    """Write a log in the contract as CSV or Parquet (by suffix)."""
+    p = Path(path)
+    frame = pd.DataFrame({c: log.columns[c] for c in CONTRACT_COLUMNS if c in log.columns})
+    if p.suffix.lower() in (".parquet", ".pq"):
+        frame.to_parquet(p, index=False)
+    else:
+        frame.to_csv(p, index=False, float_format="%.9g")
+
+
+def uniform_time(log: FlightLog, max_jitter: float = 0.01) -> FlightLog:
+    """The log on a uniform time grid (median step), linearly interpolated if it was irregular.
+
+    Smoothed differentiation and the bootstrap assume equal steps; a log whose steps vary by
+    more than ``max_jitter`` (relative) is resampled, one that is already uniform is returned.
+    """
+    t = log["t"]
+    dt = np.diff(t)
+    step = float(np.median(dt))
+    if np.all(np.abs(dt - step) <= max_jitter * step):
+        return log
+    grid = np.arange(t[0], t[-1] + 0.5 * step, step)
+    cols = {c: np.interp(grid, t, v) for c, v in log.columns.items() if c != "t"}
+    return FlightLog(
+        log.name, {"t": grid, **cols}, log.source, log.dropped_rows, log.dropped_columns
+    )

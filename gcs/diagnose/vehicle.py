@@ -1,0 +1,177 @@
+"""The vehicle the logs come from, and what of it can be estimated from the logs.
+
+Given by a file (YAML/JSON mapping, or a project ``config.yaml`` whose ``vehicle`` and
+``ground_effect`` sections are used) or by ``--vehicle key=value,...``. The thrust map
+(thrust [N] = max_thrust_n * thrust_cmd) is estimated from data far from the ground when
+not given.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from plugins.base import FloatArray, RotorGeometry
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleDescription:
+    """Airframe of the logged vehicle and the nominal simulator model it is compared with.
+
+    max_thrust_n: collective thrust at thrust_cmd = 1 [N] (None: estimate it);
+    ground_effect: the GE thrust model the simulator already has (registry name, "none" if it
+    has none); motor_time_constant_s: the actuator lag the simulator already has [s].
+    """
+
+    mass_kg: float = 0.5
+    rotor_radius_m: float = 0.0762
+    arm_length_m: float = 0.12
+    n_rotors: int = 4
+    gravity_m_s2: float = 9.81
+    max_thrust_n: float | None = None
+    ground_effect: str = "none"
+    motor_time_constant_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"vehicle {name} must be > 0, got {getattr(self, name)}")
+        if self.n_rotors < 1:
+            raise ValueError(f"vehicle n_rotors must be >= 1, got {self.n_rotors}")
+        if self.max_thrust_n is not None and not self.max_thrust_n > 0.0:
+            raise ValueError(f"vehicle max_thrust_n must be > 0, got {self.max_thrust_n}")
+        if self.motor_time_constant_s < 0.0:
+            raise ValueError("vehicle motor_time_constant_s must be >= 0")
+
+    @property
+    def geometry(self) -> RotorGeometry:
+        return RotorGeometry(self.rotor_radius_m, self.arm_length_m, self.n_rotors)
+
+    @property
+    def weight_n(self) -> float:
+        return self.mass_kg * self.gravity_m_s2
+
+
+VEHICLE_KEYS = tuple(f.name for f in fields(VehicleDescription))
+
+
+def vehicle_from_mapping(data: dict[str, Any], source: str = "--vehicle") -> VehicleDescription:
+    """Build from a mapping; unknown keys and bad values raise ValueError naming the key."""
+    unknown = sorted(set(data) - set(VEHICLE_KEYS))
+    if unknown:
+        raise ValueError(f"{source}: unknown vehicle key(s) {unknown}; allowed: {VEHICLE_KEYS}")
+    kinds = {f.name: f.type for f in fields(VehicleDescription)}
+    values: dict[str, Any] = {}
+    for key, raw in data.items():
+        kind = str(kinds[key])
+        try:
+            if key == "ground_effect":
+                values[key] = str(raw)
+            elif key == "n_rotors":
+                values[key] = int(raw)
+            elif raw is None or (isinstance(raw, str) and raw.lower() == "none"):
+                if "None" not in kind:
+                    raise ValueError("None is not allowed")
+                values[key] = None
+            else:
+                values[key] = float(raw)
+        except ValueError as err:
+            raise ValueError(f"{source}: vehicle {key}={raw!r}: {err}") from None
+    try:
+        return VehicleDescription(**values)
+    except ValueError as err:
+        raise ValueError(f"{source}: {err}") from None
+
+
+def parse_vehicle(
+    text: str | None, file: str | Path | None = None, base: VehicleDescription | None = None
+) -> VehicleDescription:
+    """The vehicle from an optional file, then ``key=value,...`` overrides."""
+    vehicle = base or VehicleDescription()
+    if file is not None:
+        vehicle = load_vehicle_file(file)
+    if text:
+        pairs: dict[str, Any] = {}
+        for item in text.split(","):
+            key, sep, value = (s.strip() for s in item.partition("="))
+            if not sep or not key:
+                raise ValueError(f"--vehicle item {item!r} must look like key=value")
+            pairs[key] = value
+        override = vehicle_from_mapping(pairs)
+        vehicle = replace(vehicle, **{k: getattr(override, k) for k in pairs})
+    return vehicle
+
+
+def load_vehicle_file(path: str | Path) -> VehicleDescription:
+    """A YAML/JSON vehicle mapping, or a project config.yaml (its vehicle + ground_effect)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: no such vehicle file")
+    text = p.read_text(encoding="utf-8")
+    data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
+    if not isinstance(data, dict):
+        raise ValueError(f"{p}: a vehicle file must hold a mapping")
+    if "vehicle" in data and isinstance(data["vehicle"], dict):
+        section = data["vehicle"]
+        mapped = {k: section[k] for k in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2") if k in section}
+        if "motor_time_constant_s" in section:
+            mapped["motor_time_constant_s"] = section["motor_time_constant_s"]
+        ge = data.get("ground_effect")
+        if isinstance(ge, dict) and "name" in ge:
+            mapped["ground_effect"] = ge["name"]
+        return vehicle_from_mapping(mapped, str(p))
+    return vehicle_from_mapping(data, str(p))
+
+
+@dataclass(frozen=True, slots=True)
+class ThrustMapEstimate:
+    """Thrust map scale estimated far from the ground (z/R >= min_z_over_r).
+
+    max_thrust_n: thrust at thrust_cmd = 1 [N] with its 95 % interval; hover_thrust_cmd:
+    thrust_cmd that holds the weight out of ground effect; n_samples: samples used.
+    """
+
+    max_thrust_n: float
+    ci95_n: tuple[float, float]
+    hover_thrust_cmd: float
+    n_samples: int
+    min_z_over_r: float
+    given: bool = False
+
+
+def estimate_thrust_map(
+    effective_cmd: FloatArray,
+    specific_force_m_s2: FloatArray,
+    vehicle: VehicleDescription,
+    min_z_over_r: float,
+    block: int,
+) -> ThrustMapEstimate:
+    """Least-squares thrust map through the origin: m (a + g) = T_max * effective_cmd.
+
+    ``effective_cmd`` is thrust_cmd times tilt cosine (and the nominal GE ratio) on samples
+    already restricted to z/R >= min_z_over_r; ``block`` is the residual correlation length in
+    samples used to widen the interval for autocorrelation.
+    """
+    u = np.asarray(effective_cmd, dtype=np.float64)
+    f = vehicle.mass_kg * np.asarray(specific_force_m_s2, dtype=np.float64)
+    if len(u) < 10 or float(np.sum(u * u)) <= 0.0:
+        raise ValueError(
+            f"thrust map: too few samples far from the ground (z/R >= {min_z_over_r:g}) with a "
+            "thrust command; give it with --vehicle max_thrust_n=..."
+        )
+    k = float(np.sum(u * f) / np.sum(u * u))
+    resid = f - k * u
+    n_eff = max(len(u) / max(block, 1), 2.0)
+    se = float(np.sqrt(np.sum(resid**2) / (len(u) - 1) / np.sum(u * u) * len(u) / n_eff))
+    return ThrustMapEstimate(
+        max_thrust_n=k,
+        ci95_n=(k - 1.96 * se, k + 1.96 * se),
+        hover_thrust_cmd=vehicle.weight_n / k,
+        n_samples=len(u),
+        min_z_over_r=min_z_over_r,
+    )

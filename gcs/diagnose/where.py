@@ -1,0 +1,296 @@
+"""Where the gap is: residual statistics binned by z/R, vertical speed and flight phase, and
+flagged time windows, each with a significance test that accounts for autocorrelation.
+
+The null hypothesis of a bin is "the residual has zero mean there". Its spread is estimated
+by a moving-block bootstrap of the residual with the binned structure removed (blocks of
+twice the integrated autocorrelation time), so correlated noise is not taken for a gap.
+p-values are two-sided (normal approximation with the bootstrap standard error) and
+Bonferroni-corrected over the bins of a table, or over the candidate windows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.special import erfc
+
+from gcs.diagnose.channels import Channel
+from gcs.diagnose.signals import moving_average
+from plugins.base import FloatArray
+
+Z_OVER_R_EDGES: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, math.inf)
+VZ_EDGES_M_S: tuple[float, ...] = (-math.inf, -0.3, -0.1, 0.1, 0.3, math.inf)
+PHASES: tuple[str, ...] = ("hold", "climb", "descent")
+HOLD_VZ_M_S = 0.1
+ALPHA = 0.01
+BOOTSTRAP_REPLICATES = 200
+WINDOW_S = 1.0
+MIN_BIN_SAMPLES = 10
+BAND_FRACTION = 0.25
+"""The z/R band spans the significant bins whose |mean| is at least this fraction of the largest."""
+
+
+@dataclass(frozen=True, slots=True)
+class BinStat:
+    """Residual in one bin: mean and RMS [channel unit], bootstrap SE, corrected p-value."""
+
+    label: str
+    lo: float
+    hi: float
+    n: int
+    mean: float
+    rms: float
+    se: float
+    p_value: float
+
+    @property
+    def significant(self) -> bool:
+        return self.p_value < ALPHA
+
+
+@dataclass(frozen=True, slots=True)
+class Window:
+    """A flagged time window of one log where the smoothed residual departs from zero."""
+
+    log: str
+    t0_s: float
+    t1_s: float
+    mean: float
+    p_value: float
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelWhere:
+    """Where one channel's gap sits. gap_rms: RMS of the 1 s smoothed residual."""
+
+    channel: str
+    unit: str
+    n: int
+    gap_rms: float
+    z_bins: tuple[BinStat, ...]
+    vz_bins: tuple[BinStat, ...]
+    phase_bins: tuple[BinStat, ...]
+    windows: tuple[Window, ...]
+    band: tuple[float, float] | None
+    block_samples: int
+    strength: float = field(default=0.0)
+    """Largest |mean| / SE over the z/R bins (compares channels of different units)."""
+
+    @property
+    def significant(self) -> bool:
+        return any(b.significant for b in self.z_bins + self.vz_bins + self.phase_bins) or bool(
+            self.windows
+        )
+
+
+def normal_p_value(z: FloatArray | float) -> FloatArray:
+    """Two-sided p-value of a standard normal score."""
+    return erfc(np.abs(np.asarray(z, dtype=np.float64)) / math.sqrt(2.0))
+
+
+def integrated_autocorrelation(x: FloatArray, max_lag: int | None = None) -> float:
+    """tau = 1 + 2 sum rho_k, summed up to the first non-positive rho (in samples, >= 1)."""
+    x = np.asarray(x, dtype=np.float64) - float(np.mean(x))
+    n = len(x)
+    var = float(np.dot(x, x))
+    if n < 4 or var <= 0.0:
+        return 1.0
+    max_lag = min(max_lag or n // 4, n - 1)
+    f = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[: max_lag + 1] / var
+    neg = np.nonzero(acf[1:] <= 0.0)[0]
+    stop = int(neg[0]) + 1 if len(neg) else max_lag + 1
+    return max(1.0, 1.0 + 2.0 * float(np.sum(acf[1:stop])))
+
+
+def block_length(noise: FloatArray) -> int:
+    """Moving-block length in samples: twice the integrated autocorrelation time."""
+    tau = integrated_autocorrelation(noise)
+    return int(np.clip(round(2.0 * tau), 2, max(2, len(noise) // 10)))
+
+
+def bootstrap_bin_se(
+    noise: FloatArray, labels: np.ndarray, n_bins: int, block: int, rng: np.random.Generator
+) -> FloatArray:
+    """Standard error of each bin's mean under the null, by moving-block bootstrap of ``noise``.
+
+    ``labels`` give each sample's bin (-1: none). The resampled series keeps the bins of the
+    original positions, so the number and layout of samples per bin are preserved.
+    """
+    n = len(noise)
+    n_blocks = -(-n // block)
+    onehot = np.zeros((n, n_bins), dtype=np.float64)
+    valid = labels >= 0
+    onehot[np.nonzero(valid)[0], labels[valid]] = 1.0
+    counts = onehot.sum(axis=0)
+    means = []
+    for chunk in range(0, BOOTSTRAP_REPLICATES, 20):
+        b = min(20, BOOTSTRAP_REPLICATES - chunk)
+        starts = rng.integers(0, n - block + 1, size=(b, n_blocks))
+        idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(b, -1)[:, :n]
+        means.append((noise[idx] @ onehot) / np.maximum(counts, 1.0))
+    return np.std(np.concatenate(means), axis=0, ddof=1)
+
+
+def _bin_table(
+    residual: FloatArray,
+    noise: FloatArray,
+    labels: np.ndarray,
+    names: Sequence[tuple[str, float, float]],
+    block: int,
+    rng: np.random.Generator,
+) -> tuple[BinStat, ...]:
+    se = bootstrap_bin_se(noise, labels, len(names), block, rng)
+    used = [i for i in range(len(names)) if np.sum(labels == i) >= MIN_BIN_SAMPLES]
+    stats = []
+    for i in used:
+        r = residual[labels == i]
+        mean = float(np.mean(r))
+        p = float(normal_p_value(mean / se[i])) * len(used) if se[i] > 0 else 0.0
+        label, lo, hi = names[i]
+        stats.append(
+            BinStat(label, lo, hi, len(r), mean, float(np.sqrt(np.mean(r**2))), float(se[i]), min(p, 1.0))
+        )
+    return tuple(stats)
+
+
+def _digitize(values: FloatArray, edges: Sequence[float]) -> np.ndarray:
+    labels = np.searchsorted(np.asarray(edges[1:-1]), values, side="right")
+    return labels.astype(np.int64)
+
+
+def _edges_names(edges: Sequence[float], unit: str) -> list[tuple[str, float, float]]:
+    return [(f"{lo:g}..{hi:g}{unit}", lo, hi) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def phase_labels(vz_m_s: FloatArray) -> np.ndarray:
+    """0 hold (|vz| < 0.1 m/s), 1 climb, 2 descent."""
+    labels = np.zeros(len(vz_m_s), dtype=np.int64)
+    labels[vz_m_s >= HOLD_VZ_M_S] = 1
+    labels[vz_m_s <= -HOLD_VZ_M_S] = 2
+    return labels
+
+
+def smoothed(ch: Channel, residual: FloatArray | None = None) -> FloatArray:
+    """The residual averaged over ``WINDOW_S`` (noise averages out, the gap stays)."""
+    r = ch.residual if residual is None else residual
+    window = max(1, int(round(WINDOW_S / ch.dt_s))) if ch.dt_s > 0 else 1
+    return moving_average(r, window)
+
+
+def gap_rms(channels: Sequence[Channel], residuals: Sequence[FloatArray] | None = None) -> float:
+    """RMS of the smoothed residual over all samples of the channels (the "gap")."""
+    parts = [
+        smoothed(ch, None if residuals is None else residuals[i]) for i, ch in enumerate(channels)
+    ]
+    allv = np.concatenate(parts)
+    return float(np.sqrt(np.mean(allv**2))) if len(allv) else 0.0
+
+
+def _windows(
+    chs: Sequence[Channel], sigma: float, tau: float, total_s: float
+) -> tuple[Window, ...]:
+    """Runs where the smoothed residual exceeds the Bonferroni threshold for a 1 s mean."""
+    n_tests = max(1.0, total_s / WINDOW_S)
+    out: list[Window] = []
+    for ch in chs:
+        if len(ch.t) < 3:
+            continue
+        w = max(1, int(round(WINDOW_S / ch.dt_s)))
+        se_w = sigma * math.sqrt(tau / w)
+        if se_w <= 0:
+            continue
+        lp = smoothed(ch)
+        z = np.abs(lp) / se_w
+        # threshold: Bonferroni over the number of 1 s windows
+        z_th = _normal_quantile(1.0 - ALPHA / (2.0 * n_tests))
+        flagged = z > z_th
+        for start, stop in _runs(flagged, gap=w // 2):
+            if ch.t[stop - 1] - ch.t[start] < 0.5 * WINDOW_S:
+                continue
+            seg = ch.residual[start:stop]
+            n_seg = len(seg)
+            se = sigma * math.sqrt(tau / n_seg)
+            p = float(normal_p_value(float(np.mean(seg)) / se)) * n_tests
+            out.append(
+                Window(ch.log, float(ch.t[start]), float(ch.t[stop - 1]), float(np.mean(seg)), min(p, 1.0))
+            )
+    return tuple(out)
+
+
+def _normal_quantile(q: float) -> float:
+    from scipy.special import ndtri
+
+    return float(ndtri(q))
+
+
+def _runs(mask: np.ndarray, gap: int) -> list[tuple[int, int]]:
+    """[start, stop) of True runs, merging runs separated by fewer than ``gap`` False samples."""
+    idx = np.flatnonzero(mask)
+    if not len(idx):
+        return []
+    runs = []
+    start = prev = int(idx[0])
+    for i in idx[1:]:
+        i = int(i)
+        if i - prev > gap + 1:
+            runs.append((start, prev + 1))
+            start = i
+        prev = i
+    runs.append((start, prev + 1))
+    return runs
+
+
+def locate(
+    channels: Sequence[Channel], rotor_radius_m: float, rng: np.random.Generator
+) -> ChannelWhere:
+    """Where the gap of one channel (all logs pooled) lies."""
+    name = channels[0].name
+    residual = np.concatenate([ch.residual for ch in channels])
+    z_over_r = np.concatenate([ch.height_m for ch in channels]) / rotor_radius_m
+    vz = np.concatenate([ch.vz_m_s for ch in channels])
+    z_lab = _digitize(z_over_r, Z_OVER_R_EDGES)
+    vz_lab = _digitize(vz, VZ_EDGES_M_S)
+    ph_lab = phase_labels(vz)
+    # noise: the residual with its z/R x phase structure removed
+    joint = z_lab * len(PHASES) + ph_lab
+    noise = residual.copy()
+    for k in np.unique(joint):
+        sel = joint == k
+        noise[sel] -= float(np.mean(residual[sel]))
+    block = block_length(noise)
+    z_bins = _bin_table(residual, noise, z_lab, _edges_names(Z_OVER_R_EDGES, ""), block, rng)
+    vz_bins = _bin_table(residual, noise, vz_lab, _edges_names(VZ_EDGES_M_S, " m/s"), block, rng)
+    ph_bins = _bin_table(
+        residual, noise, ph_lab, [(p, float(i), float(i)) for i, p in enumerate(PHASES)], block, rng
+    )
+    sigma = float(np.std(noise))
+    tau = integrated_autocorrelation(noise)
+    total_s = float(sum(ch.t[-1] - ch.t[0] for ch in channels))
+    windows = _windows(channels, sigma, tau, total_s)
+    strength = max((abs(b.mean) / b.se for b in z_bins if b.se > 0), default=0.0)
+    return ChannelWhere(
+        channel=name,
+        unit=channels[0].unit,
+        n=len(residual),
+        gap_rms=gap_rms(channels),
+        z_bins=z_bins,
+        vz_bins=vz_bins,
+        phase_bins=ph_bins,
+        windows=windows,
+        band=_band(z_bins),
+        block_samples=block,
+        strength=strength,
+    )
+
+
+def _band(z_bins: Sequence[BinStat]) -> tuple[float, float] | None:
+    sig = [b for b in z_bins if b.significant]
+    if not sig:
+        return None
+    top = max(abs(b.mean) for b in sig)
+    strong = [b for b in sig if abs(b.mean) >= BAND_FRACTION * top]
+    return (min(b.lo for b in strong), max(b.hi for b in strong))

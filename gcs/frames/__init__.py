@@ -1,0 +1,1 @@
+"""Camera frames for the ground station: MAVLink image-protocol reassembly or a video source."""

@@ -1,0 +1,233 @@
+"""Reassemble camera frames from MAVLink image-transmission messages (docs/image-protocol.md).
+
+Pure and non-blocking: ``feed(msg)`` updates the state and returns a :class:`Frame` when the
+message completed one. At most one frame is in assembly, and its buffer is bounded by
+``max_size_bytes``; a handshake that claims more (or an inconsistent packet count, a size
+out of range, a non-JPEG type) is rejected before anything is allocated, and the JPEG's own
+header must agree with the handshake's width and height before it is decoded.
+
+Chunks must arrive in order, as they do over one MAVLink link: a missing or repeated seqnr
+loses the current frame at once (later chunks of it are ignored until the next handshake),
+so chunks of two frames are never spliced together.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import cv2
+import numpy as np
+
+from gcs.frames.frame import Frame
+
+JPEG_TYPE = 0  # MAVLINK_DATA_STREAM_IMG_JPEG
+CHUNK_BYTES = 253  # ENCAPSULATED_DATA.data length
+
+
+@dataclass(slots=True)
+class FrameCounters:
+    """What happened to the frames announced on the link."""
+
+    completed: int = 0
+    dropped_incomplete: int = 0  # chunks lost, or the frame had no CAMERA_TRIGGER stamp
+    dropped_late: int = 0  # complete, but not newer than the last delivered frame, or slow
+    bad_handshake: int = 0
+    decode_errors: int = 0
+    ignored_chunks: int = 0  # chunks with no frame in assembly
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(slots=True)
+class _Partial:
+    t_s: float
+    seq: int
+    width: int
+    height: int
+    size: int
+    packets: int
+    payload: int
+    started_s: float | None
+    buf: bytearray
+    next_chunk: int = 0
+
+
+class FrameReassembler:
+    """State machine: CAMERA_TRIGGER -> DATA_TRANSMISSION_HANDSHAKE -> ENCAPSULATED_DATA*.
+
+    max_size_bytes: largest accepted image; max_dim_px: largest accepted width or height;
+    timeout_s: a frame whose assembly spans more receive time than this (when ``now_s`` is
+    given to ``feed``) is dropped as late. A frame stamped no later than the last delivered
+    one is late too, unless it is more than clock_reset_s older: then the vehicle's clock
+    restarted, and the frame is accepted.
+    """
+
+    def __init__(
+        self,
+        max_size_bytes: int = 512 * 1024,
+        max_dim_px: int = 4096,
+        timeout_s: float = 1.0,
+        clock_reset_s: float = 5.0,
+    ) -> None:
+        if min(max_size_bytes, max_dim_px, timeout_s, clock_reset_s) <= 0:
+            raise ValueError("max_size_bytes, max_dim_px, timeout_s, clock_reset_s must be > 0")
+        self.max_size_bytes = max_size_bytes
+        self.max_dim_px = max_dim_px
+        self.timeout_s = timeout_s
+        self.clock_reset_s = clock_reset_s
+        self.counters = FrameCounters()
+        self._trigger: tuple[float, int] | None = None
+        self._partial: _Partial | None = None
+        self._last_t_s = -math.inf
+
+    @property
+    def buffered_bytes(self) -> int:
+        """Bytes held by the frame in assembly (0 if none)."""
+        return len(self._partial.buf) if self._partial is not None else 0
+
+    def feed(self, msg: object, now_s: float | None = None) -> Frame | None:
+        """Consume one pymavlink message; returns the frame it completed, if any.
+
+        Messages other than the three of the protocol are ignored. now_s: receive time [s]
+        (optional), used only for the assembly timeout.
+        """
+        get_type = getattr(msg, "get_type", None)
+        kind = get_type() if callable(get_type) else None
+        if kind == "CAMERA_TRIGGER":
+            self._on_trigger(msg)
+        elif kind == "DATA_TRANSMISSION_HANDSHAKE":
+            self._on_handshake(msg, now_s)
+        elif kind == "ENCAPSULATED_DATA":
+            return self._on_chunk(msg, now_s)
+        return None
+
+    def _abandon(self) -> None:
+        if self._partial is not None:
+            self.counters.dropped_incomplete += 1
+            self._partial = None
+
+    def _on_trigger(self, msg: object) -> None:
+        self._abandon()
+        try:
+            t_us, seq = int(msg.time_usec), int(msg.seq)  # type: ignore[attr-defined]
+        except (AttributeError, TypeError, ValueError, OverflowError):
+            self._trigger = None
+            return
+        self._trigger = (t_us * 1e-6, seq)
+
+    def _on_handshake(self, msg: object, now_s: float | None) -> None:
+        self._abandon()
+        trigger, self._trigger = self._trigger, None
+        shape = self._valid_handshake(msg)
+        if shape is None:
+            self.counters.bad_handshake += 1
+            return
+        if trigger is None:  # a frame without its exposure time is of no use to the SLAM
+            self.counters.dropped_incomplete += 1
+            return
+        width, height, size, packets, payload = shape
+        self._partial = _Partial(
+            t_s=trigger[0],
+            seq=trigger[1],
+            width=width,
+            height=height,
+            size=size,
+            packets=packets,
+            payload=payload,
+            started_s=now_s,
+            buf=bytearray(size),
+        )
+
+    def _valid_handshake(self, msg: object) -> tuple[int, int, int, int, int] | None:
+        """(width, height, size, packets, payload) if the handshake is acceptable."""
+        try:
+            kind = int(msg.type)  # type: ignore[attr-defined]
+            size, packets = int(msg.size), int(msg.packets)  # type: ignore[attr-defined]
+            width, height = int(msg.width), int(msg.height)  # type: ignore[attr-defined]
+            payload = int(msg.payload)  # type: ignore[attr-defined]
+        except (AttributeError, TypeError, ValueError, OverflowError):
+            return None
+        ok = (
+            kind == JPEG_TYPE
+            and 0 < size <= self.max_size_bytes
+            and 0 < payload <= CHUNK_BYTES
+            and packets == math.ceil(size / payload)
+            and 0 < width <= self.max_dim_px
+            and 0 < height <= self.max_dim_px
+        )
+        return (width, height, size, packets, payload) if ok else None
+
+    def _on_chunk(self, msg: object, now_s: float | None) -> Frame | None:
+        p = self._partial
+        if p is None:
+            self.counters.ignored_chunks += 1
+            return None
+        start = p.next_chunk * p.payload
+        n = min(p.payload, p.size - start)
+        try:
+            seqnr = int(msg.seqnr)  # type: ignore[attr-defined]
+            data = bytes(msg.data[:n])  # type: ignore[attr-defined]
+        except (AttributeError, TypeError, ValueError, OverflowError):
+            data, seqnr = b"", -1
+        if seqnr != p.next_chunk or len(data) != n:
+            self._abandon()
+            return None
+        p.buf[start : start + n] = data
+        p.next_chunk += 1
+        if p.next_chunk < p.packets:
+            return None
+        self._partial = None
+        return self._complete(p, now_s)
+
+    def _complete(self, p: _Partial, now_s: float | None) -> Frame | None:
+        slow = now_s is not None and p.started_s is not None and now_s - p.started_s > self.timeout_s
+        stale = self._last_t_s - self.clock_reset_s <= p.t_s <= self._last_t_s
+        if stale or slow:
+            self.counters.dropped_late += 1
+            return None
+        if jpeg_dimensions(p.buf) != (p.width, p.height):
+            self.counters.decode_errors += 1
+            return None
+        image = cv2.imdecode(np.frombuffer(p.buf, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        if image is None or image.shape[:2] != (p.height, p.width):
+            self.counters.decode_errors += 1
+            return None
+        self._last_t_s = p.t_s
+        self.counters.completed += 1
+        return Frame(t_s=p.t_s, seq=p.seq, image=image)
+
+
+_SOF_MARKERS = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+_STANDALONE_MARKERS = frozenset([0x01, *range(0xD0, 0xD8)])
+
+
+def jpeg_dimensions(buf: bytes | bytearray) -> tuple[int, int] | None:
+    """(width, height) from a JPEG's SOF segment, None if it is not a well-formed JPEG header."""
+    if len(buf) < 4 or buf[0] != 0xFF or buf[1] != 0xD8:
+        return None
+    i = 2
+    while i + 4 <= len(buf):
+        if buf[i] != 0xFF:
+            return None
+        marker = buf[i + 1]
+        if marker == 0xFF:  # fill byte
+            i += 1
+            continue
+        if marker in _STANDALONE_MARKERS:
+            i += 2
+            continue
+        if marker in (0xD9, 0xDA):  # end of image or start of scan before any SOF
+            return None
+        length = (buf[i + 2] << 8) | buf[i + 3]
+        if length < 2:
+            return None
+        if marker in _SOF_MARKERS:
+            if i + 9 > len(buf):
+                return None
+            height = (buf[i + 5] << 8) | buf[i + 6]
+            width = (buf[i + 7] << 8) | buf[i + 8]
+            return width, height
+        i += 2 + length
+    return None

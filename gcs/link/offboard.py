@@ -1,0 +1,128 @@
+"""Offboard service of the pymavlink backend: velocity setpoints streamed to the vehicle.
+
+``start`` streams the initial setpoint and then switches to the offboard mode (PX4 OFFBOARD
+after ``warmup_s`` of setpoints, since PX4 only accepts it once setpoints flow; ArduPilot
+GUIDED at once). While active the newest setpoint is resent so that the vehicle sees at least
+``rate_hz``; a setpoint older than ``stale_after_s`` is replaced by zero velocity (the link's own
+watchdog). Streaming ends by itself when the vehicle leaves the offboard mode (failsafe, land).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from typing import Any
+
+from gcs.link.action import PymavlinkAction
+from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
+from gcs.link.connection import MavlinkConnection
+from gcs.link.modes import (
+    FRAME_LOCAL_NED,
+    TYPE_MASK_VELOCITY,
+    TYPE_MASK_VELOCITY_YAW,
+    TYPE_MASK_VELOCITY_YAW_RATE,
+    Autopilot,
+)
+from gcs.link.ned import flip
+
+
+def velocity_target(conn: MavlinkConnection, sp: VelocitySetpoint, time_boot_ms: int) -> Any:
+    """SET_POSITION_TARGET_LOCAL_NED, LOCAL_NED frame, velocity only (+ yaw or yaw rate)."""
+    vn, ve, vd = flip(sp.vx_m_s, sp.vy_m_s, sp.vz_m_s)
+    mask, yaw, yaw_rate = TYPE_MASK_VELOCITY, 0.0, 0.0
+    if sp.yaw_rad is not None:
+        mask, yaw = TYPE_MASK_VELOCITY_YAW, -sp.yaw_rad
+    elif sp.yaw_rate_rad_s is not None:
+        mask, yaw_rate = TYPE_MASK_VELOCITY_YAW_RATE, -sp.yaw_rate_rad_s
+    return conn.mav.set_position_target_local_ned_encode(
+        time_boot_ms & 0xFFFFFFFF, conn.target_system, conn.target_component, FRAME_LOCAL_NED,
+        mask, 0.0, 0.0, 0.0, vn, ve, vd, 0.0, 0.0, 0.0, yaw, yaw_rate)
+
+
+class PymavlinkOffboard:
+    """The :class:`gcs.link.api.Offboard` service over a :class:`MavlinkConnection`."""
+
+    def __init__(self, conn: MavlinkConnection, autopilot: Autopilot, action: PymavlinkAction, *,
+                 rate_hz: float = 20.0, stale_after_s: float = 0.5, warmup_s: float = 1.2) -> None:
+        if rate_hz < 2.0:
+            raise ValueError(f"offboard setpoint rate must be >= 2 Hz, got {rate_hz}")
+        self._conn = conn
+        self._autopilot = autopilot
+        self._action = action
+        self._period_s = 1.0 / rate_hz
+        self._stale_after_s = stale_after_s
+        self._warmup_s = warmup_s
+        self._t0_s = conn.clock()
+        self._setpoint = HOLD
+        self._set_s = 0.0
+        self._sent_s = -float("inf")
+        self._task: asyncio.Task[None] | None = None
+        self.left_mode: str | None = None  # the mode the vehicle switched to when streaming ended
+        self.sent = 0
+
+    @property
+    def is_active(self) -> bool:
+        return self._task is not None and not self._task.done()
+
+    def _send(self, sp: VelocitySetpoint) -> None:
+        now = self._conn.clock()
+        self._conn.send(velocity_target(self._conn, sp, int((now - self._t0_s) * 1000)))
+        self._sent_s = now
+        self.sent += 1
+
+    async def start(self, initial: VelocitySetpoint = HOLD) -> None:
+        """Begin streaming ``initial`` and enter the offboard mode (awaits the mode's ack)."""
+        if self.is_active:
+            return
+        self._setpoint, self._set_s, self.left_mode = initial, self._conn.clock(), None
+        self._task = asyncio.get_running_loop().create_task(self._stream(), name="offboard")
+        try:
+            if self._autopilot is Autopilot.PX4:
+                await asyncio.sleep(self._warmup_s)
+                self._set_s = self._conn.clock()
+            await self._action.set_mode("offboard")
+        except BaseException:
+            await self._cancel()
+            raise
+        self._set_s = self._conn.clock()
+
+    async def set_velocity(self, setpoint: VelocitySetpoint) -> None:
+        """Send ``setpoint`` now and keep it as the one the stream repeats."""
+        if not self.is_active:
+            why = f" (the vehicle switched to {self.left_mode!r})" if self.left_mode else ""
+            raise OffboardError(f"offboard is not active{why}; call offboard.start() first")
+        self._setpoint, self._set_s = setpoint, self._conn.clock()
+        self._send(setpoint)
+
+    async def stop(self) -> None:
+        """Stop streaming; PX4 switches to hold, ArduPilot stays in GUIDED at zero velocity."""
+        was_active = self.is_active
+        await self._cancel()
+        if not was_active:
+            return
+        if self._autopilot is Autopilot.PX4:
+            await self._action.set_mode("hold")
+        else:
+            self._send(HOLD)
+
+    async def _cancel(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+
+    async def _stream(self) -> None:
+        entered = False
+        while True:
+            now = self._conn.clock()
+            if now - self._sent_s >= self._period_s * 0.98:
+                stale = now - self._set_s > self._stale_after_s
+                self._send(HOLD if stale else self._setpoint)
+            mode = self._action.current_mode()
+            if mode == "offboard":
+                entered = True
+            elif entered:
+                self.left_mode = mode
+                return
+            await asyncio.sleep(max(0.0, self._sent_s + self._period_s - self._conn.clock()))

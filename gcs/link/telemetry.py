@@ -1,0 +1,136 @@
+"""Telemetry service of the pymavlink backend: async generators over the message bus.
+
+Each stream holds a small drop-oldest queue (the newest samples win) and unsubscribes in
+``finally`` when the consumer stops iterating. NED/FRD values become world z-up/FLU here, once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator, Callable
+from typing import Any, TypeVar
+
+from gcs.link.api import (
+    Altitude,
+    AltitudeSource,
+    Attitude,
+    DistanceSensor,
+    Imu,
+    LandedState,
+    LocalPosition,
+    StatusText,
+    VehicleStatus,
+    VerticalSpeed,
+)
+from gcs.link.bus import MessageBus
+from gcs.link.modes import autopilot_of, mode_name
+from gcs.link.ned import flip, flip_euler
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+T = TypeVar("T")
+QUEUE_SIZE = 8
+
+
+def _boot_s(msg: Any) -> float:
+    return msg.time_boot_ms * 1e-3
+
+
+def altitude_from_altitude(msg: Any) -> Altitude:
+    return Altitude(msg.rx_time_s, msg.time_usec * 1e-6, float(msg.altitude_local), "altitude")
+
+
+def altitude_from_local_position(msg: Any) -> Altitude:
+    return Altitude(msg.rx_time_s, _boot_s(msg), -float(msg.z), "local_position")
+
+
+def local_position(msg: Any) -> LocalPosition:
+    return LocalPosition(msg.rx_time_s, _boot_s(msg), flip(msg.x, msg.y, msg.z),
+                         flip(msg.vx, msg.vy, msg.vz))
+
+
+def vertical_speed(msg: Any) -> VerticalSpeed:
+    return VerticalSpeed(msg.rx_time_s, _boot_s(msg), -float(msg.vz))
+
+
+def attitude(msg: Any) -> Attitude:
+    roll, pitch, yaw = flip_euler(msg.roll, msg.pitch, msg.yaw)
+    return Attitude(msg.rx_time_s, _boot_s(msg), roll, pitch, yaw,
+                    flip(msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+
+
+def imu(msg: Any) -> Imu:
+    return Imu(msg.rx_time_s, msg.time_usec * 1e-6, flip(msg.xacc, msg.yacc, msg.zacc),
+               flip(msg.xgyro, msg.ygyro, msg.zgyro))
+
+
+def distance_sensor(msg: Any) -> DistanceSensor | None:
+    """Downward-facing sensors only (orientation PITCH_270); cm on the wire."""
+    if msg.orientation != mavlink.MAV_SENSOR_ROTATION_PITCH_270:
+        return None
+    return DistanceSensor(msg.rx_time_s, _boot_s(msg), msg.current_distance * 0.01,
+                          msg.min_distance * 0.01, msg.max_distance * 0.01)
+
+
+def landed_state(msg: Any) -> LandedState:
+    try:
+        return LandedState(msg.landed_state)
+    except ValueError:
+        return LandedState.UNDEFINED
+
+
+def status_text(msg: Any) -> StatusText:
+    text = msg.text if isinstance(msg.text, str) else msg.text.decode("utf-8", "replace")
+    return StatusText(msg.rx_time_s, int(msg.severity), text.rstrip("\x00"))
+
+
+def vehicle_status(msg: Any) -> VehicleStatus:
+    ap = autopilot_of(msg.autopilot)
+    return VehicleStatus(msg.rx_time_s, ap, bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
+                         mode_name(ap, msg.custom_mode), int(msg.system_status))
+
+
+class PymavlinkTelemetry:
+    """The :class:`gcs.link.api.Telemetry` service over a :class:`MessageBus`."""
+
+    def __init__(self, bus: MessageBus) -> None:
+        self._bus = bus
+
+    async def _stream(self, msg_type: str, convert: Callable[[Any], T | None]) -> AsyncIterator[T]:
+        q = self._bus.subscribe(msg_type, QUEUE_SIZE)
+        try:
+            while True:
+                sample = convert(await q.get())
+                if sample is not None:
+                    yield sample
+        finally:
+            self._bus.unsubscribe(msg_type, q)
+
+    def altitude(self, source: AltitudeSource = "altitude") -> AsyncIterator[Altitude]:
+        if source == "altitude":
+            return self._stream("ALTITUDE", altitude_from_altitude)
+        if source == "local_position":
+            return self._stream("LOCAL_POSITION_NED", altitude_from_local_position)
+        raise ValueError(f"altitude source must be 'altitude' or 'local_position', got {source!r}")
+
+    def local_position(self) -> AsyncIterator[LocalPosition]:
+        return self._stream("LOCAL_POSITION_NED", local_position)
+
+    def vertical_speed(self) -> AsyncIterator[VerticalSpeed]:
+        return self._stream("LOCAL_POSITION_NED", vertical_speed)
+
+    def attitude(self) -> AsyncIterator[Attitude]:
+        return self._stream("ATTITUDE", attitude)
+
+    def imu(self) -> AsyncIterator[Imu]:
+        return self._stream("HIGHRES_IMU", imu)
+
+    def distance_sensor(self) -> AsyncIterator[DistanceSensor]:
+        return self._stream("DISTANCE_SENSOR", distance_sensor)
+
+    def landed_state(self) -> AsyncIterator[LandedState]:
+        return self._stream("EXTENDED_SYS_STATE", landed_state)
+
+    def status_text(self) -> AsyncIterator[StatusText]:
+        return self._stream("STATUSTEXT", status_text)
+
+    def status(self) -> AsyncIterator[VehicleStatus]:
+        return self._stream("HEARTBEAT", vehicle_status)

@@ -1,0 +1,167 @@
+"""The in-process lock-step runner: reduced z-axis vehicle + thesis sampling + outer loop.
+
+One tick per inner-loop period at time t: vision observes z(t); the altimeter samples
+(inner reading, maybe a publication); every ``outer_period_s`` the detector and the outer law
+run on the latest published y_r, the latest vision sample and y_i(t); then the inner PI acts
+on the reading and the physics integrates to t + inner_period_s. No network, no wall clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gcs.sim.metrics import RunMetrics, score
+from gcs.sim.scenarios import ScenarioSpec
+from gcs.sim.vision import VisionAltitude
+from plugins.base import AltitudeMeasurements, Detector, OuterLoop, Reference, RotorGeometry
+from plugins.controllers import CONTROLLERS
+from plugins.detectors import DETECTORS
+from plugins.faults import ALTIMETER_FAULTS
+from plugins.ground_effect import GROUND_EFFECTS
+from sitl.altimeter import Altimeter
+from sitl.reduced_z import ReducedZVehicle
+from sitl.settings import AltimeterSettings
+from sitl.vertical_pi import VerticalVelocityPI
+
+LOG_COLUMNS = (
+    "t", "z_ref", "vz_cmd", "thrust_cmd", "alt", "vz", "z_vision",
+    "truth_z", "truth_vz", "delta_true", "fault_flag", "j",
+)  # fmt: skip
+"""Flight log contract columns (design.md) plus delta_true, fault_flag and the detector's J."""
+
+
+@dataclass
+class RunResult:
+    """Outer-loop-rate series (``LOG_COLUMNS``; alt = the published y_r the outer loop saw),
+    the altimeter's per-sample truth (inner rate) and the run's metrics."""
+
+    scenario: str
+    controller: str
+    detector: str
+    seed: int
+    series: dict[str, np.ndarray]
+    altimeter_truth: dict[str, np.ndarray]
+    metrics: RunMetrics
+
+    def flight_log(self) -> pd.DataFrame:
+        return pd.DataFrame({c: self.series[c] for c in LOG_COLUMNS})
+
+    def write_flight_log(self, path: str | Path) -> Path:
+        """Write the flight log as CSV, or Parquet when ``path`` ends in .parquet."""
+        path = Path(path)
+        df = self.flight_log()
+        if path.suffix == ".parquet":
+            df.to_parquet(path, index=False)
+        else:
+            df.to_csv(path, index=False)
+        return path
+
+
+def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehicle:
+    """The reduced z-axis vehicle of ``spec`` with its altimeter, fault and inner PI."""
+    geometry = RotorGeometry(rotor_radius_m=spec.rotor_radius_m, arm_length_m=spec.arm_length_m)
+    ge = GROUND_EFFECTS[spec.ground_effect](geometry, **spec.ground_effect_params)
+    fault = ALTIMETER_FAULTS.create(spec.fault, **spec.fault_params)
+    altimeter = Altimeter(
+        AltimeterSettings(period_s=spec.altimeter_period_s, noise_m=spec.altimeter_noise_m),
+        fault,
+        spec.rotor_radius_m,
+        rng,
+    )
+    g = spec.gravity_m_s2
+    limits = (-g, (spec.thrust_to_weight - 1.0) * g) if spec.thrust_limited else (-math.inf, math.inf)
+    inner = VerticalVelocityPI(spec.kp2, spec.ki2, spec.inner_max_vz_m_s, *limits)
+    return ReducedZVehicle(
+        altimeter=altimeter,
+        inner=inner,
+        ground_effect=ge,
+        z0_m=spec.start_altitude_m,
+        mass_kg=spec.mass_kg,
+        gravity_m_s2=g,
+        max_thrust_n=spec.thrust_to_weight * spec.mass_kg * g,
+        inner_period_s=spec.inner_period_s,
+        physics_dt_s=spec.physics_dt_s,
+    )
+
+
+def make_controller(spec: ScenarioSpec, name: str) -> OuterLoop:
+    return CONTROLLERS.create(name, **spec.controller_params.get(name, {}))
+
+
+def make_detector(spec: ScenarioSpec) -> Detector:
+    return DETECTORS.create(spec.detector, **spec.detector_params)
+
+
+def run_scenario(
+    spec: ScenarioSpec,
+    controller: OuterLoop | str,
+    detector: Detector | None = None,
+    seed: int = 0,
+) -> RunResult:
+    """Run ``spec`` once. ``controller`` is an instance or a registry name (then built with
+    ``spec.controller_params``); ``detector`` defaults to ``spec.detector``. Same seed, same
+    arrays: the fault, altimeter noise, vision noise and y_i noise draw from child streams
+    of ``np.random.default_rng(seed)``, so every controller meets the same faults."""
+    name = controller if isinstance(controller, str) else type(controller).__name__
+    ctrl = make_controller(spec, controller) if isinstance(controller, str) else controller
+    det = make_detector(spec) if detector is None else detector
+    ctrl.reset()
+    det.reset()
+    vehicle_rng, vision_rng, inertial_rng = np.random.default_rng(seed).spawn(3)
+    vehicle = build_vehicle(spec, vehicle_rng)
+    vision = VisionAltitude(
+        spec.vision_period_s, spec.vision_delay_s, spec.vision_noise_m, vision_rng
+    )
+    ref = Reference(z_m=spec.reference_m)
+    n_ticks = round(spec.duration_s / spec.inner_period_s)
+    every = round(spec.outer_period_s / spec.inner_period_s)
+    rows: dict[str, list[float]] = {c: [] for c in LOG_COLUMNS}
+    vz_cmd = 0.0
+    for k in range(n_ticks):
+        t = vehicle.t_s
+        vision.observe(t, vehicle.z_m)
+        vehicle.sense()
+        seen = vision.latest(t)
+        published = vehicle.altimeter.published
+        if k % every == 0 and seen is not None and published is not None:
+            y_i = vehicle.vz_m_s
+            if spec.inertial_noise_m_s > 0.0:
+                y_i += float(inertial_rng.normal(0.0, spec.inertial_noise_m_s))
+            meas = AltitudeMeasurements(
+                t_s=t, y_r_m=published[1], y_i_m_s=y_i, y_v_m=seen[1],
+                t_r_s=published[0], t_v_s=seen[0],
+            )  # fmt: skip
+            detection = det.update(meas)
+            vz_cmd = ctrl.update(meas, ref, detection)
+            for col, value in (
+                ("t", t), ("z_ref", ref.z_m), ("vz_cmd", vz_cmd),
+                ("thrust_cmd", vehicle.thrust_cmd), ("alt", published[1]), ("vz", y_i),
+                ("z_vision", seen[1]), ("truth_z", vehicle.z_m), ("truth_vz", vehicle.vz_m_s),
+                ("delta_true", vehicle.altimeter.truth.delta_m[-1]),
+                ("fault_flag", float(detection.fault)), ("j", detection.j),
+            ):  # fmt: skip
+                rows[col].append(value)
+        vehicle.act(vz_cmd)
+    series = {c: np.asarray(v, dtype=np.float64) for c, v in rows.items()}
+    metrics = score(
+        series["t"],
+        series["z_ref"] - series["truth_z"],
+        series["fault_flag"] > 0.5,
+        series["delta_true"],
+        spec.rmse_from_s,
+        spec.truth_threshold_m,
+    )
+    return RunResult(
+        scenario=spec.name,
+        controller=name,
+        detector=spec.detector if detector is None else type(detector).__name__,
+        seed=seed,
+        series=series,
+        altimeter_truth=vehicle.altimeter.truth.arrays(),
+        metrics=metrics,
+    )

@@ -1,0 +1,84 @@
+"""The SLAM's map: metric 3-D points with ORB descriptors, and the keyframes that observed them.
+
+World frame z up, metres. Point ids are stable indices into the arrays (culled points stay as
+dead rows, so keyframe observations never dangle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gcs.slam.features import Features
+from plugins.base import FloatArray
+from sitl.camera.model import Extrinsics
+
+MIN_VISIBLE_TO_CULL = 12
+MIN_FOUND_RATIO = 0.25
+
+
+@dataclass(slots=True)
+class Keyframe:
+    """A frame kept in the map. point_ids[i] is the map point of keypoint i, or -1."""
+
+    kf_id: int
+    t_s: float
+    pose: Extrinsics
+    features: Features
+    point_ids: np.ndarray
+
+
+class SlamMap:
+    """Map points (positions, descriptors, visibility statistics) and keyframes."""
+
+    def __init__(self) -> None:
+        self.points_m = np.zeros((0, 3))
+        self.desc = np.zeros((0, 32), dtype=np.uint8)
+        self.alive = np.zeros(0, dtype=bool)
+        self.n_visible = np.zeros(0, dtype=np.int64)
+        self.n_found = np.zeros(0, dtype=np.int64)
+        self.keyframes: list[Keyframe] = []
+
+    def __len__(self) -> int:
+        return int(self.alive.sum())
+
+    def add_points(self, points_m: FloatArray, desc: np.ndarray) -> np.ndarray:
+        """Append points (N, 3) with descriptors (N, 32); returns their ids."""
+        first = len(self.points_m)
+        self.points_m = np.vstack([self.points_m, points_m])
+        self.desc = np.vstack([self.desc, desc])
+        self.alive = np.concatenate([self.alive, np.ones(len(points_m), dtype=bool)])
+        self.n_visible = np.concatenate([self.n_visible, np.ones(len(points_m), dtype=np.int64)])
+        self.n_found = np.concatenate([self.n_found, np.ones(len(points_m), dtype=np.int64)])
+        return np.arange(first, first + len(points_m))
+
+    def add_keyframe(
+        self, t_s: float, pose: Extrinsics, features: Features, point_ids: np.ndarray
+    ) -> Keyframe:
+        kf = Keyframe(len(self.keyframes), t_s, pose, features, point_ids.copy())
+        self.keyframes.append(kf)
+        matched = point_ids >= 0
+        # The newest view's descriptor follows the scale change of a descending camera.
+        self.desc[point_ids[matched]] = features.desc[matched]
+        return kf
+
+    def record_tracking(self, visible_ids: np.ndarray, found_ids: np.ndarray) -> None:
+        """Count a frame in which ``visible_ids`` projected into view and ``found_ids`` matched."""
+        self.n_visible[visible_ids] += 1
+        self.n_found[found_ids] += 1
+
+    def cull(self) -> int:
+        """Kill points seen often but rarely matched (e.g. wrong depth); returns how many."""
+        bad = (
+            self.alive
+            & (self.n_visible >= MIN_VISIBLE_TO_CULL)
+            & (self.n_found < MIN_FOUND_RATIO * self.n_visible)
+        )
+        self.alive &= ~bad
+        for kf in self.keyframes:
+            kf.point_ids[(kf.point_ids >= 0) & bad[np.maximum(kf.point_ids, 0)]] = -1
+        return int(bad.sum())
+
+    def alive_ids(self) -> np.ndarray:
+        return np.flatnonzero(self.alive)

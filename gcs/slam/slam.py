@@ -1,0 +1,230 @@
+"""The SLAM facade the ground station calls at the vision rate: metric monocular ORB SLAM.
+
+Initialised once from a faultless altitude and the IMU attitude (synthetic ground-plane depth,
+thesis eq. 2.8), it then tracks each frame against its own map (projection-guided ORB matching +
+PnP RANSAC), adds keyframes and triangulates new points between them with its own poses. It never
+reads the altimeter again, so it stays metric while the altimeter fails and a table under the
+vehicle is mapped at its true height instead of bending the floor.
+
+World frame: z up, origin on the floor below the vehicle at initialisation, axes those of the
+attitude given to :meth:`MetricMonoSlam.initialise` (so the vehicle's yaw in the SLAM frame starts
+equal to its IMU yaw). Poses are of the vehicle body origin (metres, ``[w, x, y, z]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from gcs.settings import SlamSettings
+from gcs.slam.features import Features, OrbExtractor
+from gcs.slam.geometry import body_pose
+from gcs.slam.ground_init import ground_map_points, init_pose
+from gcs.slam.local_map import match_local
+from gcs.slam.map import Keyframe, SlamMap
+from gcs.slam.refine import refine_window
+from gcs.slam.relocalise import relocalise
+from gcs.slam.tracking import PnpResult, solve_pnp
+from gcs.slam.triangulation import triangulate
+from plugins.base import FloatArray
+from sitl.camera.model import CameraModel, Extrinsics, quat_to_rotation
+
+SlamState = Literal["ok", "lost", "relocalised"]
+
+WIDE_RADIUS_FACTOR = 3.0  # search radius multiplier when the prediction was poor
+TRIANGULATE_WITH = 2  # previous keyframes a new keyframe triangulates against
+MIN_FRAMES_BETWEEN_KEYFRAMES = 2
+
+
+@dataclass(frozen=True, slots=True)
+class SlamPose:
+    """Pose of the vehicle body origin at ``t_s`` in the SLAM world frame (z up, metres).
+
+    ok: the frame was tracked; otherwise pos_m / q_body_to_world repeat the last good pose.
+    n_inliers: PnP inliers of this frame; state: "ok", "lost" or "relocalised" (this frame
+    recovered from a loss by matching against the whole map).
+    """
+
+    t_s: float
+    ok: bool
+    pos_m: FloatArray
+    q_body_to_world: FloatArray
+    n_inliers: int
+    state: SlamState
+
+
+class MetricMonoSlam:
+    """Metric monocular SLAM on one camera (see the module docstring for frames)."""
+
+    def __init__(self, camera: CameraModel, settings: SlamSettings) -> None:
+        self.camera = camera
+        self.settings = settings
+        self.map = SlamMap()
+        self._orb = OrbExtractor(
+            settings.n_features, settings.n_levels, settings.scale_factor, settings.fast_threshold
+        )
+        self._pose: Extrinsics | None = None
+        self._t_s = 0.0
+        self._velocity_m_s = np.zeros(3)
+        self._lost = False
+        self._frames_since_keyframe = 0
+        self.keypoints_px: FloatArray = np.zeros((0, 2))
+        self.inlier_mask: np.ndarray = np.zeros(0, dtype=bool)
+
+    @property
+    def initialised(self) -> bool:
+        return self._pose is not None
+
+    @property
+    def map_points_m(self) -> FloatArray:
+        """Live map points (N, 3), world frame [m]."""
+        return self.map.points_m[self.map.alive]
+
+    def initialise(
+        self, image: np.ndarray, t_s: float, altitude_m: float, attitude_q_body_to_world: FloatArray
+    ) -> bool:
+        """Build the initial map from one faultless altitude [m] and the IMU attitude.
+
+        Every keypoint gets the synthetic ground-plane depth of eq. (2.8). Returns False (and
+        stays uninitialised) when the frame has too few usable keypoints.
+        """
+        pose = init_pose(self.camera, altitude_m, attitude_q_body_to_world)
+        features = self._orb.extract(image)
+        points, idx = ground_map_points(self.camera, pose, features)
+        if len(idx) < 2 * self.settings.min_inliers:
+            return False
+        self.map = SlamMap()
+        ids = self.map.add_points(points, features.desc[idx])
+        point_ids = np.full(len(features), -1, dtype=np.int64)
+        point_ids[idx] = ids
+        self.map.add_keyframe(t_s, pose, features, point_ids)
+        self._pose, self._t_s, self._velocity_m_s = pose, t_s, np.zeros(3)
+        self._lost, self._frames_since_keyframe = False, 0
+        self.keypoints_px, self.inlier_mask = features.uv_px, point_ids >= 0
+        return True
+
+    def track(
+        self, image: np.ndarray, t_s: float, attitude_hint_q: FloatArray | None = None
+    ) -> SlamPose:
+        """Pose of the vehicle when ``image`` was taken at ``t_s`` [s].
+
+        attitude_hint_q: IMU attitude (same world frame as at initialisation), used only to
+        predict where map points appear.
+        """
+        if self._pose is None:
+            raise RuntimeError("MetricMonoSlam.track called before a successful initialise()")
+        features = self._orb.extract(image)
+        predicted = self._predict(t_s, attitude_hint_q)
+        state: SlamState = "lost"
+        tracked = None if self._lost else self._track_local(features, predicted)
+        if tracked is None:
+            tracked = relocalise(
+                self.camera,
+                self.map,
+                features,
+                self.settings.match_radius_px,
+                self.settings.reprojection_px,
+                self.settings.min_inliers,
+            )
+            if tracked is not None:
+                state = "relocalised"
+        else:
+            state = "ok"
+        self.keypoints_px = features.uv_px
+        self.inlier_mask = np.zeros(len(features), dtype=bool)
+        if tracked is None:
+            self._lost = True
+            self._velocity_m_s = np.zeros(3)
+            return self._output(t_s, False, 0, "lost")
+        result, pt_ids, kp_ids = tracked
+        assert result.pose is not None
+        self.inlier_mask[kp_ids[result.inliers]] = True
+        self._accept(t_s, result.pose)
+        self._lost = False
+        self._maybe_add_keyframe(t_s, features, pt_ids[result.inliers], kp_ids[result.inliers])
+        return self._output(t_s, True, result.n_inliers, state)
+
+    def _predict(self, t_s: float, attitude_hint_q: FloatArray | None) -> Extrinsics:
+        """Constant-velocity prediction of the camera pose; rotation from the IMU hint if given."""
+        assert self._pose is not None
+        dt = max(0.0, t_s - self._t_s)
+        centre = self._pose.centre_m + self._velocity_m_s * dt
+        if attitude_hint_q is None:
+            r_cw = self._pose.r_cw
+        else:
+            r_cw = (quat_to_rotation(attitude_hint_q) @ self.camera.r_bc).T
+        return Extrinsics(r_cw=r_cw, t_cw=-r_cw @ centre)
+
+    def _track_local(
+        self, features: Features, predicted: Extrinsics
+    ) -> tuple[PnpResult, np.ndarray, np.ndarray] | None:
+        s = self.settings
+        radius = s.match_radius_px
+        pt_ids, kp_ids, visible = match_local(self.camera, self.map, predicted, features, radius)
+        if len(pt_ids) < 2 * s.min_inliers:
+            pt_ids, kp_ids, visible = match_local(
+                self.camera, self.map, predicted, features, WIDE_RADIUS_FACTOR * radius
+            )
+        result = solve_pnp(
+            self.map.points_m[pt_ids],
+            features.uv_px[kp_ids],
+            self.camera.k,
+            predicted,
+            s.reprojection_px,
+            s.ransac_iterations,
+        )
+        self.map.record_tracking(visible, pt_ids[result.inliers])
+        if result.pose is None or result.n_inliers < s.min_inliers:
+            return None
+        return result, pt_ids, kp_ids
+
+    def _accept(self, t_s: float, pose: Extrinsics) -> None:
+        assert self._pose is not None
+        dt = t_s - self._t_s
+        if dt > 0.0 and not self._lost:
+            self._velocity_m_s = (pose.centre_m - self._pose.centre_m) / dt
+        else:
+            self._velocity_m_s = np.zeros(3)
+        self._pose, self._t_s = pose, t_s
+
+    def _maybe_add_keyframe(
+        self, t_s: float, features: Features, pt_ids: np.ndarray, kp_ids: np.ndarray
+    ) -> None:
+        """Add a keyframe when the camera is far from every keyframe or sees too little of the
+        nearest one; triangulate new points against the previous keyframes."""
+        assert self._pose is not None
+        s = self.settings
+        self._frames_since_keyframe += 1
+        if self._frames_since_keyframe < MIN_FRAMES_BETWEEN_KEYFRAMES:
+            return
+        nearest = self._nearest_keyframe(self._pose.centre_m)
+        distance = float(np.linalg.norm(nearest.pose.centre_m - self._pose.centre_m))
+        n_ref = int((nearest.point_ids >= 0).sum())
+        if distance < s.keyframe_translation_m and len(pt_ids) >= s.keyframe_inlier_ratio * n_ref:
+            return
+        point_ids = np.full(len(features), -1, dtype=np.int64)
+        point_ids[kp_ids] = pt_ids
+        previous = self.map.keyframes[-TRIANGULATE_WITH:]
+        kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
+        for other in previous:
+            new = triangulate(
+                self.camera, other, kf, s.min_parallax_deg, s.reprojection_px
+            )
+            ids = self.map.add_points(new.points_m, features.desc[new.idx_b])
+            kf.point_ids[new.idx_b] = ids
+            other.point_ids[new.idx_a] = ids
+        self.map.cull()
+        if s.refine:
+            refine_window(self.camera, self.map, s.refine_window)
+        self._frames_since_keyframe = 0
+
+    def _nearest_keyframe(self, centre_m: FloatArray) -> Keyframe:
+        centres = np.array([kf.pose.centre_m for kf in self.map.keyframes])
+        return self.map.keyframes[int(np.argmin(np.linalg.norm(centres - centre_m, axis=1)))]
+
+    def _output(self, t_s: float, ok: bool, n_inliers: int, state: SlamState) -> SlamPose:
+        assert self._pose is not None
+        pos, q = body_pose(self.camera, self._pose)
+        return SlamPose(t_s, ok, pos, q, n_inliers, state)

@@ -1,0 +1,90 @@
+"""New map points from two keyframes with known (SLAM) poses: cv2.triangulatePoints.
+
+Candidate pairs are unmatched keypoints whose descriptors agree and which lie within
+``EPIPOLAR_PX`` of each other's epipolar line; a point is kept only if it lies in front of both
+cameras, reprojects within ``max_reprojection_px`` in both, and the rays meet at an angle of at
+least ``min_parallax_deg`` (depth from a near-zero angle is noise).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from gcs.slam.geometry import projection_matrix
+from gcs.slam.map import Keyframe
+from gcs.slam.matching import best_unique, hamming
+from plugins.base import FloatArray
+from sitl.camera.model import CameraModel, Extrinsics
+
+EPIPOLAR_PX = 2.0
+
+
+@dataclass(frozen=True, slots=True)
+class NewPoints:
+    """Triangulated points (N, 3) [m] and the keypoint indices in keyframes a and b."""
+
+    points_m: FloatArray
+    idx_a: np.ndarray
+    idx_b: np.ndarray
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def fundamental(k: FloatArray, a: Extrinsics, b: Extrinsics) -> FloatArray:
+    """F with x_b^T F x_a = 0 for pixels x_a in camera a and x_b in camera b."""
+    r_ba = b.r_cw @ a.r_cw.T
+    t_ba = b.t_cw - r_ba @ a.t_cw
+    k_inv = np.linalg.inv(k)
+    return k_inv.T @ _skew(t_ba) @ r_ba @ k_inv
+
+
+def _epipolar_distance(f: FloatArray, uv_a: FloatArray, uv_b: FloatArray) -> FloatArray:
+    """(Na, Nb) distance [px] of each point b from the epipolar line of each point a."""
+    ha = np.column_stack([uv_a, np.ones(len(uv_a))])
+    hb = np.column_stack([uv_b, np.ones(len(uv_b))])
+    lines = ha @ f.T  # (Na, 3) lines in image b
+    return np.abs(lines @ hb.T) / np.linalg.norm(lines[:, :2], axis=1)[:, None]
+
+
+def triangulate(
+    camera: CameraModel,
+    kf_a: Keyframe,
+    kf_b: Keyframe,
+    min_parallax_deg: float,
+    max_reprojection_px: float,
+) -> NewPoints:
+    """Points seen by both keyframes but not yet in the map."""
+    free_a = np.flatnonzero(kf_a.point_ids < 0)
+    free_b = np.flatnonzero(kf_b.point_ids < 0)
+    empty = NewPoints(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    if len(free_a) == 0 or len(free_b) == 0:
+        return empty
+    fa, fb = kf_a.features, kf_b.features
+    dist = _epipolar_distance(fundamental(camera.k, kf_a.pose, kf_b.pose), fa.uv_px[free_a],
+                              fb.uv_px[free_b])
+    ia, ib = np.nonzero(dist < EPIPOLAR_PX)
+    ia, ib = free_a[ia], free_b[ib]
+    qa, qb = best_unique(ia, ib, hamming(fa.desc[ia], fb.desc[ib]), ratio=0.8)
+    if len(qa) == 0:
+        return empty
+    pa, pb = projection_matrix(camera, kf_a.pose), projection_matrix(camera, kf_b.pose)
+    xh = cv2.triangulatePoints(pa, pb, fa.uv_px[qa].T.copy(), fb.uv_px[qb].T.copy())
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (xh[:3] / xh[3]).T
+    keep = np.isfinite(x).all(axis=1)
+    for pose, uv in ((kf_a.pose, fa.uv_px[qa]), (kf_b.pose, fb.uv_px[qb])):
+        proj, depth = camera.project(np.nan_to_num(x), pose)
+        with np.errstate(invalid="ignore"):
+            keep &= (depth > 0.05) & (np.linalg.norm(proj - uv, axis=1) < max_reprojection_px)
+    ray_a = x - kf_a.pose.centre_m
+    ray_b = x - kf_b.pose.centre_m
+    cos = (ray_a * ray_b).sum(axis=1) / (
+        np.linalg.norm(ray_a, axis=1) * np.linalg.norm(ray_b, axis=1) + 1e-12
+    )
+    keep &= cos < np.cos(np.radians(min_parallax_deg))
+    return NewPoints(x[keep], qa[keep], qb[keep])

@@ -1,0 +1,107 @@
+"""Kalman-filter altimeter fault detector: estimates the bias delta and its rate (filterpy)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.stats import chi2
+
+from plugins.base import AltitudeMeasurements, Detection
+from plugins.detectors import DETECTORS
+from plugins.detectors.residual import Residual
+
+_H_ALTIMETER = np.array([[1.0, 0.0, 1.0, 0.0]])  # y_r = z + delta
+_H_VISION = np.array([[1.0, 0.0, 0.0, 0.0]])  # y_v = z
+_H_INERTIAL = np.array([[0.0, 1.0, 0.0, 0.0]])  # y_i = zdot
+
+
+def _white_accel_q(sigma: float, dt: float) -> np.ndarray:
+    """Process noise of a (position, rate) pair driven by white acceleration of density sigma^2."""
+    return sigma * sigma * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+
+
+@DETECTORS.register("kalman")
+class KalmanDetector:
+    """State [z, zdot, delta, deltadot] from y_r = z + delta, y_v = z, y_i = zdot (eq. 5.17).
+
+    z and delta are each a constant-rate model driven by white acceleration (densities
+    ``accel_noise`` and ``bias_accel_noise``). Each measurement is applied only when it is new
+    (``t_r_s`` / ``t_v_s``), predictions use the real time step. Fault when the bias is
+    significant: [delta, deltadot] P_b^-1 [delta, deltadot]' > chi2_2(1 - alpha), with P_b the
+    filter's covariance of the pair. Returns deltadot as ``delta_rate_m_s`` (for FTC 1),
+    sqrt of the statistic as ``j`` and the raw residual of eq. (5.18) as ``residual``.
+    """
+
+    def __init__(
+        self,
+        sigma_r_m: float = 0.01,
+        sigma_v_m: float = 0.01,
+        sigma_i_m_s: float = 0.05,
+        accel_noise: float = 2.0,
+        bias_accel_noise: float = 2.0,
+        alpha: float = 1e-3,
+    ) -> None:
+        for name, value in (
+            ("sigma_r_m", sigma_r_m),
+            ("sigma_v_m", sigma_v_m),
+            ("sigma_i_m_s", sigma_i_m_s),
+            ("accel_noise", accel_noise),
+            ("bias_accel_noise", bias_accel_noise),
+        ):
+            if not value > 0.0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+        if not 0.0 < alpha < 1.0:
+            raise ValueError(f"alpha must be in (0, 1), got {alpha}")
+        self._r = {"r": sigma_r_m**2, "v": sigma_v_m**2, "i": sigma_i_m_s**2}
+        self.accel_noise = float(accel_noise)
+        self.bias_accel_noise = float(bias_accel_noise)
+        self.gate = float(chi2.ppf(1.0 - alpha, df=2))
+        self.residual = Residual()
+        self.kf = KalmanFilter(dim_x=4, dim_z=1)
+        self.reset()
+
+    def reset(self) -> None:
+        self.residual.reset()
+        self._t_s: float | None = None
+        self._t_r_s = -math.inf
+        self._t_v_s = -math.inf
+
+    def _start(self, meas: AltitudeMeasurements) -> None:
+        self.kf.x = np.array([[meas.y_v_m], [meas.y_i_m_s], [0.0], [0.0]])
+        self.kf.P = np.diag([self._r["v"], self._r["i"], self._r["r"], self._r["i"]])
+
+    def _predict(self, dt: float) -> None:
+        f = np.eye(4)
+        f[0, 1] = f[2, 3] = dt
+        q = np.zeros((4, 4))
+        q[:2, :2] = _white_accel_q(self.accel_noise, dt)
+        q[2:, 2:] = _white_accel_q(self.bias_accel_noise, dt)
+        self.kf.predict(F=f, Q=q)
+
+    def update(self, meas: AltitudeMeasurements) -> Detection:
+        r1, r2 = self.residual.update(meas)
+        t_r = meas.t_s if meas.t_r_s is None else meas.t_r_s
+        t_v = meas.t_s if meas.t_v_s is None else meas.t_v_s
+        if self._t_s is None:
+            self._start(meas)
+        elif meas.t_s > self._t_s:
+            self._predict(meas.t_s - self._t_s)
+        self._t_s = meas.t_s
+        if t_r > self._t_r_s:
+            self.kf.update(meas.y_r_m, R=self._r["r"], H=_H_ALTIMETER)
+            self._t_r_s = t_r
+        if t_v > self._t_v_s:
+            self.kf.update(meas.y_v_m, R=self._r["v"], H=_H_VISION)
+            self._t_v_s = t_v
+        self.kf.update(meas.y_i_m_s, R=self._r["i"], H=_H_INERTIAL)
+        bias = self.kf.x[2:, 0]
+        stat = float(bias @ np.linalg.solve(self.kf.P[2:, 2:], bias))
+        return Detection(
+            fault=stat > self.gate,
+            j=math.sqrt(stat),
+            residual=(r1, r2),
+            delta_m=float(bias[0]),
+            delta_rate_m_s=float(bias[1]),
+        )

@@ -1,0 +1,1 @@
+"""Simulated camera: pinhole model on a pitched mount, world renderer, MAVLink image stream."""

@@ -1,0 +1,129 @@
+"""Camera frames as MAVLink image-transmission messages (see docs/image-protocol.md).
+
+One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number),
+DATA_TRANSMISSION_HANDSHAKE (type JPEG, size, width, height, packets, payload, jpg_quality),
+then ``packets`` ENCAPSULATED_DATA messages (seqnr 0..packets-1, 253 data bytes each, the
+last zero padded). Encoding is pure: it returns pymavlink message objects; the sender packs
+them with its own system/component ids and sequence numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
+
+from sitl.camera.renderer import Renderer
+from sitl.settings import CameraSettings, WorldSettings
+
+PAYLOAD_BYTES = 253  # ENCAPSULATED_DATA.data length
+MAX_PACKETS = 0xFFFF  # DATA_TRANSMISSION_HANDSHAKE.packets is uint16
+
+# The message factory only builds message objects; ids are applied by the sender's pack().
+_MAV = mavlink2.MAVLink(None, srcSystem=1, srcComponent=mavlink2.MAV_COMP_ID_CAMERA)
+
+
+def jpeg_encode(image: np.ndarray, quality: int) -> bytes:
+    """JPEG bytes of a grayscale or BGR uint8 image."""
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise ValueError(f"JPEG encoding failed for an image of shape {image.shape}")
+    return buf.tobytes()
+
+
+def frame_messages(
+    jpeg: bytes, width: int, height: int, quality: int, t_s: float, seq: int
+) -> list[mavlink2.MAVLink_message]:
+    """The messages of one frame: trigger, handshake, then the chunks in seqnr order."""
+    packets = math.ceil(len(jpeg) / PAYLOAD_BYTES)
+    if not 0 < packets <= MAX_PACKETS:
+        raise ValueError(f"a {len(jpeg)}-byte image does not fit 1..{MAX_PACKETS} packets")
+    msgs: list[mavlink2.MAVLink_message] = [
+        _MAV.camera_trigger_encode(round(t_s * 1e6), seq & 0xFFFFFFFF),
+        _MAV.data_transmission_handshake_encode(
+            mavlink2.MAVLINK_DATA_STREAM_IMG_JPEG,
+            len(jpeg),
+            width,
+            height,
+            packets,
+            PAYLOAD_BYTES,
+            quality,
+        ),
+    ]
+    padded = jpeg + bytes(packets * PAYLOAD_BYTES - len(jpeg))
+    for i in range(packets):
+        chunk = padded[i * PAYLOAD_BYTES : (i + 1) * PAYLOAD_BYTES]
+        msgs.append(_MAV.encapsulated_data_encode(i, chunk))
+    return msgs
+
+
+class ImageStreamer:
+    """Turns frames into MAVLink messages, numbering frames 0, 1, 2, ..."""
+
+    def __init__(self, camera: CameraSettings) -> None:
+        self.quality = camera.jpeg_quality
+        self.seq = 0
+
+    def encode(self, frame: np.ndarray, t_s: float) -> list[mavlink2.MAVLink_message]:
+        """Messages for one frame exposed at simulation time t_s [s]."""
+        jpeg = jpeg_encode(frame, self.quality)
+        height, width = frame.shape[:2]
+        msgs = frame_messages(jpeg, width, height, self.quality, t_s, self.seq)
+        self.seq += 1
+        return msgs
+
+
+@dataclass(frozen=True, slots=True)
+class CapturedFrame:
+    """A rendered frame and the messages that carry it."""
+
+    t_s: float
+    seq: int
+    image: np.ndarray
+    messages: list[mavlink2.MAVLink_message]
+
+    @property
+    def jpeg_bytes(self) -> int:
+        """Size of the JPEG (from the handshake)."""
+        return int(self.messages[1].size)
+
+
+class CameraFeed:
+    """Renders and encodes frames from the true pose at ``camera.rate_hz``.
+
+    Frame k is due at t = k / rate_hz (simulation time); a late caller gets the frame that
+    is due and the schedule skips the missed ones instead of bursting.
+    """
+
+    def __init__(self, camera: CameraSettings, world: WorldSettings, seed: int) -> None:
+        self.renderer = Renderer(camera, world, seed)
+        self.streamer = ImageStreamer(camera)
+        self.period_s = 1.0 / camera.rate_hz
+        self._next_s = 0.0
+
+    def capture(
+        self,
+        t_s: float,
+        pos_m: np.ndarray,
+        q_body_to_world: np.ndarray,
+        vel_m_s: np.ndarray | None = None,
+    ) -> CapturedFrame:
+        """Render and encode one frame now, regardless of the schedule."""
+        image = self.renderer.render(pos_m, q_body_to_world, vel_m_s)
+        seq = self.streamer.seq
+        return CapturedFrame(t_s, seq, image, self.streamer.encode(image, t_s))
+
+    def poll(self, t_s: float, state: object) -> CapturedFrame | None:
+        """The due frame for a VehicleState-like state (pos_m, q_body_to_world, vel_m_s)."""
+        if t_s < self._next_s:
+            return None
+        self._next_s = (math.floor(t_s / self.period_s) + 1) * self.period_s
+        return self.capture(
+            t_s,
+            state.pos_m,  # type: ignore[attr-defined]
+            state.q_body_to_world,  # type: ignore[attr-defined]
+            getattr(state, "vel_m_s", None),
+        )

@@ -1,0 +1,94 @@
+"""Which telemetry message is due when: per-link intervals in simulation time.
+
+Defaults come from ``autopilot.stream_rates_hz``; a client changes them with
+MAV_CMD_SET_MESSAGE_INTERVAL (interval in microseconds, -1 = off, 0 = back to the default)
+as the MAVLink message-interval protocol specifies (one-shots of MAV_CMD_REQUEST_MESSAGE
+are answered at once by the command handler, not scheduled here).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as mav
+
+STREAMABLE: dict[str, int] = {
+    "HEARTBEAT": mav.MAVLINK_MSG_ID_HEARTBEAT,
+    "SYS_STATUS": mav.MAVLINK_MSG_ID_SYS_STATUS,
+    "ATTITUDE": mav.MAVLINK_MSG_ID_ATTITUDE,
+    "ATTITUDE_QUATERNION": mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+    "LOCAL_POSITION_NED": mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+    "ALTITUDE": mav.MAVLINK_MSG_ID_ALTITUDE,
+    "DISTANCE_SENSOR": mav.MAVLINK_MSG_ID_DISTANCE_SENSOR,
+    "SCALED_PRESSURE": mav.MAVLINK_MSG_ID_SCALED_PRESSURE,
+    "HIGHRES_IMU": mav.MAVLINK_MSG_ID_HIGHRES_IMU,
+    "EXTENDED_SYS_STATE": mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+    "HOME_POSITION": mav.MAVLINK_MSG_ID_HOME_POSITION,
+    "SIM_STATE": mav.MAVLINK_MSG_ID_SIM_STATE,
+    "SYSTEM_TIME": mav.MAVLINK_MSG_ID_SYSTEM_TIME,
+}
+"""Messages the vehicle can stream, by MAVLink name."""
+
+MAX_RATE_HZ = 1000.0
+"""Faster requests are clamped to this (one message per physics step at the default dt)."""
+
+
+class StreamScheduler:
+    """Due times of every stream of one link, in simulation seconds."""
+
+    def __init__(self, default_rates_hz: dict[int, float]) -> None:
+        self._default_interval_s = {
+            msg_id: (1.0 / rate if rate > 0.0 else math.inf)
+            for msg_id, rate in default_rates_hz.items()
+        }
+        self._interval_s = dict(self._default_interval_s)
+        self._next_s = dict.fromkeys(self._interval_s, 0.0)
+
+    def supports(self, msg_id: int) -> bool:
+        return msg_id in self._default_interval_s
+
+    def interval_us(self, msg_id: int) -> int:
+        """The current interval as MESSAGE_INTERVAL reports it (-1 off, 0 unsupported)."""
+        if msg_id not in self._interval_s:
+            return 0
+        interval = self._interval_s[msg_id]
+        return -1 if math.isinf(interval) else round(interval * 1e6)
+
+    def set_interval_us(self, msg_id: int, interval_us: float, now_s: float) -> bool:
+        """Apply MAV_CMD_SET_MESSAGE_INTERVAL; False if ``msg_id`` cannot be streamed."""
+        if msg_id not in self._interval_s or math.isnan(interval_us):
+            return False
+        if interval_us < 0:
+            interval = math.inf
+        elif interval_us == 0:
+            interval = self._default_interval_s[msg_id]
+        else:
+            interval = max(interval_us * 1e-6, 1.0 / MAX_RATE_HZ)
+        self._interval_s[msg_id] = interval
+        self._next_s[msg_id] = now_s
+        return True
+
+    def due(self, now_s: float) -> list[int]:
+        """Message ids to send at ``now_s``. A late stream sends once, it does not burst."""
+        out: list[int] = []
+        for msg_id, interval in self._interval_s.items():
+            if math.isinf(interval) or now_s < self._next_s[msg_id]:
+                continue
+            out.append(msg_id)
+            nxt = self._next_s[msg_id] + interval
+            self._next_s[msg_id] = nxt if nxt > now_s else now_s + interval
+        return out
+
+
+def default_rates(rates_by_name: dict[str, float]) -> dict[int, float]:
+    """Map ``autopilot.stream_rates_hz`` names to message ids (unknown names raise ValueError)."""
+    unknown = sorted(set(rates_by_name) - set(STREAMABLE))
+    if unknown:
+        raise ValueError(
+            f"cannot stream {', '.join(unknown)}; "
+            f"streamable: {', '.join(STREAMABLE)}"
+        )
+    rates = dict.fromkeys(STREAMABLE.values(), 0.0)
+    for name, rate in rates_by_name.items():
+        rates[STREAMABLE[name]] = min(float(rate), MAX_RATE_HZ)
+    return rates

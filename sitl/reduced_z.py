@@ -1,0 +1,122 @@
+"""Reduced z-axis vehicle (thesis eqs. 5.8/5.9) with ground-effect thrust (eq. 5.36).
+
+zddot = (u_v + g) * T_IGE/T_OGE(z) - g: the inner loop's commanded acceleration u_v becomes
+the thrust u_z = m (u_v + g) out of ground effect, scaled by the GE ratio at the rotor height
+z. RK4 at a fixed physics step (1 ms) between inner-loop updates (10 ms). Plain float math:
+the GE ratio is read from a table sampled once from the plugin.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plugins.base import GroundEffectModel
+from sitl.altimeter import Altimeter
+from sitl.vertical_pi import VerticalVelocityPI
+
+
+class GroundEffectTable:
+    """T_IGE/T_OGE of ``model`` at height z, linearly interpolated on a uniform grid.
+
+    The grid (``step_m``, default 0.5 mm, up to ``z_max_m``) is evaluated once with the
+    plugin; above ``z_max_m`` the plugin is called directly.
+    """
+
+    def __init__(self, model: GroundEffectModel, z_max_m: float = 4.0, step_m: float = 5e-4):
+        self.model = model
+        self.step_m = step_m
+        self.z_max_m = z_max_m
+        grid = np.arange(0.0, z_max_m + 2.0 * step_m, step_m)
+        self._ratio = np.asarray(model.thrust_ratio(grid), dtype=np.float64).tolist()
+
+    def ratio(self, z_m: float) -> float:
+        if z_m >= self.z_max_m:
+            return float(self.model.thrust_ratio(z_m))
+        x = max(z_m, 0.0) / self.step_m
+        i = int(x)
+        lo = self._ratio[i]
+        return lo + (self._ratio[i + 1] - lo) * (x - i)
+
+
+class ReducedZVehicle:
+    """Altitude z [m] (up, above the floor) and vz [m/s] of the thesis's z-axis model.
+
+    One inner-loop period is ``sense()`` (altimeter reading y_r at the current time) then
+    ``act(vz_cmd)`` (the PI of eq. 5.23 on y_r, then physics until the next period), so a
+    lock-step runner can run the outer loop in between on the same-time measurements.
+    The vehicle starts at rest at ``z0_m`` with the PI integral trimmed for hover in GE.
+    The floor (z = 0) stops the vehicle.
+    """
+
+    def __init__(
+        self,
+        *,
+        altimeter: Altimeter,
+        inner: VerticalVelocityPI,
+        ground_effect: GroundEffectModel,
+        z0_m: float,
+        mass_kg: float,
+        gravity_m_s2: float = 9.81,
+        max_thrust_n: float,
+        inner_period_s: float = 0.01,
+        physics_dt_s: float = 0.001,
+    ) -> None:
+        n_sub = round(inner_period_s / physics_dt_s)
+        if n_sub < 1 or not math.isclose(n_sub * physics_dt_s, inner_period_s, rel_tol=1e-9):
+            raise ValueError("inner_period_s must be a whole multiple of physics_dt_s")
+        if not (z0_m >= 0.0 and mass_kg > 0.0 and max_thrust_n > 0.0):
+            raise ValueError("need z0_m >= 0, mass_kg > 0 and max_thrust_n > 0")
+        self.altimeter = altimeter
+        self.inner = inner
+        self.ge = GroundEffectTable(ground_effect)
+        self.mass_kg = mass_kg
+        self.g = gravity_m_s2
+        self.max_thrust_n = max_thrust_n
+        self.inner_period_s = inner_period_s
+        self._n_sub = n_sub
+        self._h = physics_dt_s
+        self.t_s = 0.0
+        self._k = 0
+        self.z_m = z0_m
+        self.vz_m_s = 0.0
+        self.y_r_m = z0_m
+        self.u_v_m_s2 = self.g / self.ge.ratio(z0_m) - self.g
+        self.thrust_n = self.mass_kg * (self.u_v_m_s2 + self.g)
+        inner.reset(trim_accel_m_s2=self.u_v_m_s2)
+
+    @property
+    def thrust_cmd(self) -> float:
+        """Collective thrust command normalised by the maximum thrust (0-1)."""
+        return self.thrust_n / self.max_thrust_n
+
+    def sense(self) -> float:
+        """Sample the altimeter at the current time; returns the inner-loop reading y_r [m]."""
+        self.y_r_m = self.altimeter.sample(self.t_s, self.z_m, 0.0, self.vz_m_s)
+        return self.y_r_m
+
+    def act(self, vz_cmd_m_s: float) -> None:
+        """Inner PI on the last reading, then integrate one inner period."""
+        self.u_v_m_s2 = self.inner.update(vz_cmd_m_s, self.y_r_m, self.inner_period_s)
+        self.thrust_n = self.mass_kg * (self.u_v_m_s2 + self.g)
+        self._integrate(self.u_v_m_s2 + self.g)
+        self._k += 1
+        self.t_s = self._k * self.inner_period_s
+
+    def _integrate(self, specific_thrust: float) -> None:
+        g, h, ratio = self.g, self._h, self.ge.ratio
+        z, v = self.z_m, self.vz_m_s
+        for _ in range(self._n_sub):
+            a1 = specific_thrust * ratio(z) - g
+            z2, v2 = z + 0.5 * h * v, v + 0.5 * h * a1
+            a2 = specific_thrust * ratio(z2) - g
+            z3, v3 = z + 0.5 * h * v2, v + 0.5 * h * a2
+            a3 = specific_thrust * ratio(z3) - g
+            z4, v4 = z + h * v3, v + h * a3
+            a4 = specific_thrust * ratio(z4) - g
+            z += h * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0
+            v += h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
+            if z <= 0.0:
+                z, v = 0.0, max(v, 0.0)
+        self.z_m, self.vz_m_s = z, v
