@@ -1,9 +1,11 @@
 """Velocity loops of the simulated autopilot: world-frame velocity target -> desired thrust
 vector for the attitude loop. World frame, z up.
 
-Vertical: the PI of thesis eq. (5.23) on the ALTIMETER reading (``sitl.vertical_pi``), its
-output limited to what the rotors can give (-g .. (T/W - 1) g), so the vehicle obeys a
-faulty altitude. Horizontal: a PI on the autopilot's horizontal velocity
+Vertical: the PI of thesis eq. (5.23) on the ALTIMETER reading (``sitl.vertical_pi``), so the
+vehicle obeys a faulty altitude. Its output is not clipped: the rotors saturate physically in
+the mixer, and an anti-windup freeze would swallow the one-sample spike of d/dt y_r that a
+fault step causes, whose integral (ki * delta) is what moves the vehicle by -delta (the
+thesis's finding: an upward fault makes the vehicle descend). Horizontal: a PI on the autopilot's horizontal velocity
 estimate. With mass and gravity compensated (thesis eq. 5.9) the desired thrust vector is
 ``m (a_x, a_y, a_z + g)``; its tilt is limited to ``max_tilt_deg`` by shrinking the horizontal
 part, and the horizontal integrator holds while the tilt limit is active (no wind-up).
@@ -25,13 +27,8 @@ class VelocityController:
     """Vertical PI on the altimeter + horizontal PI on the velocity estimate, at ``rate_hz``."""
 
     def __init__(self, inner: InnerLoopSettings, vehicle: VehicleSettings) -> None:
-        g = vehicle.gravity_m_s2
         self.vertical = VerticalVelocityPI(
-            kp=inner.kp_vz,
-            ki=inner.ki_vz,
-            max_vz_m_s=inner.max_vz_m_s,
-            accel_min_m_s2=-g,
-            accel_max_m_s2=(vehicle.thrust_to_weight - 1.0) * g,
+            kp=inner.kp_vz, ki=inner.ki_vz, max_vz_m_s=inner.max_vz_m_s
         )
         self.kp_xy = inner.kp_vxy
         self.ki_xy = inner.ki_vxy

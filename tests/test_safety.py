@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from gcs.control.command import VelocityCommand
+from gcs.link.api import VelocitySetpoint
 from gcs.control.safety import GuardAction, SafetyGuard
 from gcs.settings import SafetySettings
 
@@ -25,7 +25,7 @@ def guard() -> SafetyGuard:
 
 
 def test_speed_clamps(guard: SafetyGuard) -> None:
-    out = guard.apply(10.0, VelocityCommand(3.0, 4.0, -2.0, 0.1), 1.0, 9.95, 9.99)
+    out = guard.apply(10.0, VelocitySetpoint(3.0, 4.0, -2.0, yaw_rate_rad_s=0.1), 1.0, 9.95, 9.99)
     assert out.action is GuardAction.FLY
     assert out.command.vz_m_s == pytest.approx(-0.5)
     assert math.hypot(out.command.vx_m_s, out.command.vy_m_s) == pytest.approx(0.4)
@@ -33,23 +33,27 @@ def test_speed_clamps(guard: SafetyGuard) -> None:
 
 
 def test_altitude_envelope_blocks_moving_outwards(guard: SafetyGuard) -> None:
-    low = guard.apply(1.0, VelocityCommand(vz_m_s=-0.3), 0.15, 0.99, 0.99)
+    low = guard.apply(1.0, VelocitySetpoint(vz_m_s=-0.3), 0.15, 0.99, 0.99)
     assert low.command.vz_m_s == 0.0
-    climb_from_low = guard.apply(1.0, VelocityCommand(vz_m_s=0.3), 0.15, 0.99, 0.99)
+    climb_from_low = guard.apply(1.0, VelocitySetpoint(vz_m_s=0.3), 0.15, 0.99, 0.99)
     assert climb_from_low.command.vz_m_s == pytest.approx(0.3)
-    high = guard.apply(1.0, VelocityCommand(vz_m_s=0.3), 2.5, 0.99, 0.99)
+    high = guard.apply(1.0, VelocitySetpoint(vz_m_s=0.3), 2.5, 0.99, 0.99)
     assert high.command.vz_m_s == 0.0
 
 
 def test_non_finite_wish_becomes_zero(guard: SafetyGuard) -> None:
     out = guard.apply(
-        1.0, VelocityCommand(math.nan, math.inf, -math.inf, math.nan), 1.0, 0.99, 0.99
+        1.0,
+        VelocitySetpoint(math.nan, math.inf, -math.inf, yaw_rate_rad_s=math.nan),
+        1.0,
+        0.99,
+        0.99,
     )
-    assert out.command == VelocityCommand(0.0, 0.0, 0.0, 0.0)
+    assert out.command == VelocitySetpoint(0.0, 0.0, 0.0, 0.0)
 
 
 def test_vision_loss_holds_then_lands_and_landing_latches(guard: SafetyGuard) -> None:
-    wish = VelocityCommand(vz_m_s=0.2)
+    wish = VelocitySetpoint(vz_m_s=0.2)
     assert guard.apply(1.0, wish, 1.0, 0.9, 0.99).action is GuardAction.FLY
     held = guard.apply(1.6, wish, 1.0, 0.9, 1.59)
     assert held.action is GuardAction.HOLD and held.command.vz_m_s == 0.0
@@ -61,7 +65,7 @@ def test_vision_loss_holds_then_lands_and_landing_latches(guard: SafetyGuard) ->
 
 
 def test_hold_is_released_when_vision_returns_before_the_land_timeout(guard: SafetyGuard) -> None:
-    wish = VelocityCommand(vz_m_s=0.2)
+    wish = VelocitySetpoint(vz_m_s=0.2)
     assert guard.apply(2.0, wish, 1.0, 1.0, 1.99).action is GuardAction.HOLD
     resumed = guard.apply(2.5, wish, 1.0, 2.45, 2.49)
     assert resumed.action is GuardAction.FLY and resumed.command.vz_m_s == pytest.approx(0.2)
@@ -71,6 +75,6 @@ def test_hold_is_released_when_vision_returns_before_the_land_timeout(guard: Saf
 
 
 def test_link_loss_holds(guard: SafetyGuard) -> None:
-    out = guard.apply(5.0, VelocityCommand(vz_m_s=0.2), 1.0, 4.99, 3.5)
+    out = guard.apply(5.0, VelocitySetpoint(vz_m_s=0.2), 1.0, 4.99, 3.5)
     assert out.action is GuardAction.HOLD and "link" in out.reason
-    assert guard.apply(0.0, VelocityCommand(), 1.0, 0.0, None).action is GuardAction.HOLD
+    assert guard.apply(0.0, VelocitySetpoint(), 1.0, 0.0, None).action is GuardAction.HOLD

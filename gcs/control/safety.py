@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
-from gcs.control.command import HOLD, VelocityCommand
+from gcs.link.api import HOLD, VelocitySetpoint
 from gcs.settings import SafetySettings
 
 
@@ -22,7 +22,7 @@ class GuardAction(StrEnum):
 
 @dataclass(frozen=True, slots=True)
 class GuardedCommand:
-    command: VelocityCommand
+    command: VelocitySetpoint
     action: GuardAction
     reason: str = ""
 
@@ -47,7 +47,7 @@ class SafetyGuard:
     def apply(
         self,
         t_s: float,
-        wish: VelocityCommand,
+        wish: VelocitySetpoint,
         altitude_m: float | None,
         vision_t_s: float | None,
         link_t_s: float | None,
@@ -74,7 +74,7 @@ class SafetyGuard:
             return "vision lost"
         return ""
 
-    def _clamp(self, wish: VelocityCommand, altitude_m: float | None) -> VelocityCommand:
+    def _clamp(self, wish: VelocitySetpoint, altitude_m: float | None) -> VelocitySetpoint:
         vz = _finite(wish.vz_m_s)
         if altitude_m is not None:
             if altitude_m <= self.s.min_altitude_m:
@@ -86,7 +86,9 @@ class SafetyGuard:
         speed = math.hypot(vx, vy)
         if speed > self.s.max_vxy_m_s:
             vx, vy = vx * self.s.max_vxy_m_s / speed, vy * self.s.max_vxy_m_s / speed
-        return VelocityCommand(vx, vy, vz, _finite(wish.yaw_rate_rad_s))
+        yaw_rate = None if wish.yaw_rate_rad_s is None else _finite(wish.yaw_rate_rad_s)
+        yaw = wish.yaw_rad if wish.yaw_rad is None or math.isfinite(wish.yaw_rad) else None
+        return VelocitySetpoint(vx, vy, vz, yaw_rate_rad_s=yaw_rate, yaw_rad=yaw)
 
 
 def _finite(value: float) -> float:

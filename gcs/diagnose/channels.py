@@ -218,7 +218,11 @@ def dynamics_channel(
         height_m=height,
         vz_m_s=sig.vz_m_s[keep],
         inputs={"cmd": cmd},
-        constants={"max_thrust_n": max_thrust_n, "mass_kg": vehicle.mass_kg},
+        constants={
+            "max_thrust_n": max_thrust_n,
+            "mass_kg": vehicle.mass_kg,
+            "t0_s": float(sig.log["t"][0]),
+        },
         source=sig.accel_source,
     )
 

@@ -19,7 +19,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.link.bus import MessageBus
-from gcs.link.heartbeat import run_heartbeat
+from gcs.link.heartbeat import gcs_heartbeat, run_heartbeat
 from gcs.link.signing import enable_signing
 from gcs.link.transport import Transport, open_transport
 from gcs.link.urls import parse_url
@@ -163,6 +163,8 @@ class MavlinkConnection:
         if self._transport is not None and self.transport.datagram and source != self._peer:
             self._peer = source
             self.transport.set_peer(source)
+            if self._heartbeat_task is not None:
+                self.send(gcs_heartbeat(self.mav))  # greet the vehicle at once
         self._peer_rx_s = self.clock()
         st.accepted += 1
         msg._timestamp = time.time()

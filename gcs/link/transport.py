@@ -71,8 +71,7 @@ class UdpTransport(asyncio.DatagramProtocol):
         return self._transport.get_extra_info("sockname")[:2]
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        assert isinstance(transport, asyncio.DatagramTransport)
-        self._transport = transport
+        self._transport = transport  # type: ignore[assignment]
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         self._on_data(data, addr[:2])

@@ -2,7 +2,7 @@
 
 Accepted forms (MAVSDK 2+; the legacy ``udp://`` and ``tcp://`` map to udpin and tcpout):
 
-- ``udpin://HOST:PORT``   bind and listen (``udpin://0.0.0.0:14540``); reply to the vehicle's address
+- ``udpin://HOST:PORT``   bind and listen (``udpin://0.0.0.0:14540``), reply to the vehicle
 - ``udpout://HOST:PORT``  send to the vehicle at HOST:PORT from an ephemeral local port
 - ``tcpout://HOST:PORT``  connect to a TCP server (the vehicle)
 - ``tcpin://HOST:PORT``   accept one TCP client (the vehicle) at a time
@@ -66,7 +66,8 @@ def parse_url(url: str) -> LinkUrl:
     host, colon, port_text = rest.rpartition(":")
     if not colon:
         raise _fail(url, "missing ':PORT'")
-    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
+    listens = scheme in ("udpin", "tcpin")  # port 0 = an ephemeral port (tests)
+    if not port_text.isdigit() or not (0 if listens else 1) <= int(port_text) < 65536:
         raise _fail(url, f"port {port_text!r} is not a number in 1..65535")
     host = host.strip("[]")
     if not host:

@@ -70,6 +70,8 @@ class MetricMonoSlam:
         self._velocity_m_s = np.zeros(3)
         self._lost = False
         self._frames_since_keyframe = 0
+        self._hint_at_pose: FloatArray | None = None
+        self._hint_pending: FloatArray | None = None
         self.keypoints_px: FloatArray = np.zeros((0, 2))
         self.inlier_mask: np.ndarray = np.zeros(0, dtype=bool)
 
@@ -102,6 +104,7 @@ class MetricMonoSlam:
         self.map.add_keyframe(t_s, pose, features, point_ids)
         self._pose, self._t_s, self._velocity_m_s = pose, t_s, np.zeros(3)
         self._lost, self._frames_since_keyframe = False, 0
+        self._hint_at_pose = quat_to_rotation(attitude_q_body_to_world)
         self.keypoints_px, self.inlier_mask = features.uv_px, point_ids >= 0
         return True
 
@@ -141,20 +144,25 @@ class MetricMonoSlam:
         result, pt_ids, kp_ids = tracked
         assert result.pose is not None
         self.inlier_mask[kp_ids[result.inliers]] = True
-        self._accept(t_s, result.pose)
+        self._accept(t_s, result.pose, state == "relocalised")
         self._lost = False
         self._maybe_add_keyframe(t_s, features, pt_ids[result.inliers], kp_ids[result.inliers])
         return self._output(t_s, True, result.n_inliers, state)
 
     def _predict(self, t_s: float, attitude_hint_q: FloatArray | None) -> Extrinsics:
-        """Constant-velocity prediction of the camera pose; rotation from the IMU hint if given."""
+        """Constant-velocity prediction of the camera pose, rotated by the IMU's attitude change
+        since the last tracked frame when a hint is given (the increment, not the absolute
+        attitude: the SLAM's own rotation may carry a small offset consistent with its map)."""
         assert self._pose is not None
         dt = max(0.0, t_s - self._t_s)
         centre = self._pose.centre_m + self._velocity_m_s * dt
-        if attitude_hint_q is None:
-            r_cw = self._pose.r_cw
-        else:
-            r_cw = (quat_to_rotation(attitude_hint_q) @ self.camera.r_bc).T
+        r_cw = self._pose.r_cw
+        hint = None if attitude_hint_q is None else quat_to_rotation(attitude_hint_q)
+        if hint is not None and self._hint_at_pose is not None:
+            # camera-frame rotation increment: R_cw_new = R_bc^T dR_b^T R_bc R_cw_old
+            delta_b = hint.T @ self._hint_at_pose
+            r_cw = self.camera.r_bc.T @ delta_b @ self.camera.r_bc @ r_cw
+        self._hint_pending = hint
         return Extrinsics(r_cw=r_cw, t_cw=-r_cw @ centre)
 
     def _track_local(
@@ -180,14 +188,15 @@ class MetricMonoSlam:
             return None
         return result, pt_ids, kp_ids
 
-    def _accept(self, t_s: float, pose: Extrinsics) -> None:
+    def _accept(self, t_s: float, pose: Extrinsics, relocalised: bool) -> None:
         assert self._pose is not None
         dt = t_s - self._t_s
-        if dt > 0.0 and not self._lost:
+        if dt > 0.0 and not relocalised:
             self._velocity_m_s = (pose.centre_m - self._pose.centre_m) / dt
         else:
             self._velocity_m_s = np.zeros(3)
         self._pose, self._t_s = pose, t_s
+        self._hint_at_pose = self._hint_pending
 
     def _maybe_add_keyframe(
         self, t_s: float, features: Features, pt_ids: np.ndarray, kp_ids: np.ndarray

@@ -1,9 +1,15 @@
-"""New map points from two keyframes with known (SLAM) poses: cv2.triangulatePoints.
+"""New map points from two keyframes with known (SLAM) poses.
 
 Candidate pairs are unmatched keypoints whose descriptors agree and which lie within
-``EPIPOLAR_PX`` of each other's epipolar line; a point is kept only if it lies in front of both
-cameras, reprojects within ``max_reprojection_px`` in both, and the rays meet at an angle of at
-least ``min_parallax_deg`` (depth from a near-zero angle is noise).
+``EPIPOLAR_PX`` of each other's epipolar line. Each pair has two hypotheses:
+
+- the floor prior: the ray of the newer keyframe meets the map's floor plane z = 0 (eq. 2.8
+  with the SLAM's own pose, never the altimeter). Kept if it also reprojects within
+  ``max_reprojection_px`` in the older keyframe: the two views cannot tell it from the floor, and
+  the plane pins its height exactly, so a long descent does not accumulate depth noise;
+- otherwise cv2.triangulatePoints: kept if in front of both cameras, reprojecting within
+  ``max_reprojection_px`` in both, with rays meeting at ``min_parallax_deg`` or more. A table top
+  fails the floor test and is mapped at its triangulated height.
 """
 
 from __future__ import annotations
@@ -72,6 +78,13 @@ def triangulate(
     qa, qb = best_unique(ia, ib, hamming(fa.desc[ia], fb.desc[ib]), ratio=0.8)
     if len(qa) == 0:
         return empty
+    floor, depth_b = camera.intersect_plane(fb.uv_px[qb], kf_b.pose, plane_z_m=0.0)
+    floor_ok = np.isfinite(depth_b)
+    uv_floor_a, depth_a = camera.project(np.nan_to_num(floor), kf_a.pose)
+    with np.errstate(invalid="ignore"):
+        floor_ok &= (depth_a > 0.05) & (
+            np.linalg.norm(uv_floor_a - fa.uv_px[qa], axis=1) < max_reprojection_px
+        )
     pa, pb = projection_matrix(camera, kf_a.pose), projection_matrix(camera, kf_b.pose)
     xh = cv2.triangulatePoints(pa, pb, fa.uv_px[qa].T.copy(), fb.uv_px[qb].T.copy())
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -87,4 +100,6 @@ def triangulate(
         np.linalg.norm(ray_a, axis=1) * np.linalg.norm(ray_b, axis=1) + 1e-12
     )
     keep &= cos < np.cos(np.radians(min_parallax_deg))
+    x[floor_ok] = floor[floor_ok]
+    keep |= floor_ok
     return NewPoints(x[keep], qa[keep], qb[keep])

@@ -161,15 +161,13 @@ class FlightDirector:
         if b is Behaviour.TAKEOFF:
             vx, vy = self._hold_xy(x, y)
             err = self._goal_m[2] - z
-            vz = _clamp(lim.hold_kp_z_per_s * err, -lim.land_speed_m_s, lim.takeoff_speed_m_s)
-            if not v.on_ground:
-                vz = max(vz, 0.1 * lim.takeoff_speed_m_s) if err > lim.takeoff_acceptance_m else vz
-            else:
-                vz = lim.takeoff_speed_m_s
             if err <= lim.takeoff_acceptance_m and not v.on_ground:
                 self.hold(self._goal_m[2])
                 event = Event.TAKEOFF_COMPLETE
-            cmd = (vx, vy, vz)
+                cmd = (vx, vy, 0.0)
+            else:
+                climb = lim.takeoff_speed_m_s
+                cmd = (vx, vy, _clamp(lim.hold_kp_z_per_s * err, 0.25 * climb, climb))
         elif b is Behaviour.HOLD:
             vx, vy = self._hold_xy(x, y)
             vz = lim.hold_kp_z_per_s * (self._goal_m[2] - z)

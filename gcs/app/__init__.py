@@ -1,0 +1,1 @@
+"""``gcs fly``: asyncio orchestration of one flight (link, frames, SLAM, detection, control)."""

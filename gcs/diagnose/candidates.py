@@ -1,0 +1,342 @@
+"""The library of candidate effects, drawn by walking the plugin registries.
+
+Every ground-effect thrust model (``GROUND_EFFECTS``), every effect plugin whose ``family``
+has a forward model here (``EFFECTS``: ceiling, drag, actuator lag, latency, thrust drift,
+altimeter GE bias) and the deterministic altimeter faults (``ALTIMETER_FAULTS``:
+range_surface_jump) become candidates, plus "none". A candidate predicts the ``measured``
+series of one channel from the channel's inputs and its parameters; the plugin computes the
+effect, the adapter here only says where the effect enters the nominal model.
+
+Dynamics candidates also fit ``thrust_scale`` (the thrust map, a nuisance parameter common to
+all of them, "none" included) so that they are compared on equal terms.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gcs.diagnose.channels import Channel, nominal_ground_ratio
+from gcs.diagnose.vehicle import VehicleDescription
+from plugins.base import AltimeterContext, FloatArray, ParamSpec
+from plugins.effects import EFFECTS
+from plugins.faults import ALTIMETER_FAULTS
+from plugins.ground_effect import GROUND_EFFECTS
+
+FAMILIES: tuple[str, ...] = (
+    "ground_effect_thrust",
+    "altimeter_ground_effect",
+    "range_surface_jump",
+    "actuator_lag",
+    "latency",
+    "drag",
+    "ceiling_effect",
+    "thrust_scale_drift",
+    "none",
+)
+THRUST_SCALE = ParamSpec(default=1.0, lower=0.7, upper=1.4, unit="-")
+SENSOR_CHANNELS = ("altimeter", "vision")
+
+Predict = Callable[[Channel, Mapping[str, float]], FloatArray]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One effect on one channel. ``specs`` are the fitted parameters with their bounds.
+
+    predict(channel, params) -> model of ``channel.measured``; kind: "ground_effect",
+    "effect", "fault" or "none" (the registry the plugin came from).
+    """
+
+    effect: str
+    family: str
+    channel: str
+    specs: Mapping[str, ParamSpec]
+    predict: Predict
+    kind: str = "effect"
+    notes: str = ""
+
+    @property
+    def key(self) -> str:
+        return f"{self.effect}@{self.channel}"
+
+
+@dataclass(frozen=True)
+class Library:
+    """The candidates per channel and the plugins that could not be used (with why)."""
+
+    candidates: tuple[Candidate, ...]
+    skipped: Mapping[str, str] = field(default_factory=dict)
+
+    def for_channel(self, channel: str) -> list[Candidate]:
+        return [c for c in self.candidates if c.channel == channel]
+
+
+def _accepts(cls: type, name: str) -> bool:
+    params = inspect.signature(cls.__init__).parameters
+    return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
+
+
+def _plugin_kwargs(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> dict:
+    """Constructor arguments: the fitted ones, geometry, and the vehicle's hover thrust."""
+    kwargs: dict[str, Any] = {k: float(v) for k, v in params.items() if k in cls.parameters}
+    if _accepts(cls, "geometry"):
+        kwargs["geometry"] = vehicle.geometry
+    sig = inspect.signature(cls.__init__).parameters
+    if "hover_thrust_n" in sig:
+        kwargs["hover_thrust_n"] = vehicle.weight_n / vehicle.n_rotors
+    return kwargs
+
+
+def _thrust(ch: Channel, p: Mapping[str, float], cmd: FloatArray | None = None) -> FloatArray:
+    """Specific thrust T_max * s * cmd / m [m/s^2] out of ground effect."""
+    c = ch.constants
+    u = ch.inputs["cmd"] if cmd is None else cmd
+    return p["thrust_scale"] * c["max_thrust_n"] * u / c["mass_kg"]
+
+
+# -- dynamics adapters ------------------------------------------------------------------------
+
+
+def _ground_effect_candidate(name: str, vehicle: VehicleDescription) -> Candidate:
+    cls = GROUND_EFFECTS[name]
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        return _thrust(ch, p) * model.thrust_ratio(np.maximum(ch.height_m, 0.0))
+
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
+    kind = "none" if name == "none" else "ground_effect"
+    family = "none" if name == "none" else "ground_effect_thrust"
+    return Candidate(name, family, "dynamics", specs, predict, kind)
+
+
+def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
+    """The simulator's own model (its nominal GE, if any) with only the thrust map refitted."""
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m)
+
+    return Candidate("none", "none", "dynamics", {"thrust_scale": THRUST_SCALE}, predict, "none")
+
+
+def _ceiling_candidate(name: str, cls: type, vehicle: VehicleDescription, top_m: float) -> Candidate:
+    ceiling = ParamSpec(default=top_m + 0.3, lower=top_m + 0.02, upper=top_m + 3.0, unit="m")
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        clearance = np.maximum(p["ceiling_m"] - ch.height_m, 1e-3)
+        ratio = nominal_ground_ratio(vehicle, ch.height_m) * model.thrust_ratio(clearance)
+        return _thrust(ch, p) * ratio
+
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters, "ceiling_m": ceiling}
+    return Candidate(name, cls.family, "dynamics", specs, predict)
+
+
+def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        vel = np.zeros((len(ch.vz_m_s), 3))
+        vel[:, 2] = ch.vz_m_s
+        drag = model.force_n(vel)[:, 2] / vehicle.mass_kg
+        return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) + drag
+
+    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+
+
+def lag_coefficient(cls: type, vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float) -> float:
+    """The one-step gain a of the plugin's lag at step dt (y += a (u - y)), probed on a step.
+
+    The probe also checks the plugin is a first-order linear lag (the second step must give
+    1 - (1 - a)^2), so that it can be applied to whole series at once.
+    """
+    model = cls(**_plugin_kwargs(cls, vehicle, params))
+    model.reset(np.zeros(1))
+    a = float(model.step(np.ones(1), dt_s)[0])
+    b = float(model.step(np.ones(1), dt_s)[0])
+    if not math.isclose(b, 1.0 - (1.0 - a) ** 2, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"{cls.__name__} is not a first-order lag; the diagnoser cannot use it")
+    return a
+
+
+def _apply_lag(u: FloatArray, a: float) -> FloatArray:
+    from scipy.signal import lfilter
+
+    y, _ = lfilter([a], [1.0, -(1.0 - a)], u, zi=[(1.0 - a) * u[0]])
+    return y
+
+
+def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        a = lag_coefficient(cls, vehicle, p, ch.dt_s)
+        lagged = _apply_lag(ch.inputs["cmd"], a)
+        return _thrust(ch, p, lagged) * nominal_ground_ratio(vehicle, ch.height_m)
+
+    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+
+
+def _delay_of(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
+    """The plugin's delay [s] (its ``delay_s`` after construction with ``params``)."""
+    return float(cls(**_plugin_kwargs(cls, vehicle, params)).delay_s)
+
+
+def _latency_dynamics(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+    """Command latency: the thrust acts delay_s after it was commanded.
+
+    The plugin's delay line holds the newest old-enough sample; here the delayed series is
+    linearly interpolated instead, which keeps the fit continuous in delay_s.
+    """
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        delay = _delay_of(cls, vehicle, p)
+        cmd = np.interp(ch.t - delay, ch.t, ch.inputs["cmd"])
+        return _thrust(ch, p, cmd) * nominal_ground_ratio(vehicle, ch.height_m)
+
+    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+
+
+def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
+        return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) * scale
+
+    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+
+
+# -- sensor adapters ----------------------------------------------------------------------------
+
+
+def _latency_sensor(name: str, cls: type, vehicle: VehicleDescription, channel: str) -> Candidate:
+    """The sensor reports the reference height delay_s late (interpolated, see above)."""
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        delay = _delay_of(cls, vehicle, p)
+        return np.interp(ch.t - delay, ch.inputs["t_full"], ch.inputs["ref_full"])
+
+    return Candidate(name, cls.family, channel, dict(cls.parameters), predict)
+
+
+def _sensor_none(channel: str) -> Candidate:
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        return ch.nominal
+
+    return Candidate("none", "none", channel, {}, predict, "none")
+
+
+def _altimeter_bias(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        return ch.nominal + model.bias_m(ch.height_m)
+
+    return Candidate(name, cls.family, "altimeter", dict(cls.parameters), predict)
+
+
+def surface_extent(x_m: FloatArray, residual: FloatArray) -> tuple[float, float]:
+    """[x0, x1] of the surface under the vehicle: the x interval where the altimeter residual
+    is most negative (maximum-sum interval of -residual over samples sorted by x)."""
+    order = np.argsort(x_m)
+    gain = -(residual[order] - float(np.median(residual)))
+    best, best_lo, best_hi, run, lo = -math.inf, 0, 0, 0.0, 0
+    for i, g in enumerate(gain):
+        if run <= 0.0:
+            run, lo = float(g), i
+        else:
+            run += float(g)
+        if run > best:
+            best, best_lo, best_hi = run, lo, i
+    xs = x_m[order]
+    return float(xs[best_lo]), float(xs[best_hi])
+
+
+def _surface_jump(name: str, cls: type, vehicle: VehicleDescription, extent: tuple[float, float]) -> Candidate:
+    """Range jump over a surface of fitted height in x in [x0, x1] (found from the data)."""
+    x0, x1 = extent
+    specs: dict[str, ParamSpec] = {
+        "surface_m": ParamSpec(default=0.3, lower=0.0, upper=3.0, unit="m"),
+        **{k: s for k, s in cls.parameters.items() if k != "range_weight"},
+    }
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        model = cls(**{k: v for k, v in p.items() if k in cls.parameters})
+        model.reset(np.random.default_rng(0))
+        x = ch.inputs["x"]
+        out = np.empty(len(ch.t))
+        r = vehicle.rotor_radius_m
+        for i, (t, ref, xi) in enumerate(zip(ch.t, ch.nominal, x, strict=True)):
+            surface = p["surface_m"] if x0 <= xi <= x1 else 0.0
+            ctx = AltimeterContext(float(t), float(ref), float(ref) - surface, surface, 0.0, r)
+            out[i] = ref + model.delta(ctx)
+        return out
+
+    notes = f"surface under x in [{x0:.2f}, {x1:.2f}] m (range_weight at its default)"
+    return Candidate(name, "range_surface_jump", "altimeter", specs, predict, "fault", notes)
+
+
+# -- the library ----------------------------------------------------------------------------
+
+
+EFFECT_ADAPTERS = {
+    "drag": _drag_candidate,
+    "actuator_lag": _lag_candidate,
+    "thrust_scale_drift": _drift_candidate,
+}
+
+
+def build_library(
+    vehicle: VehicleDescription, channels: Mapping[str, Sequence[Channel]]
+) -> Library:
+    """Walk the registries and build the candidates for the channels that exist."""
+    cands: list[Candidate] = []
+    skipped: dict[str, str] = {}
+    if "dynamics" in channels:
+        cands.append(_nominal_dynamics(vehicle))
+        for name in GROUND_EFFECTS.names():
+            if name != "none":
+                cands.append(_ground_effect_candidate(name, vehicle))
+    top_m = max((float(np.max(ch.height_m)) for ch in channels.get("dynamics", ())), default=0.0)
+    for ch_name in SENSOR_CHANNELS:
+        if ch_name in channels:
+            cands.append(_sensor_none(ch_name))
+    for name in EFFECTS.names():
+        cls = EFFECTS[name]
+        family = getattr(cls, "family", None)
+        if family in EFFECT_ADAPTERS:
+            if "dynamics" in channels:
+                cands.append(EFFECT_ADAPTERS[family](name, cls, vehicle))
+        elif family == "ceiling_effect":
+            if "dynamics" in channels:
+                cands.append(_ceiling_candidate(name, cls, vehicle, top_m))
+        elif family == "latency":
+            if "dynamics" in channels:
+                cands.append(_latency_dynamics(name, cls, vehicle))
+            for ch_name in SENSOR_CHANNELS:
+                if ch_name in channels:
+                    cands.append(_latency_sensor(name, cls, vehicle, ch_name))
+        elif family == "altimeter_ground_effect":
+            if "altimeter" in channels:
+                cands.append(_altimeter_bias(name, cls, vehicle))
+        else:
+            skipped[f"effect:{name}"] = f"family {family!r} has no forward model in the diagnoser"
+    for name in ALTIMETER_FAULTS.names():
+        if name == "range_surface_jump":
+            alt = channels.get("altimeter", ())
+            if alt and all("x" in ch.inputs for ch in alt):
+                x = np.concatenate([ch.inputs["x"] for ch in alt])
+                r = np.concatenate([ch.residual for ch in alt])
+                cls = ALTIMETER_FAULTS[name]
+                cands.append(_surface_jump(name, cls, vehicle, surface_extent(x, r)))
+            else:
+                skipped[f"fault:{name}"] = "needs the altimeter channel and column x"
+        elif name == "ge_bias":
+            skipped[f"fault:{name}"] = "the same bias as effect altimeter_ge_bias (used there)"
+        elif name != "none":
+            skipped[f"fault:{name}"] = (
+                "random or time-scheduled fault: not a function of the logged state"
+            )
+    return Library(tuple(cands), skipped)

@@ -1,0 +1,251 @@
+"""PX4 personality, modelled on PX4's own behaviour and parameters.
+
+- HEARTBEAT: autopilot MAV_AUTOPILOT_PX4, base_mode with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+  custom_mode = ``main << 16 | sub << 24`` as in PX4's ``px4_custom_mode.h``.
+- OFFBOARD is accepted only while setpoints stream faster than 2 Hz and have done so for more
+  than 1 s (PX4 offboard docs); losing them for COM_OF_LOSS_T seconds triggers the failsafe:
+  Hold for COM_FAIL_ACT_T seconds, then the COM_OBL_RC_ACT action (Land, or keep Hold).
+- Take-off (AUTO_TAKEOFF) climbs to MIS_TAKEOFF_ALT (or NAV_TAKEOFF's param7, AMSL) and then
+  switches to Hold (AUTO_LOITER), as PX4 does. Auto-disarm after landing (COM_DISARM_LAND) and
+  when no take-off follows arming (COM_DISARM_PRFLT).
+- Without a manual control link the manual modes (MANUAL, STABILIZED, ACRO) are refused;
+  POSCTL and ALTCTL hold position, as with centred sticks.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+from pymavlink.dialects.v20 import common as mav
+
+from sitl.mavlink.flight import Event, VelocityTarget
+from sitl.mavlink.params import Encoding, Param
+from sitl.mavlink.personality import ACCEPTED, Outcome, Personality, denied
+
+MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD = 1, 2, 3, 4, 5, 6
+MAIN_STABILIZED, MAIN_RATTITUDE, MAIN_SIMPLE, MAIN_TERMINATION = 7, 8, 9, 10
+SUB_READY, SUB_TAKEOFF, SUB_LOITER, SUB_MISSION, SUB_RTL, SUB_LAND = 1, 2, 3, 4, 5, 6
+SUB_FOLLOW_TARGET, SUB_PRECLAND = 8, 9
+
+MAIN_NAMES = {
+    MAIN_MANUAL: "MANUAL",
+    MAIN_ALTCTL: "ALTCTL",
+    MAIN_POSCTL: "POSCTL",
+    MAIN_AUTO: "AUTO",
+    MAIN_ACRO: "ACRO",
+    MAIN_OFFBOARD: "OFFBOARD",
+    MAIN_STABILIZED: "STABILIZED",
+    MAIN_RATTITUDE: "RATTITUDE",
+    MAIN_SIMPLE: "SIMPLE",
+    MAIN_TERMINATION: "TERMINATION",
+}
+AUTO_NAMES = {
+    SUB_READY: "AUTO_READY",
+    SUB_TAKEOFF: "TAKEOFF",
+    SUB_LOITER: "HOLD",
+    SUB_MISSION: "MISSION",
+    SUB_RTL: "RTL",
+    SUB_LAND: "LAND",
+    SUB_FOLLOW_TARGET: "FOLLOW_TARGET",
+    SUB_PRECLAND: "PRECLAND",
+}
+
+Mode = tuple[int, int]
+POSCTL: Mode = (MAIN_POSCTL, 0)
+ALTCTL: Mode = (MAIN_ALTCTL, 0)
+HOLD: Mode = (MAIN_AUTO, SUB_LOITER)
+TAKEOFF: Mode = (MAIN_AUTO, SUB_TAKEOFF)
+LAND: Mode = (MAIN_AUTO, SUB_LAND)
+OFFBOARD: Mode = (MAIN_OFFBOARD, 0)
+SUPPORTED: frozenset[Mode] = frozenset({POSCTL, ALTCTL, HOLD, TAKEOFF, LAND, OFFBOARD})
+OBL_ACT_LAND, OBL_ACT_HOLD = 4, 5
+"""COM_OBL_RC_ACT values this simulator implements (PX4: 4 = Land, 5 = Hold)."""
+
+
+def custom_mode(mode: Mode) -> int:
+    """PX4's custom_mode word: main mode in byte 2, sub mode in byte 3."""
+    return (mode[0] << 16) | (mode[1] << 24)
+
+
+def decode_custom_mode(value: int) -> Mode:
+    """Inverse of :func:`custom_mode`."""
+    return (value >> 16) & 0xFF, (value >> 24) & 0xFF
+
+
+def mode_name(mode: Mode) -> str:
+    if mode[0] == MAIN_AUTO:
+        return AUTO_NAMES.get(mode[1], f"AUTO_{mode[1]}")
+    return MAIN_NAMES.get(mode[0], f"MODE_{mode[0]}")
+
+
+class Px4(Personality):
+    """PX4 multicopter on MAVLink."""
+
+    name: ClassVar[str] = "px4"
+    autopilot_type: ClassVar[int] = mav.MAV_AUTOPILOT_PX4
+    param_encoding: ClassVar[Encoding] = "bytewise"
+    capabilities: ClassVar[int] = (
+        mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    )
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self.mode: Mode = HOLD
+        self.takeoff_alt_m = float(self.settings.autopilot.takeoff_altitude_m)
+        self.loss_action = OBL_ACT_LAND if self.failsafe.offboard_loss_action == "land" else OBL_ACT_HOLD
+        self._failsafe_since_s: float | None = None
+
+    @property
+    def mode_name(self) -> str:
+        return mode_name(self.mode)
+
+    def heartbeat_modes(self) -> tuple[int, int]:
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
+        if self.mode[0] in (MAIN_AUTO, MAIN_OFFBOARD, MAIN_POSCTL):
+            base |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
+        if self.mode[0] == MAIN_AUTO:
+            base |= mav.MAV_MODE_FLAG_AUTO_ENABLED
+        if self.vehicle.armed:
+            base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
+        return base, custom_mode(self.mode)
+
+    def _enter(self, mode: Mode) -> None:
+        """Switch mode and start its behaviour."""
+        if mode == self.mode and mode != OFFBOARD:
+            return
+        self.mode = mode
+        d = self.director
+        if mode == LAND:
+            d.land()
+        elif mode == OFFBOARD:
+            d.follow(self.setpoints.latest)
+        elif mode == TAKEOFF:
+            d.takeoff(self.takeoff_alt_m)
+        else:
+            d.hold()
+
+    def request_mode(self, now_s: float, base_mode: int, custom_mode: int, sub_mode: int) -> Outcome:
+        if not int(base_mode) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return denied("Mode change needs MAV_MODE_FLAG_CUSTOM_MODE_ENABLED")
+        main = int(custom_mode)
+        mode: Mode = (main, int(sub_mode) if main == MAIN_AUTO else 0)
+        if mode not in SUPPORTED:
+            return denied(f"Mode {mode_name(mode)} not available in this simulator")
+        if mode == OFFBOARD and not self.setpoints.healthy(now_s):
+            fs = self.failsafe
+            return denied(
+                f"Offboard denied: stream setpoints > {fs.offboard_min_rate_hz:g} Hz "
+                f"for > {fs.offboard_warmup_s:g} s first"
+            )
+        if mode == TAKEOFF and not self.vehicle.armed:
+            return denied("Takeoff denied: disarmed")
+        self._failsafe_since_s = None
+        self._enter(mode)
+        return ACCEPTED
+
+    def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
+        v = self.vehicle
+        if not v.armed:
+            return denied("Takeoff denied: disarmed")
+        if not v.on_ground:
+            return denied("Takeoff denied: already flying")
+        if math.isfinite(altitude_param):
+            altitude = altitude_param - self.settings.autopilot.home_alt_amsl_m
+            if altitude < self.limits.takeoff_acceptance_m:
+                return denied(f"Takeoff denied: {altitude_param:g} m AMSL is below home + 0.1 m")
+            self.takeoff_alt_m = altitude
+        self._failsafe_since_s = None
+        self.mode = (0, 0)  # force re-entry
+        self._enter(TAKEOFF)
+        return ACCEPTED
+
+    def land(self, now_s: float) -> Outcome:
+        if not self.vehicle.armed:
+            return denied("Land denied: disarmed")
+        self._failsafe_since_s = None
+        self._enter(LAND)
+        return ACCEPTED
+
+    def on_setpoint(self, target: VelocityTarget) -> Outcome:
+        self.setpoints.record(target)
+        if self.mode == OFFBOARD and self._failsafe_since_s is None:
+            self.director.follow(target)
+        return ACCEPTED
+
+    def arming_refusal(self) -> str | None:
+        if self.mode == OFFBOARD and not self.setpoints.latest:
+            return "Arming denied: no offboard setpoints"
+        if self.mode == LAND:
+            return "Arming denied: not in a mode that allows arming (LAND)"
+        return None
+
+    def _on_event(self, now_s: float, event: Event) -> None:
+        if event is Event.TAKEOFF_COMPLETE and self.mode == TAKEOFF:
+            self._enter(HOLD)
+            self.notify(mav.MAV_SEVERITY_INFO, "Takeoff complete, holding")
+        elif event is Event.TOUCHDOWN:
+            self.notify(mav.MAV_SEVERITY_INFO, "Landing detected")
+
+    def _on_disarmed(self) -> None:
+        self._failsafe_since_s = None
+        if self.mode in (LAND, TAKEOFF):
+            self.mode = HOLD
+
+    def _update_mode(self, now_s: float) -> None:
+        fs = self.failsafe
+        if not self.vehicle.armed:
+            return
+        if (
+            self.mode == OFFBOARD
+            and self._failsafe_since_s is None
+            and self.setpoints.age_s(now_s) > fs.com_of_loss_t_s
+        ):
+            self._failsafe_since_s = now_s
+            self._enter(HOLD)
+            self.notify(mav.MAV_SEVERITY_WARNING, "Failsafe: offboard signal lost, holding")
+        if (
+            self._failsafe_since_s is not None
+            and self.mode == HOLD
+            and self.loss_action == OBL_ACT_LAND
+            and now_s - self._failsafe_since_s >= fs.hold_before_land_s
+        ):
+            self._failsafe_since_s = None
+            self._enter(LAND)
+            self.notify(mav.MAV_SEVERITY_CRITICAL, "Failsafe: offboard lost, landing")
+
+    def parameters(self) -> list[Param]:
+        fs = self.failsafe
+
+        def set_loss_action(x: float) -> str | None:
+            if int(x) not in (OBL_ACT_LAND, OBL_ACT_HOLD):
+                return "COM_OBL_RC_ACT: this simulator implements 4 (Land) and 5 (Hold)"
+            self.loss_action = int(x)
+            return None
+
+        def set_takeoff_alt(x: float) -> str | None:
+            self.takeoff_alt_m = x
+            return None
+
+        return [
+            self.settings_param("COM_OF_LOSS_T", fs, "com_of_loss_t_s", 0.01, 60.0),
+            self.settings_param("COM_FAIL_ACT_T", fs, "hold_before_land_s", 0.0, 60.0),
+            Param("COM_OBL_RC_ACT", lambda: float(self.loss_action), set_loss_action, 0, 7, True),
+            self.settings_param("COM_DISARM_LAND", fs, "disarm_after_land_s", 0.0, 60.0),
+            self.settings_param("COM_DISARM_PRFLT", fs, "disarm_preflight_s", 0.0, 600.0),
+            Param("MIS_TAKEOFF_ALT", lambda: self.takeoff_alt_m, set_takeoff_alt, 0.2, 100.0),
+            *self.limit_params(
+                {
+                    "MPC_XY_VEL_MAX": ("max_vxy_m_s", 1.0),
+                    "MPC_Z_VEL_MAX_UP": ("max_vz_up_m_s", 1.0),
+                    "MPC_Z_VEL_MAX_DN": ("max_vz_down_m_s", 1.0),
+                    "MPC_TKO_SPEED": ("takeoff_speed_m_s", 1.0),
+                    "MPC_LAND_SPEED": ("land_speed_m_s", 1.0),
+                    "MPC_YAWRAUTO_MAX": ("max_yaw_rate_rad_s", math.degrees(1.0)),
+                }
+            ),
+        ]
