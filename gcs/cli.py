@@ -9,10 +9,12 @@ import typer
 from rich.console import Console
 
 from gcs.settings import ConfigError, load_settings
+from gcs.sim.cli import sim_app
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
 config_app = typer.Typer(no_args_is_help=True, help="Configuration files.")
 app.add_typer(config_app, name="config")
+app.add_typer(sim_app, name="sim")
 console = Console()
 
 

@@ -48,6 +48,10 @@ class AttitudeController:
         self.yaw_rate_cmd_rad_s = 0.0
         self.yaw_sp_rad = yaw_rad
 
+    def hold_heading(self, yaw_rad: float) -> None:
+        """Make ``yaw_rad`` the heading setpoint (while landed the heading cannot be corrected)."""
+        self.yaw_sp_rad = yaw_rad
+
     def set_target(self, thrust_world_n: tuple[float, float, float], yaw_rate_rad_s: float) -> None:
         """Desired world thrust vector [N] and yaw-rate command [rad/s] (clipped to the limit)."""
         self.thrust_world_n = thrust_world_n

@@ -20,11 +20,12 @@ from sitl.vertical_pi import VerticalVelocityPI
 class GroundEffectTable:
     """T_IGE/T_OGE of ``model`` at height z, linearly interpolated on a uniform grid.
 
-    The grid (``step_m``, default 0.5 mm, up to ``z_max_m``) is evaluated once with the
-    plugin; above ``z_max_m`` the plugin is called directly.
+    The grid (``step_m``, default 0.1 mm, up to ``z_max_m``) is evaluated once with the
+    plugin; above ``z_max_m`` the plugin is called directly. Relative error ~1e-7 where the
+    ratio is smooth, up to ~1e-4 in the one cell holding a model's clamp kink.
     """
 
-    def __init__(self, model: GroundEffectModel, z_max_m: float = 4.0, step_m: float = 5e-4):
+    def __init__(self, model: GroundEffectModel, z_max_m: float = 4.0, step_m: float = 1e-4):
         self.model = model
         self.step_m = step_m
         self.z_max_m = z_max_m

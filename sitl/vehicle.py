@@ -30,7 +30,9 @@ hub's clearance to ``world.ceiling_m``, ``thrust_scale_drift`` scales every roto
 time, ``actuator_lag`` lags the rotor commands (on top of the motor lag) and ``latency``
 delays the altimeter reading the autopilot uses. Other families are rejected with an error.
 Ground contact: the centre of mass cannot sink below ``vehicle.rest_height_m`` above the
-surface below; while pressed onto it the vehicle rests level with zero velocity.
+surface below; while pressed onto it the vehicle rests level with zero velocity, and the
+velocity loops hold (no descent, no horizontal wind-up). Box sides are not obstacles: flying
+into one lifts the vehicle onto its top.
 """
 
 from __future__ import annotations
@@ -48,10 +50,12 @@ from plugins.ground_effect import GROUND_EFFECTS
 from sitl.altimeter import Altimeter
 from sitl.attitude_control import AttitudeController, yaw_of
 from sitl.imu import BlockNoise, Imu
+from sitl.reduced_z import ReducedZVehicle
 from sitl.rigid_body import RigidBody
 from sitl.rotors import RotorSet
 from sitl.state import AutopilotEstimate, ImuSample, VehicleState, vec
 from sitl.velocity_control import VelocityController
+from sitl.vertical_pi import VerticalVelocityPI
 from sitl.world import World
 
 NO_FORCE = (0.0, 0.0, 0.0)
@@ -106,6 +110,7 @@ class SimVehicle:
         self.effects = VehicleEffects(settings.effects, geometry, self.world.ceiling_m)
         self._decay_half, self._decay_full = self.rotors.decays(self.dt_s)
         self._ratios = [1.0, 1.0, 1.0, 1.0]
+        self._ext_force_n = NO_FORCE
         self._k = 0
         self._target = (0.0, 0.0, 0.0)
         self._yaw_rate_rad_s = 0.0
@@ -153,7 +158,8 @@ class SimVehicle:
         self._yaw_rate_rad_s = float(yaw_rate_rad_s)
 
     def hover_at(self, pos_m: Sequence[float], yaw_rad: float = 0.0) -> None:
-        """Place the vehicle armed, level and at rest at ``pos_m``, rotors at hover thrust."""
+        """Place the vehicle armed, level and at rest at ``pos_m``, rotors at the thrust that
+        holds it there in ground effect (and the vertical PI trimmed to match)."""
         b = self.body
         b.px, b.py, b.pz = (float(c) for c in pos_m)
         b.vx = b.vy = b.vz = 0.0
@@ -165,9 +171,12 @@ class SimVehicle:
         self.arm()
         self._target = (0.0, 0.0, 0.0)
         self._yaw_rate_rad_s = 0.0
+        self._ratios = self._ground_effect_ratios()
+        mean_ratio = sum(self._ratios) / len(self._ratios)
+        self.velocity.reset(trim_accel_m_s2=self._g / mean_ratio - self._g)
         r = self.rotors
         for i in range(4):
-            r.thrust_n[i] = r.command_n[i] = r.hover_thrust_n
+            r.thrust_n[i] = r.command_n[i] = r.hover_thrust_n / mean_ratio
 
     # -- simulation ---------------------------------------------------------------------------
 
@@ -192,8 +201,9 @@ class SimVehicle:
         b, r = self.body, self.rotors
         self._ratios = self._ground_effect_ratios()
         wrench_a, wrench_b = r.wrench_profile(self._ratios)
-        force = self.effects.force_n(b.vx, b.vy, b.vz) if self.effects.drag else NO_FORCE
-        b.step(self.dt_s, wrench_a, wrench_b, self._decay_half, self._decay_full, force)
+        if self.effects.drag:
+            self._ext_force_n = self.effects.force_n(b.vx, b.vy, b.vz)
+        b.step(self.dt_s, wrench_a, wrench_b, self._decay_half, self._decay_full, self._ext_force_n)
         r.advance_motors(self._decay_full)
         self._contact()
 
@@ -240,16 +250,18 @@ class SimVehicle:
         b.qw, b.qx, b.qy, b.qz = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
 
     def _acceleration(self) -> tuple[float, float, float]:
-        """World acceleration [m/s^2] from the current rotor thrust (0 when resting)."""
+        """World acceleration [m/s^2] from the current rotor thrust and the external force of
+        the last step (0 when resting)."""
         if self.on_ground:
             return NO_FORCE
         b = self.body
         f = sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
-        fm = f / self._mass_kg
+        fm, im = f / self._mass_kg, 1.0 / self._mass_kg
+        ex, ey, ez = self._ext_force_n
         return (
-            2.0 * fm * (b.qx * b.qz + b.qw * b.qy),
-            2.0 * fm * (b.qy * b.qz - b.qw * b.qx),
-            fm * b.tilt_cos() - self._g,
+            2.0 * fm * (b.qx * b.qz + b.qw * b.qy) + ex * im,
+            2.0 * fm * (b.qy * b.qz - b.qw * b.qx) + ey * im,
+            fm * b.tilt_cos() + ez * im - self._g,
         )
 
     def _attitude_tick(self) -> None:
@@ -284,8 +296,10 @@ class SimVehicle:
         if not self.armed:
             return
         thrust = self.velocity.update(
-            self._inner_div * self.dt_s, self._target, (est[3], est[4]), y_r
+            self._inner_div * self.dt_s, self._target, (est[3], est[4]), y_r, self.on_ground
         )
+        if self.on_ground:
+            self.attitude.hold_heading(yaw_of(b.qw, b.qx, b.qy, b.qz))
         self.attitude.set_target(thrust, self._yaw_rate_rad_s)
 
     # -- snapshots ------------------------------------------------------------------------------
@@ -395,11 +409,29 @@ class VehicleEffects:
         return value
 
 
-def make_vehicle(settings: Any, seed: int) -> Any:
-    """The vehicle named by ``settings.vehicle.dynamics``: ``SimVehicle`` (rigid_body) or the
-    thesis's reduced z-axis model (reduced_z, :mod:`sitl.reduced_z`)."""
-    if settings.vehicle.dynamics == "reduced_z":
-        from sitl.reduced_z import ReducedZVehicle
-
-        return ReducedZVehicle.from_settings(settings, seed)
-    return SimVehicle.from_settings(settings, seed)
+def make_vehicle(settings: Any, seed: int) -> SimVehicle | ReducedZVehicle:
+    """The vehicle named by ``settings.vehicle.dynamics``: :class:`SimVehicle` (rigid_body) or
+    the thesis's reduced z-axis model (reduced_z, :mod:`sitl.reduced_z`), the latter starting
+    at rest at ``settings.scenario.start_altitude_m``."""
+    if settings.vehicle.dynamics == "rigid_body":
+        return SimVehicle.from_settings(settings, seed)
+    v, inner = settings.vehicle, settings.inner_loop
+    geometry = RotorGeometry(rotor_radius_m=v.rotor_radius_m, arm_length_m=v.arm_length_m)
+    fault = ALTIMETER_FAULTS.create(
+        settings.altimeter.fault.name, **settings.altimeter.fault.params
+    )
+    return ReducedZVehicle(
+        altimeter=Altimeter(
+            settings.altimeter, fault, v.rotor_radius_m, np.random.default_rng(seed)
+        ),
+        inner=VerticalVelocityPI(kp=inner.kp_vz, ki=inner.ki_vz, max_vz_m_s=inner.max_vz_m_s),
+        ground_effect=GROUND_EFFECTS.create(
+            settings.ground_effect.name, geometry=geometry, **settings.ground_effect.params
+        ),
+        z0_m=settings.scenario.start_altitude_m,
+        mass_kg=v.mass_kg,
+        gravity_m_s2=v.gravity_m_s2,
+        max_thrust_n=v.thrust_to_weight * v.mass_kg * v.gravity_m_s2,
+        inner_period_s=1.0 / inner.rate_hz,
+        physics_dt_s=settings.clock.physics_dt_s,
+    )

@@ -16,7 +16,7 @@ from typing import Any
 
 os.environ["MAVLINK20"] = "1"  # speak MAVLink 2 from the first packet (signing needs it)
 
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
 mavutil.set_dialect("ardupilotmega")
 mav = mavutil.mavlink
@@ -29,12 +29,21 @@ class TestPeer:
 
     __test__ = False  # not a pytest class
 
-    def __init__(self, url: str, *, system: int = 1, component: int = 1,
-                 autopilot: int = mav.MAV_AUTOPILOT_PX4, heartbeat_hz: float = 10.0,
-                 refuse: dict[int, str] | None = None, key: bytes | None = None,
-                 ack: bool = True) -> None:
-        self.conn = mavutil.mavlink_connection(url, source_system=system,
-                                               source_component=component)
+    def __init__(
+        self,
+        url: str,
+        *,
+        system: int = 1,
+        component: int = 1,
+        autopilot: int = mav.MAV_AUTOPILOT_PX4,
+        heartbeat_hz: float = 10.0,
+        refuse: dict[int, str] | None = None,
+        key: bytes | None = None,
+        ack: bool = True,
+    ) -> None:
+        self.conn = mavutil.mavlink_connection(
+            url, source_system=system, source_component=component
+        )
         if key is not None:
             self.conn.setup_signing(key, sign_outgoing=True)
         self.autopilot = autopilot
@@ -66,9 +75,11 @@ class TestPeer:
 
     def heartbeat(self) -> Any:
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
-            mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-        return self.conn.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, self.autopilot, base,
-                                              self.custom_mode, mav.MAV_STATE_ACTIVE)
+            mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
+        )
+        return self.conn.mav.heartbeat_encode(
+            mav.MAV_TYPE_QUADROTOR, self.autopilot, base, self.custom_mode, mav.MAV_STATE_ACTIVE
+        )
 
     def _run(self) -> None:
         next_hb = 0.0
@@ -76,6 +87,9 @@ class TestPeer:
             now = time.monotonic()
             if now >= next_hb:
                 self.send(self.heartbeat())
+                self.send(
+                    self.conn.mav.sys_status_encode(0, 0, 0, 500, 12000, -1, -1, 0, 0, 0, 0, 0, 0)
+                )
                 next_hb = now + self.heartbeat_period_s
             with self._lock:
                 msg = self.conn.recv_msg()
@@ -89,11 +103,31 @@ class TestPeer:
         t = msg.get_type()
         if t == "COMMAND_LONG":
             self.commands.append(msg)
+            if msg.command == mav.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 148:
+                self.send(
+                    self.conn.mav.autopilot_version_encode(
+                        mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2,
+                        0,
+                        0,
+                        0,
+                        0,
+                        [0] * 8,
+                        [0] * 8,
+                        [0] * 8,
+                        0,
+                        0,
+                        1,
+                        [0] * 18,
+                    )
+                )
             if not self.ack:
                 return
             if msg.command in self.refuse:
-                self.send(self.conn.mav.statustext_encode(mav.MAV_SEVERITY_CRITICAL,
-                                                          self.refuse[msg.command].encode()))
+                self.send(
+                    self.conn.mav.statustext_encode(
+                        mav.MAV_SEVERITY_CRITICAL, self.refuse[msg.command].encode()
+                    )
+                )
                 result = mav.MAV_RESULT_DENIED
             else:
                 result = mav.MAV_RESULT_ACCEPTED
@@ -101,15 +135,20 @@ class TestPeer:
                     self.armed = msg.param1 == 1.0
                 elif msg.command == mav.MAV_CMD_DO_SET_MODE:
                     self.custom_mode = self._custom_mode(msg)
-            self.send(self.conn.mav.command_ack_encode(msg.command, result, 0, 0,
-                                                       msg.get_srcSystem(),
-                                                       msg.get_srcComponent()))
+            self.send(
+                self.conn.mav.command_ack_encode(
+                    msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+                )
+            )
             self.send(self.heartbeat())
         elif t == "PARAM_SET":
             pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
             self.params[pid] = msg.param_value
-            self.send(self.conn.mav.param_value_encode(pid.encode(), msg.param_value,
-                                                       mav.MAV_PARAM_TYPE_REAL32, 1, 0))
+            self.send(
+                self.conn.mav.param_value_encode(
+                    pid.encode(), msg.param_value, mav.MAV_PARAM_TYPE_REAL32, 1, 0
+                )
+            )
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
             self.setpoints.append((time.monotonic(), msg))
 

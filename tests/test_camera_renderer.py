@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sitl.camera.model import CameraModel
-from sitl.camera.renderer import SKY_GRAY, Face, Renderer
+from sitl.camera.renderer import SKY_GRAY, Renderer
 from sitl.camera.texture import PlaneTexture
 from sitl.settings import BoxSettings, CameraSettings, WorldSettings
 
@@ -31,6 +31,7 @@ def quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 def clean_camera(**kw: object) -> CameraSettings:
+    """Camera settings without sensor noise."""
     return CameraSettings(noise_std=0.0, **kw)
 
 
@@ -50,45 +51,39 @@ def sample(tex: PlaneTexture, a: float, b: float) -> float:
     row = (b - tex.b0_m) * tex.px_per_m - 0.5
     m = np.array([[col]], np.float32), np.array([[row]], np.float32)
     img = tex.levels[0].astype(np.float32)
-    return float(cv2.remap(img, m[0], m[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)[0, 0])
+    return float(
+        cv2.remap(img, m[0], m[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)[0, 0]
+    )
 
 
 def ray_cast(
     renderer: Renderer, uv: np.ndarray, pos: np.ndarray, q: np.ndarray
-) -> tuple[float, bool, bool]:
+) -> tuple[float, int]:
     """Independent reference: nearest hit of the pixel ray among the floor and box faces.
 
-    Returns (expected gray value, hit is on a box, hit is within 2 cm of a box face edge).
+    Returns (expected gray value, index of the surface hit: 0 floor, 1.. box faces).
     """
     cam = renderer.cam
     extr = cam.world_to_camera(pos, q)
     centre = extr.centre_m
     ray = extr.r_cw.T @ cam.rays_camera(uv)[0]
-    best = (math.inf, None, 0.0, 0.0, False)
-    faces: list[tuple[Face | None, PlaneTexture]] = [(None, renderer.floor)]
-    for _box, box_faces in renderer.boxes:
-        faces += [(f, f.texture) for f in box_faces]
-    for face, tex in faces:
-        if face is None:
-            origin, ea, eb, normal, size = np.zeros(3), np.eye(3)[0], np.eye(3)[1], np.eye(3)[2], None
-        else:
-            origin, ea, eb, normal, size = face.origin_m, face.axis_a, face.axis_b, face.normal, face.size_m
+    ex, ey, ez = np.eye(3)
+    surfaces = [(np.zeros(3), ex, ey, ez, None, renderer.floor)]
+    for _box, faces in renderer.boxes:
+        surfaces += [(f.origin_m, f.axis_a, f.axis_b, f.normal, f.size_m, f.texture) for f in faces]
+    best_s, best = math.inf, (math.nan, -1)
+    for i, (origin, ea, eb, normal, size, tex) in enumerate(surfaces):
         denom = ray @ normal
         if abs(denom) < 1e-12:
             continue
         s = ((origin - centre) @ normal) / denom
-        if s <= 0 or s >= best[0]:
+        if s <= 0 or s >= best_s:
             continue
         hit = centre + s * ray
         a, b = (hit - origin) @ ea, (hit - origin) @ eb
-        if size is None:
-            best = (s, tex, hit[0], hit[1], False)
-            continue
-        if 0 <= a <= size[0] and 0 <= b <= size[1]:
-            near_edge = min(a, b, size[0] - a, size[1] - b) < 0.02
-            best = (s, tex, a, b, near_edge)
-    _, tex, a, b, near_edge = best
-    return sample(tex, a, b), tex is not renderer.floor, near_edge
+        if size is None or (0 <= a <= size[0] and 0 <= b <= size[1]):
+            best_s, best = s, (sample(tex, a, b), i)
+    return best
 
 
 POSES = [
@@ -103,19 +98,18 @@ def test_renderer_matches_an_independent_ray_caster(box_renderer: Renderer, pose
     pos, q = pose
     img = box_renderer.render(pos, q).astype(float)
     rng = np.random.default_rng(0)
-    img32 = img.astype(np.float32)
     errors, on_box = [], 0
-    for u, v in rng.uniform([2, 2], [317, 237], (400, 2)):
-        expected, box_hit, near_edge = ray_cast(box_renderer, np.array([u, v]), pos, q)
-        if near_edge:
-            continue
-        on_box += box_hit
-        errors.append(abs(cv2.getRectSubPix(img32, (1, 1), (u, v))[0, 0] - expected))
+    for u, v in rng.integers([3, 3], [317, 237], (400, 2)):
+        expected, surface = ray_cast(box_renderer, np.array([u, v]), pos, q)
+        around = [(u + du, v + dv) for du in (-1.5, 1.5) for dv in (-1.5, 1.5)]
+        if any(ray_cast(box_renderer, np.array(p), pos, q)[1] != surface for p in around):
+            continue  # silhouette edge: the renderer's hard mask may go either way
+        on_box += surface > 0
+        errors.append(abs(img[v, u] - expected))
     errors = np.array(errors)
     assert len(errors) > 300 and on_box > 50
-    # bilinear texture sampling of the renderer vs the reference: fixed-point rounding only
-    assert np.median(errors) < 2.0
-    assert np.percentile(errors, 90) < 6.0
+    # the same bilinear texture lookup as the reference, up to uint8 rounding
+    assert np.max(errors) < 1.0
 
 
 def test_box_hides_the_floor_and_changes_only_its_silhouette(
@@ -200,13 +194,20 @@ def test_motion_blur_smears_along_the_motion() -> None:
     pos = np.array([0.0, 0.0, 0.6])
     still = r.render(pos, LEVEL, np.zeros(3)).astype(float)
     np.testing.assert_array_equal(still, r.render(pos, LEVEL).astype(float))
-    moving = r.render(pos, LEVEL, np.array([1.0, 0.0, 0.0])).astype(float)  # forward = image up
 
-    def energy(img: np.ndarray, axis: int) -> float:
-        return float(np.mean(np.diff(img, axis=axis) ** 2))
+    def energy_ratios(vel: list[float]) -> tuple[float, float]:
+        """Gradient energy (along image rows v, along columns u) of moving / still."""
+        moving = r.render(pos, LEVEL, np.array(vel)).astype(float)
+        e = [
+            float(np.mean(np.diff(moving, axis=a) ** 2) / np.mean(np.diff(still, axis=a) ** 2))
+            for a in (0, 1)
+        ]
+        return e[0], e[1]
 
-    assert energy(moving, 0) < 0.6 * energy(still, 0)  # vertical detail smeared
-    assert energy(moving, 1) > 0.8 * energy(still, 1)  # horizontal detail mostly kept
+    along_v, along_u = energy_ratios([1.0, 0.0, 0.0])  # forward: the image moves along v
+    assert along_v < 0.5 and along_v < 0.7 * along_u
+    along_v, along_u = energy_ratios([0.0, 1.0, 0.0])  # left: the image moves along u
+    assert along_u < 0.5 and along_u < 0.7 * along_v
 
 
 def test_sky_above_the_horizon(floor_renderer: Renderer) -> None:
@@ -226,5 +227,5 @@ def test_bgr_output_and_bad_texture_file(tmp_path) -> None:
     img = r.render(np.array([0.0, 0.0, 0.5]), LEVEL)
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
     missing = tmp_path / "nope.png"
-    with pytest.raises(ValueError, match="nope.png"):
+    with pytest.raises(ValueError, match=r"nope\.png"):
         Renderer(CameraSettings(), WorldSettings(floor_texture=str(missing)), seed=0)

@@ -29,7 +29,11 @@ def test_queue_size_must_be_positive() -> None:
 
 def test_fan_out_by_type_and_any() -> None:
     bus = MessageBus()
-    att, alt, every = bus.subscribe("ATTITUDE", 4), bus.subscribe("ALTITUDE", 4), bus.subscribe(ANY, 4)
+    att, alt, every = (
+        bus.subscribe("ATTITUDE", 4),
+        bus.subscribe("ALTITUDE", 4),
+        bus.subscribe(ANY, 4),
+    )
     bus.publish(_att(5))
     assert att.qsize() == 1 and alt.qsize() == 0 and every.qsize() == 1
     assert bus.latest("ATTITUDE").time_boot_ms == 5

@@ -2,6 +2,7 @@
 
 import asyncio
 import os
+import random
 import socket
 
 import pytest
@@ -42,8 +43,10 @@ def test_no_heartbeat_error_says_nothing_seen() -> None:
 
     with pytest.raises(NoHeartbeatError) as err:
         asyncio.run(main())
-    assert str(err.value) == (f"no HEARTBEAT from system 1 component 1 on udpin://127.0.0.1:{port}"
-                              " within 0.3 s; saw 0 packets")
+    assert str(err.value) == (
+        f"no HEARTBEAT from system 1 component 1 on udpin://127.0.0.1:{port}"
+        " within 0.3 s; saw 0 packets"
+    )
 
 
 def test_no_heartbeat_error_names_the_other_systems() -> None:
@@ -62,48 +65,49 @@ def test_no_heartbeat_error_names_the_other_systems() -> None:
 
 
 def test_only_target_obeyed_spoof_and_garbage_counted() -> None:
-    """Other systems, other components, a spoofed system 1 from another port, garbage and
-    bad-CRC datagrams are all counted and none reaches the bus; the link keeps working."""
+    """Other systems and components (even from the vehicle's own address), a spoofed system 1
+    from another port, garbage, bad-CRC and truncated datagrams: all counted, none reaches the
+    bus, and the link keeps working."""
     port = free_port()
+    dest = ("127.0.0.1", port)
 
-    async def main() -> tuple[MavlinkConnection, list[str]]:
+    async def main() -> tuple[MavlinkConnection, list[int]]:
         conn = await MavlinkConnection.open(f"udpin://127.0.0.1:{port}", **IDS)
-        seen: list[str] = []
         q = conn.bus.subscribe("ATTITUDE", 64)
         with TestPeer(f"udpout:127.0.0.1:{port}") as peer:
             await conn.wait_heartbeat(3.0)
             peer.send(peer.conn.mav.attitude_encode(1, 0.1, 0, 0, 0, 0, 0))
-            with TestPeer(f"udpout:127.0.0.1:{port}", system=7) as other, \
-                    TestPeer(f"udpout:127.0.0.1:{port}", component=2) as other_comp, \
-                    TestPeer(f"udpout:127.0.0.1:{port}") as spoof:
-                for p in (other, other_comp, spoof):
-                    p.send(p.conn.mav.attitude_encode(2, 0.9, 0, 0, 0, 0, 0))
-                raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                good = peer.conn.mav.attitude_encode(3, 0.3, 0, 0, 0, 0, 0).pack(peer.conn.mav)
-                bad_crc = bytearray(good)
-                bad_crc[-1] ^= 0xFF
-                # sent from the vehicle's own port, so it passes the address check
-                for junk in (os.urandom(40), bytes(bad_crc), good[:10]):
-                    peer.conn.port.sendto(junk, ("127.0.0.1", port))
+            sock = peer.conn.port  # the vehicle's own socket: passes the address check
+            for sysid, compid in ((7, 1), (1, 2)):
+                other = mav.MAVLink(None, sysid, compid)
+                sock.sendto(other.attitude_encode(2, 0.9, 0, 0, 0, 0, 0).pack(other), dest)
+            good = peer.conn.mav.attitude_encode(3, 0.3, 0, 0, 0, 0, 0).pack(peer.conn.mav)
+            bad_crc = bytearray(good)
+            bad_crc[-1] ^= 0xFF
+            for junk in (random.Random(0).randbytes(40), bytes(bad_crc), good[:10]):
+                sock.sendto(junk, dest)
+            with TestPeer(f"udpout:127.0.0.1:{port}") as spoof:  # system 1, another port
+                spoof.send(spoof.conn.mav.attitude_encode(5, 0.9, 0, 0, 0, 0, 0))
                 await asyncio.sleep(0.3)
-                raw.close()
             peer.send(peer.conn.mav.attitude_encode(4, 0.4, 0, 0, 0, 0, 0))
             await asyncio.sleep(0.2)
+        seen = []
         while not q.empty():
-            seen.append(str(q.get_nowait().time_boot_ms))
+            seen.append(q.get_nowait().time_boot_ms)
         await conn.close()
         return conn, seen
 
     conn, seen = asyncio.run(main())
     st = conn.stats
-    assert seen == ["1", "4"]
-    assert st.ignored[(7, 1)] >= 1 and st.ignored[(1, 2)] >= 1
-    assert st.foreign_address >= 1  # the spoofed system 1 from another port
+    assert seen == [1, 4]
+    assert st.ignored[(7, 1)] == 1 and st.ignored[(1, 2)] == 1
+    assert st.foreign_address >= 2  # the spoofer's heartbeat(s) and attitude
     assert st.malformed >= 3  # random bytes, bad CRC, truncated packet
 
 
 def test_udpout_and_tcp_transports() -> None:
     """udpout (GCS sends first, vehicle answers) and tcpout/tcpin carry heartbeats both ways."""
+
     async def over(gcs_url: str, peer_url: str) -> int:
         conn = await MavlinkConnection.open(gcs_url, **IDS)
         try:

@@ -36,8 +36,15 @@ SMOOTHING_WINDOW_S = {"truth_z": 0.25, "az": 0.25, "z_vision": 1.0, "alt": 1.0}
 """Savitzky-Golay window per acceleration source (noisier sources need longer windows)."""
 FAR_Z_OVER_R = 8.0
 """Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
-LANDED_MARGIN_M = 0.02
+LANDED_MARGIN_M = 0.01
+CONTACT_MARGIN_S = 1.0
+"""Samples this close to ground contact are left out of the dynamics channel."""
+RESTING_CMD_FRACTION = 0.7
+"""Resting: thrust_cmd below this fraction of the flight's median (hover) command; strong
+ground effect (ratio <= 4/3) lowers the hover command to 0.75 of it at most."""
 CHANNEL_UNITS = {"dynamics": "m/s^2", "altimeter": "m", "vision": "m", "closed_loop": "m"}
+PRACTICAL_GAP = {"dynamics": 0.05, "altimeter": 0.005, "vision": 0.005, "closed_loop": 0.005}
+"""Smallest mean residual worth reporting per channel: 0.5 % of g, 5 mm."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,7 +87,9 @@ class FlightSignals:
 
     t: analysis grid [s]; height_m / vz_m_s: truth, else vision, else altimeter; az_m_s2:
     vertical specific force a + g measured (None without an altitude source); cmd: thrust_cmd
-    (anti-aliased) or None; cos_tilt: cos(roll) cos(pitch) or ones.
+    (anti-aliased) or None; cos_tilt: cos(roll) cos(pitch) or ones; landed: resting on the
+    ground, within a smoothing window of it, or of either end of the log (where the smoothed
+    derivative is not to be trusted).
     """
 
     log: FlightLog
@@ -145,7 +154,11 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     sl = slice(None, None, step)
     height = height_full[sl]
     vz = moving_average(vz_full, step)[sl]
-    landed = (height - float(np.min(height)) < LANDED_MARGIN_M) & (np.abs(vz) < 0.05)
+    landed = resting_mask(height, vz, cmd, int(round(ANALYSIS_RATE_HZ * 0.5)))
+    # the smoothing window reaches across a touchdown and past the ends of the log
+    reach = max(1, int(round(max(window, CONTACT_MARGIN_S) / (dt * step))))
+    landed = moving_average(landed.astype(np.float64), 2 * reach + 1) > 0.0
+    landed[:reach] = landed[-reach:] = True
     return FlightSignals(
         log=log,
         t=t_full[sl],
@@ -160,18 +173,29 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     )
 
 
+def resting_mask(
+    height_m: FloatArray, vz_m_s: FloatArray, cmd: FloatArray | None, still: int
+) -> np.ndarray:
+    """Samples resting on the ground: at the lowest height of the flight (within 1 cm), still
+    (|vz| < 2 cm/s for ``still`` samples around) and, when the log has it, with a thrust
+    command that cannot hold the weight."""
+    low = height_m - float(np.min(height_m)) < LANDED_MARGIN_M
+    moving = moving_average((np.abs(vz_m_s) >= 0.02).astype(np.float64), still) > 0.0
+    resting = low & ~moving
+    if cmd is not None:
+        resting &= cmd < RESTING_CMD_FRACTION * float(np.median(cmd))
+    return resting
+
+
 def nominal_ground_ratio(vehicle: VehicleDescription, height_m: FloatArray) -> FloatArray:
     """T_IGE / T_OGE of the GE model the simulator already has (1 for "none")."""
     model = GROUND_EFFECTS.create(vehicle.ground_effect, geometry=vehicle.geometry)
     return model.thrust_ratio(np.maximum(height_m, 0.0))
 
 
-def _in_flight(sig: FlightSignals, vehicle: VehicleDescription, max_thrust_n: float) -> np.ndarray:
-    """Samples not resting on the ground (contact forces are no part of the model)."""
-    assert sig.cmd is not None and sig.specific_force_m_s2 is not None
-    predicted = max_thrust_n * sig.cmd / vehicle.mass_kg
-    resting = sig.landed & (predicted < 0.9 * vehicle.gravity_m_s2)
-    return ~resting
+def _in_flight(sig: FlightSignals) -> np.ndarray:
+    """Samples clear of ground contact and log ends (contact forces are no part of the model)."""
+    return ~sig.landed
 
 
 def estimate_vehicle_thrust(
@@ -205,7 +229,7 @@ def dynamics_channel(
     """The dynamics residual, or None if the log has no thrust command."""
     if sig.cmd is None or sig.specific_force_m_s2 is None:
         return None
-    keep = _in_flight(sig, vehicle, max_thrust_n)
+    keep = _in_flight(sig)
     height = sig.height_m[keep]
     cmd = sig.cmd[keep]
     nominal = max_thrust_n * cmd * nominal_ground_ratio(vehicle, height) / vehicle.mass_kg

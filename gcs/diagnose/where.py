@@ -5,7 +5,9 @@ The null hypothesis of a bin is "the residual has zero mean there". Its spread i
 by a moving-block bootstrap of the residual with the binned structure removed (blocks of
 twice the integrated autocorrelation time), so correlated noise is not taken for a gap.
 p-values are two-sided (normal approximation with the bootstrap standard error) and
-Bonferroni-corrected over the bins of a table, or over the candidate windows.
+Bonferroni-corrected over the bins of a table, or over the candidate windows. A bin or window
+is flagged only if it is also practically significant: |mean| >= the channel's
+``PRACTICAL_GAP`` (below that the simulator is good enough, however many samples there are).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import erfc
 
-from gcs.diagnose.channels import Channel
+from gcs.diagnose.channels import PRACTICAL_GAP, Channel
 from gcs.diagnose.signals import moving_average
 from plugins.base import FloatArray
 
@@ -45,10 +47,12 @@ class BinStat:
     rms: float
     se: float
     p_value: float
+    min_gap: float = 0.0
 
     @property
     def significant(self) -> bool:
-        return self.p_value < ALPHA
+        """Statistically (p < ALPHA) and practically (|mean| >= the channel's min gap)."""
+        return self.p_value < ALPHA and abs(self.mean) >= self.min_gap
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +146,7 @@ def _bin_table(
     names: Sequence[tuple[str, float, float]],
     block: int,
     rng: np.random.Generator,
+    min_gap: float,
 ) -> tuple[BinStat, ...]:
     se = bootstrap_bin_se(noise, labels, len(names), block, rng)
     used = [i for i in range(len(names)) if np.sum(labels == i) >= MIN_BIN_SAMPLES]
@@ -152,7 +157,10 @@ def _bin_table(
         p = float(normal_p_value(mean / se[i])) * len(used) if se[i] > 0 else 0.0
         label, lo, hi = names[i]
         stats.append(
-            BinStat(label, lo, hi, len(r), mean, float(np.sqrt(np.mean(r**2))), float(se[i]), min(p, 1.0))
+            BinStat(
+                label, lo, hi, len(r), mean, float(np.sqrt(np.mean(r**2))), float(se[i]),
+                min(p, 1.0), min_gap,
+            )
         )
     return tuple(stats)
 
@@ -191,7 +199,7 @@ def gap_rms(channels: Sequence[Channel], residuals: Sequence[FloatArray] | None 
 
 
 def _windows(
-    chs: Sequence[Channel], sigma: float, tau: float, total_s: float
+    chs: Sequence[Channel], sigma: float, tau: float, total_s: float, min_gap: float
 ) -> tuple[Window, ...]:
     """Runs where the smoothed residual exceeds the Bonferroni threshold for a 1 s mean."""
     n_tests = max(1.0, total_s / WINDOW_S)
@@ -207,7 +215,7 @@ def _windows(
         z = np.abs(lp) / se_w
         # threshold: Bonferroni over the number of 1 s windows
         z_th = _normal_quantile(1.0 - ALPHA / (2.0 * n_tests))
-        flagged = z > z_th
+        flagged = (z > z_th) & (np.abs(lp) >= min_gap)
         for start, stop in _runs(flagged, gap=w // 2):
             if ch.t[stop - 1] - ch.t[start] < 0.5 * WINDOW_S:
                 continue
@@ -262,15 +270,17 @@ def locate(
         sel = joint == k
         noise[sel] -= float(np.mean(residual[sel]))
     block = block_length(noise)
-    z_bins = _bin_table(residual, noise, z_lab, _edges_names(Z_OVER_R_EDGES, ""), block, rng)
-    vz_bins = _bin_table(residual, noise, vz_lab, _edges_names(VZ_EDGES_M_S, " m/s"), block, rng)
-    ph_bins = _bin_table(
-        residual, noise, ph_lab, [(p, float(i), float(i)) for i, p in enumerate(PHASES)], block, rng
-    )
+    min_gap = PRACTICAL_GAP[name]
+    z_names = _edges_names(Z_OVER_R_EDGES, "")
+    vz_names = _edges_names(VZ_EDGES_M_S, " m/s")
+    ph_names = [(p, float(i), float(i)) for i, p in enumerate(PHASES)]
+    z_bins = _bin_table(residual, noise, z_lab, z_names, block, rng, min_gap)
+    vz_bins = _bin_table(residual, noise, vz_lab, vz_names, block, rng, min_gap)
+    ph_bins = _bin_table(residual, noise, ph_lab, ph_names, block, rng, min_gap)
     sigma = float(np.std(noise))
     tau = integrated_autocorrelation(noise)
     total_s = float(sum(ch.t[-1] - ch.t[0] for ch in channels))
-    windows = _windows(channels, sigma, tau, total_s)
+    windows = _windows(channels, sigma, tau, total_s, min_gap)
     strength = max((abs(b.mean) / b.se for b in z_bins if b.se > 0), default=0.0)
     return ChannelWhere(
         channel=name,

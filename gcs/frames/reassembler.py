@@ -182,7 +182,9 @@ class FrameReassembler:
         return self._complete(p, now_s)
 
     def _complete(self, p: _Partial, now_s: float | None) -> Frame | None:
-        slow = now_s is not None and p.started_s is not None and now_s - p.started_s > self.timeout_s
+        slow = (
+            now_s is not None and p.started_s is not None and now_s - p.started_s > self.timeout_s
+        )
         stale = self._last_t_s - self.clock_reset_s <= p.t_s <= self._last_t_s
         if stale or slow:
             self.counters.dropped_late += 1

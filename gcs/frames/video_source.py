@@ -31,7 +31,9 @@ def parse_source(source: str | int) -> tuple[str | int, int, str]:
     if isinstance(source, int) or (isinstance(source, str) and source.strip().isdigit()):
         return int(source), cv2.CAP_ANY, f"camera device {int(source)}"
     if not isinstance(source, str) or not source.strip():
-        raise VideoSourceError(f"video source must be a URL, a file, a pipeline or a device index, got {source!r}")
+        raise VideoSourceError(
+            f"video source must be a URL, a file, a pipeline or a device index, got {source!r}"
+        )
     if " ! " in source:
         return source, cv2.CAP_GSTREAMER, f"GStreamer pipeline {source!r}"
     return source, cv2.CAP_ANY, f"video URL or file {source!r}"

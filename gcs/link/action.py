@@ -22,7 +22,9 @@ PX4_TAKEOFF_ALT_PARAM = "MIS_TAKEOFF_ALT"
 class PymavlinkAction:
     """The :class:`gcs.link.api.Action` service over a :class:`MavlinkConnection`."""
 
-    def __init__(self, conn: MavlinkConnection, autopilot: Autopilot, timeout_s: float = 1.0) -> None:
+    def __init__(
+        self, conn: MavlinkConnection, autopilot: Autopilot, timeout_s: float = 1.0
+    ) -> None:
         self._conn = conn
         self._autopilot = autopilot
         self._timeout_s = timeout_s
@@ -42,8 +44,9 @@ class PymavlinkAction:
         await self._command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
 
     async def set_mode(self, name: str) -> None:
-        await self._command(mavlink.MAV_CMD_DO_SET_MODE,
-                            *mode_command_params(self._autopilot, name))
+        await self._command(
+            mavlink.MAV_CMD_DO_SET_MODE, *mode_command_params(self._autopilot, name)
+        )
 
     async def takeoff(self, altitude_m: float) -> None:
         """Climb to ``altitude_m`` [m] above the take-off point."""
@@ -51,7 +54,9 @@ class PymavlinkAction:
             raise ValueError(f"take-off altitude must be > 0 m, got {altitude_m}")
         nan = math.nan
         if self._autopilot is Autopilot.PX4:
-            await set_param(self._conn, PX4_TAKEOFF_ALT_PARAM, altitude_m, timeout_s=self._timeout_s)
+            await set_param(
+                self._conn, PX4_TAKEOFF_ALT_PARAM, altitude_m, timeout_s=self._timeout_s
+            )
             await self._command(mavlink.MAV_CMD_NAV_TAKEOFF, -1.0, 0.0, 0.0, nan, nan, nan, nan)
             return
         if self.current_mode() != "offboard":

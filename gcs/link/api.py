@@ -134,8 +134,9 @@ class CommandError(LinkError):
     """A vehicle command that did not succeed. ``result`` is the MAV_RESULT name (or the
     backend's result name), ``status_text`` the vehicle's STATUSTEXT that came with it."""
 
-    def __init__(self, message: str, *, command: str, result: str | None,
-                 status_text: str | None) -> None:
+    def __init__(
+        self, message: str, *, command: str, result: str | None, status_text: str | None
+    ) -> None:
         super().__init__(message)
         self.command = command
         self.result = result

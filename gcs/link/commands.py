@@ -37,9 +37,15 @@ def _latest_text(q: DropOldestQueue) -> str | None:
     return text
 
 
-async def send_command(conn: MavlinkConnection, command: int, params: tuple[float, ...] = (),
-                       *, timeout_s: float = 1.0, retries: int = 3,
-                       in_progress_timeout_s: float = 10.0) -> Any:
+async def send_command(
+    conn: MavlinkConnection,
+    command: int,
+    params: tuple[float, ...] = (),
+    *,
+    timeout_s: float = 1.0,
+    retries: int = 3,
+    in_progress_timeout_s: float = 10.0,
+) -> Any:
     """Send COMMAND_LONG ``command`` to the target and return its ACCEPTED COMMAND_ACK.
 
     ``params`` are param1..param7 (missing ones are 0). Each try waits ``timeout_s``; after
@@ -58,7 +64,10 @@ async def send_command(conn: MavlinkConnection, command: int, params: tuple[floa
             raise CommandTimeout(
                 f"{name}: no COMMAND_ACK from system {conn.target_system} after {retries + 1} "
                 f"tries of {timeout_s:.1f} s" + (f" (vehicle said: {text!r})" if text else ""),
-                command=name, result=None, status_text=text)
+                command=name,
+                result=None,
+                status_text=text,
+            )
         if ack.result == mavlink.MAV_RESULT_ACCEPTED:
             return ack
         text = _latest_text(texts)
@@ -69,8 +78,9 @@ async def send_command(conn: MavlinkConnection, command: int, params: tuple[floa
                 text = None
         result = result_name(ack.result)
         said = f"vehicle said: {text!r}" if text else "the vehicle sent no STATUSTEXT"
-        raise CommandDenied(f"{name} refused with {result} ({said})", command=name,
-                            result=result, status_text=text)
+        raise CommandDenied(
+            f"{name} refused with {result} ({said})", command=name, result=result, status_text=text
+        )
     finally:
         conn.bus.unsubscribe("COMMAND_ACK", acks)
         conn.bus.unsubscribe("STATUSTEXT", texts)
@@ -81,15 +91,27 @@ def _for_us(conn: MavlinkConnection, ack: Any, command: int) -> bool:
         return False
     # MAVLink 1 acks have no target fields (they read 0): accept those as ours
     return ack.target_system in (0, conn.mav.srcSystem) and ack.target_component in (
-        0, conn.mav.srcComponent)
+        0,
+        conn.mav.srcComponent,
+    )
 
 
-async def _exchange(conn: MavlinkConnection, command: int, p: list[float], acks: DropOldestQueue,
-                    timeout_s: float, retries: int, in_progress_timeout_s: float) -> Any | None:
+async def _exchange(
+    conn: MavlinkConnection,
+    command: int,
+    p: list[float],
+    acks: DropOldestQueue,
+    timeout_s: float,
+    retries: int,
+    in_progress_timeout_s: float,
+) -> Any | None:
     loop = asyncio.get_running_loop()
     for confirmation in range(retries + 1):
-        conn.send(conn.mav.command_long_encode(conn.target_system, conn.target_component, command,
-                                               confirmation, *p))
+        conn.send(
+            conn.mav.command_long_encode(
+                conn.target_system, conn.target_component, command, confirmation, *p
+            )
+        )
         deadline = loop.time() + timeout_s
         while (left := deadline - loop.time()) > 0:
             try:
@@ -102,4 +124,3 @@ async def _exchange(conn: MavlinkConnection, command: int, p: list[float], acks:
                 return ack
             deadline = loop.time() + in_progress_timeout_s
     return None
-

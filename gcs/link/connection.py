@@ -55,9 +55,18 @@ class LinkStats:
 class MavlinkConnection:
     """Asyncio MAVLink endpoint. Create with :meth:`open`; close with :meth:`close`."""
 
-    def __init__(self, url: str, *, target_system: int, target_component: int,
-                 own_system: int, own_component: int, signing_key: bytes | None = None,
-                 relock_after_s: float = 5.0, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        target_system: int,
+        target_component: int,
+        own_system: int,
+        own_component: int,
+        signing_key: bytes | None = None,
+        relock_after_s: float = 5.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.url = url
         self.target_system = target_system
         self.target_component = target_component
@@ -83,7 +92,8 @@ class MavlinkConnection:
         conn._transport = await open_transport(parse_url(url), conn._on_data)
         if heartbeat:
             conn._heartbeat_task = asyncio.get_running_loop().create_task(
-                run_heartbeat(conn.send, conn.mav), name=f"gcs-heartbeat {url}")
+                run_heartbeat(conn.send, conn.mav), name=f"gcs-heartbeat {url}"
+            )
         return conn
 
     @property
@@ -126,10 +136,14 @@ class MavlinkConnection:
         st = self.stats
         st.bytes_received += len(data)
         datagram = self.transport.datagram
-        if datagram and self._peer is not None and source != self._peer:
-            if self.clock() - self._peer_rx_s < self._relock_after_s:
-                st.foreign_address += 1
-                return
+        if (
+            datagram
+            and self._peer is not None
+            and source != self._peer
+            and self.clock() - self._peer_rx_s < self._relock_after_s
+        ):
+            st.foreign_address += 1  # not the vehicle's address (the vehicle spoke recently)
+            return
         try:
             msgs = self.mav.parse_buffer(data) or []
         except Exception:  # robust parsing should not raise; never let a packet kill the link
@@ -191,12 +205,17 @@ class MavlinkConnection:
         if others:
             who = ", ".join(f"system {s} component {c}" for s, c in others)
             seen.append(f"heartbeats from {who} only")
-        for count, what in ((st.malformed, "malformed"), (st.bad_signature, "with a bad signature"),
-                            (st.foreign_address, "from another address than the vehicle's")):
+        for count, what in (
+            (st.malformed, "malformed"),
+            (st.bad_signature, "with a bad signature"),
+            (st.foreign_address, "from another address than the vehicle's"),
+        ):
             if count:
                 seen.append(f"{count} {what}")
-        return (f"no HEARTBEAT from system {self.target_system} component {self.target_component} "
-                f"on {self.url} within {timeout_s:.1f} s; " + "; ".join(seen))
+        return (
+            f"no HEARTBEAT from system {self.target_system} component {self.target_component} "
+            f"on {self.url} within {timeout_s:.1f} s; " + "; ".join(seen)
+        )
 
     # ---- lifecycle --------------------------------------------------------------------------
     async def close(self) -> None:

@@ -102,14 +102,15 @@ class UnknownModeError(ValueError):
 
 
 def autopilot_of(heartbeat_autopilot: int) -> Autopilot:
-    """The autopilot family of a HEARTBEAT.autopilot value; anything else is treated as PX4-like
-    only if it says PX4, otherwise a ValueError names the value."""
+    """The autopilot family of a HEARTBEAT.autopilot value; a ValueError names any other value."""
     try:
         return Autopilot(heartbeat_autopilot)
     except ValueError:
-        raise ValueError(f"unsupported autopilot type {heartbeat_autopilot} in HEARTBEAT "
-                         f"(supported: PX4={Autopilot.PX4.value}, "
-                         f"ArduPilot={Autopilot.ARDUPILOT.value})") from None
+        raise ValueError(
+            f"unsupported autopilot type {heartbeat_autopilot} in HEARTBEAT "
+            f"(supported: PX4={Autopilot.PX4.value}, "
+            f"ArduPilot={Autopilot.ARDUPILOT.value})"
+        ) from None
 
 
 def mode_command_params(autopilot: Autopilot, name: str) -> tuple[float, float, float]:
@@ -122,7 +123,9 @@ def mode_command_params(autopilot: Autopilot, name: str) -> tuple[float, float, 
         return flag, float(px4.main), float(px4.sub)
     copter = COPTER_MODES.get(name)
     if copter is None:
-        raise UnknownModeError(f"ArduPilot Copter has no mode {name!r}; modes: {sorted(COPTER_MODES)}")
+        raise UnknownModeError(
+            f"ArduPilot Copter has no mode {name!r}; modes: {sorted(COPTER_MODES)}"
+        )
     return flag, float(copter), 0.0
 
 
@@ -141,15 +144,26 @@ def mode_name(autopilot: Autopilot, custom_mode: int) -> str:
 
 
 # SET_POSITION_TARGET_*.type_mask: a set bit means "ignore this field".
-_IGNORE_POSITION = (mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
-                    | mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE)
-_IGNORE_ACCEL = (mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE
-                 | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE)
-TYPE_MASK_VELOCITY = (_IGNORE_POSITION | _IGNORE_ACCEL | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE
-                      | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)  # 3527
+_IGNORE_POSITION = (
+    mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE
+)
+_IGNORE_ACCEL = (
+    mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE
+)
+TYPE_MASK_VELOCITY = (
+    _IGNORE_POSITION
+    | _IGNORE_ACCEL
+    | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+)  # 3527
 TYPE_MASK_VELOCITY_YAW = TYPE_MASK_VELOCITY & ~mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE  # 2503
-TYPE_MASK_VELOCITY_YAW_RATE = (TYPE_MASK_VELOCITY
-                               & ~mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)  # 1479
+TYPE_MASK_VELOCITY_YAW_RATE = (
+    TYPE_MASK_VELOCITY & ~mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+)  # 1479
 
 FRAME_LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED  # 1: velocities north, east, down
 FRAME_BODY_NED = mavlink.MAV_FRAME_BODY_NED  # 8: velocities forward, right, down (body yaw)

@@ -22,6 +22,7 @@ from gcs.link.modes import (
     TYPE_MASK_VELOCITY_YAW,
     TYPE_MASK_VELOCITY_YAW_RATE,
     Autopilot,
+    mode_name,
 )
 from gcs.link.ned import flip
 
@@ -35,15 +36,38 @@ def velocity_target(conn: MavlinkConnection, sp: VelocitySetpoint, time_boot_ms:
     elif sp.yaw_rate_rad_s is not None:
         mask, yaw_rate = TYPE_MASK_VELOCITY_YAW_RATE, -sp.yaw_rate_rad_s
     return conn.mav.set_position_target_local_ned_encode(
-        time_boot_ms & 0xFFFFFFFF, conn.target_system, conn.target_component, FRAME_LOCAL_NED,
-        mask, 0.0, 0.0, 0.0, vn, ve, vd, 0.0, 0.0, 0.0, yaw, yaw_rate)
+        time_boot_ms & 0xFFFFFFFF,
+        conn.target_system,
+        conn.target_component,
+        FRAME_LOCAL_NED,
+        mask,
+        0.0,
+        0.0,
+        0.0,
+        vn,
+        ve,
+        vd,
+        0.0,
+        0.0,
+        0.0,
+        yaw,
+        yaw_rate,
+    )
 
 
 class PymavlinkOffboard:
     """The :class:`gcs.link.api.Offboard` service over a :class:`MavlinkConnection`."""
 
-    def __init__(self, conn: MavlinkConnection, autopilot: Autopilot, action: PymavlinkAction, *,
-                 rate_hz: float = 20.0, stale_after_s: float = 0.5, warmup_s: float = 1.2) -> None:
+    def __init__(
+        self,
+        conn: MavlinkConnection,
+        autopilot: Autopilot,
+        action: PymavlinkAction,
+        *,
+        rate_hz: float = 20.0,
+        stale_after_s: float = 0.5,
+        warmup_s: float = 1.2,
+    ) -> None:
         if rate_hz < 2.0:
             raise ValueError(f"offboard setpoint rate must be >= 2 Hz, got {rate_hz}")
         self._conn = conn
@@ -113,16 +137,21 @@ class PymavlinkOffboard:
             self._task = None
 
     async def _stream(self) -> None:
+        heartbeats = self._conn.bus.subscribe("HEARTBEAT", 32)
         entered = False
-        while True:
-            now = self._conn.clock()
-            if now - self._sent_s >= self._period_s * 0.98:
-                stale = now - self._set_s > self._stale_after_s
-                self._send(HOLD if stale else self._setpoint)
-            mode = self._action.current_mode()
-            if mode == "offboard":
-                entered = True
-            elif entered:
-                self.left_mode = mode
-                return
-            await asyncio.sleep(max(0.0, self._sent_s + self._period_s - self._conn.clock()))
+        try:
+            while True:
+                now = self._conn.clock()
+                if now - self._sent_s >= self._period_s * 0.98:
+                    stale = now - self._set_s > self._stale_after_s
+                    self._send(HOLD if stale else self._setpoint)
+                while not heartbeats.empty():
+                    mode = mode_name(self._autopilot, heartbeats.get_nowait().custom_mode)
+                    if mode == "offboard":
+                        entered = True
+                    elif entered:
+                        self.left_mode = mode
+                        return
+                await asyncio.sleep(max(0.0, self._sent_s + self._period_s - self._conn.clock()))
+        finally:
+            self._conn.bus.unsubscribe("HEARTBEAT", heartbeats)

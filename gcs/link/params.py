@@ -17,8 +17,9 @@ def _name(msg: Any) -> str:
     return (pid if isinstance(pid, str) else pid.decode("ascii", "replace")).rstrip("\x00")
 
 
-async def set_param(conn: MavlinkConnection, name: str, value: float, *, timeout_s: float = 1.0,
-                    retries: int = 2) -> float:
+async def set_param(
+    conn: MavlinkConnection, name: str, value: float, *, timeout_s: float = 1.0, retries: int = 2
+) -> float:
     """Set REAL32 parameter ``name`` on the target; return the value the vehicle echoes.
 
     Raise :class:`CommandTimeout` when the vehicle never echoes it (e.g. no such parameter) and
@@ -30,9 +31,15 @@ async def set_param(conn: MavlinkConnection, name: str, value: float, *, timeout
     loop = asyncio.get_running_loop()
     try:
         for _ in range(retries + 1):
-            conn.send(conn.mav.param_set_encode(conn.target_system, conn.target_component,
-                                                name.encode("ascii"), float(value),
-                                                mavlink.MAV_PARAM_TYPE_REAL32))
+            conn.send(
+                conn.mav.param_set_encode(
+                    conn.target_system,
+                    conn.target_component,
+                    name.encode("ascii"),
+                    float(value),
+                    mavlink.MAV_PARAM_TYPE_REAL32,
+                )
+            )
             deadline = loop.time() + timeout_s
             while (left := deadline - loop.time()) > 0:
                 try:
@@ -42,12 +49,19 @@ async def set_param(conn: MavlinkConnection, name: str, value: float, *, timeout
                 if _name(msg) != name:
                     continue
                 if not math.isclose(msg.param_value, value, rel_tol=1e-6, abs_tol=1e-6):
-                    raise CommandDenied(f"PARAM_SET {name}={value}: vehicle kept "
-                                        f"{msg.param_value}", command=f"PARAM_SET {name}",
-                                        result="REFUSED", status_text=None)
+                    raise CommandDenied(
+                        f"PARAM_SET {name}={value}: vehicle kept {msg.param_value}",
+                        command=f"PARAM_SET {name}",
+                        result="REFUSED",
+                        status_text=None,
+                    )
                 return float(msg.param_value)
-        raise CommandTimeout(f"PARAM_SET {name}: no PARAM_VALUE echo from system "
-                             f"{conn.target_system} (does the vehicle have this parameter?)",
-                             command=f"PARAM_SET {name}", result=None, status_text=None)
+        raise CommandTimeout(
+            f"PARAM_SET {name}: no PARAM_VALUE echo from system "
+            f"{conn.target_system} (does the vehicle have this parameter?)",
+            command=f"PARAM_SET {name}",
+            result=None,
+            status_text=None,
+        )
     finally:
         conn.bus.unsubscribe("PARAM_VALUE", q)

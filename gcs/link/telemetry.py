@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import AsyncIterator, Callable
 from typing import Any, TypeVar
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from gcs.link.api import (
     Altitude,
     AltitudeSource,
@@ -24,7 +26,6 @@ from gcs.link.api import (
 from gcs.link.bus import MessageBus
 from gcs.link.modes import autopilot_of, mode_name
 from gcs.link.ned import flip, flip_euler
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 T = TypeVar("T")
 QUEUE_SIZE = 8
@@ -43,8 +44,9 @@ def altitude_from_local_position(msg: Any) -> Altitude:
 
 
 def local_position(msg: Any) -> LocalPosition:
-    return LocalPosition(msg.rx_time_s, _boot_s(msg), flip(msg.x, msg.y, msg.z),
-                         flip(msg.vx, msg.vy, msg.vz))
+    return LocalPosition(
+        msg.rx_time_s, _boot_s(msg), flip(msg.x, msg.y, msg.z), flip(msg.vx, msg.vy, msg.vz)
+    )
 
 
 def vertical_speed(msg: Any) -> VerticalSpeed:
@@ -53,21 +55,36 @@ def vertical_speed(msg: Any) -> VerticalSpeed:
 
 def attitude(msg: Any) -> Attitude:
     roll, pitch, yaw = flip_euler(msg.roll, msg.pitch, msg.yaw)
-    return Attitude(msg.rx_time_s, _boot_s(msg), roll, pitch, yaw,
-                    flip(msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+    return Attitude(
+        msg.rx_time_s,
+        _boot_s(msg),
+        roll,
+        pitch,
+        yaw,
+        flip(msg.rollspeed, msg.pitchspeed, msg.yawspeed),
+    )
 
 
 def imu(msg: Any) -> Imu:
-    return Imu(msg.rx_time_s, msg.time_usec * 1e-6, flip(msg.xacc, msg.yacc, msg.zacc),
-               flip(msg.xgyro, msg.ygyro, msg.zgyro))
+    return Imu(
+        msg.rx_time_s,
+        msg.time_usec * 1e-6,
+        flip(msg.xacc, msg.yacc, msg.zacc),
+        flip(msg.xgyro, msg.ygyro, msg.zgyro),
+    )
 
 
 def distance_sensor(msg: Any) -> DistanceSensor | None:
     """Downward-facing sensors only (orientation PITCH_270); cm on the wire."""
     if msg.orientation != mavlink.MAV_SENSOR_ROTATION_PITCH_270:
         return None
-    return DistanceSensor(msg.rx_time_s, _boot_s(msg), msg.current_distance * 0.01,
-                          msg.min_distance * 0.01, msg.max_distance * 0.01)
+    return DistanceSensor(
+        msg.rx_time_s,
+        _boot_s(msg),
+        msg.current_distance * 0.01,
+        msg.min_distance * 0.01,
+        msg.max_distance * 0.01,
+    )
 
 
 def landed_state(msg: Any) -> LandedState:
@@ -84,8 +101,13 @@ def status_text(msg: Any) -> StatusText:
 
 def vehicle_status(msg: Any) -> VehicleStatus:
     ap = autopilot_of(msg.autopilot)
-    return VehicleStatus(msg.rx_time_s, ap, bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
-                         mode_name(ap, msg.custom_mode), int(msg.system_status))
+    return VehicleStatus(
+        msg.rx_time_s,
+        ap,
+        bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
+        mode_name(ap, msg.custom_mode),
+        int(msg.system_status),
+    )
 
 
 class PymavlinkTelemetry:

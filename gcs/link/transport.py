@@ -171,8 +171,11 @@ class StreamTransport:
             self._server.close()
 
 
-_BAUDS = {int(name[1:]): getattr(termios, name) for name in dir(termios)
-          if name.startswith("B") and name[1:].isdigit()}
+_BAUDS = {
+    int(name[1:]): getattr(termios, name)
+    for name in dir(termios)
+    if name.startswith("B") and name[1:].isdigit()
+}
 
 
 class SerialTransport:
@@ -192,8 +195,9 @@ class SerialTransport:
     async def open(cls, url: LinkUrl, on_data: OnData) -> SerialTransport:
         speed = _BAUDS.get(url.baud)
         if speed is None:
-            raise TransportError(f"cannot open {url}: unsupported baud rate {url.baud} "
-                                 f"(supported: {sorted(_BAUDS)})")
+            raise TransportError(
+                f"cannot open {url}: unsupported baud rate {url.baud} (supported: {sorted(_BAUDS)})"
+            )
         try:
             fd = os.open(url.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         except OSError as err:

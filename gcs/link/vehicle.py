@@ -26,8 +26,14 @@ from gcs.settings import LinkSettings
 class PymavlinkVehicle:
     """A connected vehicle over pymavlink (PX4 or ArduPilot Copter)."""
 
-    def __init__(self, conn: MavlinkConnection, autopilot: Autopilot, *,
-                 setpoint_rate_hz: float, command_timeout_s: float) -> None:
+    def __init__(
+        self,
+        conn: MavlinkConnection,
+        autopilot: Autopilot,
+        *,
+        setpoint_rate_hz: float,
+        command_timeout_s: float,
+    ) -> None:
         self.url = conn.url
         self.autopilot = autopilot
         self.connection = conn
@@ -37,10 +43,16 @@ class PymavlinkVehicle:
         self.offboard = PymavlinkOffboard(conn, autopilot, self.action, rate_hz=setpoint_rate_hz)
 
     @classmethod
-    async def connect(cls, url: str | None = None, settings: LinkSettings | None = None, *,
-                      tap: PacketTap | None = None, setpoint_rate_hz: float = 20.0,
-                      command_timeout_s: float = 1.0,
-                      clock: Callable[[], float] = time.monotonic) -> PymavlinkVehicle:
+    async def connect(
+        cls,
+        url: str | None = None,
+        settings: LinkSettings | None = None,
+        *,
+        tap: PacketTap | None = None,
+        setpoint_rate_hz: float = 20.0,
+        command_timeout_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> PymavlinkVehicle:
         """Open ``url`` (default ``settings.url``), wait for the target's HEARTBEAT.
 
         Raises :class:`NoHeartbeatError` (what was seen instead) after
@@ -50,9 +62,15 @@ class PymavlinkVehicle:
         s = settings or LinkSettings()
         key = parse_key(s.signing_key_hex) if s.signing_key_hex else None
         conn = await MavlinkConnection.open(
-            url or s.url, target_system=s.target_system, target_component=s.target_component,
-            own_system=s.own_system, own_component=s.own_component, signing_key=key,
-            relock_after_s=s.heartbeat_timeout_s, clock=clock)
+            url or s.url,
+            target_system=s.target_system,
+            target_component=s.target_component,
+            own_system=s.own_system,
+            own_component=s.own_component,
+            signing_key=key,
+            relock_after_s=s.heartbeat_timeout_s,
+            clock=clock,
+        )
         if tap is not None:
             conn.add_tap(tap)
         try:
@@ -64,8 +82,9 @@ class PymavlinkVehicle:
         except BaseException:
             await conn.close()
             raise
-        return cls(conn, autopilot, setpoint_rate_hz=setpoint_rate_hz,
-                   command_timeout_s=command_timeout_s)
+        return cls(
+            conn, autopilot, setpoint_rate_hz=setpoint_rate_hz, command_timeout_s=command_timeout_s
+        )
 
     @property
     def stats(self) -> LinkStats:
@@ -79,6 +98,10 @@ class PymavlinkVehicle:
     async def __aenter__(self) -> PymavlinkVehicle:
         return self
 
-    async def __aexit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                        tb: TracebackType | None) -> None:
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         await self.close()

@@ -1,1 +1,1 @@
-"""In-process lock-step simulation: vehicle + thesis sampling structure + outer loop (no network)."""
+"""In-process lock-step simulation: vehicle + thesis sampling + outer loop (no network)."""

@@ -26,7 +26,9 @@ def _section(spec: ScenarioSpec, controllers: list[str], seeds: list[int], title
         log_dir.mkdir(parents=True, exist_ok=True)
         for runs in results.values():
             for r in runs:
-                r.write_flight_log(log_dir / f"{spec.name.replace('/', '_')}_{r.controller}_{r.seed}.csv")
+                r.write_flight_log(
+                    log_dir / f"{spec.name.replace('/', '_')}_{r.controller}_{r.seed}.csv"
+                )
     return {"scenario": spec.name, "fault": spec.fault, "seeds": seeds, "controllers": summary}
 
 

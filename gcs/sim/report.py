@@ -55,7 +55,10 @@ def summarize(results: dict[str, list[RunResult]], baseline: str = "pd") -> dict
             "seeds": [r.seed for r in runs],
         }
         if base is not None and name != baseline:
-            gains = [100.0 * (1.0 - r.metrics.rmse_m / b.metrics.rmse_m) for r, b in zip(runs, base, strict=True)]
+            gains = [
+                100.0 * (1.0 - r.metrics.rmse_m / b.metrics.rmse_m)
+                for r, b in zip(runs, base, strict=True)
+            ]
             entry["improvement_pct"] = _stats(gains)["mean"]
             entry["improvement_pct_stats"] = _stats(gains)
         out[name] = entry

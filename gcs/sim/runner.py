@@ -74,7 +74,9 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
         rng,
     )
     g = spec.gravity_m_s2
-    limits = (-g, (spec.thrust_to_weight - 1.0) * g) if spec.thrust_limited else (-math.inf, math.inf)
+    limits = (
+        (-g, (spec.thrust_to_weight - 1.0) * g) if spec.thrust_limited else (-math.inf, math.inf)
+    )
     inner = VerticalVelocityPI(spec.kp2, spec.ki2, spec.inner_max_vz_m_s, *limits)
     return ReducedZVehicle(
         altimeter=altimeter,

@@ -86,7 +86,9 @@ def hover_ge(fault: str = "scheduled") -> ScenarioSpec:
     every 0.2 s. The thesis's sensors are noise-free zero-order holds, so are these.
     ``fault`` = "stochastic_ge" swaps in the stochastic GE fault model (default parameters).
     """
-    return ScenarioSpec(name="hover-ge" if fault == "scheduled" else f"hover-ge/{fault}", fault=fault)
+    return ScenarioSpec(
+        name="hover-ge" if fault == "scheduled" else f"hover-ge/{fault}", fault=fault
+    )
 
 
 SCENARIOS = {"hover-ge": hover_ge}

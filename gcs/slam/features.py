@@ -14,19 +14,24 @@ from plugins.base import FloatArray
 class Features:
     """Keypoints of one frame.
 
-    uv_px: (N, 2) pixel positions; octave: (N,) pyramid level; desc: (N, 32) ORB descriptors.
+    uv_px: (N, 2) pixel positions; octave: (N,) pyramid level; desc: (N, 32) ORB descriptors;
+    sigma_px: (N,) position noise, 1 px scaled by the level's scale factor.
     """
 
     uv_px: FloatArray
     octave: np.ndarray
     desc: np.ndarray
+    sigma_px: FloatArray
 
     def __len__(self) -> int:
         return len(self.uv_px)
 
     @classmethod
     def empty(cls) -> Features:
-        return cls(np.zeros((0, 2)), np.zeros(0, dtype=np.int32), np.zeros((0, 32), dtype=np.uint8))
+        return cls(
+            np.zeros((0, 2)), np.zeros(0, dtype=np.int32), np.zeros((0, 32), dtype=np.uint8),
+            np.zeros(0),
+        )
 
 
 def level_to_image_maps(
@@ -90,4 +95,4 @@ class OrbExtractor:
         reported = np.array([kp.pt for kp in keypoints], dtype=np.float64)
         scale = self.scale_factor ** octave.astype(np.float64)
         uv = (reported / scale[:, None]) * maps[:, :, 0] + maps[:, :, 1]
-        return Features(uv, octave, desc)
+        return Features(uv, octave, desc, scale)

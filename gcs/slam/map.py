@@ -20,13 +20,15 @@ MIN_FOUND_RATIO = 0.25
 
 @dataclass(slots=True)
 class Keyframe:
-    """A frame kept in the map. point_ids[i] is the map point of keypoint i, or -1."""
+    """A frame kept in the map. point_ids[i] is the map point of keypoint i, or -1;
+    n_tracked: map points it tracked when it was inserted (before triangulating new ones)."""
 
     kf_id: int
     t_s: float
     pose: Extrinsics
     features: Features
     point_ids: np.ndarray
+    n_tracked: int
 
 
 class SlamMap:
@@ -56,7 +58,9 @@ class SlamMap:
     def add_keyframe(
         self, t_s: float, pose: Extrinsics, features: Features, point_ids: np.ndarray
     ) -> Keyframe:
-        kf = Keyframe(len(self.keyframes), t_s, pose, features, point_ids.copy())
+        kf = Keyframe(
+            len(self.keyframes), t_s, pose, features, point_ids.copy(), int((point_ids >= 0).sum())
+        )
         self.keyframes.append(kf)
         matched = point_ids >= 0
         # The newest view's descriptor follows the scale change of a descending camera.

@@ -36,6 +36,8 @@ def best_unique(
     d_second = np.where(has_second, d[np.minimum(second, len(q) - 1)], np.iinfo(np.int64).max)
     keep = (d[idx] <= MAX_HAMMING) & (d[idx] < ratio * d_second)
     q, t, d = q[idx[keep]], t[idx[keep]], d[idx[keep]]
+    if len(q) == 0:
+        return q, t
     order = np.lexsort((d, t))
     q, t = q[order], t[order]
     first = np.r_[True, t[1:] != t[:-1]]
@@ -75,6 +77,8 @@ def match_all(
     d2 = np.array([m[1].distance for m in knn if len(m) == 2])
     keep = (d1 <= MAX_HAMMING) & (d1 < ratio * d2)
     q, t, d = q[keep], t[keep], d1[keep]
+    if len(q) == 0:
+        return q, t
     order = np.lexsort((d, t))
     q, t = q[order], t[order]
     first = np.r_[True, t[1:] != t[:-1]]

@@ -31,14 +31,15 @@ def relocalise(
     if len(qi) < min_inliers:
         return None
     first = solve_pnp(
-        slam_map.points_m[ids[ti]], features.uv_px[qi], camera.k, None, RELOC_REPROJECTION_PX,
+        slam_map.points_m[ids[ti]], features.uv_px[qi], features.sigma_px[qi], camera.k, None, RELOC_REPROJECTION_PX,
         RELOC_ITERATIONS,
     )
     if first.pose is None or first.n_inliers < min_inliers:
         return None
     pt_ids, kp_ids, _ = match_local(camera, slam_map, first.pose, features, radius_px)
     result: PnpResult = solve_pnp(
-        slam_map.points_m[pt_ids], features.uv_px[kp_ids], camera.k, first.pose, reprojection_px,
+        slam_map.points_m[pt_ids], features.uv_px[kp_ids], features.sigma_px[kp_ids], camera.k,
+        first.pose, reprojection_px,
         RELOC_ITERATIONS,
     )
     if result.pose is None or result.n_inliers < min_inliers:

@@ -34,8 +34,9 @@ from sitl.camera.model import CameraModel, Extrinsics, quat_to_rotation
 SlamState = Literal["ok", "lost", "relocalised"]
 
 WIDE_RADIUS_FACTOR = 3.0  # search radius multiplier when the prediction was poor
-TRIANGULATE_WITH = 2  # previous keyframes a new keyframe triangulates against
+PARTNER_WINDOW = 6  # ... chosen by baseline among this many of the newest
 MIN_FRAMES_BETWEEN_KEYFRAMES = 2
+VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,6 +179,7 @@ class MetricMonoSlam:
         result = solve_pnp(
             self.map.points_m[pt_ids],
             features.uv_px[kp_ids],
+            features.sigma_px[kp_ids],
             self.camera.k,
             predicted,
             s.reprojection_px,
@@ -192,7 +194,8 @@ class MetricMonoSlam:
         assert self._pose is not None
         dt = t_s - self._t_s
         if dt > 0.0 and not relocalised:
-            self._velocity_m_s = (pose.centre_m - self._pose.centre_m) / dt
+            measured = (pose.centre_m - self._pose.centre_m) / dt
+            self._velocity_m_s += VELOCITY_SMOOTHING * (measured - self._velocity_m_s)
         else:
             self._velocity_m_s = np.zeros(3)
         self._pose, self._t_s = pose, t_s
@@ -210,12 +213,14 @@ class MetricMonoSlam:
             return
         nearest = self._nearest_keyframe(self._pose.centre_m)
         distance = float(np.linalg.norm(nearest.pose.centre_m - self._pose.centre_m))
-        n_ref = int((nearest.point_ids >= 0).sum())
-        if distance < s.keyframe_translation_m and len(pt_ids) >= s.keyframe_inlier_ratio * n_ref:
+        if (
+            distance < s.keyframe_translation_m
+            and len(pt_ids) >= s.keyframe_inlier_ratio * nearest.n_tracked
+        ):
             return
         point_ids = np.full(len(features), -1, dtype=np.int64)
         point_ids[kp_ids] = pt_ids
-        previous = self.map.keyframes[-TRIANGULATE_WITH:]
+        previous = self._triangulation_partners(self._pose.centre_m)
         kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
         for other in previous:
             new = triangulate(
@@ -228,6 +233,14 @@ class MetricMonoSlam:
         if s.refine:
             refine_window(self.camera, self.map, s.refine_window)
         self._frames_since_keyframe = 0
+
+    def _triangulation_partners(self, centre_m: FloatArray) -> list[Keyframe]:
+        """The newest keyframe (most overlap) and, among the last PARTNER_WINDOW, the one with
+        the widest baseline to ``centre_m`` (depth from a wide baseline is more accurate)."""
+        recent = self.map.keyframes[-PARTNER_WINDOW:]
+        baselines = [float(np.linalg.norm(kf.pose.centre_m - centre_m)) for kf in recent]
+        widest = recent[int(np.argmax(baselines))]
+        return [widest] if widest is recent[-1] else [widest, recent[-1]]
 
     def _nearest_keyframe(self, centre_m: FloatArray) -> Keyframe:
         centres = np.array([kf.pose.centre_m for kf in self.map.keyframes])

@@ -1,4 +1,6 @@
-"""Camera pose from 2-D/3-D matches: cv2.solvePnPRansac, then Levenberg-Marquardt on the inliers."""
+"""Camera pose from 2-D/3-D matches: cv2.solvePnPRansac for the inlier set, then a weighted,
+robust Gauss-Newton refinement in which each keypoint counts with the noise of its pyramid level
+(sigma = scale_factor ** octave px), so coarse-level corners do not tilt the pose."""
 
 from __future__ import annotations
 
@@ -10,6 +12,10 @@ import numpy as np
 from gcs.slam.geometry import extrinsics_from_rvec, rvec_of
 from plugins.base import FloatArray
 from sitl.camera.model import Extrinsics
+
+CHI2_2DOF_95 = 5.991  # inlier test on the normalised squared reprojection error
+HUBER_SIGMAS = 1.345 * 1.5
+GAUSS_NEWTON_STEPS = 6
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,18 +30,81 @@ class PnpResult:
         return int(self.inliers.sum())
 
 
+def _skew_rows(p: FloatArray) -> FloatArray:
+    """(N, 3, 3) skew matrices [p]_x."""
+    z = np.zeros(len(p))
+    return np.stack(
+        [
+            np.stack([z, -p[:, 2], p[:, 1]], axis=1),
+            np.stack([p[:, 2], z, -p[:, 0]], axis=1),
+            np.stack([-p[:, 1], p[:, 0], z], axis=1),
+        ],
+        axis=1,
+    )
+
+
+def normalised_errors(
+    pose: Extrinsics, points_w: FloatArray, uv_px: FloatArray, sigma_px: FloatArray, k: FloatArray
+) -> FloatArray:
+    """Squared reprojection errors divided by sigma^2 (inf behind the camera)."""
+    pc = pose.to_camera(points_w)
+    front = pc[:, 2] > 1e-6
+    z = np.where(front, pc[:, 2], 1.0)
+    uv = pc[:, :2] / z[:, None] * [k[0, 0], k[1, 1]] + k[:2, 2]
+    e2 = np.sum((uv - uv_px) ** 2, axis=1) / sigma_px**2
+    return np.where(front, e2, np.inf)
+
+
+def refine_pose(
+    pose: Extrinsics, points_w: FloatArray, uv_px: FloatArray, sigma_px: FloatArray, k: FloatArray
+) -> Extrinsics:
+    """Gauss-Newton with Huber weights on e / sigma; pose perturbed as R <- exp(w) R, t <- t + d."""
+    r, t = pose.r_cw, pose.t_cw
+    f = np.array([k[0, 0], k[1, 1]])
+    for _ in range(GAUSS_NEWTON_STEPS):
+        rx = points_w @ r.T
+        pc = rx + t
+        z = np.maximum(pc[:, 2], 1e-6)
+        uv = pc[:, :2] / z[:, None] * f + k[:2, 2]
+        res = (uv - uv_px) / sigma_px[:, None]  # (N, 2)
+        # d(uv)/d(pc), (N, 2, 3)
+        d_uv = np.zeros((len(pc), 2, 3))
+        d_uv[:, 0, 0] = f[0] / z
+        d_uv[:, 1, 1] = f[1] / z
+        d_uv[:, 0, 2] = -f[0] * pc[:, 0] / z**2
+        d_uv[:, 1, 2] = -f[1] * pc[:, 1] / z**2
+        jac = np.concatenate([d_uv @ -_skew_rows(rx), d_uv], axis=2) / sigma_px[:, None, None]
+        norm = np.linalg.norm(res, axis=1)
+        w = np.where(norm <= HUBER_SIGMAS, 1.0, HUBER_SIGMAS / np.maximum(norm, 1e-12))
+        jw = jac * w[:, None, None]
+        h = np.einsum("nij,nik->jk", jw, jac)
+        g = np.einsum("nij,ni->j", jw, res)
+        try:
+            step = -np.linalg.solve(h, g)
+        except np.linalg.LinAlgError:
+            break
+        r = cv2.Rodrigues(step[:3])[0] @ r
+        t = t + step[3:]
+        if np.linalg.norm(step) < 1e-9:
+            break
+    return Extrinsics(r_cw=r, t_cw=t)
+
+
 def solve_pnp(
     points_w: FloatArray,
     uv_px: FloatArray,
+    sigma_px: FloatArray,
     k: FloatArray,
     guess: Extrinsics | None,
     reprojection_px: float,
     iterations: int,
 ) -> PnpResult:
-    """Robust pose of the camera seeing world points ``points_w`` (N, 3) at pixels ``uv_px`` (N, 2).
+    """Robust pose of the camera seeing world points ``points_w`` (N, 3) at pixels ``uv_px``
+    (N, 2) with per-keypoint noise ``sigma_px`` (N,).
 
-    With a ``guess`` RANSAC starts from it (cv2 useExtrinsicGuess); the result is refined on the
-    inliers by cv2.solvePnPRefineLM.
+    RANSAC (cv2.solvePnPRansac, threshold ``reprojection_px``, starting from ``guess`` if given)
+    picks the inliers; the pose is then refined twice, re-selecting inliers by a chi-square test
+    on the sigma-normalised error between the passes.
     """
     n = len(points_w)
     none = PnpResult(None, np.zeros(n, dtype=bool))
@@ -64,11 +133,10 @@ def solve_pnp(
         return none
     inliers = np.zeros(n, dtype=bool)
     inliers[idx.ravel()] = True
-    rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], k, None, rvec, tvec)
     pose = extrinsics_from_rvec(rvec, tvec)
-    # Re-score every match against the refined pose so the mask matches the returned pose.
-    pc = pose.to_camera(obj)
-    front = pc[:, 2] > 1e-6
-    uv = (pc[:, :2] / np.where(front, pc[:, 2], 1.0)[:, None]) @ k[:2, :2].T + k[:2, 2]
-    err = np.linalg.norm(uv - img, axis=1)
-    return PnpResult(pose, front & (err < reprojection_px))
+    for _ in range(2):
+        pose = refine_pose(pose, obj[inliers], img[inliers], sigma_px[inliers], k)
+        inliers = normalised_errors(pose, obj, img, sigma_px, k) < CHI2_2DOF_95
+        if inliers.sum() < 6:
+            return none
+    return PnpResult(pose, inliers)

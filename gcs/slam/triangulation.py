@@ -5,8 +5,10 @@ Candidate pairs are unmatched keypoints whose descriptors agree and which lie wi
 
 - the floor prior: the ray of the newer keyframe meets the map's floor plane z = 0 (eq. 2.8
   with the SLAM's own pose, never the altimeter). Kept if it also reprojects within
-  ``max_reprojection_px`` in the older keyframe: the two views cannot tell it from the floor, and
-  the plane pins its height exactly, so a long descent does not accumulate depth noise;
+  ``max_reprojection_px`` in the older keyframe while the pair is able to tell: moving the point
+  by ``FLOOR_TEST_DEPTH`` of its depth must shift that reprojection by more than the tolerance
+  (otherwise a table top seen from a short baseline would pass as floor). The plane pins the
+  height exactly, so a long descent does not accumulate depth noise;
 - otherwise cv2.triangulatePoints: kept if in front of both cameras, reprojecting within
   ``max_reprojection_px`` in both, with rays meeting at ``min_parallax_deg`` or more. A table top
   fails the floor test and is mapped at its triangulated height.
@@ -26,6 +28,7 @@ from plugins.base import FloatArray
 from sitl.camera.model import CameraModel, Extrinsics
 
 EPIPOLAR_PX = 2.0
+FLOOR_TEST_DEPTH = 0.25  # relative depth change the floor test must be able to detect
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,9 +84,13 @@ def triangulate(
     floor, depth_b = camera.intersect_plane(fb.uv_px[qb], kf_b.pose, plane_z_m=0.0)
     floor_ok = np.isfinite(depth_b)
     uv_floor_a, depth_a = camera.project(np.nan_to_num(floor), kf_a.pose)
+    nearer = kf_b.pose.centre_m + (1.0 - FLOOR_TEST_DEPTH) * (floor - kf_b.pose.centre_m)
+    uv_nearer_a, _ = camera.project(np.nan_to_num(nearer), kf_a.pose)
     with np.errstate(invalid="ignore"):
-        floor_ok &= (depth_a > 0.05) & (
-            np.linalg.norm(uv_floor_a - fa.uv_px[qa], axis=1) < max_reprojection_px
+        floor_ok &= (
+            (depth_a > 0.05)
+            & (np.linalg.norm(uv_floor_a - fa.uv_px[qa], axis=1) < max_reprojection_px)
+            & (np.linalg.norm(uv_nearer_a - uv_floor_a, axis=1) > 2.0 * max_reprojection_px)
         )
     pa, pb = projection_matrix(camera, kf_a.pose), projection_matrix(camera, kf_b.pose)
     xh = cv2.triangulatePoints(pa, pb, fa.uv_px[qa].T.copy(), fb.uv_px[qb].T.copy())

@@ -55,7 +55,11 @@ class ResidualDetector:
         self, w: Sequence[float] | Sequence[Sequence[float]] = (2.0, 0.5), j_th: float = 0.2
     ) -> None:
         self.w = weight_matrix(w)
-        self._w11, self._w12, self._w22 = float(self.w[0, 0]), float(self.w[0, 1]), float(self.w[1, 1])
+        self._w11, self._w12, self._w22 = (
+            float(self.w[0, 0]),
+            float(self.w[0, 1]),
+            float(self.w[1, 1]),
+        )
         self.j_th = float(j_th)
         if not self.j_th > 0.0:
             raise ValueError(f"j_th must be > 0, got {j_th}")

@@ -92,7 +92,9 @@ class CameraModel:
 
     def __post_init__(self) -> None:
         if self.width_px < 2 or self.height_px < 2:
-            raise ValueError(f"image size must be at least 2x2, got {self.width_px}x{self.height_px}")
+            raise ValueError(
+                f"image size must be at least 2x2, got {self.width_px}x{self.height_px}"
+            )
         if not 0.0 < self.hfov_deg < 180.0:
             raise ValueError(f"hfov_deg must be in (0, 180), got {self.hfov_deg}")
         f = 0.5 * self.width_px / math.tan(math.radians(self.hfov_deg) / 2.0)

@@ -128,11 +128,14 @@ class Renderer:
     Same seed and same sequence of calls -> bit-identical frames.
     """
 
-    def __init__(self, camera: CameraSettings, world: WorldSettings, seed: int) -> None:
+    def __init__(
+        self, camera: CameraSettings, world: WorldSettings, seed: int | np.random.SeedSequence
+    ) -> None:
         self.settings = camera
         self.cam = CameraModel.from_settings(camera)
         self.color = camera.color == "bgr"
-        tex_seed, box_seed, noise_seed = np.random.SeedSequence(seed).spawn(3)
+        root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        tex_seed, box_seed, noise_seed = root.spawn(3)
         half = world.texture_size_m / 2.0
         self.floor = make_texture(
             world.floor_texture,
@@ -189,7 +192,7 @@ class Renderer:
     def _level(self, tex: PlaneTexture, h_plane: FloatArray, uv: FloatArray) -> int:
         """Pyramid level whose texel is about one pixel at pixel uv (never magnified)."""
         h_img_to_tex0 = np.linalg.inv(h_plane @ tex.texel_to_plane(0))
-        pts = np.array([uv, uv + [1.0, 0.0], uv + [0.0, 1.0]])
+        pts = uv + np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
         mapped = cv2.perspectiveTransform(pts.reshape(-1, 1, 2), h_img_to_tex0).reshape(-1, 2)
         du, dv = mapped[1] - mapped[0], mapped[2] - mapped[0]
         texels_per_px = math.sqrt(abs(du[0] * dv[1] - du[1] * dv[0]))
@@ -273,20 +276,29 @@ class Renderer:
         length = float(np.hypot(*d))
         if not math.isfinite(length) or length < 1.0:
             return img
-        n = min(math.ceil(length), MAX_BLUR_PX) | 1
-        kernel = np.zeros((n, n), np.float32)
-        c = n // 2
-        half = 0.5 * min(length, MAX_BLUR_PX) * d / length
-        p0 = (int(round((c - half[0]) * 16)), int(round((c - half[1]) * 16)))
-        p1 = (int(round((c + half[0]) * 16)), int(round((c + half[1]) * 16)))
-        cv2.line(kernel, p0, p1, 1.0, 1, cv2.LINE_AA, 4)
-        kernel /= kernel.sum()
+        kernel = _line_kernel(d * min(1.0, MAX_BLUR_PX / length))
         return cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REPLICATE)
 
     def _add_noise(self, img: Image) -> Image:
         """Add seeded, discretised Gaussian noise (std = settings.noise_std), saturating."""
         raw = np.frombuffer(self._noise_rng.bytes(img.size), dtype=np.uint8).reshape(img.shape)
-        return cv2.add(img, self._noise_lut[raw], dtype=cv2.CV_8U)  # type: ignore[index]
+        return cv2.add(img, cv2.LUT(raw, self._noise_lut), dtype=cv2.CV_8U)
+
+
+def _line_kernel(d_px: FloatArray) -> NDArray[np.float32]:
+    """Normalised blur kernel of a straight motion d_px (2,), centred, bilinearly splatted."""
+    length = float(np.hypot(*d_px))
+    n = math.ceil(length) + 2 | 1
+    c = n // 2
+    t = np.linspace(-0.5, 0.5, 4 * math.ceil(length) + 1)
+    x, y = c + t * d_px[0], c + t * d_px[1]
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    fx, fy = x - x0, y - y0
+    kernel = np.zeros((n, n), np.float64)
+    for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy)):
+        np.add.at(kernel, (y0 + dy, x0 + dx), w)
+    np.add.at(kernel, (y0 + 1, x0 + 1), fx * fy)
+    return (kernel / kernel.sum()).astype(np.float32)
 
 
 def _box_centre(box: BoxSettings) -> FloatArray:

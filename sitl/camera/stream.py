@@ -98,7 +98,9 @@ class CameraFeed:
     is due and the schedule skips the missed ones instead of bursting.
     """
 
-    def __init__(self, camera: CameraSettings, world: WorldSettings, seed: int) -> None:
+    def __init__(
+        self, camera: CameraSettings, world: WorldSettings, seed: int | np.random.SeedSequence
+    ) -> None:
         self.renderer = Renderer(camera, world, seed)
         self.streamer = ImageStreamer(camera)
         self.period_s = 1.0 / camera.rate_hz

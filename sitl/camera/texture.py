@@ -75,14 +75,14 @@ def procedural_texture(
     return cv2.GaussianBlur(img, (0, 0), sigmaX=0.7)
 
 
-def _blobs(
-    rows: int, cols: int, px_per_m: float, channels: int, rng: np.random.Generator
-) -> Image:
+def _blobs(rows: int, cols: int, px_per_m: float, channels: int, rng: np.random.Generator) -> Image:
     """Smooth random variation (rows, cols[, 3]): bicubic-upsampled random grids per octave."""
     acc = np.full((rows, cols, channels), 128.0, dtype=np.float32)
     for i, scale_m in enumerate(BLOB_OCTAVES_M):
         step_px = max(scale_m * px_per_m, 2.0)
-        grid = rng.uniform(-1.0, 1.0, (math.ceil(rows / step_px) + 2, math.ceil(cols / step_px) + 2))
+        grid = rng.uniform(
+            -1.0, 1.0, (math.ceil(rows / step_px) + 2, math.ceil(cols / step_px) + 2)
+        )
         grid = grid[..., None] * rng.uniform(0.6, 1.0, channels)  # mildly tinted in colour
         up = cv2.resize(
             grid.astype(np.float32),

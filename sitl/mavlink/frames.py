@@ -71,7 +71,9 @@ def world_to_geodetic(pos_m: FloatArray, home: GeoPoint) -> GeoPoint:
     """World position (z up, origin at home, x north) -> geodetic, flat earth."""
     north, east, down = world_to_ned(pos_m)
     lat = home.lat_deg + math.degrees(north / EARTH_RADIUS_M)
-    lon = home.lon_deg + math.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(home.lat_deg))))
+    lon = home.lon_deg + math.degrees(
+        east / (EARTH_RADIUS_M * math.cos(math.radians(home.lat_deg)))
+    )
     return GeoPoint(lat, lon, home.alt_amsl_m - down)
 
 

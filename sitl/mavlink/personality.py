@@ -110,8 +110,14 @@ class Personality(ABC):
         """(base_mode, custom_mode) of HEARTBEAT."""
 
     @abstractmethod
-    def request_mode(self, now_s: float, base_mode: int, custom_mode: int, sub_mode: int) -> Outcome:
+    def request_mode(
+        self, now_s: float, base_mode: int, custom_mode: int, sub_mode: int
+    ) -> Outcome:
         """DO_SET_MODE / SET_MODE."""
+
+    def split_custom_mode(self, custom_mode: int) -> tuple[int, int]:
+        """SET_MODE's custom_mode word as DO_SET_MODE's (param2, param3)."""
+        return custom_mode, 0
 
     @abstractmethod
     def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
@@ -133,12 +139,15 @@ class Personality(ABC):
     def parameters(self) -> list[Param]:
         """The personality's named parameters (firmware names)."""
 
+    @abstractmethod
     def _on_event(self, now_s: float, event: Event) -> None:
         """React to a finished take-off or a touchdown."""
 
+    @abstractmethod
     def _on_disarmed(self) -> None:
         """Adjust the mode after a disarm."""
 
+    @abstractmethod
     def _update_mode(self, now_s: float) -> None:
         """Timeouts and failsafes."""
 

@@ -15,13 +15,13 @@
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from pymavlink.dialects.v20 import common as mav
 
 from sitl.mavlink.flight import Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
-from sitl.mavlink.personality import ACCEPTED, Outcome, Personality, denied
+from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
 
 MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD = 1, 2, 3, 4, 5, 6
 MAIN_STABILIZED, MAIN_RATTITUDE, MAIN_SIMPLE, MAIN_TERMINATION = 7, 8, 9, 10
@@ -93,11 +93,13 @@ class Px4(Personality):
         | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     )
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
+        super().__init__(settings, vehicle, notify)
         self.mode: Mode = HOLD
         self.takeoff_alt_m = float(self.settings.autopilot.takeoff_altitude_m)
-        self.loss_action = OBL_ACT_LAND if self.failsafe.offboard_loss_action == "land" else OBL_ACT_HOLD
+        self.loss_action = (
+            OBL_ACT_LAND if self.failsafe.offboard_loss_action == "land" else OBL_ACT_HOLD
+        )
         self._failsafe_since_s: float | None = None
 
     @property
@@ -116,8 +118,6 @@ class Px4(Personality):
 
     def _enter(self, mode: Mode) -> None:
         """Switch mode and start its behaviour."""
-        if mode == self.mode and mode != OFFBOARD:
-            return
         self.mode = mode
         d = self.director
         if mode == LAND:
@@ -129,7 +129,9 @@ class Px4(Personality):
         else:
             d.hold()
 
-    def request_mode(self, now_s: float, base_mode: int, custom_mode: int, sub_mode: int) -> Outcome:
+    def request_mode(
+        self, now_s: float, base_mode: int, custom_mode: int, sub_mode: int
+    ) -> Outcome:
         if not int(base_mode) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return denied("Mode change needs MAV_MODE_FLAG_CUSTOM_MODE_ENABLED")
         main = int(custom_mode)
@@ -145,8 +147,13 @@ class Px4(Personality):
         if mode == TAKEOFF and not self.vehicle.armed:
             return denied("Takeoff denied: disarmed")
         self._failsafe_since_s = None
+        if mode == self.mode:
+            return ACCEPTED
         self._enter(mode)
         return ACCEPTED
+
+    def split_custom_mode(self, custom_mode: int) -> tuple[int, int]:
+        return decode_custom_mode(custom_mode)
 
     def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
         v = self.vehicle
@@ -160,7 +167,6 @@ class Px4(Personality):
                 return denied(f"Takeoff denied: {altitude_param:g} m AMSL is below home + 0.1 m")
             self.takeoff_alt_m = altitude
         self._failsafe_since_s = None
-        self.mode = (0, 0)  # force re-entry
         self._enter(TAKEOFF)
         return ACCEPTED
 

@@ -84,10 +84,7 @@ def default_rates(rates_by_name: dict[str, float]) -> dict[int, float]:
     """Map ``autopilot.stream_rates_hz`` names to message ids (unknown names raise ValueError)."""
     unknown = sorted(set(rates_by_name) - set(STREAMABLE))
     if unknown:
-        raise ValueError(
-            f"cannot stream {', '.join(unknown)}; "
-            f"streamable: {', '.join(STREAMABLE)}"
-        )
+        raise ValueError(f"cannot stream {', '.join(unknown)}; streamable: {', '.join(STREAMABLE)}")
     rates = dict.fromkeys(STREAMABLE.values(), 0.0)
     for name, rate in rates_by_name.items():
         rates[STREAMABLE[name]] = min(float(rate), MAX_RATE_HZ)

@@ -98,13 +98,17 @@ def parse_url(url: str) -> LinkUrl:
         raise UrlError(f"{url!r}: {tail!r} is not a number") from None
     if scheme == "serial":
         if not target.startswith("/"):
-            raise UrlError(f"{url!r}: serial needs an absolute device path, e.g. serial:///dev/ttyUSB0:57600")
+            raise UrlError(
+                f"{url!r}: serial needs an absolute device path, e.g. serial:///dev/ttyUSB0:57600"
+            )
         if number not in BAUD_RATES:
             raise UrlError(f"{url!r}: baud {number} not supported; use one of {sorted(BAUD_RATES)}")
         return LinkUrl(scheme, path=target, baud=number)
     host = target or "0.0.0.0"
     if scheme in ("udpout", "tcpout") and host in ("0.0.0.0", ""):
-        raise UrlError(f"{url!r}: {scheme} needs a destination host, e.g. {scheme}://127.0.0.1:14540")
+        raise UrlError(
+            f"{url!r}: {scheme} needs a destination host, e.g. {scheme}://127.0.0.1:14540"
+        )
     lowest = 0 if scheme in ("udpin", "tcpin") else 1
     if not lowest <= number <= 65535:
         raise UrlError(f"{url!r}: port {number} out of range {lowest}..65535")

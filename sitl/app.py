@@ -1,0 +1,248 @@
+"""The SITL process loop: MAVLink in, autopilot modes, physics, telemetry and camera out.
+
+One thread, one control period (``1 / inner_loop.rate_hz`` of simulation time) per tick:
+
+1. serve waiting input (at least :data:`MIN_MESSAGES_PER_TICK` messages or
+   :data:`MIN_INPUT_BUDGET_S`, so commands get through even when the CPU is short),
+2. personality update (modes, timeouts, failsafes) -> velocity target,
+3. physics steps for the period,
+4. camera frame when due (``camera.rate_hz``, simulation time), telemetry streams when due,
+5. real time: wait for the period's wall deadline while serving input; a command storm is
+   served only in the time physics does not need, so physics keeps its rate.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import select
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mav
+
+from sitl.camera.stream import CameraFeed
+from sitl.clock import Clock, LockstepClock, make_clock
+from sitl.mavlink.ardupilot import ArduCopter
+from sitl.mavlink.commands import CommandHandler
+from sitl.mavlink.endpoint import Endpoint
+from sitl.mavlink.frames import GeoPoint
+from sitl.mavlink.params import ParamTable
+from sitl.mavlink.personality import Personality
+from sitl.mavlink.px4 import Px4
+from sitl.mavlink.router import Router
+from sitl.mavlink.sim_params import simulator_params
+from sitl.mavlink.streams import default_rates
+from sitl.mavlink.telemetry import Telemetry
+from sitl.mavlink.urls import Transport, open_transport
+from sitl.vehicle import make_vehicle
+
+log = logging.getLogger("sitl")
+
+PERSONALITIES: dict[str, type[Personality]] = {"px4": Px4, "ardupilot": ArduCopter}
+MIN_MESSAGES_PER_TICK = 64
+MIN_INPUT_BUDGET_S = 0.002
+LOCKSTEP_MAX_MESSAGES = 10_000
+STATS_EVERY_S = 10.0
+
+
+@dataclass(slots=True)
+class LoopStats:
+    """Wall-clock figures of the loop since start (or the last :meth:`reset`)."""
+
+    wall_start_s: float = field(default_factory=time.monotonic)
+    cpu_start_s: float = field(default_factory=time.process_time)
+    physics_steps: int = 0
+    ticks: int = 0
+    messages: int = 0
+    handler_errors: int = 0
+
+    def reset(self) -> None:
+        self.wall_start_s, self.cpu_start_s = time.monotonic(), time.process_time()
+        self.physics_steps = self.ticks = self.messages = 0
+
+    def physics_rate_hz(self) -> float:
+        """Physics steps per wall second."""
+        wall = time.monotonic() - self.wall_start_s
+        return self.physics_steps / wall if wall > 0.0 else 0.0
+
+    def cpu_fraction(self) -> float:
+        """Process CPU time per wall second (1.0 = one core)."""
+        wall = time.monotonic() - self.wall_start_s
+        return (time.process_time() - self.cpu_start_s) / wall if wall > 0.0 else 0.0
+
+
+class SitlApp:
+    """A simulated vehicle behind its MAVLink links. ``settings`` is copied, not modified."""
+
+    def __init__(
+        self,
+        settings: Any,
+        seed: int | None = None,
+        transports: list[Transport] | None = None,
+        clock: Clock | None = None,
+    ) -> None:
+        self.settings = s = settings.model_copy(deep=True)
+        self.seed = s.seed if seed is None else int(seed)
+        ap = s.autopilot
+        self.clock = clock if clock is not None else make_clock(s)
+        self.vehicle = make_vehicle(s, self.seed)
+        self._t_offset_s = 0.0
+        self.steps_per_tick = max(1, round(1.0 / (s.inner_loop.rate_hz * s.clock.physics_dt_s)))
+        if transports is None:
+            transports = [open_transport(url) for url in ap.urls]
+        self.endpoint = Endpoint(
+            transports, ap.system_id, ap.component_id, default_rates(ap.stream_rates_hz)
+        )
+        self.personality = PERSONALITIES[ap.personality](s, self.vehicle, self.notify)
+        home = GeoPoint(ap.home_lat_deg, ap.home_lon_deg, ap.home_alt_amsl_m)
+        self.stats = LoopStats()
+        self.telemetry = Telemetry(
+            self.personality,
+            home,
+            self.endpoint.counters,
+            ap.system_id,
+            s.vehicle.gravity_m_s2,
+            self.stats.cpu_fraction,
+        )
+        params = self.personality.parameters() + simulator_params(
+            s, lambda: self.vehicle.armed, self._rebuild_vehicle
+        )
+        self.params = ParamTable(params, self.personality.param_encoding)
+        self.commands = CommandHandler(self.endpoint, self.personality, self.telemetry, self.now_s)
+        self.router = Router(
+            self.endpoint, self.personality, self.commands, self.params, self.now_s
+        )
+        self.camera = CameraFeed(s.camera, s.world, self.seed) if s.camera.enabled else None
+        self._stop = threading.Event()
+        self._next_stats_s = time.monotonic() + STATS_EVERY_S
+
+    # -- time and events ----------------------------------------------------------------------
+
+    def now_s(self) -> float:
+        """Simulation time since boot [s] (continues across vehicle rebuilds)."""
+        return self._t_offset_s + self.vehicle.t_s
+
+    def notify(self, severity: int, text: str) -> None:
+        """An event: STATUSTEXT on every link and a log line."""
+        log.info("t=%.2f %s", self.now_s(), text)
+        self.endpoint.statustext(severity, text)
+
+    def _rebuild_vehicle(self) -> None:
+        """A new vehicle (same seed) after a plugin parameter changed; time continues."""
+        self._t_offset_s = self.now_s()
+        self.vehicle = make_vehicle(self.settings, self.seed)
+        self.personality.replace_vehicle(self.vehicle)
+        self.telemetry.t_offset_s = self._t_offset_s
+        s = self.settings
+        self.notify(
+            mav.MAV_SEVERITY_INFO,
+            f"Vehicle rebuilt: GE {s.ground_effect.name}, fault {s.altimeter.fault.name}",
+        )
+
+    # -- the loop -------------------------------------------------------------------------------
+
+    def serve_input(self, max_messages: int, until_wall_s: float) -> int:
+        """Handle waiting messages until ``max_messages`` or the wall time ``until_wall_s``."""
+        handled = 0
+        while handled < max_messages:
+            batch = self.endpoint.receive(max_messages - handled)
+            if not batch:
+                break
+            for inbound in batch:
+                try:
+                    self.router.handle(inbound)
+                except Exception:  # a handler bug must not stop the vehicle
+                    self.stats.handler_errors += 1
+                    log.exception("error handling %s", inbound.msg.get_type())
+            handled += len(batch)
+            if time.monotonic() >= until_wall_s:
+                break
+        self.stats.messages += handled
+        return handled
+
+    def tick(self) -> None:
+        """One control period: modes, physics, camera, telemetry."""
+        self.personality.update(self.now_s())
+        self.vehicle.step(self.steps_per_tick)
+        self.stats.physics_steps += self.steps_per_tick
+        self.stats.ticks += 1
+        now = self.now_s()
+        if self.camera is not None:
+            frame = self.camera.poll(now, self.vehicle.truth)
+            if frame is not None:
+                for msg in frame.messages:
+                    self.endpoint.broadcast(msg)
+        self._send_streams(now)
+        self.endpoint.flush()
+
+    def _send_streams(self, now_s: float) -> None:
+        built: dict[int, Any] = {}
+        for link in self.endpoint.links:
+            for msg_id in link.schedule.due(now_s):
+                if msg_id not in built:
+                    built[msg_id] = self.telemetry.build(msg_id, now_s)
+                if built[msg_id] is not None:
+                    link.send(built[msg_id])
+
+    def run_for(self, sim_s: float) -> None:
+        """Lock-step: advance ``sim_s`` of simulation time as fast as possible, serving all
+        input waiting at the start of each period (deterministic for a given input order)."""
+        end = self.now_s() + sim_s - 1e-9
+        while self.now_s() < end:
+            self.serve_input(LOCKSTEP_MAX_MESSAGES, math.inf)
+            self.tick()
+
+    def stop(self) -> None:
+        """Ask :meth:`run` to return (thread-safe)."""
+        self._stop.set()
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Run until :meth:`stop` (or ``duration_s`` of simulation time) at the clock's pace."""
+        if isinstance(self.clock, LockstepClock):
+            end = math.inf if duration_s is None else duration_s
+            while not self._stop.is_set() and self.now_s() < end:
+                self.run_for(min(1.0, end - self.now_s()))
+                self._log_stats()
+            return
+        end = math.inf if duration_s is None else self.now_s() + duration_s
+        self.clock.start(self.now_s())
+        self.stats.reset()
+        while not self._stop.is_set() and self.now_s() < end:
+            self.serve_input(MIN_MESSAGES_PER_TICK, time.monotonic() + MIN_INPUT_BUDGET_S)
+            self.tick()
+            if not self.clock.behind(self.now_s()):
+                self._wait_serving(self.clock.deadline(self.now_s()))
+            self._log_stats()
+
+    def _wait_serving(self, deadline_wall_s: float) -> None:
+        while True:
+            remaining = deadline_wall_s - time.monotonic()
+            if remaining <= 0.0:
+                return
+            fds = self.endpoint.fds()
+            if not fds:
+                time.sleep(remaining)
+                return
+            readable, _, _ = select.select(fds, [], [], remaining)
+            if readable:
+                self.serve_input(LOCKSTEP_MAX_MESSAGES, deadline_wall_s)
+
+    def _log_stats(self) -> None:
+        now = time.monotonic()
+        if now < self._next_stats_s:
+            return
+        self._next_stats_s = now + STATS_EVERY_S
+        log.info(
+            "t=%.1f physics %.0f Hz, cpu %.0f%%, mode %s, %s",
+            self.now_s(),
+            self.stats.physics_rate_hz(),
+            100.0 * self.stats.cpu_fraction(),
+            self.personality.mode_name,
+            self.endpoint.counters.summary(),
+        )
+
+    def close(self) -> None:
+        self.endpoint.close()

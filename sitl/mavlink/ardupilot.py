@@ -1,0 +1,185 @@
+"""ArduPilot Copter personality, modelled on ArduCopter's modes and parameters.
+
+- HEARTBEAT: autopilot MAV_AUTOPILOT_ARDUPILOTMEGA, custom_mode = ArduCopter's mode number
+  (STABILIZE 0, ALT_HOLD 2, GUIDED 4, LOITER 5, RTL 6, LAND 9, POSHOLD 16, BRAKE 17, ...).
+- Arming is allowed in STABILIZE, ALT_HOLD, GUIDED, LOITER and POSHOLD (not in LAND).
+- GUIDED: MAV_CMD_NAV_TAKEOFF (param7 = altitude above home) climbs and holds; velocity targets
+  (SET_POSITION_TARGET_LOCAL_NED) are obeyed once flying and expire after GUID_TIMEOUT
+  seconds, after which the vehicle stops (velocity target zero), as ArduCopter does.
+- LAND descends at LAND_SPEED and disarms after touchdown. Without a pilot the other supported
+  modes hold position (sticks centred); unsupported modes are refused with a STATUSTEXT.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+from pymavlink.dialects.v20 import common as mav
+
+from sitl.mavlink.flight import Behaviour, Event, VelocityTarget
+from sitl.mavlink.params import Encoding, Param
+from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
+
+MODES = {
+    0: "STABILIZE",
+    1: "ACRO",
+    2: "ALT_HOLD",
+    3: "AUTO",
+    4: "GUIDED",
+    5: "LOITER",
+    6: "RTL",
+    7: "CIRCLE",
+    9: "LAND",
+    11: "DRIFT",
+    13: "SPORT",
+    14: "FLIP",
+    15: "AUTOTUNE",
+    16: "POSHOLD",
+    17: "BRAKE",
+    18: "THROW",
+    19: "AVOID_ADSB",
+    20: "GUIDED_NOGPS",
+    21: "SMART_RTL",
+    22: "FLOWHOLD",
+    23: "FOLLOW",
+    24: "ZIGZAG",
+    25: "SYSTEMID",
+    26: "AUTOROTATE",
+    27: "AUTO_RTL",
+    28: "TURTLE",
+}
+"""ArduCopter flight mode numbers (``Copter::Mode::Number``)."""
+STABILIZE, ALT_HOLD, GUIDED, LOITER, LAND, POSHOLD, BRAKE = 0, 2, 4, 5, 9, 16, 17
+SUPPORTED = frozenset({STABILIZE, ALT_HOLD, GUIDED, LOITER, LAND, POSHOLD, BRAKE})
+ARMABLE = frozenset({STABILIZE, ALT_HOLD, GUIDED, LOITER, POSHOLD})
+GUIDED_FLAG_MODES = frozenset({GUIDED, LOITER, POSHOLD, BRAKE})
+"""Modes for which ArduCopter sets MAV_MODE_FLAG_GUIDED_ENABLED."""
+
+
+class ArduCopter(Personality):
+    """ArduPilot Copter on MAVLink."""
+
+    name: ClassVar[str] = "ardupilot"
+    autopilot_type: ClassVar[int] = mav.MAV_AUTOPILOT_ARDUPILOTMEGA
+    param_encoding: ClassVar[Encoding] = "c_cast"
+    capabilities: ClassVar[int] = (
+        mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+    )
+
+    def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
+        super().__init__(settings, vehicle, notify)
+        self.mode = STABILIZE
+        self._stopped = False
+
+    @property
+    def mode_name(self) -> str:
+        return MODES.get(self.mode, f"MODE_{self.mode}")
+
+    def heartbeat_modes(self) -> tuple[int, int]:
+        base = (
+            mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
+            | mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        )
+        if self.mode in GUIDED_FLAG_MODES:
+            base |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
+        if self.vehicle.armed:
+            base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
+        return base, self.mode
+
+    def _enter(self, mode: int) -> None:
+        self.mode = mode
+        if mode == LAND:
+            self.director.land()
+        else:
+            self.director.hold()
+
+    def request_mode(
+        self, now_s: float, base_mode: int, custom_mode: int, sub_mode: int
+    ) -> Outcome:
+        if not int(base_mode) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return denied("Mode change needs MAV_MODE_FLAG_CUSTOM_MODE_ENABLED")
+        mode = int(custom_mode)
+        if mode not in SUPPORTED:
+            name = MODES.get(mode, str(mode))
+            return denied(f"Mode change to {name} failed: not available in this simulator")
+        if mode != self.mode:
+            self._enter(mode)
+        return ACCEPTED
+
+    def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
+        v = self.vehicle
+        if self.mode != GUIDED:
+            return denied("Takeoff denied: not in GUIDED mode")
+        if not v.armed:
+            return denied("Takeoff denied: motors not armed")
+        if not v.on_ground:
+            return denied("Takeoff denied: already flying")
+        if not math.isfinite(altitude_param) or altitude_param < self.limits.takeoff_acceptance_m:
+            return denied("Takeoff denied: altitude (param7) must be above 0.1 m")
+        self.director.takeoff(altitude_param)
+        return ACCEPTED
+
+    def land(self, now_s: float) -> Outcome:
+        self._enter(LAND)
+        return ACCEPTED
+
+    def on_setpoint(self, target: VelocityTarget) -> Outcome:
+        if self.mode != GUIDED:
+            return denied(f"Velocity target ignored: mode {self.mode_name}, not GUIDED")
+        if self.vehicle.on_ground or self.director.behaviour is Behaviour.TAKEOFF:
+            return denied("Velocity target ignored: take off first")
+        self.setpoints.record(target)
+        self._stopped = False
+        self.director.follow(target)
+        return ACCEPTED
+
+    def arming_refusal(self) -> str | None:
+        if self.mode not in ARMABLE:
+            return f"Arm: Mode not armable ({self.mode_name})"
+        return None
+
+    def _on_event(self, now_s: float, event: Event) -> None:
+        if event is Event.TAKEOFF_COMPLETE:
+            self.notify(mav.MAV_SEVERITY_INFO, "Takeoff complete")
+        elif event is Event.TOUCHDOWN:
+            self.notify(mav.MAV_SEVERITY_INFO, "Land complete")
+
+    def _on_disarmed(self) -> None:
+        """ArduCopter keeps its mode (LAND stays LAND: switch to GUIDED to fly again)."""
+        return
+
+    def _update_mode(self, now_s: float) -> None:
+        if (
+            self.mode == GUIDED
+            and self.director.behaviour is Behaviour.VELOCITY
+            and not self._stopped
+            and self.setpoints.age_s(now_s) > self.failsafe.guid_timeout_s
+        ):
+            self._stopped = True
+            self.director.follow(VelocityTarget(now_s, (0.0, 0.0, 0.0)))
+            self.notify(
+                mav.MAV_SEVERITY_INFO,
+                f"Guided: no target for {self.failsafe.guid_timeout_s:g} s, stopping",
+            )
+
+    def parameters(self) -> list[Param]:
+        fs = self.failsafe
+        return [
+            self.settings_param("GUID_TIMEOUT", fs, "guid_timeout_s", 0.1, 5.0),
+            self.settings_param("DISARM_DELAY", fs, "disarm_preflight_s", 0, 127, integer=True),
+            *self.limit_params(
+                {
+                    "WPNAV_SPEED": ("max_vxy_m_s", 100.0),
+                    "WPNAV_SPEED_UP": ("max_vz_up_m_s", 100.0),
+                    "WPNAV_SPEED_DN": ("max_vz_down_m_s", 100.0),
+                    "PILOT_SPEED_UP": ("takeoff_speed_m_s", 100.0),
+                    "LAND_SPEED": ("land_speed_m_s", 100.0),
+                }
+            ),
+        ]

@@ -1,0 +1,133 @@
+"""Routes every decoded message to what handles it, obeying only messages for this vehicle.
+
+A message with a ``target_system`` (``target_component``) other than ours or 0 is ignored and
+counted; so are known messages the vehicle does not act on. Refused setpoints are counted and
+explained by a STATUSTEXT at most every :data:`EXPLAIN_EVERY_S` per reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mav
+
+from sitl.mavlink.commands import CommandHandler
+from sitl.mavlink.endpoint import Endpoint, Inbound
+from sitl.mavlink.params import ParamTable, decode_name
+from sitl.mavlink.personality import Personality
+from sitl.mavlink.setpoints import decode_velocity_setpoint
+
+EXPLAIN_EVERY_S = 5.0
+IGNORED_QUIETLY = frozenset({"HEARTBEAT", "SYSTEM_TIME", "PING", "RADIO_STATUS"})
+"""Messages any GCS sends that need no answer from a vehicle."""
+
+
+class Router:
+    """Dispatch of inbound messages (simulation time from ``now``)."""
+
+    def __init__(
+        self,
+        endpoint: Endpoint,
+        personality: Personality,
+        commands: CommandHandler,
+        params: ParamTable,
+        now: Callable[[], float],
+    ) -> None:
+        self.endpoint = endpoint
+        self.personality = personality
+        self.commands = commands
+        self.params = params
+        self.now = now
+        self._explained: dict[str, float] = {}
+        self._handlers: dict[str, Callable[[Inbound], None]] = {
+            "COMMAND_LONG": commands.handle,
+            "COMMAND_INT": commands.handle,
+            "SET_POSITION_TARGET_LOCAL_NED": self._setpoint,
+            "SET_MODE": self._set_mode,
+            "PARAM_REQUEST_LIST": self._param_list,
+            "PARAM_REQUEST_READ": self._param_read,
+            "PARAM_SET": self._param_set,
+            "TIMESYNC": self._timesync,
+            "MISSION_REQUEST_LIST": self._mission_list,
+        }
+
+    def handle(self, inbound: Inbound) -> None:
+        msg, c, ep = inbound.msg, self.endpoint.counters, self.endpoint
+        hdr = msg.get_header()
+        if hdr.srcSystem == ep.sysid and hdr.srcComponent == ep.compid:
+            c.foreign_target += 1  # our own traffic looped back, or an id clash
+            return
+        target = getattr(msg, "target_system", 0)
+        component = getattr(msg, "target_component", 0)
+        if target not in (0, ep.sysid) or component not in (0, ep.compid):
+            c.foreign_target += 1
+            return
+        mtype = msg.get_type()
+        handler = self._handlers.get(mtype)
+        if handler is not None:
+            handler(inbound)
+        elif mtype not in IGNORED_QUIETLY:
+            c.unhandled += 1
+
+    def explain(self, reason: str) -> None:
+        """A STATUSTEXT warning, at most once per EXPLAIN_EVERY_S for the same reason."""
+        now = self.now()
+        if now - self._explained.get(reason, -EXPLAIN_EVERY_S) >= EXPLAIN_EVERY_S:
+            self._explained[reason] = now
+            self.endpoint.statustext(mav.MAV_SEVERITY_WARNING, reason)
+
+    # -- handlers ---------------------------------------------------------------------------------
+
+    def _setpoint(self, inbound: Inbound) -> None:
+        now = self.now()
+        heading = float(self.personality.vehicle.estimate.yaw_rad)
+        target = decode_velocity_setpoint(inbound.msg, now, heading)
+        if isinstance(target, str):
+            self.endpoint.counters.rejected_setpoints += 1
+            self.explain(target)
+            return
+        outcome = self.personality.on_setpoint(target)
+        if not outcome.ok:
+            self.endpoint.counters.rejected_setpoints += 1
+            self.explain(outcome.reason)
+
+    def _set_mode(self, inbound: Inbound) -> None:
+        """SET_MODE (deprecated but used by pymavlink): answered with a COMMAND_ACK whose command
+        is the message id, as ArduPilot does."""
+        msg = inbound.msg
+        main, sub = self.personality.split_custom_mode(int(msg.custom_mode))
+        outcome = self.personality.request_mode(self.now(), int(msg.base_mode), main, sub)
+        self.commands.ack(inbound, mav.MAVLINK_MSG_ID_SET_MODE, outcome)
+
+    def _param_list(self, inbound: Inbound) -> None:
+        for value in self.params.all_values():
+            inbound.link.reply(inbound.stream, value)
+
+    def _param_read(self, inbound: Inbound) -> None:
+        msg = inbound.msg
+        value = self.params.read(decode_name(msg.param_id), int(msg.param_index))
+        if value is not None:
+            inbound.link.reply(inbound.stream, value)
+
+    def _param_set(self, inbound: Inbound) -> None:
+        msg = inbound.msg
+        value, reason = self.params.set(decode_name(msg.param_id), float(msg.param_value))
+        if value is not None:
+            self.endpoint.broadcast(value)
+        if reason:
+            self.explain(reason)
+
+    def _timesync(self, inbound: Inbound) -> None:
+        msg: Any = inbound.msg
+        if msg.tc1 == 0:
+            now_ns = round(self.now() * 1e9)
+            inbound.link.reply(inbound.stream, mav.MAVLink_timesync_message(now_ns, msg.ts1))
+
+    def _mission_list(self, inbound: Inbound) -> None:
+        """No missions on this vehicle: an empty list keeps ground stations from waiting."""
+        msg, hdr = inbound.msg, inbound.msg.get_header()
+        reply = mav.MAVLink_mission_count_message(
+            hdr.srcSystem, hdr.srcComponent, 0, getattr(msg, "mission_type", 0)
+        )
+        inbound.link.reply(inbound.stream, reply)
