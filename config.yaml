@@ -118,8 +118,9 @@ scenario:
   duration_s: 30.0
   outer_period_s: 0.05
   vision_noise_m: 0.003
-  vision_delay_s: 0.0
-  vision_period_s: 0.05
+  vision_delay_s: 0.05        # Table 5.5 flights: vision at a variable ~15 Hz, ~50 ms latency
+  vision_period_s: 0.0667
+  vision_jitter_s: 0.02       # each vision period is vision_period_s +- U(0, jitter)
 
 rerun:
   mode: file                  # off | spawn | connect | file

@@ -1,5 +1,8 @@
 """Camera renderer and image-stream cost: ms per frame, JPEG size and packets per frame.
 
+Also the ORB keypoints (cv2.ORB_create(600), default FAST threshold) found in the decoded
+JPEG at each height, a quick check that the texture serves the SLAM from low to high.
+
 Run: /work/venv/bin/python benchmarks/bench_render.py [--threads 1] [--px-per-m 200]
 
 Figures are on one OpenCV thread by default (the SITL's share of a core). The baseline is
@@ -107,8 +110,9 @@ def main() -> None:
 
     print(
         f"\n{'JPEG q' + str(cam.jpeg_quality):<22} {'enc ms':>7} {'KB med':>7} {'KB max':>7} "
-        f"{'packets':>8} {'msgs ms':>8}"
+        f"{'packets':>8} {'msgs ms':>8} {'ORB kp':>7}"
     )
+    orb = cv2.ORB_create(nfeatures=600)
     for z in (0.3, 0.48, 1.0, 2.0, 3.0):
         frames = [floor_only.render(pose(i * 10, z), LEVEL) for i in range(30)]
         enc = timed(lambda i, fr=frames: jpeg_encode(fr[i % len(fr)], cam.jpeg_quality), 100)
@@ -116,10 +120,12 @@ def main() -> None:
         jpeg = jpeg_encode(frames[0], cam.jpeg_quality)
         msgs = timed(lambda i, j=jpeg: frame_messages(j, 320, 240, 70, 0.1 * i, i), 100)
         packets = math.ceil(np.max(sizes) / PAYLOAD_BYTES)
+        decoded = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_UNCHANGED)
+        keypoints = len(orb.detect(decoded, None))
         print(
             f"{'floor at ' + format(z, '.2f') + ' m':<22} {1e3 * np.median(enc):7.3f} "
             f"{np.median(sizes) / 1024:7.1f} {np.max(sizes) / 1024:7.1f} {packets:8d} "
-            f"{1e3 * np.median(msgs):8.3f}"
+            f"{1e3 * np.median(msgs):8.3f} {keypoints:7d}"
         )
     # MAVLink 2: 10 header + 2 CRC bytes per message; trigger and handshake ~50 bytes
     wire_s = (packets * (PAYLOAD_BYTES + 12) + 50) * cam.rate_hz

@@ -25,7 +25,7 @@ import numpy as np
 from gcs.settings import SlamSettings
 from gcs.slam.evaluation import ate_rmse, rpe_rmse, track_flight
 from gcs.slam.features import OrbExtractor
-from gcs.slam.flights import Flight, hover_descent_hold, render_flight, table_pass
+from gcs.slam.flights import Flight, hover_descent_hold, imu_attitude, render_flight, table_pass
 from gcs.slam.slam import MetricMonoSlam
 from sitl.camera.model import CameraModel
 from sitl.settings import CameraSettings
@@ -40,7 +40,8 @@ def run_one(flight: Flight, seed: int, settings: SlamSettings, hint: bool) -> di
     camera_settings = CameraSettings()
     frames = list(render_flight(flight, camera_settings, seed, JPEG_QUALITY))
     camera = CameraModel.from_settings(camera_settings)
-    run = track_flight(MetricMonoSlam(camera, settings), flight, frames, use_attitude_hint=hint)
+    hints = imu_attitude(flight, np.random.default_rng(seed + 1000)) if hint else None
+    run = track_flight(MetricMonoSlam(camera, settings), flight, frames, hints)
     ref = flight.pos_m - flight.pos_m[0] * [1.0, 1.0, 0.0]  # SLAM origin: floor below the start
     z_err = np.abs(run.pos_m[:, 2] - ref[:, 2])
     orb = OrbExtractor(settings.n_features, settings.n_levels, settings.scale_factor,
@@ -70,10 +71,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--no-hint", action="store_true", help="do not pass the IMU attitude")
+    parser.add_argument("--tilt-prior-deg", type=float, default=None)
     parser.add_argument("--refine", action="store_true", help="local bundle adjustment on")
+    parser.add_argument("--flights", nargs="+", default=["hover-descent-hold", "table-pass"])
     args = parser.parse_args()
     cv2.setNumThreads(1)
     settings = SlamSettings(refine=args.refine)
+    if args.tilt_prior_deg is not None:
+        settings.tilt_prior_deg = args.tilt_prior_deg
     makers = {"hover-descent-hold": hover_descent_hold, "table-pass": table_pass}
     header = (
         f"{'flight':<19}{'seed':>5}{'ATE raw':>9}{'ATE al.':>9}{'%path':>7}{'RPE 1s':>8}"
@@ -83,7 +88,8 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     rows: list[dict[str, float]] = []
-    for name, make in makers.items():
+    for name in args.flights:
+        make = makers[name]
         for seed in range(args.seeds):
             flight = make(np.random.default_rng(seed))
             r = run_one(flight, seed, settings, hint=not args.no_hint)

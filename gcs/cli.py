@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from gcs.app.cli import fly
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.cli import sim_app
 
@@ -16,11 +17,14 @@ config_app = typer.Typer(no_args_is_help=True, help="Configuration files.")
 app.add_typer(config_app, name="config")
 app.add_typer(sim_app, name="sim")
 console = Console()
+app.command("fly")(fly)
 
 
 @config_app.command("check")
 def config_check(
-    file: Annotated[Path | None, typer.Argument(help="YAML file; default: the embedded config")] = None,
+    file: Annotated[
+        Path | None, typer.Argument(help="YAML file; default: the embedded config")
+    ] = None,
 ) -> None:
     """Validate a configuration file; exit 2 with the offending key on error."""
     try:

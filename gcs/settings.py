@@ -60,6 +60,7 @@ class SlamSettings(Strict):
     keyframe_inlier_ratio: float = Field(0.6, gt=0.0, lt=1.0)
     min_parallax_deg: float = Field(1.0, ge=0.0)
     refine_window: int = Field(5, ge=2)
+    tilt_prior_deg: float = Field(0.5, ge=0.0, description="IMU roll/pitch 1-sigma; 0 = off")
 
 
 class SafetySettings(Strict):
@@ -82,16 +83,28 @@ class SafetySettings(Strict):
 
 
 class ScenarioSettings(Strict):
-    """Reference trajectory of a hover-near-the-ground flight (thesis 5.2.3)."""
+    """Reference trajectory of a hover-near-the-ground flight (thesis 5.2.3).
 
-    name: str = "bebop-hover"
+    ``name`` is a built-in scenario of ``gcs.sim.scenarios`` (hover-ge, multi-controller,
+    bebop-hover); the vision_* values are the in-process runner's vision altitude (Table 5.5:
+    a variable ~15 Hz, period 1/15 s +- jitter, ~50 ms latency).
+    """
+
+    name: Literal["hover-ge", "multi-controller", "bebop-hover"] = "bebop-hover"
     start_altitude_m: float = Field(1.0, gt=0.0)
     reference_m: float = Field(0.48, gt=0.0)
     duration_s: float = Field(30.0, gt=0.0)
     outer_period_s: float = Field(0.05, gt=0.0)
     vision_noise_m: float = Field(0.003, ge=0.0)
-    vision_delay_s: float = Field(0.0, ge=0.0)
-    vision_period_s: float = Field(0.05, gt=0.0)
+    vision_delay_s: float = Field(0.05, ge=0.0)
+    vision_period_s: float = Field(0.0667, gt=0.0)
+    vision_jitter_s: float = Field(0.02, ge=0.0)
+
+    @model_validator(mode="after")
+    def _jitter(self) -> ScenarioSettings:
+        if self.vision_jitter_s >= self.vision_period_s:
+            raise ValueError("vision_jitter_s must be smaller than vision_period_s")
+        return self
 
 
 class RerunSettings(Strict):

@@ -10,11 +10,15 @@ Public API (the MAVLink endpoint builds on exactly this)::
     vehicle.arm(); vehicle.disarm(forced=False)   # disarm in the air needs forced=True
     vehicle.set_velocity_target(vel_world_m_s, yaw_rate_rad_s=0.0)  # vz tracked on the altimeter
     vehicle.step(n=1)                # n physics steps; the loops run at their own rates
-    vehicle.altimeter                # sitl.altimeter.Altimeter: .published, .truth (fault log)
-    vehicle.imu                      # latest ImuSample
-    vehicle.estimate                 # AutopilotEstimate: what the autopilot believes
-    vehicle.range_m                  # downward range reading [m]
+    vehicle.altimeter                # sitl.altimeter.Altimeter: .published (t_s, y_r) or None
+                                     #   before the first sample, .truth (true fault log)
+    vehicle.imu                      # latest ImuSample (specific force, gyro, baro)
+    vehicle.estimate                 # AutopilotEstimate: what the autopilot believes: xy
+                                     #   truth + noise (optical-flow-like), z the faulty
+                                     #   altimeter reading, vz inertial (truth)
+    vehicle.range_m                  # downward range reading [m] (geometric, along body -z)
     vehicle.hover_at(pos_m)          # start armed and hovering at pos_m (scenarios, tests)
+    vehicle.ground_effect_ratios     # per-rotor thrust ratio of the last physics step
 
 Timing: physics every ``clock.physics_dt_s`` (RK4; rotor thrust lag solved exactly over a
 step); IMU, attitude and rate loops every ``inner_loop.attitude_rate_hz``; altimeter reading,
@@ -31,8 +35,8 @@ time, ``actuator_lag`` lags the rotor commands (on top of the motor lag) and ``l
 delays the altimeter reading the autopilot uses. Other families are rejected with an error.
 Ground contact: the centre of mass cannot sink below ``vehicle.rest_height_m`` above the
 surface below; while pressed onto it the vehicle rests level with zero velocity, and the
-velocity loops hold (no descent, no horizontal wind-up). Box sides are not obstacles: flying
-into one lifts the vehicle onto its top.
+velocity loops idle until a climb is commanded (see :mod:`sitl.velocity_control`). Box sides
+are not obstacles: flying into one lifts the vehicle onto its top.
 """
 
 from __future__ import annotations

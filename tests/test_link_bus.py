@@ -56,3 +56,23 @@ def test_slow_subscriber_does_not_block_fast_one() -> None:
     got, dropped = asyncio.run(main())
     assert got == list(range(50))
     assert dropped == 48
+
+
+def test_listener_sees_every_message_and_cannot_break_the_bus() -> None:
+    bus = MessageBus()
+    got: list[int] = []
+    bus.add_listener("ATTITUDE", lambda m: got.append(m.time_boot_ms))
+
+    def broken(_m: object) -> None:
+        raise RuntimeError("consumer bug")
+
+    bus.add_listener("ATTITUDE", broken)
+    q = bus.subscribe("ATTITUDE", 2)
+    for i in range(300):
+        bus.publish(_att(i))
+    assert got == list(range(300))  # no queue, nothing dropped
+    assert bus.listener_errors == 300
+    assert q.qsize() == 2  # the queue subscriber still served
+    bus.remove_listener("ATTITUDE", broken)
+    bus.publish(_att(300))
+    assert bus.listener_errors == 300

@@ -32,6 +32,15 @@ def test_arm_mode_offboard_and_raw_bus(tmp_path) -> None:  # type: ignore[no-unt
                 peer.send(peer.conn.mav.attitude_encode(77, 0.1, 0.2, 0.3, 0, 0, 0))
                 att = await asyncio.wait_for(q.get(), 2.0)
                 assert att.time_boot_ms == 77 and att.get_srcSystem() == 1
+                assert att.pitch == pytest.approx(0.2)  # raw stays NED: it is the wire message
+                chunks = v.raw.subscribe("ENCAPSULATED_DATA", 8)
+                texts = v.raw.subscribe("STATUSTEXT", 8)
+                payload = bytes((7 * i) % 256 for i in range(253))
+                peer.send(peer.conn.mav.encapsulated_data_encode(9, payload))
+                peer.send(peer.conn.mav.statustext_encode(6, b"camera ready"))
+                chunk = await asyncio.wait_for(chunks.get(), 2.0)
+                assert chunk.seqnr == 9 and bytes(chunk.data) == payload
+                assert (await asyncio.wait_for(texts.get(), 2.0)).text == "camera ready"
                 await v.action.arm()
                 await v.action.set_mode("hold")
                 await v.offboard.start()

@@ -155,6 +155,10 @@ def test_offboard_ends_when_vehicle_leaves_mode() -> None:
     async def main() -> str | None:
         async with await connect(_settings(port)) as v:
             await v.offboard.start()
+            async with aclosing(v.telemetry.status()) as status:
+                async for s in status:
+                    if s.mode == "offboard":
+                        break
             peer.custom_mode = (4 << 16) | (6 << 24)  # failsafe: AUTO.LAND
             for _ in range(50):
                 await asyncio.sleep(0.05)

@@ -308,3 +308,41 @@ def test_make_vehicle_picks_the_dynamics() -> None:
     assert isinstance(make_vehicle(load_settings(), 0), SimVehicle)
     reduced = make_vehicle(load_settings(overrides={"vehicle.dynamics": "reduced_z"}), 0)
     assert isinstance(reduced, ReducedZVehicle)
+
+
+def test_thrust_drift_scales_every_rotor() -> None:
+    drift = [{"name": "thrust_drift", "params": {"rate_per_s": 0.01}}]
+    plain, drifting = vehicle(), vehicle(effects=drift)
+    for v in (plain, drifting):
+        v.hover_at((0.0, 0.0, 1.0))
+        v.step(1000)
+    t = drifting.t_s - drifting.dt_s  # the ratios were computed at the start of the last step
+    ratio = np.array(drifting.ground_effect_ratios) / np.array(plain.ground_effect_ratios)
+    assert ratio == pytest.approx([1.0 - 0.01 * t] * 4, rel=2e-4)  # heights differ slightly
+    assert drifting.truth.pos_m[2] == pytest.approx(1.0, abs=0.02)  # the PI makes up for it
+
+
+def test_latency_delays_the_altimeter_the_autopilot_uses() -> None:
+    latency = [{"name": "latency", "params": {"delay_s": 0.1}}]
+    v = vehicle(effects=latency, **fault_override(0.1))
+    v.hover_at((0.0, 0.0, 1.0))  # the fault starts at t = 1 s
+    v.step(1050)
+    z_at_1_05 = v.truth.pos_m[2]
+    v.step(10)  # the tick at 1.05 s used the reading taken at 0.95 s
+    assert v.estimate.pos_m[2] == pytest.approx(z_at_1_05, abs=2e-3)
+    v.step(100)  # the tick at 1.15 s uses the reading taken at 1.05 s
+    assert v.estimate.pos_m[2] == pytest.approx(z_at_1_05 + 0.1, abs=1e-9)
+
+
+def liftoff_time_s(effects: list[dict[str, Any]]) -> float:
+    v = vehicle(effects=effects)
+    v.arm()
+    v.set_velocity_target((0.0, 0.0, 0.5))
+    while v.on_ground:
+        v.step(1)
+    return v.t_s
+
+
+def test_actuator_lag_delays_the_response() -> None:
+    lag = [{"name": "actuator_lag", "params": {"tau_s": 0.1}}]
+    assert liftoff_time_s(lag) > liftoff_time_s([]) + 0.05

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from gcs.diagnose.channels import Channel, nominal_ground_ratio
+from gcs.diagnose.signals import lag_filter
 from gcs.diagnose.vehicle import VehicleDescription
 from plugins.base import AltimeterContext, FloatArray, ParamSpec
 from plugins.effects import EFFECTS
@@ -153,7 +154,8 @@ def lag_coefficient(cls: type, vehicle: VehicleDescription, params: Mapping[str,
     """The one-step gain a of the plugin's lag at step dt (y += a (u - y)), probed on a step.
 
     The probe also checks the plugin is a first-order linear lag (the second step must give
-    1 - (1 - a)^2), so that it can be applied to whole series at once.
+    1 - (1 - a)^2), so that it can be applied to whole series at once (with the step-mean
+    input of :func:`gcs.diagnose.signals.lag_filter`, as the plugin sees a held command).
     """
     model = cls(**_plugin_kwargs(cls, vehicle, params))
     model.reset(np.zeros(1))
@@ -164,17 +166,10 @@ def lag_coefficient(cls: type, vehicle: VehicleDescription, params: Mapping[str,
     return a
 
 
-def _apply_lag(u: FloatArray, a: float) -> FloatArray:
-    from scipy.signal import lfilter
-
-    y, _ = lfilter([a], [1.0, -(1.0 - a)], u, zi=[(1.0 - a) * u[0]])
-    return y
-
-
 def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         a = lag_coefficient(cls, vehicle, p, ch.dt_s)
-        lagged = _apply_lag(ch.inputs["cmd"], a)
+        lagged = lag_filter(ch.inputs["cmd"], a)
         return _thrust(ch, p, lagged) * nominal_ground_ratio(vehicle, ch.height_m)
 
     return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)

@@ -1,7 +1,7 @@
 """Residual channels, kept apart so that a sensor problem is never blamed on the dynamics.
 
-- ``dynamics`` [m/s^2]: vertical specific force measured from the true (or best) altitude by
-  Savitzky-Golay differentiation, minus the nominal model's T_max * thrust_cmd * cos(tilt) *
+- ``dynamics`` [m/s^2]: vertical specific force measured from the true (or best) altitude
+  (second difference, then the same Savitzky-Golay low-pass the command gets), minus the nominal model's T_max * thrust_cmd * cos(tilt) *
   ratio_GE0(z) / m at the logged state and command.
 - ``altimeter`` [m]: the autopilot altitude (at its own update instants) minus truth (or
   vision when there is no truth).
@@ -32,13 +32,17 @@ from plugins.base import FloatArray
 from plugins.ground_effect import GROUND_EFFECTS
 
 ANALYSIS_RATE_HZ = 50.0
-SMOOTHING_WINDOW_S = {"truth_z": 0.25, "az": 0.25, "z_vision": 1.0, "alt": 1.0}
+SMOOTHING_WINDOW_S = {"truth_z": 0.1, "az": 0.25, "z_vision": 1.0, "alt": 1.0}
 """Savitzky-Golay window per acceleration source (noisier sources need longer windows)."""
 FAR_Z_OVER_R = 8.0
 """Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
 LANDED_MARGIN_M = 0.01
 CONTACT_MARGIN_S = 1.0
 """Samples this close to ground contact are left out of the dynamics channel."""
+SATURATION_LOW_FRACTION = 0.25
+SATURATION_HIGH = 0.98
+"""A thrust command below this fraction of the flight's median (hover) command, or above this
+fraction of full thrust, is taken as saturated (the mixer or the motors clip there)."""
 RESTING_CMD_FRACTION = 0.7
 """Resting: thrust_cmd below this fraction of the flight's median (hover) command; strong
 ground effect (ratio <= 4/3) lowers the hover command to 0.75 of it at most."""
@@ -54,7 +58,8 @@ class Channel:
     measured / nominal: the logged quantity and what the nominal simulator predicts for it
     (residual = measured - nominal); height_m: best height above the floor for binning;
     vz_m_s: best vertical speed; inputs: named series the candidate effects need;
-    constants: scalars of the nominal model (e.g. max_thrust_n); source: how measured was got.
+    constants: scalars of the nominal model (e.g. max_thrust_n); source: how measured was got;
+    gap_window_s: averaging window of the residual the gap is measured on (0: as it is).
     """
 
     name: str
@@ -67,6 +72,7 @@ class Channel:
     inputs: Mapping[str, FloatArray] = field(default_factory=dict)
     constants: Mapping[str, float] = field(default_factory=dict)
     source: str = ""
+    gap_window_s: float = 1.0
 
     @property
     def residual(self) -> FloatArray:
@@ -87,9 +93,10 @@ class FlightSignals:
 
     t: analysis grid [s]; height_m / vz_m_s: truth, else vision, else altimeter; az_m_s2:
     vertical specific force a + g measured (None without an altitude source); cmd: thrust_cmd
-    (anti-aliased) or None; cos_tilt: cos(roll) cos(pitch) or ones; landed: resting on the
-    ground, within a smoothing window of it, or of either end of the log (where the smoothed
-    derivative is not to be trusted).
+    (anti-aliased) or None; cos_tilt: cos(roll) cos(pitch) or ones; landed: samples left out
+    of the dynamics channel: resting on or touching the ground (below the resting height + 1
+    cm), a saturated thrust command, and anything within a smoothing window (at least 1 s) of
+    those or of either end of the log (where the smoothed derivative is not to be trusted).
     """
 
     log: FlightLog
@@ -102,6 +109,13 @@ class FlightSignals:
     cmd: FloatArray | None
     cos_tilt: FloatArray
     landed: np.ndarray
+
+
+def smooth(x: FloatArray, dt_s: float, window_s: float) -> FloatArray:
+    """The one low-pass both sides of the dynamics residual get (Savitzky-Golay, order 3):
+    the measured side is differentiated first and then smoothed, so both see the same filter
+    and a fast command is not read as lag."""
+    return savgol_derivative(x, dt_s, 0, window_s)
 
 
 def _unhold(t: FloatArray, x: FloatArray) -> FloatArray:
@@ -132,15 +146,13 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
         if source == "truth_z" and log.has("truth_vz")
         else savgol_derivative(height_full, dt, 1, window)
     )
-    if source == "truth_z":
-        accel_source = "truth_z (Savitzky-Golay 2nd derivative)"
-        f_full = savgol_derivative(height_full, dt, 2, window) + vehicle.gravity_m_s2
-    elif log.has("az"):
-        accel_source, window = "az (IMU specific force, smoothed)", SMOOTHING_WINDOW_S["az"]
-        f_full = savgol_derivative(log["az"], dt, 0, window)
+    if source == "truth_z" or not log.has("az"):
+        accel_source = f"{source} (2nd difference, Savitzky-Golay smoothed)"
+        f_full = smooth(np.gradient(np.gradient(height_full, dt), dt), dt, window)
+        f_full = f_full + vehicle.gravity_m_s2
     else:
-        accel_source = f"{source} (Savitzky-Golay 2nd derivative)"
-        f_full = savgol_derivative(height_full, dt, 2, window) + vehicle.gravity_m_s2
+        accel_source, window = "az (IMU specific force, smoothed)", SMOOTHING_WINDOW_S["az"]
+        f_full = smooth(log["az"], dt, window)
     cos_full = np.ones_like(t_full)
     if log.has("roll"):
         cos_full = cos_full * np.cos(log["roll"])
@@ -150,14 +162,25 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     if log.has("thrust_cmd"):
         lagged = first_order_lag(log["thrust_cmd"], dt, vehicle.motor_time_constant_s)
         # the same smoothing as the measured side, so a fast command is not read as lag
-        cmd = savgol_derivative(lagged * cos_full, dt, 0, window)[::step]
+        cmd = smooth(lagged * cos_full, dt, window)[::step]
     sl = slice(None, None, step)
     height = height_full[sl]
     vz = moving_average(vz_full, step)[sl]
     landed = resting_mask(height, vz, cmd, int(round(ANALYSIS_RATE_HZ * 0.5)))
+    rest_m = vehicle.rest_height_m
+    if rest_m is None and landed.any():
+        rest_m = float(np.median(height[landed]))
+    if rest_m is not None:  # touching down, bouncing: contact forces
+        landed |= height < rest_m + LANDED_MARGIN_M
     # the smoothing window reaches across a touchdown and past the ends of the log
     reach = max(1, int(round(max(window, CONTACT_MARGIN_S) / (dt * step))))
     landed = moving_average(landed.astype(np.float64), 2 * reach + 1) > 0.0
+    if log.has("thrust_cmd"):  # mixer / motor saturation is no part of the thrust map
+        raw = log["thrust_cmd"]
+        hover = float(np.median(raw))
+        sat = (raw <= SATURATION_LOW_FRACTION * hover) | (raw >= SATURATION_HIGH)
+        near = int(round(window / dt)) * 2 + 1
+        landed |= moving_average(sat.astype(np.float64), near)[sl] > 0.0
     landed[:reach] = landed[-reach:] = True
     return FlightSignals(
         log=log,
@@ -248,6 +271,7 @@ def dynamics_channel(
             "t0_s": float(sig.log["t"][0]),
         },
         source=sig.accel_source,
+        gap_window_s=0.0,
     )
 
 

@@ -5,8 +5,10 @@ result explained, partial or unexplained.
 - Fit: ``scipy.optimize.least_squares`` on the raw residual of the train logs, parameters
   normalised to their ParamSpec bounds, three starts. 95 % intervals from the Jacobian, the
   residual variance widened by the residual's integrated autocorrelation time.
-- Score: the gap is the RMS of the 1 s smoothed residual on the test logs (noise averages out,
-  a systematic disagreement stays); closure_test = 1 - gap_after / gap_before.
+- Score: the gap is the RMS of the residual on the test logs, averaged over the channel's
+  gap window (1 s for the noisy sensor channels, so noise averages out and a systematic
+  disagreement stays; the dynamics residual is already low-passed and is taken as it is, so
+  fast effects such as actuator lag stay visible); closure_test = 1 - gap_after / gap_before.
 - Rank: AIC on the test logs, IC = n_eff ln(gap^2 + g0^2) + 2 k, n_eff = test samples /
   integrated autocorrelation time of the smoothed baseline residual, g0 the channel's practical
   gap (a gap far below it is as good as none, however precisely it is measured). A single-effect model changes only its
@@ -29,7 +31,7 @@ from scipy.optimize import least_squares
 
 from gcs.diagnose.candidates import Candidate, Library
 from gcs.diagnose.channels import PRACTICAL_GAP, Channel
-from gcs.diagnose.where import ChannelWhere, gap_rms, integrated_autocorrelation, smoothed
+from gcs.diagnose.where import ChannelWhere, gap_rms, gap_series, integrated_autocorrelation
 from plugins.base import FloatArray, ParamSpec
 
 EXPLAINED_CLOSURE = 0.8
@@ -212,7 +214,7 @@ def _n_eff(test: Sequence[Channel]) -> float:
     """Test samples / integrated autocorrelation time of the smoothed baseline residual."""
     n, tau_weighted = 0, 0.0
     for ch in test:
-        lp = smoothed(ch)
+        lp = gap_series(ch)
         tau = integrated_autocorrelation(lp)
         n += len(lp)
         tau_weighted += len(lp) / tau
@@ -264,12 +266,19 @@ def rank_and_decide(
         none_cand[c] = none
         none_fit[c] = evaluate([none], none, train[c], test[c])
         fits += [evaluate([x], none, train[c], test[c]) for x in cands if x.family != "none"]
-    ranking = _weights(fits, none_fit)
+    significant = {c for c, w in where.items() if w.significant}
+    ranking = _weights(fits, none_fit, significant)
     verdict = _decide(ranking, none_fit, none_cand, train, test, where)
     return Diagnosis(ranking, verdict, none_fit)
 
 
-def _weights(fits: Sequence[FitResult], none_fit: Mapping[str, FitResult]) -> tuple[Ranked, ...]:
+def _weights(
+    fits: Sequence[FitResult], none_fit: Mapping[str, FitResult], significant: set[str]
+) -> tuple[Ranked, ...]:
+    """Akaike weights (family-uniform prior) over "none" and the candidates on channels with
+    a significant gap; candidates on other channels get weight 0 (nothing there to explain)."""
+    ranked_out = [f for f in fits if f.channel not in significant]
+    fits = [f for f in fits if f.channel in significant]
     families = {f.family for f in fits} | {"none"}
     members: dict[str, int] = {}
     for f in fits:
@@ -287,7 +296,8 @@ def _weights(fits: Sequence[FitResult], none_fit: Mapping[str, FitResult]) -> tu
     none_channel = max(none_fit, key=lambda c: none_fit[c].gap_before) if none_fit else ""
     if none_channel:
         ranked.append(Ranked(none_fit[none_channel], math.exp(log_none - top) / z, 0.0))
-    return tuple(sorted(ranked, key=lambda r: -r.weight))
+    ranked += [Ranked(f, 0.0, f.ic - none_fit[f.channel].ic) for f in ranked_out]
+    return tuple(sorted(ranked, key=lambda r: (-r.weight, r.delta_ic)))
 
 
 def _decide(

@@ -24,12 +24,12 @@ from gcs.diagnose.channels import (
 from gcs.diagnose.fit import Diagnosis, FitResult, rank_and_decide
 from gcs.diagnose.logs import FlightLog, MissingColumnsError
 from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription
-from gcs.diagnose.where import Z_OVER_R_EDGES, ChannelWhere, locate, smoothed
+from gcs.diagnose.where import Z_OVER_R_EDGES, ChannelWhere, gap_series, locate
 
 
 @dataclass(frozen=True)
 class BandGap:
-    """Gap (RMS of the smoothed residual) in one z/R band of the test logs, before and after."""
+    """Gap (RMS of the gap series) in one z/R band of the test logs, before and after."""
 
     lo: float
     hi: float
@@ -150,9 +150,9 @@ def _after_for(channel: str, diagnosis: Diagnosis) -> FitResult | None:
 def _band_gaps(
     channels: Sequence[Channel], fit: FitResult | None, rotor_radius_m: float
 ) -> tuple[BandGap, ...]:
-    before = np.concatenate([smoothed(ch) for ch in channels])
+    before = np.concatenate([gap_series(ch) for ch in channels])
     after = (
-        np.concatenate([smoothed(ch, r) for ch, r in zip(channels, fit.residual_after, strict=True)])
+        np.concatenate([gap_series(ch, r) for ch, r in zip(channels, fit.residual_after, strict=True)])
         if fit is not None
         else before
     )

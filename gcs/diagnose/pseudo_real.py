@@ -17,7 +17,7 @@ import numpy as np
 
 from gcs.diagnose.logs import FlightLog
 from gcs.diagnose.vehicle import VehicleDescription
-from gcs.settings import Settings, load_settings
+from gcs.settings import Settings
 from gcs.sim.vision import VisionAltitude
 from plugins.base import NO_DETECTION, AltitudeMeasurements, Reference
 from plugins.controllers import CONTROLLERS
@@ -106,8 +106,8 @@ def table_pass_plan(z_m: float, x_end_m: float, duration_s: float) -> FlightPlan
 
 
 def make_settings(airframe: Airframe, hidden: Hidden, noise: Mapping[str, float]) -> Settings:
-    """Project settings for one pseudo-real vehicle (nominal config + hidden effects)."""
-    s = load_settings()
+    """Project settings for one pseudo-real vehicle (default settings + hidden effects)."""
+    s = Settings()
     v = s.vehicle
     v.mass_kg, v.rotor_radius_m, v.arm_length_m = (
         airframe.mass_kg,
@@ -131,7 +131,7 @@ def make_settings(airframe: Airframe, hidden: Hidden, noise: Mapping[str, float]
 
 def nominal_vehicle(airframe: Airframe, settings: Settings | None = None) -> VehicleDescription:
     """What the user's simulator knows: the airframe, no GE thrust, its motor lag."""
-    s = settings or load_settings()
+    s = settings or Settings()
     return VehicleDescription(
         mass_kg=airframe.mass_kg,
         rotor_radius_m=airframe.rotor_radius_m,
@@ -184,6 +184,9 @@ def fly(
             vz_cmd = controller.update(meas, Reference(z_ref), NO_DETECTION)
             vx_cmd = max(-MAX_VX_M_S, min(MAX_VX_M_S, KP_X * (x_ref - float(est.pos_m[0]))))
             vehicle.set_velocity_target((vx_cmd, 0.0, vz_cmd))
+        # run the loops due at t first, so the row holds what acts from t on
+        vehicle.step(1)
+        est = vehicle.estimate
         q = truth.q_body_to_world
         fx, fy, fz = vehicle.attitude.thrust_world_n
         bz = (2.0 * (q[1] * q[3] + q[0] * q[2]), 2.0 * (q[2] * q[3] - q[0] * q[1]),
@@ -194,7 +197,7 @@ def fly(
             "t": t - t_start,
             "z_ref": plan.reference(t - t_start)[0],
             "vz_cmd": vz_cmd,
-            "thrust_cmd": max(fx * bz[0] + fy * bz[1] + fz * bz[2], 0.0) / max_thrust,
+            "thrust_cmd": min(max(fx * bz[0] + fy * bz[1] + fz * bz[2], 0.0) / max_thrust, 1.0),
             "alt": float(est.pos_m[2]),
             "vz": float(est.vel_m_s[2]),
             "z_vision": y_v[1],
@@ -208,13 +211,13 @@ def fly(
         }
         for c, v in row.items():
             cols[c][i] = v
-        vehicle.step(steps_per_log)
+        vehicle.step(steps_per_log - 1)
     return FlightLog(name, cols, source=f"sim:{plan.name}:{airframe.name}")
 
 
 def rest_height_m() -> float:
     """Height of the centre of mass when the simulated vehicle sits on the floor [m]."""
-    return float(load_settings().vehicle.rest_height_m)
+    return float(Settings().vehicle.rest_height_m)
 
 
 def height_grid(airframe: Airframe, z_over_r: Sequence[float]) -> list[float]:

@@ -49,13 +49,24 @@ def is_held(x: FloatArray, min_repeat: float = 0.3) -> bool:
 
 
 def first_order_lag(u: FloatArray, dt_s: float, tau_s: float) -> FloatArray:
-    """First-order lag y' = (u - y) / tau, y[n] = a y[n-1] + (1 - a) u[n], a = exp(-dt/tau); y0 = u0."""
+    """First-order lag y' = (u - y) / tau of a sampled input, y0 = u0.
+
+    y[n] = y[n-1] + a (m[n] - y[n-1]), a = 1 - exp(-dt/tau), with m[n] = (u[n-1] + u[n]) / 2
+    the mean input over the step (exact for a linearly varying input to first order), so the
+    discrete lag has no half-step advance.
+    """
     if tau_s <= 0.0:
         return np.asarray(u, dtype=np.float64)
+    return lag_filter(u, -float(np.expm1(-dt_s / tau_s)))
+
+
+def lag_filter(u: FloatArray, a: float) -> FloatArray:
+    """y[n] = y[n-1] + a (m[n] - y[n-1]) with m[n] the step-mean input (see first_order_lag)."""
     from scipy.signal import lfilter
 
-    a = float(np.exp(-dt_s / tau_s))
-    y, _ = lfilter([1.0 - a], [1.0, -a], u, zi=[a * u[0]])
+    u = np.asarray(u, dtype=np.float64)
+    m = np.concatenate((u[:1], 0.5 * (u[1:] + u[:-1])))
+    y, _ = lfilter([a], [1.0, -(1.0 - a)], m, zi=[(1.0 - a) * u[0]])
     return y
 
 

@@ -25,7 +25,9 @@ class VehicleDescription:
 
     max_thrust_n: collective thrust at thrust_cmd = 1 [N] (None: estimate it);
     ground_effect: the GE thrust model the simulator already has (registry name, "none" if it
-    has none); motor_time_constant_s: the actuator lag the simulator already has [s].
+    has none); motor_time_constant_s: the actuator lag the simulator already has [s];
+    rest_height_m: logged height when sitting on the floor (None: taken from the logs' resting
+    segments, if any).
     """
 
     mass_kg: float = 0.5
@@ -36,6 +38,7 @@ class VehicleDescription:
     max_thrust_n: float | None = None
     ground_effect: str = "none"
     motor_time_constant_s: float = 0.0
+    rest_height_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2"):
@@ -45,6 +48,8 @@ class VehicleDescription:
             raise ValueError(f"vehicle n_rotors must be >= 1, got {self.n_rotors}")
         if self.max_thrust_n is not None and not self.max_thrust_n > 0.0:
             raise ValueError(f"vehicle max_thrust_n must be > 0, got {self.max_thrust_n}")
+        if self.rest_height_m is not None and self.rest_height_m < 0.0:
+            raise ValueError("vehicle rest_height_m must be >= 0")
         if self.motor_time_constant_s < 0.0:
             raise ValueError("vehicle motor_time_constant_s must be >= 0")
 

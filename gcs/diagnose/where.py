@@ -1,5 +1,5 @@
-"""Where the gap is: residual statistics binned by z/R, vertical speed and flight phase, and
-flagged time windows, each with a significance test that accounts for autocorrelation.
+"""Where the gap is: residual statistics binned by z/R, vertical speed, flight phase and time
+since the start of the flight, and flagged time windows, each with a significance test that accounts for autocorrelation.
 
 The null hypothesis of a bin is "the residual has zero mean there". Its spread is estimated
 by a moving-block bootstrap of the residual with the binned structure removed (blocks of
@@ -26,6 +26,8 @@ from plugins.base import FloatArray
 Z_OVER_R_EDGES: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, math.inf)
 VZ_EDGES_M_S: tuple[float, ...] = (-math.inf, -0.3, -0.1, 0.1, 0.3, math.inf)
 PHASES: tuple[str, ...] = ("hold", "climb", "descent")
+FLIGHT_TIME_EDGES_S: tuple[float, ...] = (0.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0, math.inf)
+"""Time since the start of each log: a gap that grows during a flight (battery sag) shows here."""
 HOLD_VZ_M_S = 0.1
 ALPHA = 0.01
 BOOTSTRAP_REPLICATES = 200
@@ -68,7 +70,7 @@ class Window:
 
 @dataclass(frozen=True, slots=True)
 class ChannelWhere:
-    """Where one channel's gap sits. gap_rms: RMS of the 1 s smoothed residual."""
+    """Where one channel's gap sits. gap_rms: see :func:`gap_rms`."""
 
     channel: str
     unit: str
@@ -77,6 +79,7 @@ class ChannelWhere:
     z_bins: tuple[BinStat, ...]
     vz_bins: tuple[BinStat, ...]
     phase_bins: tuple[BinStat, ...]
+    time_bins: tuple[BinStat, ...]
     windows: tuple[Window, ...]
     band: tuple[float, float] | None
     block_samples: int
@@ -85,9 +88,8 @@ class ChannelWhere:
 
     @property
     def significant(self) -> bool:
-        return any(b.significant for b in self.z_bins + self.vz_bins + self.phase_bins) or bool(
-            self.windows
-        )
+        tables = self.z_bins + self.vz_bins + self.phase_bins + self.time_bins
+        return any(b.significant for b in tables) or bool(self.windows)
 
 
 def normal_p_value(z: FloatArray | float) -> FloatArray:
@@ -182,17 +184,24 @@ def phase_labels(vz_m_s: FloatArray) -> np.ndarray:
     return labels
 
 
-def smoothed(ch: Channel, residual: FloatArray | None = None) -> FloatArray:
-    """The residual averaged over ``WINDOW_S`` (noise averages out, the gap stays)."""
+def smoothed(
+    ch: Channel, residual: FloatArray | None = None, window_s: float = WINDOW_S
+) -> FloatArray:
+    """The residual averaged over ``window_s`` (noise averages out, the gap stays)."""
     r = ch.residual if residual is None else residual
-    window = max(1, int(round(WINDOW_S / ch.dt_s))) if ch.dt_s > 0 else 1
+    window = max(1, int(round(window_s / ch.dt_s))) if ch.dt_s > 0 else 1
     return moving_average(r, window)
 
 
+def gap_series(ch: Channel, residual: FloatArray | None = None) -> FloatArray:
+    """The residual the gap is measured on: averaged over the channel's ``gap_window_s``."""
+    return smoothed(ch, residual, ch.gap_window_s)
+
+
 def gap_rms(channels: Sequence[Channel], residuals: Sequence[FloatArray] | None = None) -> float:
-    """RMS of the smoothed residual over all samples of the channels (the "gap")."""
+    """RMS of the gap series over all samples of the channels (the "gap")."""
     parts = [
-        smoothed(ch, None if residuals is None else residuals[i]) for i, ch in enumerate(channels)
+        gap_series(ch, None if residuals is None else residuals[i]) for i, ch in enumerate(channels)
     ]
     allv = np.concatenate(parts)
     return float(np.sqrt(np.mean(allv**2))) if len(allv) else 0.0
@@ -263,12 +272,13 @@ def locate(
     z_lab = _digitize(z_over_r, Z_OVER_R_EDGES)
     vz_lab = _digitize(vz, VZ_EDGES_M_S)
     ph_lab = phase_labels(vz)
-    # noise: the residual with its z/R x phase structure removed
-    joint = z_lab * len(PHASES) + ph_lab
+    t_lab = _digitize(np.concatenate([ch.t - ch.t[0] for ch in channels]), FLIGHT_TIME_EDGES_S)
+    # noise: the residual with its z/R x phase structure, then its time structure, removed
     noise = residual.copy()
-    for k in np.unique(joint):
-        sel = joint == k
-        noise[sel] -= float(np.mean(residual[sel]))
+    for labels in (z_lab * len(PHASES) + ph_lab, t_lab):
+        for k in np.unique(labels):
+            sel = labels == k
+            noise[sel] -= float(np.mean(noise[sel]))
     block = block_length(noise)
     min_gap = PRACTICAL_GAP[name]
     z_names = _edges_names(Z_OVER_R_EDGES, "")
@@ -277,6 +287,8 @@ def locate(
     z_bins = _bin_table(residual, noise, z_lab, z_names, block, rng, min_gap)
     vz_bins = _bin_table(residual, noise, vz_lab, vz_names, block, rng, min_gap)
     ph_bins = _bin_table(residual, noise, ph_lab, ph_names, block, rng, min_gap)
+    t_names = _edges_names(FLIGHT_TIME_EDGES_S, " s")
+    t_bins = _bin_table(residual, noise, t_lab, t_names, block, rng, min_gap)
     sigma = float(np.std(noise))
     tau = integrated_autocorrelation(noise)
     total_s = float(sum(ch.t[-1] - ch.t[0] for ch in channels))
@@ -290,6 +302,7 @@ def locate(
         z_bins=z_bins,
         vz_bins=vz_bins,
         phase_bins=ph_bins,
+        time_bins=t_bins,
         windows=windows,
         band=_band(z_bins),
         block_samples=block,

@@ -8,6 +8,7 @@ from GUIDED (switched to first) with the altitude in param7.
 from __future__ import annotations
 
 import math
+from collections.abc import Awaitable, Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -28,6 +29,12 @@ class PymavlinkAction:
         self._conn = conn
         self._autopilot = autopilot
         self._timeout_s = timeout_s
+        # set by the vehicle: ends offboard streaming once the vehicle accepted another mode
+        self.on_left_offboard: Callable[[], Awaitable[None]] | None = None
+
+    async def _left_offboard(self) -> None:
+        if self.on_left_offboard is not None:
+            await self.on_left_offboard()
 
     async def _command(self, command: int, *params: float) -> None:
         await send_command(self._conn, command, params, timeout_s=self._timeout_s)
@@ -42,11 +49,14 @@ class PymavlinkAction:
 
     async def disarm(self) -> None:
         await self._command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+        await self._left_offboard()
 
     async def set_mode(self, name: str) -> None:
         await self._command(
             mavlink.MAV_CMD_DO_SET_MODE, *mode_command_params(self._autopilot, name)
         )
+        if name != "offboard":
+            await self._left_offboard()
 
     async def takeoff(self, altitude_m: float) -> None:
         """Climb to ``altitude_m`` [m] above the take-off point."""
@@ -57,7 +67,8 @@ class PymavlinkAction:
             await set_param(
                 self._conn, PX4_TAKEOFF_ALT_PARAM, altitude_m, timeout_s=self._timeout_s
             )
-            await self._command(mavlink.MAV_CMD_NAV_TAKEOFF, -1.0, 0.0, 0.0, nan, nan, nan, nan)
+            await self._command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, nan, nan, nan, nan)
+            await self._left_offboard()  # PX4 flies the take-off in AUTO.TAKEOFF
             return
         if self.current_mode() != "offboard":
             await self.set_mode("offboard")  # GUIDED
@@ -67,3 +78,4 @@ class PymavlinkAction:
         """Land where the vehicle is (PX4 AUTO.LAND, ArduPilot LAND)."""
         nan = math.nan
         await self._command(mavlink.MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, nan, nan, nan, 0.0)
+        await self._left_offboard()

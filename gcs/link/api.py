@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any, Literal, Protocol
+from typing import Literal, Protocol
 
+from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats
 from gcs.link.modes import Autopilot
 
@@ -102,13 +103,14 @@ class StatusText:
 
 @dataclass(frozen=True, slots=True)
 class VehicleStatus:
-    """From the target's HEARTBEAT: armed flag and neutral mode name (see ``modes.py``)."""
+    """From the target's HEARTBEAT: armed flag, neutral mode name (see ``modes.py``) and
+    MAV_STATE (None where the backend does not expose it: mavsdk)."""
 
     t_s: float
     autopilot: Autopilot
     armed: bool
     mode: str
-    system_status: int
+    system_status: int | None
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,7 +193,7 @@ class Vehicle(Protocol):
     telemetry: Telemetry
     action: Action
     offboard: Offboard
-    raw: Any  # a MessageBus of pymavlink messages (see bus.py)
+    raw: MessageBus  # received pymavlink messages from the target (see bus.py)
 
     @property
     def stats(self) -> LinkStats: ...

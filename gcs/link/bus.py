@@ -1,14 +1,22 @@
 """Message bus: subscribers get received MAVLink messages by type through bounded queues.
 
 A slow subscriber never blocks the link or the other subscribers: when its queue is full the
-oldest message is dropped (and counted), so it always sees the newest data.
+oldest message is dropped (and counted), so it always sees the newest data. A listener is a
+plain function called in the receive path for every message of its type (no queue, no drop:
+for consumers that must see every packet, e.g. image chunk reassembly); it must be quick, and
+an exception in it is logged and counted, never passed to the link.
 """
 
 from __future__ import annotations
 
 import asyncio
+import logging
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any
+
+Listener = Callable[[Any], None]
+_LOG = logging.getLogger(__name__)
 
 ANY = "*"  # subscribe to every message type
 
@@ -35,6 +43,8 @@ class MessageBus:
     def __init__(self) -> None:
         self._queues: dict[str, list[DropOldestQueue]] = defaultdict(list)
         self._latest: dict[str, Any] = {}
+        self._listeners: dict[str, list[Listener]] = defaultdict(list)
+        self.listener_errors = 0
 
     def subscribe(self, msg_type: str, maxsize: int = 16) -> DropOldestQueue:
         """A new queue receiving every later message of ``msg_type`` (or all with :data:`ANY`)."""
@@ -48,10 +58,25 @@ class MessageBus:
         if q in queues:
             queues.remove(q)
 
+    def add_listener(self, msg_type: str, listener: Listener) -> None:
+        """Call ``listener(msg)`` synchronously for every later message of ``msg_type``."""
+        self._listeners[msg_type].append(listener)
+
+    def remove_listener(self, msg_type: str, listener: Listener) -> None:
+        listeners = self._listeners.get(msg_type, [])
+        if listener in listeners:
+            listeners.remove(listener)
+
     def publish(self, msg: Any) -> None:
-        """Deliver ``msg`` to its type's subscribers and the :data:`ANY` subscribers."""
+        """Deliver ``msg`` to its type's listeners, subscribers and the :data:`ANY` ones."""
         msg_type = msg.get_type()
         self._latest[msg_type] = msg
+        for listener in self._listeners.get(msg_type, ()):
+            try:
+                listener(msg)
+            except Exception:
+                self.listener_errors += 1
+                _LOG.exception("bus listener %r failed on %s", listener, msg_type)
         for q in self._queues.get(msg_type, ()):
             q.put_nowait(msg)
         for q in self._queues.get(ANY, ()):

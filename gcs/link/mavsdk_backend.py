@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
 import math
 import time
 from collections import deque
@@ -27,6 +28,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.autopilot import Autopilot as MavsdkAutopilot
+from mavsdk.logging import LogLevel, log_subscribe
 from mavsdk.plugins.action import ActionError, ActionResult
 from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
 from mavsdk.plugins.offboard import OffboardError as MavsdkOffboardError
@@ -60,6 +62,21 @@ from gcs.settings import LinkSettings
 
 T = TypeVar("T")
 QUEUE_SIZE = 8
+_LOG = logging.getLogger("mavsdk")
+_LOG_LEVELS = {
+    LogLevel.DEBUG: logging.DEBUG,
+    LogLevel.INFO: logging.INFO,
+    LogLevel.WARN: logging.WARNING,
+    LogLevel.ERROR: logging.ERROR,
+}
+
+
+def _route_mavsdk_log(level: LogLevel, message: str, file: str | None, line: int) -> bool:
+    """mavsdk's log lines into Python logging (logger "mavsdk") instead of stdout."""
+    _LOG.log(_LOG_LEVELS.get(level, logging.INFO), "%s (%s:%d)", message, file, line)
+    return True
+
+
 _FLIGHT_MODES = {  # mavsdk FlightMode name -> neutral name (modes.py)
     "READY": "ready",
     "TAKEOFF": "takeoff",
@@ -323,10 +340,14 @@ class MavsdkOffboard:
         mode: Callable[[], str],
         clock: Callable[[], float],
         *,
+        last_text: Callable[[], str | None],
         stale_after_s: float = 0.5,
+        warmup_s: float = 1.2,
     ) -> None:
         self._o, self._yaw_rad, self._mode, self._clock = offboard, yaw_rad, mode, clock
+        self._last_text = last_text
         self._stale_after_s = stale_after_s
+        self._warmup_s = warmup_s
         self._hold_yaw_rad = 0.0
         self._set_s = 0.0
         self._task: asyncio.Task[None] | None = None
@@ -354,11 +375,14 @@ class MavsdkOffboard:
         if self.is_active:
             return
         self._hold_yaw_rad, self.left_mode = self._yaw_rad(), None
-        await self._send(initial)
+        await self._send(initial)  # mavsdk resends it at 20 Hz from now on
+        await asyncio.sleep(self._warmup_s)  # PX4 wants setpoints flowing before OFFBOARD
         try:
             await self._o.start()
         except MavsdkOffboardError as err:
-            raise OffboardError(f"offboard start refused: {err.result.name}") from None
+            text = self._last_text()
+            said = f" (vehicle said: {text!r})" if text else ""
+            raise OffboardError(f"offboard start refused: {err.result.name}{said}") from None
         self._set_s = self._clock()
         self._task = asyncio.get_running_loop().create_task(self._watch(), name="offboard-watch")
 
@@ -430,7 +454,11 @@ class MavsdkVehicle:
             ActionAsync(system), MavlinkDirectAsync(system), target, self._texts, clock
         )
         self.offboard = MavsdkOffboard(
-            OffboardAsync(system), lambda: self._yaw_rad, lambda: self._mode, clock
+            OffboardAsync(system),
+            lambda: self._yaw_rad,
+            lambda: self._mode,
+            clock,
+            last_text=lambda: self._texts[-1][1] if self._texts else None,
         )
         self.raw = MessageBus()
         self._stats = LinkStats()
@@ -456,9 +484,7 @@ class MavsdkVehicle:
         self._loop.call_soon_threadsafe(self._publish_raw, msg, time.time())
 
     def _status(self, mode: str) -> VehicleStatus:
-        return VehicleStatus(
-            self._clock(), Autopilot.PX4, self._armed, mode, mavlink.MAV_STATE_ACTIVE
-        )
+        return VehicleStatus(self._clock(), Autopilot.PX4, self._armed, mode, None)
 
     def _publish_raw(self, m: MavlinkMessage, unix_time_s: float) -> None:
         """MavlinkDirect JSON -> a pymavlink message on :attr:`raw` (and the taps)."""
@@ -499,6 +525,7 @@ class MavsdkVehicle:
                 "use link.backend: pymavlink"
             )
         url = url or s.url
+        log_subscribe(_route_mavsdk_log)
         sdk = Mavsdk(Configuration.create_manual(s.own_system, s.own_component, True))
         try:
             await sdk.add_any_connection(url)

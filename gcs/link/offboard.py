@@ -26,6 +26,8 @@ from gcs.link.modes import (
 )
 from gcs.link.ned import flip
 
+ENTER_GRACE_S = 1.5  # the vehicle must show the offboard mode this soon after acking it
+
 
 def velocity_target(conn: MavlinkConnection, sp: VelocitySetpoint, time_boot_ms: int) -> Any:
     """SET_POSITION_TARGET_LOCAL_NED, LOCAL_NED frame, velocity only (+ yaw or yaw rate)."""
@@ -81,6 +83,7 @@ class PymavlinkOffboard:
         self._set_s = 0.0
         self._sent_s = -float("inf")
         self._task: asyncio.Task[None] | None = None
+        self._accepted_s: float | None = None  # when the vehicle acked the offboard mode
         self.left_mode: str | None = None  # the mode the vehicle switched to when streaming ended
         self.sent = 0
 
@@ -98,17 +101,19 @@ class PymavlinkOffboard:
         """Begin streaming ``initial`` and enter the offboard mode (awaits the mode's ack)."""
         if self.is_active:
             return
-        self._setpoint, self._set_s, self.left_mode = initial, self._conn.clock(), None
+        warmup_s = self._warmup_s if self._autopilot is Autopilot.PX4 else 0.0
+        # ``initial`` is not stale before the mode switch: date it at the end of the warm-up
+        self._setpoint, self._set_s = initial, self._conn.clock() + warmup_s
+        self.left_mode = None
         self._task = asyncio.get_running_loop().create_task(self._stream(), name="offboard")
+        self._accepted_s = None
         try:
-            if self._autopilot is Autopilot.PX4:
-                await asyncio.sleep(self._warmup_s)
-                self._set_s = self._conn.clock()
+            await asyncio.sleep(warmup_s)
             await self._action.set_mode("offboard")
         except BaseException:
-            await self._cancel()
+            await self.halt()
             raise
-        self._set_s = self._conn.clock()
+        self._set_s = self._accepted_s = self._conn.clock()
 
     async def set_velocity(self, setpoint: VelocitySetpoint) -> None:
         """Send ``setpoint`` now and keep it as the one the stream repeats."""
@@ -121,7 +126,7 @@ class PymavlinkOffboard:
     async def stop(self) -> None:
         """Stop streaming; PX4 switches to hold, ArduPilot stays in GUIDED at zero velocity."""
         was_active = self.is_active
-        await self._cancel()
+        await self.halt()
         if not was_active:
             return
         if self._autopilot is Autopilot.PX4:
@@ -129,7 +134,8 @@ class PymavlinkOffboard:
         else:
             self._send(HOLD)
 
-    async def _cancel(self) -> None:
+    async def halt(self) -> None:
+        """Stop streaming without asking for a mode change."""
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -149,8 +155,10 @@ class PymavlinkOffboard:
                     mode = mode_name(self._autopilot, heartbeats.get_nowait().custom_mode)
                     if mode == "offboard":
                         entered = True
-                    elif entered:
-                        self.left_mode = mode
+                    elif entered or (
+                        self._accepted_s is not None and now - self._accepted_s > ENTER_GRACE_S
+                    ):
+                        self.left_mode = mode  # left it, or never showed it after the ack
                         return
                 await asyncio.sleep(max(0.0, self._sent_s + self._period_s - self._conn.clock()))
         finally:

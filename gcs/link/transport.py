@@ -221,8 +221,10 @@ class SerialTransport:
         except OSError:  # device gone (e.g. USB unplugged, pty closed)
             self.close()
             return
-        if data:
-            self._on_data(data, str(self._url))
+        if not data:  # hang-up
+            self.close()
+            return
+        self._on_data(data, str(self._url))
 
     def _writable(self) -> None:
         self._flush()
@@ -233,6 +235,10 @@ class SerialTransport:
             n = os.write(self._fd, self._pending)
         except (BlockingIOError, InterruptedError):
             n = 0
+        except OSError:  # device gone: drop what is pending, stop using it
+            self._pending.clear()
+            self.close()
+            return
         del self._pending[:n]
         if self._pending:
             self._loop.add_writer(self._fd, self._writable)

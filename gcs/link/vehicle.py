@@ -41,6 +41,7 @@ class PymavlinkVehicle:
         self.telemetry = PymavlinkTelemetry(conn.bus)
         self.action = PymavlinkAction(conn, autopilot, timeout_s=command_timeout_s)
         self.offboard = PymavlinkOffboard(conn, autopilot, self.action, rate_hz=setpoint_rate_hz)
+        self.action.on_left_offboard = self.offboard.halt
 
     @classmethod
     async def connect(
@@ -92,7 +93,7 @@ class PymavlinkVehicle:
 
     async def close(self) -> None:
         """Stop offboard streaming (without a mode change) and close the link."""
-        await self.offboard._cancel()
+        await self.offboard.halt()
         await self.connection.close()
 
     async def __aenter__(self) -> PymavlinkVehicle:

@@ -1,4 +1,4 @@
-"""Scores of one run: tracking RMSE and detection precision/recall against the fault truth."""
+"""Scores of one run: height-error statistics and detection precision/recall against the truth."""
 
 from __future__ import annotations
 
@@ -10,15 +10,18 @@ import numpy as np
 
 @dataclass(frozen=True, slots=True)
 class RunMetrics:
-    """rmse_m: RMSE of z_ref - truth_z over outer-loop samples with t >= rmse_from_s;
-    rmse_full_m: the same over the whole run (dominated by the initial 1 m -> 0.5 m step);
-    precision / recall: per outer-loop sample, a sample is fault-present when the true
-    delta of the altimeter sample taken at that instant satisfies |delta| >= threshold, and
-    flagged when the detector's fault flag is set. NaN when undefined (no flag / no fault).
+    """Height error e = z_ref - truth_z (eq. 5.2) over outer-loop samples with t >= rmse_from_s:
+    rmse_m, mean_error_m, std_error_m (population std, so rmse^2 = mean^2 + std^2, as in
+    Table 5.3) and max_abs_error_m; rmse_full_m: the RMSE over the whole run.
+    precision / recall: per outer-loop sample, a sample is fault-present when the true delta
+    of the altimeter sample taken at that instant satisfies |delta| >= threshold, and flagged
+    when the detector's fault flag is set. NaN when undefined (no flag / no fault).
     """
 
     rmse_m: float
     rmse_full_m: float
+    mean_error_m: float
+    std_error_m: float
     max_abs_error_m: float
     precision: float
     recall: float
@@ -41,13 +44,15 @@ def score(
     rmse_from_s: float,
     truth_threshold_m: float,
 ) -> RunMetrics:
-    window = t_s >= rmse_from_s - 1e-9
+    window = error_m[t_s >= rmse_from_s - 1e-9]
     present = np.abs(delta_true_m) >= truth_threshold_m
     tp = int(np.count_nonzero(flagged & present))
     return RunMetrics(
-        rmse_m=float(np.sqrt(np.mean(error_m[window] ** 2))),
+        rmse_m=float(np.sqrt(np.mean(window**2))),
         rmse_full_m=float(np.sqrt(np.mean(error_m**2))),
-        max_abs_error_m=float(np.max(np.abs(error_m[window]))),
+        mean_error_m=float(np.mean(window)),
+        std_error_m=float(np.std(window)),
+        max_abs_error_m=float(np.max(np.abs(window))),
         precision=_ratio(tp, int(np.count_nonzero(flagged))),
         recall=_ratio(tp, int(np.count_nonzero(present))),
         flagged_fraction=float(np.mean(flagged)),

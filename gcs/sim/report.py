@@ -7,22 +7,33 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from rich.markup import escape
 from rich.table import Table
 
 from gcs.sim.runner import RunResult, run_scenario
-from gcs.sim.scenarios import ScenarioSpec
+from gcs.sim.scenarios import Improvement, ScenarioSpec
 
-THESIS_TABLE_5_4 = {"pd": 0.0214, "ftc1": 0.0172, "ftc2": 0.0155}
-"""Thesis Table 5.4: RMSE [m] of the simulated strategies (one run)."""
-THESIS_IMPROVEMENT_PCT = {"ftc1": 24.41, "ftc2": 38.06}
-"""Thesis 5.2.3: improvement of the RMSE over the PD, in percent."""
+STAT_HEADERS = {
+    "rmse": "RMSE",
+    "max_abs_error": "max |e|",
+    "mean_error": "mean e",
+    "std_error": "std e",
+}
+"""Table headers of the height-error statistics (e = z_ref - z, metres)."""
 
 
 def run_campaign(
     spec: ScenarioSpec, controllers: Sequence[str], seeds: Sequence[int]
 ) -> dict[str, list[RunResult]]:
-    """Every controller on every seed (same seed -> same faults for every controller)."""
+    """Every controller row on every seed (same seed -> same random draws for every row)."""
     return {c: [run_scenario(spec, c, seed=s) for s in seeds] for c in controllers}
+
+
+def improvement_pct(value: float, base: float, how: Improvement) -> float:
+    """The thesis's improvement of ``value`` over ``base`` in percent (see ``Improvement``)."""
+    if how == "ratio":
+        return 100.0 * (base / value - 1.0)
+    return 100.0 * (1.0 - value / base)
 
 
 def _stats(values: Sequence[float]) -> dict[str, float]:
@@ -38,66 +49,98 @@ def _stats(values: Sequence[float]) -> dict[str, float]:
     }
 
 
-def summarize(results: dict[str, list[RunResult]], baseline: str = "pd") -> dict[str, Any]:
-    """Per controller: RMSE statistics over seeds, the paired improvement over ``baseline``
-    (per seed: 100 (1 - rmse / rmse_baseline), then mean/std), precision and recall."""
-    base = results.get(baseline)
+def summarize(results: dict[str, list[RunResult]], spec: ScenarioSpec) -> dict[str, Any]:
+    """Per row: the seed means of every statistic (``<stat>_stats``: mean/std/min/max over
+    seeds), precision and recall; against ``spec.baseline``: ``improvement_pct`` of the mean
+    RMSE in the thesis's definition (``spec.improvement``), ``reduction_pct`` = 1 - x / base of
+    each shown statistic's mean, ``improvement_pct_stats`` of the per-seed paired RMSE
+    improvement, and ``better_seeds`` (seeds with a lower RMSE than the baseline)."""
+    base = results.get(spec.baseline)
     out: dict[str, Any] = {}
-    for name, runs in results.items():
-        rmse = [r.metrics.rmse_m for r in runs]
-        entry: dict[str, Any] = {
-            "rmse": _stats(rmse)["mean"],
-            "rmse_stats": _stats(rmse),
-            "rmse_full": _stats([r.metrics.rmse_full_m for r in runs])["mean"],
-            "max_abs_error": _stats([r.metrics.max_abs_error_m for r in runs])["mean"],
-            "precision": _stats([r.metrics.precision for r in runs])["mean"],
-            "recall": _stats([r.metrics.recall for r in runs])["mean"],
-            "seeds": [r.seed for r in runs],
-        }
-        if base is not None and name != baseline:
-            gains = [
-                100.0 * (1.0 - r.metrics.rmse_m / b.metrics.rmse_m)
-                for r, b in zip(runs, base, strict=True)
-            ]
-            entry["improvement_pct"] = _stats(gains)["mean"]
-            entry["improvement_pct_stats"] = _stats(gains)
-        out[name] = entry
+    for key, runs in results.items():
+        m = [r.metrics for r in runs]
+        entry: dict[str, Any] = {"label": spec.row_label(key)}
+        for stat in ("rmse", "max_abs_error", "mean_error", "std_error", "rmse_full"):
+            s = _stats([getattr(x, f"{stat}_m") for x in m])
+            entry[stat], entry[f"{stat}_stats"] = s["mean"], s
+        entry["precision"] = _stats([x.precision for x in m])["mean"]
+        entry["recall"] = _stats([x.recall for x in m])["mean"]
+        entry["seeds"] = [r.seed for r in runs]
+        out[key] = entry
+    if base is None:
+        return out
+    b = out[spec.baseline]
+    for key, runs in results.items():
+        if key == spec.baseline:
+            continue
+        e = out[key]
+        e["improvement_pct"] = improvement_pct(e["rmse"], b["rmse"], spec.improvement)
+        e["reduction_pct"] = {s: improvement_pct(e[s], b[s], "reduction") for s in spec.stats}
+        paired = [
+            improvement_pct(r.metrics.rmse_m, rb.metrics.rmse_m, spec.improvement)
+            for r, rb in zip(runs, base, strict=True)
+        ]
+        e["improvement_pct_stats"] = _stats(paired)
+        e["better_seeds"] = sum(
+            r.metrics.rmse_m < rb.metrics.rmse_m for r, rb in zip(runs, base, strict=True)
+        )
     return out
+
+
+def thesis_improvements(spec: ScenarioSpec) -> dict[str, float]:
+    """The thesis's own RMSE improvements over the baseline, from its table (e.g. 24.41 % and
+    38.06 % for Table 5.4, 39 % for Table 5.3)."""
+    base = spec.thesis.get(spec.baseline, {}).get("rmse")
+    return {
+        key: improvement_pct(values["rmse"], base, spec.improvement)
+        for key, values in spec.thesis.items()
+        if key != spec.baseline and base is not None and "rmse" in values
+    }
+
+
+def thesis_record(spec: ScenarioSpec) -> dict[str, Any]:
+    """The thesis's numbers for ``spec``: its table, its improvements and their definition."""
+    return {
+        "source": spec.thesis_source,
+        **{k: dict(v) for k, v in spec.thesis.items()},
+        "improvement_pct": thesis_improvements(spec),
+        "improvement_definition": (
+            "rmse_baseline / rmse - 1" if spec.improvement == "ratio" else "1 - rmse / rmse_baseline"
+        ),
+    }
 
 
 def _fmt(x: float | None, spec: str) -> str:
     return "—" if x is None or not math.isfinite(x) else format(x, spec)
 
 
-def render_table(summary: dict[str, Any], title: str, n_seeds: int) -> Table:
-    """Measured RMSE and improvement next to the thesis's Table 5.4 numbers."""
+def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seeds: int) -> Table:
+    """Measured statistics next to the thesis's (``spec.stats``), the RMSE improvement over
+    the baseline in the thesis's definition, seeds better than the baseline, detection."""
     table = Table(title=title)
     spread = n_seeds > 1
-    for col in ("controller", "RMSE [m]" + (" mean ± sd" if spread else ""), "thesis RMSE",
-                "vs PD" + (" mean ± sd" if spread else ""), "thesis vs PD",
-                "RMSE 0-end [m]", "precision", "recall"):  # fmt: skip
-        table.add_column(col, justify="left" if col == "controller" else "right")
-    for name, e in summary.items():
-        rmse = _fmt(e["rmse"], ".4f")
-        imp = e.get("improvement_pct")
-        imp_s = _fmt(imp, "+.1f") + (" %" if imp is not None else "")
-        if spread:
-            rmse += f" ± {_fmt(e['rmse_stats']['std'], '.4f')}"
-            if imp is not None:
-                imp_s = f"{_fmt(imp, '+.1f')} ± {_fmt(e['improvement_pct_stats']['std'], '.1f')} %"
-        thesis_imp = THESIS_IMPROVEMENT_PCT.get(name)
-        table.add_row(
-            name,
-            rmse,
-            _fmt(THESIS_TABLE_5_4.get(name), ".4f"),
-            imp_s,
-            "—" if thesis_imp is None else f"+{thesis_imp:.1f} %",
-            _fmt(e["rmse_full"], ".4f"),
+    table.add_column("controller", justify="left")
+    for stat in spec.stats:
+        header = escape(f"{STAT_HEADERS[stat]} [m]") + (" mean ± sd" if spread else "")
+        table.add_column(header, justify="right")
+        table.add_column(f"thesis {spec.thesis_source.split()[-1]}", justify="right")
+    for col in (f"vs {spec.baseline}", "thesis", "better", "precision", "recall"):
+        table.add_column(col, justify="right")
+    thesis_imp = thesis_improvements(spec)
+    for key, e in summary.items():
+        cells = [e["label"]]
+        for stat in spec.stats:
+            value = _fmt(e[stat], "+.4f" if stat == "mean_error" else ".4f")
+            if spread:
+                value += f" ± {_fmt(e[f'{stat}_stats']['std'], '.4f')}"
+            cells += [value, _fmt(spec.thesis.get(key, {}).get(stat), ".4f")]
+        imp, t_imp = e.get("improvement_pct"), thesis_imp.get(key)
+        cells += [
+            "—" if imp is None else f"{_fmt(imp, '+.1f')} %",
+            "—" if t_imp is None else f"{t_imp:+.1f} %",
+            "—" if "better_seeds" not in e else f"{e['better_seeds']}/{n_seeds}",
             _fmt(e["precision"], ".2f"),
             _fmt(e["recall"], ".2f"),
-        )
+        ]
+        table.add_row(*cells)
     return table
-
-
-def thesis_record() -> dict[str, Any]:
-    return {**THESIS_TABLE_5_4, "improvement_pct": THESIS_IMPROVEMENT_PCT}

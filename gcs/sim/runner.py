@@ -1,9 +1,11 @@
 """The in-process lock-step runner: reduced z-axis vehicle + thesis sampling + outer loop.
 
 One tick per inner-loop period at time t: vision observes z(t); the altimeter samples
-(inner reading, maybe a publication); every ``outer_period_s`` the detector and the outer law
-run on the latest published y_r, the latest vision sample and y_i(t); then the inner PI acts
-on the reading and the physics integrates to t + inner_period_s. No network, no wall clock.
+(inner reading, maybe a publication); before ``outer_start_s`` the autopilot's take-off sets
+the velocity command; at the outer-loop instants (see ``ScenarioSpec``) the detector and, once
+active, the outer law run on the latest published y_r, the latest vision sample and y_i(t);
+then the inner PI acts on the reading and the physics integrates to t + inner_period_s. The
+flight log has one row per outer-loop instant. No network, no wall clock.
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
         altimeter=altimeter,
         inner=inner,
         ground_effect=ge,
-        z0_m=spec.start_altitude_m,
+        z0_m=0.0 if spec.takeoff_vz_m_s > 0.0 else spec.start_altitude_m,
         mass_kg=spec.mass_kg,
         gravity_m_s2=g,
         max_thrust_n=spec.thrust_to_weight * spec.mass_kg * g,
@@ -91,12 +93,29 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
     )
 
 
-def make_controller(spec: ScenarioSpec, name: str) -> OuterLoop:
-    return CONTROLLERS.create(name, **spec.controller_params.get(name, {}))
+def make_controller(spec: ScenarioSpec, key: str) -> OuterLoop:
+    """The controller of row ``key`` of ``spec`` (a ValueError lists the rows)."""
+    if key not in spec.controllers:
+        raise ValueError(f"unknown controller {key!r}; choose one of: {', '.join(spec.controllers)}")
+    row = spec.controllers[key]
+    return CONTROLLERS.create(row.plugin, **row.params)
 
 
 def make_detector(spec: ScenarioSpec) -> Detector:
     return DETECTORS.create(spec.detector, **spec.detector_params)
+
+
+TAKEOFF_GAIN_1_S = 1.0
+"""Proportional gain [1/s] of the autopilot's take-off climb on its own altimeter."""
+
+
+def takeoff_command(spec: ScenarioSpec, y_r_m: float) -> float:
+    """The autopilot's take-off: climb towards ``start_altitude_m`` on the reading y_r, at up
+    to ``takeoff_vz_m_s`` [m/s]; 0 (hold) for a scenario that starts airborne."""
+    if spec.takeoff_vz_m_s == 0.0:
+        return 0.0
+    u = TAKEOFF_GAIN_1_S * (spec.start_altitude_m - y_r_m)
+    return max(-spec.takeoff_vz_m_s, min(spec.takeoff_vz_m_s, u))
 
 
 def run_scenario(
@@ -105,10 +124,11 @@ def run_scenario(
     detector: Detector | None = None,
     seed: int = 0,
 ) -> RunResult:
-    """Run ``spec`` once. ``controller`` is an instance or a registry name (then built with
-    ``spec.controller_params``); ``detector`` defaults to ``spec.detector``. Same seed, same
-    arrays: the fault, altimeter noise, vision noise and y_i noise draw from child streams
-    of ``np.random.default_rng(seed)``, so every controller meets the same faults."""
+    """Run ``spec`` once. ``controller`` is an instance or a row key of ``spec.controllers``;
+    ``detector`` defaults to ``spec.detector``. Same seed, same arrays: the fault, altimeter
+    noise, vision noise and jitter and y_i noise draw from child streams of
+    ``np.random.default_rng(seed)``, so every controller meets the same random draws (the
+    faults themselves differ where they depend on the flown height)."""
     name = controller if isinstance(controller, str) else type(controller).__name__
     ctrl = make_controller(spec, controller) if isinstance(controller, str) else controller
     det = make_detector(spec) if detector is None else detector
@@ -117,37 +137,46 @@ def run_scenario(
     vehicle_rng, vision_rng, inertial_rng = np.random.default_rng(seed).spawn(3)
     vehicle = build_vehicle(spec, vehicle_rng)
     vision = VisionAltitude(
-        spec.vision_period_s, spec.vision_delay_s, spec.vision_noise_m, vision_rng
-    )
+        spec.vision_period_s, spec.vision_delay_s, spec.vision_noise_m, vision_rng,
+        jitter_s=spec.vision_jitter_s,
+    )  # fmt: skip
     ref = Reference(z_m=spec.reference_m)
     n_ticks = round(spec.duration_s / spec.inner_period_s)
-    every = round(spec.outer_period_s / spec.inner_period_s)
     rows: dict[str, list[float]] = {c: [] for c in LOG_COLUMNS}
+    n_outer = 0
+    t_v_used: float | None = None
     vz_cmd = 0.0
-    for k in range(n_ticks):
+    for _ in range(n_ticks):
         t = vehicle.t_s
         vision.observe(t, vehicle.z_m)
-        vehicle.sense()
-        seen = vision.latest(t)
-        published = vehicle.altimeter.published
-        if k % every == 0 and seen is not None and published is not None:
-            y_i = vehicle.vz_m_s
-            if spec.inertial_noise_m_s > 0.0:
-                y_i += float(inertial_rng.normal(0.0, spec.inertial_noise_m_s))
-            meas = AltitudeMeasurements(
-                t_s=t, y_r_m=published[1], y_i_m_s=y_i, y_v_m=seen[1],
-                t_r_s=published[0], t_v_s=seen[0],
-            )  # fmt: skip
-            detection = det.update(meas)
-            vz_cmd = ctrl.update(meas, ref, detection)
-            for col, value in (
-                ("t", t), ("z_ref", ref.z_m), ("vz_cmd", vz_cmd),
-                ("thrust_cmd", vehicle.thrust_cmd), ("alt", published[1]), ("vz", y_i),
-                ("z_vision", seen[1]), ("truth_z", vehicle.z_m), ("truth_vz", vehicle.vz_m_s),
-                ("delta_true", vehicle.altimeter.truth.delta_m[-1]),
-                ("fault_flag", float(detection.fault)), ("j", detection.j),
-            ):  # fmt: skip
-                rows[col].append(value)
+        y_r = vehicle.sense()
+        active = t >= spec.outer_start_s - 1e-9
+        if not active:
+            vz_cmd = takeoff_command(spec, y_r)
+        if t >= n_outer * spec.outer_period_s - 1e-9:
+            n_outer += 1
+            seen = vision.latest(t)
+            published = vehicle.altimeter.published
+            if seen is not None and published is not None:
+                y_i = vehicle.vz_m_s
+                if spec.inertial_noise_m_s > 0.0:
+                    y_i += float(inertial_rng.normal(0.0, spec.inertial_noise_m_s))
+                meas = AltitudeMeasurements(
+                    t_s=t, y_r_m=published[1], y_i_m_s=y_i, y_v_m=seen[1],
+                    t_r_s=published[0], t_v_s=seen[0],
+                )  # fmt: skip
+                detection = det.update(meas)
+                if active and not (spec.outer_on_new_vision and seen[0] == t_v_used):
+                    vz_cmd = ctrl.update(meas, ref, detection)
+                    t_v_used = seen[0]
+                for col, value in (
+                    ("t", t), ("z_ref", ref.z_m), ("vz_cmd", vz_cmd),
+                    ("thrust_cmd", vehicle.thrust_cmd), ("alt", published[1]), ("vz", y_i),
+                    ("z_vision", seen[1]), ("truth_z", vehicle.z_m), ("truth_vz", vehicle.vz_m_s),
+                    ("delta_true", vehicle.altimeter.truth.delta_m[-1]),
+                    ("fault_flag", float(detection.fault)), ("j", detection.j),
+                ):  # fmt: skip
+                    rows[col].append(value)
         vehicle.act(vz_cmd)
     series = {c: np.asarray(v, dtype=np.float64) for c, v in rows.items()}
     metrics = score(

@@ -79,19 +79,24 @@ class TrackedFlight:
 
 
 def track_flight(
-    slam: MetricMonoSlam, flight: Flight, frames: Sequence[np.ndarray], use_attitude_hint: bool
+    slam: MetricMonoSlam,
+    flight: Flight,
+    frames: Sequence[np.ndarray],
+    attitude_hints: FloatArray | None,
 ) -> TrackedFlight:
-    """Initialise ``slam`` on frame 0 with the true altitude and attitude, then track the rest."""
+    """Initialise ``slam`` on frame 0 with the true altitude and the frame-0 attitude (the hint's
+    if given, as the GCS would), then track the rest with the (N, 4) ``attitude_hints``."""
     n = len(frames)
     pos, q = np.zeros((n, 3)), np.zeros((n, 4))
     ok, state, frame_s = np.zeros(n, dtype=bool), np.empty(n, dtype=object), np.zeros(n)
     start = time.perf_counter()
-    if not slam.initialise(frames[0], flight.t_s[0], flight.pos_m[0, 2], flight.q_body_to_world[0]):
+    q0 = flight.q_body_to_world[0] if attitude_hints is None else attitude_hints[0]
+    if not slam.initialise(frames[0], flight.t_s[0], flight.pos_m[0, 2], q0):
         raise RuntimeError(f"{flight.name}: SLAM initialisation failed on frame 0")
     frame_s[0] = time.perf_counter() - start
-    pos[0], q[0], ok[0], state[0] = flight.pos_m[0] * [0, 0, 1], flight.q_body_to_world[0], True, "ok"
+    pos[0], q[0], ok[0], state[0] = [0.0, 0.0, flight.pos_m[0, 2]], q0, True, "ok"
     for i in range(1, n):
-        hint = flight.q_body_to_world[i] if use_attitude_hint else None
+        hint = None if attitude_hints is None else attitude_hints[i]
         start = time.perf_counter()
         p = slam.track(frames[i], flight.t_s[i], hint)
         frame_s[i] = time.perf_counter() - start

@@ -138,3 +138,34 @@ def render_flight(
             ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
             img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
         yield img
+
+
+def _quat_multiply(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Hamilton product of (N, 4) quaternion arrays."""
+    w1, x1, y1, z1 = a.T
+    w2, x2, y2, z2 = b.T
+    return np.column_stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def imu_attitude(
+    flight: Flight,
+    rng: np.random.Generator,
+    bias_deg: float = 0.3,
+    noise_deg: float = 0.1,
+    yaw_drift_deg_s: float = 0.02,
+) -> FloatArray:
+    """What an autopilot's attitude estimate would report (N, 4): the truth with a constant
+    roll/pitch bias (1-sigma ``bias_deg``), white noise and a yaw drift (world-frame errors)."""
+    n = len(flight.t_s)
+    bias = rng.normal(0.0, bias_deg, 2)
+    roll = np.radians(bias[0] + rng.normal(0.0, noise_deg, n))
+    pitch = np.radians(bias[1] + rng.normal(0.0, noise_deg, n))
+    yaw = np.radians(yaw_drift_deg_s * (flight.t_s - flight.t_s[0]) + rng.normal(0.0, noise_deg, n))
+    return _quat_multiply(euler_to_quat(roll, pitch, yaw), flight.q_body_to_world)

@@ -1,9 +1,10 @@
-"""Optional local bundle adjustment (scipy.optimize.least_squares, Huber loss) over a window of
-the newest keyframes and the points they observe.
+"""Optional local bundle adjustment: scipy.optimize.least_squares (TRF, Huber loss, analytic sparse
+Jacobian) over the newest keyframes and the points they observe.
 
 The gauge and the metric scale stay fixed: the oldest keyframe of the window, every keyframe
-outside it and the points of the initial ground-plane map are held constant; only the newer
-keyframe poses and the triangulated points move. Off by default (SlamSettings.refine).
+outside it and the points of the initial ground-plane map (eq. 2.8) are held constant; only the
+newer keyframe poses and the triangulated points move. Residuals are reprojection errors divided
+by the keypoint's level noise (sigma = scale ** octave px). Off by default (SlamSettings.refine).
 """
 
 from __future__ import annotations
@@ -11,80 +12,114 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
+from scipy.sparse import csr_matrix
 
-from gcs.slam.geometry import extrinsics_from_rvec, rvec_of
 from gcs.slam.map import SlamMap
-from sitl.camera.model import CameraModel
+from plugins.base import FloatArray
+from sitl.camera.model import CameraModel, Extrinsics
 
-HUBER_PX = 2.0
-MAX_EVALUATIONS = 20
+HUBER_SIGMAS = 2.0
+MAX_EVALUATIONS = 8
+
+
+def _rotations(rvecs: FloatArray) -> FloatArray:
+    return np.array([cv2.Rodrigues(np.ascontiguousarray(v))[0] for v in rvecs])
 
 
 def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
-    """Adjust the newest ``window`` keyframes (all but the oldest of them) and the points they
-    triangulated. Returns the RMS reprojection error [px] after the adjustment (0 if nothing to do)."""
+    """Adjust the newest ``window`` keyframes (all but the oldest of them, never the first) and
+    the triangulated points they see. Returns the RMS normalised residual after (0: nothing done)."""
     kfs = slam_map.keyframes
-    if len(kfs) < 3:
+    free_kf = [kf.kf_id for kf in kfs[-window:][1:] if kf.kf_id != 0]
+    if not free_kf:
         return 0.0
-    free_kfs = [kf.kf_id for kf in kfs[-window:]][1:]
-    free_kfs = [i for i in free_kfs if i != 0]
-    seen = np.unique(np.concatenate([kfs[i].point_ids for i in free_kfs]))
-    anchored = slam_map.keyframes[0].point_ids
-    free_pts = np.setdiff1d(seen[seen >= 0], anchored[anchored >= 0])
-    free_pts = free_pts[slam_map.alive[free_pts]]
-    if not free_kfs or len(free_pts) == 0:
-        return 0.0
-    pt_slot = {int(p): j for j, p in enumerate(free_pts)}
-    kf_slot = {kf_id: j for j, kf_id in enumerate(free_kfs)}
-    obs_kf, obs_pt, obs_uv = [], [], []
+    anchored = kfs[0].point_ids[kfs[0].point_ids >= 0]
+    seen = np.unique(np.concatenate([kfs[i].point_ids for i in free_kf]))
+    free_pt = np.setdiff1d(seen[seen >= 0], anchored)
+    free_pt = free_pt[slam_map.alive[free_pt]]
+    # Observations of free points, or of any point by a free keyframe.
+    kf_slot = np.full(len(kfs), -1)
+    kf_slot[free_kf] = np.arange(len(free_kf))
+    pt_slot = np.full(len(slam_map.points_m), -1)
+    pt_slot[free_pt] = np.arange(len(free_pt))
+    o_kf, o_pt, o_uv, o_sig = [], [], [], []
     for kf in kfs:
-        for kp, pid in enumerate(kf.point_ids):
-            if pid >= 0 and int(pid) in pt_slot:
-                obs_kf.append(kf.kf_id)
-                obs_pt.append(int(pid))
-                obs_uv.append(kf.features.uv_px[kp])
-    obs_kf_a, obs_pt_a, uv = np.array(obs_kf), np.array(obs_pt), np.array(obs_uv)
-    n_kf, n_pt, n_obs = len(free_kfs), len(free_pts), len(obs_kf_a)
-    x0 = np.concatenate(
-        [np.concatenate([np.r_[rvec_of(kfs[i].pose).ravel(), kfs[i].pose.t_cw]
-                         for i in free_kfs]),
-         slam_map.points_m[free_pts].ravel()]
-    )
-    fixed_rt = {kf.kf_id: (kf.pose.r_cw, kf.pose.t_cw) for kf in kfs if kf.kf_id not in kf_slot}
-    kf_idx = np.array([kf_slot.get(int(i), -1) for i in obs_kf_a])
-    pt_idx = np.array([pt_slot[int(p)] for p in obs_pt_a])
+        kp = np.flatnonzero(kf.point_ids >= 0)
+        pid = kf.point_ids[kp]
+        use = (pt_slot[pid] >= 0) | ((kf_slot[kf.kf_id] >= 0) & slam_map.alive[pid])
+        o_kf.append(np.full(int(use.sum()), kf.kf_id))
+        o_pt.append(pid[use])
+        o_uv.append(kf.features.uv_px[kp[use]])
+        o_sig.append(kf.features.sigma_px[kp[use]])
+    obs_kf, obs_pt = np.concatenate(o_kf), np.concatenate(o_pt)
+    uv, sigma = np.concatenate(o_uv), np.concatenate(o_sig)
+    obs_kf_slot, obs_pt_slot = kf_slot[obs_kf], pt_slot[obs_pt]
+    n_kf, n_pt, n_obs = len(free_kf), len(free_pt), len(obs_kf)
+    if n_obs < 6 * n_kf + 3 * n_pt:
+        return 0.0
+    r0 = np.array([kf.pose.r_cw for kf in kfs])
+    t0 = np.array([kf.pose.t_cw for kf in kfs])
+    f = camera.focal_px
+    c = camera.k[:2, 2]
 
-    def residuals(x: np.ndarray) -> np.ndarray:
-        poses = x[: 6 * n_kf].reshape(n_kf, 6)
-        pts = x[6 * n_kf :].reshape(n_pt, 3)[pt_idx]
-        rot = {j: cv2.Rodrigues(poses[j, :3])[0] for j in range(n_kf)}
-        pc = np.empty_like(pts)
-        for o in range(n_obs):
-            if kf_idx[o] >= 0:
-                r, t = rot[kf_idx[o]], poses[kf_idx[o], 3:]
-            else:
-                r, t = fixed_rt[int(obs_kf_a[o])]
-            pc[o] = r @ pts[o] + t
+    def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r, t = r0.copy(), t0.copy()
+        r[free_kf] = _rotations(x[: 3 * n_kf].reshape(n_kf, 3)) @ r0[free_kf]
+        t[free_kf] = x[3 * n_kf : 6 * n_kf].reshape(n_kf, 3)
+        pts = slam_map.points_m.copy()
+        pts[free_pt] = x[6 * n_kf :].reshape(n_pt, 3)
+        return r, t, pts
+
+    def project(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r, t, pts = unpack(x)
+        rx = np.einsum("nij,nj->ni", r[obs_kf], pts[obs_pt])
+        pc = rx + t[obs_kf]
+        return r, rx, pc
+
+    def residuals(x: FloatArray) -> FloatArray:
+        _, _, pc = project(x)
         z = np.maximum(pc[:, 2], 1e-6)
-        proj = pc[:, :2] / z[:, None] * camera.focal_px + camera.k[:2, 2]
-        return (proj - uv).ravel()
+        return ((pc[:, :2] / z[:, None] * f + c - uv) / sigma[:, None]).ravel()
 
-    sparsity = lil_matrix((2 * n_obs, len(x0)), dtype=np.int8)
-    rows = np.arange(n_obs)
-    for c in range(3):
-        sparsity[2 * rows, 6 * n_kf + 3 * pt_idx + c] = 1
-        sparsity[2 * rows + 1, 6 * n_kf + 3 * pt_idx + c] = 1
-    moving = kf_idx >= 0
-    for c in range(6):
-        sparsity[2 * rows[moving], 6 * kf_idx[moving] + c] = 1
-        sparsity[2 * rows[moving] + 1, 6 * kf_idx[moving] + c] = 1
-    sol = least_squares(
-        residuals, x0, jac_sparsity=sparsity, loss="huber", f_scale=HUBER_PX,
-        max_nfev=MAX_EVALUATIONS, x_scale="jac", method="trf",
+    rows = np.repeat(np.arange(2 * n_obs), 9).reshape(n_obs, 2, 9)
+    cols = np.zeros((n_obs, 2, 9), dtype=np.int64)
+    has_pt, has_kf = obs_pt_slot >= 0, obs_kf_slot >= 0
+    pt_cols = 6 * n_kf + 3 * np.maximum(obs_pt_slot, 0)[:, None] + np.arange(3)
+    rot_cols = 3 * np.maximum(obs_kf_slot, 0)[:, None] + np.arange(3)
+    tr_cols = 3 * n_kf + 3 * np.maximum(obs_kf_slot, 0)[:, None] + np.arange(3)
+    cols[:, :, :3] = pt_cols[:, None, :]
+    cols[:, :, 3:6] = rot_cols[:, None, :]
+    cols[:, :, 6:] = tr_cols[:, None, :]
+    mask = np.zeros((n_obs, 2, 9), dtype=bool)
+    mask[has_pt, :, :3] = True
+    mask[has_kf, :, 3:] = True
+
+    def jacobian(x: FloatArray) -> csr_matrix:
+        r, rx, pc = project(x)
+        z = np.maximum(pc[:, 2], 1e-6)
+        d_uv = np.zeros((n_obs, 2, 3))
+        d_uv[:, 0, 0] = f / z
+        d_uv[:, 1, 1] = f / z
+        d_uv[:, 0, 2] = -f * pc[:, 0] / z**2
+        d_uv[:, 1, 2] = -f * pc[:, 1] / z**2
+        d_uv /= sigma[:, None, None]
+        skew = np.zeros((n_obs, 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rx[:, 2], rx[:, 1], -rx[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = rx[:, 2], -rx[:, 1], rx[:, 0]
+        vals = np.concatenate([d_uv @ r[obs_kf], d_uv @ -skew, d_uv], axis=2)
+        return csr_matrix(
+            (vals[mask], (rows[mask], cols[mask])), shape=(2 * n_obs, 6 * n_kf + 3 * n_pt)
+        )
+
+    x0 = np.concatenate(
+        [np.zeros(3 * n_kf), t0[free_kf].ravel(), slam_map.points_m[free_pt].ravel()]
     )
-    poses = sol.x[: 6 * n_kf].reshape(n_kf, 6)
-    for kf_id, j in kf_slot.items():
-        kfs[kf_id].pose = extrinsics_from_rvec(poses[j, :3], poses[j, 3:])
-    slam_map.points_m[free_pts] = sol.x[6 * n_kf :].reshape(n_pt, 3)
+    sol = least_squares(
+        residuals, x0, jac=jacobian, loss="huber", f_scale=HUBER_SIGMAS,
+        max_nfev=MAX_EVALUATIONS, x_scale="jac", method="trf", tr_solver="lsmr",
+    )
+    r, t, pts = unpack(sol.x)
+    for kf_id in free_kf:
+        kfs[kf_id].pose = Extrinsics(r_cw=r[kf_id], t_cw=t[kf_id])
+    slam_map.points_m[free_pt] = pts[free_pt]
     return float(np.sqrt(np.mean(sol.fun**2)))

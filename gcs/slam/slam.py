@@ -26,7 +26,7 @@ from gcs.slam.local_map import match_local
 from gcs.slam.map import Keyframe, SlamMap
 from gcs.slam.refine import refine_window
 from gcs.slam.relocalise import relocalise
-from gcs.slam.tracking import PnpResult, solve_pnp
+from gcs.slam.tracking import PnpResult, TiltPrior, solve_pnp
 from gcs.slam.triangulation import triangulate
 from plugins.base import FloatArray
 from sitl.camera.model import CameraModel, Extrinsics, quat_to_rotation
@@ -184,11 +184,19 @@ class MetricMonoSlam:
             predicted,
             s.reprojection_px,
             s.ransac_iterations,
+            self._tilt_prior(),
         )
         self.map.record_tracking(visible, pt_ids[result.inliers])
         if result.pose is None or result.n_inliers < s.min_inliers:
             return None
         return result, pt_ids, kp_ids
+
+    def _tilt_prior(self) -> TiltPrior | None:
+        """The IMU's gravity direction for this frame, when a hint came and the prior is on."""
+        if self._hint_pending is None or self.settings.tilt_prior_deg <= 0.0:
+            return None
+        up_cam = self.camera.r_bc.T @ self._hint_pending.T @ np.array([0.0, 0.0, 1.0])
+        return TiltPrior(up_cam, np.radians(self.settings.tilt_prior_deg))
 
     def _accept(self, t_s: float, pose: Extrinsics, relocalised: bool) -> None:
         assert self._pose is not None
@@ -232,6 +240,7 @@ class MetricMonoSlam:
         self.map.cull()
         if s.refine:
             refine_window(self.camera, self.map, s.refine_window)
+            self._pose = kf.pose
         self._frames_since_keyframe = 0
 
     def _triangulation_partners(self, centre_m: FloatArray) -> list[Keyframe]:

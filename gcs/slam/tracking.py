@@ -55,10 +55,29 @@ def normalised_errors(
     return np.where(front, e2, np.inf)
 
 
+@dataclass(frozen=True, slots=True)
+class TiltPrior:
+    """Gravity direction in the camera frame from the IMU (unit (3,)) and its 1-sigma [rad].
+
+    The world z axis seen from the camera is ``r_cw @ e_z``; the IMU's roll and pitch are
+    gravity-referenced and do not drift, and they remove the near-ambiguity between a small
+    tilt and a small sideways shift of a narrow camera looking down at a plane.
+    """
+
+    up_cam: FloatArray
+    sigma_rad: float
+
+
 def refine_pose(
-    pose: Extrinsics, points_w: FloatArray, uv_px: FloatArray, sigma_px: FloatArray, k: FloatArray
+    pose: Extrinsics,
+    points_w: FloatArray,
+    uv_px: FloatArray,
+    sigma_px: FloatArray,
+    k: FloatArray,
+    tilt: TiltPrior | None = None,
 ) -> Extrinsics:
-    """Gauss-Newton with Huber weights on e / sigma; pose perturbed as R <- exp(w) R, t <- t + d."""
+    """Gauss-Newton with Huber weights on e / sigma (plus the optional tilt prior); the pose is
+    perturbed as R <- exp(w) R, t <- t + d."""
     r, t = pose.r_cw, pose.t_cw
     f = np.array([k[0, 0], k[1, 1]])
     for _ in range(GAUSS_NEWTON_STEPS):
@@ -79,6 +98,13 @@ def refine_pose(
         jw = jac * w[:, None, None]
         h = np.einsum("nij,nik->jk", jw, jac)
         g = np.einsum("nij,ni->j", jw, res)
+        if tilt is not None:
+            up = r[:, 2]  # r_cw @ e_z; d(up)/dw = -[up]_x
+            j_tilt = np.zeros((3, 6))
+            j_tilt[:, :3] = -_skew_rows(up[None])[0] / tilt.sigma_rad
+            res_tilt = (up - tilt.up_cam) / tilt.sigma_rad
+            h += j_tilt.T @ j_tilt
+            g += j_tilt.T @ res_tilt
         try:
             step = -np.linalg.solve(h, g)
         except np.linalg.LinAlgError:
@@ -98,6 +124,7 @@ def solve_pnp(
     guess: Extrinsics | None,
     reprojection_px: float,
     iterations: int,
+    tilt: TiltPrior | None = None,
 ) -> PnpResult:
     """Robust pose of the camera seeing world points ``points_w`` (N, 3) at pixels ``uv_px``
     (N, 2) with per-keypoint noise ``sigma_px`` (N,).
@@ -135,7 +162,7 @@ def solve_pnp(
     inliers[idx.ravel()] = True
     pose = extrinsics_from_rvec(rvec, tvec)
     for _ in range(2):
-        pose = refine_pose(pose, obj[inliers], img[inliers], sigma_px[inliers], k)
+        pose = refine_pose(pose, obj[inliers], img[inliers], sigma_px[inliers], k, tilt)
         inliers = normalised_errors(pose, obj, img, sigma_px, k) < CHI2_2DOF_95
         if inliers.sum() < 6:
             return none

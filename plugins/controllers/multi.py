@@ -11,23 +11,29 @@ from plugins.controllers.pd import PD, check_gain, saturate
 class MultiController:
     """Thesis Algorithm 1 with Table 5.2 parameters; u1 is the PD (eq. 5.22) [m/s].
 
-    Near the reference (|u1| < ul1) the extra controller u2 takes over when the vehicle moves
-    against u1's command (u1 > ul2 while v < vl, or the mirror case u1 < -ul2 while v > -vl).
-    On entry u2 = e_dot; afterwards u2 += k_i e_dot (eq. 5.1) with k1 while the vehicle still
-    accelerates the wrong way, k2 when its velocity change exceeds dvl, k3 (< 0) otherwise,
-    then u2 is clipped to +-u2_limit (windup limit 0.5). Once the vehicle moves the commanded
-    way u2 is held until u1 crosses ul2, which hands control back to u1. e_dot = zdot_ref - v
-    with v the inertial vertical speed y_i.
+    Defaults: Table 5.2 (ul1 = 0.1, ul2 = 0, vl = 0, dvl = 0.06, k1 = 0.5, k2 = 0.12,
+    k3 = -0.12), windup limit +-0.5 and the z gains of eq. (5.3), PD_{0.5, 0.02}.
 
-    Reading of the listing: the mirror branch is the exact sign mirror of the first (the
-    listing prints "u1 < ul2, v > vl, dv < dvl", identical for Table 5.2's ul2 = vl = 0 except
-    dv < -dvl), and, as listed, an early return on |u1| >= ul1 keeps the flags.
+    One step, as listed: if |u1| <= ul2 and |v| <= vl ("zero"), or |u1| >= ul1 (not yet
+    near the reference), the output is u1 and nothing else changes (the flags survive).
+    Otherwise, when the vehicle moves against u1 (u1 > ul2 while v < vl, or the mirror
+    u1 < -ul2 while v > -vl) u2 acts: on entry u2 = e_dot, afterwards u2 += k_i e_dot
+    (eq. 5.1) with k1 while the vehicle still accelerates the wrong way, k2 when its
+    velocity change exceeds dvl the commanded way, k3 (< 0) otherwise; u2 is clipped to
+    +-u2_limit and is the output. Once the vehicle moves the commanded way the output
+    u(k-1) is held ("the output is held constant", 5.1.2; the listing leaves u(k)
+    unassigned) until u1 crosses ul2, which hands control back to u1 and clears the flag.
+    e_dot = zdot_ref - v with v the vertical speed y_i.
+
+    Reading of the listing: the mirror branch is the sign mirror of the first (the listing
+    prints "u1 < ul2, v > vl, dv < dvl", which equals the mirror for Table 5.2's ul2 = vl = 0
+    except dv < -dvl), and so is its release test (u1 >= -ul2).
     """
 
     def __init__(
         self,
-        kp1: float = 1.0,
-        kd1: float = 0.1,
+        kp1: float = 0.5,
+        kd1: float = 0.02,
         ul1: float = 0.1,
         ul2: float = 0.0,
         vl: float = 0.0,
@@ -51,6 +57,7 @@ class MultiController:
 
     def reset(self) -> None:
         self.pd.reset()
+        self.u = 0.0
         self.u2 = 0.0
         self.flag_pos = False
         self.flag_neg = False
@@ -62,8 +69,8 @@ class MultiController:
         v = meas.y_i_m_s
         dv = 0.0 if self._v_prev is None else v - self._v_prev
         self._v_prev = v
-        u = self._switch(u1, v, dv, ref.vz_m_s - v)
-        return saturate(u, self.pd.max_vz_m_s)
+        self.u = self._switch(u1, v, dv, ref.vz_m_s - v)
+        return saturate(self.u, self.pd.max_vz_m_s)
 
     def _integrate(self, entering: bool, gain: float, e_dot: float) -> float:
         self.u2 = e_dot if entering else self.u2 + gain * e_dot
@@ -71,7 +78,7 @@ class MultiController:
         return self.u2
 
     def _switch(self, u1: float, v: float, dv: float, e_dot: float) -> float:
-        """One step of Algorithm 1; sets ``u2_active`` when the output is u2."""
+        """One step of Algorithm 1 -> u(k); ``u2_active`` says whether it is not u1."""
         self.u2_active = True
         zero_cond = abs(u1) <= self.ul2 and abs(v) <= self.vl
         reach_cond = abs(u1) < self.ul1
@@ -90,11 +97,11 @@ class MultiController:
             if u1 <= self.ul2:
                 self.flag_pos = self.u2_active = False
                 return u1
-            return self.u2
+            return self.u
         if self.flag_neg:
             if u1 >= -self.ul2:
                 self.flag_neg = self.u2_active = False
                 return u1
-            return self.u2
+            return self.u
         self.u2_active = False
         return u1

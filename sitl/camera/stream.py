@@ -104,7 +104,7 @@ class CameraFeed:
         self.renderer = Renderer(camera, world, seed)
         self.streamer = ImageStreamer(camera)
         self.period_s = 1.0 / camera.rate_hz
-        self._next_s = 0.0
+        self._next_slot = 0  # frame k is due at k * period_s
 
     def capture(
         self,
@@ -114,18 +114,16 @@ class CameraFeed:
         vel_m_s: np.ndarray | None = None,
     ) -> CapturedFrame:
         """Render and encode one frame now, regardless of the schedule."""
-        image = self.renderer.render(pos_m, q_body_to_world, vel_m_s)
-        seq = self.streamer.seq
-        return CapturedFrame(t_s, seq, image, self.streamer.encode(image, t_s))
+        return self._publish(t_s, self.renderer.render(pos_m, q_body_to_world, vel_m_s))
 
     def poll(self, t_s: float, state: object) -> CapturedFrame | None:
         """The due frame for a VehicleState-like state (pos_m, q_body_to_world, vel_m_s)."""
-        if t_s < self._next_s:
+        slot = t_s / self.period_s + 1e-6  # tolerate float error in the caller's clock
+        if slot < self._next_slot:
             return None
-        self._next_s = (math.floor(t_s / self.period_s) + 1) * self.period_s
-        return self.capture(
-            t_s,
-            state.pos_m,  # type: ignore[attr-defined]
-            state.q_body_to_world,  # type: ignore[attr-defined]
-            getattr(state, "vel_m_s", None),
-        )
+        self._next_slot = math.floor(slot) + 1
+        return self._publish(t_s, self.renderer.render_state(state))
+
+    def _publish(self, t_s: float, image: np.ndarray) -> CapturedFrame:
+        seq = self.streamer.seq
+        return CapturedFrame(t_s, seq, image, self.streamer.encode(image, t_s))

@@ -4,7 +4,8 @@ A :class:`PlaneTexture` covers a rectangle of a plane with 2-D coordinates (a, b
 level-0 texel (col, row) has its centre at a = a0 + (col + 0.5) / px_per_m,
 b = b0 + (row + 0.5) / px_per_m. It keeps a Gaussian pyramid (``cv2.pyrDown``: level-L texel
 c sits on level-0 texel 2^L c) so a distant view samples a pre-filtered level, not an aliased
-one.
+one. For the floor (a, b) = world (x, y) and the texture starts at (-size/2, -size/2): an
+image file's column runs along +x and its row along +y.
 
 The procedural texture is a "dead leaves" image (random overlapping polygons and discs whose
 sizes follow a 1/r^3 law, i.e. statistically scale invariant: ORB finds corners at every

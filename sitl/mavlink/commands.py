@@ -6,6 +6,7 @@ STATUSTEXT with the reason (e.g. arming in the air, offboard without a setpoint 
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable
 from typing import Any
@@ -15,6 +16,8 @@ from pymavlink.dialects.v20 import common as mav
 from sitl.mavlink.endpoint import Endpoint, Inbound
 from sitl.mavlink.personality import ACCEPTED, Outcome, Personality, denied
 from sitl.mavlink.telemetry import Telemetry
+
+log = logging.getLogger("sitl")
 
 FORCE_MAGIC = 21196
 """COMPONENT_ARM_DISARM param2 that forces arming/disarming."""
@@ -58,7 +61,11 @@ class CommandHandler:
         msg = inbound.msg
         self.endpoint.counters.commands += 1
         handler = self._table.get(int(msg.command))
-        outcome = UNSUPPORTED if handler is None else handler(inbound, command_params(msg))
+        try:
+            outcome = UNSUPPORTED if handler is None else handler(inbound, command_params(msg))
+        except Exception:  # a bug in one command must still be answered, and not stop the loop
+            log.exception("command %d failed", msg.command)
+            outcome = Outcome(mav.MAV_RESULT_FAILED, f"Command {msg.command} failed (see log)")
         self.ack(inbound, int(msg.command), outcome)
         for follow in self._followups:
             inbound.link.reply(inbound.stream, follow)
@@ -77,7 +84,7 @@ class CommandHandler:
     # -- commands --------------------------------------------------------------------------------
 
     def _arm_disarm(self, inbound: Inbound, p: tuple[float, ...]) -> Outcome:
-        force = round(p[1]) == FORCE_MAGIC
+        force = p[1] == FORCE_MAGIC
         if p[0] == 1.0:
             return self.personality.arm(self.now(), force)
         if p[0] == 0.0:

@@ -192,7 +192,7 @@ class Px4(Personality):
 
     def _on_event(self, now_s: float, event: Event) -> None:
         if event is Event.TAKEOFF_COMPLETE and self.mode == TAKEOFF:
-            self._enter(HOLD)
+            self.mode = HOLD  # the director already holds at the take-off altitude
             self.notify(mav.MAV_SEVERITY_INFO, "Takeoff complete, holding")
         elif event is Event.TOUCHDOWN:
             self.notify(mav.MAV_SEVERITY_INFO, "Landing detected")

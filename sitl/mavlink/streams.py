@@ -29,6 +29,8 @@ STREAMABLE: dict[str, int] = {
 }
 """Messages the vehicle can stream, by MAVLink name."""
 
+TIME_EPS_S = 1e-6
+"""Due times closer than this to now are due (sums of float periods drift by ulps)."""
 MAX_RATE_HZ = 1000.0
 """Faster requests are clamped to this (one message per physics step at the default dt)."""
 
@@ -72,11 +74,11 @@ class StreamScheduler:
         """Message ids to send at ``now_s``. A late stream sends once, it does not burst."""
         out: list[int] = []
         for msg_id, interval in self._interval_s.items():
-            if math.isinf(interval) or now_s < self._next_s[msg_id]:
+            if math.isinf(interval) or now_s < self._next_s[msg_id] - TIME_EPS_S:
                 continue
             out.append(msg_id)
             nxt = self._next_s[msg_id] + interval
-            self._next_s[msg_id] = nxt if nxt > now_s else now_s + interval
+            self._next_s[msg_id] = nxt if nxt > now_s + TIME_EPS_S else now_s + interval
         return out
 
 

@@ -1,0 +1,77 @@
+"""Scores of a flown mission: altitude RMSE, detection precision/recall, SLAM trajectory error."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from gcs.sim.metrics import score
+
+
+@dataclass(frozen=True, slots=True)
+class TrajectoryError:
+    """evo-style ATE (RMSE after a rigid SE(3) alignment) and RPE over ``rpe_step`` samples [m];
+    ``ate_fraction`` = ATE / true path length; ``z_rmse_m``: altitude error without alignment."""
+
+    ate_m: float
+    ate_fraction: float
+    rpe_m: float
+    z_rmse_m: float
+    path_length_m: float
+
+
+def trajectory_error(est_m: np.ndarray, true_m: np.ndarray, rpe_step: int = 15) -> TrajectoryError:
+    """Compare (N, 3) estimated and true positions sampled at the same instants."""
+    if len(est_m) < 3 or len(est_m) != len(true_m):
+        nan = math.nan
+        return TrajectoryError(nan, nan, nan, nan, nan)
+    mu_e, mu_t = est_m.mean(axis=0), true_m.mean(axis=0)
+    rot, _ = Rotation.align_vectors(true_m - mu_t, est_m - mu_e)
+    aligned = rot.apply(est_m - mu_e) + mu_t
+    ate = float(np.sqrt(np.mean(np.sum((aligned - true_m) ** 2, axis=1))))
+    path = float(np.sum(np.linalg.norm(np.diff(true_m, axis=0), axis=1)))
+    k = max(1, min(rpe_step, len(est_m) - 1))
+    d_est, d_true = est_m[k:] - est_m[:-k], true_m[k:] - true_m[:-k]
+    rpe = float(np.sqrt(np.mean(np.sum((rot.apply(d_est) - d_true) ** 2, axis=1))))
+    z_rmse = float(np.sqrt(np.mean((est_m[:, 2] - true_m[:, 2]) ** 2)))
+    return TrajectoryError(ate, ate / path if path > 0 else math.nan, rpe, z_rmse, path)
+
+
+def column(rows: list[dict[str, float | None]], name: str) -> np.ndarray:
+    """A column of the mission rows as floats (NaN where missing)."""
+    return np.array([math.nan if r.get(name) is None else float(r[name]) for r in rows])  # type: ignore[arg-type]
+
+
+def altitude_scores(
+    rows: list[dict[str, float | None]], rmse_from_s: float, truth_threshold_m: float
+) -> dict[str, float]:
+    """RMSE of z_ref - truth_z (z_vision when there is no truth) from ``rmse_from_s`` and
+    per-sample detection precision/recall against the recorded fault truth."""
+    t = column(rows, "t")
+    truth = column(rows, "truth_z")
+    has_truth = bool(np.isfinite(truth).any())
+    z = truth if has_truth else column(rows, "z_vision")
+    ok = np.isfinite(z)
+    delta = np.nan_to_num(column(rows, "delta_true"))
+    flagged = column(rows, "fault_flag") > 0.5
+    if not ok.any() or not (t[ok] >= rmse_from_s).any():
+        return {"rmse": math.nan, "precision": math.nan, "recall": math.nan, "max_error": math.nan}
+    m = score(
+        t[ok],
+        (column(rows, "z_ref") - z)[ok],
+        flagged[ok],
+        delta[ok],
+        rmse_from_s,
+        truth_threshold_m,
+    )
+    has_fault_truth = bool(np.isfinite(column(rows, "delta_true")).any())
+    return {
+        "rmse": m.rmse_m,
+        "max_error": m.max_abs_error_m,
+        "precision": m.precision if has_fault_truth else math.nan,
+        "recall": m.recall if has_fault_truth else math.nan,
+        "rmse_against": "truth" if has_truth else "slam",
+    }

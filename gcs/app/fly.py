@@ -1,0 +1,160 @@
+"""``gcs fly``: fly the bebop-hover mission (by default on the built-in SITL) and report.
+
+Each run writes into ``<record.directory>/<timestamp>-<controller>-s<seed>/``: the MAVLink
+``flight.tlog`` (everything sent and received), ``flight.csv`` (the flight-log contract),
+``flight.rrd`` (rerun), ``summary.json`` and ``report.md`` with PNG plots.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gcs.app.builtin_sitl import BuiltinSitl
+from gcs.app.flight_metrics import altitude_scores, column, trajectory_error
+from gcs.app.mission import FlightPlan, Mission, MissionError
+from gcs.app.outer_loop import OuterLoopStep
+from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.planar_hold import PlanarHold
+from gcs.frames.video_source import VideoSource, VideoSourceError
+from gcs.link import connect
+from gcs.link.connection import LinkError
+from gcs.link.tlog import TlogWriter
+from gcs.record.flight_log import FlightLogWriter
+from gcs.record.report import FlightSeries, write_report
+from gcs.settings import Settings
+from gcs.sim.runner import make_controller, make_detector
+from gcs.sim.scenarios import SCENARIOS
+from gcs.slam.slam import MetricMonoSlam
+from gcs.viz.rerun_view import FlightView
+from sitl.camera.model import CameraModel
+
+REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
+
+
+@dataclass(frozen=True, slots=True)
+class FlyRequest:
+    controller: str
+    seed: int
+    url: str | None = None  # None: start the built-in SITL
+    video: str | None = None  # None: frames from the MAVLink image stream
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[str, Any]:
+    """Fly one mission and write its records; returns the run's JSON entry."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    spec = SCENARIOS["bebop-hover"]()
+    sitl = None
+    url = req.url
+    rate = 1.0
+    if url is None:
+        sitl = await BuiltinSitl.start(settings, req.seed, run_dir)
+        url = sitl.gcs_url
+        rate = settings.clock.speed_factor
+    files = {
+        name: str(run_dir / f"flight.{ext}")
+        for name, ext in (("tlog", "tlog"), ("csv", "csv"), ("rrd", "rrd"))
+    }
+    files["report"] = str(run_dir / "report.md")
+    tlog = TlogWriter(files["tlog"])
+    csv = FlightLogWriter(files["csv"])
+    view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name)
+    clock = VehicleClock(rate)
+    plan = FlightPlan.from_settings(settings)
+    outer = OuterLoopStep(make_controller(spec, req.controller), make_detector(spec), PlanarHold())
+    slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
+    error: str | None = None
+    vehicle = None
+    try:
+        vehicle = await connect(
+            settings.link,
+            url,
+            tap=tlog.write,
+            setpoint_rate_hz=settings.safety.setpoint_rate_hz * rate,
+        )
+        frames = (
+            None
+            if req.video is None
+            else VideoSource(req.video, clock=clock.now, grayscale=True).frames()
+        )
+        mission = Mission(vehicle, settings, plan, outer, slam, clock, csv, view, frames)
+        log = await mission.run()
+    except (MissionError, LinkError, VideoSourceError) as err:
+        error = str(err)
+        log = None
+    finally:
+        if vehicle is not None:
+            await vehicle.close()
+        csv.close()
+        tlog.close()
+        view.close()
+        if sitl is not None:
+            await sitl.stop()
+    result: dict[str, Any] = {"controller": req.controller, "seed": req.seed, "files": files}
+    if log is None:
+        result.update(
+            rmse=math.nan,
+            precision=math.nan,
+            recall=math.nan,
+            slam_ate=math.nan,
+            landed=False,
+            error=error,
+        )
+    else:
+        step = log.step_time_s if log.step_time_s is not None else math.inf
+        scores = altitude_scores(log.rows, step + plan.rmse_after_step_s, spec.truth_threshold_m)
+        traj = trajectory_error(np.array(log.slam_pos), np.array(log.truth_pos))
+        result.update(
+            rmse=scores["rmse"],
+            max_error=scores["max_error"],
+            precision=scores["precision"],
+            recall=scores["recall"],
+            rmse_against=scores.get("rmse_against"),
+            slam_ate=traj.ate_m,
+            slam_ate_fraction=traj.ate_fraction,
+            slam_rpe=traj.rpe_m,
+            slam_z_rmse=traj.z_rmse_m,
+            landed=log.landed,
+            median_latency_ms=log.median_latency_ms,
+            slam_lost_frames=log.slam_lost_frames,
+            steps=len(log.rows),
+            events=log.events,
+        )
+        series = FlightSeries(
+            f"{req.controller}-s{req.seed}",
+            column(log.rows, "t"),
+            {c: column(log.rows, c) for c in REPORT_COLUMNS},
+            {k: result[k] for k in ("rmse", "precision", "recall", "slam_ate", "landed")},
+        )
+        write_report(
+            Path(files["report"]),
+            f"gcs fly: {req.controller}, seed {req.seed}",
+            [series],
+            log.events,
+        )
+    result = {k: _jsonable(v) for k, v in result.items()}
+    (run_dir / "summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    return result
+
+
+def run_dir_for(settings: Settings, req: FlyRequest) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path(settings.record.directory) / f"{stamp}-{req.controller}-s{req.seed}"
+
+
+def fly_all(settings: Settings, requests: list[FlyRequest]) -> list[dict[str, Any]]:
+    """Fly the requests one after the other (each in its own run directory)."""
+    return [asyncio.run(fly_once(settings, r, run_dir_for(settings, r))) for r in requests]

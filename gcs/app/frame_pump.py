@@ -1,0 +1,70 @@
+"""Frames from the MAVLink image stream (or a video source) into a one-slot, newest-wins queue,
+so that the control loop always gets the latest frame and is never blocked by the camera."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import AsyncIterator
+from dataclasses import dataclass
+
+from gcs.frames.frame import Frame
+from gcs.frames.reassembler import FrameReassembler
+from gcs.link.api import Vehicle
+from gcs.link.bus import DropOldestQueue
+
+IMAGE_MESSAGES = frozenset({"CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"})
+
+
+@dataclass(frozen=True, slots=True)
+class ReceivedFrame:
+    """A frame and the wall time [s, monotonic] at which it was complete (for latency)."""
+
+    frame: Frame
+    received_wall_s: float
+
+
+class FramePump:
+    """Fills ``self.latest`` (maxsize 1) from the vehicle's image stream or a video source."""
+
+    def __init__(self) -> None:
+        self.latest: DropOldestQueue = DropOldestQueue(1)
+        self.reassembler = FrameReassembler()
+        self.received = 0
+
+    @property
+    def dropped_unprocessed(self) -> int:
+        """Complete frames replaced by a newer one before the control loop took them."""
+        return self.latest.dropped
+
+    def _deliver(self, frame: Frame) -> None:
+        self.received += 1
+        self.latest.put_nowait(ReceivedFrame(frame, time.monotonic()))
+
+    def _on_image_message(self, msg: object) -> None:
+        frame = self.reassembler.feed(msg, time.monotonic())
+        if frame is not None:
+            self._deliver(frame)
+
+    async def from_mavlink(self, vehicle: Vehicle) -> None:
+        """Reassemble frames from the vehicle's image-protocol messages, synchronously on the
+        receive path (in arrival order, never dropped), until cancelled."""
+        for name in IMAGE_MESSAGES:
+            vehicle.raw.add_listener(name, self._on_image_message)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            for name in IMAGE_MESSAGES:
+                vehicle.raw.remove_listener(name, self._on_image_message)
+
+    async def from_source(self, frames: AsyncIterator[Frame]) -> None:
+        """Forward frames of an OpenCV video source (stamped with their receive time)."""
+        async for frame in frames:
+            self._deliver(frame)
+
+    async def next(self, timeout_s: float) -> ReceivedFrame | None:
+        """The newest frame, waiting at most ``timeout_s``; None if none came."""
+        try:
+            return await asyncio.wait_for(self.latest.get(), timeout_s)
+        except TimeoutError:
+            return None

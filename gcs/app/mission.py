@@ -1,0 +1,312 @@
+"""One flight of ``gcs fly``: take off, initialise SLAM high, step down to the low reference,
+hold it with the chosen law while the ground effect corrupts the altimeter, land.
+
+Times are vehicle times [s] (simulation time on the SITL); the flight plan is relative to the
+SLAM initialisation. Every command goes through the :class:`SafetyGuard`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import statistics
+import time
+from collections.abc import AsyncIterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gcs.app.frame_pump import FramePump
+from gcs.app.live_state import LiveState, attitude_quaternion
+from gcs.app.outer_loop import OuterLoopStep
+from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.safety import GuardAction, SafetyGuard
+from gcs.frames.frame import Frame
+from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
+from gcs.record.flight_log import FlightLogWriter
+from gcs.settings import Settings
+from gcs.slam.slam import MetricMonoSlam
+from gcs.viz.rerun_view import FlightView
+from plugins.base import Reference
+
+
+class MissionError(RuntimeError):
+    """The flight could not be carried out (the message says at which step and why)."""
+
+
+@dataclass(frozen=True, slots=True)
+class FlightPlan:
+    """Altitudes [m] and durations [s] of the bebop-hover flight (thesis Table 5.5 set-up)."""
+
+    init_altitude_m: float = 1.3
+    start_altitude_m: float = 1.0
+    reference_m: float = 0.48
+    settle_s: float = 4.0
+    hold_s: float = 30.0
+    rmse_after_step_s: float = 3.0
+    takeoff_timeout_s: float = 30.0
+    land_timeout_s: float = 30.0
+
+    @classmethod
+    def from_settings(cls, s: Settings) -> FlightPlan:
+        return cls(
+            init_altitude_m=s.slam.init_altitude_m,
+            start_altitude_m=s.scenario.start_altitude_m,
+            reference_m=s.scenario.reference_m,
+            hold_s=s.scenario.duration_s,
+        )
+
+    def reference(self, t_since_init_s: float) -> Reference:
+        if t_since_init_s < self.settle_s:
+            return Reference(self.start_altitude_m)
+        return Reference(self.reference_m)
+
+    @property
+    def end_s(self) -> float:
+        return self.settle_s + self.hold_s
+
+
+@dataclass
+class FlightLog:
+    """What the mission observed, one entry per outer-loop step (vehicle time)."""
+
+    rows: list[dict[str, float | None]] = field(default_factory=list)
+    slam_pos: list[np.ndarray] = field(default_factory=list)
+    truth_pos: list[np.ndarray] = field(default_factory=list)
+    latency_ms: list[float] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)
+    step_time_s: float | None = None
+    init_time_s: float | None = None
+    landed: bool = False
+    slam_lost_frames: int = 0
+
+    @property
+    def median_latency_ms(self) -> float:
+        return statistics.median(self.latency_ms) if self.latency_ms else math.nan
+
+
+class Mission:
+    """Flies one :class:`FlightPlan` with ``outer`` (controller + detector) on ``vehicle``.
+
+    Frames come from the vehicle's MAVLink image stream, or from ``frames`` (a video source
+    stamped with the vehicle clock) when flying a real autopilot.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        settings: Settings,
+        plan: FlightPlan,
+        outer: OuterLoopStep,
+        slam: MetricMonoSlam,
+        clock: VehicleClock,
+        csv: FlightLogWriter,
+        view: FlightView,
+        frames: AsyncIterator[Frame] | None = None,
+    ) -> None:
+        self.vehicle = vehicle
+        self.settings = settings
+        self.plan = plan
+        self.outer = outer
+        self.slam = slam
+        self.clock = clock
+        self.csv = csv
+        self.view = view
+        self.frames = frames
+        self.guard = SafetyGuard(settings.safety)
+        self.live = LiveState(vehicle, clock)
+        self.pump = FramePump()
+        self.log = FlightLog()
+        self._last_vision_z_m: float | None = None
+        self._tasks: list[asyncio.Task[Any]] = []
+
+    # ---- helpers --------------------------------------------------------------------------
+    def _event(self, text: str, level: str = "INFO") -> None:
+        self.log.events.append(f"t={self.clock.now():.2f} s: {text}")
+        self.view.event(self.clock.now(), text, level)
+
+    def _wall(self, vehicle_s: float) -> float:
+        """A vehicle-time duration as wall seconds."""
+        return vehicle_s / self.clock.rate
+
+    async def _wait_for(self, what: str, condition: Any, timeout_s: float) -> None:
+        deadline = time.monotonic() + self._wall(timeout_s)
+        while not condition():
+            if time.monotonic() > deadline:
+                texts = "; ".join(list(self.live.status_texts)[-3:]) or "no STATUSTEXT"
+                raise MissionError(f"timed out after {timeout_s} s waiting for {what} ({texts})")
+            await asyncio.sleep(self._wall(0.05))
+
+    def _check_tasks(self) -> None:
+        """Raise MissionError when a background feed (frames) died."""
+        for task in self._tasks:
+            if task.done() and not task.cancelled() and task.exception() is not None:
+                raise MissionError(f"frame source failed: {task.exception()}")
+
+    def _settled_near(self, target_m: float, tol_fraction: float = 0.15) -> bool:
+        """Altitude within ``tol_fraction`` of ``target_m`` and vertical speed ~0."""
+        a, vz = self.live.altitude, self.live.vz_m_s
+        return (
+            a is not None
+            and vz is not None
+            and abs(a[1] - target_m) < tol_fraction * target_m
+            and abs(vz) < 0.05
+        )
+
+    # ---- phases ---------------------------------------------------------------------------
+    async def run(self) -> FlightLog:
+        self.live.start()
+        feed = (
+            self.pump.from_mavlink(self.vehicle)
+            if self.frames is None
+            else self.pump.from_source(self.frames)
+        )
+        self._tasks.append(asyncio.create_task(feed))
+        try:
+            await self._take_off()
+            await self._initialise_slam()
+            await self._control_loop()
+        finally:
+            await self._land()
+            await self.live.stop()
+            for task in self._tasks:
+                task.cancel()
+        return self.log
+
+    async def _take_off(self) -> None:
+        await self._wait_for("vehicle telemetry", lambda: self.live.altitude is not None, 10.0)
+        await self.vehicle.action.arm()
+        self._event("armed")
+        await self.vehicle.action.takeoff(self.plan.init_altitude_m)
+        await self._wait_for(
+            f"take-off to {self.plan.init_altitude_m} m",
+            lambda: self._settled_near(self.plan.init_altitude_m),
+            self.plan.takeoff_timeout_s,
+        )
+        await self.vehicle.offboard.start(HOLD)
+        self._event(f"offboard at {self.live.altitude[1]:.2f} m")  # type: ignore[index]
+
+    async def _initialise_slam(self) -> None:
+        """Hover high (faultless altimeter) and build the metric map from one altitude."""
+        for _ in range(50):
+            self._check_tasks()
+            rf = await self.pump.next(self._wall(1.0))
+            if rf is None or self.live.attitude is None or self.live.altitude is None:
+                continue
+            q = attitude_quaternion(self.live.attitude)
+            if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude[1], q):
+                self.log.init_time_s = rf.frame.t_s
+                self._event(f"SLAM initialised at y_r = {self.live.altitude[1]:.3f} m")
+                return
+        raise MissionError("SLAM could not initialise: no textured frame with telemetry arrived")
+
+    async def _control_loop(self) -> None:
+        assert self.log.init_time_s is not None
+        t_init = self.log.init_time_s
+        last_vision_s: float | None = t_init
+        wish = HOLD
+        period_s = 1.0 / self.settings.safety.setpoint_rate_hz
+        while True:
+            rf = await self.pump.next(self._wall(period_s))
+            now = self.clock.now()
+            if rf is not None:
+                t = rf.frame.t_s
+                self.clock.observe(t)
+                ref = self.plan.reference(t - t_init)
+                if self.log.step_time_s is None and t - t_init >= self.plan.settle_s:
+                    self.log.step_time_s = t
+                    self._event(f"reference step to {self.plan.reference_m} m")
+                if t - t_init >= self.plan.end_s:
+                    self._event("hold complete")
+                    return
+                wish, vision_ok = self._vision_step(rf, ref)
+                if vision_ok:
+                    last_vision_s = t
+                now = max(now, t)
+            guarded = self.guard.apply(
+                now, wish, self._altitude_estimate(), last_vision_s, self.live.last_rx_vehicle_s
+            )
+            await self.vehicle.offboard.set_velocity(guarded.command)
+            if rf is not None:
+                self.log.latency_ms.append((time.monotonic() - rf.received_wall_s) * 1e3)
+            if guarded.action is GuardAction.LAND:
+                self._event(f"safety guard lands: {guarded.reason}", "WARN")
+                return
+            if guarded.action is GuardAction.HOLD and rf is not None:
+                self._event(f"safety guard holds: {guarded.reason}", "WARN")
+
+    def _altitude_estimate(self) -> float | None:
+        """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""
+        return self._last_vision_z_m
+
+    def _vision_step(self, rf: Any, ref: Reference) -> tuple[VelocitySetpoint, bool]:
+        frame = rf.frame
+        att = self.live.attitude
+        q = attitude_quaternion(att) if att is not None else None
+        pose = self.slam.track(frame.image, frame.t_s, q)
+        self.view.camera(frame.t_s, frame.image, self.slam.keypoints_px, self.slam.inlier_mask)
+        if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:
+            self.log.slam_lost_frames += 1
+            return HOLD, False
+        self._last_vision_z_m = float(pose.pos_m[2])
+        step = self.outer.step(
+            pose, ref, self.live.altitude, self.live.vz_m_s, att.yaw_rad if att is not None else 0.0
+        )
+        self._record(frame.t_s, ref, step, pose)
+        return step.wish, True
+
+    def _record(self, t: float, ref: Reference, step: Any, pose: Any) -> None:
+        truth = self.live.truth
+        att = self.live.attitude
+        row: dict[str, float | None] = {
+            "t": t,
+            "z_ref": ref.z_m,
+            "vz_cmd": step.vz_world_m_s,
+            "alt": step.meas.y_r_m,
+            "vz": step.meas.y_i_m_s,
+            "z_vision": step.meas.y_v_m,
+            "roll": att.roll_rad if att else None,
+            "pitch": att.pitch_rad if att else None,
+            "x": float(pose.pos_m[0]),
+            "y": float(pose.pos_m[1]),
+            "truth_z": float(truth.pos_m[2]) if truth else None,
+            "truth_vz": float(truth.vel_m_s[2]) if truth else None,
+            "delta_true": self.live.delta_true_m,
+            "fault_flag": 1.0 if step.detection.fault else 0.0,
+        }
+        self.csv.write(row)
+        self.log.rows.append(row)
+        self.log.slam_pos.append(np.array(pose.pos_m, float))
+        if truth is not None:
+            self.log.truth_pos.append(truth.pos_m.copy())
+        self.view.poses(t, pose.pos_m, truth.pos_m if truth else None)
+        self.view.signals(
+            t,
+            {
+                "z_ref": ref.z_m,
+                "y_r": step.meas.y_r_m,
+                "y_v": step.meas.y_v_m,
+                "truth_z": row["truth_z"],
+                "J": step.detection.j,
+                "fault": row["fault_flag"],
+                "delta_hat": step.detection.delta_m,
+                "delta_true": row["delta_true"],
+                "vz_cmd": step.vz_world_m_s,
+            },
+        )
+
+    async def _land(self) -> None:
+        """Stop offboard and land; waits for the landed state (never raises)."""
+        try:
+            await self.vehicle.action.land()
+            self._event("landing")
+            await self._wait_for(
+                "landed state",
+                lambda: self.live.landed is LandedState.ON_GROUND,
+                self.plan.land_timeout_s,
+            )
+            self.log.landed = True
+            self._event("landed")
+        except Exception as err:  # a failed landing is reported, never hides the flight data
+            self._event(f"landing not confirmed: {err}", "ERROR")

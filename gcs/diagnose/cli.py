@@ -1,0 +1,128 @@
+"""``gcs diagnose`` and ``gcs gap-bench``: typer sub-commands (registered on the main app)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+console = Console()
+
+
+def diagnose_command(
+    logs: Annotated[list[Path] | None, typer.Argument(help="flight logs, split by flight")] = None,
+    train: Annotated[list[Path] | None, typer.Option("--train", help="logs to fit on")] = None,
+    test: Annotated[list[Path] | None, typer.Option("--test", help="logs to judge on")] = None,
+    vehicle: Annotated[
+        str | None, typer.Option(help="key=value,... e.g. mass_kg=0.5,rotor_radius_m=0.0762")
+    ] = None,
+    vehicle_file: Annotated[Path | None, typer.Option(help="vehicle YAML/JSON or config.yaml")] = None,
+    map_: Annotated[
+        str | None, typer.Option("--map", help="contract=name,... e.g. truth_z=z")
+    ] = None,
+    names: Annotated[str | None, typer.Option(help="header for header-less files")] = None,
+    angles: Annotated[str, typer.Option(help="unit of roll/pitch: rad|deg")] = "rad",
+    z_down: Annotated[bool, typer.Option("--z-down", help="the logs are NED (z down)")] = False,
+    time_unit: Annotated[str, typer.Option(help="unit of t: s|ms|us")] = "s",
+    out: Annotated[Path, typer.Option(help="report directory")] = Path("diagnosis"),
+    json_: Annotated[Path | None, typer.Option("--json", help="write the JSON here too")] = None,
+    seed: Annotated[int, typer.Option(help="bootstrap seed")] = 0,
+) -> None:
+    """Find where the simulator disagrees with the flight logs, which unmodelled effect
+    explains it, and how much of the gap it closes on the test logs."""
+    from gcs.diagnose.logs import LoadOptions, LogFormatError, MissingColumnsError, load_logs
+    from gcs.diagnose.logs import parse_column_map, parse_names
+    from gcs.diagnose.pipeline import diagnose, split_by_flight, to_json
+    from gcs.diagnose.report import write_report
+    from gcs.diagnose.vehicle import parse_vehicle
+
+    if angles not in ("rad", "deg") or time_unit not in ("s", "ms", "us"):
+        console.print("[red]--angles must be rad|deg and --time-unit s|ms|us[/red]")
+        raise typer.Exit(2)
+    try:
+        options = LoadOptions(
+            column_map=parse_column_map(map_),
+            names=parse_names(names),
+            angles=angles,  # type: ignore[arg-type]
+            z_down=z_down,
+            time_unit=time_unit,  # type: ignore[arg-type]
+        )
+        veh = parse_vehicle(vehicle, vehicle_file)
+        if train or test:
+            if not (train and test):
+                raise ValueError("give both --train and --test (or only positional logs)")
+            if logs:
+                raise ValueError("give either positional logs or --train/--test, not both")
+            train_logs, test_logs = load_logs(train, options), load_logs(test, options)
+        else:
+            train_logs, test_logs = split_by_flight(load_logs(logs or [], options))
+        report = diagnose(train_logs, test_logs, veh, seed)
+    except (ValueError, LogFormatError, MissingColumnsError) as err:
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
+    md = write_report(report, out)
+    data = to_json(report)
+    if json_ is not None:
+        json_.write_text(json.dumps(data, indent=2), encoding="utf-8")
+    v = data["verdict"]
+    w = data["where"]
+    console.print(
+        f"verdict: [bold]{v['family']}[/bold] ({v['effect']}) on {v['channel'] or '-'}: "
+        f"{v['status']}, closure {100 * v['closure_test']:.0f} %"
+    )
+    console.print(f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}, "
+                  f"{len(w['windows'])} window(s)")
+    table = Table("effect", "family", "channel", "weight", "closure")
+    for r in data["ranking"][:8]:
+        table.add_row(r["effect"], r["family"], r["channel"], f"{r['weight']:.3f}",
+                      f"{100 * r['closure_test']:.0f} %")
+    console.print(table)
+    console.print(f"report: {md}")
+
+
+def gap_bench_command(
+    cases: Annotated[int, typer.Option(help="number of blind cases")] = 24,
+    seed: Annotated[int, typer.Option(help="case seed")] = 0,
+    json_: Annotated[Path | None, typer.Option("--json", help="write the results here")] = None,
+) -> None:
+    """Blind benchmark: pseudo-real logs with hidden effects, diagnosed without knowing them."""
+    from gcs.diagnose.gapbench import confusion, run_bench, summary_json
+
+    def progress(r) -> None:  # type: ignore[no-untyped-def]
+        console.print(
+            f"case {r.case.index:3d} {r.case.kind:26s} {r.case.airframe.name:12s} -> "
+            f"{r.verdict.family:24s} {r.verdict.status:11s} closure {100 * r.verdict.closure_test:4.0f} %"
+            f"  {'ok' if r.correct else 'MISS'}",
+            highlight=False,
+        )
+
+    summary = run_bench(cases, seed, progress)
+    rows, cols, m = confusion(summary.results)
+    table = Table("true \\ verdict", *cols, title="confusion matrix")
+    for label, counts in zip(rows, m, strict=True):
+        table.add_row(label, *(str(c) if c else "." for c in counts))
+    console.print(table)
+    metrics = Table("metric", "value", "target")
+    targets = {
+        "top1_accuracy_single": ">= 0.90",
+        "false_alarm_rate_clean": "<= 0.05",
+        "mean_closure_in_library": ">= 0.80",
+        "outside_unexplained_or_partial": ">= 0.80",
+        "diagnose_seconds_per_10min_log": "< 60",
+    }
+    for k, v in summary.metrics.items():
+        metrics.add_row(k, "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v)),
+                        targets.get(k, ""))
+    console.print(metrics)
+    if json_ is not None:
+        json_.write_text(json.dumps(summary_json(summary), indent=2), encoding="utf-8")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``diagnose`` and ``gap-bench`` to the ``gcs`` command line."""
+    app.command("diagnose")(diagnose_command)
+    app.command("gap-bench")(gap_bench_command)
