@@ -17,21 +17,36 @@ from gcs.sim.scenarios import hover_ge
 @pytest.fixture(scope="module")
 def table_5_4():
     spec = hover_ge()
-    return {c: run_scenario(spec, c, seed=0) for c in ("pd", "ftc1", "ftc2")}
+    return {c: run_scenario(spec, c, seed=0) for c in ("pd", "ftc1", "ftc1_rate", "ftc2")}
+
+
+@pytest.fixture(scope="module")
+def ten_seeds():
+    spec = hover_ge()
+    return {
+        c: np.array([run_scenario(spec, c, seed=s).metrics.rmse_m for s in range(10)])
+        for c in ("pd", "ftc1", "ftc1_rate")
+    }
+
+
+def test_hover_ge_has_the_rows_of_table_5_4_and_the_rate_keyed_ftc1():
+    spec = hover_ge()
+    assert list(spec.controllers) == ["pd", "ftc1", "ftc1_rate", "ftc2"]
+    assert spec.controllers["ftc1"].params["asymmetry"] == "fault"
+    assert spec.controllers["ftc1_rate"].params["asymmetry"] == "rate"
 
 
 def test_ftc2_beats_pd_on_the_thesis_faults(table_5_4):
     assert table_5_4["ftc2"].metrics.rmse_m < table_5_4["pd"].metrics.rmse_m
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: with the thesis's asymmetric ka+ = 0.3 / ka- = 0.1 and U[0.01, 0.2] steps "
-    "every 0.1 s, FTC 1 is ~18 % worse than PD (RMSE 0.045 vs 0.038 from 5 s, seed 0): each "
-    "fault step is compensated at 0.3 and its removal at 0.1, leaving the vehicle high",
-)
-def test_ftc1_beats_pd_on_the_thesis_faults(table_5_4):
-    assert table_5_4["ftc1"].metrics.rmse_m < table_5_4["pd"].metrics.rmse_m
+def test_fault_keyed_ftc1_beats_pd_and_the_rate_keying_on_the_thesis_faults(ten_seeds):
+    """Measured (20 seeds): fault-keyed FTC 1 beats PD on 17 of 20 seeds, the rate-keyed one
+    is worse than PD on the mean (each upward step is compensated with ka+ = 0.3, its
+    removal with ka- = 0.1). Seed 0 alone is one of the three where PD wins (by 1.5 %)."""
+    pd, ftc1, rate = ten_seeds["pd"], ten_seeds["ftc1"], ten_seeds["ftc1_rate"]
+    assert ftc1.mean() < pd.mean() and np.count_nonzero(ftc1 < pd) >= 7
+    assert rate.mean() > pd.mean() > ftc1.mean()
 
 
 def test_both_ftc_beat_pd_on_stochastic_ge_faults():
@@ -87,13 +102,22 @@ def test_gcs_sim_hover_ge_prints_the_table_and_writes_json(tmp_path):
         ],
     )
     assert result.exit_code == 0, result.output
-    assert "0.0214" in result.output and "ftc2" in result.output
+    assert "0.0214" in result.output and "ftc2" in result.output and "+24.4 %" in result.output
     record = json.loads(out.read_text())
     assert set(record["controllers"]) == {"pd", "ftc1", "ftc2"}
     assert record["controllers"]["ftc2"]["rmse"] < record["controllers"]["pd"]["rmse"]
-    assert record["thesis"]["pd"] == 0.0214 and "stochastic" in record
+    thesis = record["thesis"]
+    assert thesis["pd"]["rmse"] == 0.0214 and thesis["source"] == "Table 5.4"
+    assert thesis["improvement_pct"]["ftc1"] == pytest.approx(24.41, abs=0.01)
+    assert thesis["improvement_pct"]["ftc2"] == pytest.approx(38.06, abs=0.01)
+    assert "stochastic" in record and record["stochastic"]["seeds"] == [0, 1]
+    ftc2 = record["controllers"]["ftc2"]
+    pd_rmse = record["controllers"]["pd"]["rmse"]
+    assert ftc2["improvement_pct"] == pytest.approx(100.0 * (pd_rmse / ftc2["rmse"] - 1.0))
 
 
-def test_gcs_sim_rejects_an_unknown_fault():
+def test_gcs_sim_rejects_an_unknown_fault_or_controller():
     result = CliRunner().invoke(app, ["sim", "hover-ge", "--fault", "nope"])
     assert result.exit_code == 2 and "unknown" in result.output
+    result = CliRunner().invoke(app, ["sim", "hover-ge", "--controllers", "pd,multi"])
+    assert result.exit_code == 2 and "multi" in result.output and "ftc1_rate" in result.output

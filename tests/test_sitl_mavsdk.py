@@ -26,6 +26,9 @@ SPEED = 5.0
 cope with 5x; 10 s of offboard flight then takes 2 s."""
 VELOCITY_NED = (0.3, -0.2, 0.0)
 FLIGHT_S = 10.0
+SETTLE_S = 5.0
+"""Before measuring: the vehicle's horizontal velocity PI overshoots by ~5% after a step and
+takes several seconds to settle (its integrator), which is the vehicle's, not the link's."""
 
 
 def start_sitl(args: list[str]) -> subprocess.Popen[bytes]:
@@ -86,7 +89,7 @@ async def fly(port: int) -> dict[str, Any]:
         await offboard.start()
         await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 10.0)
         await offboard.set_velocity_ned(VelocityNedYaw(*VELOCITY_NED, 0.0))
-        await sim_sleep(1.5)  # reach the commanded velocity
+        await sim_sleep(SETTLE_S)
         t0, p0 = await sample(tel)
         await sim_sleep(FLIGHT_S)
         t1, p1 = await sample(tel)

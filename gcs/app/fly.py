@@ -29,6 +29,7 @@ from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
+from gcs.record.tlog_notes import TlogNotes
 from gcs.settings import Settings
 from gcs.sim.runner import make_controller, make_detector
 from gcs.sim.scenarios import SCENARIOS
@@ -90,7 +91,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             if req.video is None
             else VideoSource(req.video, clock=clock.now, grayscale=True).frames()
         )
-        mission = Mission(vehicle, settings, plan, outer, slam, clock, csv, view, frames)
+        notes = TlogNotes(tlog, settings.link.own_system, settings.link.own_component)
+        mission = Mission(vehicle, settings, plan, outer, slam, clock, csv, view, frames, notes)
         log = await mission.run()
     except (MissionError, LinkError, VideoSourceError) as err:
         error = str(err)

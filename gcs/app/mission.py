@@ -25,6 +25,7 @@ from gcs.control.safety import GuardAction, SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
 from gcs.record.flight_log import FlightLogWriter
+from gcs.record.tlog_notes import TlogNotes
 from gcs.settings import Settings
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
@@ -104,6 +105,7 @@ class Mission:
         csv: FlightLogWriter,
         view: FlightView,
         frames: AsyncIterator[Frame] | None = None,
+        notes: TlogNotes | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.settings = settings
@@ -114,6 +116,7 @@ class Mission:
         self.csv = csv
         self.view = view
         self.frames = frames
+        self.notes = notes
         self.guard = SafetyGuard(settings.safety)
         self.live = LiveState(vehicle, clock)
         self.pump = FramePump()
@@ -274,8 +277,11 @@ class Mission:
             "truth_vz": float(truth.vel_m_s[2]) if truth else None,
             "delta_true": self.live.delta_true_m,
             "fault_flag": 1.0 if step.detection.fault else 0.0,
+            "j": step.detection.j,
         }
         self.csv.write(row)
+        if self.notes is not None:
+            self.notes.write(t, row)
         self.log.rows.append(row)
         self.log.slam_pos.append(np.array(pose.pos_m, float))
         if truth is not None:

@@ -1,7 +1,7 @@
 """The flight-log contract (design.md): one row per sample, SI units, z up.
 
 Only ``t`` is mandatory; every other column is optional and each analysis says which it needs.
-``delta_true`` and ``fault_flag`` are extras written by the simulator and the GCS.
+``delta_true``, ``fault_flag`` and ``j`` are extras written by the simulator and the GCS.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ FLIGHT_LOG_COLUMNS: Final[dict[str, tuple[str, str]]] = {
     "truth_vz": ("m/s", "true vertical speed"),
     "delta_true": ("m", "true altimeter fault delta (simulator only)"),
     "fault_flag": ("1", "detector output, 1 = fault"),
+    "j": ("1", "detector residual evaluation J = sqrt(r' W r), eq. (5.19)"),
 }
 
 MANDATORY_COLUMNS: Final[tuple[str, ...]] = ("t",)
