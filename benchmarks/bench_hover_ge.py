@@ -1,6 +1,7 @@
-"""Run time of the 30 s hover-ge scenario (thesis Table 5.4) in the lock-step runner.
+"""Run time of the thesis scenarios (hover-ge: Table 5.4, multi-controller, bebop-hover) in the
+lock-step runner.
 
-Prints seconds per run and the speed-up over real time for each controller and fault model,
+Prints seconds per run and the speed-up over real time for each scenario and controller row,
 and, as a same-run baseline, the cost of the physics + inner loop alone (no outer loop).
 Usage: python benchmarks/bench_hover_ge.py [repeats]
 """
@@ -13,7 +14,7 @@ import time
 import numpy as np
 
 from gcs.sim.runner import build_vehicle, run_scenario
-from gcs.sim.scenarios import hover_ge
+from gcs.sim.scenarios import ScenarioSpec, bebop_hover, hover_ge, multi_controller
 
 
 def best_of(fn, repeats: int) -> float:
@@ -25,8 +26,7 @@ def best_of(fn, repeats: int) -> float:
     return min(times)
 
 
-def vehicle_only(fault: str) -> None:
-    spec = hover_ge(fault)
+def vehicle_only(spec: ScenarioSpec) -> None:
     v = build_vehicle(spec, np.random.default_rng(0))
     for _ in range(round(spec.duration_s / spec.inner_period_s)):
         v.sense()
@@ -36,14 +36,13 @@ def vehicle_only(fault: str) -> None:
 def main() -> None:
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     run_scenario(hover_ge(), "pd")  # warm up imports and registries
-    print(f"{'fault':14s} {'controller':10s} {'s / 30 s run':>13s} {'x real time':>12s}")
-    for fault in ("scheduled", "stochastic_ge"):
-        spec = hover_ge(fault)
-        base = best_of(lambda f=fault: vehicle_only(f), repeats)
-        print(f"{fault:14s} {'(vehicle)':10s} {base:13.4f} {spec.duration_s / base:12.0f}")
-        for c in ("pd", "ftc1", "ftc2", "multi"):
+    print(f"{'scenario':24s} {'controller':10s} {'s / run':>9s} {'x real time':>12s}")
+    for spec in (hover_ge(), hover_ge("stochastic_ge"), multi_controller(), bebop_hover()):
+        base = best_of(lambda s=spec: vehicle_only(s), repeats)
+        print(f"{spec.name:24s} {'(vehicle)':10s} {base:9.4f} {spec.duration_s / base:12.0f}")
+        for c in spec.controllers:
             dt = best_of(lambda s=spec, c=c: run_scenario(s, c, seed=0), repeats)
-            print(f"{fault:14s} {c:10s} {dt:13.4f} {spec.duration_s / dt:12.0f}")
+            print(f"{spec.name:24s} {c:10s} {dt:9.4f} {spec.duration_s / dt:12.0f}")
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ import typer
 from rich.console import Console
 
 from gcs.app.cli import fly
+from gcs.diagnose.cli import register as register_diagnose
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.cli import sim_app
 
@@ -18,6 +19,7 @@ app.add_typer(config_app, name="config")
 app.add_typer(sim_app, name="sim")
 console = Console()
 app.command("fly")(fly)
+register_diagnose(app)
 
 
 @config_app.command("check")

@@ -4,6 +4,7 @@ and frames, setpoints, and robustness against bad input."""
 
 from __future__ import annotations
 
+import itertools
 import math
 import struct
 from typing import Any
@@ -203,7 +204,7 @@ def test_request_message_one_shots(rig: LockstepRig) -> None:
 def test_set_message_interval(rig: LockstepRig) -> None:
     def intervals_ms(mtype: str, sim_s: float) -> set[int]:
         stamps = [m.time_boot_ms for m in rig.run(sim_s) if m.get_type() == mtype]
-        return {b - a for a, b in zip(stamps, stamps[1:], strict=False)}
+        return {b - a for a, b in itertools.pairwise(stamps)}
 
     rig.run(0.1)
     assert intervals_ms("ATTITUDE", 1.0) == {20}  # 50 Hz default (autopilot.stream_rates_hz)

@@ -4,6 +4,7 @@ encoding, stream scheduling, setpoint decoding, mode encodings, settings validat
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -67,14 +68,14 @@ def test_bad_urls_say_why(url: str, says: str) -> None:
 @pytest.mark.parametrize("key", ["system_id", "component_id"])
 @pytest.mark.parametrize("value", [0, 255])
 def test_ids_0_and_255_are_rejected(key: str, value: int) -> None:
-    with pytest.raises(ConfigError, match=f"autopilot.{key}"):
+    with pytest.raises(ConfigError, match=re.escape(f"autopilot.{key}")):
         parse_settings({"autopilot": {key: value}})
 
 
 def test_unknown_stream_and_bad_url_are_rejected_by_the_config() -> None:
     with pytest.raises(ConfigError, match="cannot stream GPS_RAW_INT"):
         parse_settings({"autopilot": {"stream_rates_hz": {"GPS_RAW_INT": 5}}})
-    with pytest.raises(ConfigError, match="autopilot.urls"):
+    with pytest.raises(ConfigError, match=re.escape("autopilot.urls")):
         parse_settings({"autopilot": {"urls": ["udpout://127.0.0.1"]}})
 
 
@@ -252,7 +253,7 @@ def test_px4_custom_mode_matches_pymavlink_decoder(mode: px4.Mode, pymavlink_nam
     word = px4.custom_mode(mode)
     assert mavutil.interpret_px4_mode(0, word) == pymavlink_name
     assert px4.decode_custom_mode(word) == mode
-    base, main, sub = mavutil.px4_map[pymavlink_name]
+    _base, main, sub = mavutil.px4_map[pymavlink_name]
     assert (main, sub) == mode
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from gcs.diagnose.channels import Channel, nominal_ground_ratio
 from gcs.diagnose.signals import lag_filter
+from gcs.diagnose.where import WINDOW_S
 from gcs.diagnose.vehicle import VehicleDescription
 from plugins.base import AltimeterContext, FloatArray, ParamSpec
 from plugins.effects import EFFECTS
@@ -41,6 +42,9 @@ FAMILIES: tuple[str, ...] = (
     "none",
 )
 THRUST_SCALE = ParamSpec(default=1.0, lower=0.7, upper=1.4, unit="-")
+DYNAMICS_GAP_WINDOW_S = 0.25
+"""Slow effects on the dynamics channel are judged on its residual averaged over 0.25 s (the
+time scale of a step between holds); the fast ones (lag, latency) on the residual as it is."""
 SENSOR_CHANNELS = ("altimeter", "vision")
 
 Predict = Callable[[Channel, Mapping[str, float]], FloatArray]
@@ -61,6 +65,9 @@ class Candidate:
     predict: Predict
     kind: str = "effect"
     notes: str = ""
+    gap_window_s: float = WINDOW_S
+    """Averaging window of the residual the effect is judged on: 1 s for slow effects (noise
+    averages out), 0 for fast ones on the dynamics channel (lag, latency live above 1 Hz)."""
 
     @property
     def key(self) -> str:
@@ -114,7 +121,7 @@ def _ground_effect_candidate(name: str, vehicle: VehicleDescription) -> Candidat
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
     kind = "none" if name == "none" else "ground_effect"
     family = "none" if name == "none" else "ground_effect_thrust"
-    return Candidate(name, family, "dynamics", specs, predict, kind)
+    return Candidate(name, family, "dynamics", specs, predict, kind, gap_window_s=DYNAMICS_GAP_WINDOW_S)
 
 
 def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
@@ -123,7 +130,8 @@ def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m)
 
-    return Candidate("none", "none", "dynamics", {"thrust_scale": THRUST_SCALE}, predict, "none")
+    specs = {"thrust_scale": THRUST_SCALE}
+    return Candidate("none", "none", "dynamics", specs, predict, "none", gap_window_s=DYNAMICS_GAP_WINDOW_S)
 
 
 def _ceiling_candidate(name: str, cls: type, vehicle: VehicleDescription, top_m: float) -> Candidate:
@@ -136,7 +144,7 @@ def _ceiling_candidate(name: str, cls: type, vehicle: VehicleDescription, top_m:
         return _thrust(ch, p) * ratio
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters, "ceiling_m": ceiling}
-    return Candidate(name, cls.family, "dynamics", specs, predict)
+    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S)
 
 
 def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
@@ -147,7 +155,8 @@ def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candid
         drag = model.force_n(vel)[:, 2] / vehicle.mass_kg
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) + drag
 
-    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
+    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S)
 
 
 def lag_coefficient(cls: type, vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float) -> float:
@@ -172,7 +181,8 @@ def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candida
         lagged = lag_filter(ch.inputs["cmd"], a)
         return _thrust(ch, p, lagged) * nominal_ground_ratio(vehicle, ch.height_m)
 
-    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
+    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
 def _delay_of(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
@@ -192,7 +202,8 @@ def _latency_dynamics(name: str, cls: type, vehicle: VehicleDescription) -> Cand
         cmd = np.interp(ch.t - delay, ch.t, ch.inputs["cmd"])
         return _thrust(ch, p, cmd) * nominal_ground_ratio(vehicle, ch.height_m)
 
-    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
+    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
 def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
@@ -201,7 +212,8 @@ def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candi
         scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) * scale
 
-    return Candidate(name, cls.family, "dynamics", {"thrust_scale": THRUST_SCALE, **cls.parameters}, predict)
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
+    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S)
 
 
 # -- sensor adapters ----------------------------------------------------------------------------

@@ -58,8 +58,7 @@ class Channel:
     measured / nominal: the logged quantity and what the nominal simulator predicts for it
     (residual = measured - nominal); height_m: best height above the floor for binning;
     vz_m_s: best vertical speed; inputs: named series the candidate effects need;
-    constants: scalars of the nominal model (e.g. max_thrust_n); source: how measured was got;
-    gap_window_s: averaging window of the residual the gap is measured on (0: as it is).
+    constants: scalars of the nominal model (e.g. max_thrust_n); source: how measured was got.
     """
 
     name: str
@@ -72,7 +71,6 @@ class Channel:
     inputs: Mapping[str, FloatArray] = field(default_factory=dict)
     constants: Mapping[str, float] = field(default_factory=dict)
     source: str = ""
-    gap_window_s: float = 1.0
 
     @property
     def residual(self) -> FloatArray:
@@ -271,7 +269,6 @@ def dynamics_channel(
             "t0_s": float(sig.log["t"][0]),
         },
         source=sig.accel_source,
-        gap_window_s=0.0,
     )
 
 

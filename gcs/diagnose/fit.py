@@ -31,7 +31,13 @@ from scipy.optimize import least_squares
 
 from gcs.diagnose.candidates import Candidate, Library
 from gcs.diagnose.channels import PRACTICAL_GAP, Channel
-from gcs.diagnose.where import ChannelWhere, gap_rms, gap_series, integrated_autocorrelation
+from gcs.diagnose.where import (
+    WINDOW_S,
+    ChannelWhere,
+    gap_rms,
+    gap_series,
+    integrated_autocorrelation,
+)
 from plugins.base import FloatArray, ParamSpec
 
 EXPLAINED_CLOSURE = 0.8
@@ -59,6 +65,7 @@ class FitResult:
     k: int
     n_eff: float
     residual_after: tuple[FloatArray, ...] = field(repr=False)
+    window_s: float = WINDOW_S
 
     @property
     def effect(self) -> str:
@@ -210,31 +217,37 @@ def _intervals(specs: Mapping[str, ParamSpec], res, train: Sequence[Channel]) ->
     return out
 
 
-def _n_eff(test: Sequence[Channel]) -> float:
-    """Test samples / integrated autocorrelation time of the smoothed baseline residual."""
-    n, tau_weighted = 0, 0.0
+def _n_eff(test: Sequence[Channel], window_s: float, tau_samples: float) -> float:
+    """Independent samples in the test gap series: samples / max(noise correlation time,
+    averaging window), the noise being the residual with its z/R, phase and time structure
+    removed (:mod:`gcs.diagnose.where`), not the gap itself."""
+    n_eff = 0.0
     for ch in test:
-        lp = gap_series(ch)
-        tau = integrated_autocorrelation(lp)
-        n += len(lp)
-        tau_weighted += len(lp) / tau
-    return max(tau_weighted, 2.0) if n else 2.0
+        window = window_s / ch.dt_s if ch.dt_s > 0 else 1.0
+        n_eff += len(ch.t) / max(tau_samples, window, 1.0)
+    return max(n_eff, 2.0)
 
 
 def evaluate(
-    members: Sequence[Candidate], none: Candidate, train: Sequence[Channel], test: Sequence[Channel]
+    members: Sequence[Candidate],
+    none: Candidate,
+    train: Sequence[Channel],
+    test: Sequence[Channel],
+    tau_samples: float,
+    window_s: float | None = None,
 ) -> FitResult:
-    """Fit on ``train``, score on ``test`` (one channel)."""
+    """Fit on ``train``, score on ``test`` (one channel) on the first member's gap window."""
+    window = members[0].gap_window_s if window_s is None else window_s
     model = _Model.of(members, none)
     params, ci = fit_model(model, train)
     after = tuple(ch.measured - model.predict(ch, params) for ch in test)
-    before = gap_rms(test)
-    gap = gap_rms(test, after)
-    n_eff = _n_eff(test)
+    before = gap_rms(test, None, window)
+    gap = gap_rms(test, after, window)
+    n_eff = _n_eff(test, window, tau_samples)
     k = sum(1 for s in model.specs.values() if s.upper > s.lower)
     floor = PRACTICAL_GAP[test[0].name]
     ic = n_eff * math.log(gap**2 + floor**2) + 2.0 * k
-    return FitResult(tuple(members), params, ci, test[0].name, before, gap, ic, k, n_eff, after)
+    return FitResult(tuple(members), params, ci, test[0].name, before, gap, ic, k, n_eff, after, window)
 
 
 # -- ranking and verdict -----------------------------------------------------------------------
@@ -258,22 +271,29 @@ def rank_and_decide(
     """Fit every candidate, rank, and decide (see the module docstring)."""
     channels = [c for c in test if c in train and library.for_channel(c)]
     none_fit: dict[str, FitResult] = {}
+    none_ic: dict[tuple[str, float], float] = {}
     none_cand: dict[str, Candidate] = {}
     fits: list[FitResult] = []
     for c in channels:
         cands = library.for_channel(c)
         none = next(x for x in cands if x.family == "none")
         none_cand[c] = none
-        none_fit[c] = evaluate([none], none, train[c], test[c])
-        fits += [evaluate([x], none, train[c], test[c]) for x in cands if x.family != "none"]
+        tau = where[c].tau_samples
+        none_fit[c] = evaluate([none], none, train[c], test[c], tau, WINDOW_S)
+        for window in {x.gap_window_s for x in cands}:
+            none_ic[(c, window)] = evaluate([none], none, train[c], test[c], tau, window).ic
+        fits += [evaluate([x], none, train[c], test[c], tau) for x in cands if x.family != "none"]
     significant = {c for c, w in where.items() if w.significant}
-    ranking = _weights(fits, none_fit, significant)
+    ranking = _weights(fits, none_fit, none_ic, significant)
     verdict = _decide(ranking, none_fit, none_cand, train, test, where)
     return Diagnosis(ranking, verdict, none_fit)
 
 
 def _weights(
-    fits: Sequence[FitResult], none_fit: Mapping[str, FitResult], significant: set[str]
+    fits: Sequence[FitResult],
+    none_fit: Mapping[str, FitResult],
+    none_ic: Mapping[tuple[str, float], float],
+    significant: set[str],
 ) -> tuple[Ranked, ...]:
     """Akaike weights (family-uniform prior) over "none" and the candidates on channels with
     a significant gap; candidates on other channels get weight 0 (nothing there to explain)."""
@@ -283,7 +303,7 @@ def _weights(
     members: dict[str, int] = {}
     for f in fits:
         members[f.family] = members.get(f.family, 0) + 1
-    deltas = [f.ic - none_fit[f.channel].ic for f in fits]
+    deltas = [f.ic - none_ic[(f.channel, f.window_s)] for f in fits]
     logw = [
         -0.5 * d - math.log(len(families) * members[f.family]) for f, d in zip(fits, deltas, strict=True)
     ]
@@ -296,7 +316,7 @@ def _weights(
     none_channel = max(none_fit, key=lambda c: none_fit[c].gap_before) if none_fit else ""
     if none_channel:
         ranked.append(Ranked(none_fit[none_channel], math.exp(log_none - top) / z, 0.0))
-    ranked += [Ranked(f, 0.0, f.ic - none_fit[f.channel].ic) for f in ranked_out]
+    ranked += [Ranked(f, 0.0, f.ic - none_ic[(f.channel, f.window_s)]) for f in ranked_out]
     return tuple(sorted(ranked, key=lambda r: (-r.weight, r.delta_ic)))
 
 
@@ -324,7 +344,9 @@ def _decide(
     channel = first.fit.channel
     # same channel: add a second effect jointly when the first leaves too much
     if first.fit.closure_test < EXPLAINED_CLOSURE:
-        better = _best_addition(first, ranking, none_cand[channel], train[channel], test[channel])
+        better = _best_addition(
+            first, ranking, none_cand[channel], train[channel], test[channel], where[channel]
+        )
         if better is not None:
             combo[0] = better
     # other significant channels: their own best effect (channels are independent)
@@ -346,6 +368,7 @@ def _best_addition(
     none: Candidate,
     train: Sequence[Channel],
     test: Sequence[Channel],
+    where: ChannelWhere,
 ) -> FitResult | None:
     """The best joint fit of ``first`` with one other-family candidate on the same channel."""
     channel = first.fit.channel
@@ -360,7 +383,7 @@ def _best_addition(
         if r.fit.family in seen or len(seen) >= MAX_EFFECTS + 1:
             continue
         seen.add(r.fit.family)
-        joint = evaluate([*first.fit.members, *r.fit.members], none, train, test)
+        joint = evaluate([*first.fit.members, *r.fit.members], none, train, test, where.tau_samples)
         gain = joint.closure_test - first.fit.closure_test
         if joint.ic < first.fit.ic - MIN_DELTA_IC and gain >= MIN_CLOSURE_GAIN:
             if best is None or joint.ic < best.ic:

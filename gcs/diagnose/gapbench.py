@@ -107,9 +107,9 @@ def _hidden_for(kind: str, rng: np.random.Generator, airframe: Airframe) -> tupl
         return Hidden(effects=(("latency", {"delay_s": _u(rng, 0.05, 0.2)}),)), (kind,)
     if kind == "drag":
         if rng.random() < 0.5:
-            eff = ("linear_drag", {"coefficient": _u(rng, 0.3, 1.0) * mass_scale})
-        else:
-            eff = ("quadratic_drag", {"coefficient": _u(rng, 0.5, 1.0) * mass_scale})
+            eff = ("linear_drag", {"coefficient": min(_u(rng, 0.4, 1.0) * mass_scale, 2.0)})
+        else:  # the plugin allows c <= 1 N s^2/m^2
+            eff = ("quadratic_drag", {"coefficient": _u(rng, 0.8, 1.0)})
         return Hidden(effects=(eff,)), (kind,)
     if kind == "ceiling_effect":
         eff = ("ceiling", {"coefficient": _u(rng, 2.0, 4.0)})

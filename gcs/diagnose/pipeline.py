@@ -24,7 +24,7 @@ from gcs.diagnose.channels import (
 from gcs.diagnose.fit import Diagnosis, FitResult, rank_and_decide
 from gcs.diagnose.logs import FlightLog, MissingColumnsError
 from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription
-from gcs.diagnose.where import Z_OVER_R_EDGES, ChannelWhere, gap_series, locate
+from gcs.diagnose.where import WINDOW_S, Z_OVER_R_EDGES, ChannelWhere, gap_series, locate
 
 
 @dataclass(frozen=True)
@@ -150,9 +150,15 @@ def _after_for(channel: str, diagnosis: Diagnosis) -> FitResult | None:
 def _band_gaps(
     channels: Sequence[Channel], fit: FitResult | None, rotor_radius_m: float
 ) -> tuple[BandGap, ...]:
-    before = np.concatenate([gap_series(ch) for ch in channels])
+    window = fit.window_s if fit is not None else WINDOW_S
+    before = np.concatenate([gap_series(ch, None, window) for ch in channels])
     after = (
-        np.concatenate([gap_series(ch, r) for ch, r in zip(channels, fit.residual_after, strict=True)])
+        np.concatenate(
+            [
+                gap_series(ch, r, window)
+                for ch, r in zip(channels, fit.residual_after, strict=True)
+            ]
+        )
         if fit is not None
         else before
     )
@@ -187,6 +193,7 @@ def _fit_json(fit: FitResult) -> dict[str, Any]:
         "closure_test": float(fit.closure_test),
         "gap_before": float(fit.gap_before),
         "gap_after": float(fit.gap_after),
+        "gap_window_s": float(fit.window_s),
     }
 
 

@@ -168,9 +168,11 @@ def plot_overlay(report: GapReport, path: Path) -> None:
     fit = next((f for f in v.combination if f.channel == channel), None)
     fig, axes = plt.subplots(len(chs), 1, figsize=(9, 2.4 * len(chs)), squeeze=False)
     for i, (ax, ch) in enumerate(zip(axes[:, 0], chs, strict=True)):
-        ax.plot(ch.t, gap_series(ch), label="before (nominal simulator)", lw=1.0)
+        window = fit.window_s if fit is not None else 1.0
+        ax.plot(ch.t, gap_series(ch, None, window), label="before (nominal simulator)", lw=1.0)
         if fit is not None:
-            ax.plot(ch.t, gap_series(ch, fit.residual_after[i]), label=f"after + {fit.effect}", lw=1.0)
+            after = gap_series(ch, fit.residual_after[i], window)
+            ax.plot(ch.t, after, label=f"after + {fit.effect}", lw=1.0)
         ax.axhline(0.0, color="k", lw=0.5)
         ax.set_ylabel(f"{channel} [{ch.unit}]")
         ax.set_title(ch.log, fontsize=9)

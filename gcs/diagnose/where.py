@@ -83,6 +83,8 @@ class ChannelWhere:
     windows: tuple[Window, ...]
     band: tuple[float, float] | None
     block_samples: int
+    tau_samples: float
+    """Integrated autocorrelation time of the residual noise (structure removed) [samples]."""
     strength: float = field(default=0.0)
     """Largest |mean| / SE over the z/R bins (compares channels of different units)."""
 
@@ -193,15 +195,22 @@ def smoothed(
     return moving_average(r, window)
 
 
-def gap_series(ch: Channel, residual: FloatArray | None = None) -> FloatArray:
-    """The residual the gap is measured on: averaged over the channel's ``gap_window_s``."""
-    return smoothed(ch, residual, ch.gap_window_s)
+def gap_series(
+    ch: Channel, residual: FloatArray | None = None, window_s: float = WINDOW_S
+) -> FloatArray:
+    """The residual the gap is measured on: averaged over ``window_s`` (0: as it is)."""
+    return smoothed(ch, residual, window_s)
 
 
-def gap_rms(channels: Sequence[Channel], residuals: Sequence[FloatArray] | None = None) -> float:
+def gap_rms(
+    channels: Sequence[Channel],
+    residuals: Sequence[FloatArray] | None = None,
+    window_s: float = WINDOW_S,
+) -> float:
     """RMS of the gap series over all samples of the channels (the "gap")."""
     parts = [
-        gap_series(ch, None if residuals is None else residuals[i]) for i, ch in enumerate(channels)
+        gap_series(ch, None if residuals is None else residuals[i], window_s)
+        for i, ch in enumerate(channels)
     ]
     allv = np.concatenate(parts)
     return float(np.sqrt(np.mean(allv**2))) if len(allv) else 0.0
@@ -306,6 +315,7 @@ def locate(
         windows=windows,
         band=_band(z_bins),
         block_samples=block,
+        tau_samples=tau,
         strength=strength,
     )
 

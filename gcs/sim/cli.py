@@ -16,6 +16,8 @@ from gcs.sim.scenarios import ScenarioSpec, bebop_hover, from_settings, hover_ge
 
 sim_app = typer.Typer(no_args_is_help=True, help="In-process lock-step simulations (no network).")
 console = Console()
+if not console.is_terminal:  # piped or captured: do not squeeze the tables into 80 columns
+    console = Console(width=160)
 
 SeedsOption = Annotated[int, typer.Option(min=1, help="run seeds 0..N-1")]
 JsonOption = Annotated[Path | None, typer.Option("--json", help="write the results here")]
@@ -132,7 +134,9 @@ def bebop_hover_command(
 ) -> None:
     """Thesis Table 5.5 settings (5.2.3) in-process: PD / FTC 1 / FTC 2 on vision feedback."""
     try:
-        spec = bebop_hover() if config is None else from_settings(load_settings(config), "bebop-hover")
+        spec = (
+            bebop_hover() if config is None else from_settings(load_settings(config), "bebop-hover")
+        )
         record = _section(
             spec, _rows(spec, controllers), seeds,
             f"bebop-hover, {seeds} seed(s), RMSE from {spec.rmse_from_s:g} s", log_dir,

@@ -105,7 +105,9 @@ def thesis_record(spec: ScenarioSpec) -> dict[str, Any]:
         **{k: dict(v) for k, v in spec.thesis.items()},
         "improvement_pct": thesis_improvements(spec),
         "improvement_definition": (
-            "rmse_baseline / rmse - 1" if spec.improvement == "ratio" else "1 - rmse / rmse_baseline"
+            "rmse_baseline / rmse - 1"
+            if spec.improvement == "ratio"
+            else "1 - rmse / rmse_baseline"
         ),
     }
 
@@ -115,16 +117,21 @@ def _fmt(x: float | None, spec: str) -> str:
 
 
 def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seeds: int) -> Table:
-    """Measured statistics next to the thesis's (``spec.stats``), the RMSE improvement over
-    the baseline in the thesis's definition, seeds better than the baseline, detection."""
-    table = Table(title=title)
+    """Measured statistics (``spec.stats``, seed mean ± sd) of each row with the thesis's
+    numbers on the line below, the RMSE improvement over the baseline in the thesis's
+    definition, seeds better than the baseline, detection precision and recall."""
     spread = n_seeds > 1
+    how = "base / x - 1" if spec.improvement == "ratio" else "1 - x / base"
+    table = Table(
+        title=title,
+        caption=f"e = z_ref - z; vs {spec.baseline}: RMSE improvement {how} (the thesis's "
+        f"definition); better: seeds with a lower RMSE than {spec.baseline}",
+    )
     table.add_column("controller", justify="left")
     for stat in spec.stats:
         header = escape(f"{STAT_HEADERS[stat]} [m]") + (" mean ± sd" if spread else "")
         table.add_column(header, justify="right")
-        table.add_column(f"thesis {spec.thesis_source.split()[-1]}", justify="right")
-    for col in (f"vs {spec.baseline}", "thesis", "better", "precision", "recall"):
+    for col in (f"vs {spec.baseline}", "better", "precision", "recall"):
         table.add_column(col, justify="right")
     thesis_imp = thesis_improvements(spec)
     for key, e in summary.items():
@@ -133,14 +140,22 @@ def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seed
             value = _fmt(e[stat], "+.4f" if stat == "mean_error" else ".4f")
             if spread:
                 value += f" ± {_fmt(e[f'{stat}_stats']['std'], '.4f')}"
-            cells += [value, _fmt(spec.thesis.get(key, {}).get(stat), ".4f")]
-        imp, t_imp = e.get("improvement_pct"), thesis_imp.get(key)
+            cells.append(value)
+        imp = e.get("improvement_pct")
         cells += [
             "—" if imp is None else f"{_fmt(imp, '+.1f')} %",
-            "—" if t_imp is None else f"{t_imp:+.1f} %",
             "—" if "better_seeds" not in e else f"{e['better_seeds']}/{n_seeds}",
             _fmt(e["precision"], ".2f"),
             _fmt(e["recall"], ".2f"),
         ]
         table.add_row(*cells)
+        if key in spec.thesis:
+            t_imp = thesis_imp.get(key)
+            table.add_row(
+                f"  thesis {spec.thesis_source}",
+                *(_fmt(spec.thesis[key].get(stat), "+.4f" if stat == "mean_error" else ".4f")
+                  for stat in spec.stats),
+                "—" if t_imp is None else f"{t_imp:+.1f} %", "", "", "",
+                style="dim",
+            )  # fmt: skip
     return table

@@ -96,7 +96,9 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
 def make_controller(spec: ScenarioSpec, key: str) -> OuterLoop:
     """The controller of row ``key`` of ``spec`` (a ValueError lists the rows)."""
     if key not in spec.controllers:
-        raise ValueError(f"unknown controller {key!r}; choose one of: {', '.join(spec.controllers)}")
+        raise ValueError(
+            f"unknown controller {key!r}; choose one of: {', '.join(spec.controllers)}"
+        )
     row = spec.controllers[key]
     return CONTROLLERS.create(row.plugin, **row.params)
 

@@ -277,10 +277,12 @@ def from_settings(settings: Settings, name: str | None = None) -> ScenarioSpec:
     win) when the config names the scenario's plugin, replaced otherwise."""
     key = name or settings.scenario.name
     if key not in SCENARIOS:
-        raise ValueError(f"scenario.name: unknown scenario {key!r}; allowed: {', '.join(SCENARIOS)}")
+        raise ValueError(
+            f"scenario.name: unknown scenario {key!r}; allowed: {', '.join(SCENARIOS)}"
+        )
     base = SCENARIOS[key]()
-    sc, veh, alt, inner = settings.scenario, settings.vehicle, settings.altimeter, settings.inner_loop
-    ctrl = settings.controller
+    sc, veh, alt = settings.scenario, settings.vehicle, settings.altimeter
+    inner, ctrl = settings.inner_loop, settings.controller
     rows = {
         k: dataclasses.replace(
             row,

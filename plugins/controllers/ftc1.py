@@ -26,6 +26,12 @@ class FTC1:
     - "rate": the sign of r2 itself, as the author's ROS node does (it keys on d/dt y_r > 0):
       the start of an upward fault step is compensated with ka_pos, its end with ka_neg.
 
+    Which one the thesis means: the sentence fits both ("disturbance" is the fault delta in
+    5.2.3's upward/downward faults, but the inner-loop disturbance of eq. 5.24 is d/dt delta),
+    and its justification of the asymmetry (positive outer-loop commands act less, 5.2.3) is
+    about the sign of k_a r2, which, with the ROS node, points to "rate" as the author's.
+    On the thesis's own simulated faults only "fault" lets FTC 1 beat the PD (Table 5.4);
+    the two coincide for constant faults. "fault" is the default; both are reported.
     Defaults: thesis simulation values (ka+ = 0.3, ka- = 0.1); 0 <= k_a <= 1.
     """
 

@@ -5,7 +5,7 @@
 - Arming is allowed in STABILIZE, ALT_HOLD, GUIDED, LOITER and POSHOLD (not in LAND).
 - GUIDED: MAV_CMD_NAV_TAKEOFF (param7 = altitude above home) climbs and holds; velocity targets
   (SET_POSITION_TARGET_LOCAL_NED) are obeyed once flying and expire after GUID_TIMEOUT
-  seconds, after which the vehicle stops (velocity target zero), as ArduCopter does.
+  seconds, after which the vehicle brakes to a stop and holds there, as ArduCopter does.
 - LAND descends at LAND_SPEED and disarms after touchdown. Without a pilot the other supported
   modes hold position (sticks centred); unsupported modes are refused with a STATUSTEXT.
 """
@@ -74,7 +74,6 @@ class ArduCopter(Personality):
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)
         self.mode = STABILIZE
-        self._stopped = False
 
     @property
     def mode_name(self) -> str:
@@ -135,7 +134,6 @@ class ArduCopter(Personality):
         if self.vehicle.on_ground or self.director.behaviour is Behaviour.TAKEOFF:
             return denied("Velocity target ignored: take off first")
         self.setpoints.record(target)
-        self._stopped = False
         self.director.follow(target)
         return ACCEPTED
 
@@ -158,11 +156,10 @@ class ArduCopter(Personality):
         if (
             self.mode == GUIDED
             and self.director.behaviour is Behaviour.VELOCITY
-            and not self._stopped
+            and self.setpoints.latest is not None
             and self.setpoints.age_s(now_s) > self.failsafe.guid_timeout_s
         ):
-            self._stopped = True
-            self.director.follow(VelocityTarget(now_s, (0.0, 0.0, 0.0)))
+            self.director.hold()  # brake to a stop and hold there
             self.notify(
                 mav.MAV_SEVERITY_INFO,
                 f"Guided: no target for {self.failsafe.guid_timeout_s:g} s, stopping",

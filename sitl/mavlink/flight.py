@@ -42,7 +42,8 @@ class VelocityTarget:
 class Limits:
     """Speed limits the autopilot applies before the inner loops (PX4 MPC_*, ArduPilot WPNAV_*).
 
-    Hold and yaw gains are proportional [1/s]; ``takeoff_acceptance_m`` ends a take-off."""
+    Hold and yaw gains are proportional [1/s]; ``takeoff_acceptance_m`` ends a take-off; a hold
+    first brakes (zero velocity) until slower than ``brake_done_m_s``, as PX4 and ArduPilot do."""
 
     max_vxy_m_s: float
     max_vz_up_m_s: float
@@ -54,6 +55,7 @@ class Limits:
     hold_kp_z_per_s: float = 1.0
     yaw_kp_per_s: float = 2.0
     takeoff_acceptance_m: float = 0.1
+    brake_done_m_s: float = 0.05
     ground_push_m_s: float = 0.3
 
     @classmethod
@@ -87,6 +89,7 @@ class FlightDirector:
         self.behaviour = Behaviour.IDLE
         self.target: VelocityTarget | None = None
         self._goal_m = (0.0, 0.0, 0.0)
+        self._braking = False
         self._touched_down = False
 
     # -- behaviour selection ------------------------------------------------------------------
@@ -106,9 +109,10 @@ class FlightDirector:
         self.behaviour = Behaviour.TAKEOFF
 
     def hold(self, altitude_m: float | None = None) -> None:
-        """Hold the current position (or the current x, y at ``altitude_m``)."""
+        """Brake to a stop, then hold that position (at the current or the given altitude)."""
         x, y, z = self._estimate_pos()
         self._goal_m = (x, y, z if altitude_m is None else altitude_m)
+        self._braking = True
         self.behaviour = Behaviour.HOLD
 
     def follow(self, target: VelocityTarget | None) -> None:
@@ -133,6 +137,16 @@ class FlightDirector:
         if norm > lim.max_vxy_m_s:
             vx, vy = vx * lim.max_vxy_m_s / norm, vy * lim.max_vxy_m_s / norm
         return vx, vy
+
+    def _brake_or_hold_xy(self, x: float, y: float) -> tuple[float, float]:
+        """Zero horizontal velocity until slower than ``brake_done_m_s``, then hold there."""
+        if self._braking:
+            vel = self.vehicle.estimate.vel_m_s
+            if math.hypot(float(vel[0]), float(vel[1])) > self.limits.brake_done_m_s:
+                return 0.0, 0.0
+            self._braking = False
+            self._goal_m = (x, y, self._goal_m[2])
+        return self._hold_xy(x, y)
 
     def _velocity_command(self) -> tuple[tuple[float, float, float], float]:
         lim, est = self.limits, self.vehicle.estimate
@@ -169,13 +183,16 @@ class FlightDirector:
                 climb = lim.takeoff_speed_m_s
                 cmd = (vx, vy, _clamp(lim.hold_kp_z_per_s * err, 0.25 * climb, climb))
         elif b is Behaviour.HOLD:
-            vx, vy = self._hold_xy(x, y)
-            vz = lim.hold_kp_z_per_s * (self._goal_m[2] - z)
-            cmd = (vx, vy, _clamp(vz, -lim.max_vz_down_m_s, lim.max_vz_up_m_s))
-            if v.on_ground and vz <= 0.0:
+            if v.on_ground:  # holding never lifts off, whatever the altimeter says
                 cmd = (0.0, 0.0, -lim.ground_push_m_s)
+            else:
+                vx, vy = self._brake_or_hold_xy(x, y)
+                vz = lim.hold_kp_z_per_s * (self._goal_m[2] - z)
+                cmd = (vx, vy, _clamp(vz, -lim.max_vz_down_m_s, lim.max_vz_up_m_s))
         elif b is Behaviour.VELOCITY:
             cmd, rate = self._velocity_command()
+            if v.on_ground and cmd[2] <= 0.0:  # only a climb command lifts off
+                cmd, rate = (0.0, 0.0, -lim.ground_push_m_s), 0.0
         elif b is Behaviour.LAND:
             vx, vy = self._hold_xy(x, y)
             cmd = (vx, vy, -lim.land_speed_m_s)

@@ -55,6 +55,8 @@ PEER_EXPIRY_S = 10.0
 MAX_PENDING_BYTES = 1 << 20
 """Stream transports buffer at most this much unsent data; beyond it whole writes are dropped."""
 RECONNECT_PERIOD_S = 1.0
+MAX_DATAGRAMS_PER_READ = 32
+"""Bounds the work of one read, so a flood cannot delay the next physics step by much."""
 
 
 class UrlError(ValueError):
@@ -184,7 +186,7 @@ class UdpTransport:
 
     def read(self) -> list[Chunk]:
         chunks: list[Chunk] = []
-        while len(chunks) < 256:
+        while len(chunks) < MAX_DATAGRAMS_PER_READ:
             try:
                 data, peer = self._sock.recvfrom(65536)
             except (BlockingIOError, InterruptedError):
@@ -317,7 +319,7 @@ class TcpServerTransport:
         chunks: list[Chunk] = []
         for fd, client in list(self._clients.items()):
             try:
-                data = client.sock.recv(65536)
+                data = client.sock.recv(8192)
             except (BlockingIOError, InterruptedError):
                 continue
             except OSError:
@@ -412,7 +414,7 @@ class TcpClientTransport:
         if not self._check_connected() or self._sock is None:
             return []
         try:
-            data = self._sock.recv(65536)
+            data = self._sock.recv(8192)
         except (BlockingIOError, InterruptedError):
             return []
         except OSError:
@@ -470,7 +472,7 @@ class SerialTransport:
 
     def read(self) -> list[Chunk]:
         try:
-            data = os.read(self._fd, 65536)
+            data = os.read(self._fd, 8192)
         except (BlockingIOError, InterruptedError):
             return []
         except OSError:  # the other end of a pty closed
