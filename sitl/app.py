@@ -236,10 +236,11 @@ class SitlApp:
             return
         self._next_stats_s = now + STATS_EVERY_S
         log.info(
-            "t=%.1f physics %.0f Hz, cpu %.0f%%, mode %s, %s",
+            "t=%.1f physics %.0f Hz, cpu %.0f%%, clock re-anchored %d times, mode %s, %s",
             self.now_s(),
             self.stats.physics_rate_hz(),
             100.0 * self.stats.cpu_fraction(),
+            getattr(self.clock, "reanchors", 0),
             self.personality.mode_name,
             self.endpoint.counters.summary(),
         )

@@ -179,6 +179,7 @@ class AutopilotSettings(Strict):
             "EXTENDED_SYS_STATE": 2.0,
             "HOME_POSITION": 0.5,
             "SIM_STATE": 30.0,
+            "NAMED_VALUE_FLOAT": 30.0,
         },
         description="simulation-time rates; a client changes them with SET_MESSAGE_INTERVAL",
     )

@@ -28,7 +28,9 @@ def _csv(path: Path, text: str) -> Path:
 
 
 def test_csv_nan_rows_and_truncated_last_line_are_dropped_and_counted(tmp_path: Path) -> None:
-    text = "t,alt,truth_z\n0.0,1.0,1.0\n0.1,nan,1.0\n0.2,1.02,1.01\n0.3,bad,1.0\n0.4,1.0,0.99\n0.5,1.0"
+    text = (
+        "t,alt,truth_z\n0.0,1.0,1.0\n0.1,nan,1.0\n0.2,1.02,1.01\n0.3,bad,1.0\n0.4,1.0,0.99\n0.5,1.0"
+    )
     log = load_log(_csv(tmp_path / "f.csv", text))
     assert np.allclose(log["t"], [0.0, 0.2, 0.4])
     assert log.dropped_rows == {"truncated": 1, "nan:alt": 2}
@@ -48,7 +50,9 @@ def test_time_that_does_not_increase_is_dropped(tmp_path: Path) -> None:
 def test_column_map_time_unit_angles_and_z_down(tmp_path: Path) -> None:
     text = "time_ms,z,down_alt,roll_deg,pitch_deg,vd\n0,-1.0,-0.9,10,5,0.5\n20,-1.1,-1.0,0,0,0.5\n"
     options = LoadOptions(
-        column_map=parse_column_map("t=time_ms,truth_z=z,alt=down_alt,roll=roll_deg,pitch=pitch_deg,vz=vd"),
+        column_map=parse_column_map(
+            "t=time_ms,truth_z=z,alt=down_alt,roll=roll_deg,pitch=pitch_deg,vz=vd"
+        ),
         angles="deg",
         z_down=True,
         time_unit="ms",
@@ -80,7 +84,7 @@ def test_missing_time_and_bad_map_say_what_is_wrong(tmp_path: Path) -> None:
 
 def test_an_analysis_names_the_columns_it_needs(tmp_path: Path) -> None:
     log = load_log(_csv(tmp_path / "f.csv", "t,alt\n0,1\n1,2\n"))
-    with pytest.raises(MissingColumnsError, match="dynamics channel needs column.*thrust_cmd"):
+    with pytest.raises(MissingColumnsError, match=r"dynamics channel needs column.*thrust_cmd"):
         log.require("dynamics channel", "thrust_cmd", "truth_z")
 
 
@@ -112,15 +116,44 @@ def _write_tlog(path: Path) -> None:
         def put(t_s: float, msg) -> None:  # type: ignore[no-untyped-def]
             f.write(struct.pack(">Q", int((1.7e9 + t_s) * 1e6)) + msg.pack(m))
 
-        put(0.0, mav.MAVLink_home_position_message(0, 0, 100_000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0))
+        put(
+            0.0, mav.MAVLink_home_position_message(0, 0, 100_000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0)
+        )
         for k in range(50):
             t = 0.02 * k
             boot_ms = int(1000 + t * 1000)
             z_up = 1.0 - 0.1 * t
             put(t, mav.MAVLink_local_position_ned_message(boot_ms, 0.5, -0.2, -z_up, 0, 0, 0.1))
             put(t, mav.MAVLink_attitude_message(boot_ms, 0.01, -0.02, 0.0, 0, 0, 0))
-            put(t, mav.MAVLink_highres_imu_message(boot_ms * 1000, 0, 0, -9.81, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
-            state = [1, 0, 0, 0, 0, 0, 0, 0, 0, -9.81, 0, 0, 0, 0, 0, 100.0 + z_up + 0.01, 0, 0, 0, 0, 0.1]
+            put(
+                t,
+                mav.MAVLink_highres_imu_message(
+                    boot_ms * 1000, 0, 0, -9.81, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+                ),
+            )
+            state = [
+                1,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                -9.81,
+                0,
+                0,
+                0,
+                0,
+                0,
+                100.0 + z_up + 0.01,
+                0,
+                0,
+                0,
+                0,
+                0.1,
+            ]
             put(t + 0.001, mav.MAVLink_sim_state_message(*state))
 
 

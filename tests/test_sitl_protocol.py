@@ -438,3 +438,29 @@ def test_preflight_auto_disarm(rig: LockstepRig) -> None:
     rig.run(1.0)
     assert not rig.app.vehicle.armed
     assert any("no takeoff within 10 s" in t for t in rig.texts())
+
+
+# -- camera hook --------------------------------------------------------------------------------
+
+
+def test_camera_frames_travel_on_the_links() -> None:
+    r = LockstepRig(overrides={"camera.enabled": True})
+    try:
+        msgs = r.run(0.99)  # frames are due at k / rate_hz: 0, 1/15, ..., 14/15 s
+        rate = r.app.settings.camera.rate_hz
+        triggers = [m for m in msgs if m.get_type() == "CAMERA_TRIGGER"]
+        assert [m.seq for m in triggers] == list(range(round(rate)))
+        tick_us = 1e6 / r.app.settings.inner_loop.rate_hz  # frames are taken at control periods
+        for k, m in enumerate(triggers):
+            assert k * 1e6 / rate <= m.time_usec <= k * 1e6 / rate + tick_us
+        # each frame: trigger, handshake, then exactly `packets` chunks numbered 0..packets-1
+        frames: list[tuple[int, list[int]]] = []
+        for m in msgs:
+            if m.get_type() == "DATA_TRANSMISSION_HANDSHAKE":
+                frames.append((m.packets, []))
+            elif m.get_type() == "ENCAPSULATED_DATA" and frames:
+                frames[-1][1].append(m.seqnr)
+        assert len(frames) == len(triggers)
+        assert all(seqs == list(range(n)) for n, seqs in frames)
+    finally:
+        r.close()

@@ -8,15 +8,18 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
 from gcs.settings import ConfigError, parse_settings
 from sitl.mavlink import ardupilot, frames, px4
+from sitl.mavlink.endpoint import Counters, Link
 from sitl.mavlink.params import Param, ParamTable, decode_value, encode_value
 from sitl.mavlink.setpoints import decode_velocity_setpoint
 from sitl.mavlink.streams import StreamScheduler
-from sitl.mavlink.urls import UrlError, parse_url
+from sitl.mavlink.urls import Chunk, UrlError, parse_url
 from sitl.state import quat_to_euler
 
 # -- URLs ----------------------------------------------------------------------------------------
@@ -261,3 +264,45 @@ def test_ardupilot_mode_numbers_match_pymavlink_table() -> None:
     for number, name in ardupilot.MODES.items():
         assert mavutil.mode_mapping_acm[number] == name
     assert (ardupilot.GUIDED, ardupilot.LAND, ardupilot.LOITER) == (4, 9, 5)
+
+
+# -- command line -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--sysid", "0"], "autopilot.system_id"),
+        (["--compid", "255"], "autopilot.component_id"),
+        (["--url", "udpout://127.0.0.1"], "missing ':PORT'"),
+        (["--speed", "0"], "clock.speed_factor"),
+    ],
+)
+def test_cli_rejects_bad_options_with_exit_code_2(
+    argv: list[str], says: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sitl.cli import main
+
+    assert main(argv) == 2
+    assert says in capsys.readouterr().err
+
+
+# -- decoding never raises ---------------------------------------------------------------------
+
+
+class _NullTransport:
+    def learn_peer(self, stream: object) -> None:
+        """Peers are irrelevant here."""
+
+
+@given(st.lists(st.binary(max_size=400), max_size=8), st.booleans())
+@settings(max_examples=150, deadline=None)
+def test_decoding_arbitrary_bytes_never_raises(chunks: list[bytes], datagram: bool) -> None:
+    counters = Counters()
+    link = Link(_NullTransport(), 1, 1, StreamScheduler({}), counters)  # type: ignore[arg-type]
+    good = bytes(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mav.MAVLink(None, 255, 190)))
+    for data in chunks:
+        link.decode(Chunk("peer", data, datagram))
+    # after any garbage, a datagram with a valid frame still decodes
+    got = link.decode(Chunk("peer", good, True))
+    assert [m.get_type() for m in got] == ["HEARTBEAT"] or not datagram

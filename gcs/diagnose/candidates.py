@@ -23,8 +23,8 @@ import numpy as np
 
 from gcs.diagnose.channels import Channel, nominal_ground_ratio
 from gcs.diagnose.signals import lag_filter
-from gcs.diagnose.where import WINDOW_S
 from gcs.diagnose.vehicle import VehicleDescription
+from gcs.diagnose.where import WINDOW_S
 from plugins.base import AltimeterContext, FloatArray, ParamSpec
 from plugins.effects import EFFECTS
 from plugins.faults import ALTIMETER_FAULTS
@@ -121,7 +121,9 @@ def _ground_effect_candidate(name: str, vehicle: VehicleDescription) -> Candidat
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
     kind = "none" if name == "none" else "ground_effect"
     family = "none" if name == "none" else "ground_effect_thrust"
-    return Candidate(name, family, "dynamics", specs, predict, kind, gap_window_s=DYNAMICS_GAP_WINDOW_S)
+    return Candidate(
+        name, family, "dynamics", specs, predict, kind, gap_window_s=DYNAMICS_GAP_WINDOW_S
+    )
 
 
 def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
@@ -131,10 +133,14 @@ def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m)
 
     specs = {"thrust_scale": THRUST_SCALE}
-    return Candidate("none", "none", "dynamics", specs, predict, "none", gap_window_s=DYNAMICS_GAP_WINDOW_S)
+    return Candidate(
+        "none", "none", "dynamics", specs, predict, "none", gap_window_s=DYNAMICS_GAP_WINDOW_S
+    )
 
 
-def _ceiling_candidate(name: str, cls: type, vehicle: VehicleDescription, top_m: float) -> Candidate:
+def _ceiling_candidate(
+    name: str, cls: type, vehicle: VehicleDescription, top_m: float
+) -> Candidate:
     ceiling = ParamSpec(default=top_m + 0.3, lower=top_m + 0.02, upper=top_m + 3.0, unit="m")
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
@@ -144,7 +150,9 @@ def _ceiling_candidate(name: str, cls: type, vehicle: VehicleDescription, top_m:
         return _thrust(ch, p) * ratio
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters, "ceiling_m": ceiling}
-    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S)
+    return Candidate(
+        name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S
+    )
 
 
 def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
@@ -156,10 +164,14 @@ def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candid
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) + drag
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
-    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S)
+    return Candidate(
+        name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S
+    )
 
 
-def lag_coefficient(cls: type, vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float) -> float:
+def lag_coefficient(
+    cls: type, vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float
+) -> float:
     """The one-step gain a of the plugin's lag at step dt (y += a (u - y)), probed on a step.
 
     The probe also checks the plugin is a first-order linear lag (the second step must give
@@ -213,7 +225,9 @@ def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candi
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) * scale
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
-    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S)
+    return Candidate(
+        name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S
+    )
 
 
 # -- sensor adapters ----------------------------------------------------------------------------
@@ -261,7 +275,9 @@ def surface_extent(x_m: FloatArray, residual: FloatArray) -> tuple[float, float]
     return float(xs[best_lo]), float(xs[best_hi])
 
 
-def _surface_jump(name: str, cls: type, vehicle: VehicleDescription, extent: tuple[float, float]) -> Candidate:
+def _surface_jump(
+    name: str, cls: type, vehicle: VehicleDescription, extent: tuple[float, float]
+) -> Candidate:
     """Range jump over a surface of fitted height in x in [x0, x1] (found from the data)."""
     x0, x1 = extent
     specs: dict[str, ParamSpec] = {

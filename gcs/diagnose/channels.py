@@ -1,8 +1,9 @@
 """Residual channels, kept apart so that a sensor problem is never blamed on the dynamics.
 
 - ``dynamics`` [m/s^2]: vertical specific force measured from the true (or best) altitude
-  (second difference, then the same Savitzky-Golay low-pass the command gets), minus the nominal model's T_max * thrust_cmd * cos(tilt) *
-  ratio_GE0(z) / m at the logged state and command.
+  (second difference, then the same Savitzky-Golay low-pass the command gets), minus the
+  nominal model's T_max * thrust_cmd * cos(tilt) * ratio_GE0(z) / m at the logged state and
+  command.
 - ``altimeter`` [m]: the autopilot altitude (at its own update instants) minus truth (or
   vision when there is no truth).
 - ``vision`` [m]: the vision altitude (at its update instants) minus truth.
@@ -129,7 +130,7 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     log = uniform_time(log)
     t_full = log["t"]
     dt = float(np.median(np.diff(t_full)))
-    step = max(1, int(round(1.0 / (ANALYSIS_RATE_HZ * dt))))
+    step = max(1, round(1.0 / (ANALYSIS_RATE_HZ * dt)))
     for source in ("truth_z", "z_vision", "alt"):
         if log.has(source):
             height_full = _unhold(t_full, log[source])
@@ -158,26 +159,27 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
         cos_full = cos_full * np.cos(log["pitch"])
     cmd = None
     if log.has("thrust_cmd"):
-        lagged = first_order_lag(log["thrust_cmd"], dt, vehicle.motor_time_constant_s)
+        delayed = np.interp(t_full - vehicle.command_delay_s, t_full, log["thrust_cmd"])
+        lagged = first_order_lag(delayed, dt, vehicle.motor_time_constant_s)
         # the same smoothing as the measured side, so a fast command is not read as lag
         cmd = smooth(lagged * cos_full, dt, window)[::step]
     sl = slice(None, None, step)
     height = height_full[sl]
     vz = moving_average(vz_full, step)[sl]
-    landed = resting_mask(height, vz, cmd, int(round(ANALYSIS_RATE_HZ * 0.5)))
+    landed = resting_mask(height, vz, cmd, round(ANALYSIS_RATE_HZ * 0.5))
     rest_m = vehicle.rest_height_m
     if rest_m is None and landed.any():
         rest_m = float(np.median(height[landed]))
     if rest_m is not None:  # touching down, bouncing: contact forces
         landed |= height < rest_m + LANDED_MARGIN_M
     # the smoothing window reaches across a touchdown and past the ends of the log
-    reach = max(1, int(round(max(window, CONTACT_MARGIN_S) / (dt * step))))
+    reach = max(1, round(max(window, CONTACT_MARGIN_S) / (dt * step)))
     landed = moving_average(landed.astype(np.float64), 2 * reach + 1) > 0.0
     if log.has("thrust_cmd"):  # mixer / motor saturation is no part of the thrust map
         raw = log["thrust_cmd"]
         hover = float(np.median(raw))
         sat = (raw <= SATURATION_LOW_FRACTION * hover) | (raw >= SATURATION_HIGH)
-        near = int(round(window / dt)) * 2 + 1
+        near = round(window / dt) * 2 + 1
         landed |= moving_average(sat.astype(np.float64), near)[sl] > 0.0
     landed[:reach] = landed[-reach:] = True
     return FlightSignals(
@@ -238,10 +240,8 @@ def estimate_vehicle_thrust(
         raise MissingColumnsError(
             "the dynamics channel needs column thrust_cmd and a height column (truth_z best)"
         )
-    block = int(round(1.0 * ANALYSIS_RATE_HZ))
-    return estimate_thrust_map(
-        np.concatenate(us), np.concatenate(fs), vehicle, FAR_Z_OVER_R, block
-    )
+    block = round(1.0 * ANALYSIS_RATE_HZ)
+    return estimate_thrust_map(np.concatenate(us), np.concatenate(fs), vehicle, FAR_Z_OVER_R, block)
 
 
 def dynamics_channel(
@@ -291,7 +291,7 @@ def sensor_channel(sig: FlightSignals, name: str, column: str) -> Channel | None
         m = update_mask(x)
     else:
         dt = float(np.median(np.diff(t)))
-        step = max(1, int(round(1.0 / (ANALYSIS_RATE_HZ * dt))))
+        step = max(1, round(1.0 / (ANALYSIS_RATE_HZ * dt)))
         x, ref = moving_average(x, step), moving_average(ref, step)
         m = np.zeros(len(t), dtype=bool)
         m[::step] = True

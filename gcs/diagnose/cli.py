@@ -20,7 +20,9 @@ def diagnose_command(
     vehicle: Annotated[
         str | None, typer.Option(help="key=value,... e.g. mass_kg=0.5,rotor_radius_m=0.0762")
     ] = None,
-    vehicle_file: Annotated[Path | None, typer.Option(help="vehicle YAML/JSON or config.yaml")] = None,
+    vehicle_file: Annotated[
+        Path | None, typer.Option(help="vehicle YAML/JSON or config.yaml")
+    ] = None,
     map_: Annotated[
         str | None, typer.Option("--map", help="contract=name,... e.g. truth_z=z")
     ] = None,
@@ -34,8 +36,14 @@ def diagnose_command(
 ) -> None:
     """Find where the simulator disagrees with the flight logs, which unmodelled effect
     explains it, and how much of the gap it closes on the test logs."""
-    from gcs.diagnose.logs import LoadOptions, LogFormatError, MissingColumnsError, load_logs
-    from gcs.diagnose.logs import parse_column_map, parse_names
+    from gcs.diagnose.logs import (
+        LoadOptions,
+        LogFormatError,
+        MissingColumnsError,
+        load_logs,
+        parse_column_map,
+        parse_names,
+    )
     from gcs.diagnose.pipeline import diagnose, split_by_flight, to_json
     from gcs.diagnose.report import write_report
     from gcs.diagnose.vehicle import parse_vehicle
@@ -74,12 +82,19 @@ def diagnose_command(
         f"verdict: [bold]{v['family']}[/bold] ({v['effect']}) on {v['channel'] or '-'}: "
         f"{v['status']}, closure {100 * v['closure_test']:.0f} %"
     )
-    console.print(f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}, "
-                  f"{len(w['windows'])} window(s)")
+    console.print(
+        f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}, "
+        f"{len(w['windows'])} window(s)"
+    )
     table = Table("effect", "family", "channel", "weight", "closure")
     for r in data["ranking"][:8]:
-        table.add_row(r["effect"], r["family"], r["channel"], f"{r['weight']:.3f}",
-                      f"{100 * r['closure_test']:.0f} %")
+        table.add_row(
+            r["effect"],
+            r["family"],
+            r["channel"],
+            f"{r['weight']:.3f}",
+            f"{100 * r['closure_test']:.0f} %",
+        )
     console.print(table)
     console.print(f"report: {md}")
 
@@ -95,7 +110,8 @@ def gap_bench_command(
     def progress(r) -> None:  # type: ignore[no-untyped-def]
         console.print(
             f"case {r.case.index:3d} {r.case.kind:26s} {r.case.airframe.name:12s} -> "
-            f"{r.verdict.family:24s} {r.verdict.status:11s} closure {100 * r.verdict.closure_test:4.0f} %"
+            f"{r.verdict.family:24s} {r.verdict.status:11s} "
+            f"closure {100 * r.verdict.closure_test:4.0f} %"
             f"  {'ok' if r.correct else 'MISS'}",
             highlight=False,
         )
@@ -115,8 +131,11 @@ def gap_bench_command(
         "diagnose_seconds_per_10min_log": "< 60",
     }
     for k, v in summary.metrics.items():
-        metrics.add_row(k, "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v)),
-                        targets.get(k, ""))
+        metrics.add_row(
+            k,
+            "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v)),
+            targets.get(k, ""),
+        )
     console.print(metrics)
     if json_ is not None:
         json_.write_text(json.dumps(summary_json(summary), indent=2), encoding="utf-8")

@@ -10,8 +10,8 @@ result explained, partial or unexplained.
   disagreement stays; the dynamics residual is already low-passed and is taken as it is, so
   fast effects such as actuator lag stay visible); closure_test = 1 - gap_after / gap_before.
 - Rank: AIC on the test logs, IC = n_eff ln(gap^2 + g0^2) + 2 k, n_eff = test samples /
-  integrated autocorrelation time of the smoothed baseline residual, g0 the channel's practical
-  gap (a gap far below it is as good as none, however precisely it is measured). A single-effect model changes only its
+  max(noise correlation time, gap window), g0 the channel's practical gap (a gap far below it
+  is as good as none, however precisely it is measured). A single-effect model changes only its
   own channel, so IC differences to "none" are comparable across channels. Weights are Akaike
   weights with a prior that is uniform over families (then over the members of a family), so a
   family with many models is not favoured for its size.
@@ -35,7 +35,6 @@ from gcs.diagnose.where import (
     WINDOW_S,
     ChannelWhere,
     gap_rms,
-    gap_series,
     integrated_autocorrelation,
 )
 from plugins.base import FloatArray, ParamSpec
@@ -46,8 +45,12 @@ MIN_DELTA_IC = 6.0
 """A candidate must lower the IC of "none" by this much (weight ratio e^3 = 20) to be blamed."""
 MAX_EFFECTS = 3
 MIN_CLOSURE_GAIN = 0.1
-STARTS = (None, 0.25, 0.75)
-"""Fit starts: the ParamSpec defaults, then every parameter at 25 % and 75 % of its range."""
+SCAN = (0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 0.75, 1.0)
+"""Scanned start points (fraction of each parameter's range, all parameters together, plus
+the ParamSpec defaults); dense near the lower bound, where delays and lags of a few ms sit and
+where a periodic command makes the cost ripple."""
+N_STARTS = 3
+"""Least squares runs from the best scanned points."""
 MAX_NFEV = 80
 
 
@@ -136,9 +139,7 @@ class _Model:
 
     def member_params(self, i: int, p: Mapping[str, float]) -> dict[str, float]:
         m = self.members[i]
-        return {
-            k: p[k if (i == 0 or k == "thrust_scale") else f"{m.effect}.{k}"] for k in m.specs
-        }
+        return {k: p[k if (i == 0 or k == "thrust_scale") else f"{m.effect}.{k}"] for k in m.specs}
 
     def predict(self, ch: Channel, p: Mapping[str, float]) -> FloatArray:
         out = self.members[0].predict(ch, self.member_params(0, p))
@@ -150,24 +151,28 @@ class _Model:
 
 
 def _to_params(specs: Mapping[str, ParamSpec], u: FloatArray) -> dict[str, float]:
-    return {k: s.lower + float(ui) * (s.upper - s.lower) for (k, s), ui in zip(specs.items(), u, strict=True)}
+    return {
+        k: s.lower + float(ui) * (s.upper - s.lower)
+        for (k, s), ui in zip(specs.items(), u, strict=True)
+    }
 
 
 def _starts(specs: Mapping[str, ParamSpec]) -> list[FloatArray]:
-    out = []
-    for start in STARTS:
-        if start is None:
-            u = [
-                (min(max(s.default, s.lower), s.upper) - s.lower) / (s.upper - s.lower)
-                for s in specs.values()
-            ]
-        else:
-            u = [start] * len(specs)
+    default = [
+        (min(max(s.default, s.lower), s.upper) - s.lower) / (s.upper - s.lower)
+        for s in specs.values()
+    ]
+    out = [np.asarray(default, dtype=np.float64)]
+    for start in SCAN:
+        # the nuisance thrust scale stays at its default; the effect parameters scan
+        u = [d if k == "thrust_scale" else start for d, k in zip(default, specs, strict=True)]
         out.append(np.asarray(u, dtype=np.float64))
     return out
 
 
-def fit_model(model: _Model, train: Sequence[Channel]) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
+def fit_model(
+    model: _Model, train: Sequence[Channel]
+) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
     """Least-squares fit on the train channels: parameters and 95 % intervals."""
     specs = {k: s for k, s in model.specs.items() if s.upper > s.lower}
     fixed = {k: s.lower for k, s in model.specs.items() if s.upper <= s.lower}
@@ -182,8 +187,9 @@ def fit_model(model: _Model, train: Sequence[Channel]) -> tuple[dict[str, float]
             n = sum(len(ch.t) for ch in train)
             return np.full(n, 1e3)
 
+    starts = sorted(_starts(specs), key=lambda u: float(np.sum(fun(u) ** 2)))
     best = None
-    for u0 in _starts(specs):
+    for u0 in starts[:N_STARTS]:
         res = least_squares(
             fun, u0, bounds=(0.0, 1.0), x_scale=1.0, diff_step=1e-3, max_nfev=MAX_NFEV
         )
@@ -196,7 +202,9 @@ def fit_model(model: _Model, train: Sequence[Channel]) -> tuple[dict[str, float]
     return params, ci
 
 
-def _intervals(specs: Mapping[str, ParamSpec], res, train: Sequence[Channel]) -> dict[str, tuple[float, float]]:
+def _intervals(
+    specs: Mapping[str, ParamSpec], res, train: Sequence[Channel]
+) -> dict[str, tuple[float, float]]:
     """95 % intervals from J^T J, widened by the autocorrelation time of the residual."""
     n, k = len(res.fun), len(specs)
     tau = 1.0
@@ -247,7 +255,9 @@ def evaluate(
     k = sum(1 for s in model.specs.values() if s.upper > s.lower)
     floor = PRACTICAL_GAP[test[0].name]
     ic = n_eff * math.log(gap**2 + floor**2) + 2.0 * k
-    return FitResult(tuple(members), params, ci, test[0].name, before, gap, ic, k, n_eff, after, window)
+    return FitResult(
+        tuple(members), params, ci, test[0].name, before, gap, ic, k, n_eff, after, window
+    )
 
 
 # -- ranking and verdict -----------------------------------------------------------------------
@@ -305,7 +315,8 @@ def _weights(
         members[f.family] = members.get(f.family, 0) + 1
     deltas = [f.ic - none_ic[(f.channel, f.window_s)] for f in fits]
     logw = [
-        -0.5 * d - math.log(len(families) * members[f.family]) for f, d in zip(fits, deltas, strict=True)
+        -0.5 * d - math.log(len(families) * members[f.family])
+        for f, d in zip(fits, deltas, strict=True)
     ]
     log_none = -math.log(len(families))
     top = max([log_none, *logw])
@@ -358,7 +369,12 @@ def _decide(
             combo.append(own[0].fit)
     main = combo[0]
     return Verdict(
-        first.fit.family, main.effect, channel, status_of(main.closure_test), main.closure_test, tuple(combo)
+        first.fit.family,
+        main.effect,
+        channel,
+        status_of(main.closure_test),
+        main.closure_test,
+        tuple(combo),
     )
 
 
@@ -385,7 +401,7 @@ def _best_addition(
         seen.add(r.fit.family)
         joint = evaluate([*first.fit.members, *r.fit.members], none, train, test, where.tau_samples)
         gain = joint.closure_test - first.fit.closure_test
-        if joint.ic < first.fit.ic - MIN_DELTA_IC and gain >= MIN_CLOSURE_GAIN:
-            if best is None or joint.ic < best.ic:
-                best = joint
+        better = joint.ic < first.fit.ic - MIN_DELTA_IC and gain >= MIN_CLOSURE_GAIN
+        if better and (best is None or joint.ic < best.ic):
+            best = joint
     return best

@@ -82,7 +82,9 @@ def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(rng.uniform(lo, hi))
 
 
-def _hidden_for(kind: str, rng: np.random.Generator, airframe: Airframe) -> tuple[Hidden, tuple[str, ...]]:
+def _hidden_for(
+    kind: str, rng: np.random.Generator, airframe: Airframe
+) -> tuple[Hidden, tuple[str, ...]]:
     """Randomised hidden effect(s) of a case kind and the families the diagnoser should name."""
     mass_scale = airframe.mass_kg / BEBOP.mass_kg
     if kind == "ground_effect_thrust":
@@ -122,11 +124,20 @@ def _hidden_for(kind: str, rng: np.random.Generator, airframe: Airframe) -> tupl
         return Hidden(fault=("range_surface_jump", {}), box=box), (kind,)
     if kind == "double":
         ge = ("thesis", {"radius_scale": _u(rng, 3.0, 5.0)})
-        fault = ("ge_bias", {"amplitude_m": _u(rng, 0.05, 0.15), "decay_z_over_r": _u(rng, 0.5, 2.0)})
-        return Hidden(ground_effect=ge, fault=fault), ("ground_effect_thrust", "altimeter_ground_effect")
+        fault = (
+            "ge_bias",
+            {"amplitude_m": _u(rng, 0.05, 0.15), "decay_z_over_r": _u(rng, 0.5, 2.0)},
+        )
+        return Hidden(ground_effect=ge, fault=fault), (
+            "ground_effect_thrust",
+            "altimeter_ground_effect",
+        )
     if kind == "outside:scheduled":
         windows = [(t, t + _u(rng, 1.0, 3.0)) for t in (5.0, 15.0, 25.0)]
-        fault = ("scheduled", {"windows_s": windows, "low_m": 0.02, "high_m": 0.15, "sample_period_s": 0.5})
+        fault = (
+            "scheduled",
+            {"windows_s": windows, "low_m": 0.02, "high_m": 0.15, "sample_period_s": 0.5},
+        )
         return Hidden(fault=fault), ()
     if kind == "outside:stochastic_ge":
         return Hidden(fault=("stochastic_ge", {"rate_hz": 0.3})), ()
@@ -233,7 +244,9 @@ class CaseResult:
         return set(self.case.truth) <= found
 
 
-def _localised(case: BenchCase, report: GapReport) -> tuple[bool | None, tuple[float, float] | None, str]:
+def _localised(
+    case: BenchCase, report: GapReport
+) -> tuple[bool | None, tuple[float, float] | None, str]:
     """Does the reported z/R band hold the lowest (near-ground effects) or highest (ceiling)
     z/R flown in the test logs? None where the effect has no height signature."""
     main = report.main_where
@@ -255,7 +268,7 @@ def _localised(case: BenchCase, report: GapReport) -> tuple[bool | None, tuple[f
 
 
 def run_case(case: BenchCase) -> CaseResult:
-    t0 = time.perf_counter()
+    """Fly the case, diagnose it blind (only the logs and the nominal vehicle), score it."""
     train, test = fly_case(case)
     t1 = time.perf_counter()
     report = diagnose(train, test, nominal_vehicle(case.airframe), seed=case.seed)

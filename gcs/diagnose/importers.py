@@ -107,7 +107,12 @@ def _quat_roll_pitch(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, q3: np.ndar
 
 # topic -> [(contract column, field, sign)]
 ULOG_FIELDS: Mapping[str, tuple[tuple[str, str, float], ...]] = {
-    "vehicle_local_position": (("alt", "z", -1.0), ("vz", "vz", -1.0), ("x", "x", 1.0), ("y", "y", -1.0)),
+    "vehicle_local_position": (
+        ("alt", "z", -1.0),
+        ("vz", "vz", -1.0),
+        ("x", "x", 1.0),
+        ("y", "y", -1.0),
+    ),
     "sensor_combined": (("az", "accelerometer_m_s2[2]", -1.0),),
     "vehicle_local_position_setpoint": (("z_ref", "z", -1.0), ("vz_cmd", "vz", -1.0)),
     "vehicle_thrust_setpoint": (("thrust_cmd", "xyz[2]", -1.0),),

@@ -233,7 +233,9 @@ def to_contract(
             f"{source or name}: a flight log needs a time column 't'; the file has "
             f"{', '.join(map(str, frame.columns))} (use --map t=<name>, or --names)"
         )
-    values = {c: pd.to_numeric(frame[mapped[c]], errors="coerce").to_numpy(np.float64) for c in kept}
+    values = {
+        c: pd.to_numeric(frame[mapped[c]], errors="coerce").to_numpy(np.float64) for c in kept
+    }
     n_rows = len(values["t"])
     dropped_columns = tuple(
         c
@@ -304,9 +306,7 @@ def load_logs(paths: Iterable[str | Path], options: LoadOptions | None = None) -
             k += 1
             name = f"{log.name}-{k}"
         seen.add(name)
-        logs.append(
-            FlightLog(name, log.columns, log.source, log.dropped_rows, log.dropped_columns)
-        )
+        logs.append(FlightLog(name, log.columns, log.source, log.dropped_rows, log.dropped_columns))
     return logs
 
 

@@ -6,6 +6,7 @@ documented JSON shape (where / ranking / verdict, plus detail).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -95,7 +96,9 @@ def diagnose(
             "the vision channel needs z_vision and truth_z"
         )
     for name in sorted(set(ch_train) ^ set(ch_test)):
-        notes.append(f"channel {name} exists only in the {'train' if name in ch_train else 'test'} logs")
+        notes.append(
+            f"channel {name} exists only in the {'train' if name in ch_train else 'test'} logs"
+        )
     where = {
         name: locate([*ch_train.get(name, ()), *ch_test[name]], vehicle.rotor_radius_m, rng)
         for name in ch_test
@@ -103,8 +106,7 @@ def diagnose(
     library = build_library(vehicle, ch_train)
     diagnosis = rank_and_decide(library, ch_train, ch_test, where)
     how_much = {
-        c: _band_gaps(ch_test[c], _after_for(c, diagnosis), vehicle.rotor_radius_m)
-        for c in ch_test
+        c: _band_gaps(ch_test[c], _after_for(c, diagnosis), vehicle.rotor_radius_m) for c in ch_test
     }
     return GapReport(
         vehicle=vehicle,
@@ -154,17 +156,14 @@ def _band_gaps(
     before = np.concatenate([gap_series(ch, None, window) for ch in channels])
     after = (
         np.concatenate(
-            [
-                gap_series(ch, r, window)
-                for ch, r in zip(channels, fit.residual_after, strict=True)
-            ]
+            [gap_series(ch, r, window) for ch, r in zip(channels, fit.residual_after, strict=True)]
         )
         if fit is not None
         else before
     )
     zr = np.concatenate([ch.height_m for ch in channels]) / rotor_radius_m
     out = []
-    for lo, hi in zip(Z_OVER_R_EDGES[:-1], Z_OVER_R_EDGES[1:], strict=True):
+    for lo, hi in itertools.pairwise(Z_OVER_R_EDGES):
         sel = (zr >= lo) & (zr < hi)
         if sel.sum() >= 10:
             out.append(
@@ -232,7 +231,13 @@ def to_json(report: GapReport) -> dict[str, Any]:
                 "significant": w.significant,
                 "z_over_R_band": list(w.band) if w.band else [],
                 "z_bins": [
-                    {"lo": b.lo, "hi": _finite(b.hi), "n": b.n, "mean": b.mean, "p_value": b.p_value}
+                    {
+                        "lo": b.lo,
+                        "hi": _finite(b.hi),
+                        "n": b.n,
+                        "mean": b.mean,
+                        "p_value": b.p_value,
+                    }
                     for b in w.z_bins
                 ],
                 "windows": [[x.t0_s, x.t1_s] for x in w.windows],

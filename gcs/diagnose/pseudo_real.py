@@ -10,7 +10,8 @@ ceiling/boxes). Logged at 200 Hz in the flight-log contract.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -92,9 +93,7 @@ def landing_plan(heights_m: Sequence[float], hold_s: float, start_z_m: float) ->
     """Holds, then a reference below the floor: the vehicle lands and sits for 3 s."""
     plan = holds_plan(heights_m, hold_s, start_z_m)
     t_land = plan.duration_s
-    return FlightPlan(
-        "landing", t_land + 6.0, start_z_m, (*plan.points, (t_land, -0.3, 0.0))
-    )
+    return FlightPlan("landing", t_land + 6.0, start_z_m, (*plan.points, (t_land, -0.3, 0.0)))
 
 
 def table_pass_plan(z_m: float, x_end_m: float, duration_s: float) -> FlightPlan:
@@ -129,17 +128,39 @@ def make_settings(airframe: Airframe, hidden: Hidden, noise: Mapping[str, float]
     return s
 
 
-def nominal_vehicle(airframe: Airframe, settings: Settings | None = None) -> VehicleDescription:
-    """What the user's simulator knows: the airframe, no GE thrust, its motor lag."""
-    s = settings or Settings()
-    return VehicleDescription(
+@lru_cache(maxsize=8)
+def nominal_vehicle(airframe: Airframe, ground_effect: str = "none") -> VehicleDescription:
+    """What the user of the simulator knows of it: the airframe, its GE model, its motor lag,
+    and its command timing (identified once on a clean simulated flight: the delay from the
+    logged thrust command to the rotors, which the attitude-rate mixing adds)."""
+    s = Settings()
+    base = VehicleDescription(
         mass_kg=airframe.mass_kg,
         rotor_radius_m=airframe.rotor_radius_m,
         arm_length_m=airframe.arm_length_m,
         gravity_m_s2=s.vehicle.gravity_m_s2,
-        ground_effect="none",
+        ground_effect=ground_effect,
         motor_time_constant_s=s.vehicle.motor_time_constant_s,
     )
+    return replace(base, command_delay_s=_command_delay_s(airframe, base))
+
+
+def _command_delay_s(airframe: Airframe, vehicle: VehicleDescription) -> float:
+    """Fit the command latency of the dynamics channel on a clean 24 s flight of the sim."""
+    from gcs.diagnose.candidates import build_library
+    from gcs.diagnose.channels import build_channels, estimate_vehicle_thrust, flight_signals
+    from gcs.diagnose.fit import _Model, fit_model
+
+    plan = holds_plan(height_grid(airframe, (12.0, 6.0, 9.0, 4.0)), 6.0, 1.0)
+    hidden = Hidden(ground_effect=(vehicle.ground_effect, {}))
+    log = fly(plan, airframe, hidden, np.random.default_rng(12345), name="calibration")
+    sig = flight_signals(log, vehicle)
+    ch = build_channels(sig, vehicle, estimate_vehicle_thrust([sig], vehicle))["dynamics"]
+    lib = build_library(vehicle, {"dynamics": [ch]})
+    latency = next(c for c in lib.for_channel("dynamics") if c.family == "latency")
+    none = next(c for c in lib.for_channel("dynamics") if c.family == "none")
+    params, _ = fit_model(_Model.of([latency], none), [ch])
+    return float(params["delay_s"])
 
 
 def fly(
@@ -150,19 +171,29 @@ def fly(
     noise: Mapping[str, float] | None = None,
     name: str = "flight",
 ) -> FlightLog:
-    """Fly ``plan`` in the simulator with ``hidden`` effects; the log in the contract."""
+    """Fly ``plan`` in the simulator with ``hidden`` effects; the log in the contract.
+
+    ``noise``: altimeter_m, vision_m (std [m]), vision_period_s, vision_delay_s [s].
+    """
     noise = noise or {}
     settings = make_settings(airframe, hidden, noise)
     sim_rng, vision_rng = rng.spawn(2)
     vehicle = SimVehicle(settings, sim_rng)
     vehicle.hover_at((0.0, 0.0, plan.start_z_m))
-    vision = VisionAltitude(VISION_PERIOD_S, 0.0, float(noise.get("vision_m", 0.003)), vision_rng)
+    vision = VisionAltitude(
+        float(noise.get("vision_period_s", VISION_PERIOD_S)),
+        float(noise.get("vision_delay_s", 0.0)),
+        float(noise.get("vision_m", 0.003)),
+        vision_rng,
+    )
     controller = CONTROLLERS.create("pd", kp1=1.0, kd1=0.1)
     controller.reset()
     steps_per_log = round(1.0 / (LOG_RATE_HZ * vehicle.dt_s))
     logs_per_outer = round(OUTER_PERIOD_S * LOG_RATE_HZ)
     n = int(plan.duration_s * LOG_RATE_HZ)
-    max_thrust = settings.vehicle.thrust_to_weight * settings.vehicle.mass_kg * settings.vehicle.gravity_m_s2
+    max_thrust = (
+        settings.vehicle.thrust_to_weight * settings.vehicle.mass_kg * settings.vehicle.gravity_m_s2
+    )
     cols = {c: np.empty(n) for c in (
         "t", "z_ref", "vz_cmd", "thrust_cmd", "alt", "vz", "z_vision", "az", "roll", "pitch",
         "x", "y", "truth_z", "truth_vz",
@@ -180,7 +211,9 @@ def fly(
         est = vehicle.estimate
         if i % logs_per_outer == 0:
             z_ref, x_ref = plan.reference(t - t_start)
-            meas = AltitudeMeasurements(t, float(est.pos_m[2]), float(est.vel_m_s[2]), y_v[1], None, y_v[0])
+            meas = AltitudeMeasurements(
+                t, float(est.pos_m[2]), float(est.vel_m_s[2]), y_v[1], None, y_v[0]
+            )
             vz_cmd = controller.update(meas, Reference(z_ref), NO_DETECTION)
             vx_cmd = max(-MAX_VX_M_S, min(MAX_VX_M_S, KP_X * (x_ref - float(est.pos_m[0]))))
             vehicle.set_velocity_target((vx_cmd, 0.0, vz_cmd))

@@ -15,11 +15,11 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from gcs.diagnose.pipeline import GapReport, to_json  # noqa: E402
-from gcs.diagnose.where import VZ_EDGES_M_S, Z_OVER_R_EDGES, gap_series  # noqa: E402
+from gcs.diagnose.pipeline import GapReport, to_json
+from gcs.diagnose.where import VZ_EDGES_M_S, Z_OVER_R_EDGES, gap_series
 
 TOP_RANKED = 12
 
@@ -58,9 +58,14 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
     ]
     if report.thrust is not None:
         t = report.thrust
-        how = "given" if t.given else f"estimated from {t.n_samples} samples at z/r >= {t.min_z_over_r:g}"
+        how = (
+            "given"
+            if t.given
+            else f"estimated from {t.n_samples} samples at z/r >= {t.min_z_over_r:g}"
+        )
         lines.append(
-            f"- thrust map: T_max = {t.max_thrust_n:.3f} N (95 % {t.ci95_n[0]:.3f}..{t.ci95_n[1]:.3f}), "
+            f"- thrust map: T_max = {t.max_thrust_n:.3f} N "
+            f"(95 % {t.ci95_n[0]:.3f}..{t.ci95_n[1]:.3f}), "
             f"hover thrust_cmd = {t.hover_thrust_cmd:.3f} ({how})"
         )
     lines += ["", "## Verdict", ""]
@@ -73,7 +78,8 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
         )
         for f in v["combination"]:
             lines.append(
-                f"- `{f['effect']}` ({f['family']}, {f['channel']}): gap {_fmt(f['gap_before'])} -> "
+                f"- `{f['effect']}` ({f['family']}, {f['channel']}): "
+                f"gap {_fmt(f['gap_before'])} -> "
                 f"{_fmt(f['gap_after'])}, closure {100 * f['closure_test']:.0f} %; {_params(f)}"
             )
     w = j["where"]
@@ -82,7 +88,11 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
         f"Gap held by channel **{w['channel'] or '-'}**, z/R band {w['z_over_R_band'] or '-'}, "
         f"{len(w['windows'])} flagged window(s)."
     )
-    lines += ["", "| channel | unit | gap RMS | significant | z/R band | windows |", "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "| channel | unit | gap RMS | significant | z/R band | windows |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, c in j["channels"].items():
         lines.append(
             f"| {name} | {c['unit']} | {_fmt(c['gap_rms'])} | {c['significant']} | "
@@ -138,7 +148,7 @@ def plot_heatmap(report: GapReport, path: Path) -> None:
     names = list(report.channels_test)
     fig, axes = plt.subplots(1, len(names), figsize=(4.5 * len(names), 3.4), squeeze=False)
     zr_edges = np.array([e for e in Z_OVER_R_EDGES if math.isfinite(e)] + [32.0])
-    vz_edges = np.array([-1.0, -0.3, -0.1, 0.1, 0.3, 1.0])
+    vz_edges = np.clip(np.array(VZ_EDGES_M_S), -1.0, 1.0)
     r = report.vehicle.rotor_radius_m
     for ax, name in zip(axes[0], names, strict=True):
         chs = report.channels_test[name]
@@ -149,7 +159,9 @@ def plot_heatmap(report: GapReport, path: Path) -> None:
         count, _, _ = np.histogram2d(zr, vz, [zr_edges, vz_edges])
         mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
         lim = np.nanmax(np.abs(mean)) if np.isfinite(mean).any() else 1.0
-        im = ax.pcolormesh(np.arange(len(zr_edges)), vz_edges, mean.T, cmap="coolwarm", vmin=-lim, vmax=lim)
+        im = ax.pcolormesh(
+            np.arange(len(zr_edges)), vz_edges, mean.T, cmap="coolwarm", vmin=-lim, vmax=lim
+        )
         ax.set_xticks(np.arange(len(zr_edges)), [f"{e:g}" for e in zr_edges], fontsize=7)
         ax.set_xlabel("z/R (R = rotor radius)")
         ax.set_ylabel("vz [m/s]")
@@ -158,7 +170,6 @@ def plot_heatmap(report: GapReport, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    _ = VZ_EDGES_M_S
 
 
 def plot_overlay(report: GapReport, path: Path) -> None:
@@ -191,7 +202,13 @@ def plot_ranking(report: GapReport, path: Path) -> None:
     y = np.arange(len(ranked))[::-1]
     ax.barh(y, weights, color="tab:blue")
     for yi, r in zip(y, ranked, strict=True):
-        ax.text(min(r.weight, 0.8) + 0.02, yi, f"closure {100 * r.fit.closure_test:.0f} %", va="center", fontsize=7)
+        ax.text(
+            min(r.weight, 0.8) + 0.02,
+            yi,
+            f"closure {100 * r.fit.closure_test:.0f} %",
+            va="center",
+            fontsize=7,
+        )
     ax.set_yticks(y, labels, fontsize=7)
     ax.set_xlim(0, 1.0)
     ax.set_xlabel("weight (Akaike, family-uniform prior)")
@@ -204,7 +221,11 @@ def write_report(report: GapReport, out_dir: str | Path) -> Path:
     """Write report.md, the PNG plots and report.json into ``out_dir``; returns report.md."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    plots = {"residual vs z/R": "heatmap.png", "before/after": "overlay.png", "ranking": "ranking.png"}
+    plots = {
+        "residual vs z/R": "heatmap.png",
+        "before/after": "overlay.png",
+        "ranking": "ranking.png",
+    }
     plot_heatmap(report, out / plots["residual vs z/R"])
     plot_overlay(report, out / plots["before/after"])
     plot_ranking(report, out / plots["ranking"])

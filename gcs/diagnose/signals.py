@@ -16,7 +16,7 @@ def savgol_derivative(
 
     The window is ``window_s`` rounded to an odd number of samples (at least polyorder + 2).
     """
-    n = max(int(round(window_s / dt_s)) | 1, polyorder + 2 + (polyorder + 1) % 2)
+    n = max(round(window_s / dt_s) | 1, polyorder + 2 + (polyorder + 1) % 2)
     n = min(n, len(x) - (1 - len(x) % 2))
     if n <= polyorder:
         raise ValueError(f"series of {len(x)} samples is too short for smoothed differentiation")

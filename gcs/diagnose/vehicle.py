@@ -26,6 +26,7 @@ class VehicleDescription:
     max_thrust_n: collective thrust at thrust_cmd = 1 [N] (None: estimate it);
     ground_effect: the GE thrust model the simulator already has (registry name, "none" if it
     has none); motor_time_constant_s: the actuator lag the simulator already has [s];
+    command_delay_s: the simulator's own delay from a logged thrust command to the rotors [s];
     rest_height_m: logged height when sitting on the floor (None: taken from the logs' resting
     segments, if any).
     """
@@ -38,6 +39,7 @@ class VehicleDescription:
     max_thrust_n: float | None = None
     ground_effect: str = "none"
     motor_time_constant_s: float = 0.0
+    command_delay_s: float = 0.0
     rest_height_m: float | None = None
 
     def __post_init__(self) -> None:
@@ -50,6 +52,8 @@ class VehicleDescription:
             raise ValueError(f"vehicle max_thrust_n must be > 0, got {self.max_thrust_n}")
         if self.rest_height_m is not None and self.rest_height_m < 0.0:
             raise ValueError("vehicle rest_height_m must be >= 0")
+        if self.command_delay_s < 0.0:
+            raise ValueError("vehicle command_delay_s must be >= 0")
         if self.motor_time_constant_s < 0.0:
             raise ValueError("vehicle motor_time_constant_s must be >= 0")
 
@@ -123,7 +127,11 @@ def load_vehicle_file(path: str | Path) -> VehicleDescription:
         raise ValueError(f"{p}: a vehicle file must hold a mapping")
     if "vehicle" in data and isinstance(data["vehicle"], dict):
         section = data["vehicle"]
-        mapped = {k: section[k] for k in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2") if k in section}
+        mapped = {
+            k: section[k]
+            for k in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2")
+            if k in section
+        }
         if "motor_time_constant_s" in section:
             mapped["motor_time_constant_s"] = section["motor_time_constant_s"]
         ge = data.get("ground_effect")

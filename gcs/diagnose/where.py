@@ -1,5 +1,6 @@
 """Where the gap is: residual statistics binned by z/R, vertical speed, flight phase and time
-since the start of the flight, and flagged time windows, each with a significance test that accounts for autocorrelation.
+since the start of the flight, and flagged time windows, each with a significance test that
+accounts for autocorrelation.
 
 The null hypothesis of a bin is "the residual has zero mean there". Its spread is estimated
 by a moving-block bootstrap of the residual with the binned structure removed (blocks of
@@ -12,6 +13,7 @@ is flagged only if it is also practically significant: |mean| >= the channel's
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -162,8 +164,15 @@ def _bin_table(
         label, lo, hi = names[i]
         stats.append(
             BinStat(
-                label, lo, hi, len(r), mean, float(np.sqrt(np.mean(r**2))), float(se[i]),
-                min(p, 1.0), min_gap,
+                label,
+                lo,
+                hi,
+                len(r),
+                mean,
+                float(np.sqrt(np.mean(r**2))),
+                float(se[i]),
+                min(p, 1.0),
+                min_gap,
             )
         )
     return tuple(stats)
@@ -175,7 +184,7 @@ def _digitize(values: FloatArray, edges: Sequence[float]) -> np.ndarray:
 
 
 def _edges_names(edges: Sequence[float], unit: str) -> list[tuple[str, float, float]]:
-    return [(f"{lo:g}..{hi:g}{unit}", lo, hi) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+    return [(f"{lo:g}..{hi:g}{unit}", lo, hi) for lo, hi in itertools.pairwise(edges)]
 
 
 def phase_labels(vz_m_s: FloatArray) -> np.ndarray:
@@ -191,7 +200,7 @@ def smoothed(
 ) -> FloatArray:
     """The residual averaged over ``window_s`` (noise averages out, the gap stays)."""
     r = ch.residual if residual is None else residual
-    window = max(1, int(round(window_s / ch.dt_s))) if ch.dt_s > 0 else 1
+    window = max(1, round(window_s / ch.dt_s)) if ch.dt_s > 0 else 1
     return moving_average(r, window)
 
 
@@ -225,7 +234,7 @@ def _windows(
     for ch in chs:
         if len(ch.t) < 3:
             continue
-        w = max(1, int(round(WINDOW_S / ch.dt_s)))
+        w = max(1, round(WINDOW_S / ch.dt_s))
         se_w = sigma * math.sqrt(tau / w)
         if se_w <= 0:
             continue
@@ -242,7 +251,13 @@ def _windows(
             se = sigma * math.sqrt(tau / n_seg)
             p = float(normal_p_value(float(np.mean(seg)) / se)) * n_tests
             out.append(
-                Window(ch.log, float(ch.t[start]), float(ch.t[stop - 1]), float(np.mean(seg)), min(p, 1.0))
+                Window(
+                    ch.log,
+                    float(ch.t[start]),
+                    float(ch.t[stop - 1]),
+                    float(np.mean(seg)),
+                    min(p, 1.0),
+                )
             )
     return tuple(out)
 

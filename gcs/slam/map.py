@@ -32,11 +32,16 @@ class Keyframe:
 
 
 class SlamMap:
-    """Map points (positions, descriptors, visibility statistics) and keyframes."""
+    """Map points (positions, descriptors, visibility statistics) and keyframes.
+
+    level0_distance_m: distance from which a point's descriptor would be seen at pyramid level 0
+    (observed distance * scale ** octave), to predict its level from another distance.
+    """
 
     def __init__(self) -> None:
         self.points_m = np.zeros((0, 3))
         self.desc = np.zeros((0, 32), dtype=np.uint8)
+        self.level0_distance_m = np.zeros(0)
         self.alive = np.zeros(0, dtype=bool)
         self.n_visible = np.zeros(0, dtype=np.int64)
         self.n_found = np.zeros(0, dtype=np.int64)
@@ -45,11 +50,18 @@ class SlamMap:
     def __len__(self) -> int:
         return int(self.alive.sum())
 
-    def add_points(self, points_m: FloatArray, desc: np.ndarray) -> np.ndarray:
-        """Append points (N, 3) with descriptors (N, 32); returns their ids."""
+    def add_points(
+        self, points_m: FloatArray, centre_m: FloatArray, features: Features, idx: np.ndarray
+    ) -> np.ndarray:
+        """Append points (N, 3) seen as keypoints ``idx`` of ``features`` by a camera at
+        ``centre_m``; returns their ids."""
         first = len(self.points_m)
         self.points_m = np.vstack([self.points_m, points_m])
-        self.desc = np.vstack([self.desc, desc])
+        self.desc = np.vstack([self.desc, features.desc[idx]])
+        distance = np.linalg.norm(points_m - centre_m, axis=1)
+        self.level0_distance_m = np.concatenate(
+            [self.level0_distance_m, distance * features.sigma_px[idx]]
+        )
         self.alive = np.concatenate([self.alive, np.ones(len(points_m), dtype=bool)])
         self.n_visible = np.concatenate([self.n_visible, np.ones(len(points_m), dtype=np.int64)])
         self.n_found = np.concatenate([self.n_found, np.ones(len(points_m), dtype=np.int64)])
@@ -62,9 +74,12 @@ class SlamMap:
             len(self.keyframes), t_s, pose, features, point_ids.copy(), int((point_ids >= 0).sum())
         )
         self.keyframes.append(kf)
-        matched = point_ids >= 0
+        matched = np.flatnonzero(point_ids >= 0)
+        ids = point_ids[matched]
         # The newest view's descriptor follows the scale change of a descending camera.
-        self.desc[point_ids[matched]] = features.desc[matched]
+        self.desc[ids] = features.desc[matched]
+        distance = np.linalg.norm(self.points_m[ids] - pose.centre_m, axis=1)
+        self.level0_distance_m[ids] = distance * features.sigma_px[matched]
         return kf
 
     def record_tracking(self, visible_ids: np.ndarray, found_ids: np.ndarray) -> None:

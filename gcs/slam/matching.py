@@ -14,6 +14,7 @@ from plugins.base import FloatArray
 
 MAX_HAMMING = 64  # of 256 bits
 RATIO = 0.9  # best / second-best distance, within a gate
+MAX_LEVEL_RATIO = 1.45  # keypoint vs predicted scale (about two pyramid levels of 1.2)
 
 
 def hamming(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -47,12 +48,15 @@ def best_unique(
 def match_by_projection(
     proj_uv: FloatArray,
     proj_desc: np.ndarray,
+    proj_sigma: FloatArray,
     kp_uv: FloatArray,
     kp_desc: np.ndarray,
+    kp_sigma: FloatArray,
     radius_px: float,
     ratio: float = RATIO,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Indices (proj_i, kp_i) of projected map points matched to keypoints within ``radius_px``."""
+    """Indices (proj_i, kp_i) of projected map points matched to keypoints within ``radius_px``
+    whose pyramid scale (sigma) is within MAX_LEVEL_RATIO of the predicted one."""
     if len(proj_uv) == 0 or len(kp_uv) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     pairs = cKDTree(proj_uv).query_ball_tree(cKDTree(kp_uv), radius_px)
@@ -61,6 +65,8 @@ def match_by_projection(
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     qi = np.repeat(np.arange(len(pairs)), counts)
     ti = np.fromiter((j for p in pairs for j in p), dtype=np.int64, count=int(counts.sum()))
+    level_ok = np.abs(np.log(kp_sigma[ti] / proj_sigma[qi])) <= np.log(MAX_LEVEL_RATIO)
+    qi, ti = qi[level_ok], ti[level_ok]
     return best_unique(qi, ti, hamming(proj_desc[qi], kp_desc[ti]), ratio)
 
 

@@ -99,7 +99,7 @@ class MetricMonoSlam:
         if len(idx) < 2 * self.settings.min_inliers:
             return False
         self.map = SlamMap()
-        ids = self.map.add_points(points, features.desc[idx])
+        ids = self.map.add_points(points, pose.centre_m, features, idx)
         point_ids = np.full(len(features), -1, dtype=np.int64)
         point_ids[idx] = ids
         self.map.add_keyframe(t_s, pose, features, point_ids)
@@ -234,7 +234,7 @@ class MetricMonoSlam:
             new = triangulate(
                 self.camera, other, kf, s.min_parallax_deg, s.reprojection_px
             )
-            ids = self.map.add_points(new.points_m, features.desc[new.idx_b])
+            ids = self.map.add_points(new.points_m, kf.pose.centre_m, features, new.idx_b)
             kf.point_ids[new.idx_b] = ids
             other.point_ids[new.idx_a] = ids
         self.map.cull()

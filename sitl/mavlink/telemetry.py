@@ -93,6 +93,7 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self.extended_sys_state,
             mav.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
             mav.MAVLINK_MSG_ID_SIM_STATE: self.sim_state,
+            mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: self.altimeter_fault_truth,
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
         }
 
@@ -230,6 +231,14 @@ class Telemetry:
             0.0,
             _us(now_s),
         )
+
+    def altimeter_fault_truth(self, now_s: float) -> Any | None:
+        """Simulator-only truth: NAMED_VALUE_FLOAT ``ALT_DELTA`` = the true altimeter fault
+        delta [m] of the latest altimeter sample (detection ground truth, like SIM_STATE)."""
+        deltas = self.vehicle.altimeter.truth.delta_m
+        if not deltas:
+            return None
+        return mav.MAVLink_named_value_float_message(_ms(now_s), b"ALT_DELTA", float(deltas[-1]))
 
     def sim_state(self, now_s: float) -> Any:
         """Ground truth: attitude (NED/FRD), truth rates, specific force from the change of the

@@ -52,6 +52,8 @@ _ALIASES: dict[str, Scheme] = {
 _URL = re.compile(r"^(?P<scheme>[a-z]+):(?://)?(?P<rest>.*)$")
 PEER_EXPIRY_S = 10.0
 """A UDP peer that has been silent this long (wall time) is no longer sent to."""
+MAX_PEERS = 8
+"""At most this many learned UDP peers per link (the longest silent is dropped first)."""
 MAX_PENDING_BYTES = 1 << 20
 """Stream transports buffer at most this much unsent data; beyond it whole writes are dropped."""
 RECONNECT_PERIOD_S = 1.0
@@ -200,7 +202,10 @@ class UdpTransport:
     def learn_peer(self, peer: object) -> None:
         """Remember a peer that sent a valid MAVLink frame (so junk senders get no traffic)."""
         if isinstance(peer, tuple):
-            self._peers[peer] = time.monotonic()
+            self._peers.pop(peer, None)
+            self._peers[peer] = time.monotonic()  # most recent last
+            while len(self._peers) > MAX_PEERS:
+                del self._peers[next(iter(self._peers))]
 
     def _targets(self) -> list[tuple[str, int]]:
         now = time.monotonic()

@@ -1,0 +1,135 @@
+"""The diagnoser end to end on simulator logs: channels, where, which, how much, CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from gcs.cli import app
+from gcs.diagnose.logs import write_log
+from gcs.diagnose.pipeline import GapReport, diagnose, to_json
+from gcs.diagnose.pseudo_real import (
+    BEBOP,
+    Hidden,
+    fly,
+    height_grid,
+    holds_plan,
+    landing_plan,
+    nominal_vehicle,
+)
+
+HOLD_S = 5.0
+
+
+def _flights(hidden: Hidden, seed: int):  # type: ignore[no-untyped-def]
+    """Train at some heights, test at others (split by flight and by condition)."""
+    rng = np.random.default_rng(seed)
+    tr = [(12.0, 6.0, 3.0, 2.0), (2.5, 8.0, 3.5)]
+    te = [(9.0, 4.0, 2.2), (2.8, 7.0, 3.2)]
+    train = [
+        fly(holds_plan(height_grid(BEBOP, tr[0]), HOLD_S, 1.0), BEBOP, hidden, rng, name="train0"),
+        fly(
+            landing_plan(height_grid(BEBOP, tr[1]), HOLD_S, 1.0), BEBOP, hidden, rng, name="train1"
+        ),
+    ]
+    test = [
+        fly(holds_plan(height_grid(BEBOP, te[0]), HOLD_S, 1.0), BEBOP, hidden, rng, name="test0"),
+        fly(landing_plan(height_grid(BEBOP, te[1]), HOLD_S, 1.0), BEBOP, hidden, rng, name="test1"),
+    ]
+    return train, test
+
+
+@pytest.fixture(scope="module")
+def ge_logs():  # type: ignore[no-untyped-def]
+    return _flights(Hidden(ground_effect=("thesis", {"radius_scale": 4.0})), seed=3)
+
+
+@pytest.fixture(scope="module")
+def ge_report(ge_logs) -> GapReport:  # type: ignore[no-untyped-def]
+    train, test = ge_logs
+    return diagnose(train, test, nominal_vehicle(BEBOP), seed=0)
+
+
+def test_dynamics_residual_is_ground_effect_shaped(ge_report: GapReport) -> None:
+    chs = ge_report.channels_test["dynamics"]
+    r = np.concatenate([c.residual for c in chs])
+    z_over_r = np.concatenate([c.height_m for c in chs]) / BEBOP.rotor_radius_m
+    near, far = r[z_over_r < 3.0], r[z_over_r > 8.0]
+    # eq. (5.36) with R = 4 r: +12 % thrust at z = 3 r, i.e. > 1 m/s^2 more than nominal
+    assert np.mean(near) > 1.0
+    assert abs(np.mean(far)) < 0.1
+    alt = np.concatenate([c.residual for c in ge_report.channels_test["altimeter"]])
+    assert np.sqrt(np.mean(alt**2)) < 0.01  # no altimeter fault: nothing blamed there
+
+
+def test_where_locates_the_gap_near_the_ground(ge_report: GapReport) -> None:
+    main = ge_report.main_where
+    assert main is not None and main.channel == "dynamics" and main.significant
+    assert main.band is not None and main.band[0] <= 2.0 and main.band[1] <= 8.0
+    assert not ge_report.where["altimeter"].significant
+
+
+def test_ground_effect_is_ranked_first_and_closes_the_gap(ge_report: GapReport) -> None:
+    v = ge_report.diagnosis.verdict
+    assert v.family == "ground_effect_thrust" and v.status == "explained"
+    assert v.closure_test >= 0.8
+    thesis = next(r for r in ge_report.diagnosis.ranking if r.fit.effect == "thesis")
+    scale = thesis.fit.params["radius_scale"]
+    lo, hi = thesis.fit.ci95["radius_scale"]
+    assert abs(scale - 4.0) < 0.3 and lo < scale < hi
+    weights = [r.weight for r in ge_report.diagnosis.ranking]
+    assert abs(sum(weights) - 1.0) < 1e-9
+
+
+def test_json_has_the_documented_shape(ge_report: GapReport) -> None:
+    j = json.loads(json.dumps(to_json(ge_report)))
+    assert set(j["where"]) >= {"channel", "z_over_R_band", "windows"}
+    assert len(j["where"]["z_over_R_band"]) == 2
+    assert all(len(w) == 2 for w in j["where"]["windows"])
+    for r in j["ranking"]:
+        assert set(r) >= {"effect", "family", "channel", "params", "weight", "closure_test"}
+    assert set(j["verdict"]) >= {"family", "effect", "explained", "closure_test"}
+    assert j["verdict"]["explained"] is True
+    assert j["thrust_map"]["estimated"] is True
+    # the thrust map estimated far from the ground: T/W = 2.5 of the simulated vehicle
+    assert abs(j["thrust_map"]["hover_thrust_cmd"] - 0.4) < 0.02
+
+
+def test_clean_flights_are_not_blamed() -> None:
+    train, test = _flights(Hidden(), seed=5)
+    v = diagnose(train, test, nominal_vehicle(BEBOP), seed=0).diagnosis.verdict
+    assert v.family == "none" and v.status == "no_gap"
+
+
+def test_cli_diagnose_writes_report_and_json(ge_logs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    train, test = ge_logs
+    paths = []
+    for g in (*train, *test):
+        paths.append(tmp_path / f"{g.name}.csv")
+        write_log(g, paths[-1])
+    out = tmp_path / "report"
+    args = ["diagnose", "--train", str(paths[0]), "--train", str(paths[1])]
+    args += ["--test", str(paths[2]), "--test", str(paths[3])]
+    args += ["--vehicle", "mass_kg=0.5,rotor_radius_m=0.0762,motor_time_constant_s=0.02"]
+    args += ["--out", str(out), "--json", str(tmp_path / "d.json")]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "ground_effect_thrust" in result.output
+    j = json.loads((tmp_path / "d.json").read_text())
+    assert j["verdict"]["family"] == "ground_effect_thrust"
+    for name in ("report.md", "heatmap.png", "overlay.png", "ranking.png", "report.json"):
+        assert (out / name).stat().st_size > 0
+    assert "## Where" in (out / "report.md").read_text()
+
+
+def test_cli_says_which_analysis_needs_which_column(tmp_path: Path) -> None:
+    rows = "".join(f"{0.01 * k:.2f},1.0\n" for k in range(300))
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.csv").write_text("t,alt\n" + rows, encoding="utf-8")
+    result = CliRunner().invoke(app, ["diagnose", str(tmp_path / "a.csv"), str(tmp_path / "b.csv")])
+    assert result.exit_code == 2
+    assert "altimeter channel needs alt and truth_z or z_vision" in result.output
