@@ -12,13 +12,17 @@ vehicle:                      # Parrot Bebop 2
   torque_to_thrust_m: 0.016
   motor_time_constant_s: 0.02
   gravity_m_s2: 9.81
+  rest_height_m: 0.05         # centre of mass and rotor hubs above ground when landed
+  imu_accel_noise_m_s2: 0.05
+  imu_gyro_noise_rad_s: 0.002
+  baro_noise_pa: 1.0
 
 world:
   boxes: []                   # e.g. [{x_min_m: 1, x_max_m: 2, y_min_m: -0.5, y_max_m: 0.5, height_m: 0.7}]
   ceiling_m: null
   floor_texture: procedural   # procedural (seeded) or an image file path
   texture_size_m: 8.0
-  texture_px_per_m: 200.0
+  texture_px_per_m: 400.0     # 400: enough ORB corners down to 0.3 m height
 
 ground_effect:                # plugins.ground_effect: `gcs plugins` lists them
   name: thesis                # eq. (5.36), R = 4 r
@@ -35,7 +39,7 @@ altimeter:
     params: {}
 
 inner_loop:
-  rate_hz: 100
+  rate_hz: 100.0
   kp_vz: 10.0                 # thesis: k_p2 = k_i2 = 10
   ki_vz: 10.0
   max_vz_m_s: 1.0
@@ -46,17 +50,24 @@ inner_loop:
   kp_att: 8.0
   kp_rate: 0.15
   max_yaw_rate_deg_s: 90.0
+  attitude_rate_hz: 500.0
+  kp_yaw_rate: 0.1
+  flow_pos_noise_m: 0.005     # noise of the autopilot's own x-y estimate (optical flow)
+  flow_vel_noise_m_s: 0.01
 
 camera:
   enabled: true
   width_px: 320
   height_px: 240
   hfov_deg: 70.0
-  pitch_deg: -83.0
+  pitch_deg: -83.0            # from the horizon, as on the thesis's Bebop 2
   rate_hz: 15.0
   jpeg_quality: 70
   noise_std: 2.0
   motion_blur: false
+  color: gray                 # gray | bgr
+  exposure_s: 0.01
+  offset_body_m: [0.0, 0.0, 0.0]
 
 autopilot:
   personality: px4            # px4 | ardupilot
@@ -64,12 +75,33 @@ autopilot:
   component_id: 1
   urls: ["udpout://127.0.0.1:14540", "udpout://127.0.0.1:14550"]
   takeoff_altitude_m: 1.0
+  takeoff_speed_m_s: 0.5
+  land_speed_m_s: 0.4
+  home_lat_deg: 47.397742
+  home_lon_deg: 8.545594
+  home_alt_amsl_m: 488.0
   failsafe:
     com_of_loss_t_s: 1.0      # PX4 COM_OF_LOSS_T
     hold_before_land_s: 2.0
     guid_timeout_s: 3.0       # ArduPilot GUID_TIMEOUT
     offboard_min_rate_hz: 2.0
     offboard_warmup_s: 1.0
+    offboard_loss_action: land
+    disarm_after_land_s: 2.0
+    disarm_preflight_s: 10.0
+  stream_rates_hz:            # simulation-time rates; clients change them with SET_MESSAGE_INTERVAL
+    HEARTBEAT: 1.0
+    SYS_STATUS: 1.0
+    ATTITUDE: 50.0
+    LOCAL_POSITION_NED: 30.0
+    ALTITUDE: 10.0
+    DISTANCE_SENSOR: 10.0
+    SCALED_PRESSURE: 10.0
+    HIGHRES_IMU: 50.0
+    EXTENDED_SYS_STATE: 2.0
+    HOME_POSITION: 0.5
+    SIM_STATE: 30.0           # simulator ground truth
+    NAMED_VALUE_FLOAT: 30.0   # ALT_DELTA: the true altimeter fault (simulator only)
 
 clock:
   mode: realtime              # realtime | lockstep
@@ -92,6 +124,16 @@ slam:
   keyframe_translation_m: 0.1
   min_inliers: 25
   refine: false
+  n_levels: 6
+  scale_factor: 1.2
+  fast_threshold: 12
+  match_radius_px: 8.0
+  reprojection_px: 2.0
+  ransac_iterations: 50
+  keyframe_inlier_ratio: 0.6
+  min_parallax_deg: 1.0
+  refine_window: 5
+  tilt_prior_deg: 0.5
 
 detector:
   name: residual              # eq. (5.18)-(5.20)
@@ -101,7 +143,7 @@ controller:
   name: ftc1                  # pd | ftc1 | ftc2 | multi
   params: {}
 
-safety:
+safety:                       # applied after the controller plugin; cannot be bypassed
   min_altitude_m: 0.15
   max_altitude_m: 3.0
   max_vz_m_s: 0.5
@@ -111,16 +153,16 @@ safety:
   link_timeout_s: 1.0
   land_timeout_s: 3.0
 
-scenario:
+scenario:                     # bebop-hover: thesis Table 5.5 set-up
   name: bebop-hover
   start_altitude_m: 1.0
   reference_m: 0.48
   duration_s: 30.0
   outer_period_s: 0.05
-  vision_noise_m: 0.003
-  vision_delay_s: 0.05        # Table 5.5 flights: vision at a variable ~15 Hz, ~50 ms latency
+  vision_noise_m: 0.003       # in-process twin only (gcs sim): the flown mission uses real SLAM
+  vision_delay_s: 0.05
   vision_period_s: 0.0667
-  vision_jitter_s: 0.02       # each vision period is vision_period_s +- U(0, jitter)
+  vision_jitter_s: 0.02
 
 rerun:
   mode: file                  # off | spawn | connect | file

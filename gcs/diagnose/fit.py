@@ -104,6 +104,8 @@ class Verdict:
     status: str
     closure_test: float
     combination: tuple[FitResult, ...]
+    unexplained_channels: tuple[str, ...] = ()
+    """Channels with a significant gap that no library effect explains."""
 
     @property
     def explained(self) -> bool:
@@ -349,7 +351,7 @@ def _decide(
     ]
     strongest = max(significant, key=lambda c: where[c].strength)
     if not eligible:
-        return Verdict("none", "none", strongest, "unexplained", 0.0, ())
+        return Verdict("none", "none", strongest, "unexplained", 0.0, (), tuple(significant))
     first = eligible[0]
     combo = [first.fit]
     channel = first.fit.channel
@@ -368,6 +370,7 @@ def _decide(
         if own:
             combo.append(own[0].fit)
     main = combo[0]
+    explained = {f.channel for f in combo}
     return Verdict(
         first.fit.family,
         main.effect,
@@ -375,6 +378,7 @@ def _decide(
         status_of(main.closure_test),
         main.closure_test,
         tuple(combo),
+        tuple(c for c in significant if c not in explained),
     )
 
 

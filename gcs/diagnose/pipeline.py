@@ -223,6 +223,7 @@ def to_json(report: GapReport) -> dict[str, Any]:
             "explained": v.explained,
             "closure_test": v.closure_test,
             "combination": [_fit_json(f) for f in v.combination],
+            "unexplained_channels": list(v.unexplained_channels),
         },
         "channels": {
             name: {

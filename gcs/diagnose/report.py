@@ -76,6 +76,13 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
             f"**{v['family']}** (`{v['effect']}`) on the **{v['channel']}** channel: "
             f"{v['status']}, closure on the test logs {100 * v['closure_test']:.0f} %."
         )
+        for c in v["unexplained_channels"]:
+            cw = j["channels"][c]
+            lines.append(
+                f"- **{c}**: significant gap (RMS {_fmt(cw['gap_rms'])} {cw['unit']}, z/R band "
+                f"{cw['z_over_R_band'] or '-'}, {len(cw['windows'])} window(s)) that no effect "
+                "of the library explains"
+            )
         for f in v["combination"]:
             lines.append(
                 f"- `{f['effect']}` ({f['family']}, {f['channel']}): "

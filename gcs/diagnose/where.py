@@ -225,10 +225,22 @@ def gap_rms(
     return float(np.sqrt(np.mean(allv**2))) if len(allv) else 0.0
 
 
-def _windows(
-    chs: Sequence[Channel], sigma: float, tau: float, total_s: float, min_gap: float
-) -> tuple[Window, ...]:
-    """Runs where the smoothed residual exceeds the Bonferroni threshold for a 1 s mean."""
+def fast_noise(chs: Sequence[Channel]) -> tuple[float, float]:
+    """(sigma, tau [samples]) of the residual's fast part (minus its 1 s moving average):
+    the measurement noise a 1 s window is tested against, robust to the gap itself (MAD)."""
+    parts = []
+    for ch in chs:
+        w = max(1, round(WINDOW_S / ch.dt_s)) if ch.dt_s > 0 else 1
+        parts.append(ch.residual - moving_average(ch.residual, w))
+    hp = np.concatenate(parts)
+    sigma = 1.4826 * float(np.median(np.abs(hp - np.median(hp))))
+    return sigma, integrated_autocorrelation(hp)
+
+
+def _windows(chs: Sequence[Channel], total_s: float, min_gap: float) -> tuple[Window, ...]:
+    """Runs where the 1 s mean residual departs from zero by more than the measurement noise
+    allows (Bonferroni over the 1 s windows) and by at least the practical gap."""
+    sigma, tau = fast_noise(chs)
     n_tests = max(1.0, total_s / WINDOW_S)
     out: list[Window] = []
     for ch in chs:
@@ -313,10 +325,9 @@ def locate(
     ph_bins = _bin_table(residual, noise, ph_lab, ph_names, block, rng, min_gap)
     t_names = _edges_names(FLIGHT_TIME_EDGES_S, " s")
     t_bins = _bin_table(residual, noise, t_lab, t_names, block, rng, min_gap)
-    sigma = float(np.std(noise))
     tau = integrated_autocorrelation(noise)
     total_s = float(sum(ch.t[-1] - ch.t[0] for ch in channels))
-    windows = _windows(channels, sigma, tau, total_s, min_gap)
+    windows = _windows(channels, total_s, min_gap)
     strength = max((abs(b.mean) / b.se for b in z_bins if b.se > 0), default=0.0)
     return ChannelWhere(
         channel=name,

@@ -36,6 +36,7 @@ SlamState = Literal["ok", "lost", "relocalised"]
 WIDE_RADIUS_FACTOR = 3.0  # search radius multiplier when the prediction was poor
 PARTNER_WINDOW = 6  # ... chosen by baseline among this many of the newest
 MIN_FRAMES_BETWEEN_KEYFRAMES = 2
+MIN_HEIGHT_M = 0.05  # floor of the camera height used to scale the keyframe distance
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
@@ -67,6 +68,7 @@ class MetricMonoSlam:
             settings.n_features, settings.n_levels, settings.scale_factor, settings.fast_threshold
         )
         self._pose: Extrinsics | None = None
+        self._init_height_m = 1.0
         self._t_s = 0.0
         self._velocity_m_s = np.zeros(3)
         self._lost = False
@@ -104,6 +106,7 @@ class MetricMonoSlam:
         point_ids[idx] = ids
         self.map.add_keyframe(t_s, pose, features, point_ids)
         self._pose, self._t_s, self._velocity_m_s = pose, t_s, np.zeros(3)
+        self._init_height_m = float(pose.centre_m[2])
         self._lost, self._frames_since_keyframe = False, 0
         self._hint_at_pose = quat_to_rotation(attitude_q_body_to_world)
         self.keypoints_px, self.inlier_mask = features.uv_px, point_ids >= 0
@@ -221,8 +224,11 @@ class MetricMonoSlam:
             return
         nearest = self._nearest_keyframe(self._pose.centre_m)
         distance = float(np.linalg.norm(nearest.pose.centre_m - self._pose.centre_m))
+        # Parallax and scale change go with baseline / depth: the translation that triggers a
+        # keyframe shrinks with the height above the floor.
+        height_ratio = max(self._pose.centre_m[2], MIN_HEIGHT_M) / self._init_height_m
         if (
-            distance < s.keyframe_translation_m
+            distance < s.keyframe_translation_m * height_ratio
             and len(pt_ids) >= s.keyframe_inlier_ratio * nearest.n_tracked
         ):
             return
