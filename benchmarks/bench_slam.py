@@ -44,8 +44,9 @@ def run_one(flight: Flight, seed: int, settings: SlamSettings, hint: bool) -> di
     run = track_flight(MetricMonoSlam(camera, settings), flight, frames, hints)
     ref = flight.pos_m - flight.pos_m[0] * [1.0, 1.0, 0.0]  # SLAM origin: floor below the start
     z_err = np.abs(run.pos_m[:, 2] - ref[:, 2])
-    orb = OrbExtractor(settings.n_features, settings.n_levels, settings.scale_factor,
-                       settings.fast_threshold)
+    orb = OrbExtractor(
+        settings.n_features, settings.n_levels, settings.scale_factor, settings.fast_threshold
+    )
     start = time.perf_counter()
     for img in frames:
         orb.extract(img)
@@ -55,8 +56,9 @@ def run_one(flight: Flight, seed: int, settings: SlamSettings, hint: bool) -> di
         "ate_raw_m": ate_rmse(run.pos_m, ref, align=False),
         "ate_aligned_m": ate_rmse(run.pos_m, ref, align=True),
         "path_m": flight.path_length_m,
-        "rpe_1s_m": rpe_rmse(flight.t_s, run.pos_m, run.q_body_to_world, ref,
-                             flight.q_body_to_world, 1.0),
+        "rpe_1s_m": rpe_rmse(
+            flight.t_s, run.pos_m, run.q_body_to_world, ref, flight.q_body_to_world, 1.0
+        ),
         "z_fault_max_m": float(z_err[flight.fault].max()) if flight.fault.any() else float("nan"),
         "z_rmse_m": float(np.sqrt(np.mean(z_err**2))),
         "tracked": float(run.ok.mean()),
@@ -95,7 +97,8 @@ def main() -> None:
             r = run_one(flight, seed, settings, hint=not args.no_hint)
             rows.append(r)
             print(
-                f"{name:<19}{seed:>5}{100 * r['ate_raw_m']:>7.2f}cm{100 * r['ate_aligned_m']:>7.2f}cm"
+                f"{name:<19}{seed:>5}{100 * r['ate_raw_m']:>7.2f}cm"
+                f"{100 * r['ate_aligned_m']:>7.2f}cm"
                 f"{100 * r['ate_raw_m'] / r['path_m']:>6.2f}%{100 * r['rpe_1s_m']:>6.2f}cm"
                 f"{1000 * r['z_fault_max_m']:>8.1f}mm{1000 * r['z_rmse_m']:>6.1f}mm"
                 f"{100 * r['tracked']:>7.1f}%{r['relocalised']:>6.0f}{r['frame_ms']:>7.2f}"
@@ -105,13 +108,20 @@ def main() -> None:
     z_max = max(r["z_fault_max_m"] for r in rows)
     fps = min(1000 / r["frame_ms"] for r in rows)
     print("-" * len(header))
-    print(f"worst ATE (raw) / path: {ate_pct:.2f} %   target <= {TARGET_ATE_PCT} %   "
-          f"{'met' if ate_pct <= TARGET_ATE_PCT else 'NOT met'}")
-    print(f"worst |z error| in fault windows: {1000 * z_max:.1f} mm   target < {1000 * TARGET_Z_M:.0f} mm   "
-          f"{'met' if z_max < TARGET_Z_M else 'NOT met'}")
-    print(f"slowest mean rate: {fps:.0f} frames/s (ORB alone: "
-          f"{1000 / max(r['orb_ms'] for r in rows):.0f})   target >= {TARGET_FPS:.0f}   "
-          f"{'met' if fps >= TARGET_FPS else 'NOT met'}")
+    print(
+        f"worst ATE (raw) / path: {ate_pct:.2f} %   target <= {TARGET_ATE_PCT} %   "
+        f"{'met' if ate_pct <= TARGET_ATE_PCT else 'NOT met'}"
+    )
+    print(
+        f"worst |z error| in fault windows: {1000 * z_max:.1f} mm   "
+        f"target < {1000 * TARGET_Z_M:.0f} mm   "
+        f"{'met' if z_max < TARGET_Z_M else 'NOT met'}"
+    )
+    print(
+        f"slowest mean rate: {fps:.0f} frames/s (ORB alone: "
+        f"{1000 / max(r['orb_ms'] for r in rows):.0f})   target >= {TARGET_FPS:.0f}   "
+        f"{'met' if fps >= TARGET_FPS else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

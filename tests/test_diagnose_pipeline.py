@@ -133,3 +133,12 @@ def test_cli_says_which_analysis_needs_which_column(tmp_path: Path) -> None:
     result = CliRunner().invoke(app, ["diagnose", str(tmp_path / "a.csv"), str(tmp_path / "b.csv")])
     assert result.exit_code == 2
     assert "altimeter channel needs alt and truth_z or z_vision" in result.output
+
+
+def test_closed_loop_replay_is_reset_from_the_log(ge_report: GapReport) -> None:
+    from gcs.diagnose.closed_loop import HORIZON_S
+
+    for ch in ge_report.channels_test["closed_loop"]:
+        k = round(HORIZON_S / ch.dt_s)
+        assert np.allclose(ch.residual[::k], 0.0)  # every horizon starts on the logged state
+        assert np.sqrt(np.mean(ch.residual**2)) > 0.0  # and then runs on its own

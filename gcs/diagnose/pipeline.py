@@ -22,6 +22,7 @@ from gcs.diagnose.channels import (
     estimate_vehicle_thrust,
     flight_signals,
 )
+from gcs.diagnose.closed_loop import closed_loop_channel
 from gcs.diagnose.fit import Diagnosis, FitResult, rank_and_decide
 from gcs.diagnose.logs import FlightLog, MissingColumnsError
 from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription
@@ -56,11 +57,12 @@ class GapReport:
 
     @property
     def main_where(self) -> ChannelWhere | None:
-        """The channel that holds the gap: the verdict's channel, else the strongest one."""
+        """The channel that holds the gap: the verdict's channel, else the strongest cause
+        channel (the closed-loop replay shows consequences, it is never the main one)."""
         v = self.diagnosis.verdict
         if v.channel in self.where:
             return self.where[v.channel]
-        sig = [w for w in self.where.values() if w.significant]
+        sig = [w for w in self.where.values() if w.significant and w.channel != "closed_loop"]
         return max(sig, key=lambda w: w.strength) if sig else None
 
 
@@ -137,7 +139,11 @@ def _channels(
 ) -> dict[str, list[Channel]]:
     out: dict[str, list[Channel]] = {}
     for sig in signals:
-        for name, ch in build_channels(sig, vehicle, thrust).items():
+        channels = build_channels(sig, vehicle, thrust)
+        replay = closed_loop_channel(sig, vehicle, thrust.max_thrust_n if thrust else None)
+        if replay is not None:
+            channels["closed_loop"] = replay
+        for name, ch in channels.items():
             out.setdefault(name, []).append(ch)
     return out
 

@@ -1,11 +1,14 @@
-"""The in-process lock-step runner: reduced z-axis vehicle + thesis sampling + outer loop.
+"""The in-process lock-step runner: reduced z-axis (or 6-DOF) vehicle + thesis sampling +
+outer loop.
 
 One tick per inner-loop period at time t: vision observes z(t); the altimeter samples
 (inner reading, maybe a publication); before ``outer_start_s`` the autopilot's take-off sets
 the velocity command; at the outer-loop instants (see ``ScenarioSpec``) the detector and, once
 active, the outer law run on the latest published y_r, the latest vision sample and y_i(t);
 then the inner PI acts on the reading and the physics integrates to t + inner_period_s. The
-flight log has one row per outer-loop instant. No network, no wall clock.
+flight log has one row per outer-loop instant. No network, no wall clock. The 6-DOF vehicle
+(:mod:`gcs.sim.rigid_twin`) samples its altimeter inside its own inner tick, so there the
+readings the outer loop sees at t are from t - inner_period_s at the latest.
 """
 
 from __future__ import annotations
@@ -13,11 +16,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from gcs.sim.metrics import RunMetrics, score
+from gcs.sim.rigid_twin import RigidBodyTwin, twin_settings
 from gcs.sim.scenarios import ScenarioSpec
 from gcs.sim.vision import VisionAltitude
 from plugins.base import AltitudeMeasurements, Detector, OuterLoop, Reference, RotorGeometry
@@ -64,8 +69,11 @@ class RunResult:
         return path
 
 
-def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehicle:
-    """The reduced z-axis vehicle of ``spec`` with its altimeter, fault and inner PI."""
+def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehicle | RigidBodyTwin:
+    """The vehicle of ``spec`` with its altimeter, fault and inner loop: the reduced z-axis
+    model, or the 6-DOF SITL vehicle (``spec.vehicle`` = "rigid_body")."""
+    if spec.vehicle == "rigid_body":
+        return RigidBodyTwin(twin_settings(spec), rng)
     geometry = RotorGeometry(rotor_radius_m=spec.rotor_radius_m, arm_length_m=spec.arm_length_m)
     ge = GROUND_EFFECTS[spec.ground_effect](geometry, **spec.ground_effect_params)
     fault = ALTIMETER_FAULTS.create(spec.fault, **spec.fault_params)
@@ -103,8 +111,18 @@ def make_controller(spec: ScenarioSpec, key: str) -> OuterLoop:
     return CONTROLLERS.create(row.plugin, **row.params)
 
 
-def make_detector(spec: ScenarioSpec) -> Detector:
-    return DETECTORS.create(spec.detector, **spec.detector_params)
+def detector_choice(spec: ScenarioSpec, key: str | None = None) -> tuple[str, dict[str, Any]]:
+    """(plugin, params) of the detector of row ``key`` (its own, else the scenario's)."""
+    row = spec.controllers.get(key) if key is not None else None
+    if row is not None and row.detector is not None:
+        return row.detector, dict(row.detector_params)
+    return spec.detector, dict(spec.detector_params)
+
+
+def make_detector(spec: ScenarioSpec, key: str | None = None) -> Detector:
+    """The detector of row ``key`` (see ``detector_choice``)."""
+    name, params = detector_choice(spec, key)
+    return DETECTORS.create(name, **params)
 
 
 TAKEOFF_GAIN_1_S = 1.0
@@ -132,8 +150,9 @@ def run_scenario(
     ``np.random.default_rng(seed)``, so every controller meets the same random draws (the
     faults themselves differ where they depend on the flown height)."""
     name = controller if isinstance(controller, str) else type(controller).__name__
+    key = controller if isinstance(controller, str) else None
     ctrl = make_controller(spec, controller) if isinstance(controller, str) else controller
-    det = make_detector(spec) if detector is None else detector
+    det = make_detector(spec, key) if detector is None else detector
     ctrl.reset()
     det.reset()
     vehicle_rng, vision_rng, inertial_rng = np.random.default_rng(seed).spawn(3)
@@ -142,7 +161,6 @@ def run_scenario(
         spec.vision_period_s, spec.vision_delay_s, spec.vision_noise_m, vision_rng,
         jitter_s=spec.vision_jitter_s,
     )  # fmt: skip
-    ref = Reference(z_m=spec.reference_m)
     n_ticks = round(spec.duration_s / spec.inner_period_s)
     rows: dict[str, list[float]] = {c: [] for c in LOG_COLUMNS}
     n_outer = 0
@@ -150,6 +168,7 @@ def run_scenario(
     vz_cmd = 0.0
     for _ in range(n_ticks):
         t = vehicle.t_s
+        ref = Reference(z_m=spec.reference_at(t))
         vision.observe(t, vehicle.z_m)
         y_r = vehicle.sense()
         active = t >= spec.outer_start_s - 1e-9
@@ -192,7 +211,7 @@ def run_scenario(
     return RunResult(
         scenario=spec.name,
         controller=name,
-        detector=spec.detector if detector is None else type(detector).__name__,
+        detector=detector_choice(spec, key)[0] if detector is None else type(detector).__name__,
         seed=seed,
         series=series,
         altimeter_truth=vehicle.altimeter.truth.arrays(),

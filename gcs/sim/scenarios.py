@@ -37,6 +37,9 @@ class ControllerSpec:
     plugin: str
     params: Mapping[str, Any] = field(default_factory=dict)
     label: str = ""
+    detector: str | None = None
+    """The row's own detector plugin (with ``detector_params``); None: the scenario's."""
+    detector_params: Mapping[str, Any] = field(default_factory=dict)
 
 
 def _frozen(d: Mapping[str, Any]) -> Mapping[str, Any]:
@@ -102,6 +105,10 @@ class ScenarioSpec:
     ``thrust_limited``: False is the thesis's unbounded double integrator (eq. 5.8); True
     clips thrust to [0, thrust_to_weight * m g] in the inner PI (with anti-windup).
 
+    ``vehicle``: "reduced_z" (thesis eq. 5.8 with GE thrust) or "rigid_body" (the 6-DOF SITL
+    vehicle, :mod:`gcs.sim.rigid_twin`). The reference is ``start_altitude_m`` before
+    ``step_at_s`` and ``reference_m`` from then on (0: the low reference from the start).
+
     Table: ``controllers`` are the rows (key -> plugin and parameters), ``baseline`` the row
     the others are compared with, ``stats`` the error statistics shown next to ``thesis``
     (row key -> statistic -> value, from ``thesis_source``). Metrics: ``rmse_from_s`` starts
@@ -110,6 +117,7 @@ class ScenarioSpec:
     """
 
     name: str
+    vehicle: Literal["reduced_z", "rigid_body"] = "reduced_z"
     duration_s: float = 30.0
     start_altitude_m: float = 1.0
     reference_m: float = 0.5
@@ -131,6 +139,7 @@ class ScenarioSpec:
     outer_on_new_vision: bool = False
     outer_start_s: float = 0.0
     takeoff_vz_m_s: float = 0.0
+    step_at_s: float = 0.0
     kp2: float = 10.0
     ki2: float = 10.0
     inner_max_vz_m_s: float = 1.0
@@ -161,6 +170,8 @@ class ScenarioSpec:
             raise ValueError("rmse_from_s must be in [0, duration_s)")
         if not 0.0 <= self.outer_start_s < self.duration_s:
             raise ValueError("outer_start_s must be in [0, duration_s)")
+        if not 0.0 <= self.step_at_s < self.duration_s:
+            raise ValueError("step_at_s must be in [0, duration_s)")
         if self.takeoff_vz_m_s < 0.0:
             raise ValueError("takeoff_vz_m_s must be >= 0 (0: start airborne)")
         if self.baseline not in self.controllers:
@@ -171,6 +182,10 @@ class ScenarioSpec:
 
     def row_label(self, key: str) -> str:
         return self.controllers[key].label or key
+
+    def reference_at(self, t_s: float) -> float:
+        """z_ref [m] at time ``t_s``: the start altitude until ``step_at_s``, then the low one."""
+        return self.start_altitude_m if t_s < self.step_at_s - 1e-9 else self.reference_m
 
 
 def hover_ge(fault: str = "scheduled") -> ScenarioSpec:

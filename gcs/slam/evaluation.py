@@ -49,14 +49,14 @@ def rpe_rmse(
 
     For each pair (i, j = i + delta): E = (Ref_i^-1 Ref_j)^-1 (Est_i^-1 Est_j), error |t(E)|.
     """
-    j = np.searchsorted(t_s, t_s + delta_s)
+    j = np.searchsorted(t_s, t_s + delta_s - 1e-9)  # first sample at or after t + delta
     i = np.flatnonzero(j < len(t_s))
     if len(i) == 0:
         return float("nan")
     errs = []
     for a, b in zip(i, j[i], strict=True):
         ra, rb = quat_to_rotation(ref_q[a]), quat_to_rotation(ref_q[b])
-        ea, eb = quat_to_rotation(est_q[a]), quat_to_rotation(est_q[b])
+        ea = quat_to_rotation(est_q[a])
         d_ref_r, d_ref_t = ra.T @ rb, ra.T @ (ref_m[b] - ref_m[a])
         d_est_t = ea.T @ (est_m[b] - est_m[a])
         errs.append(np.linalg.norm(d_ref_r.T @ (d_est_t - d_ref_t)))

@@ -29,7 +29,9 @@ class Features:
     @classmethod
     def empty(cls) -> Features:
         return cls(
-            np.zeros((0, 2)), np.zeros(0, dtype=np.int32), np.zeros((0, 32), dtype=np.uint8),
+            np.zeros((0, 2)),
+            np.zeros(0, dtype=np.int32),
+            np.zeros((0, 32), dtype=np.uint8),
             np.zeros(0),
         )
 
@@ -80,6 +82,8 @@ class OrbExtractor:
 
     def extract(self, image: np.ndarray) -> Features:
         """Keypoints of a grey (H, W) or BGR (H, W, 3) uint8 image."""
+        if not isinstance(image, np.ndarray) or image.ndim not in (2, 3):
+            raise ValueError("SLAM images must be (H, W) grey or (H, W, 3) BGR numpy arrays")
         if image.ndim == 3:
             image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         if image.dtype != np.uint8:

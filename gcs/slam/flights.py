@@ -66,12 +66,19 @@ def _wander(t: FloatArray, amplitude_m: float, rng: np.random.Generator) -> Floa
     periods = rng.uniform(4.0, 15.0, 3)
     phases = rng.uniform(0.0, 2 * math.pi, 3)
     weights = rng.uniform(0.5, 1.0, 3)
-    out = sum(w * np.sin(2 * math.pi * t / p + ph) for w, p, ph in zip(weights, periods, phases, strict=True))
+    out = sum(
+        w * np.sin(2 * math.pi * t / p + ph)
+        for w, p, ph in zip(weights, periods, phases, strict=True)
+    )
     return amplitude_m * out / weights.sum()
 
 
 def _finish(
-    name: str, t: FloatArray, pos: FloatArray, yaw: FloatArray, fault: np.ndarray,
+    name: str,
+    t: FloatArray,
+    pos: FloatArray,
+    yaw: FloatArray,
+    fault: np.ndarray,
     world: WorldSettings,
 ) -> Flight:
     dt = t[1] - t[0]
@@ -86,8 +93,11 @@ def _finish(
 
 
 def hover_descent_hold(
-    rng: np.random.Generator, duration_s: float = 30.0, rate_hz: float = 15.0,
-    start_m: float = 1.0, hold_m: float = 0.48,
+    rng: np.random.Generator,
+    duration_s: float = 30.0,
+    rate_hz: float = 15.0,
+    start_m: float = 1.0,
+    hold_m: float = 0.48,
 ) -> Flight:
     """Hover at ``start_m``, descend to ``hold_m``, hold with x-y drift and +-0.1 m vertical
     excursions (the vehicle's response to GE altimeter faults, 2-5 s each)."""
@@ -111,8 +121,11 @@ def hover_descent_hold(
 
 
 def table_pass(
-    rng: np.random.Generator, duration_s: float = 30.0, rate_hz: float = 15.0,
-    altitude_m: float = 1.0, table_height_m: float = 0.4,
+    rng: np.random.Generator,
+    duration_s: float = 30.0,
+    rate_hz: float = 15.0,
+    altitude_m: float = 1.0,
+    table_height_m: float = 0.4,
 ) -> Flight:
     """At ``altitude_m`` fly 2 m forward over a table (out of view at the start), hover over it,
     and come back. ``fault`` marks the frames above the table (where a range sensor would jump)."""
@@ -121,7 +134,9 @@ def table_pass(
     y = _wander(t, 0.03, rng)
     z = altitude_m + _wander(t, 0.03, rng)
     pos = np.column_stack([x, y - y[0], z - z[0] + altitude_m])
-    table = BoxSettings(x_min_m=1.1, x_max_m=2.6, y_min_m=-0.6, y_max_m=0.6, height_m=table_height_m)
+    table = BoxSettings(
+        x_min_m=1.1, x_max_m=2.6, y_min_m=-0.6, y_max_m=0.6, height_m=table_height_m
+    )
     fault = (pos[:, 0] >= table.x_min_m) & (pos[:, 0] <= table.x_max_m)
     yaw = np.radians(2.0) * np.sin(2 * math.pi * t / rng.uniform(10.0, 20.0))
     return _finish("table-pass", t, pos, yaw, fault, WorldSettings(boxes=[table]))
@@ -135,7 +150,7 @@ def render_flight(
     for pos, q, vel in zip(flight.pos_m, flight.q_body_to_world, flight.vel_m_s, strict=True):
         img = renderer.render(pos, q, vel)
         if jpeg_quality is not None:
-            ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+            _, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
             img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
         yield img
 

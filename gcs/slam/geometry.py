@@ -46,7 +46,7 @@ def rvec_of(extr: Extrinsics) -> FloatArray:
 
 
 def body_pose(camera: CameraModel, extr: Extrinsics) -> tuple[FloatArray, FloatArray]:
-    """(pos_m (3,), q_body_to_world (4,)) of the vehicle body origin carrying camera pose ``extr``."""
+    """(pos_m (3,), q_body_to_world (4,)) of the body origin of a camera at pose ``extr``."""
     r_wb = extr.r_cw.T @ camera.r_bc.T
     pos = extr.centre_m - r_wb @ np.asarray(camera.offset_body_m, dtype=np.float64)
     return pos, matrix_to_quat(r_wb)

@@ -21,7 +21,9 @@ MIN_GRAZING_DEG = 15.0  # rays flatter than this above the floor give unreliable
 def init_pose(camera: CameraModel, altitude_m: float, q_body_to_world: FloatArray) -> Extrinsics:
     """Camera extrinsics of the vehicle at (0, 0, altitude_m) with attitude ``q_body_to_world``."""
     if not np.isfinite(altitude_m) or altitude_m <= 0.0:
-        raise ValueError(f"initialisation altitude must be a positive number of metres, got {altitude_m}")
+        raise ValueError(
+            f"initialisation altitude must be a positive number of metres, got {altitude_m}"
+        )
     return camera.world_to_camera(np.array([0.0, 0.0, altitude_m]), q_body_to_world)
 
 

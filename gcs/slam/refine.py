@@ -28,7 +28,7 @@ def _rotations(rvecs: FloatArray) -> FloatArray:
 
 def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
     """Adjust the newest ``window`` keyframes (all but the oldest of them, never the first) and
-    the triangulated points they see. Returns the RMS normalised residual after (0: nothing done)."""
+    the triangulated points they see. Returns the RMS normalised residual (0: nothing done)."""
     kfs = slam_map.keyframes
     free_kf = [kf.kf_id for kf in kfs[-window:][1:] if kf.kf_id != 0]
     if not free_kf:
@@ -115,8 +115,15 @@ def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
         [np.zeros(3 * n_kf), t0[free_kf].ravel(), slam_map.points_m[free_pt].ravel()]
     )
     sol = least_squares(
-        residuals, x0, jac=jacobian, loss="huber", f_scale=HUBER_SIGMAS,
-        max_nfev=MAX_EVALUATIONS, x_scale="jac", method="trf", tr_solver="lsmr",
+        residuals,
+        x0,
+        jac=jacobian,
+        loss="huber",
+        f_scale=HUBER_SIGMAS,
+        max_nfev=MAX_EVALUATIONS,
+        x_scale="jac",
+        method="trf",
+        tr_solver="lsmr",
     )
     r, t, pts = unpack(sol.x)
     for kf_id in free_kf:

@@ -6,6 +6,8 @@ only with enough inliers, after a second, projection-guided matching pass from t
 
 from __future__ import annotations
 
+import numpy as np
+
 from gcs.slam.features import Features
 from gcs.slam.local_map import match_local
 from gcs.slam.map import SlamMap
@@ -24,22 +26,31 @@ def relocalise(
     radius_px: float,
     reprojection_px: float,
     min_inliers: int,
-):
+) -> tuple[PnpResult, np.ndarray, np.ndarray] | None:
     """(PnpResult, point ids (N,), keypoint ids (N,)) of the recovered pose, or None."""
     ids = slam_map.alive_ids()
     qi, ti = match_all(features.desc, slam_map.desc[ids])
     if len(qi) < min_inliers:
         return None
     first = solve_pnp(
-        slam_map.points_m[ids[ti]], features.uv_px[qi], features.sigma_px[qi], camera.k, None, RELOC_REPROJECTION_PX,
+        slam_map.points_m[ids[ti]],
+        features.uv_px[qi],
+        features.sigma_px[qi],
+        camera.k,
+        None,
+        RELOC_REPROJECTION_PX,
         RELOC_ITERATIONS,
     )
     if first.pose is None or first.n_inliers < min_inliers:
         return None
     pt_ids, kp_ids, _ = match_local(camera, slam_map, first.pose, features, radius_px)
-    result: PnpResult = solve_pnp(
-        slam_map.points_m[pt_ids], features.uv_px[kp_ids], features.sigma_px[kp_ids], camera.k,
-        first.pose, reprojection_px,
+    result = solve_pnp(
+        slam_map.points_m[pt_ids],
+        features.uv_px[kp_ids],
+        features.sigma_px[kp_ids],
+        camera.k,
+        first.pose,
+        reprojection_px,
         RELOC_ITERATIONS,
     )
     if result.pose is None or result.n_inliers < min_inliers:

@@ -117,8 +117,9 @@ class MetricMonoSlam:
     ) -> SlamPose:
         """Pose of the vehicle when ``image`` was taken at ``t_s`` [s].
 
-        attitude_hint_q: IMU attitude (same world frame as at initialisation), used only to
-        predict where map points appear.
+        attitude_hint_q: IMU attitude (same world frame as at initialisation). Its change since
+        the last tracked frame predicts where map points appear; its gravity direction is a
+        prior on the camera tilt (``SlamSettings.tilt_prior_deg``, 0 = vision only).
         """
         if self._pose is None:
             raise RuntimeError("MetricMonoSlam.track called before a successful initialise()")
@@ -237,9 +238,7 @@ class MetricMonoSlam:
         previous = self._triangulation_partners(self._pose.centre_m)
         kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
         for other in previous:
-            new = triangulate(
-                self.camera, other, kf, s.min_parallax_deg, s.reprojection_px
-            )
+            new = triangulate(self.camera, other, kf, s.min_parallax_deg, s.reprojection_px)
             ids = self.map.add_points(new.points_m, kf.pose.centre_m, features, new.idx_b)
             kf.point_ids[new.idx_b] = ids
             other.point_ids[new.idx_a] = ids

@@ -74,8 +74,9 @@ def triangulate(
     if len(free_a) == 0 or len(free_b) == 0:
         return empty
     fa, fb = kf_a.features, kf_b.features
-    dist = _epipolar_distance(fundamental(camera.k, kf_a.pose, kf_b.pose), fa.uv_px[free_a],
-                              fb.uv_px[free_b])
+    dist = _epipolar_distance(
+        fundamental(camera.k, kf_a.pose, kf_b.pose), fa.uv_px[free_a], fb.uv_px[free_b]
+    )
     ia, ib = np.nonzero(dist < EPIPOLAR_PX)
     ia, ib = free_a[ia], free_b[ib]
     qa, qb = best_unique(ia, ib, hamming(fa.desc[ia], fb.desc[ib]), ratio=0.8)

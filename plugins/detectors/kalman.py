@@ -12,9 +12,18 @@ from plugins.base import AltitudeMeasurements, Detection
 from plugins.detectors import DETECTORS
 from plugins.detectors.residual import Residual
 
-_H_ALTIMETER = np.array([[1.0, 0.0, 1.0, 0.0]])  # y_r = z + delta
-_H_VISION = np.array([[1.0, 0.0, 0.0, 0.0]])  # y_v = z
 _H_INERTIAL = np.array([[0.0, 1.0, 0.0, 0.0]])  # y_i = zdot
+
+
+def altimeter_row(age_s: float) -> np.ndarray:
+    """H of y_r sampled ``age_s`` before the filter time: z + delta back-propagated along the
+    constant-rate model, y_r = (z - age zdot) + (delta - age deltadot)."""
+    return np.array([[1.0, -age_s, 1.0, -age_s]])
+
+
+def vision_row(age_s: float) -> np.ndarray:
+    """H of y_v sampled ``age_s`` before the filter time: y_v = z - age zdot."""
+    return np.array([[1.0, -age_s, 0.0, 0.0]])
 
 
 def _white_accel_q(sigma: float, dt: float) -> np.ndarray:
@@ -24,14 +33,22 @@ def _white_accel_q(sigma: float, dt: float) -> np.ndarray:
 
 @DETECTORS.register("kalman")
 class KalmanDetector:
-    """State [z, zdot, delta, deltadot] from y_r = z + delta, y_v = z, y_i = zdot (eq. 5.17).
+    """State [z, zdot, delta, deltadot] at the outer-loop time t from y_r = z + delta,
+    y_v = z, y_i = zdot (eq. 5.17).
 
     z and delta are each a constant-rate model driven by white acceleration (densities
     ``accel_noise`` and ``bias_accel_noise``). Each measurement is applied only when it is new
-    (``t_r_s`` / ``t_v_s``), predictions use the real time step. Fault when the bias is
-    significant: [delta, deltadot] P_b^-1 [delta, deltadot]' > chi2_2(1 - alpha), with P_b the
-    filter's covariance of the pair. Returns deltadot as ``delta_rate_m_s`` (for FTC 1),
-    sqrt of the statistic as ``j`` and the raw residual of eq. (5.18) as ``residual``.
+    (``t_r_s`` / ``t_v_s``), at its own sample time: a y_r held for up to 0.2 s or a late
+    vision sample is compared with the state propagated back to when it was taken
+    (``altimeter_row`` / ``vision_row``), so a descent does not look like a fault. Predictions
+    use the real time step.
+
+    Fault (two conditions): the bias is significant, [delta, deltadot] P_b^-1 [delta,
+    deltadot]' > chi2_2(1 - alpha) with P_b the filter's covariance of the pair, and, when
+    ``delta_on_m`` > 0, large: the flag rises when |delta| > ``delta_on_m`` and falls when
+    |delta| < ``delta_off_m`` (hysteresis; default ``delta_off_m`` = ``delta_on_m``). Returns
+    delta and deltadot at t as ``delta_m`` / ``delta_rate_m_s`` (for FTC 1), sqrt of the
+    statistic as ``j`` and the raw residual of eq. (5.18) as ``residual``.
     """
 
     def __init__(
@@ -42,6 +59,8 @@ class KalmanDetector:
         accel_noise: float = 2.0,
         bias_accel_noise: float = 2.0,
         alpha: float = 1e-3,
+        delta_on_m: float = 0.0,
+        delta_off_m: float | None = None,
     ) -> None:
         for name, value in (
             ("sigma_r_m", sigma_r_m),
@@ -54,6 +73,12 @@ class KalmanDetector:
                 raise ValueError(f"{name} must be > 0, got {value}")
         if not 0.0 < alpha < 1.0:
             raise ValueError(f"alpha must be in (0, 1), got {alpha}")
+        off = delta_on_m if delta_off_m is None else delta_off_m
+        if not 0.0 <= off <= delta_on_m:
+            raise ValueError(
+                f"need 0 <= delta_off_m <= delta_on_m, got {delta_off_m} and {delta_on_m}"
+            )
+        self.delta_on_m, self.delta_off_m = float(delta_on_m), float(off)
         self._r = {"r": sigma_r_m**2, "v": sigma_v_m**2, "i": sigma_i_m_s**2}
         self.accel_noise = float(accel_noise)
         self.bias_accel_noise = float(bias_accel_noise)
@@ -67,6 +92,7 @@ class KalmanDetector:
         self._t_s: float | None = None
         self._t_r_s = -math.inf
         self._t_v_s = -math.inf
+        self._large = False
 
     def _start(self, meas: AltitudeMeasurements) -> None:
         self.kf.x = np.array([[meas.y_v_m], [meas.y_i_m_s], [0.0], [0.0]])
@@ -90,16 +116,18 @@ class KalmanDetector:
             self._predict(meas.t_s - self._t_s)
         self._t_s = meas.t_s
         if t_r > self._t_r_s:
-            self.kf.update(meas.y_r_m, R=self._r["r"], H=_H_ALTIMETER)
+            self.kf.update(meas.y_r_m, R=self._r["r"], H=altimeter_row(meas.t_s - t_r))
             self._t_r_s = t_r
         if t_v > self._t_v_s:
-            self.kf.update(meas.y_v_m, R=self._r["v"], H=_H_VISION)
+            self.kf.update(meas.y_v_m, R=self._r["v"], H=vision_row(meas.t_s - t_v))
             self._t_v_s = t_v
         self.kf.update(meas.y_i_m_s, R=self._r["i"], H=_H_INERTIAL)
         bias = self.kf.x[2:, 0]
         stat = float(bias @ np.linalg.solve(self.kf.P[2:, 2:], bias))
+        size = abs(float(bias[0]))
+        self._large = size > (self.delta_off_m if self._large else self.delta_on_m)
         return Detection(
-            fault=stat > self.gate,
+            fault=stat > self.gate and self._large,
             j=math.sqrt(stat),
             residual=(r1, r2),
             delta_m=float(bias[0]),
