@@ -11,7 +11,13 @@ SE(3) alignment, as % of path length, RPE over 1 s, max |z error| in the fault w
 of frames tracked, mean/p95 time per frame on one core (cv2.setNumThreads(1)) and fps; the
 baseline row is ORB detection alone on the same frames (the floor any ORB SLAM pays).
 
-    /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--no-hint] [--refine]
+The attitude given at initialisation and as the per-frame hint is, by default, an autopilot-like
+estimate (gcs.slam.flights.imu_attitude: 0.3 deg 1-sigma roll/pitch bias, 0.1 deg noise, yaw
+drift); ``--truth-attitude`` uses the true attitude. With ``--no-hint`` the SLAM gets the
+attitude only at initialisation (pure vision afterwards).
+
+    /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
+        [--refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
 """
 
 from __future__ import annotations
@@ -36,11 +42,18 @@ TARGET_Z_M = 0.01
 TARGET_FPS = 60.0
 
 
-def run_one(flight: Flight, seed: int, settings: SlamSettings, hint: bool) -> dict[str, float]:
+def run_one(
+    flight: Flight, seed: int, settings: SlamSettings, hint: bool, truth_attitude: bool
+) -> dict[str, float]:
     camera_settings = CameraSettings()
     frames = list(render_flight(flight, camera_settings, seed, JPEG_QUALITY))
     camera = CameraModel.from_settings(camera_settings)
-    hints = imu_attitude(flight, np.random.default_rng(seed + 1000)) if hint else None
+    if truth_attitude:
+        hints = flight.q_body_to_world
+    else:
+        hints = imu_attitude(flight, np.random.default_rng(seed + 1000))
+    if not hint:
+        hints = None
     run = track_flight(MetricMonoSlam(camera, settings), flight, frames, hints)
     ref = flight.pos_m - flight.pos_m[0] * [1.0, 1.0, 0.0]  # SLAM origin: floor below the start
     z_err = np.abs(run.pos_m[:, 2] - ref[:, 2])
@@ -73,12 +86,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--no-hint", action="store_true", help="do not pass the IMU attitude")
+    parser.add_argument(
+        "--truth-attitude",
+        action="store_true",
+        help="initialise and hint with the true attitude instead of a biased, noisy IMU's",
+    )
+    parser.add_argument("--keyframe-translation-m", type=float, default=0.15)
     parser.add_argument("--tilt-prior-deg", type=float, default=None)
     parser.add_argument("--refine", action="store_true", help="local bundle adjustment on")
     parser.add_argument("--flights", nargs="+", default=["hover-descent-hold", "table-pass"])
     args = parser.parse_args()
     cv2.setNumThreads(1)
-    settings = SlamSettings(refine=args.refine)
+    settings = SlamSettings(refine=args.refine, keyframe_translation_m=args.keyframe_translation_m)
     if args.tilt_prior_deg is not None:
         settings.tilt_prior_deg = args.tilt_prior_deg
     makers = {"hover-descent-hold": hover_descent_hold, "table-pass": table_pass}
@@ -94,7 +113,7 @@ def main() -> None:
         make = makers[name]
         for seed in range(args.seeds):
             flight = make(np.random.default_rng(seed))
-            r = run_one(flight, seed, settings, hint=not args.no_hint)
+            r = run_one(flight, seed, settings, not args.no_hint, args.truth_attitude)
             rows.append(r)
             print(
                 f"{name:<19}{seed:>5}{100 * r['ate_raw_m']:>7.2f}cm"

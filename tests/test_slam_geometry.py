@@ -67,7 +67,7 @@ def test_pnp_recovers_pose_with_outliers():
     ok = np.isfinite(uv).all(axis=1) & (depth > 0)
     pts, uv = pts[ok], uv[ok] + rng.normal(0.0, 0.3, (ok.sum(), 2))
     uv[:40] += rng.uniform(20, 60, (40, 2))  # gross outliers
-    guess = Extrinsics(truth.r_cw, truth.t_cw + [0.01, -0.01, 0.01])
+    guess = Extrinsics(truth.r_cw, truth.t_cw + np.array([0.01, -0.01, 0.01]))
     res = solve_pnp(pts, uv, np.ones(len(pts)), camera.k, guess, 2.0, 50)
     assert res.pose is not None
     assert np.linalg.norm(res.pose.centre_m - truth.centre_m) < 3e-3

@@ -48,8 +48,11 @@ def column(rows: list[dict[str, float | None]], name: str) -> np.ndarray:
 def altitude_scores(
     rows: list[dict[str, float | None]], rmse_from_s: float, truth_threshold_m: float
 ) -> dict[str, float]:
-    """RMSE of z_ref - truth_z (z_vision when there is no truth) from ``rmse_from_s`` and
-    per-sample detection precision/recall against the recorded fault truth."""
+    """RMSE of z_ref - truth_z (z_vision when there is no truth) from ``rmse_from_s``, and
+    detection precision/recall against the recorded fault truth over the whole flight (every
+    vision-rate row; ``delta_true`` is the newest ALT_DELTA the SITL sent when the row was
+    made): per sample (``precision`` / ``recall``) and per episode (``episode_precision`` /
+    ``episode_recall``), as defined in :mod:`gcs.sim.metrics`."""
     t = column(rows, "t")
     truth = column(rows, "truth_z")
     has_truth = bool(np.isfinite(truth).any())
@@ -58,7 +61,10 @@ def altitude_scores(
     delta = np.nan_to_num(column(rows, "delta_true"))
     flagged = column(rows, "fault_flag") > 0.5
     if not ok.any() or not (t[ok] >= rmse_from_s).any():
-        return {"rmse": math.nan, "precision": math.nan, "recall": math.nan, "max_error": math.nan}
+        return dict.fromkeys(
+            ("rmse", "precision", "recall", "episode_precision", "episode_recall", "max_error"),
+            math.nan,
+        )
     m = score(
         t[ok],
         (column(rows, "z_ref") - z)[ok],
@@ -73,5 +79,8 @@ def altitude_scores(
         "max_error": m.max_abs_error_m,
         "precision": m.precision if has_fault_truth else math.nan,
         "recall": m.recall if has_fault_truth else math.nan,
+        "episode_precision": m.episode_precision if has_fault_truth else math.nan,
+        "episode_recall": m.episode_recall if has_fault_truth else math.nan,
+        "fault_episodes": m.n_fault_episodes if has_fault_truth else 0,
         "rmse_against": "truth" if has_truth else "slam",
     }

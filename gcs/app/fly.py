@@ -48,6 +48,10 @@ class FlyRequest:
     video: str | None = None  # None: frames from the MAVLink image stream
 
 
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
 def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -75,7 +79,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name)
     clock = VehicleClock(rate)
     plan = FlightPlan.from_settings(settings)
-    outer = OuterLoopStep(make_controller(spec, req.controller), make_detector(spec), PlanarHold())
+    outer = OuterLoopStep(
+        make_controller(spec, req.controller), make_detector(spec, req.controller), PlanarHold()
+    )
     slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
     error: str | None = None
     vehicle = None
@@ -124,6 +130,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             max_error=scores["max_error"],
             precision=scores["precision"],
             recall=scores["recall"],
+            episode_precision=scores["episode_precision"],
+            episode_recall=scores["episode_recall"],
+            fault_episodes=scores["fault_episodes"],
             rmse_against=scores.get("rmse_against"),
             slam_ate=traj.ate_m,
             slam_ate_fraction=traj.ate_fraction,
@@ -131,6 +140,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             slam_z_rmse=traj.z_rmse_m,
             landed=log.landed,
             median_latency_ms=log.median_latency_ms,
+            p95_latency_ms=_percentile(log.latency_ms, 95.0),
+            slam_track_median_ms=_percentile(log.slam_track_ms, 50.0),
             slam_lost_frames=log.slam_lost_frames,
             steps=len(log.rows),
             events=log.events,

@@ -76,6 +76,7 @@ class FlightLog:
     slam_pos: list[np.ndarray] = field(default_factory=list)
     truth_pos: list[np.ndarray] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
+    slam_track_ms: list[float] = field(default_factory=list)
     events: list[str] = field(default_factory=list)
     step_time_s: float | None = None
     init_time_s: float | None = None
@@ -247,7 +248,9 @@ class Mission:
         frame = rf.frame
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
+        t0 = time.perf_counter()
         pose = self.slam.track(frame.image, frame.t_s, q)
+        self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
         self.view.camera(frame.t_s, frame.image, self.slam.keypoints_px, self.slam.inlier_mask)
         if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:
             self.log.slam_lost_frames += 1

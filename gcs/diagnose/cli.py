@@ -117,11 +117,12 @@ def gap_bench_command(
         )
 
     summary = run_bench(cases, seed, progress)
+    wide = Console(width=max(console.width, 200))
     rows, cols, m = confusion(summary.results)
     table = Table("true \\ verdict", *cols, title="confusion matrix")
     for label, counts in zip(rows, m, strict=True):
         table.add_row(label, *(str(c) if c else "." for c in counts))
-    console.print(table)
+    wide.print(table)
     metrics = Table("metric", "value", "target")
     targets = {
         "top1_accuracy_single": ">= 0.90",
@@ -136,7 +137,7 @@ def gap_bench_command(
             "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v)),
             targets.get(k, ""),
         )
-    console.print(metrics)
+    wide.print(metrics)
     if json_ is not None:
         json_.write_text(json.dumps(summary_json(summary), indent=2), encoding="utf-8")
 

@@ -12,6 +12,7 @@ from rich.console import Console
 
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.report import render_table, run_campaign, summarize, thesis_record
+from gcs.sim.rigid_twin import fly_twin
 from gcs.sim.scenarios import ScenarioSpec, bebop_hover, from_settings, hover_ge, multi_controller
 
 sim_app = typer.Typer(no_args_is_help=True, help="In-process lock-step simulations (no network).")
@@ -131,15 +132,33 @@ def bebop_hover_command(
     ] = None,
     controllers: ControllersOption = None,
     log_dir: LogDirOption = None,
+    vehicle: Annotated[
+        str,
+        typer.Option(help="reduced_z, or rigid_body: the 6-DOF SITL vehicle flying gcs fly's plan"),
+    ] = "reduced_z",
+    hold_s: Annotated[
+        float | None, typer.Option(help="rigid_body: hold at the low reference [s]")
+    ] = None,
+    rmse_after_step_s: Annotated[
+        float | None, typer.Option(help="rigid_body: RMSE from this long after the step [s]")
+    ] = None,
 ) -> None:
-    """Thesis Table 5.5 settings (5.2.3) in-process: PD / FTC 1 / FTC 2 on vision feedback."""
+    """Thesis Table 5.5 settings (5.2.3) in-process: PD / FTC 1 / FTC 2 on vision feedback
+    (thesis rows) and the product rows pd_kf / ftc1_kf (kalman detector)."""
     try:
         spec = (
             bebop_hover() if config is None else from_settings(load_settings(config), "bebop-hover")
         )
+        if vehicle == "rigid_body":
+            spec = fly_twin(spec, hold_s, rmse_after_step_s)
+        elif vehicle != "reduced_z" or hold_s is not None or rmse_after_step_s is not None:
+            raise ValueError(
+                "--vehicle must be reduced_z or rigid_body; --hold-s and --rmse-after-step-s "
+                "need --vehicle rigid_body"
+            )
         record = _section(
             spec, _rows(spec, controllers), seeds,
-            f"bebop-hover, {seeds} seed(s), RMSE from {spec.rmse_from_s:g} s", log_dir,
+            f"{spec.name}, {seeds} seed(s), RMSE from {spec.rmse_from_s:g} s", log_dir,
         )  # fmt: skip
     except (ConfigError, KeyError, ValueError) as err:
         raise _fail(err) from None

@@ -51,10 +51,12 @@ def _stats(values: Sequence[float]) -> dict[str, float]:
 
 def summarize(results: dict[str, list[RunResult]], spec: ScenarioSpec) -> dict[str, Any]:
     """Per row: the seed means of every statistic (``<stat>_stats``: mean/std/min/max over
-    seeds), precision and recall; against ``spec.baseline``: ``improvement_pct`` of the mean
-    RMSE in the thesis's definition (``spec.improvement``), ``reduction_pct`` = 1 - x / base of
-    each shown statistic's mean, ``improvement_pct_stats`` of the per-seed paired RMSE
-    improvement, and ``better_seeds`` (seeds with a lower RMSE than the baseline)."""
+    seeds), precision and recall per sample and per episode (means over the seeds where
+    they are defined, see ``gcs.sim.metrics``); against ``spec.baseline``:
+    ``improvement_pct`` of the mean RMSE in the thesis's definition (``spec.improvement``),
+    ``reduction_pct`` = 1 - x / base of each shown statistic's mean,
+    ``improvement_pct_stats`` of the per-seed paired RMSE improvement, and ``better_seeds``
+    (seeds with a lower RMSE than the baseline)."""
     base = results.get(spec.baseline)
     out: dict[str, Any] = {}
     for key, runs in results.items():
@@ -63,8 +65,8 @@ def summarize(results: dict[str, list[RunResult]], spec: ScenarioSpec) -> dict[s
         for stat in ("rmse", "max_abs_error", "mean_error", "std_error", "rmse_full"):
             s = _stats([getattr(x, f"{stat}_m") for x in m])
             entry[stat], entry[f"{stat}_stats"] = s["mean"], s
-        entry["precision"] = _stats([x.precision for x in m])["mean"]
-        entry["recall"] = _stats([x.recall for x in m])["mean"]
+        for score in ("precision", "recall", "episode_precision", "episode_recall"):
+            entry[score] = _stats([getattr(x, score) for x in m])["mean"]
         entry["seeds"] = [r.seed for r in runs]
         out[key] = entry
     if base is None:
@@ -131,7 +133,7 @@ def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seed
     for stat in spec.stats:
         header = escape(f"{STAT_HEADERS[stat]} [m]") + (" mean ± sd" if spread else "")
         table.add_column(header, justify="right")
-    for col in (f"vs {spec.baseline}", "better", "precision", "recall"):
+    for col in (f"vs {spec.baseline}", "better", "precision", "recall", "ep. prec.", "ep. rec."):
         table.add_column(col, justify="right")
     thesis_imp = thesis_improvements(spec)
     for key, e in summary.items():
@@ -147,6 +149,8 @@ def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seed
             "—" if "better_seeds" not in e else f"{e['better_seeds']}/{n_seeds}",
             _fmt(e["precision"], ".2f"),
             _fmt(e["recall"], ".2f"),
+            _fmt(e["episode_precision"], ".2f"),
+            _fmt(e["episode_recall"], ".2f"),
         ]
         table.add_row(*cells)
         if key in spec.thesis:
@@ -155,7 +159,7 @@ def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seed
                 f"  thesis {spec.thesis_source}",
                 *(_fmt(spec.thesis[key].get(stat), "+.4f" if stat == "mean_error" else ".4f")
                   for stat in spec.stats),
-                "—" if t_imp is None else f"{t_imp:+.1f} %", "", "", "",
+                "—" if t_imp is None else f"{t_imp:+.1f} %", "", "", "", "", "",
                 style="dim",
             )  # fmt: skip
     return table

@@ -103,13 +103,16 @@ class RigidBodyTwin:
         self.sim.step(self._steps_per_tick)
 
 
-def fly_twin(spec: ScenarioSpec, hold_s: float | None = None) -> ScenarioSpec:
+def fly_twin(
+    spec: ScenarioSpec, hold_s: float | None = None, rmse_after_step_s: float | None = None
+) -> ScenarioSpec:
     """``spec`` on the 6-DOF vehicle with the ``gcs fly`` mission timing (see the module);
-    ``hold_s`` defaults to the fly plan's hold at the low reference."""
+    ``hold_s`` and ``rmse_after_step_s`` default to the fly plan's."""
     from gcs.app.mission import FlightPlan  # the fly mission's plan is the one source of timing
 
     plan = FlightPlan()
     hold = plan.hold_s if hold_s is None else hold_s
+    after = plan.rmse_after_step_s if rmse_after_step_s is None else rmse_after_step_s
     step_at = TAKEOFF_S + plan.settle_s
     return dataclasses.replace(
         spec,
@@ -119,5 +122,5 @@ def fly_twin(spec: ScenarioSpec, hold_s: float | None = None) -> ScenarioSpec:
         outer_start_s=TAKEOFF_S,
         step_at_s=step_at,
         duration_s=step_at + hold,
-        rmse_from_s=step_at + plan.rmse_after_step_s,
+        rmse_from_s=step_at + after,
     )

@@ -25,6 +25,20 @@ EPISODE_THRESHOLD_M = 0.05
 episodes, not the few-millimetre turbulence that is always on near the ground (thesis 5.2.3:
 small deviations "did not affect the vehicle significantly")."""
 
+PRODUCT_DETECTOR = MappingProxyType(
+    {
+        "delta_on_m": EPISODE_THRESHOLD_M,
+        "delta_off_m": 0.045,
+        "alpha": None,
+        "rate_time_constant_s": 0.1,
+        "rate_from": "residual",
+    }
+)
+"""The product's detector settings (``kalman`` plugin) for bebop-hover: flag when the filter's
+time-aligned bias estimate exceeds the fault-truth size (0.05 m), release below 0.045 m; the
+bias rate decays with 0.1 s between the 0.2 s altimeter samples; FTC 1 adds k_a r2 of eq.
+(5.18). Chosen on the 6-DOF twin, seeds 100-119 (evaluation seeds 0-19 differ)."""
+
 STATS = ("rmse", "max_abs_error", "mean_error", "std_error")
 """Height-error statistics a scenario table can show (see ``gcs.sim.metrics.RunMetrics``)."""
 
@@ -67,6 +81,11 @@ THESIS_TABLE_5_5 = _frozen(
 """Thesis Table 5.5: average RMSE [m] of five real Bebop 2 flights per strategy."""
 
 
+PRODUCT_KA = 0.9
+"""k_a+ = k_a- of the product FTC 1 row (thesis: 0 < k_a < 1; the SITL's inner loop acts
+alike both ways, so no asymmetry)."""
+
+
 def _fault_tolerant_rows(
     kp1: float, kd1: float, ka_pos: float, ka_neg: float, ke: float, ks: float, max_vz: float
 ) -> Mapping[str, ControllerSpec]:
@@ -83,6 +102,21 @@ def _fault_tolerant_rows(
             "ftc2": ControllerSpec("ftc2", _frozen({**pd, "ke": ke, "ks": ks}), "ftc2"),
         }
     )
+
+
+def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, ControllerSpec]:
+    """The product rows: ``pd_kf`` (PD, scored with the kalman detector) and ``ftc1_kf`` (FTC 1
+    with ``PRODUCT_KA``), both with ``PRODUCT_DETECTOR``."""
+    pd = {"kp1": kp1, "kd1": kd1, "max_vz_m_s": max_vz}
+    ftc1 = {**pd, "ka_pos": PRODUCT_KA, "ka_neg": PRODUCT_KA, "asymmetry": "fault"}
+    return {
+        "pd_kf": ControllerSpec(
+            "pd", _frozen(pd), "pd (kalman detector)", "kalman", PRODUCT_DETECTOR
+        ),
+        "ftc1_kf": ControllerSpec(
+            "ftc1", _frozen(ftc1), f"ftc1 (kalman, ka {PRODUCT_KA})", "kalman", PRODUCT_DETECTOR
+        ),
+    }
 
 
 @dataclass(frozen=True)
@@ -251,7 +285,9 @@ def bebop_hover() -> ScenarioSpec:
     with 50 ms latency and 3 mm noise; altitude published every 0.2 s with 2 mm noise; the
     outer loop runs on each new vision sample (checked at 20 Hz, the GCS setpoint rate) and
     its command is clipped to the GCS safety limit of 0.5 m/s; thrust limited (T/W 2.5).
-    The in-process lock-step twin of ``gcs fly`` (which flies the same over MAVLink).
+    Rows pd / ftc1 / ftc1_rate / ftc2 are the thesis's (its detector), pd_kf / ftc1_kf the
+    product's (``_product_rows``). ``gcs.sim.rigid_twin.fly_twin`` flies it like ``gcs fly``
+    (which flies the same over MAVLink) on the 6-DOF vehicle.
     """
     return ScenarioSpec(
         name="bebop-hover",
@@ -266,7 +302,12 @@ def bebop_hover() -> ScenarioSpec:
         vision_noise_m=0.003,
         inertial_noise_m_s=0.01,
         detector_params=_frozen({"w": (1.0, 0.5), "j_th": 0.2}),
-        controllers=_fault_tolerant_rows(0.6, 0.2, 0.5, 0.2, 1.25, 0.01, 0.5),
+        controllers=_frozen(
+            {
+                **_fault_tolerant_rows(0.6, 0.2, 0.5, 0.2, 1.25, 0.01, 0.5),
+                **_product_rows(0.6, 0.2, 0.5),
+            }
+        ),
         thesis=THESIS_TABLE_5_5,
         thesis_source="Table 5.5",
         truth_threshold_m=EPISODE_THRESHOLD_M,

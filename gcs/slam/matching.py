@@ -59,12 +59,10 @@ def match_by_projection(
     whose pyramid scale (sigma) is within MAX_LEVEL_RATIO of the predicted one."""
     if len(proj_uv) == 0 or len(kp_uv) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    pairs = cKDTree(proj_uv).query_ball_tree(cKDTree(kp_uv), radius_px)
-    counts = np.fromiter((len(p) for p in pairs), dtype=np.int64, count=len(pairs))
-    if counts.sum() == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    qi = np.repeat(np.arange(len(pairs)), counts)
-    ti = np.fromiter((j for p in pairs for j in p), dtype=np.int64, count=int(counts.sum()))
+    pairs = cKDTree(proj_uv).sparse_distance_matrix(
+        cKDTree(kp_uv), radius_px, output_type="ndarray"
+    )
+    qi, ti = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     level_ok = np.abs(np.log(kp_sigma[ti] / proj_sigma[qi])) <= np.log(MAX_LEVEL_RATIO)
     qi, ti = qi[level_ok], ti[level_ok]
     return best_unique(qi, ti, hamming(proj_desc[qi], kp_desc[ti]), ratio)

@@ -30,17 +30,9 @@ class PnpResult:
         return int(self.inliers.sum())
 
 
-def _skew_rows(p: FloatArray) -> FloatArray:
-    """(N, 3, 3) skew matrices [p]_x."""
-    z = np.zeros(len(p))
-    return np.stack(
-        [
-            np.stack([z, -p[:, 2], p[:, 1]], axis=1),
-            np.stack([p[:, 2], z, -p[:, 0]], axis=1),
-            np.stack([-p[:, 1], p[:, 0], z], axis=1),
-        ],
-        axis=1,
-    )
+def _skew(p: FloatArray) -> FloatArray:
+    """3x3 skew matrix [p]_x."""
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
 
 
 def normalised_errors(
@@ -87,12 +79,17 @@ def refine_pose(
         uv = pc[:, :2] / z[:, None] * f + k[:2, 2]
         res = (uv - uv_px) / sigma_px[:, None]  # (N, 2)
         # d(uv)/d(pc), (N, 2, 3)
-        d_uv = np.zeros((len(pc), 2, 3))
-        d_uv[:, 0, 0] = f[0] / z
-        d_uv[:, 1, 1] = f[1] / z
-        d_uv[:, 0, 2] = -f[0] * pc[:, 0] / z**2
-        d_uv[:, 1, 2] = -f[1] * pc[:, 1] / z**2
-        jac = np.concatenate([d_uv @ -_skew_rows(rx), d_uv], axis=2) / sigma_px[:, None, None]
+        # d(uv)/d(pc) rows a_u = (fx/z, 0, -fx x/z^2), a_v = (0, fy/z, -fy y/z^2); with
+        # d(pc)/dw = -[rx]_x the rotation part of a row a is (rx x a).
+        jac = np.zeros((len(pc), 2, 6))
+        au0, au2 = f[0] / z, -f[0] * pc[:, 0] / z**2
+        av1, av2 = f[1] / z, -f[1] * pc[:, 1] / z**2
+        px, py, pz = rx[:, 0], rx[:, 1], rx[:, 2]
+        jac[:, 0, 0], jac[:, 0, 1], jac[:, 0, 2] = py * au2, pz * au0 - px * au2, -py * au0
+        jac[:, 1, 0], jac[:, 1, 1], jac[:, 1, 2] = py * av2 - pz * av1, -px * av2, px * av1
+        jac[:, 0, 3], jac[:, 0, 5] = au0, au2
+        jac[:, 1, 4], jac[:, 1, 5] = av1, av2
+        jac /= sigma_px[:, None, None]
         norm = np.linalg.norm(res, axis=1)
         w = np.where(norm <= HUBER_SIGMAS, 1.0, HUBER_SIGMAS / np.maximum(norm, 1e-12))
         jw = jac * w[:, None, None]
@@ -101,7 +98,7 @@ def refine_pose(
         if tilt is not None:
             up = r[:, 2]  # r_cw @ e_z; d(up)/dw = -[up]_x
             j_tilt = np.zeros((3, 6))
-            j_tilt[:, :3] = -_skew_rows(up[None])[0] / tilt.sigma_rad
+            j_tilt[:, :3] = -_skew(up) / tilt.sigma_rad
             res_tilt = (up - tilt.up_cam) / tilt.sigma_rad
             h += j_tilt.T @ j_tilt
             g += j_tilt.T @ res_tilt
