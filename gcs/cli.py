@@ -10,6 +10,7 @@ from rich.console import Console
 
 from gcs.app.cli import fly
 from gcs.diagnose.cli import register as register_diagnose
+from gcs.record.convert import convert
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.cli import sim_app
 
@@ -19,6 +20,7 @@ app.add_typer(config_app, name="config")
 app.add_typer(sim_app, name="sim")
 console = Console()
 app.command("fly")(fly)
+app.command("convert")(convert)
 register_diagnose(app)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from gcs.diagnose.logs import LogFormatError
+from gcs.record.tlog_notes import NOTE_COLUMNS
 
 MAX_GRID_RATE_HZ = 200.0
 Series = tuple[list[float], list[float]]
@@ -40,6 +41,11 @@ TLOG_FIELDS: Mapping[str, tuple[tuple[str, Callable[[Any], float]], ...]] = {
 """SIM_STATE's altitude is AMSL; truth_z is it minus HOME_POSITION's altitude."""
 
 
+def _note_name(raw: str | bytes) -> str:
+    name = raw.decode(errors="replace") if isinstance(raw, bytes) else raw
+    return name.rstrip("\x00")
+
+
 def _boot_time_s(msg: Any) -> float | None:
     for name, scale in (("time_boot_ms", 1e-3), ("time_usec", 1e-6)):
         value = getattr(msg, name, None)
@@ -52,7 +58,9 @@ def import_tlog(path: str | Path) -> pd.DataFrame:
     """A .tlog (as written by MAVProxy/QGroundControl/``gcs.link.tlog``) as a contract table.
 
     Time is the autopilot's boot time where the message has it; messages without one are
-    placed by their receive time relative to the last message that had one.
+    placed by their receive time relative to the last message that had one. NAMED_VALUE_FLOAT
+    notes written by ``gcs fly`` (``gcs.record.tlog_notes``: z_ref, z_vision, fault flag, J) and
+    the SITL's ALT_DELTA fault truth become their contract columns.
     """
     from pymavlink import mavutil
 
@@ -65,7 +73,7 @@ def import_tlog(path: str | Path) -> pd.DataFrame:
     home_alt_m: float | None = None
     truth_alt: Series = ([], [])
     anchor: tuple[float, float] | None = None  # (receive time, boot time)
-    types = [*TLOG_FIELDS, "HOME_POSITION"]
+    types = [*TLOG_FIELDS, "HOME_POSITION", "NAMED_VALUE_FLOAT"]
     while True:
         msg = conn.recv_match(type=types)
         if msg is None:
@@ -83,6 +91,13 @@ def import_tlog(path: str | Path) -> pd.DataFrame:
         elif anchor is not None:
             boot = anchor[1] + (wall - anchor[0])
         else:
+            continue
+        if kind == "NAMED_VALUE_FLOAT":
+            column = NOTE_COLUMNS.get(_note_name(msg.name))
+            if column is not None:
+                ts, vs = series.setdefault(column, ([], []))
+                ts.append(boot)
+                vs.append(float(msg.value))
             continue
         if kind == "SIM_STATE":
             truth_alt[0].append(boot)

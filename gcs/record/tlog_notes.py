@@ -12,13 +12,20 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.link.tlog import TlogWriter
 
-#: flight-log column -> NAMED_VALUE_FLOAT name (at most 10 characters)
+#: flight-log column -> NAMED_VALUE_FLOAT name (at most 10 characters). vz_cmd is not among
+#: them: the SET_POSITION_TARGET_LOCAL_NED actually sent is in the .tlog already.
 NOTE_NAMES: Mapping[str, str] = {
     "z_ref": "Z_REF",
-    "vz_cmd": "VZ_CMD",
     "z_vision": "Z_VISION",
     "fault_flag": "FAULT",
     "j": "J_EVAL",
+}
+
+
+#: NAMED_VALUE_FLOAT name -> flight-log column, for readers (with the SITL's fault truth)
+NOTE_COLUMNS: Mapping[str, str] = {
+    **{name: column for column, name in NOTE_NAMES.items()},
+    "ALT_DELTA": "delta_true",
 }
 
 

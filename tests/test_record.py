@@ -1,0 +1,81 @@
+"""Flight records: the contract CSV writer, GCS notes in the .tlog, and `gcs convert`."""
+
+import csv
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+from typer.testing import CliRunner
+
+from gcs.cli import app
+from gcs.link.tlog import TlogWriter
+from gcs.record.contract import FLIGHT_LOG_COLUMNS
+from gcs.record.flight_log import FlightLogWriter
+from gcs.record.tlog_notes import TlogNotes
+
+
+def test_flight_log_rows_are_on_disk_before_close(tmp_path: Path) -> None:
+    path = tmp_path / "f.csv"
+    log = FlightLogWriter(path, ["t", "alt", "fault_flag", "truth_z"])
+    log.write({"t": 0.0, "alt": 0.5, "fault_flag": True})
+    log.write({"t": 0.1, "alt": float("nan"), "fault_flag": False, "truth_z": 0.49})
+    # not closed: a killed process must leave these rows readable (line buffering)
+    rows = list(csv.DictReader(path.open()))
+    assert rows == [
+        {"t": "0.0", "alt": "0.5", "fault_flag": "1", "truth_z": ""},
+        {"t": "0.1", "alt": "", "fault_flag": "0", "truth_z": "0.49"},
+    ]
+    with pytest.raises(ValueError, match="not in this log"):
+        log.write({"t": 0.2, "z_vision": 0.5})
+    log.close()
+    with pytest.raises(ValueError, match="not flight-log contract columns"):
+        FlightLogWriter(tmp_path / "g.csv", ["t", "altitude"])
+
+
+def _vehicle_tlog(path: Path) -> None:
+    """A small .tlog: what the vehicle said plus the GCS's notes, as `gcs fly` writes it."""
+    tlog = TlogWriter(path)
+    veh = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    notes = TlogNotes(tlog, system=255, component=190)
+    for k in range(50):
+        t = 0.05 * k
+        z = 1.0 - 0.01 * k
+        pos = veh.local_position_ned_encode(int(t * 1e3), 0.1, -0.2, -z, 0.0, 0.0, 0.2)
+        tlog.write(bytes(pos.pack(veh)), 1_700_000_000.0 + t)
+        delta = veh.named_value_float_encode(int(t * 1e3), b"ALT_DELTA", 0.03)
+        tlog.write(bytes(delta.pack(veh)), 1_700_000_000.0 + t)
+        notes.write(t, {"z_ref": 0.48, "z_vision": z + 0.001, "fault_flag": 1.0, "alt": 9.9})
+    tlog.close()
+
+
+def test_convert_turns_a_tlog_into_the_contract_csv(tmp_path: Path) -> None:
+    tlog = tmp_path / "flight.tlog"
+    _vehicle_tlog(tlog)
+    out = tmp_path / "flight.csv"
+    res = CliRunner().invoke(app, ["convert", str(tlog), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    df = pd.read_csv(out)
+    assert list(df.columns) == [
+        c
+        for c in FLIGHT_LOG_COLUMNS
+        if c in {"t", "alt", "vz", "x", "y", "z_ref", "z_vision", "fault_flag", "delta_true"}
+    ]
+    assert df["alt"].iloc[-1] == pytest.approx(1.0 - 0.01 * 49, abs=1e-6)
+    assert df["vz"].iloc[-1] == pytest.approx(-0.2)  # NED vz 0.2 down -> -0.2 up
+    assert df["y"].iloc[-1] == pytest.approx(0.2)  # NED east -0.2 -> world y (west) +0.2
+    # NAMED_VALUE_FLOAT carries float32
+    assert df["z_ref"].to_numpy() == pytest.approx(0.48, abs=1e-6)
+    assert (df["fault_flag"] == 1.0).all()
+    assert df["delta_true"].iloc[-1] == pytest.approx(0.03)
+    assert df["z_vision"].iloc[-1] == pytest.approx(1.0 - 0.01 * 49 + 0.001, abs=1e-6)
+
+
+def test_convert_reports_unreadable_input(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.tlog"
+    junk.write_bytes(b"\x00\x01not a tlog at all" * 10)
+    res = CliRunner().invoke(app, ["convert", str(junk)])
+    assert res.exit_code == 2
+    assert "junk.tlog" in res.output
+    missing = CliRunner().invoke(app, ["convert", str(tmp_path / "absent.tlog")])
+    assert missing.exit_code == 2 and "no such file" in missing.output
