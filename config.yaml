@@ -121,7 +121,7 @@ link:
 slam:
   n_features: 600
   init_altitude_m: 1.0
-  keyframe_translation_m: 0.1
+  keyframe_translation_m: 0.15
   min_inliers: 25
   refine: false
   n_levels: 6

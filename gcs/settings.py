@@ -48,7 +48,7 @@ class SlamSettings(Strict):
 
     n_features: int = Field(600, ge=50, le=5000)
     init_altitude_m: float = Field(1.0, gt=0.1)
-    keyframe_translation_m: float = Field(0.1, gt=0.0)
+    keyframe_translation_m: float = Field(0.15, gt=0.0)
     min_inliers: int = Field(25, ge=6)
     refine: bool = False
     n_levels: int = Field(6, ge=1, le=12)
