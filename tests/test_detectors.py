@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from gcs.sim.metrics import episodes
 from plugins.base import AltitudeMeasurements, Detector
 from plugins.detectors import DETECTORS
 from plugins.detectors.kalman import KalmanDetector
@@ -134,3 +135,80 @@ def test_kalman_rejects_bad_parameters():
         KalmanDetector(alpha=0.0)
     with pytest.raises(ValueError, match="sigma_r_m"):
         KalmanDetector(sigma_r_m=-1.0)
+
+
+def descent(rng: np.random.Generator, delta: Callable[[float], float]) -> list:
+    """Descend from 1 m at 0.5 m/s for 1 s, then hold; y_r held 0.2 s, vision 50 ms late."""
+    out, t, t_pub, y_r = [], 0.0, -math.inf, 0.0
+
+    def z_of(t: float) -> float:
+        return 1.0 - 0.5 * min(t, 1.0)
+
+    while t < 10.0:
+        if t >= t_pub + 0.2 - 1e-9:
+            t_pub, y_r = t, z_of(t) + delta(t) + rng.normal(0.0, 0.002)
+        t_v = max(t - 0.05, 0.0)
+        m = AltitudeMeasurements(
+            t_s=t, y_r_m=y_r, y_i_m_s=-0.5 if t < 1.0 else 0.0,
+            y_v_m=z_of(t_v) + rng.normal(0.0, 0.003), t_r_s=t_pub, t_v_s=t_v,
+        )  # fmt: skip
+        out.append((m, delta(t)))
+        t += 0.0667
+    return out
+
+
+PRODUCT = {"delta_on_m": 0.05, "delta_off_m": 0.045, "alpha": None, "rate_time_constant_s": 0.1}
+
+
+def test_kalman_aligns_held_and_late_samples_so_a_descent_is_no_fault():
+    """y_r held up to 0.2 s (vision 50 ms late) is off by up to 7.5 cm at 0.5 m/s; the filter
+    compares each sample with the state at its own sample time."""
+    data = descent(np.random.default_rng(2), lambda t: 0.0)
+    det = KalmanDetector(**PRODUCT)
+    detections = [det.update(m) for m, _ in data]
+    est = np.array([d.delta_m for d in detections])
+    raw = np.array([m.y_r_m - m.y_v_m for m, _ in data])
+    assert np.abs(raw).max() > 0.045  # what the unaligned residual r1 sees
+    assert np.abs(est).max() < 0.025  # half the flag size
+    assert not any(d.fault for d in detections)
+
+
+def bump(t: float) -> float:
+    """A downward fault: rises over 1 s to 0.15 m, holds, vanishes within 0.1 s at 7 s."""
+    if t < 3.0 or t >= 7.1:
+        return 0.0
+    if t >= 7.0:
+        return -0.15 * (7.1 - t) / 0.1
+    return -0.15 * min((t - 3.0) / 1.0, 1.0)
+
+
+def test_kalman_product_flag_is_one_episode_matching_the_truth():
+    """Size hysteresis and the decaying rate model: one flag episode, no chatter near the
+    threshold and no overshoot (re-flag) after the fast end of the fault."""
+    data = descent(np.random.default_rng(4), bump)
+    det = KalmanDetector(**PRODUCT)
+    flags = np.array([det.update(m).fault for m, _ in data])
+    truth = np.abs([d for _, d in data]) >= 0.05
+    assert len(episodes(flags)) == 1
+    assert (flags == truth).mean() > 0.9
+    constant_rate = KalmanDetector(**{**PRODUCT, "rate_time_constant_s": math.inf})
+    flags_cr = np.array([constant_rate.update(m).fault for m, _ in data])
+    assert flags_cr.sum() >= flags.sum()  # extrapolating the end's rate only adds flags
+
+
+def test_kalman_rate_for_ftc1_from_the_residual_is_r2():
+    det = KalmanDetector(**PRODUCT, rate_from="residual")
+    for m, _ in descent(np.random.default_rng(5), bump):
+        d = det.update(m)
+        assert d.delta_rate_m_s == d.residual[1]
+
+
+def test_kalman_rejects_bad_hysteresis_and_gate():
+    with pytest.raises(ValueError, match="delta_off_m"):
+        KalmanDetector(delta_on_m=0.05, delta_off_m=0.06)
+    with pytest.raises(ValueError, match="needs delta_on_m"):
+        KalmanDetector(alpha=None)
+    with pytest.raises(ValueError, match="rate_from"):
+        KalmanDetector(rate_from="vision")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="rate_time_constant_s"):
+        KalmanDetector(rate_time_constant_s=0.0)
