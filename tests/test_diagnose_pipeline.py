@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 from typer.testing import CliRunner
 
 from gcs.cli import app
@@ -116,6 +117,7 @@ def test_cli_diagnose_writes_report_and_json(ge_logs, tmp_path: Path) -> None:  
     args += ["--test", str(paths[2]), "--test", str(paths[3])]
     args += ["--vehicle", "mass_kg=0.5,rotor_radius_m=0.0762,motor_time_constant_s=0.02"]
     args += ["--out", str(out), "--json", str(tmp_path / "d.json")]
+    args += ["--rrd", str(tmp_path / "d.rrd")]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "ground_effect_thrust" in result.output
@@ -124,6 +126,11 @@ def test_cli_diagnose_writes_report_and_json(ge_logs, tmp_path: Path) -> None:  
     for name in ("report.md", "heatmap.png", "overlay.png", "ranking.png", "report.json"):
         assert (out / name).stat().st_size > 0
     assert "## Where" in (out / "report.md").read_text()
+    # the rerun recording reopens with the residuals of the test logs, before and after
+    summary = RrdReader(tmp_path / "d.rrd").stream().collect().summary()
+    assert f"/{paths[2].stem}/dynamics/residual" in summary
+    assert f"/{paths[2].stem}/dynamics/after" in summary
+    assert f"/{paths[3].stem}/height_over_R" in summary
 
 
 def test_cli_says_which_analysis_needs_which_column(tmp_path: Path) -> None:

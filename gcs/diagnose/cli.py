@@ -32,6 +32,7 @@ def diagnose_command(
     time_unit: Annotated[str, typer.Option(help="unit of t: s|ms|us")] = "s",
     out: Annotated[Path, typer.Option(help="report directory")] = Path("diagnosis"),
     json_: Annotated[Path | None, typer.Option("--json", help="write the JSON here too")] = None,
+    rrd: Annotated[Path | None, typer.Option(help="also write a rerun recording (.rrd)")] = None,
     seed: Annotated[int, typer.Option(help="bootstrap seed")] = 0,
 ) -> None:
     """Find where the simulator disagrees with the flight logs, which unmodelled effect
@@ -73,6 +74,10 @@ def diagnose_command(
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
     md = write_report(report, out)
+    if rrd is not None:
+        from gcs.diagnose.recording import write_recording
+
+        console.print(f"recording: {write_recording(report, rrd)}")
     data = to_json(report)
     if json_ is not None:
         json_.write_text(json.dumps(data, indent=2), encoding="utf-8")

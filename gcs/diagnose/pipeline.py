@@ -108,7 +108,7 @@ def diagnose(
     library = build_library(vehicle, ch_train)
     diagnosis = rank_and_decide(library, ch_train, ch_test, where)
     how_much = {
-        c: _band_gaps(ch_test[c], _after_for(c, diagnosis), vehicle.rotor_radius_m) for c in ch_test
+        c: _band_gaps(ch_test[c], after_for(c, diagnosis), vehicle.rotor_radius_m) for c in ch_test
     }
     return GapReport(
         vehicle=vehicle,
@@ -148,7 +148,8 @@ def _channels(
     return out
 
 
-def _after_for(channel: str, diagnosis: Diagnosis) -> FitResult | None:
+def after_for(channel: str, diagnosis: Diagnosis) -> FitResult | None:
+    """The fit of the verdict that acts on ``channel``, if any."""
     for fit in diagnosis.verdict.combination:
         if fit.channel == channel:
             return fit
