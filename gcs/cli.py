@@ -9,10 +9,12 @@ import typer
 from rich.console import Console
 
 from gcs.app.cli import fly
+from gcs.campaign.cli import register as register_campaign
 from gcs.diagnose.cli import register as register_diagnose
 from gcs.record.convert import convert
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.cli import sim_app
+from gcs.tune.cli import register as register_tune
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
 config_app = typer.Typer(no_args_is_help=True, help="Configuration files.")
@@ -22,6 +24,8 @@ console = Console()
 app.command("fly")(fly)
 app.command("convert")(convert)
 register_diagnose(app)
+register_campaign(app)
+register_tune(app)
 
 
 @config_app.command("check")

@@ -36,7 +36,7 @@ from sitl.mavlink.router import Router
 from sitl.mavlink.sim_params import simulator_params
 from sitl.mavlink.streams import default_rates
 from sitl.mavlink.telemetry import Telemetry
-from sitl.mavlink.urls import Transport, open_transport
+from sitl.mavlink.transports import Transport, open_transport
 from sitl.vehicle import make_vehicle
 
 log = logging.getLogger("sitl")

@@ -16,7 +16,7 @@ import sys
 from typing import Any
 
 from gcs.settings import ConfigError, load_settings
-from sitl.mavlink.urls import UrlError
+from sitl.mavlink.urls import LinkUrlError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         app = SitlApp(settings)
-    except (UrlError, OSError) as err:
+    except (LinkUrlError, OSError) as err:
         print(f"sitl: cannot open link: {err}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, lambda *_: app.stop())

@@ -77,6 +77,25 @@ def quat_to_euler(q: FloatArray | tuple[float, ...]) -> tuple[float, float, floa
     return roll, pitch, yaw
 
 
+def euler_to_quat(
+    roll: FloatArray | float, pitch: FloatArray | float, yaw: FloatArray | float
+) -> FloatArray:
+    """[w, x, y, z] of ZYX Euler angles [rad], R = Rz(yaw) Ry(pitch) Rx(roll); the inverse of
+    :func:`quat_to_euler`. Scalars give (4,), arrays of shape (N,) give (N, 4)."""
+    cr, sr = np.cos(np.divide(roll, 2)), np.sin(np.divide(roll, 2))
+    cp, sp = np.cos(np.divide(pitch, 2)), np.sin(np.divide(pitch, 2))
+    cy, sy = np.cos(np.divide(yaw, 2)), np.sin(np.divide(yaw, 2))
+    return np.stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ],
+        axis=-1,
+    )
+
+
 def vec(*values: float) -> FloatArray:
     """A fresh float64 array (the immutable snapshots are built with it)."""
     return np.array(values, dtype=np.float64)

@@ -10,24 +10,10 @@ from sitl.camera.model import CameraModel
 from sitl.camera.renderer import SKY_GRAY, Renderer
 from sitl.camera.texture import PlaneTexture
 from sitl.settings import BoxSettings, CameraSettings, WorldSettings
+from sitl.state import euler_to_quat
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 BOX = BoxSettings(x_min_m=0.1, x_max_m=0.6, y_min_m=-0.3, y_max_m=0.2, height_m=0.4)
-
-
-def quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """[w, x, y, z] of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
 
 
 def clean_camera(**kw: object) -> CameraSettings:
@@ -88,8 +74,8 @@ def ray_cast(
 
 POSES = [
     (np.array([0.35, -0.05, 0.9]), LEVEL),  # above the box top
-    (np.array([-0.15, -0.35, 0.6]), quat(0.05, -0.4, 0.3)),  # box ahead, two sides visible
-    (np.array([0.85, 0.3, 0.6]), quat(-0.1, -0.35, 3.5)),  # behind the box, looking back
+    (np.array([-0.15, -0.35, 0.6]), euler_to_quat(0.05, -0.4, 0.3)),  # box ahead, two sides visible
+    (np.array([0.85, 0.3, 0.6]), euler_to_quat(-0.1, -0.35, 3.5)),  # behind the box, looking back
 ]
 
 
@@ -154,8 +140,8 @@ def test_marker_on_the_floor_is_drawn_where_the_model_projects_it(tmp_path) -> N
     cam = CameraModel()
     for pos, q in [
         (np.array([0.3, -0.2, 0.8]), LEVEL),
-        (np.array([0.2, -0.1, 0.5]), quat(0.1, -0.05, 0.7)),
-        (np.array([0.5, -0.3, 1.2]), quat(-0.1, 0.15, -1.2)),
+        (np.array([0.2, -0.1, 0.5]), euler_to_quat(0.1, -0.05, 0.7)),
+        (np.array([0.5, -0.3, 1.2]), euler_to_quat(-0.1, 0.15, -1.2)),
     ]:
         img = renderer.render(pos, q)
         dark = (img < 120).astype(np.float64)
@@ -211,7 +197,7 @@ def test_motion_blur_smears_along_the_motion() -> None:
 
 
 def test_sky_above_the_horizon(floor_renderer: Renderer) -> None:
-    q = quat(0.0, -1.1, 0.0)  # nose up by 63 deg: the horizon enters the image
+    q = euler_to_quat(0.0, -1.1, 0.0)  # nose up by 63 deg: the horizon enters the image
     img = floor_renderer.render(np.array([0.0, 0.0, 1.0]), q)
     assert np.all(img[0] == SKY_GRAY)
     assert np.mean(img[-1] == SKY_GRAY) < 0.1

@@ -10,6 +10,7 @@ from link_test_peer import TestPeer, free_port, mav
 
 from gcs.link.connection import MavlinkConnection, NoHeartbeatError
 from gcs.link.transport import TransportError
+from sitl.mavlink.urls import LinkUrlError
 
 IDS = {"target_system": 1, "target_component": 1, "own_system": 255, "own_component": 190}
 
@@ -169,7 +170,7 @@ def test_open_errors_name_the_url() -> None:
 
     with pytest.raises(TransportError, match="cannot open serial:///dev/nonexistent-tty:57600"):
         asyncio.run(main("serial:///dev/nonexistent-tty:57600"))
-    with pytest.raises(TransportError, match="unsupported baud rate 12345"):
+    with pytest.raises(LinkUrlError, match="baud 12345 not supported"):  # when parsing the URL
         asyncio.run(main("serial:///dev/null:12345"))
     port = free_port(socket.SOCK_STREAM)
     with pytest.raises(TransportError, match=f"cannot open tcpout://127.0.0.1:{port}"):

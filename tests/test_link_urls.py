@@ -2,7 +2,7 @@
 
 import pytest
 
-from gcs.link.urls import LinkUrl, LinkUrlError, parse_url
+from sitl.mavlink.urls import LinkUrl, LinkUrlError, parse_url
 
 
 @pytest.mark.parametrize(

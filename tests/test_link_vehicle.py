@@ -9,9 +9,9 @@ from link_test_peer import TestPeer, free_port, mav
 
 from gcs.link import connect
 from gcs.link.api import CommandDenied, CommandTimeout, OffboardError, VelocitySetpoint
-from gcs.link.modes import TYPE_MASK_VELOCITY, TYPE_MASK_VELOCITY_YAW_RATE
 from gcs.link.vehicle import PymavlinkVehicle
 from gcs.settings import LinkSettings
+from sitl.mavlink.encodings import TYPE_MASK_VELOCITY, TYPE_MASK_VELOCITY_YAW_RATE
 
 
 def _settings(port: int, **kw: object) -> LinkSettings:

@@ -15,6 +15,7 @@ from pymavlink.dialects.v20 import common as mav
 from test_sitl_rig import LockstepRig, Peer
 
 from sitl.mavlink import px4
+from sitl.mavlink.encodings import Px4AutoSub, Px4Main
 
 NAN = math.nan
 
@@ -30,7 +31,7 @@ def start_offboard(rig: LockstepRig, v_ned: tuple[float, float, float]) -> Any:
     for _ in range(15):  # 1.5 s at 10 Hz
         rig.velocity(*v_ned)
         rig.run(0.1)
-    return rig.command(mav.MAV_CMD_DO_SET_MODE, 1, px4.MAIN_OFFBOARD, 0)
+    return rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
 
 
 def last(rig: LockstepRig, mtype: str) -> Any:
@@ -154,27 +155,27 @@ def test_takeoff_altitude_from_param7_amsl(rig: LockstepRig) -> None:
 
 
 def test_unavailable_modes_are_denied_with_reason(rig: LockstepRig) -> None:
-    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, px4.MAIN_AUTO, px4.SUB_MISSION)
+    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.AUTO, Px4AutoSub.MISSION)
     assert ack.result == mav.MAV_RESULT_DENIED
     assert "MISSION not available" in rig.wait_for("STATUSTEXT").text
-    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 0, px4.MAIN_POSCTL, 0)
+    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 0, Px4Main.POSCTL, 0)
     assert ack.result == mav.MAV_RESULT_DENIED  # no custom-mode flag
 
 
 def test_offboard_needs_a_setpoint_stream(rig: LockstepRig) -> None:
     take_off(rig)
-    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, px4.MAIN_OFFBOARD, 0)
+    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
     assert ack.result == mav.MAV_RESULT_DENIED
     assert "Offboard denied" in rig.wait_for("STATUSTEXT").text
     for _ in range(4):  # 1 Hz for 3 s: too slow
         rig.velocity(0, 0, 0)
         rig.run(1.0)
-    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, px4.MAIN_OFFBOARD, 0)
+    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
     assert ack.result == mav.MAV_RESULT_DENIED
     for _ in range(5):  # 10 Hz but only for 0.5 s: not long enough
         rig.velocity(0, 0, 0)
         rig.run(0.1)
-    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, px4.MAIN_OFFBOARD, 0)
+    ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
     assert ack.result == mav.MAV_RESULT_DENIED
     ack = start_offboard(rig, (0.0, 0.0, 0.0))
     assert ack.result == mav.MAV_RESULT_ACCEPTED

@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mav
 from gcs.settings import load_settings
 from sitl.app import SitlApp
 from sitl.clock import LockstepClock
-from sitl.mavlink.urls import Transport, open_transport
+from sitl.mavlink.transports import Transport, open_transport
 
 
 def free_port(kind: int = socket.SOCK_DGRAM) -> int:

@@ -14,12 +14,14 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
 from gcs.settings import ConfigError, parse_settings
-from sitl.mavlink import ardupilot, frames, px4
+from sitl.mavlink import frames, px4
+from sitl.mavlink.encodings import CopterMode
 from sitl.mavlink.endpoint import Counters, Link
 from sitl.mavlink.params import Param, ParamTable, decode_value, encode_value
 from sitl.mavlink.setpoints import decode_velocity_setpoint
 from sitl.mavlink.streams import StreamScheduler
-from sitl.mavlink.urls import Chunk, UrlError, parse_url
+from sitl.mavlink.transports import Chunk
+from sitl.mavlink.urls import LinkUrlError, parse_url
 from sitl.state import quat_to_euler
 
 # -- URLs ----------------------------------------------------------------------------------------
@@ -44,7 +46,7 @@ def test_socket_urls_parse(url: str, scheme: str, host: str, port: int) -> None:
 
 def test_serial_url_parses_path_and_baud() -> None:
     spec = parse_url("serial:///dev/ttyUSB0:57600")
-    assert (spec.scheme, spec.path, spec.baud) == ("serial", "/dev/ttyUSB0", 57600)
+    assert (spec.scheme, spec.device, spec.baud) == ("serial", "/dev/ttyUSB0", 57600)
 
 
 @pytest.mark.parametrize(
@@ -61,7 +63,7 @@ def test_serial_url_parses_path_and_baud() -> None:
     ],
 )
 def test_bad_urls_say_why(url: str, says: str) -> None:
-    with pytest.raises(UrlError, match=says):
+    with pytest.raises(LinkUrlError, match=says):
         parse_url(url)
 
 
@@ -261,9 +263,9 @@ def test_px4_custom_mode_matches_pymavlink_decoder(mode: px4.Mode, pymavlink_nam
 
 
 def test_ardupilot_mode_numbers_match_pymavlink_table() -> None:
-    for number, name in ardupilot.MODES.items():
-        assert mavutil.mode_mapping_acm[number] == name
-    assert (ardupilot.GUIDED, ardupilot.LAND, ardupilot.LOITER) == (4, 9, 5)
+    for mode in CopterMode:
+        assert mavutil.mode_mapping_acm[mode] == mode.name
+    assert (CopterMode.GUIDED, CopterMode.LAND, CopterMode.LOITER) == (4, 9, 5)
 
 
 # -- command line -------------------------------------------------------------------------------

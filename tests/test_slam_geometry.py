@@ -8,11 +8,11 @@ import pytest
 
 from gcs.slam.evaluation import ate_rmse, rigid_alignment, rpe_rmse
 from gcs.slam.features import level_to_image_maps
-from gcs.slam.flights import euler_to_quat
 from gcs.slam.geometry import body_pose, matrix_to_quat
 from gcs.slam.matching import hamming
 from gcs.slam.tracking import refine_pose, solve_pnp
 from sitl.camera.model import CameraModel, Extrinsics, quat_to_rotation
+from sitl.state import euler_to_quat
 
 
 def test_level_maps_recover_a_blob_seen_at_every_pyramid_level():

@@ -7,10 +7,10 @@ import pytest
 
 from gcs.settings import SlamSettings
 from gcs.slam import MetricMonoSlam
-from gcs.slam.flights import euler_to_quat
 from sitl.camera.model import CameraModel
 from sitl.camera.renderer import Renderer
 from sitl.settings import CameraSettings, WorldSettings
+from sitl.state import euler_to_quat
 
 CAMERA_SETTINGS = CameraSettings()
 CAMERA = CameraModel.from_settings(CAMERA_SETTINGS)

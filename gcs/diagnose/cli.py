@@ -108,6 +108,9 @@ def gap_bench_command(
     cases: Annotated[int, typer.Option(help="number of blind cases")] = 24,
     seed: Annotated[int, typer.Option(help="case seed")] = 0,
     json_: Annotated[Path | None, typer.Option("--json", help="write the results here")] = None,
+    kinds: Annotated[
+        str | None, typer.Option(help="only these case kinds, comma separated (e.g. none)")
+    ] = None,
 ) -> None:
     """Blind benchmark: pseudo-real logs with hidden effects, diagnosed without knowing them."""
     from gcs.diagnose.gapbench import confusion, run_bench, summary_json
@@ -121,7 +124,14 @@ def gap_bench_command(
             highlight=False,
         )
 
-    summary = run_bench(cases, seed, progress)
+    from gcs.diagnose.gapbench import KIND_ORDER
+
+    selected = tuple(k.strip() for k in kinds.split(",")) if kinds else KIND_ORDER
+    try:
+        summary = run_bench(cases, seed, progress, selected)
+    except ValueError as err:
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
     wide = Console(width=max(console.width, 200))
     rows, cols, m = confusion(summary.results)
     table = Table("true \\ verdict", *cols, title="confusion matrix")

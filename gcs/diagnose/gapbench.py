@@ -144,13 +144,17 @@ def _hidden_for(
     raise ValueError(f"unknown gap-bench case kind {kind!r}")
 
 
-def make_cases(n: int, seed: int = 0) -> list[BenchCase]:
-    """``n`` cases cycling through every kind, parameters drawn from ``seed``."""
+def make_cases(n: int, seed: int = 0, kinds: Sequence[str] = KIND_ORDER) -> list[BenchCase]:
+    """``n`` cases cycling through ``kinds`` (default: every kind), parameters from ``seed``;
+    the airframe alternates between Bebop-sized and 1.5 kg-sized every cycle."""
+    unknown = sorted(set(kinds) - set(KIND_ORDER))
+    if unknown or not kinds:
+        raise ValueError(f"unknown gap-bench kinds {unknown}; choose from {', '.join(KIND_ORDER)}")
     rng = np.random.default_rng(seed)
     cases = []
     for i in range(n):
-        kind = KIND_ORDER[i % len(KIND_ORDER)]
-        airframe = BEBOP if (i // len(KIND_ORDER)) % 2 == 0 else MID
+        kind = kinds[i % len(kinds)]
+        airframe = BEBOP if (i // len(kinds)) % 2 == 0 else MID
         hidden, truth = _hidden_for(kind, rng, airframe)
         noise = {"altimeter_m": _u(rng, 0.001, 0.004), "vision_m": _u(rng, 0.001, 0.005)}
         cases.append(
@@ -335,10 +339,13 @@ def confusion(results: Sequence[CaseResult]) -> tuple[list[str], list[str], np.n
 
 
 def run_bench(
-    n_cases: int, seed: int = 0, progress: Callable[[CaseResult], None] | None = None
+    n_cases: int,
+    seed: int = 0,
+    progress: Callable[[CaseResult], None] | None = None,
+    kinds: Sequence[str] = KIND_ORDER,
 ) -> BenchSummary:
     results = []
-    for case in make_cases(n_cases, seed):
+    for case in make_cases(n_cases, seed, kinds):
         res = run_case(case)
         if progress:
             progress(res)

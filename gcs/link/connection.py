@@ -22,7 +22,7 @@ from gcs.link.bus import MessageBus
 from gcs.link.heartbeat import gcs_heartbeat, run_heartbeat
 from gcs.link.signing import enable_signing
 from gcs.link.transport import Transport, open_transport
-from gcs.link.urls import parse_url
+from sitl.mavlink.urls import parse_url
 
 PacketTap = Callable[[bytes, float], None]  # (raw packet, unix time [s]), e.g. TlogWriter.write
 

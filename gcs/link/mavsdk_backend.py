@@ -57,8 +57,8 @@ from gcs.link.bus import DropOldestQueue, MessageBus
 from gcs.link.commands import STATUSTEXT_GRACE_S, command_name, result_name
 from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTap
 from gcs.link.modes import Autopilot, mode_command_params
-from gcs.link.ned import flip, flip_euler
 from gcs.settings import LinkSettings
+from sitl.mavlink.frames import flip, flip_euler, yaw_ned_to_world, yaw_world_to_ned
 
 T = TypeVar("T")
 QUEUE_SIZE = 8
@@ -362,13 +362,15 @@ class MavsdkOffboard:
         vn, ve, vd = flip(sp.vx_m_s, sp.vy_m_s, sp.vz_m_s)
         if sp.yaw_rate_rad_s is None:
             yaw_world = self._hold_yaw_rad if sp.yaw_rad is None else sp.yaw_rad
-            await self._o.set_velocity_ned(VelocityNedYaw(vn, ve, vd, math.degrees(-yaw_world)))
+            await self._o.set_velocity_ned(
+                VelocityNedYaw(vn, ve, vd, math.degrees(yaw_world_to_ned(yaw_world)))
+            )
             return
-        psi = -self._yaw_rad()  # NED heading: rotate north/east into forward/right
+        psi = yaw_world_to_ned(self._yaw_rad())  # NED heading: rotate north/east into forward/right
         fwd = math.cos(psi) * vn + math.sin(psi) * ve
         right = -math.sin(psi) * vn + math.cos(psi) * ve
         await self._o.set_velocity_body(
-            VelocityBodyYawspeed(fwd, right, vd, math.degrees(-sp.yaw_rate_rad_s))
+            VelocityBodyYawspeed(fwd, right, vd, math.degrees(yaw_world_to_ned(sp.yaw_rate_rad_s)))
         )
 
     async def start(self, initial: VelocitySetpoint = HOLD) -> None:
@@ -475,7 +477,7 @@ class MavsdkVehicle:
         self._mode = _neutral_mode(mode)
 
     def _on_heading(self, heading: Any, _ud: Any) -> None:
-        self._yaw_rad = -math.radians(heading.heading_deg)
+        self._yaw_rad = yaw_ned_to_world(math.radians(heading.heading_deg))
 
     def _on_text(self, text: Any, _ud: Any) -> None:
         self._loop.call_soon_threadsafe(self._texts.append, (self._clock(), text.text))

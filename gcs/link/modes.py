@@ -1,11 +1,11 @@
-"""THE one place for flight-mode numbers, setpoint type masks and MAVLink frames.
+"""Autopilot-neutral flight-mode names <-> PX4 and ArduPilot Copter modes, for the GCS's link.
 
 Mode names used by the rest of the code are autopilot-neutral: ``offboard`` is PX4 OFFBOARD and
-ArduPilot Copter GUIDED (external velocity targets); the others map as the table below says.
-PX4 packs its mode into HEARTBEAT.custom_mode as ``main << 16 | sub << 24``
-(px4_custom_mode.h); ArduPilot Copter's custom_mode is its mode number (ArduCopter/mode.h).
-Both are set with MAV_CMD_DO_SET_MODE (param1 = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-param2 = custom main mode, param3 = PX4 sub mode).
+ArduPilot Copter GUIDED (external velocity targets); the others map as the tables below say.
+The numbers themselves (PX4 main/sub modes and their custom_mode packing, ArduCopter mode
+numbers, SET_POSITION_TARGET type masks) are the ones the SITL uses, in
+:mod:`sitl.mavlink.encodings`. Both autopilots are set with MAV_CMD_DO_SET_MODE
+(param1 = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, param2 = custom main mode, param3 = PX4 sub mode).
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from sitl.mavlink.encodings import CopterMode, Px4AutoSub, Px4Main, px4_main_sub
+
 
 class Autopilot(IntEnum):
     """The autopilot families the link knows (HEARTBEAT.autopilot)."""
@@ -23,50 +25,12 @@ class Autopilot(IntEnum):
     ARDUPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
 
 
-class Px4Main(IntEnum):
-    MANUAL = 1
-    ALTCTL = 2
-    POSCTL = 3
-    AUTO = 4
-    ACRO = 5
-    OFFBOARD = 6
-    STABILIZED = 7
-    RATTITUDE = 8
-
-
-class Px4AutoSub(IntEnum):
-    READY = 1
-    TAKEOFF = 2
-    LOITER = 3
-    MISSION = 4
-    RTL = 5
-    LAND = 6
-
-
-class CopterMode(IntEnum):
-    """ArduPilot Copter custom_mode numbers."""
-
-    STABILIZE = 0
-    ACRO = 1
-    ALT_HOLD = 2
-    AUTO = 3
-    GUIDED = 4
-    LOITER = 5
-    RTL = 6
-    CIRCLE = 7
-    LAND = 9
-    POSHOLD = 16
-    BRAKE = 17
-
-
 @dataclass(frozen=True, slots=True)
 class Px4Mode:
+    """A PX4 mode: main mode and, for AUTO, its sub mode (0 otherwise)."""
+
     main: int
     sub: int = 0
-
-    @property
-    def custom_mode(self) -> int:
-        return (self.main << 16) | (self.sub << 24)
 
 
 # neutral name -> PX4 (main, sub) and ArduPilot Copter mode
@@ -132,7 +96,7 @@ def mode_command_params(autopilot: Autopilot, name: str) -> tuple[float, float, 
 def mode_name(autopilot: Autopilot, custom_mode: int) -> str:
     """Neutral name of HEARTBEAT.custom_mode, or e.g. ``px4:main=4,sub=9`` when unnamed."""
     if autopilot is Autopilot.PX4:
-        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        main, sub = px4_main_sub(custom_mode)
         for name, m in PX4_MODES.items():
             if m.main == main and (m.main != Px4Main.AUTO or m.sub == sub):
                 return name
@@ -142,28 +106,6 @@ def mode_name(autopilot: Autopilot, custom_mode: int) -> str:
             return name
     return f"copter:{custom_mode}"
 
-
-# SET_POSITION_TARGET_*.type_mask: a set bit means "ignore this field".
-_IGNORE_POSITION = (
-    mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE
-    | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
-    | mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE
-)
-_IGNORE_ACCEL = (
-    mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE
-    | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE
-    | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE
-)
-TYPE_MASK_VELOCITY = (
-    _IGNORE_POSITION
-    | _IGNORE_ACCEL
-    | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE
-    | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
-)  # 3527
-TYPE_MASK_VELOCITY_YAW = TYPE_MASK_VELOCITY & ~mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE  # 2503
-TYPE_MASK_VELOCITY_YAW_RATE = (
-    TYPE_MASK_VELOCITY & ~mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
-)  # 1479
 
 FRAME_LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED  # 1: velocities north, east, down
 FRAME_BODY_NED = mavlink.MAV_FRAME_BODY_NED  # 8: velocities forward, right, down (body yaw)

@@ -16,15 +16,13 @@ from typing import Any
 from gcs.link.action import PymavlinkAction
 from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
 from gcs.link.connection import MavlinkConnection
-from gcs.link.modes import (
-    FRAME_LOCAL_NED,
+from gcs.link.modes import FRAME_LOCAL_NED, Autopilot, mode_name
+from sitl.mavlink.encodings import (
     TYPE_MASK_VELOCITY,
     TYPE_MASK_VELOCITY_YAW,
     TYPE_MASK_VELOCITY_YAW_RATE,
-    Autopilot,
-    mode_name,
 )
-from gcs.link.ned import flip
+from sitl.mavlink.frames import flip, yaw_world_to_ned
 
 ENTER_GRACE_S = 1.5  # the vehicle must show the offboard mode this soon after acking it
 
@@ -34,9 +32,9 @@ def velocity_target(conn: MavlinkConnection, sp: VelocitySetpoint, time_boot_ms:
     vn, ve, vd = flip(sp.vx_m_s, sp.vy_m_s, sp.vz_m_s)
     mask, yaw, yaw_rate = TYPE_MASK_VELOCITY, 0.0, 0.0
     if sp.yaw_rad is not None:
-        mask, yaw = TYPE_MASK_VELOCITY_YAW, -sp.yaw_rad
+        mask, yaw = TYPE_MASK_VELOCITY_YAW, yaw_world_to_ned(sp.yaw_rad)
     elif sp.yaw_rate_rad_s is not None:
-        mask, yaw_rate = TYPE_MASK_VELOCITY_YAW_RATE, -sp.yaw_rate_rad_s
+        mask, yaw_rate = TYPE_MASK_VELOCITY_YAW_RATE, yaw_world_to_ned(sp.yaw_rate_rad_s)
     return conn.mav.set_position_target_local_ned_encode(
         time_boot_ms & 0xFFFFFFFF,
         conn.target_system,

@@ -25,7 +25,7 @@ from gcs.link.api import (
 )
 from gcs.link.bus import MessageBus
 from gcs.link.modes import autopilot_of, mode_name
-from gcs.link.ned import flip, flip_euler
+from sitl.mavlink.frames import flip, flip_euler
 
 T = TypeVar("T")
 QUEUE_SIZE = 8

@@ -15,7 +15,7 @@ import tty
 from collections.abc import Callable
 from typing import Protocol
 
-from gcs.link.urls import LinkUrl
+from sitl.mavlink.urls import BAUD_RATES, LinkUrl
 
 OnData = Callable[[bytes, object], None]
 
@@ -171,13 +171,6 @@ class StreamTransport:
             self._server.close()
 
 
-_BAUDS = {
-    int(name[1:]): getattr(termios, name)
-    for name in dir(termios)
-    if name.startswith("B") and name[1:].isdigit()
-}
-
-
 class SerialTransport:
     """A POSIX serial device (or pty) in raw mode, read through ``loop.add_reader``."""
 
@@ -193,11 +186,6 @@ class SerialTransport:
 
     @classmethod
     async def open(cls, url: LinkUrl, on_data: OnData) -> SerialTransport:
-        speed = _BAUDS.get(url.baud)
-        if speed is None:
-            raise TransportError(
-                f"cannot open {url}: unsupported baud rate {url.baud} (supported: {sorted(_BAUDS)})"
-            )
         try:
             fd = os.open(url.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         except OSError as err:
@@ -205,7 +193,7 @@ class SerialTransport:
         try:
             tty.setraw(fd)
             attrs = termios.tcgetattr(fd)
-            attrs[4] = attrs[5] = speed  # ispeed, ospeed
+            attrs[4] = attrs[5] = BAUD_RATES[url.baud]  # ispeed, ospeed (parse_url checked it)
             termios.tcsetattr(fd, termios.TCSANOW, attrs)
         except termios.error as err:
             os.close(fd)

@@ -18,6 +18,7 @@ import numpy as np
 from plugins.base import FloatArray
 from sitl.camera.renderer import Renderer
 from sitl.settings import BoxSettings, CameraSettings, WorldSettings
+from sitl.state import euler_to_quat
 
 GRAVITY_M_S2 = 9.81
 
@@ -38,21 +39,6 @@ class Flight:
     @property
     def path_length_m(self) -> float:
         return float(np.linalg.norm(np.diff(self.pos_m, axis=0), axis=1).sum())
-
-
-def euler_to_quat(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> FloatArray:
-    """[w, x, y, z] (N, 4) of ZYX Euler angles [rad]."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.column_stack(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
 
 
 def _smooth_step(t: FloatArray, t0: float, t1: float) -> FloatArray:

@@ -22,6 +22,16 @@ def hamming(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.bitwise_count(a.view(np.uint64) ^ b.view(np.uint64)).sum(axis=1)
 
 
+def _best_per_train(q: np.ndarray, t: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of matches (query q, train t, distance d), keep the closest one per train item."""
+    if len(q) == 0:
+        return q, t
+    order = np.lexsort((d, t))
+    q, t = q[order], t[order]
+    first = np.r_[True, t[1:] != t[:-1]]
+    return q[first], t[first]
+
+
 def best_unique(
     query: np.ndarray, train: np.ndarray, dist: np.ndarray, ratio: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -36,13 +46,7 @@ def best_unique(
     has_second = ~np.r_[first[1:], True][idx]
     d_second = np.where(has_second, d[np.minimum(second, len(q) - 1)], np.iinfo(np.int64).max)
     keep = (d[idx] <= MAX_HAMMING) & (d[idx] < ratio * d_second)
-    q, t, d = q[idx[keep]], t[idx[keep]], d[idx[keep]]
-    if len(q) == 0:
-        return q, t
-    order = np.lexsort((d, t))
-    q, t = q[order], t[order]
-    first = np.r_[True, t[1:] != t[:-1]]
-    return q[first], t[first]
+    return _best_per_train(q[idx[keep]], t[idx[keep]], d[idx[keep]])
 
 
 def match_by_projection(
@@ -80,10 +84,4 @@ def match_all(
     d1 = np.array([m[0].distance for m in knn if len(m) == 2])
     d2 = np.array([m[1].distance for m in knn if len(m) == 2])
     keep = (d1 <= MAX_HAMMING) & (d1 < ratio * d2)
-    q, t, d = q[keep], t[keep], d1[keep]
-    if len(q) == 0:
-        return q, t
-    order = np.lexsort((d, t))
-    q, t = q[order], t[order]
-    first = np.r_[True, t[1:] != t[:-1]]
-    return q[first], t[first]
+    return _best_per_train(q[keep], t[keep], d1[keep])

@@ -17,43 +17,34 @@ from typing import Any, ClassVar
 
 from pymavlink.dialects.v20 import common as mav
 
+from sitl.mavlink.encodings import CopterMode, number_name
 from sitl.mavlink.flight import Behaviour, Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
 from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
 
-MODES = {
-    0: "STABILIZE",
-    1: "ACRO",
-    2: "ALT_HOLD",
-    3: "AUTO",
-    4: "GUIDED",
-    5: "LOITER",
-    6: "RTL",
-    7: "CIRCLE",
-    9: "LAND",
-    11: "DRIFT",
-    13: "SPORT",
-    14: "FLIP",
-    15: "AUTOTUNE",
-    16: "POSHOLD",
-    17: "BRAKE",
-    18: "THROW",
-    19: "AVOID_ADSB",
-    20: "GUIDED_NOGPS",
-    21: "SMART_RTL",
-    22: "FLOWHOLD",
-    23: "FOLLOW",
-    24: "ZIGZAG",
-    25: "SYSTEMID",
-    26: "AUTOROTATE",
-    27: "AUTO_RTL",
-    28: "TURTLE",
-}
-"""ArduCopter flight mode numbers (``Copter::Mode::Number``)."""
-STABILIZE, ALT_HOLD, GUIDED, LOITER, LAND, POSHOLD, BRAKE = 0, 2, 4, 5, 9, 16, 17
-SUPPORTED = frozenset({STABILIZE, ALT_HOLD, GUIDED, LOITER, LAND, POSHOLD, BRAKE})
-ARMABLE = frozenset({STABILIZE, ALT_HOLD, GUIDED, LOITER, POSHOLD})
-GUIDED_FLAG_MODES = frozenset({GUIDED, LOITER, POSHOLD, BRAKE})
+SUPPORTED = frozenset(
+    {
+        CopterMode.STABILIZE,
+        CopterMode.ALT_HOLD,
+        CopterMode.GUIDED,
+        CopterMode.LOITER,
+        CopterMode.LAND,
+        CopterMode.POSHOLD,
+        CopterMode.BRAKE,
+    }
+)
+ARMABLE = frozenset(
+    {
+        CopterMode.STABILIZE,
+        CopterMode.ALT_HOLD,
+        CopterMode.GUIDED,
+        CopterMode.LOITER,
+        CopterMode.POSHOLD,
+    }
+)
+GUIDED_FLAG_MODES = frozenset(
+    {CopterMode.GUIDED, CopterMode.LOITER, CopterMode.POSHOLD, CopterMode.BRAKE}
+)
 """Modes for which ArduCopter sets MAV_MODE_FLAG_GUIDED_ENABLED."""
 
 
@@ -63,21 +54,14 @@ class ArduCopter(Personality):
     name: ClassVar[str] = "ardupilot"
     autopilot_type: ClassVar[int] = mav.MAV_AUTOPILOT_ARDUPILOTMEGA
     param_encoding: ClassVar[Encoding] = "c_cast"
-    capabilities: ClassVar[int] = (
-        mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-        | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-        | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
-    )
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)
-        self.mode = STABILIZE
+        self.mode = CopterMode.STABILIZE
 
     @property
     def mode_name(self) -> str:
-        return MODES.get(self.mode, f"MODE_{self.mode}")
+        return number_name(CopterMode, self.mode) or f"MODE_{self.mode}"
 
     def heartbeat_modes(self) -> tuple[int, int]:
         base = (
@@ -93,7 +77,7 @@ class ArduCopter(Personality):
 
     def _enter(self, mode: int) -> None:
         self.mode = mode
-        if mode == LAND:
+        if mode == CopterMode.LAND:
             self.director.land()
         else:
             self.director.hold()
@@ -105,7 +89,7 @@ class ArduCopter(Personality):
             return denied("Mode change needs MAV_MODE_FLAG_CUSTOM_MODE_ENABLED")
         mode = int(custom_mode)
         if mode not in SUPPORTED:
-            name = MODES.get(mode, str(mode))
+            name = number_name(CopterMode, mode) or str(mode)
             return denied(f"Mode change to {name} failed: not available in this simulator")
         if mode != self.mode:
             self._enter(mode)
@@ -113,7 +97,7 @@ class ArduCopter(Personality):
 
     def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
         v = self.vehicle
-        if self.mode != GUIDED:
+        if self.mode != CopterMode.GUIDED:
             return denied("Takeoff denied: not in GUIDED mode")
         if not v.armed:
             return denied("Takeoff denied: motors not armed")
@@ -125,11 +109,11 @@ class ArduCopter(Personality):
         return ACCEPTED
 
     def land(self, now_s: float) -> Outcome:
-        self._enter(LAND)
+        self._enter(CopterMode.LAND)
         return ACCEPTED
 
     def on_setpoint(self, target: VelocityTarget) -> Outcome:
-        if self.mode != GUIDED:
+        if self.mode != CopterMode.GUIDED:
             return denied(f"Velocity target ignored: mode {self.mode_name}, not GUIDED")
         if self.vehicle.on_ground or self.director.behaviour is Behaviour.TAKEOFF:
             return denied("Velocity target ignored: take off first")
@@ -154,7 +138,7 @@ class ArduCopter(Personality):
 
     def _update_mode(self, now_s: float) -> None:
         if (
-            self.mode == GUIDED
+            self.mode == CopterMode.GUIDED
             and self.director.behaviour is Behaviour.VELOCITY
             and self.setpoints.latest is not None
             and self.setpoints.age_s(now_s) > self.failsafe.guid_timeout_s

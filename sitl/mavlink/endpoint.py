@@ -15,7 +15,7 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mav
 
 from sitl.mavlink.streams import StreamScheduler
-from sitl.mavlink.urls import Chunk, Transport
+from sitl.mavlink.transports import Chunk, Transport
 
 log = logging.getLogger("sitl")
 

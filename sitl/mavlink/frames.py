@@ -1,11 +1,13 @@
-"""The one place where the simulator's frames meet MAVLink's.
+"""The one place where the code's frames meet MAVLink's, for the SITL and the GCS alike.
 
-Inside the simulator: world frame z up (x forward at take-off, y left, z up), body frame FLU,
-quaternions ``[w, x, y, z]`` body -> world. On MAVLink: local frame NED with x along the
-take-off heading, body frame FRD. Both pairs differ by the same 180 deg rotation about x,
-``F = diag(1, -1, -1)``, so vectors map as ``(x, y, z) -> (x, -y, -z)``, the attitude as
-``q -> (w, x, -y, -z)`` (roll kept, pitch and yaw negated). Geodetic positions use a flat
-earth around the home point (indoor flights span metres).
+Inside the code: world frame z up (x forward at take-off = local NED north, y left = west,
+z up; NWU), body frame FLU, quaternions ``[w, x, y, z]`` body -> world. On MAVLink: local frame
+NED with x along the take-off heading, body frame FRD. Both pairs differ by the same 180 deg
+rotation about x, ``F = diag(1, -1, -1)``, so vectors map as ``(x, y, z) -> (x, -y, -z)``, ZYX
+Euler angles as ``(roll, pitch, yaw) -> (roll, -pitch, -yaw)`` and the attitude as
+``q -> (w, x, -y, -z)``; every map is its own inverse. Arrays (the simulator) use the named
+functions; message fields one by one (the GCS) use :func:`flip` and :func:`flip_euler`.
+Geodetic positions use a flat earth around the home point (indoor flights span metres).
 """
 
 from __future__ import annotations
@@ -34,6 +36,16 @@ def ned_to_world(v: FloatArray) -> FloatArray:
 def flu_to_frd(v: FloatArray) -> FloatArray:
     """A body FLU vector (rates, specific force) in body FRD."""
     return np.asarray(v, dtype=np.float64) * _FLIP
+
+
+def flip(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """One vector by components: NED <-> world z up, or FRD <-> FLU (its own inverse)."""
+    return x, -y, -z
+
+
+def flip_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float]:
+    """ZYX Euler angles [rad] between FRD -> NED and FLU -> world z up (its own inverse)."""
+    return roll_rad, -pitch_rad, -yaw_rad
 
 
 def quat_to_ned(q_body_to_world: FloatArray) -> FloatArray:

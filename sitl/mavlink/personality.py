@@ -70,13 +70,25 @@ class SetpointStream:
         )
 
 
+CAPABILITIES = (
+    mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+)
+"""AUTOPILOT_VERSION.capabilities every personality has (plus its parameter encoding's flag)."""
+PARAM_ENCODING_CAPABILITY: dict[Encoding, int] = {
+    "bytewise": mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
+    "c_cast": mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST,
+}
+
+
 class Personality(ABC):
     """An autopilot's observable behaviour on MAVLink, over a :class:`FlightDirector`."""
 
     name: ClassVar[str]
     autopilot_type: ClassVar[int]
     param_encoding: ClassVar[Encoding]
-    capabilities: ClassVar[int]
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         self.settings = settings
@@ -89,6 +101,11 @@ class Personality(ABC):
         self._armed_at_s = 0.0
         self._airborne = False
         self._landed_since_s: float | None = None
+
+    @property
+    def capabilities(self) -> int:
+        """AUTOPILOT_VERSION.capabilities (MAV_PROTOCOL_CAPABILITY bits)."""
+        return CAPABILITIES | PARAM_ENCODING_CAPABILITY[self.param_encoding]
 
     @property
     def vehicle(self) -> Any:

@@ -19,64 +19,47 @@ from typing import Any, ClassVar
 
 from pymavlink.dialects.v20 import common as mav
 
+from sitl.mavlink.encodings import (
+    Px4AutoSub,
+    Px4Main,
+    number_name,
+    px4_custom_mode,
+    px4_main_sub,
+)
 from sitl.mavlink.flight import Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
 from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
 
-MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD = 1, 2, 3, 4, 5, 6
-MAIN_STABILIZED, MAIN_RATTITUDE, MAIN_SIMPLE, MAIN_TERMINATION = 7, 8, 9, 10
-SUB_READY, SUB_TAKEOFF, SUB_LOITER, SUB_MISSION, SUB_RTL, SUB_LAND = 1, 2, 3, 4, 5, 6
-SUB_FOLLOW_TARGET, SUB_PRECLAND = 8, 9
-
-MAIN_NAMES = {
-    MAIN_MANUAL: "MANUAL",
-    MAIN_ALTCTL: "ALTCTL",
-    MAIN_POSCTL: "POSCTL",
-    MAIN_AUTO: "AUTO",
-    MAIN_ACRO: "ACRO",
-    MAIN_OFFBOARD: "OFFBOARD",
-    MAIN_STABILIZED: "STABILIZED",
-    MAIN_RATTITUDE: "RATTITUDE",
-    MAIN_SIMPLE: "SIMPLE",
-    MAIN_TERMINATION: "TERMINATION",
-}
-AUTO_NAMES = {
-    SUB_READY: "AUTO_READY",
-    SUB_TAKEOFF: "TAKEOFF",
-    SUB_LOITER: "HOLD",
-    SUB_MISSION: "MISSION",
-    SUB_RTL: "RTL",
-    SUB_LAND: "LAND",
-    SUB_FOLLOW_TARGET: "FOLLOW_TARGET",
-    SUB_PRECLAND: "PRECLAND",
-}
-
 Mode = tuple[int, int]
-POSCTL: Mode = (MAIN_POSCTL, 0)
-ALTCTL: Mode = (MAIN_ALTCTL, 0)
-HOLD: Mode = (MAIN_AUTO, SUB_LOITER)
-TAKEOFF: Mode = (MAIN_AUTO, SUB_TAKEOFF)
-LAND: Mode = (MAIN_AUTO, SUB_LAND)
-OFFBOARD: Mode = (MAIN_OFFBOARD, 0)
+"""(main, sub) as in :mod:`sitl.mavlink.encodings`; sub is 0 outside AUTO."""
+POSCTL: Mode = (Px4Main.POSCTL, 0)
+ALTCTL: Mode = (Px4Main.ALTCTL, 0)
+HOLD: Mode = (Px4Main.AUTO, Px4AutoSub.LOITER)
+TAKEOFF: Mode = (Px4Main.AUTO, Px4AutoSub.TAKEOFF)
+LAND: Mode = (Px4Main.AUTO, Px4AutoSub.LAND)
+OFFBOARD: Mode = (Px4Main.OFFBOARD, 0)
 SUPPORTED: frozenset[Mode] = frozenset({POSCTL, ALTCTL, HOLD, TAKEOFF, LAND, OFFBOARD})
 OBL_ACT_LAND, OBL_ACT_HOLD = 4, 5
 """COM_OBL_RC_ACT values this simulator implements (PX4: 4 = Land, 5 = Hold)."""
+AUTO_SHOWN_AS = {Px4AutoSub.READY: "AUTO_READY", Px4AutoSub.LOITER: "HOLD"}
+"""AUTO sub modes whose shown name is not their px4_custom_mode.h name."""
 
 
 def custom_mode(mode: Mode) -> int:
-    """PX4's custom_mode word: main mode in byte 2, sub mode in byte 3."""
-    return (mode[0] << 16) | (mode[1] << 24)
+    """PX4's custom_mode word of a (main, sub) mode."""
+    return px4_custom_mode(*mode)
 
 
 def decode_custom_mode(value: int) -> Mode:
     """Inverse of :func:`custom_mode`."""
-    return (value >> 16) & 0xFF, (value >> 24) & 0xFF
+    return px4_main_sub(value)
 
 
 def mode_name(mode: Mode) -> str:
-    if mode[0] == MAIN_AUTO:
-        return AUTO_NAMES.get(mode[1], f"AUTO_{mode[1]}")
-    return MAIN_NAMES.get(mode[0], f"MODE_{mode[0]}")
+    main, sub = mode
+    if main == Px4Main.AUTO:
+        return AUTO_SHOWN_AS.get(sub) or number_name(Px4AutoSub, sub) or f"AUTO_{sub}"
+    return number_name(Px4Main, main) or f"MODE_{main}"
 
 
 class Px4(Personality):
@@ -85,13 +68,6 @@ class Px4(Personality):
     name: ClassVar[str] = "px4"
     autopilot_type: ClassVar[int] = mav.MAV_AUTOPILOT_PX4
     param_encoding: ClassVar[Encoding] = "bytewise"
-    capabilities: ClassVar[int] = (
-        mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-        | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-        | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
-    )
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)
@@ -108,9 +84,9 @@ class Px4(Personality):
 
     def heartbeat_modes(self) -> tuple[int, int]:
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
-        if self.mode[0] in (MAIN_AUTO, MAIN_OFFBOARD, MAIN_POSCTL):
+        if self.mode[0] in (Px4Main.AUTO, Px4Main.OFFBOARD, Px4Main.POSCTL):
             base |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
-        if self.mode[0] == MAIN_AUTO:
+        if self.mode[0] == Px4Main.AUTO:
             base |= mav.MAV_MODE_FLAG_AUTO_ENABLED
         if self.vehicle.armed:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
@@ -135,7 +111,7 @@ class Px4(Personality):
         if not int(base_mode) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return denied("Mode change needs MAV_MODE_FLAG_CUSTOM_MODE_ENABLED")
         main = int(custom_mode)
-        mode: Mode = (main, int(sub_mode) if main == MAIN_AUTO else 0)
+        mode: Mode = (main, int(sub_mode) if main == Px4Main.AUTO else 0)
         if mode not in SUPPORTED:
             return denied(f"Mode {mode_name(mode)} not available in this simulator")
         if mode == OFFBOARD and not self.setpoints.healthy(now_s):

@@ -13,16 +13,16 @@ import math
 
 from pymavlink.dialects.v20 import common as mav
 
+from sitl.mavlink.encodings import (
+    FORCE_SETPOINT,
+    IGNORE_ACCELERATION,
+    IGNORE_POSITION,
+    IGNORE_VELOCITY,
+    IGNORE_YAW,
+    IGNORE_YAW_RATE,
+)
 from sitl.mavlink.flight import VelocityTarget
 from sitl.mavlink.frames import ned_to_world, rotate_yaw, yaw_ned_to_world
-
-IGNORE_POSITION = 0b111
-IGNORE_VELOCITY = 0b111 << 3
-IGNORE_ACCELERATION = 0b111 << 6
-FORCE_SETPOINT = 1 << 9
-IGNORE_YAW = 1 << 10
-IGNORE_YAW_RATE = 1 << 11
-VELOCITY_ONLY = IGNORE_POSITION | IGNORE_ACCELERATION | IGNORE_YAW | IGNORE_YAW_RATE  # 3527
 
 LOCAL_FRAMES = frozenset({mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_OFFSET_NED})
 BODY_FRAMES = frozenset(
