@@ -6,6 +6,7 @@ import asyncio
 import contextlib
 import socket
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import yaml
@@ -36,7 +37,10 @@ class BuiltinSitl:
         seed: int,
         run_dir: Path,
         port: int | None = None,
+        urls: Sequence[str] = (),
     ) -> BuiltinSitl:
+        """Start the SITL sending to ``udpin`` ``port`` (default: a free one); ``urls``, when
+        given, replace its link (e.g. ``udpout`` to a chaos proxy in front of ``port``)."""
         port = port or free_udp_port()
         run_dir.mkdir(parents=True, exist_ok=True)
         config_path = run_dir / "sitl-config.yaml"
@@ -53,8 +57,7 @@ class BuiltinSitl:
             str(config_path),
             "--seed",
             str(seed),
-            "--url",
-            f"udpout://127.0.0.1:{port}",
+            *[arg for url in urls or [f"udpout://127.0.0.1:{port}"] for arg in ("--url", url)],
             stdout=log,
             stderr=asyncio.subprocess.STDOUT,
         )

@@ -46,6 +46,7 @@ class FlyRequest:
     seed: int
     url: str | None = None  # None: start the built-in SITL
     video: str | None = None  # None: frames from the MAVLink image stream
+    sitl_urls: tuple[str, ...] = ()  # start the built-in SITL on these links anyway (proxy)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -65,9 +66,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     sitl = None
     url = req.url
     rate = 1.0
-    if url is None:
-        sitl = await BuiltinSitl.start(settings, req.seed, run_dir)
-        url = sitl.gcs_url
+    if url is None or req.sitl_urls:
+        sitl = await BuiltinSitl.start(settings, req.seed, run_dir, urls=req.sitl_urls)
+        url = url or sitl.gcs_url
         rate = settings.clock.speed_factor
     files = {
         name: str(run_dir / f"flight.{ext}")
