@@ -10,27 +10,49 @@ API used by both vehicles (reduced z-axis and 6-DOF)::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from array import array
 
 import numpy as np
 
 from plugins.base import AltimeterContext, AltimeterFault
 from sitl.settings import AltimeterSettings
 
+MAX_TRUTH_SAMPLES = 400_000
+"""Samples of truth kept (> 1 h at the 100 Hz inner rate, ~7 MB); older ones are dropped."""
 
-@dataclass
+
 class AltimeterTruth:
-    """Ground truth for detection scoring: time, true fault delta [m], published flag per sample."""
+    """Ground truth for detection scoring: time, true fault delta [m], published flag per sample.
 
-    t_s: list[float] = field(default_factory=list)
-    delta_m: list[float] = field(default_factory=list)
-    published: list[bool] = field(default_factory=list)
+    Compact typed arrays, bounded: beyond ``max_samples`` the oldest quarter is dropped, so a
+    long-running SITL keeps the latest hour instead of growing without bound. The columns
+    behave as sequences (``len``, ``[-1]``); :meth:`arrays` copies them out.
+    """
+
+    def __init__(self, max_samples: int = MAX_TRUTH_SAMPLES) -> None:
+        if max_samples < 4:
+            raise ValueError(f"max_samples must be >= 4, got {max_samples}")
+        self.max_samples = max_samples
+        self.t_s = array("d")
+        self.delta_m = array("d")
+        self.published = array("b")
+        self.discarded = 0
+
+    def append(self, t_s: float, delta_m: float, published: bool) -> None:
+        if len(self.t_s) >= self.max_samples:
+            n = self.max_samples // 4
+            for column in (self.t_s, self.delta_m, self.published):
+                del column[:n]
+            self.discarded += n
+        self.t_s.append(t_s)
+        self.delta_m.append(delta_m)
+        self.published.append(published)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
-            "t_s": np.asarray(self.t_s, dtype=np.float64),
-            "delta_m": np.asarray(self.delta_m, dtype=np.float64),
-            "published": np.asarray(self.published, dtype=bool),
+            "t_s": np.array(self.t_s, dtype=np.float64),
+            "delta_m": np.array(self.delta_m, dtype=np.float64),
+            "published": np.array(self.published, dtype=bool),
         }
 
 
@@ -82,7 +104,5 @@ class Altimeter:
         if publish:
             self.published = (t_s, y_r)
             self._next_publish_s += self.period_s
-        self.truth.t_s.append(t_s)
-        self.truth.delta_m.append(delta)
-        self.truth.published.append(publish)
+        self.truth.append(t_s, delta, publish)
         return y_r

@@ -60,13 +60,13 @@ def run_campaign(
     executor: str | None = None,
     workers: int | None = None,
     address: str | None = None,
-    out_dir: Path | None = None,
+    out_dir: str | Path | None = None,
     console: Console | None = None,
     show_progress: bool = True,
 ) -> CampaignOutcome:
     """Run every not-yet-stored run of ``campaign``; arguments override the spec's."""
     tasks = expand(campaign)
-    out = out_dir or campaign.out_dir()
+    out = Path(out_dir) if out_dir is not None else campaign.out_dir()
     store = ResultStore(out)
     (out / "campaign.yaml").write_text(
         yaml.safe_dump(campaign.model_dump(mode="json"), sort_keys=False), encoding="utf-8"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from rich.markup import escape
 from rich.table import Table
 
 
@@ -38,7 +39,7 @@ def values_table(record: dict[str, Any]) -> Table:
             *(_f(t["gains"][name]) for t in thesis.values()),
         )
     table.add_section()
-    cost = "train RMSE [m]" if record["problem"] == "scenario" else "J(u*)"
+    cost = escape("train RMSE [m]") if record["problem"] == "scenario" else "J(u*)"
     table.add_row(cost, *(_f(r["J"]) for r in runs), *(_f(t["J_thesis"]) for t in thesis.values()))
     if thesis:
         table.add_row(
@@ -55,7 +56,7 @@ def values_table(record: dict[str, Any]) -> Table:
     table.add_row(
         "cost evaluations", *(str(r["cost_evaluations"]) for r in runs), *([""] * len(thesis))
     )
-    table.add_row("wall [s]", *(f"{r['wall_s']:.1f}" for r in runs), *([""] * len(thesis)))
+    table.add_row(escape("wall [s]"), *(f"{r['wall_s']:.1f}" for r in runs), *([""] * len(thesis)))
     return table
 
 
@@ -64,7 +65,7 @@ def heldout_table(record: dict[str, Any]) -> Table:
     n = len(record["test_seeds"])
     table = Table(title=f"{record['scenario']} / {record['controller']}: RMSE on {n} held-out "
                         f"seeds (trained on {len(record['train_seeds'])})")  # fmt: skip
-    for col in ("", "RMSE [m] mean ± sd", "seeds improved"):
+    for col in ("", escape("RMSE [m] mean ± sd"), "seeds improved"):
         table.add_column(col, justify="right")
     b = record["test_rmse_before"]
     table.add_row("before (initial values)", f"{b['mean']:.4f} ± {b['sd']:.4f}", "")

@@ -1,0 +1,113 @@
+"""What a chaos flight left behind, read back for its record: setpoint delivery gaps (seen by
+the proxy), the SITL's own log (failsafes, landing, its wall-to-simulation time map) and the
+GCS's .tlog (frames that arrived complete, ground-truth descent speed)."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mav
+
+from gcs.chaos.proxy import TO_VEHICLE
+from gcs.frames.reassembler import FrameReassembler
+
+SETPOINT_ID = mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
+_SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\d.]+) (.*)$")
+
+
+def message_id(datagram: bytes) -> int | None:
+    """The id of the first MAVLink frame of a datagram, from its header (None if not MAVLink)."""
+    if len(datagram) >= 10 and datagram[0] == mav.PROTOCOL_MARKER_V2:
+        return datagram[7] | datagram[8] << 8 | datagram[9] << 16
+    if len(datagram) >= 6 and datagram[0] == mav.PROTOCOL_MARKER_V1:
+        return datagram[5]
+    return None
+
+
+@dataclass
+class SetpointGaps:
+    """A proxy observer: delivery times [proxy s] of velocity setpoints to the vehicle."""
+
+    times_s: list[float] = field(default_factory=list)
+
+    def __call__(self, direction: str, datagram: bytes, t_s: float) -> None:
+        if direction == TO_VEHICLE and message_id(datagram) == SETPOINT_ID:
+            self.times_s.append(t_s)
+
+    def gaps(self, longer_than_s: float) -> tuple[int, float]:
+        """(number of gaps longer than ``longer_than_s``, longest gap) [s]."""
+        if len(self.times_s) < 2:
+            return 0, math.nan
+        d = np.diff(np.asarray(self.times_s))
+        return int((d > longer_than_s).sum()), float(d.max())
+
+
+@dataclass(frozen=True, slots=True)
+class SitlEvent:
+    unix_s: float
+    sim_s: float
+    text: str
+
+
+def read_sitl_log(path: Path) -> list[SitlEvent]:
+    """Event lines (``t=... text``) of the SITL's log with their wall and simulation times."""
+    if not path.is_file():
+        return []
+    out = []
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        m = _SITL_LINE.match(line)
+        if m is not None:
+            stamp = datetime.strptime(m.group(1), "%Y-%m-%d %H:%M:%S,%f").timestamp()
+            out.append(SitlEvent(stamp, float(m.group(2)), m.group(3)))
+    return out
+
+
+def sim_time_of(events: list[SitlEvent], unix_s: float, speed: float) -> float | None:
+    """The SITL's simulation time at wall time ``unix_s`` (fitted on its log lines)."""
+    if not events:
+        return None
+    offset = float(np.median([e.sim_s - speed * e.unix_s for e in events]))
+    return offset + speed * unix_s
+
+
+@dataclass(frozen=True, slots=True)
+class TlogEvidence:
+    frames_complete: int
+    max_descent_m_s: float
+    final_height_m: float | None
+    packets: int
+
+
+def read_tlog(path: Path) -> TlogEvidence:
+    """Reassemble the frames recorded in a .tlog and read the ground-truth descent."""
+    from pymavlink import mavutil
+
+    if not path.is_file() or path.stat().st_size == 0:
+        return TlogEvidence(0, math.nan, None, 0)
+    conn = mavutil.mavlink_connection(str(path), dialect="common")
+    frames = FrameReassembler()
+    completed = packets = 0
+    descent = -math.inf
+    home_alt_m: float | None = None
+    last_alt_m: float | None = None
+    types = ["CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"]
+    types += ["SIM_STATE", "HOME_POSITION"]
+    try:
+        while (msg := conn.recv_match(type=types)) is not None:
+            packets += 1
+            kind = msg.get_type()
+            if kind == "SIM_STATE":
+                descent, last_alt_m = max(descent, float(msg.vd)), float(msg.alt)
+            elif kind == "HOME_POSITION":
+                home_alt_m = msg.altitude * 1e-3
+            elif frames.feed(msg) is not None:
+                completed += 1
+    finally:
+        conn.close()
+    height = None if home_alt_m is None or last_alt_m is None else last_alt_m - home_alt_m
+    return TlogEvidence(completed, descent if packets else math.nan, height, packets)
