@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from gcs.sim.metrics import score
+from gcs.slam.evaluation import ate_rmse, rigid_alignment
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,20 +24,23 @@ class TrajectoryError:
 
 
 def trajectory_error(est_m: np.ndarray, true_m: np.ndarray, rpe_step: int = 15) -> TrajectoryError:
-    """Compare (N, 3) estimated and true positions sampled at the same instants."""
+    """Compare (N, 3) estimated and true positions sampled at the same instants (the SLAM frame's
+    origin is below the vehicle at initialisation, hence the rigid alignment for ATE / RPE)."""
     if len(est_m) < 3 or len(est_m) != len(true_m):
         nan = math.nan
         return TrajectoryError(nan, nan, nan, nan, nan)
-    mu_e, mu_t = est_m.mean(axis=0), true_m.mean(axis=0)
-    rot, _ = Rotation.align_vectors(true_m - mu_t, est_m - mu_e)
-    aligned = rot.apply(est_m - mu_e) + mu_t
-    ate = float(np.sqrt(np.mean(np.sum((aligned - true_m) ** 2, axis=1))))
+    rot, _ = rigid_alignment(est_m, true_m)
     path = float(np.sum(np.linalg.norm(np.diff(true_m, axis=0), axis=1)))
     k = max(1, min(rpe_step, len(est_m) - 1))
-    d_est, d_true = est_m[k:] - est_m[:-k], true_m[k:] - true_m[:-k]
-    rpe = float(np.sqrt(np.mean(np.sum((rot.apply(d_est) - d_true) ** 2, axis=1))))
-    z_rmse = float(np.sqrt(np.mean((est_m[:, 2] - true_m[:, 2]) ** 2)))
-    return TrajectoryError(ate, ate / path if path > 0 else math.nan, rpe, z_rmse, path)
+    d_est, d_true = (est_m[k:] - est_m[:-k]) @ rot.T, true_m[k:] - true_m[:-k]
+    ate = ate_rmse(est_m, true_m, align=True)
+    return TrajectoryError(
+        ate_m=ate,
+        ate_fraction=ate / path if path > 0 else math.nan,
+        rpe_m=float(np.sqrt(np.mean(np.sum((d_est - d_true) ** 2, axis=1)))),
+        z_rmse_m=float(np.sqrt(np.mean((est_m[:, 2] - true_m[:, 2]) ** 2))),
+        path_length_m=path,
+    )
 
 
 def column(rows: list[dict[str, float | None]], name: str) -> np.ndarray:

@@ -37,6 +37,7 @@ from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from sitl.camera.model import CameraModel
 
+SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
 
 
@@ -87,8 +88,12 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     error: str | None = None
     vehicle = None
     try:
+        link = settings.link
+        if sitl is not None:  # the simulator process needs a few seconds to start (imports)
+            startup_s = max(link.heartbeat_timeout_s, SITL_STARTUP_S)
+            link = link.model_copy(update={"heartbeat_timeout_s": startup_s})
         vehicle = await connect(
-            settings.link,
+            link,
             url,
             tap=tlog.write,
             setpoint_rate_hz=settings.safety.setpoint_rate_hz * rate,

@@ -45,7 +45,7 @@ class FlightPlan:
     reference_m: float = 0.48
     settle_s: float = 4.0
     hold_s: float = 30.0
-    rmse_after_step_s: float = 3.0
+    rmse_after_step_s: float = 8.0  # RMSE of the hold: after the step response has settled
     takeoff_timeout_s: float = 30.0
     land_timeout_s: float = 30.0
 
