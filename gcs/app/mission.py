@@ -11,7 +11,7 @@ import asyncio
 import math
 import statistics
 import time
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -224,7 +224,7 @@ class Mission:
                 if t - t_init >= self.plan.end_s:
                     self._event("hold complete")
                     return
-                wish, vision_ok = self._vision_step(rf, ref)
+                wish, vision_ok, record = self._vision_step(rf, ref)
                 if vision_ok:
                     last_vision_s = t
                 now = max(now, t)
@@ -234,6 +234,7 @@ class Mission:
             await self.vehicle.offboard.set_velocity(guarded.command)
             if rf is not None:
                 self.log.latency_ms.append((time.monotonic() - rf.received_wall_s) * 1e3)
+                record()
             if guarded.action is GuardAction.LAND:
                 self._event(f"safety guard lands: {guarded.reason}", "WARN")
                 return
@@ -244,23 +245,35 @@ class Mission:
         """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""
         return self._last_vision_z_m
 
-    def _vision_step(self, rf: Any, ref: Reference) -> tuple[VelocitySetpoint, bool]:
+    def _vision_step(
+        self, rf: Any, ref: Reference
+    ) -> tuple[VelocitySetpoint, bool, Callable[[], None]]:
+        """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
+        to do once the setpoint is sent (so that logging never delays the command)."""
         frame = rf.frame
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
         t0 = time.perf_counter()
         pose = self.slam.track(frame.image, frame.t_s, q)
         self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
-        self.view.camera(frame.t_s, frame.image, self.slam.keypoints_px, self.slam.inlier_mask)
+        keypoints, inliers = self.slam.keypoints_px, self.slam.inlier_mask
+
+        def show_camera() -> None:
+            self.view.camera(frame.t_s, frame.image, keypoints, inliers)
+
         if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:
             self.log.slam_lost_frames += 1
-            return HOLD, False
+            return HOLD, False, show_camera
         self._last_vision_z_m = float(pose.pos_m[2])
         step = self.outer.step(
             pose, ref, self.live.altitude, self.live.vz_m_s, att.yaw_rad if att is not None else 0.0
         )
-        self._record(frame.t_s, ref, step, pose)
-        return step.wish, True
+
+        def record() -> None:
+            show_camera()
+            self._record(frame.t_s, ref, step, pose)
+
+        return step.wish, True, record
 
     def _record(self, t: float, ref: Reference, step: Any, pose: Any) -> None:
         truth = self.live.truth

@@ -154,9 +154,9 @@ class RayExecutor(_Ordered):
                             f"run {refs[ref]} failed: {type(cause).__name__}: {cause}"
                         ) from err
                     yield refs[ref], result
-        finally:
+        finally:  # force: a task interrupted mid-import would leave its worker half-loaded
             for ref in pending:
-                ray.cancel(ref)
+                ray.cancel(ref, force=True)
 
     def close(self) -> None:
         if self._started and self._ray.is_initialized():
