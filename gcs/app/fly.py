@@ -87,6 +87,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
     error: str | None = None
     vehicle = None
+    mission: Mission | None = None
     try:
         link = settings.link
         if sitl is not None:  # the simulator process needs a few seconds to start (imports)
@@ -126,6 +127,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             slam_ate=math.nan,
             landed=False,
             error=error,
+            events=mission.log.events if mission is not None else [],
         )
     else:
         step = log.step_time_s if log.step_time_s is not None else math.inf

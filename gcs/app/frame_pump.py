@@ -1,5 +1,8 @@
 """Frames from the MAVLink image stream (or a video source) into a one-slot, newest-wins queue,
-so that the control loop always gets the latest frame and is never blocked by the camera."""
+so that the control loop always gets the latest frame and is never blocked by the camera.
+
+A frame whose pixels equal the previous frame's is a frozen camera (a real sensor always has
+noise): it is counted and not delivered, so the control loop sees vision go stale."""
 
 from __future__ import annotations
 
@@ -7,6 +10,8 @@ import asyncio
 import time
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
+
+import numpy as np
 
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
@@ -31,6 +36,9 @@ class FramePump:
         self.latest: DropOldestQueue = DropOldestQueue(1)
         self.reassembler = FrameReassembler()
         self.received = 0
+        self.frozen = 0
+        self.frozen_run = 0  # identical frames since the last fresh one
+        self._previous: np.ndarray | None = None
 
     @property
     def dropped_unprocessed(self) -> int:
@@ -39,6 +47,12 @@ class FramePump:
 
     def _deliver(self, frame: Frame) -> None:
         self.received += 1
+        previous, self._previous = self._previous, frame.image
+        if previous is not None and np.array_equal(previous, frame.image):
+            self.frozen += 1
+            self.frozen_run += 1
+            return
+        self.frozen_run = 0
         self.latest.put_nowait(ReceivedFrame(frame, time.monotonic()))
 
     def _on_image_message(self, msg: object) -> None:

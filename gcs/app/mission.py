@@ -21,7 +21,7 @@ from gcs.app.frame_pump import FramePump
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.app.outer_loop import OuterLoopStep
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.control.safety import GuardAction, SafetyGuard
+from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
 from gcs.record.flight_log import FlightLogWriter
@@ -123,6 +123,8 @@ class Mission:
         self.pump = FramePump()
         self.log = FlightLog()
         self._last_vision_z_m: float | None = None
+        self._guard_state: tuple[GuardAction, str] = (GuardAction.FLY, "")
+        self._hold_since: float | None = None
         self._tasks: list[asyncio.Task[Any]] = []
 
     # ---- helpers --------------------------------------------------------------------------
@@ -238,8 +240,23 @@ class Mission:
             if guarded.action is GuardAction.LAND:
                 self._event(f"safety guard lands: {guarded.reason}", "WARN")
                 return
-            if guarded.action is GuardAction.HOLD and rf is not None:
-                self._event(f"safety guard holds: {guarded.reason}", "WARN")
+            self._report_guard(now, guarded)
+
+    def _report_guard(self, now: float, guarded: GuardedCommand) -> None:
+        """An event when the guard starts holding, changes its reason, or resumes control."""
+        state = (guarded.action, guarded.reason)
+        if state == self._guard_state:
+            return
+        if guarded.action is GuardAction.HOLD:
+            frozen = self.pump.frozen_run
+            detail = f" (camera frozen: {frozen} identical frames)" if frozen else ""
+            self._event(f"safety guard holds: {guarded.reason}{detail}", "WARN")
+            if self._hold_since is None:
+                self._hold_since = now
+        elif self._hold_since is not None:
+            self._event(f"safety guard resumes control after {now - self._hold_since:.2f} s")
+            self._hold_since = None
+        self._guard_state = state
 
     def _altitude_estimate(self) -> float | None:
         """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""

@@ -133,7 +133,7 @@ class CameraFaults:
     def _decode(self, raw: bytes) -> Any | None:
         try:
             msgs = self._parser.parse_buffer(raw) or []
-        except Exception:  # noqa: BLE001 - pymavlink raises bare Exceptions on some input
+        except Exception:  # pymavlink raises bare Exceptions on some input
             msgs = []
         self._parser.buf, self._parser.buf_index = bytearray(), 0
         self._parser.expected_length = mav.HEADER_LEN_V1 + 2

@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from gcs.chaos.spec import ChaosSpec, in_any
+from gcs.chaos.spec import ChaosSpec, in_any, message_id
 
 DRAWS_PER_DATAGRAM = 8
 
@@ -30,6 +30,8 @@ class DirectionStats:
     duplicated: int = 0
     reordered: int = 0
     corrupted: int = 0
+    exempt: int = 0
+    """passed unimpaired (``exempt_ids``)"""
     overflow: int = 0
     """dropped because ``max_in_flight`` datagrams were already waiting"""
     no_peer: int = 0
@@ -68,6 +70,9 @@ class Impairment:
         if in_any(s.blackouts, t_s):
             st.blackout_dropped += 1
             return []
+        if s.exempt_ids and message_id(data) in s.exempt_ids:
+            st.exempt += 1
+            return [Delivery(0.0, data)]
         if self._in_burst:
             st.burst_dropped += 1
             return []

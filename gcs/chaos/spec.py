@@ -58,6 +58,8 @@ class ChaosSpec:
     copy; reorder: the datagram is held ``reorder_s`` longer so later ones overtake it;
     delay_s +- jitter_s: uniform latency, order preserved (a FIFO link with variable delay);
     corrupt: one byte flipped; blackouts: nothing passes either way inside the windows.
+    exempt_ids: MAVLink message ids (of a datagram's first frame) that only blackouts affect,
+    as if they travelled on a link of their own (e.g. the image stream on a video link).
     max_in_flight: datagrams waiting for their delivery time; beyond it they are dropped.
     """
 
@@ -71,6 +73,7 @@ class ChaosSpec:
     jitter_s: float = 0.0
     corrupt: float = 0.0
     blackouts: tuple[Window, ...] = field(default_factory=tuple)
+    exempt_ids: frozenset[int] = frozenset()
     time_scale: float = 1.0
     max_in_flight: int = 4096
 
@@ -141,3 +144,13 @@ def parse_address(text: str, option: str) -> tuple[str, int]:
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ChaosSpecError(f"--{option}: {text!r} must be HOST:PORT, e.g. 127.0.0.1:14540")
     return host, int(port)
+
+
+def message_id(datagram: bytes) -> int | None:
+    """The MAVLink message id of a datagram's first frame, from its header (None if the
+    datagram does not start with a MAVLink 1 or 2 frame header)."""
+    if len(datagram) >= 10 and datagram[0] == 0xFD:
+        return datagram[7] | datagram[8] << 8 | datagram[9] << 16
+    if len(datagram) >= 6 and datagram[0] == 0xFE:
+        return datagram[5]
+    return None

@@ -14,19 +14,11 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from gcs.chaos.proxy import TO_VEHICLE
+from gcs.chaos.spec import message_id
 from gcs.frames.reassembler import FrameReassembler
 
 SETPOINT_ID = mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
 _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\d.]+) (.*)$")
-
-
-def message_id(datagram: bytes) -> int | None:
-    """The id of the first MAVLink frame of a datagram, from its header (None if not MAVLink)."""
-    if len(datagram) >= 10 and datagram[0] == mav.PROTOCOL_MARKER_V2:
-        return datagram[7] | datagram[8] << 8 | datagram[9] << 16
-    if len(datagram) >= 6 and datagram[0] == mav.PROTOCOL_MARKER_V1:
-        return datagram[5]
-    return None
 
 
 @dataclass

@@ -111,7 +111,7 @@ async def fly_case(
     result: dict[str, Any] = {}
     try:
         result = await fly_once(settings, req, run_dir)
-    except Exception as err:  # noqa: BLE001 - a crash of the bridge is what we record
+    except Exception as err:  # a crash of the bridge is what we record
         record.crashed = True
         record.error = "".join(traceback.format_exception_only(err)).strip()
         (run_dir / "crash.txt").write_text(traceback.format_exc(), encoding="utf-8")
