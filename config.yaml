@@ -80,6 +80,7 @@ autopilot:
   home_lat_deg: 47.397742
   home_lon_deg: 8.545594
   home_alt_amsl_m: 488.0
+  signing_key_hex: null   # MAVLink 2 signing key (64 hex digits); unsigned input is then rejected
   failsafe:
     com_of_loss_t_s: 1.0      # PX4 COM_OF_LOSS_T
     hold_before_land_s: 2.0

@@ -10,8 +10,10 @@ from rich.console import Console
 
 from gcs.app.cli import fly
 from gcs.campaign.cli import register as register_campaign
+from gcs.chaos.cli import register as register_chaos
 from gcs.diagnose.cli import register as register_diagnose
 from gcs.record.convert import convert
+from gcs.reliability.cli import register as register_reliability
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.cli import sim_app
 from gcs.tune.cli import register as register_tune
@@ -26,6 +28,8 @@ app.command("convert")(convert)
 register_diagnose(app)
 register_campaign(app)
 register_tune(app)
+register_chaos(app)
+register_reliability(app)
 
 
 @config_app.command("check")

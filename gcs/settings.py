@@ -195,8 +195,10 @@ def parse_settings(data: Any, source: str = "<dict>") -> Settings:
                 if allowed:
                     key = ".".join(str(p) for p in e["loc"])
                     extra.append(f"  {key}: allowed keys here: {allowed}")
-        raise ConfigError(f"{source}: invalid configuration\n{_describe(err)}"
-                          + ("\n" + "\n".join(extra) if extra else "")) from None
+        raise ConfigError(
+            f"{source}: invalid configuration\n{_describe(err)}"
+            + ("\n" + "\n".join(extra) if extra else "")
+        ) from None
     except ValueError as err:
         raise ConfigError(f"{source}: invalid configuration\n  {err}") from None
     return settings
@@ -207,7 +209,9 @@ def default_config_text() -> str:
     return resources.files("gcs").joinpath("data/config.yaml").read_text(encoding="utf-8")
 
 
-def load_settings(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Settings:
+def load_settings(
+    path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> Settings:
     """Load ``path`` (or the embedded default), apply dotted ``overrides``, validate."""
     if path is None:
         text, source = default_config_text(), "config.yaml (embedded default)"

@@ -4,8 +4,8 @@ Registries (one per kind of part), shared by the SITL and the sim-to-real diagno
 
 - ``GROUND_EFFECTS``  thrust ratio T_IGE/T_OGE per rotor (``plugins.ground_effect``)
 - ``ALTIMETER_FAULTS`` additive altimeter fault delta(t) (``plugins.faults``)
-- ``EFFECTS``          other unmodelled effects: drag, lag, latency, ceiling, drift (``plugins.effects``)
-- ``CONTROLLERS``      outer-loop laws PD / FTC 1 / FTC 2 / multi-controller (``plugins.controllers``)
+- ``EFFECTS``          other effects: drag, lag, latency, ceiling, drift (``plugins.effects``)
+- ``CONTROLLERS``      outer-loop laws PD / FTC 1 / FTC 2 / multi (``plugins.controllers``)
 - ``DETECTORS``        altimeter fault detectors (``plugins.detectors``)
 
 Third parties add models through the entry-point group named by each registry

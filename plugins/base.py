@@ -98,7 +98,7 @@ class AltimeterFault(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class AltitudeMeasurements:
-    """Outer-loop inputs (thesis eq. 5.17): y_r altimeter [m], y_i inertial vz [m/s], y_v vision [m].
+    """Outer-loop inputs (eq. 5.17): y_r altimeter [m], y_i inertial vz [m/s], y_v vision [m].
 
     t_r_s / t_v_s: when the held y_r / y_v were sampled (the altimeter publishes every 0.2 s,
     vision at its own rate); None means "sampled at t_s". Rates d/dt y_r and d/dt y_v are taken

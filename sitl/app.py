@@ -33,6 +33,7 @@ from sitl.mavlink.params import ParamTable
 from sitl.mavlink.personality import Personality
 from sitl.mavlink.px4 import Px4
 from sitl.mavlink.router import Router
+from sitl.mavlink.signing import parse_key
 from sitl.mavlink.sim_params import simulator_params
 from sitl.mavlink.streams import default_rates
 from sitl.mavlink.telemetry import Telemetry
@@ -94,7 +95,11 @@ class SitlApp:
         if transports is None:
             transports = [open_transport(url) for url in ap.urls]
         self.endpoint = Endpoint(
-            transports, ap.system_id, ap.component_id, default_rates(ap.stream_rates_hz)
+            transports,
+            ap.system_id,
+            ap.component_id,
+            default_rates(ap.stream_rates_hz),
+            parse_key(ap.signing_key_hex) if ap.signing_key_hex else None,
         )
         self.personality = PERSONALITIES[ap.personality](s, self.vehicle, self.notify)
         home = GeoPoint(ap.home_lat_deg, ap.home_lon_deg, ap.home_alt_amsl_m)

@@ -11,7 +11,7 @@ from plugins.registry import Registry
 
 
 class Strict(BaseModel):
-    """Base of every settings section: unknown keys are errors, values are validated on assignment."""
+    """Base of every settings section: unknown keys are errors; assignments are validated."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
 
@@ -160,6 +160,9 @@ class AutopilotSettings(Strict):
         default_factory=lambda: ["udpout://127.0.0.1:14540", "udpout://127.0.0.1:14550"]
     )
     failsafe: FailsafeSettings = Field(default_factory=FailsafeSettings)
+    signing_key_hex: str | None = Field(
+        None, description="MAVLink 2 signing key (64 hex digits): sign all, accept only signed"
+    )
     takeoff_altitude_m: float = Field(1.0, gt=0.1, le=100.0)
     takeoff_speed_m_s: float = Field(0.5, gt=0.0, le=10.0, description="PX4 MPC_TKO_SPEED")
     land_speed_m_s: float = Field(0.4, gt=0.0, le=5.0, description="PX4 MPC_LAND_SPEED")
@@ -192,6 +195,15 @@ class AutopilotSettings(Strict):
         default_rates(v)  # raises ValueError naming the message that cannot be streamed
         if any(rate < 0.0 for rate in v.values()):
             raise ValueError("stream rates must be >= 0 (0 = off)")
+        return v
+
+    @field_validator("signing_key_hex")
+    @classmethod
+    def _signing_key(cls, v: str | None) -> str | None:
+        from sitl.mavlink.signing import parse_key
+
+        if v is not None:
+            parse_key(v, "autopilot.signing_key_hex")  # raises ValueError saying why
         return v
 
     @field_validator("urls")

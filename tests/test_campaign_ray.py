@@ -9,11 +9,10 @@ import pytest
 import ray
 
 from gcs.campaign.executors import RayExecutor, RunFailed
+from gcs.campaign.expand import expand
 from gcs.campaign.runner import run_campaign
 from gcs.campaign.spec import parse_campaign
-from gcs.campaign.expand import expand
 from gcs.campaign.worker import TIMING_COLUMNS, execute
-
 
 SPEC = {
     "name": "ray-vs-local", "scenarios": ["hover-ge"], "controllers": ["pd", "ftc1"],

@@ -65,10 +65,14 @@ def test_bad_override_is_a_clear_error(path, value, message):
 
 
 def test_plugin_names_and_parameters_are_checked_before_any_run():
-    bad_param = {**BASE, "grid": {"fault_params.magnitud_m": [0.1]}, "set": {"fault": "stochastic_ge"}}
+    bad_param = {
+        **BASE,
+        "grid": {"fault_params.magnitud_m": [0.1]},
+        "set": {"fault": "stochastic_ge"},
+    }
     with pytest.raises(OverrideError, match="magnitud_m"):
         expand(parse_campaign(bad_param))
-    with pytest.raises(OverrideError, match="unknown ground-effect|unknown.*'nope'"):
+    with pytest.raises(OverrideError, match=r"unknown.*'nope'"):
         expand(parse_campaign({**BASE, "grid": {"ground_effect": ["thesis", "nope"]}}))
     with pytest.raises(OverrideError, match="unknown controller 'lqr'"):
         expand(parse_campaign({**BASE, "controllers": ["lqr"]}))
@@ -95,6 +99,7 @@ def test_expansion_is_the_full_product_with_stable_distinct_keys():
     as_int = expand(parse_campaign({**BASE, "grid": {"vision_delay_s": [0]}}))
     as_float = expand(parse_campaign({**BASE, "grid": {"vision_delay_s": [0.0]}}))
     assert [t.key for t in as_int] == [t.key for t in as_float]
+
 
 def test_build_spec_applies_overrides_in_order():
     s = build_spec("bebop-hover", {"fault": "none", "vision_period_s": 0.1})

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from gcs.link.api import VelocitySetpoint
 from gcs.control.safety import GuardAction, SafetyGuard
+from gcs.link.api import VelocitySetpoint
 from gcs.settings import SafetySettings
 
 

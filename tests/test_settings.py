@@ -14,7 +14,7 @@ ROOT_CONFIG = Path(__file__).resolve().parents[1] / "config.yaml"
 
 def _fields(model: object, prefix: str = "") -> set[str]:
     out = set()
-    for name, field in type(model).model_fields.items():
+    for name in type(model).model_fields:
         value = getattr(model, name)
         if hasattr(type(value), "model_fields") and name not in (
             "ground_effect",

@@ -91,7 +91,7 @@ def test_conjugate_gradient_passes_the_thesis_cost_in_a_few_iterations():
     res = polak_ribiere(obj, [1.5] * 8, fd_gradient(obj, 1e-6), max_iter=12)
     assert res.history[0][1] == pytest.approx(185.4, abs=0.1)
     assert res.fun < THESIS_TABLE_4_3["approximated"]["J"]
-    assert all(b[1] <= a[1] for a, b in zip(res.history, res.history[1:]))
+    assert all(b[1] <= a[1] for a, b in zip(res.history, res.history[1:], strict=False))
     assert res.points == obj.points > 8 * 12
 
 

@@ -140,7 +140,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             recall=scores["recall"],
             episode_precision=scores["episode_precision"],
             episode_recall=scores["episode_recall"],
-            fault_episodes=scores["fault_episodes"],
+            fault_episodes=scores.get("fault_episodes", 0),  # absent when too short to score
             rmse_against=scores.get("rmse_against"),
             slam_ate=traj.ate_m,
             slam_ate_fraction=traj.ate_fraction,

@@ -55,7 +55,7 @@ class _Ordered:
             out[i] = r
         return out
 
-    def __enter__(self):  # noqa: ANN204
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -129,8 +129,8 @@ class RayExecutor(_Ordered):
         self._started = not ray.is_initialized()
         if self._started:
             kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-            if address is None:
-                kwargs["num_cpus"] = workers or default_workers()
+            if address is None:  # "local": a new local ray, never a cluster found on the host
+                address, kwargs["num_cpus"] = "local", workers or default_workers()
             ray.init(address=address, **kwargs)
         self.workers = int(ray.cluster_resources().get("CPU", workers or 1))
         self._remote: dict[Callable[..., Any], Any] = {}

@@ -59,7 +59,9 @@ def grid_points(grid: dict[str, list[Any]]) -> list[tuple[tuple[str, Any], ...]]
     """The Cartesian product of the grid, in file order (last key fastest)."""
     keys = list(grid)
     combos = itertools.product(*(grid[k] for k in keys))
-    return [tuple((k, canonical_value(v)) for k, v in zip(keys, combo, strict=True)) for combo in combos]
+    return [
+        tuple((k, canonical_value(v)) for k, v in zip(keys, combo, strict=True)) for combo in combos
+    ]
 
 
 def check_disjoint(paths: Sequence[str]) -> None:

@@ -93,7 +93,9 @@ def _errors(err: ValidationError) -> str:
 def parse_campaign(data: Any, source: str = "<campaign>") -> CampaignSpec:
     """Validate a decoded campaign mapping; CampaignSpecError lists every offending key."""
     if not isinstance(data, dict):
-        raise CampaignSpecError(f"{source}: a campaign must be a mapping, got {type(data).__name__}")
+        raise CampaignSpecError(
+            f"{source}: a campaign must be a mapping, got {type(data).__name__}"
+        )
     overlap = sorted(set(data.get("set") or {}) & set(data.get("grid") or {}))
     if overlap:
         raise CampaignSpecError(f"{source}: keys both in set and grid: {overlap}")

@@ -42,7 +42,9 @@ class ResultStore:
     def merge(self, keys: Sequence[str]) -> pd.DataFrame:
         """The rows of ``keys`` that are done, in that order, written to results.parquet."""
         order = {k: i for i, k in enumerate(dict.fromkeys(keys))}
-        frames = [pd.read_parquet(self.parts_dir / f"{k}{PART_SUFFIX}") for k in self._present(order)]
+        frames = [
+            pd.read_parquet(self.parts_dir / f"{k}{PART_SUFFIX}") for k in self._present(order)
+        ]
         if not frames:
             df = pd.DataFrame({"run_key": pd.Series(dtype=str)})
         else:

@@ -11,11 +11,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-from rich.table import Table  # noqa: E402
+import matplotlib.pyplot as plt
+import pandas as pd
+from rich.table import Table
 
-from gcs.campaign.worker import INPUT_COLUMNS, METRIC_COLUMNS, TIMING_COLUMNS  # noqa: E402
+from gcs.campaign.worker import INPUT_COLUMNS, METRIC_COLUMNS, TIMING_COLUMNS
 
 
 def grid_columns(df: pd.DataFrame) -> list[str]:

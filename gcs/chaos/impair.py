@@ -3,7 +3,8 @@
 Pure (no I/O, no clock): :meth:`Impairment.decide` takes the datagram and its arrival time and
 returns the copies to deliver with their delays. Every datagram consumes the same number of
 random draws from the direction's own generator, whatever happens to it, so the n-th datagram
-of a direction meets the same fate for the same seed (only blackouts depend on the time).
+of a direction meets the same fate for the same seed; blackouts and loss bursts are fixed in
+time (bursts from a stream of their own).
 """
 
 from __future__ import annotations
@@ -56,24 +57,31 @@ class Impairment:
         self.spec = spec
         self.rng = rng
         self.stats = DirectionStats()
-        self._in_burst = False
         self._last_due_s = -math.inf
+        self._burst_rng = rng.spawn(1)[0]  # the burst schedule does not use the per-datagram draws
+        self._burst = (0.0, 0.0)  # (start, end) [s] of the current or next burst
+
+    def _in_burst(self, t_s: float) -> bool:
+        rate = self.spec.burst_rate_hz
+        if not rate:
+            return False
+        while t_s >= self._burst[1]:
+            start = self._burst[1] + self._burst_rng.exponential(1.0 / rate)
+            self._burst = (start, start + self._burst_rng.exponential(self.spec.burst_s))
+        return t_s >= self._burst[0]
 
     def decide(self, data: bytes, t_s: float) -> list[Delivery]:
         """Copies of ``data`` (arrived at ``t_s`` [simulation s]) to deliver; [] if lost."""
         s, st = self.spec, self.stats
         u = self.rng.random(DRAWS_PER_DATAGRAM)
         st.received += 1
-        self._in_burst = (
-            u[0] >= 1.0 / s.burst_len if self._in_burst else bool(s.burst_p and u[0] < s.burst_p)
-        )
         if in_any(s.blackouts, t_s):
             st.blackout_dropped += 1
             return []
         if s.exempt_ids and message_id(data) in s.exempt_ids:
             st.exempt += 1
             return [Delivery(0.0, data)]
-        if self._in_burst:
+        if self._in_burst(t_s):
             st.burst_dropped += 1
             return []
         if u[1] < s.drop:

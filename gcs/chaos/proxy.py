@@ -5,12 +5,14 @@ ephemeral port and sends the GCS's replies back to the vehicle's latest address.
 direction has its own :class:`Impairment` (and random stream); ``to_gcs_filters`` rewrite the
 vehicle's datagrams before the impairments (e.g. camera faults), ``observers`` see every
 datagram when it is delivered. Bounded: at most ``spec.max_in_flight`` datagrams wait for
-their delivery time per direction, the rest are dropped and counted.
+their delivery time per direction, the rest are dropped and counted. The proxy's clock (and
+so the blackout windows) starts at the vehicle's first datagram.
 """
 
 from __future__ import annotations
 
 import asyncio
+import heapq
 import itertools
 import time
 from collections.abc import Callable, Sequence
@@ -70,12 +72,14 @@ class ChaosProxy:
         self.filters = list(to_gcs_filters)
         self.observers = list(observers)
         self.vehicle_peer: tuple[str, int] | None = None
-        self._in_flight = dict.fromkeys(DIRECTIONS, 0)
-        self._timers: dict[int, asyncio.TimerHandle] = {}
-        self._timer_ids = itertools.count()
+        self._pending: dict[str, list[tuple[float, int, bytes]]] = {d: [] for d in DIRECTIONS}
+        self._timers: dict[str, asyncio.TimerHandle] = {}
+        self._arrivals = itertools.count()
         self._vehicle_side = _Side(self._from_vehicle)
         self._gcs_side = _Side(self._from_gcs)
-        self._t0_wall_s = time.monotonic()
+        self._t0_wall_s: float | None = None
+        self.t0_unix_s: float | None = None
+        """Unix time of the vehicle's first datagram: the origin of :meth:`now_s`."""
         self._loop: asyncio.AbstractEventLoop | None = None
 
     @classmethod
@@ -97,7 +101,6 @@ class ChaosProxy:
             msg = f"cannot listen on {listen[0]}:{listen[1]}: {err.strerror}"
             raise OSError(err.errno, msg) from None
         await loop.create_datagram_endpoint(lambda: proxy._gcs_side, remote_addr=forward)
-        proxy._t0_wall_s = time.monotonic()
         return proxy
 
     @property
@@ -110,16 +113,21 @@ class ChaosProxy:
         return self._vehicle_side.transport.get_extra_info("sockname")[:2]
 
     def now_s(self) -> float:
-        """Simulation seconds since the proxy started (wall seconds x ``time_scale``)."""
+        """Simulation seconds since the vehicle's first datagram (wall seconds x
+        ``time_scale``; 0 before it): about the vehicle's own time since boot."""
+        if self._t0_wall_s is None:
+            return 0.0
         return (time.monotonic() - self._t0_wall_s) * self.spec.time_scale
 
     def in_flight(self) -> dict[str, int]:
         """Datagrams waiting for their delivery time, per direction."""
-        return dict(self._in_flight)
+        return {d: len(p) for d, p in self._pending.items()}
 
     # ---- forwarding ---------------------------------------------------------------------------
     def _from_vehicle(self, data: bytes, addr: tuple[str, int]) -> None:
         self.vehicle_peer = addr
+        if self._t0_wall_s is None:
+            self._t0_wall_s, self.t0_unix_s = time.monotonic(), time.time()
         t_s = self.now_s()
         datagrams = [data]
         for f in self.filters:
@@ -132,23 +140,38 @@ class ChaosProxy:
 
     def _impair(self, direction: str, data: bytes, t_s: float) -> None:
         imp = self.impairments[direction]
+        pending = self._pending[direction]
         for copy in imp.decide(data, t_s):
             if copy.delay_s <= 0.0:
                 self._deliver(direction, copy.data)
-            elif self._in_flight[direction] >= self.spec.max_in_flight:
+            elif len(pending) >= self.spec.max_in_flight:
                 imp.stats.overflow += 1
             else:
                 assert self._loop is not None
-                self._in_flight[direction] += 1
-                key = next(self._timer_ids)
-                self._timers[key] = self._loop.call_later(
-                    copy.delay_s / self.spec.time_scale, self._due, key, direction, copy.data
-                )
+                due = self._loop.time() + copy.delay_s / self.spec.time_scale
+                heapq.heappush(pending, (due, next(self._arrivals), copy.data))
+                self._arm(direction)
 
-    def _due(self, key: int, direction: str, data: bytes) -> None:
-        del self._timers[key]
-        self._in_flight[direction] -= 1
-        self._deliver(direction, data)
+    def _arm(self, direction: str) -> None:
+        """One timer per direction, for the earliest waiting datagram (equal delivery times
+        keep their arrival order, which one timer per datagram would not guarantee)."""
+        assert self._loop is not None
+        head = self._pending[direction][0][0]
+        timer = self._timers.get(direction)
+        if timer is not None:
+            if timer.when() <= head:
+                return
+            timer.cancel()
+        self._timers[direction] = self._loop.call_at(head, self._drain, direction)
+
+    def _drain(self, direction: str) -> None:
+        assert self._loop is not None
+        del self._timers[direction]
+        pending, now = self._pending[direction], self._loop.time()
+        while pending and pending[0][0] <= now:
+            self._deliver(direction, heapq.heappop(pending)[2])
+        if pending:
+            self._arm(direction)
 
     def _deliver(self, direction: str, data: bytes) -> None:
         stats = self.impairments[direction].stats
@@ -172,7 +195,8 @@ class ChaosProxy:
         for handle in self._timers.values():
             handle.cancel()
         self._timers.clear()
-        self._in_flight = dict.fromkeys(DIRECTIONS, 0)
+        for pending in self._pending.values():
+            pending.clear()
         for side in (self._vehicle_side, self._gcs_side):
             if side.transport is not None:
                 side.transport.close()

@@ -53,8 +53,9 @@ def in_any(windows: tuple[Window, ...], t_s: float) -> bool:
 class ChaosSpec:
     """Impairments applied independently to each direction (probabilities per datagram).
 
-    drop: random loss; burst_p / burst_len: Gilbert-Elliott bursts (chance per datagram of
-    entering a burst, mean burst length in datagrams, everything lost inside); dup: a second
+    drop: random loss; burst_rate_hz / burst_s: loss bursts starting at random (Poisson, this
+    many per simulated second) and lasting burst_s on average (exponential), everything
+    lost inside, timed by their own random stream; dup: a second
     copy; reorder: the datagram is held ``reorder_s`` longer so later ones overtake it;
     delay_s +- jitter_s: uniform latency, order preserved (a FIFO link with variable delay);
     corrupt: one byte flipped; blackouts: nothing passes either way inside the windows.
@@ -64,8 +65,8 @@ class ChaosSpec:
     """
 
     drop: float = 0.0
-    burst_p: float = 0.0
-    burst_len: float = 10.0
+    burst_rate_hz: float = 0.0
+    burst_s: float = 0.2
     dup: float = 0.0
     reorder: float = 0.0
     reorder_s: float = 0.03
@@ -78,7 +79,7 @@ class ChaosSpec:
     max_in_flight: int = 4096
 
     def __post_init__(self) -> None:
-        for name in ("drop", "burst_p", "dup", "reorder", "corrupt"):
+        for name in ("drop", "dup", "reorder", "corrupt"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ChaosSpecError(f"--{name.replace('_', '-')} must be in [0, 1], got {value}")
@@ -86,8 +87,10 @@ class ChaosSpec:
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 60.0):
                 raise ChaosSpecError(f"{name} must be in [0, 60] s, got {value}")
-        if not self.burst_len >= 1.0:
-            raise ChaosSpecError(f"burst_len must be >= 1 datagram, got {self.burst_len}")
+        if not 0.0 <= self.burst_rate_hz <= 100.0:
+            raise ChaosSpecError(f"burst rate must be in [0, 100] /s, got {self.burst_rate_hz}")
+        if not 0.0 < self.burst_s <= 60.0:
+            raise ChaosSpecError(f"burst duration must be in (0, 60] s, got {self.burst_s}")
         if not (math.isfinite(self.time_scale) and self.time_scale > 0.0):
             raise ChaosSpecError(f"time_scale must be > 0, got {self.time_scale}")
         if self.max_in_flight < 1:
@@ -96,7 +99,7 @@ class ChaosSpec:
     @property
     def clean(self) -> bool:
         """True when the proxy passes everything unchanged."""
-        rates = (self.drop, self.burst_p, self.dup, self.reorder, self.corrupt)
+        rates = (self.drop, self.burst_rate_hz, self.dup, self.reorder, self.corrupt)
         return not any(rates) and not (self.delay_s or self.jitter_s or self.blackouts)
 
 
@@ -129,12 +132,12 @@ def parse_window(text: str, option: str = "blackout") -> Window:
 
 
 def parse_burst(text: str) -> tuple[float, float]:
-    """``"0.01:20"`` -> (chance per datagram of starting a burst, mean length in datagrams)."""
-    p, sep, length = text.partition(":")
+    """``"0.2:300ms"`` -> (bursts per second, mean burst duration [s])."""
+    rate, sep, duration = text.partition(":")
     try:
-        return float(p), float(length) if sep else 10.0
-    except ValueError:
-        raise ChaosSpecError(f"--burst: {text!r} must be P[:LEN], e.g. 0.01:20") from None
+        return float(rate), parse_duration(duration, "burst") if sep else 0.2
+    except (ValueError, ChaosSpecError):
+        raise ChaosSpecError(f"--burst: {text!r} must be RATE[:DURATION], e.g. 0.2:300ms") from None
 
 
 def parse_address(text: str, option: str) -> tuple[str, int]:

@@ -29,7 +29,7 @@ MATRIX: tuple[ChaosCase, ...] = (
     *(_loss(p, True) for p in (0.05, 0.2, 0.4)),
     ChaosCase("delay 50±20 ms", ChaosSpec(delay_s=0.05, jitter_s=0.02)),
     ChaosCase("delay 200±50 ms", ChaosSpec(delay_s=0.2, jitter_s=0.05)),
-    ChaosCase("bursts (0.2 %, mean 100 datagrams)", ChaosSpec(burst_p=0.002, burst_len=100.0)),
+    ChaosCase("loss bursts 0.2 /s, mean 0.3 s", ChaosSpec(burst_rate_hz=0.2, burst_s=0.3)),
     ChaosCase("dup 5 %, reorder 5 %, corrupt 1 %", ChaosSpec(dup=0.05, reorder=0.05, corrupt=0.01)),
     ChaosCase(
         "issue example (video spared): drop 20 %, dup 5 %, reorder 5 %, 20±10 ms, corrupt 1 %, "
@@ -53,7 +53,12 @@ MATRIX: tuple[ChaosCase, ...] = (
 )
 
 SMOKE = ChaosCase(
-    "smoke: loss 5 % + blackout 0.7 s (video spared)",
-    ChaosSpec(drop=0.05, blackouts=(Window(FAULT_AT_S, 0.7),), exempt_ids=IMAGE_IDS),
+    "smoke: loss 5 % (video spared), blackout 0.7 s, then blackout 2.5 s",
+    ChaosSpec(
+        drop=0.05,
+        blackouts=(Window(16.0, 0.7), Window(22.0, 2.5)),
+        exempt_ids=IMAGE_IDS,
+    ),
 )
-"""The small chaos flight of CI."""
+"""The small chaos flight of CI: the guard holds and resumes after the short blackout; the
+long one outlasts COM_OF_LOSS_T, so the SITL's failsafe holds and the mission ends landing."""

@@ -3,16 +3,19 @@
 The SITL sends to the proxy, the proxy forwards to the GCS (``FlyRequest.url`` /
 ``FlyRequest.sitl_urls``). The record says what the bridge did under the faults: RMSE, frames
 lost, setpoint gaps at the vehicle, the guard's and the SITL's failsafe actions and how long
-after the first blackout they came, whether control resumed, whether it crashed, whether the
+after each blackout they came, whether control resumed, whether it crashed, whether the
 vehicle landed safely.
 """
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import math
 import re
 import time
 import traceback
+from collections.abc import Callable, Coroutine
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -29,6 +32,11 @@ from gcs.settings import Settings
 
 SAFE_DESCENT_M_S = 1.0
 """Faster than this downwards (ground truth) is not a safe landing (2.5x the land speed)."""
+ON_GROUND_M = 0.2
+"""The last ground-truth height in the .tlog below this: the vehicle is on the ground (it may
+never have taken off)."""
+REACTION_WINDOW_S = 10.0
+"""Events up to this long after a blackout's end (or until the next one) belong to it."""
 _EVENT = re.compile(r"^t=(-?[\d.]+) s: (.*)$")
 
 
@@ -39,6 +47,19 @@ class ChaosCase:
     name: str
     link: ChaosSpec = field(default_factory=ChaosSpec)
     camera: CameraFaultSpec = field(default_factory=CameraFaultSpec)
+
+
+@dataclass(frozen=True, slots=True)
+class BlackoutOutcome:
+    """What followed one blackout; times [s] in vehicle time, delays from its start."""
+
+    start_s: float
+    duration_s: float
+    guard_s: float | None  # the GCS guard started holding
+    guard_land_s: float | None  # the GCS guard latched landing
+    sitl_s: float | None  # the SITL's failsafe hold
+    sitl_land_s: float | None  # the SITL's failsafe landing
+    resumed: bool  # the guard gave control back after the blackout
 
 
 @dataclass
@@ -57,6 +78,7 @@ class FlightRecord:
     guard_reaction_s: float | None = None
     sitl_reaction_s: float | None = None
     resumed: bool | None = None
+    blackouts: list[BlackoutOutcome] = field(default_factory=list)
     completed: bool = False
     crashed: bool = False
     error: str | None = None
@@ -87,10 +109,19 @@ def _parse_events(events: list[str]) -> list[tuple[float, str]]:
     return out
 
 
+Monitor = Callable[[ChaosProxy], Coroutine[Any, Any, None]]
+
+
 async def fly_case(
-    settings: Settings, case: ChaosCase, seed: int, run_dir: Path, controller: str = "ftc1"
+    settings: Settings,
+    case: ChaosCase,
+    seed: int,
+    run_dir: Path,
+    controller: str = "ftc1",
+    monitor: Monitor | None = None,
 ) -> FlightRecord:
-    """Fly ``case`` once; never raises for what happens in the flight (it is recorded)."""
+    """Fly ``case`` once; never raises for what happens in the flight (it is recorded).
+    ``monitor(proxy)`` runs beside the flight and is cancelled after it (e.g. a sampler)."""
     speed = settings.clock.speed_factor
     spec = replace(case.link, time_scale=speed)
     gcs_port, proxy_port = free_udp_port(), free_udp_port()
@@ -99,7 +130,6 @@ async def fly_case(
     proxy = await ChaosProxy.start(
         spec, seed, ("127.0.0.1", proxy_port), ("127.0.0.1", gcs_port), [camera], [gaps]
     )
-    proxy_t0_unix = time.time()
     req = FlyRequest(
         controller,
         seed,
@@ -109,6 +139,7 @@ async def fly_case(
     record = FlightRecord(case.name, seed, controller)
     t0 = time.monotonic()
     result: dict[str, Any] = {}
+    watcher = asyncio.create_task(monitor(proxy)) if monitor is not None else None
     try:
         result = await fly_once(settings, req, run_dir)
     except Exception as err:  # a crash of the bridge is what we record
@@ -116,11 +147,15 @@ async def fly_case(
         record.error = "".join(traceback.format_exception_only(err)).strip()
         (run_dir / "crash.txt").write_text(traceback.format_exc(), encoding="utf-8")
     finally:
+        if watcher is not None:
+            watcher.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await watcher
         await proxy.close()
     record.wall_s = time.monotonic() - t0
     record.proxy = {d: proxy.stats[d].as_dict() for d in (TO_GCS, TO_VEHICLE)}
     record.camera = camera.stats.as_dict()
-    _fill(record, result, settings, spec, camera, gaps, run_dir, proxy_t0_unix)
+    _fill(record, result, settings, spec, camera, gaps, run_dir, proxy.t0_unix_s)
     return record
 
 
@@ -132,7 +167,7 @@ def _fill(
     camera: CameraFaults,
     gaps: SetpointGaps,
     run_dir: Path,
-    proxy_t0_unix: float,
+    proxy_t0_unix: float | None,
 ) -> None:
     speed = settings.clock.speed_factor
     record.error = record.error or result.get("error")
@@ -151,35 +186,43 @@ def _fill(
     record.setpoint_gaps, record.max_setpoint_gap_s = gaps.gaps(3.0 * period_s)
     record.max_descent_m_s = tlog.max_descent_m_s
     landed_by_sitl = any(e.text == "Landing detected" for e in sitl)
-    record.landed = bool(result.get("landed")) or landed_by_sitl
+    on_ground = tlog.final_height_m is not None and tlog.final_height_m < ON_GROUND_M
+    record.landed = bool(result.get("landed")) or landed_by_sitl or on_ground
     record.landed_safely = record.landed and (
         not math.isfinite(tlog.max_descent_m_s) or tlog.max_descent_m_s <= SAFE_DESCENT_M_S
     )
-    if spec.blackouts:
-        first = spec.blackouts[0]
-        start = sim_time_of(sitl, proxy_t0_unix + first.start_s / speed, speed)
-        end = sim_time_of(sitl, proxy_t0_unix + first.end_s / speed, speed)
-        if start is not None and end is not None:
-            record.guard_reaction_s = _first_after(
-                [(t, x) for t, x in events if x.startswith("safety guard")], start
+    guard_all = [(t, x) for t, x in events if x.startswith("safety guard")]
+    failsafes_all = [(e.sim_s, e.text) for e in sitl if e.text.startswith("Failsafe")]
+    windows = sorted(spec.blackouts, key=lambda w: w.start_s) if proxy_t0_unix else []
+    for k, w in enumerate(windows):
+        start = sim_time_of(sitl, proxy_t0_unix + w.start_s / speed, speed)
+        end = sim_time_of(sitl, proxy_t0_unix + w.end_s / speed, speed)
+        if start is None or end is None:
+            continue
+        until = end + REACTION_WINDOW_S
+        if k + 1 < len(windows):
+            until = min(until, start + windows[k + 1].start_s - w.start_s)
+        guard = [(t, x) for t, x in guard_all if t < until]
+        failsafes = [(t, x) for t, x in failsafes_all if t < until]
+        record.blackouts.append(
+            BlackoutOutcome(
+                start_s=start,
+                duration_s=end - start,
+                guard_s=_first_after(guard, start, "holds"),
+                guard_land_s=_first_after(guard, start, "lands"),
+                sitl_s=_first_after(failsafes, start, "holding"),
+                sitl_land_s=_first_after(failsafes, start, "landing"),
+                resumed=any(t >= end and "resumes" in x for t, x in guard),
             )
-            record.sitl_reaction_s = _first_after(
-                [(e.sim_s, e.text) for e in sitl if e.text.startswith("Failsafe")], start
-            )
-            rows = _control_rows_after(run_dir / "flight.csv", end)
-            record.resumed = rows > 0
+        )
+    if record.blackouts:
+        first = record.blackouts[0]
+        record.guard_reaction_s, record.sitl_reaction_s = first.guard_s, first.sitl_s
+        record.resumed = first.resumed
 
 
-def _first_after(stamped: list[tuple[float, str]], start_s: float) -> float | None:
-    later = [t - start_s for t, _ in stamped if t >= start_s - 0.05]
+def _first_after(stamped: list[tuple[float, str]], start_s: float, word: str) -> float | None:
+    """Delay [s] from ``start_s`` to the first event containing ``word`` (at most one log
+    rounding step early), None if there is none."""
+    later = [t - start_s for t, x in stamped if t >= start_s - 0.05 and word in x]
     return min(later) if later else None
-
-
-def _control_rows_after(csv_path: Path, t_s: float) -> int:
-    """Rows of the flight CSV (vision-tracked control steps) later than ``t_s``."""
-    import pandas as pd
-
-    if not csv_path.is_file():
-        return 0
-    frame = pd.read_csv(csv_path)
-    return int((frame["t"] > t_s).sum()) if "t" in frame and len(frame) else 0

@@ -217,6 +217,12 @@ def quasi_newton(
     out = minimize(fun, np.asarray(x0, dtype=np.float64), jac=jac, method=method,
                    bounds=bounds, options=options, callback=record)  # fmt: skip
     return OptResult(
-        method.lower(), np.asarray(out.x), float(out.fun), int(out.nit), str(out.message),
-        cnt.points, cnt.batches, [(0, fun(np.asarray(x0, dtype=np.float64)), math.nan), *history],
+        method.lower(),
+        np.asarray(out.x),
+        float(out.fun),
+        int(out.nit),
+        str(out.message),
+        cnt.points,
+        cnt.batches,
+        [(0, fun(np.asarray(x0, dtype=np.float64)), math.nan), *history],
     )

@@ -148,13 +148,14 @@ def simulate(prob: PDTuning, gains: tuple[float, ...] | np.ndarray) -> np.ndarra
     out[0] = x
     for i in range(prob.n_steps):
         zr, dr, du = prob.step_inputs(i)
-        k1 = rhs(x, k, zr, refs, dr, du, pen, mdl)
-        k2 = rhs(tuple(a + 0.5 * h * b for a, b in zip(x, k1)), k, zr, refs, dr, du, pen, mdl)
-        k3 = rhs(tuple(a + 0.5 * h * b for a, b in zip(x, k2)), k, zr, refs, dr, du, pen, mdl)
-        k4 = rhs(tuple(a + h * b for a, b in zip(x, k3)), k, zr, refs, dr, du, pen, mdl)
+        args = (k, zr, refs, dr, du, pen, mdl)
+        k1 = rhs(x, *args)
+        k2 = rhs(tuple(a + 0.5 * h * b for a, b in zip(x, k1, strict=True)), *args)
+        k3 = rhs(tuple(a + 0.5 * h * b for a, b in zip(x, k2, strict=True)), *args)
+        k4 = rhs(tuple(a + h * b for a, b in zip(x, k3, strict=True)), *args)
         x = tuple(
             a + h / 6.0 * (b + 2.0 * c + 2.0 * d + e)
-            for a, b, c, d, e in zip(x, k1, k2, k3, k4)
+            for a, b, c, d, e in zip(x, k1, k2, k3, k4, strict=True)
         )
         if not math.isfinite(x[8]) or abs(x[8]) > 1e12:
             out[i + 1 :] = math.inf
@@ -223,7 +224,9 @@ def jacobians(
     return fx, fk
 
 
-def adjoint_gradient(prob: PDTuning, gains: tuple[float, ...] | np.ndarray) -> tuple[float, np.ndarray]:
+def adjoint_gradient(
+    prob: PDTuning, gains: tuple[float, ...] | np.ndarray
+) -> tuple[float, np.ndarray]:
     """(J, dJ/dk) by the co-state method (4.5)-(4.6): lambda' = -f_x^T lambda backwards from
     lambda(t_f) = [0, ..., 0, 1] with RK4 (the state at half steps from the cubic Hermite
     interpolant of the stored trajectory), then dJ/dk = int f_k^T lambda dt by Simpson's rule."""

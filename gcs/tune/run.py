@@ -10,8 +10,7 @@ from typing import Any
 import numpy as np
 
 from gcs.campaign.executors import Executor, make_executor
-from gcs.campaign.expand import canonical_value
-from gcs.campaign.overrides import build_spec
+from gcs.campaign.expand import canonical_value, validate
 from gcs.tune import full_model, reduced_model
 from gcs.tune.optimize import (
     BatchObjective,
@@ -74,9 +73,12 @@ def full_problem(sec: FullSection) -> full_model.BacksteppingTuning:
     )  # fmt: skip
 
 
+Bounds = Sequence[tuple[float | None, float | None]]
+
+
 def optimise(
     spec: TuneSpec, run: RunSpec, obj: BatchObjective, x0: np.ndarray,
-    adjoint: Gradient | None = None, bounds: Sequence[tuple[float | None, float | None]] | None = None,
+    adjoint: Gradient | None = None, bounds: Bounds | None = None,
 ) -> tuple[OptResult, float]:  # fmt: skip
     """One optimiser run: (result, wall seconds)."""
     cnt = Counter(obj)
@@ -162,11 +164,9 @@ def _stats(values: np.ndarray) -> dict[str, float]:
 def tune_scenario(spec: TuneSpec, sec: ScenarioSection, ex: Executor) -> dict[str, Any]:
     overrides = tuple((k, canonical_value(v)) for k, v in sec.set.items())
     params = tuple(Bounded(p.path, p.initial, p.lower, p.upper) for p in sec.params)
-    base = build_spec(sec.scenario, dict(overrides))
-    for p in params:  # every path must exist and accept the start value
-        build_spec(sec.scenario, {**dict(overrides), p.path: p.initial})
-    if sec.controller not in base.controllers:
-        raise ValueError(f"unknown controller {sec.controller!r}; rows: {list(base.controllers)}")
+    rows = [sec.controller] + ([sec.baseline] if sec.baseline else [])
+    start = tuple(sorted({**dict(overrides), **{p.path: p.initial for p in params}}.items()))
+    validate(sec.scenario, start, rows)  # paths, plugin parameters and rows, before any run
     train, test = tuple(seed_list(sec.train_seeds)), tuple(seed_list(sec.test_seeds))
     obj = ScenarioObjective(sec.scenario, sec.controller, params, train, ex, overrides)
     u0 = obj.initial_u()
@@ -213,4 +213,3 @@ def run_tuning(
         "name": spec.name, "problem": spec.problem, "executor": name, "workers": n_workers,
         "fd_step": spec.fd_step, "wall_s": time.perf_counter() - t0, **body,
     }  # fmt: skip
-

@@ -22,6 +22,18 @@ log = logging.getLogger("sitl")
 FORCE_MAGIC = 21196
 """COMPONENT_ARM_DISARM param2 that forces arming/disarming."""
 UNSUPPORTED = Outcome(mav.MAV_RESULT_UNSUPPORTED)
+RETRY_WINDOW_S = 3.0
+"""A state-changing command resent with ``confirmation`` > 0 within this time of the same
+command (same sender, same parameters) is a retry after a lost COMMAND_ACK: it gets the first
+outcome again instead of running twice (a second take-off would be refused as already flying)."""
+ANSWERED_ONCE = frozenset(
+    {
+        mav.MAV_CMD_COMPONENT_ARM_DISARM,
+        mav.MAV_CMD_NAV_TAKEOFF,
+        mav.MAV_CMD_NAV_LAND,
+        mav.MAV_CMD_DO_SET_MODE,
+    }
+)
 
 
 def command_params(msg: Any) -> tuple[float, ...]:
@@ -56,17 +68,32 @@ class CommandHandler:
             mav.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_interval,
         }
         self._followups: list[Any] = []
+        self._answered: dict[tuple[int, int, int], tuple[str, float, Outcome]] = {}
 
     def handle(self, inbound: Inbound) -> None:
         msg = inbound.msg
         self.endpoint.counters.commands += 1
-        handler = self._table.get(int(msg.command))
+        command, params = int(msg.command), command_params(msg)
+        hdr = msg.get_header()
+        key, signature = (hdr.srcSystem, hdr.srcComponent, command), repr(params)
+        first = self._answered.get(key)
+        if (
+            first is not None
+            and getattr(msg, "confirmation", 0) > 0
+            and first[0] == signature
+            and self.now() - first[1] <= RETRY_WINDOW_S
+        ):
+            self.ack(inbound, command, first[2])  # a retry: same answer, not run again
+            return
+        handler = self._table.get(command)
         try:
-            outcome = UNSUPPORTED if handler is None else handler(inbound, command_params(msg))
+            outcome = UNSUPPORTED if handler is None else handler(inbound, params)
         except Exception:  # a bug in one command must still be answered, and not stop the loop
             log.exception("command %d failed", msg.command)
             outcome = Outcome(mav.MAV_RESULT_FAILED, f"Command {msg.command} failed (see log)")
-        self.ack(inbound, int(msg.command), outcome)
+        if command in ANSWERED_ONCE:
+            self._answered[key] = (signature, self.now(), outcome)
+        self.ack(inbound, command, outcome)
         for follow in self._followups:
             inbound.link.reply(inbound.stream, follow)
         self._followups.clear()

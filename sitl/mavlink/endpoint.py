@@ -14,6 +14,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
+from sitl.mavlink.signing import enable_signing, is_signature_reject
 from sitl.mavlink.streams import StreamScheduler
 from sitl.mavlink.transports import Chunk, Transport
 
@@ -29,6 +30,8 @@ class Counters:
     frames: int = 0
     bad_frames: int = 0
     """garbage bytes, wrong CRC, truncated or malformed frames"""
+    bad_signature: int = 0
+    """unsigned or wrongly signed frames while signing is enabled"""
     unknown_messages: int = 0
     """valid frames with a message id this dialect does not know"""
     foreign_target: int = 0
@@ -65,11 +68,15 @@ class Link:
         compid: int,
         schedule: StreamScheduler,
         counters: Counters,
+        signing_key: bytes | None = None,
     ) -> None:
         self.transport = transport
         self.schedule = schedule
         self._counters = counters
+        self._signing_key = signing_key
         self._encoder = mav.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        if signing_key is not None:
+            enable_signing(self._encoder, signing_key)
         self._parsers: dict[object, mav.MAVLink] = {}
 
     def _parser(self, stream: object) -> mav.MAVLink:
@@ -79,6 +86,8 @@ class Link:
                 self._parsers.clear()
             parser = mav.MAVLink(None)
             parser.robust_parsing = True
+            if self._signing_key is not None:  # each peer is its own signing stream
+                enable_signing(parser, self._signing_key, sign_outgoing=False)
             self._parsers[stream] = parser
         return parser
 
@@ -95,7 +104,10 @@ class Link:
             self._reset(parser)
         for m in msgs:
             if isinstance(m, mav.MAVLink_bad_data):
-                c.bad_frames += 1
+                if is_signature_reject(m):
+                    c.bad_signature += 1
+                else:
+                    c.bad_frames += 1
             elif isinstance(m, mav.MAVLink_unknown):
                 c.unknown_messages += 1
             else:
@@ -138,13 +150,15 @@ class Endpoint:
         sysid: int,
         compid: int,
         default_rates: dict[int, float],
+        signing_key: bytes | None = None,
     ) -> None:
+        """``signing_key``: sign every frame sent and drop unsigned or wrongly signed ones."""
         if not 1 <= sysid <= 254 or not 1 <= compid <= 254:
             raise ValueError(f"system/component id must be 1..254 (got {sysid}/{compid})")
         self.sysid, self.compid = sysid, compid
         self.counters = Counters()
         self.links = [
-            Link(t, sysid, compid, StreamScheduler(default_rates), self.counters)
+            Link(t, sysid, compid, StreamScheduler(default_rates), self.counters, signing_key)
             for t in transports
         ]
         self._statustext_id = 0

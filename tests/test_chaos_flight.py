@@ -1,0 +1,39 @@
+"""A small chaos flight in CI: the built-in SITL, the chaos proxy and ``gcs fly`` over real
+loopback UDP. 5 % loss on the control link, a 0.7 s blackout (the guard holds within its
+vision timeout and resumes), then a 2.5 s blackout (longer than COM_OF_LOSS_T: the SITL's own
+failsafe holds within it, the mission ends and the vehicle lands). ~20 s wall."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+from gcs.reliability.cases import SMOKE
+from gcs.reliability.flight import fly_case
+from gcs.settings import load_settings
+
+LOG_STEP_S = 0.01
+"""Resolution of the SITL log's simulation times and of its wall clock fit."""
+
+
+def test_bridge_survives_loss_and_blackouts(tmp_path: Path):
+    settings = load_settings(
+        overrides={"clock.speed_factor": 2.0, "scenario.duration_s": 16.0, "rerun.mode": "off"}
+    )
+    record = asyncio.run(fly_case(settings, SMOKE, 3, tmp_path / "run"))
+    safety, failsafe = settings.safety, settings.autopilot.failsafe
+    period_s = 1.0 / safety.setpoint_rate_hz
+    assert not record.crashed, record.error
+    assert record.landed_safely, record.events
+    assert len(record.blackouts) == 2, record.events
+    short, long = record.blackouts
+    # the guard holds once vision is stale (it is judged every setpoint period) ...
+    assert short.guard_s is not None and short.guard_s <= safety.vision_timeout_s + period_s
+    assert short.resumed and short.sitl_s is None  # ... and resumes; the SITL never noticed
+    assert long.guard_s is not None and long.guard_s <= safety.vision_timeout_s + period_s
+    # the SITL's offboard-loss failsafe holds within COM_OF_LOSS_T of the last setpoint
+    assert long.sitl_s is not None
+    assert long.sitl_s <= failsafe.com_of_loss_t_s + 2 * LOG_STEP_S
+    assert not record.completed and "switched to 'hold'" in (record.error or "")
+    assert any(e.endswith("landed") for e in record.events)
+    assert record.setpoints_delivered > 100
