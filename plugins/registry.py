@@ -46,11 +46,11 @@ class Registry(Generic[T]):
     def _load(self) -> None:
         if self._loaded:
             return
-        self._loaded = True
         import_module(self._builtin_module)
         for ep in entry_points(group=self._group):
             if ep.name not in self._items:
                 self._items[ep.name] = ep.load()
+        self._loaded = True  # only once everything imported: an interrupted load is retried
 
     def __getitem__(self, name: str) -> type[T]:
         self._load()
