@@ -12,6 +12,7 @@ from gcs.app.cli import fly
 from gcs.campaign.cli import register as register_campaign
 from gcs.chaos.cli import register as register_chaos
 from gcs.diagnose.cli import register as register_diagnose
+from gcs.ge_vision.cli import register as register_ge_vision
 from gcs.record.convert import convert
 from gcs.reliability.cli import register as register_reliability
 from gcs.settings import ConfigError, load_settings
@@ -30,6 +31,7 @@ register_campaign(app)
 register_tune(app)
 register_chaos(app)
 register_reliability(app)
+register_ge_vision(app, sim_app)
 
 
 @config_app.command("check")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gcs.app.mission import FlightPlan
 from gcs.sim.metrics import episode_scores, episodes
 from gcs.sim.rigid_twin import TAKEOFF_S, fly_twin
 from gcs.sim.runner import make_detector, run_scenario
@@ -15,14 +16,14 @@ from plugins.detectors.residual import ResidualDetector
 
 @pytest.fixture(scope="module")
 def twin_runs():
-    spec = fly_twin(bebop_hover(), hold_s=8.0)
+    spec = fly_twin(bebop_hover(), hold_s=10.0)
     return spec, {c: run_scenario(spec, c, seed=1) for c in ("pd", "ftc1_kf")}
 
 
 def test_twin_flies_the_fly_plan_on_the_6dof_vehicle(twin_runs):
     spec, runs = twin_runs
     assert spec.vehicle == "rigid_body" and spec.step_at_s == TAKEOFF_S + 4.0
-    assert spec.rmse_from_s == spec.step_at_s + 3.0
+    assert spec.rmse_from_s == spec.step_at_s + FlightPlan().rmse_after_step_s
     s = runs["pd"].series
     t, z, ref = s["t"], s["truth_z"], s["z_ref"]
     assert z[0] < 0.1  # on the floor, then the autopilot's take-off

@@ -147,10 +147,12 @@ def import_ulog(path: str | Path) -> pd.DataFrame:
         raise LogFormatError(f"{p}: cannot read as a PX4 ULog: {err}") from None
     series: dict[str, Series] = {}
     for d in ulog.data_list:
-        if d.multi_id != 0:
+        if d.multi_id != 0 or "timestamp" not in d.data:  # a mangled format (found by fuzzing)
             continue
         t = d.data["timestamp"].astype(np.float64) * 1e-6
         if d.name == "vehicle_attitude":
+            if not all(f"q[{i}]" in d.data for i in range(4)):
+                continue
             q = [d.data[f"q[{i}]"].astype(np.float64) for i in range(4)]
             roll, pitch = _quat_roll_pitch(*q)
             series["roll"] = (t.tolist(), roll.tolist())

@@ -198,6 +198,8 @@ def read_table(path: Path, options: LoadOptions) -> tuple[pd.DataFrame, int]:
         )
     except pd.errors.EmptyDataError:
         raise LogFormatError(f"{path}: the file holds no table") from None
+    except pd.errors.ParserError as err:  # e.g. an unterminated quote (found by fuzzing)
+        raise LogFormatError(f"{path}: not a readable table: {err}") from None
     return frame, truncated
 
 

@@ -99,8 +99,13 @@ def status_text(msg: Any) -> StatusText:
     return StatusText(msg.rx_time_s, int(msg.severity), text.rstrip("\x00"))
 
 
-def vehicle_status(msg: Any) -> VehicleStatus:
-    ap = autopilot_of(msg.autopilot)
+def vehicle_status(msg: Any) -> VehicleStatus | None:
+    """None (the sample is skipped) for a HEARTBEAT of an autopilot family the link does not
+    speak, so one odd heartbeat cannot end the stream (found by fuzzing)."""
+    try:
+        ap = autopilot_of(msg.autopilot)
+    except ValueError:
+        return None
     return VehicleStatus(
         msg.rx_time_s,
         ap,

@@ -14,6 +14,7 @@ property tests (``tests/test_fuzz_*.py``) and the atheris harnesses (``fuzz/``).
 from __future__ import annotations
 
 import asyncio
+import functools
 import math
 import tempfile
 from collections.abc import Sequence
@@ -97,16 +98,22 @@ def pack(cls: type, values: Sequence[Any], sysid: int = 255, compid: int = 190) 
 # -- SITL ------------------------------------------------------------------------------------
 
 
+@functools.cache
+def _sitl_settings() -> Any:
+    from gcs.settings import load_settings
+
+    return load_settings(overrides={"camera.enabled": False, "clock.mode": "lockstep"})
+
+
 class SitlTarget:
     """A fresh lock-step SITL (no camera) whose endpoint is fed datagrams directly."""
 
     def __init__(self) -> None:
-        from gcs.settings import load_settings
         from sitl.app import SitlApp
         from sitl.clock import LockstepClock
         from sitl.mavlink.transports import open_transport
 
-        settings = load_settings(overrides={"camera.enabled": False, "clock.mode": "lockstep"})
+        settings = _sitl_settings()  # SitlApp copies it
         self.transport = open_transport("udpout://127.0.0.1:9")  # replies go nowhere
         self.app = SitlApp(settings, transports=[self.transport], clock=LockstepClock())
 
@@ -161,7 +168,6 @@ async def _gcs_receive(datagrams: Sequence[bytes]) -> None:
     from gcs.app.frame_pump import IMAGE_MESSAGES
     from gcs.frames.reassembler import FrameReassembler
     from gcs.link import telemetry
-    from gcs.link.bus import ANY
     from gcs.link.connection import MavlinkConnection
 
     conn = await MavlinkConnection.open(
@@ -174,7 +180,8 @@ async def _gcs_receive(datagrams: Sequence[bytes]) -> None:
     )
     frames = FrameReassembler()
     seen: list[Any] = []
-    conn.bus.add_listener(ANY, seen.append)
+    for cls in GCS_INPUT:
+        conn.bus.add_listener(cls.msgname, seen.append)  # type: ignore[attr-defined]
     try:
         for data in datagrams:
             conn._on_data(data, ("127.0.0.1", 45000))

@@ -22,6 +22,7 @@ log = logging.getLogger("sitl")
 FORCE_MAGIC = 21196
 """COMPONENT_ARM_DISARM param2 that forces arming/disarming."""
 UNSUPPORTED = Outcome(mav.MAV_RESULT_UNSUPPORTED)
+MAX_MESSAGE_INTERVAL_ID = 0xFFFF
 RETRY_WINDOW_S = 3.0
 """A state-changing command resent with ``confirmation`` > 0 within this time of the same
 command (same sender, same parameters) is a retry after a lost COMMAND_ACK: it gets the first
@@ -153,8 +154,8 @@ class CommandHandler:
         return ACCEPTED if ok else UNSUPPORTED
 
     def _get_interval(self, inbound: Inbound, p: tuple[float, ...]) -> Outcome:
-        if not math.isfinite(p[0]):
-            return UNSUPPORTED
+        if not (math.isfinite(p[0]) and 0 <= p[0] <= MAX_MESSAGE_INTERVAL_ID):
+            return UNSUPPORTED  # MESSAGE_INTERVAL.message_id is a uint16 (found by fuzzing)
         msg_id = int(p[0])
         interval = inbound.link.schedule.interval_us(msg_id)
         self._followups.append(mav.MAVLink_message_interval_message(msg_id, interval))

@@ -36,6 +36,10 @@ MAX_RATE_HZ = 1000.0
 """Faster requests are clamped to this (one message per physics step at the default dt)."""
 
 
+MAX_INTERVAL_US = 2**31 - 1
+"""MESSAGE_INTERVAL.interval_us is an int32: longer intervals are reported as this."""
+
+
 class StreamScheduler:
     """Due times of every stream of one link, in simulation seconds."""
 
@@ -55,7 +59,7 @@ class StreamScheduler:
         if msg_id not in self._interval_s:
             return 0
         interval = self._interval_s[msg_id]
-        return -1 if math.isinf(interval) else round(interval * 1e6)
+        return -1 if math.isinf(interval) else min(round(interval * 1e6), MAX_INTERVAL_US)
 
     def set_interval_us(self, msg_id: int, interval_us: float, now_s: float) -> bool:
         """Apply MAV_CMD_SET_MESSAGE_INTERVAL; False if ``msg_id`` cannot be streamed."""

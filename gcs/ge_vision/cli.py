@@ -1,0 +1,140 @@
+"""``gcs ge-vision dataset|train|eval`` and ``gcs sim table-pass`` (thesis 5.3, 6.3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table as RichTable
+
+ge_app = typer.Typer(no_args_is_help=True, help="GE detection from optical flow (thesis 5.3).")
+console = Console()
+
+
+@ge_app.command("dataset")
+def dataset_cmd(
+    out: Annotated[Path, typer.Option(help="output .npz")] = Path("ge_flow_dataset.npz"),
+    seed: int = 0,
+) -> None:
+    """Fly the SITL data-set flights and save the balanced flow samples with their splits."""
+    from gcs.ge_vision.dataset import SPLITS, build_dataset, flight_specs
+
+    ds = build_dataset(flight_specs(seed), seed)
+    ds.save(out)
+    for i, name in enumerate(SPLITS):
+        m = ds.split == i
+        console.print(f"{name}: {int(m.sum())} samples, {int(ds.y[m].sum())} GE")
+    console.print(f"saved {out}")
+
+
+@ge_app.command("train")
+def train_cmd(
+    data: Annotated[Path, typer.Option(help=".npz from `gcs ge-vision dataset`")],
+    out: Annotated[Path, typer.Option(help="trained network .npz")] = Path("ge_cnn.npz"),
+    seed: int = 0,
+    epochs: int = 15,
+    search: Annotated[bool, typer.Option(help="train the thesis's 27 architectures")] = False,
+) -> None:
+    """Train the chosen 2-conv-32 network (needs the optional extra ``train``: PyTorch)."""
+    from gcs.ge_vision.dataset import Dataset
+    from gcs.ge_vision.model import CHOSEN, THESIS_FAMILY
+    from gcs.ge_vision.train import train
+
+    ds = Dataset.load(data)
+    table = RichTable("architecture", "train loss", "train acc", "val loss", "val acc", "params")
+    for arch in THESIS_FAMILY if search else (CHOSEN,):
+        net, hist = train(arch, ds.part("train"), ds.part("val"), seed, epochs=epochs)
+        best = int(np.argmin(hist.val_loss))
+        n_params = sum(v.size for v in net.params.values())
+        table.add_row(
+            arch.name, f"{hist.train_loss[best]:.3f}", f"{hist.train_acc[best]:.3f}",
+            f"{hist.val_loss[best]:.3f}", f"{hist.val_acc[best]:.3f}", str(n_params),
+        )  # fmt: skip
+        if arch == CHOSEN:
+            net.save(out)
+    console.print(table)
+    console.print(f"saved {out}")
+
+
+@ge_app.command("eval")
+def eval_cmd(
+    model: Annotated[Path | None, typer.Option(help="network .npz; default: shipped")] = None,
+    data: Annotated[Path | None, typer.Option(help="data set .npz for balanced scores")] = None,
+    seed: int = 0,
+    on_frames: int = 2,
+    off_frames: int = 6,
+) -> None:
+    """Detection scores on the unseen (test) flights, raw and with the hold; the FoE trend."""
+    from gcs.ge_vision.dataset import Dataset, flight_specs
+    from gcs.ge_vision.detector import FrameHold
+    from gcs.ge_vision.evaluate import detect_flight, foe_trend, scores
+    from gcs.ge_vision.model import GeNet
+
+    net = GeNet.load(model)
+    table = RichTable("samples", "n", "GE", "accuracy", "precision", "recall", "false pos.")
+
+    def row(name: str, s: object) -> None:
+        table.add_row(name, *(f"{getattr(s, k):.3f}" if isinstance(getattr(s, k), float)
+                              else str(getattr(s, k)) for k in
+                              ("n", "positives", "accuracy", "precision", "recall",
+                               "false_positives")))  # fmt: skip
+
+    if data is not None:
+        x, y = Dataset.load(data).part("test")
+        row("balanced test set (raw)", scores(y, net.probability(x) > 0.5))
+    tests = [s for s in flight_specs(seed) if s.split == "test"]
+    runs = [detect_flight(s, net, FrameHold(on_frames, off_frames)) for s in tests]
+    truth = np.concatenate([r.truth for r in runs])
+    row("test flights, every frame, raw", scores(truth, np.concatenate([r.raw for r in runs])))
+    row("test flights, every frame, held", scores(truth, np.concatenate([r.held for r in runs])))
+    for r in runs:
+        if r.name.startswith("normal-up") or r.name.startswith("normal-down"):
+            row(f"{r.name} (held)", scores(r.truth, r.held))
+    console.print(table)
+    trends = RichTable("GE test flight", "normal slope", "GE slope", "normal median v",
+                       "GE median v", "n normal/GE")  # fmt: skip
+    for spec in tests:
+        if spec.table is None:
+            continue
+        f = foe_trend(spec, seed)
+        trends.add_row(
+            spec.name, f"{f.normal_slope_px_s:.1f} px/s", f"{f.ge_slope_px_s:.1f} px/s",
+            f"{f.normal_median_px:.1f} px", f"{f.ge_median_px:.1f} px", f"{f.normal_n}/{f.ge_n}",
+        )  # fmt: skip
+    console.print("FoE vertical coordinate v (pixels, down; 160x120 camera):")
+    console.print(trends)
+
+
+def table_pass_cmd(
+    case: Annotated[str, typer.Option(help="5.3 (0.3 m gap at 0.7 m) or 6.3 (1 m table)")] = "6.3",
+    seed: int = 0,
+    speed: Annotated[float | None, typer.Option(help="forward speed [m/s]")] = None,
+) -> None:
+    """Forward flight over a table: height error over it for each law (thesis 5.3 / 6.3)."""
+    import dataclasses
+
+    from gcs.ge_vision.table_pass import CASE_5_3, CASE_6_3, LAWS, run_table_pass
+
+    cases = {"5.3": CASE_5_3, "6.3": CASE_6_3}
+    if case not in cases:
+        raise typer.BadParameter(f"case must be one of {sorted(cases)}")
+    c = cases[case] if speed is None else dataclasses.replace(cases[case], speed_m_s=speed)
+    table = RichTable("law", "RMSE [m]", "peak [m]", "climb [m]", "climb prevented")
+    for law in LAWS:
+        r = run_table_pass(c, law, seed)
+        prevented = "yes" if r.climb_m < 0.25 * (c.height_m - c.gap_m) else "no"
+        table.add_row(law, f"{r.rmse_m:.4f}", f"{r.peak_m:.4f}", f"{r.climb_m:.3f}", prevented)
+    console.print(
+        f"table-pass {case}: flight {c.height_m} m, table top {c.height_m - c.gap_m} m, "
+        f"{c.speed_m_s} m/s, seed {seed} (errors over the table)"
+    )
+    console.print(table)
+
+
+def register(app: typer.Typer, sim_app: typer.Typer) -> None:
+    """Add ``ge-vision`` to the main app and ``table-pass`` to ``gcs sim``."""
+    app.add_typer(ge_app, name="ge-vision")
+    sim_app.command("table-pass")(table_pass_cmd)
