@@ -56,7 +56,8 @@ def _fates(spec: ChaosSpec, seed: int, n: int = 4000) -> list[list[tuple[float, 
     imp = Impairment(spec, np.random.default_rng(seed))
     datagrams = [bytes([i % 256]) * 40 for i in range(n)]
     return [
-        [(d.delay_s, d.data) for d in imp.decide(x, 0.001 * i)] for i, x in enumerate(datagrams)
+        [(d.due_s - 0.001 * i, d.data) for d in imp.decide(x, 0.001 * i)]
+        for i, x in enumerate(datagrams)
     ]
 
 
@@ -84,7 +85,7 @@ def test_jitter_keeps_order_unless_reordered_and_blackouts_drop_everything():
         if 1.0 <= t < 1.5:
             assert out == []
         else:
-            due.append(t + out[0].delay_s)
+            due.append(out[0].due_s)
     assert np.all(np.diff(due) >= 0.0)  # FIFO: jitter never reorders
     assert imp.stats.blackout_dropped == 500
 

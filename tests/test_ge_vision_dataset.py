@@ -34,8 +34,11 @@ def test_normal_flight_has_no_ge_and_frames_are_100x100():
 
 def test_specs_split_by_flight_and_cover_the_thesis_grid():
     specs = flight_specs(0)
-    ge = [s for s in specs if s.table is not None]
-    assert len(ge) == 16 and {s.split for s in ge} == set(SPLITS)
+    grid = [s for s in specs if s.table is not None and s.start_m[1] == 0.0]
+    extra = [s for s in specs if s.table is not None and s.start_m[1] != 0.0]
+    assert len(grid) == 16 and {s.split for s in grid} == set(SPLITS)
+    assert len(extra) == 16 and {s.split for s in extra} == {"train"}
+    assert len({s.name for s in specs}) == len(specs)
     moves = {s.name.split("-")[1] for s in specs if s.table is None}
     assert moves == {"left", "right", "forward", "back", "up", "down", "ccw", "cw"}
     assert flight_specs(0) == specs and flight_specs(1) != specs

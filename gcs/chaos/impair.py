@@ -44,9 +44,10 @@ class DirectionStats:
 
 @dataclass(frozen=True, slots=True)
 class Delivery:
-    """One copy to send ``delay_s`` (simulation seconds) after the datagram arrived."""
+    """One copy to send at ``due_s`` (simulation seconds, the clock of ``decide``'s ``t_s``);
+    in-order copies have non-decreasing ``due_s`` exactly (no clock conversion in between)."""
 
-    delay_s: float
+    due_s: float
     data: bytes
 
 
@@ -80,7 +81,7 @@ class Impairment:
             return []
         if s.exempt_ids and message_id(data) in s.exempt_ids:
             st.exempt += 1
-            return [Delivery(0.0, data)]
+            return [Delivery(t_s, data)]
         if self._in_burst(t_s):
             st.burst_dropped += 1
             return []
@@ -99,8 +100,8 @@ class Impairment:
         else:
             due_s = max(due_s, self._last_due_s)  # jitter does not reorder a FIFO link
             self._last_due_s = due_s
-        copies = [Delivery(due_s - t_s, data)]
+        copies = [Delivery(due_s, data)]
         if u[7] < s.dup:
-            copies.append(Delivery(due_s - t_s, data))
+            copies.append(Delivery(due_s, data))
             st.duplicated += 1
         return copies

@@ -14,14 +14,18 @@ from __future__ import annotations
 import asyncio
 import heapq
 import itertools
+import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from gcs.chaos.impair import DirectionStats, Impairment
 from gcs.chaos.spec import ChaosSpec
 
+DUE_SLACK_S = 1e-6
+"""A timer may fire this much (simulation s) early by float rounding; it still delivers."""
 TO_GCS = "to_gcs"
 TO_VEHICLE = "to_vehicle"
 DIRECTIONS = (TO_GCS, TO_VEHICLE)
@@ -115,9 +119,9 @@ class ChaosProxy:
     def now_s(self) -> float:
         """Simulation seconds since the vehicle's first datagram (wall seconds x
         ``time_scale``; 0 before it): about the vehicle's own time since boot."""
-        if self._t0_wall_s is None:
+        if self._t0_wall_s is None or self._loop is None:
             return 0.0
-        return (time.monotonic() - self._t0_wall_s) * self.spec.time_scale
+        return (self._loop.time() - self._t0_wall_s) * self.spec.time_scale
 
     def in_flight(self) -> dict[str, int]:
         """Datagrams waiting for their delivery time, per direction."""
@@ -126,8 +130,8 @@ class ChaosProxy:
     # ---- forwarding ---------------------------------------------------------------------------
     def _from_vehicle(self, data: bytes, addr: tuple[str, int]) -> None:
         self.vehicle_peer = addr
-        if self._t0_wall_s is None:
-            self._t0_wall_s, self.t0_unix_s = time.monotonic(), time.time()
+        if self._t0_wall_s is None and self._loop is not None:
+            self._t0_wall_s, self.t0_unix_s = self._loop.time(), time.time()
         t_s = self.now_s()
         datagrams = [data]
         for f in self.filters:
@@ -142,21 +146,19 @@ class ChaosProxy:
         imp = self.impairments[direction]
         pending = self._pending[direction]
         for copy in imp.decide(data, t_s):
-            if copy.delay_s <= 0.0:
+            if copy.due_s <= t_s:
                 self._deliver(direction, copy.data)
             elif len(pending) >= self.spec.max_in_flight:
                 imp.stats.overflow += 1
             else:
-                assert self._loop is not None
-                due = self._loop.time() + copy.delay_s / self.spec.time_scale
-                heapq.heappush(pending, (due, next(self._arrivals), copy.data))
+                heapq.heappush(pending, (copy.due_s, next(self._arrivals), copy.data))
                 self._arm(direction)
 
     def _arm(self, direction: str) -> None:
         """One timer per direction, for the earliest waiting datagram (equal delivery times
         keep their arrival order, which one timer per datagram would not guarantee)."""
-        assert self._loop is not None
-        head = self._pending[direction][0][0]
+        assert self._loop is not None and self._t0_wall_s is not None
+        head = self._t0_wall_s + self._pending[direction][0][0] / self.spec.time_scale
         timer = self._timers.get(direction)
         if timer is not None:
             if timer.when() <= head:
@@ -165,9 +167,8 @@ class ChaosProxy:
         self._timers[direction] = self._loop.call_at(head, self._drain, direction)
 
     def _drain(self, direction: str) -> None:
-        assert self._loop is not None
         del self._timers[direction]
-        pending, now = self._pending[direction], self._loop.time()
+        pending, now = self._pending[direction], self.now_s() + DUE_SLACK_S
         while pending and pending[0][0] <= now:
             self._deliver(direction, heapq.heappop(pending)[2])
         if pending:
@@ -201,3 +202,57 @@ class ChaosProxy:
             if side.transport is not None:
                 side.transport.close()
         await asyncio.sleep(0)
+
+
+class ProxyThread:
+    """A :class:`ChaosProxy` on an event loop of its own thread: a caller that keeps its loop
+    busy (a GCS in the same process, running SLAM) must not delay the traffic itself, or the
+    proxy would impose stalls that no network has. ``proxy`` is the running proxy."""
+
+    def __init__(self, proxy_args: tuple[Any, ...]) -> None:
+        self._args = proxy_args
+        self._ready = threading.Event()
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._stop: asyncio.Event | None = None
+        self._error: BaseException | None = None
+        self.proxy: ChaosProxy | None = None
+        self._thread = threading.Thread(target=self._run, name="chaos-proxy", daemon=True)
+
+    @classmethod
+    async def start(
+        cls,
+        spec: ChaosSpec,
+        seed: int,
+        listen: tuple[str, int],
+        forward: tuple[str, int],
+        to_gcs_filters: Sequence[DatagramFilter] = (),
+        observers: Sequence[Observer] = (),
+    ) -> ProxyThread:
+        runner = cls((spec, seed, listen, forward, to_gcs_filters, observers))
+        runner._thread.start()
+        await asyncio.to_thread(runner._ready.wait, 10.0)
+        if runner._error is not None:
+            raise runner._error
+        assert runner.proxy is not None, "the proxy thread did not start"
+        return runner
+
+    def _run(self) -> None:
+        asyncio.run(self._main())
+
+    async def _main(self) -> None:
+        self._loop, self._stop = asyncio.get_running_loop(), asyncio.Event()
+        try:
+            self.proxy = await ChaosProxy.start(*self._args)
+        except BaseException as err:  # handed to start() in the caller's thread
+            self._error = err
+            self._ready.set()
+            return
+        self._ready.set()
+        await self._stop.wait()
+        await self.proxy.close()
+
+    async def close(self) -> None:
+        """Stop the proxy and join its thread."""
+        if self._loop is not None and self._stop is not None and self._thread.is_alive():
+            self._loop.call_soon_threadsafe(self._stop.set)
+        await asyncio.to_thread(self._thread.join, 10.0)

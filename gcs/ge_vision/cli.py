@@ -86,13 +86,17 @@ def eval_cmd(
         x, y = Dataset.load(data).part("test")
         row("balanced test set (raw)", scores(y, net.probability(x) > 0.5))
     tests = [s for s in flight_specs(seed) if s.split == "test"]
-    runs = [detect_flight(s, net, FrameHold(on_frames, off_frames)) for s in tests]
-    truth = np.concatenate([r.truth for r in runs])
-    row("test flights, every frame, raw", scores(truth, np.concatenate([r.raw for r in runs])))
-    row("test flights, every frame, held", scores(truth, np.concatenate([r.held for r in runs])))
-    for r in runs:
-        if r.name.startswith("normal-up") or r.name.startswith("normal-down"):
-            row(f"{r.name} (held)", scores(r.truth, r.held))
+    for veto in (False, True):
+        runs = [detect_flight(s, net, FrameHold(on_frames, off_frames), veto=veto) for s in tests]
+        truth = np.concatenate([r.truth for r in runs])
+        tag = " + climb veto" if veto else ""
+        row(f"test flights, every frame, raw{tag}",
+            scores(truth, np.concatenate([r.raw for r in runs])))  # fmt: skip
+        row(f"test flights, every frame, held{tag}",
+            scores(truth, np.concatenate([r.held for r in runs])))  # fmt: skip
+        for r in runs:
+            if r.name.startswith(("normal-up", "normal-down")):
+                row(f"{r.name} (held{tag})", scores(r.truth, r.held))
     console.print(table)
     trends = RichTable("GE test flight", "normal slope", "GE slope", "normal median v",
                        "GE median v", "n normal/GE")  # fmt: skip

@@ -65,13 +65,16 @@ def dense_flow(prev: np.ndarray, cur: np.ndarray) -> np.ndarray:
     return cv2.calcOpticalFlowFarneback(prev, cur, None, **FARNEBACK)
 
 
-def ge_flight(gap_m: float, speed_m_s: float, seed: int, split: str) -> FlightSpec:
+def ge_flight(
+    gap_m: float, speed_m_s: float, seed: int, split: str, y_m: float = 0.0
+) -> FlightSpec:
     """Forward at FLIGHT_HEIGHT_M over a table ``gap_m`` below, from 0.3 m before its edge
-    to 0.4 m past it."""
+    to 0.4 m past it, ``y_m`` to the left of the table's centre line."""
     table = Table(height_m=FLIGHT_HEIGHT_M - gap_m)
-    start = (table.x0_m - 0.3, 0.0, FLIGHT_HEIGHT_M)
+    start = (table.x0_m - 0.3, y_m, FLIGHT_HEIGHT_M)
     plan = (Segment(0.5, (0.0, 0.0, 0.0)), Segment(0.7 / speed_m_s, (speed_m_s, 0.0, 0.0)))
-    return FlightSpec(f"ge-gap{gap_m:.1f}-v{speed_m_s:.2f}", table, start, plan, seed, split)
+    name = f"ge-gap{gap_m:.1f}-v{speed_m_s:.2f}-y{y_m:+.2f}"
+    return FlightSpec(name, table, start, plan, seed, split)
 
 
 def normal_flight(move: str, rep: int, seed: int, split: str) -> FlightSpec:
@@ -82,19 +85,27 @@ def normal_flight(move: str, rep: int, seed: int, split: str) -> FlightSpec:
     return FlightSpec(f"normal-{move}-{rep}", None, (0.0, 0.0, z0), plan, seed, split)
 
 
+NORMAL_REPS = ("train", "train", "val", "test")
+"""Split of each repetition of the 8 normal moves."""
+
+
 def flight_specs(seed: int) -> list[FlightSpec]:
-    """The full set: 16 GE flights (10 train, 2 val, 4 test, drawn by ``seed``) and three
-    repetitions of the 8 normal moves (train, val, test)."""
+    """The full set: the 16 GE flights of the thesis grid (10 train, 2 val, 4 test, drawn by
+    ``seed``), a second train pass of the grid 0.15 m off the centre line, and the 8 normal
+    moves once per entry of NORMAL_REPS."""
     rng = np.random.default_rng(seed)
     combos = [(g, v) for g in GAPS_M for v in SPEEDS_M_S]
     order = rng.permutation(len(combos))
     split_of = {int(i): "test" for i in order[:4]} | {int(i): "val" for i in order[4:6]}
-    seeds = rng.integers(0, 2**31, size=len(combos) + 3 * len(NORMAL_MOVES))
+    seeds = rng.integers(0, 2**31, size=2 * len(combos) + len(NORMAL_REPS) * len(NORMAL_MOVES))
     specs = [
         ge_flight(g, v, int(seeds[i]), split_of.get(i, "train")) for i, (g, v) in enumerate(combos)
     ]
     k = len(combos)
-    for rep, split in enumerate(SPLITS):
+    for g, v in combos:
+        specs.append(ge_flight(g, v, int(seeds[k]), "train", y_m=0.15))
+        k += 1
+    for rep, split in enumerate(NORMAL_REPS):
         for move in NORMAL_MOVES:
             specs.append(normal_flight(move, rep, int(seeds[k]), split))
             k += 1
@@ -140,9 +151,9 @@ class Dataset:
             )
 
 
-def build_dataset(specs: list[FlightSpec], seed: int, normal_keep: float = 0.35) -> Dataset:
+def build_dataset(specs: list[FlightSpec], seed: int, normal_keep: float = 0.5) -> Dataset:
     """Fly every spec, keep every GE sample and each normal one with probability
-    ``normal_keep`` (memory: normal frames outnumber GE ones about 5 to 1), then balance each
+    ``normal_keep`` (memory: normal frames outnumber GE ones about 8 to 1), then balance each
     split (seeded)."""
     rng = np.random.default_rng(seed)
     xs, ys, fl, sp, vz = [], [], [], [], []

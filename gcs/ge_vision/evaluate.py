@@ -52,18 +52,26 @@ class FlightDetections:
     held: np.ndarray
 
 
+CLIMB_VETO_M_S = 0.05
+"""A GE flag is vetoed while the vehicle is commanded to climb faster than this [m/s]: the
+ground station knows its own command, and a commanded climb looks like a GE push in the flow
+(the false positives the thesis expected in upward moves, 5.3.3)."""
+
+
 def detect_flight(
-    spec: FlightSpec, net: GeNet, hold: FrameHold, threshold: float = 0.5
+    spec: FlightSpec, net: GeNet, hold: FrameHold, threshold: float = 0.5, veto: bool = False
 ) -> FlightDetections:
-    """Run the CNN over every flow of a flight in order, with the hold."""
+    """Run the CNN over every flow of a flight in order, with the hold; with ``veto`` a frame
+    commanded to climb faster than CLIMB_VETO_M_S counts as negative."""
     hold.reset()
     truth, prob, raw, held = [], [], [], []
     for flow, frame in flight_flows(spec):
         p = float(net.probability(flow))
+        positive = p > threshold and not (veto and frame.vz_cmd_m_s > CLIMB_VETO_M_S)
         truth.append(frame.ge)
         prob.append(p)
-        raw.append(p > threshold)
-        held.append(hold.update(p > threshold))
+        raw.append(positive)
+        held.append(hold.update(positive))
     return FlightDetections(spec.name, *(np.array(a) for a in (truth, prob, raw, held)))
 
 

@@ -29,8 +29,10 @@ GE_RATIO_THRESHOLD = 1.02
 """A rotor counts as in ground effect over the table when its thrust ratio exceeds this (the
 floor alone gives 1.012 at 0.7 m with the thesis model, 1.07 at 0.3 m over a table top)."""
 PUSH_VZ_M_S = 0.05
-"""The GE episode that starts over the table lasts while the vehicle still climbs faster than
-this [m/s] (the thesis labelled the whole interval in which the vehicle is pushed upwards)."""
+"""A GE frame is one in which the vehicle climbs faster than this [m/s] in an episode that
+began with a rotor over the table in ground effect: the thesis labelled the interval in which
+the vehicle is pushed upwards (5.3.1); frames with a rotor over the table before the push shows
+(about 9 mm of climb from the thrust alone) carry no visual cue and stay normal."""
 HOLD_GAIN_1_S = 1.0
 """Gain [1/s] of the autopilot-style height hold on the altimeter during data-set flights."""
 
@@ -68,11 +70,11 @@ class Segment:
 class Frame:
     """One camera frame and the truth at its time.
 
-    image: (FRAME_PX, FRAME_PX) uint8 gray; ge: label (from the first frame a rotor over the
-    table has a thrust ratio > GE_RATIO_THRESHOLD while that holds or the vehicle still climbs
-    faster than PUSH_VZ_M_S); max_ratio: largest rotor thrust ratio; z_m / vz_m_s: true
-    height / vertical speed; alt_m: the autopilot's (faulty) altitude; x_m: true forward
-    position; camera_image: the full-size rendered frame (for sparse flow / FoE).
+    image: (FRAME_PX, FRAME_PX) uint8 gray; camera_image: the full-size rendered frame (for
+    sparse flow / FoE); ge: label (climbing faster than PUSH_VZ_M_S in an episode that began
+    with a rotor over the table above GE_RATIO_THRESHOLD); max_ratio: largest rotor thrust
+    ratio; z_m / vz_m_s: true height / vertical speed; vz_cmd_m_s: the plan's commanded
+    vertical speed; alt_m: the autopilot's (faulty) altitude; x_m: true forward position.
     """
 
     t_s: float
@@ -82,6 +84,7 @@ class Frame:
     max_ratio: float
     z_m: float
     vz_m_s: float
+    vz_cmd_m_s: float
     alt_m: float
     x_m: float
 
@@ -167,7 +170,8 @@ def fly(
             s = vehicle.truth
             img = renderer.render_state(s)
             over, ratio = rotor_ge(vehicle)
-            episode = over or (episode and float(s.vel_m_s[2]) > PUSH_VZ_M_S)
+            climbing = float(s.vel_m_s[2]) > PUSH_VZ_M_S
+            episode = (over or episode) and climbing
             yield Frame(
                 t_s=s.t_s,
                 image=to_frame(img),
@@ -176,6 +180,7 @@ def fly(
                 max_ratio=ratio,
                 z_m=float(s.pos_m[2]),
                 vz_m_s=float(s.vel_m_s[2]),
+                vz_cmd_m_s=seg.vel_m_s[2],
                 alt_m=float(vehicle.estimate.pos_m[2]),
                 x_m=float(s.pos_m[0]),
             )

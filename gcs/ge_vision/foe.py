@@ -62,16 +62,24 @@ def fit_foe(
     if len(p) < 5:
         return None
     n = np.column_stack([-d[:, 1], d[:, 0]]) / length[:, None]
-    best: np.ndarray | None = None
-    for _ in range(iterations):
-        i, j = rng.choice(len(p), 2, replace=False)
-        x = intersect_lines(p[[i, j]], n[[i, j]])
-        if x is None:
-            continue
-        inl = _inliers(x, p, n, d, tol_px)
-        if best is None or inl.sum() > best.sum():
-            best = inl
-    if best is None or best.sum() < 5:
+    # All RANSAC hypotheses at once: intersections of random line pairs (Cramer's rule).
+    i = rng.integers(0, len(p), iterations)
+    j = (i + rng.integers(1, len(p), iterations)) % len(p)
+    c = np.einsum("ij,ij->i", n, p)
+    det = n[i, 0] * n[j, 1] - n[i, 1] * n[j, 0]
+    ok = np.abs(det) > 1e-6
+    if not ok.any():
+        return None
+    i, j, det = i[ok], j[ok], det[ok]
+    hyp = np.column_stack(
+        [(c[i] * n[j, 1] - c[j] * n[i, 1]) / det, (n[i, 0] * c[j] - n[j, 0] * c[i]) / det]
+    )  # (M, 2)
+    rel = p[None, :, :] - hyp[:, None, :]  # (M, K, 2)
+    dist = np.abs(np.einsum("kj,mkj->mk", n, rel))
+    outward = np.einsum("kj,mkj->mk", d, rel) > 0.0
+    counts = ((dist < tol_px) & outward).sum(axis=1)
+    best = _inliers(hyp[int(np.argmax(counts))], p, n, d, tol_px)
+    if best.sum() < 5:
         return None
     x = intersect_lines(p[best], n[best])
     if x is None:

@@ -15,7 +15,6 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from gcs.ge_vision.flight import FRAME_PX
 
@@ -64,9 +63,14 @@ def normalise(flow: np.ndarray) -> np.ndarray:
 
 
 def conv3x3_relu(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Valid 3x3 convolution (cross-correlation) + ReLU: (N, H, W, C) -> (N, H-2, W-2, O)."""
-    win = sliding_window_view(x, (3, 3), axis=(1, 2))  # (N, H-2, W-2, C, 3, 3)
-    y = np.tensordot(win, w.transpose(2, 0, 1, 3), axes=([3, 4, 5], [0, 1, 2])) + b
+    """Valid 3x3 convolution (cross-correlation) + ReLU: (N, H, W, C) -> (N, H-2, W-2, O),
+    as nine shifted matrix products."""
+    n, h, wd, _c = x.shape
+    y = np.empty((n, h - 2, wd - 2, w.shape[3]), dtype=np.float32)
+    y[:] = b
+    for i in range(3):
+        for j in range(3):
+            y += x[:, i : i + h - 2, j : j + wd - 2, :] @ w[i, j]
     return np.maximum(y, 0.0, out=y)
 
 

@@ -7,10 +7,13 @@ forward speed is constant. Laws compared (height error = z_ref - true z over the
 - ``uncorrected``: the PD on the autopilot's own altitude y_r (no vision): the 6.3 climb.
 - ``pd``: the thesis's PD (eq. 5.22) on the vision altitude y_v (metric SLAM, stays metric
   over the table: true height + noise at the camera rate).
-- ``ftc-residual`` / ``ftc-cnn`` / ``ftc-cnn+residual``: the PD plus the jump compensation of
+- ``ftc-residual`` / ``ftc-cnn`` / ``ftc-cnn+residual`` / ``ftc-foe``: the PD plus the jump
+  compensation of
   :class:`JumpCompensation` (FTC 1's k_a r2 with k_a = 1, the estimated fault change spread
   under the velocity limit instead of clipped), active while the gate is on: the residual
-  detector's J > J_th (eq. 5.20), the CNN's held flag, or both.
+  detector's J > J_th (eq. 5.20), the CNN's held flag, both, or the FoE gate
+  (:class:`FoeGate`: the FoE well above the level-flight heading pixel while the outer loop
+  commands level flight, i.e. an unplanned push upwards, thesis Fig. 5-23).
 """
 
 from __future__ import annotations
@@ -20,17 +23,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcs.ge_vision.detector import VisionGeDetector
+from gcs.ge_vision.detector import FrameHold, VisionGeDetector
 from gcs.ge_vision.flight import Table, flight_settings
+from gcs.ge_vision.foe import FoeTracker
 from gcs.sim.vision import VisionAltitude
 from plugins.base import AltitudeMeasurements, Detection, Reference
 from plugins.controllers import CONTROLLERS
 from plugins.detectors import DETECTORS
+from sitl.camera.model import CameraModel
 from sitl.camera.renderer import Renderer
 from sitl.vehicle import SimVehicle
 
 OUTER_DT_S = 0.05
-LAWS = ("uncorrected", "pd", "ftc-residual", "ftc-cnn", "ftc-cnn+residual")
+LAWS = ("uncorrected", "pd", "ftc-residual", "ftc-cnn", "ftc-cnn+residual", "ftc-foe")
 NO_DETECTION = Detection(fault=False, j=0.0, residual=(0.0, 0.0), delta_m=0.0, delta_rate_m_s=0.0)
 
 
@@ -87,6 +92,33 @@ class JumpCompensation:
         return step / dt_s
 
 
+class FoeGate:
+    """On while the FoE's vertical pixel lies ``margin_px`` above (smaller v than) the image of
+    the horizontal flight direction (world +x) under the vehicle's current attitude, held over
+    frames (:class:`FrameHold`): the camera is pushed upwards while level flight is commanded."""
+
+    def __init__(
+        self, camera: CameraModel, rng: np.random.Generator, margin_px: float = 15.0
+    ) -> None:
+        self.camera = camera
+        self.margin_px = margin_px
+        self.tracker = FoeTracker(rng)
+        self.hold = FrameHold()
+        self.v_px = math.nan
+
+    def heading_v_px(self, q_body_to_world: np.ndarray) -> float:
+        """Image row of the world +x direction for this attitude [px]."""
+        d = self.camera.world_to_camera(np.zeros(3), q_body_to_world).r_cw @ np.array([1.0, 0, 0])
+        return float(self.camera.k[1, 2] + self.camera.focal_px * d[1] / d[2])
+
+    def update(self, image: np.ndarray, q_body_to_world: np.ndarray, flying: bool) -> bool:
+        foe = self.tracker.update(image)
+        self.v_px = foe.v_px if foe is not None else math.nan
+        v0 = self.heading_v_px(q_body_to_world)
+        up = flying and foe is not None and foe.v_px < v0 - self.margin_px
+        return self.hold.update(up)
+
+
 @dataclass
 class TablePassResult:
     """Per-outer-tick series and the error figures over the table (true z_ref - z)."""
@@ -122,14 +154,17 @@ def run_table_pass(
         raise ValueError(f"law must be one of {LAWS}, got {law!r}")
     settings = flight_settings(case.table, range_weight=case.range_weight)
     root = np.random.SeedSequence(seed)
-    veh_seed, cam_seed, vis_seed = root.spawn(3)
+    veh_seed, cam_seed, vis_seed, foe_seed = root.spawn(4)
     vehicle = SimVehicle(settings, np.random.default_rng(veh_seed))
     vehicle.hover_at((0.0, 0.0, case.height_m))
     uses_cnn = "cnn" in law
-    renderer = Renderer(settings.camera, settings.world, cam_seed) if uses_cnn else None
+    renderer = Renderer(settings.camera, settings.world, cam_seed) if law.startswith("ftc-") \
+        and law != "ftc-residual" else None  # fmt: skip
     cnn = (detector or VisionGeDetector()) if uses_cnn else None
     if cnn is not None:
         cnn.reset()
+    foe = FoeGate(renderer.cam, np.random.default_rng(foe_seed)) if law == "ftc-foe" and \
+        renderer is not None else None  # fmt: skip
     vision = VisionAltitude(OUTER_DT_S, OUTER_DT_S, case.vision_noise_m,
                             np.random.default_rng(vis_seed))  # fmt: skip
     pd = CONTROLLERS.create("pd", kp1=1.0, kd1=0.1)
@@ -140,7 +175,7 @@ def run_table_pass(
     hover_s = 1.0
     duration = hover_s + (case.table.x1_m + 0.3) / case.speed_m_s
     cols: dict[str, list[float]] = {k: [] for k in (
-        "t", "x", "z", "alt", "z_vision", "vz_cmd", "error", "over", "j", "gate", "cnn_p",
+        "t", "x", "z", "alt", "z_vision", "vz_cmd", "error", "over", "j", "gate", "cnn_p", "foe_v",
     )}  # fmt: skip
     for _ in range(math.ceil(duration / OUTER_DT_S)):
         t = vehicle.t_s
@@ -155,12 +190,17 @@ def run_table_pass(
             t_r_s=pub[0] if pub else None, t_v_s=v_latest[0] if v_latest else None,
         )  # fmt: skip
         det = residual.update(meas)
-        p, flag = float("nan"), False
-        if renderer is not None and cnn is not None:
+        p, flag, foe_flag = float("nan"), False, False
+        forward = case.speed_m_s if t >= hover_s else 0.0
+        if renderer is not None:
             img = renderer.render_state(s)
-            vd = cnn.update(img)
-            p, flag = vd.probability, vd.flag
-        gate = {"ftc-residual": det.fault, "ftc-cnn": flag, "ftc-cnn+residual": flag and det.fault}
+            if cnn is not None:
+                vd = cnn.update(img)
+                p, flag = vd.probability, vd.flag
+            if foe is not None:
+                foe_flag = foe.update(img, s.q_body_to_world, t >= hover_s + 0.5)
+        gate = {"ftc-residual": det.fault, "ftc-cnn": flag, "ftc-cnn+residual": flag and det.fault,
+                "ftc-foe": foe_flag}  # fmt: skip
         if law == "uncorrected":
             vz = pd.update(
                 AltitudeMeasurements(t_s=t, y_r_m=y_r, y_i_m_s=meas.y_i_m_s, y_v_m=y_r,
@@ -171,13 +211,12 @@ def run_table_pass(
             vz = pd.update(meas, ref, NO_DETECTION)
             if law in gate:
                 vz += comp.update(det.delta_m, gate[law], OUTER_DT_S)
-        forward = case.speed_m_s if t >= hover_s else 0.0
         vehicle.set_velocity_target((forward, 0.0, vz))
         vehicle.step(steps)
         row = (t, float(s.pos_m[0]), float(s.pos_m[2]), y_r, y_v, vz,
                case.height_m - float(s.pos_m[2]),
                float(case.table.x0_m <= s.pos_m[0] <= case.table.x1_m), det.j,
-               float(gate.get(law, False)), p)  # fmt: skip
+               float(gate.get(law, False)), p, foe.v_px if foe else math.nan)  # fmt: skip
         for key, value in zip(cols, row, strict=True):
             cols[key].append(value)
     return TablePassResult(law, {k: np.array(v) for k, v in cols.items()})

@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
+import socket
 import termios
 import tty
 from collections.abc import Callable
@@ -34,6 +35,11 @@ class Transport(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+UDP_RECEIVE_BUFFER_BYTES = 4 << 20
+"""Asked of the kernel (it caps it at net.core.rmem_max): the default ~200 KB holds only ~100
+datagrams, i.e. 2-3 camera frames, and overflowed during loop stalls (chaos matrix)."""
 
 
 class TransportError(OSError):
@@ -72,6 +78,9 @@ class UdpTransport(asyncio.DatagramProtocol):
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = transport  # type: ignore[assignment]
+        sock = transport.get_extra_info("socket")
+        if sock is not None:  # room for the image stream while the loop is busy (SLAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         self._on_data(data, addr[:2])

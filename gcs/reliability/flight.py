@@ -1,4 +1,5 @@
-"""One ``gcs fly`` mission on the built-in SITL with the chaos proxy in between, and its record.
+"""One ``gcs fly`` mission on the built-in SITL with the chaos proxy in between (on
+its own thread), and its record.
 
 The SITL sends to the proxy, the proxy forwards to the GCS (``FlyRequest.url`` /
 ``FlyRequest.sitl_urls``). The record says what the bridge did under the faults: RMSE, frames
@@ -25,7 +26,7 @@ import numpy as np
 from gcs.app.builtin_sitl import free_udp_port
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.chaos.camera import CameraFaults, CameraFaultSpec
-from gcs.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy
+from gcs.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy, ProxyThread
 from gcs.chaos.spec import ChaosSpec
 from gcs.reliability.evidence import SetpointGaps, read_sitl_log, read_tlog, sim_time_of
 from gcs.settings import Settings
@@ -127,9 +128,11 @@ async def fly_case(
     gcs_port, proxy_port = free_udp_port(), free_udp_port()
     camera = CameraFaults(case.camera, np.random.default_rng([seed, 1]))
     gaps = SetpointGaps()
-    proxy = await ChaosProxy.start(
+    runner = await ProxyThread.start(
         spec, seed, ("127.0.0.1", proxy_port), ("127.0.0.1", gcs_port), [camera], [gaps]
     )
+    proxy = runner.proxy
+    assert proxy is not None
     req = FlyRequest(
         controller,
         seed,
@@ -151,7 +154,7 @@ async def fly_case(
             watcher.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await watcher
-        await proxy.close()
+        await runner.close()
     record.wall_s = time.monotonic() - t0
     record.proxy = {d: proxy.stats[d].as_dict() for d in (TO_GCS, TO_VEHICLE)}
     record.camera = camera.stats.as_dict()
