@@ -187,6 +187,41 @@ def test_proxy_is_bounded_and_discards_pending_on_close():
     assert stats["after_close"] == 0
 
 
+class _Receiver(asyncio.DatagramProtocol):
+    def __init__(self) -> None:
+        self.got: list[bytes] = []
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.got.append(data)
+
+
+def test_delayed_jittered_camera_frames_arrive_whole_and_in_order(camera_datagrams):
+    """Found by the chaos matrix: delays turned into wall times per datagram reordered equal
+    delivery times by float rounding, which lost every frame."""
+
+    async def main() -> list[bytes]:
+        loop = asyncio.get_running_loop()
+        transport, receiver = await loop.create_datagram_endpoint(
+            _Receiver, local_addr=("127.0.0.1", 0)
+        )
+        spec = ChaosSpec(delay_s=0.05, jitter_s=0.02, time_scale=2.0)
+        proxy = await ChaosProxy.start(
+            spec, 1, ("127.0.0.1", 0), transport.get_extra_info("sockname")[:2]
+        )
+        vehicle = _udp()
+        for d in camera_datagrams:
+            await loop.sock_sendto(vehicle, d, proxy.listen_address)
+            await asyncio.sleep(0.0005)
+        await asyncio.sleep(0.3)
+        await proxy.close()
+        transport.close()
+        vehicle.close()
+        return receiver.got
+
+    got = asyncio.run(main())
+    assert got == camera_datagrams and len(_reassemble(got)) == 12
+
+
 def _camera_datagrams(n_frames: int) -> list[bytes]:
     """The datagrams a SITL sends for ``n_frames`` real rendered camera frames (moving)."""
     feed = CameraFeed(CameraSettings(), WorldSettings(), seed=2)
@@ -244,6 +279,16 @@ def test_camera_faults_freeze_black_and_stop_real_frames(camera_datagrams):
     assert len(stopped) == 8 and f.stats.stopped == 4
     lossy, f = _through(CameraFaultSpec(chunk_loss=0.05), camera_datagrams)
     assert f.stats.chunks_dropped > 0 and len(lossy) < 12
+
+
+def test_duplicated_chunks_keep_the_frame_but_reordered_ones_lose_it(camera_datagrams):
+    """Found by the chaos matrix: 5 % duplicates lost ~99 % of the ~40-chunk frames."""
+    dup = [d for d in camera_datagrams for d in ([d, d] if message_id(d) == 131 else [d])]
+    assert len(_reassemble(dup)) == 12
+    swapped = list(camera_datagrams)
+    first = next(i for i, d in enumerate(swapped) if message_id(d) == 131)
+    swapped[first], swapped[first + 1] = swapped[first + 1], swapped[first]
+    assert len(_reassemble(swapped)) == 11  # in order, by design: no splicing of frames
 
 
 def test_split_messages_refuses_garbage_and_truncation():

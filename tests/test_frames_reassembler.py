@@ -79,6 +79,7 @@ def test_round_trip_equals_the_decoded_jpeg(feed: CameraFeed) -> None:
         "bad_handshake": 0,
         "decode_errors": 0,
         "ignored_chunks": 0,
+        "duplicate_chunks": 0,
     }
     assert out.buffered_bytes == 0
 

@@ -27,7 +27,13 @@ from gcs.reliability.fuzz_targets import (
 from sitl.camera.stream import frame_messages, jpeg_encode
 
 CASES = 150
-FUZZ = settings(max_examples=CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=CASES,
+    deadline=None,
+    derandomize=True,  # CI is reproducible; fuzz/fuzz_bridge.py explores further
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 CLEAR = clear_errors()
 WEIRD = st.one_of(
     st.integers(-(2**40), 2**40),

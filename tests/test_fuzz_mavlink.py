@@ -25,7 +25,13 @@ from gcs.reliability.fuzz_targets import (
 )
 
 CASES = 150
-FUZZ = settings(max_examples=CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=CASES,
+    deadline=None,
+    derandomize=True,  # CI is reproducible; fuzz/fuzz_bridge.py explores further
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 SITL_COMMANDS = (400, 22, 21, 176, 512, 520, 511, 510, 178, 179)
 """ARM, TAKEOFF, LAND, DO_SET_MODE, REQUEST_MESSAGE, CAPABILITIES, SET/GET_MESSAGE_INTERVAL,
 and two the vehicle does not support."""

@@ -66,3 +66,12 @@ def test_shipped_model_loads_and_round_trips(tmp_path):
     np.testing.assert_array_equal(GeNet.load(tmp_path / "m.npz").probability(flow), p)
     with pytest.raises(ValueError):
         net.probability(np.zeros((1, 50, 50, 2)))
+
+
+def test_mirrored_flow_reverses_columns_and_negates_u():
+    from gcs.ge_vision.train import mirrored
+
+    x = np.random.default_rng(2).normal(size=(2, 100, 100, 2)).astype(np.float32)
+    m = mirrored(x)
+    assert m[0, 5, 0, 0] == -x[0, 5, 99, 0] and m[1, 7, 3, 1] == x[1, 7, 96, 1]
+    np.testing.assert_array_equal(mirrored(m), x)

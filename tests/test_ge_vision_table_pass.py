@@ -46,8 +46,9 @@ def test_bad_case_and_law_are_rejected():
         run_table_pass(FAST_6_3, "magic", seed=0)
 
 
-def test_cli_table_pass_prints_every_law():
-    res = CliRunner().invoke(app, ["sim", "table-pass", "--case", "6.3", "--speed", "0.2"])
+def test_cli_table_pass_prints_the_laws_and_rejects_unknown_ones():
+    args = ["sim", "table-pass", "--case", "6.3", "--speed", "0.2"]
+    res = CliRunner().invoke(app, [*args, "--law", "uncorrected", "--law", "ftc-cnn"])
     assert res.exit_code == 0, res.output
-    for law in ("uncorrected", "pd", "ftc-residual", "ftc-cnn"):
-        assert law in res.output
+    assert "uncorrected" in res.output and "ftc-cnn" in res.output
+    assert CliRunner().invoke(app, [*args, "--law", "magic"]).exit_code != 0

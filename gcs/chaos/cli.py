@@ -14,7 +14,7 @@ import contextlib
 import json
 import math
 import signal
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -27,6 +27,9 @@ from gcs.chaos.spec import (
     parse_delay,
     parse_window,
 )
+
+if TYPE_CHECKING:
+    from gcs.chaos.camera import CameraFaultSpec
 
 console = Console()
 
@@ -59,7 +62,7 @@ def build_spec(
 
 async def _serve(
     spec: ChaosSpec,
-    camera: Any,
+    camera: CameraFaultSpec,
     seed: int,
     listen: tuple[str, int],
     forward: tuple[str, int],

@@ -6,9 +6,10 @@ message completed one. At most one frame is in assembly, and its buffer is bound
 out of range, a non-JPEG type) is rejected before anything is allocated, and the JPEG's own
 header must agree with the handshake's width and height before it is decoded.
 
-Chunks must arrive in order, as they do over one MAVLink link: a missing or repeated seqnr
-loses the current frame at once (later chunks of it are ignored until the next handshake),
-so chunks of two frames are never spliced together.
+Chunks must arrive in order, as they do over one MAVLink link: a missing or out-of-order
+seqnr loses the current frame at once (later chunks of it are ignored until the next
+handshake), so chunks of two frames are never spliced together. An exact copy of the chunk
+just taken (a UDP duplicate) is ignored and counted.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class FrameCounters:
     bad_handshake: int = 0
     decode_errors: int = 0
     ignored_chunks: int = 0  # chunks with no frame in assembly
+    duplicate_chunks: int = 0  # exact repeats of the previous chunk (dropped, frame kept)
 
     def as_dict(self) -> dict[str, int]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -168,9 +170,13 @@ class FrameReassembler:
         n = min(p.payload, p.size - start)
         try:
             seqnr = int(msg.seqnr)  # type: ignore[attr-defined]
-            data = bytes(msg.data[:n])  # type: ignore[attr-defined]
+            raw = bytes(msg.data[: p.payload])  # type: ignore[attr-defined]
         except (AttributeError, TypeError, ValueError, OverflowError):
-            data, seqnr = b"", -1
+            raw, seqnr = b"", -1
+        data = raw[:n]
+        if seqnr == p.next_chunk - 1 and raw == p.buf[start - p.payload : start]:
+            self.counters.duplicate_chunks += 1  # the previous chunk (always a full one) again
+            return None
         if seqnr != p.next_chunk or len(data) != n:
             self._abandon()
             return None

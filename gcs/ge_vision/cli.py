@@ -37,6 +37,7 @@ def train_cmd(
     seed: int = 0,
     epochs: int = 15,
     search: Annotated[bool, typer.Option(help="train the thesis's 27 architectures")] = False,
+    mirror: Annotated[bool, typer.Option(help="add left-right mirrored samples")] = False,
 ) -> None:
     """Train the chosen 2-conv-32 network (needs the optional extra ``train``: PyTorch)."""
     from gcs.ge_vision.dataset import Dataset
@@ -46,7 +47,9 @@ def train_cmd(
     ds = Dataset.load(data)
     table = RichTable("architecture", "train loss", "train acc", "val loss", "val acc", "params")
     for arch in THESIS_FAMILY if search else (CHOSEN,):
-        net, hist = train(arch, ds.part("train"), ds.part("val"), seed, epochs=epochs)
+        net, hist = train(
+            arch, ds.part("train"), ds.part("val"), seed, epochs=epochs, mirror=mirror
+        )
         best = int(np.argmin(hist.val_loss))
         n_params = sum(v.size for v in net.params.values())
         table.add_row(
@@ -64,8 +67,8 @@ def eval_cmd(
     model: Annotated[Path | None, typer.Option(help="network .npz; default: shipped")] = None,
     data: Annotated[Path | None, typer.Option(help="data set .npz for balanced scores")] = None,
     seed: int = 0,
-    on_frames: int = 2,
-    off_frames: int = 6,
+    on_frames: int = 3,
+    off_frames: int = 3,
 ) -> None:
     """Detection scores on the unseen (test) flights, raw and with the hold; the FoE trend."""
     from gcs.ge_vision.dataset import Dataset, flight_specs
@@ -116,6 +119,7 @@ def table_pass_cmd(
     case: Annotated[str, typer.Option(help="5.3 (0.3 m gap at 0.7 m) or 6.3 (1 m table)")] = "6.3",
     seed: int = 0,
     speed: Annotated[float | None, typer.Option(help="forward speed [m/s]")] = None,
+    law: Annotated[list[str] | None, typer.Option(help="laws to fly; default: all")] = None,
 ) -> None:
     """Forward flight over a table: height error over it for each law (thesis 5.3 / 6.3)."""
     import dataclasses
@@ -127,13 +131,18 @@ def table_pass_cmd(
         raise typer.BadParameter(f"case must be one of {sorted(cases)}")
     c = cases[case] if speed is None else dataclasses.replace(cases[case], speed_m_s=speed)
     table = RichTable("law", "RMSE [m]", "peak [m]", "climb [m]", "climb prevented")
-    for law in LAWS:
-        r = run_table_pass(c, law, seed)
+    laws = law or list(LAWS)
+    unknown = sorted(set(laws) - set(LAWS))
+    if unknown:
+        raise typer.BadParameter(f"unknown law(s) {unknown}; known: {', '.join(LAWS)}")
+    for name in laws:
+        r = run_table_pass(c, name, seed)
         prevented = "yes" if r.climb_m < 0.25 * (c.height_m - c.gap_m) else "no"
-        table.add_row(law, f"{r.rmse_m:.4f}", f"{r.peak_m:.4f}", f"{r.climb_m:.3f}", prevented)
+        table.add_row(name, f"{r.rmse_m:.4f}", f"{r.peak_m:.4f}", f"{r.climb_m:.3f}", prevented)
     console.print(
-        f"table-pass {case}: flight {c.height_m} m, table top {c.height_m - c.gap_m} m, "
-        f"{c.speed_m_s} m/s, seed {seed} (errors over the table)"
+        f"table-pass {case}: flight {c.height_m:.2f} m, table top {c.height_m - c.gap_m:.2f} m, "
+        f"{c.speed_m_s:.2f} m/s, seed {seed}; errors over the table; climb prevented = climb "
+        "below a quarter of the table height"
     )
     console.print(table)
 

@@ -14,9 +14,10 @@ from gcs.ge_vision.model import GeNet
 
 class FrameHold:
     """Debounce of a per-frame decision: the flag turns on after ``on_frames`` positive frames
-    in a row and off after ``off_frames`` negative frames in a row."""
+    in a row and off after ``off_frames`` negative frames in a row. Defaults 3 / 3: the best
+    accuracy with recall above 0.9 on the validation flights (test flights not used)."""
 
-    def __init__(self, on_frames: int = 2, off_frames: int = 6) -> None:
+    def __init__(self, on_frames: int = 3, off_frames: int = 3) -> None:
         if on_frames < 1 or off_frames < 1:
             raise ValueError(
                 f"on_frames and off_frames must be >= 1, got {on_frames}, {off_frames}"

@@ -35,6 +35,10 @@ from sitl.camera.renderer import Renderer
 from sitl.vehicle import SimVehicle
 
 OUTER_DT_S = 0.05
+GATE_HOLD = (1, 3)
+"""Frame hold (on, off) of the vision gates in the loop: on at the first positive frame. The
+compensation only follows the change of r1 while gated, so a false gate costs little and a late
+one lets the climb start (the 3 / 3 hold of the classifier scores is slower)."""
 LAWS = ("uncorrected", "pd", "ftc-residual", "ftc-cnn", "ftc-cnn+residual", "ftc-foe")
 NO_DETECTION = Detection(fault=False, j=0.0, residual=(0.0, 0.0), delta_m=0.0, delta_rate_m_s=0.0)
 
@@ -103,7 +107,7 @@ class FoeGate:
         self.camera = camera
         self.margin_px = margin_px
         self.tracker = FoeTracker(rng)
-        self.hold = FrameHold()
+        self.hold = FrameHold(*GATE_HOLD)
         self.v_px = math.nan
 
     def heading_v_px(self, q_body_to_world: np.ndarray) -> float:
@@ -148,8 +152,8 @@ class TablePassResult:
 def run_table_pass(
     case: TablePassCase, law: str, seed: int, detector: VisionGeDetector | None = None
 ) -> TablePassResult:
-    """Fly ``case`` with ``law`` (one of LAWS); ``detector`` (the shipped CNN by default) is
-    used by the cnn laws. Same seed -> identical series."""
+    """Fly ``case`` with ``law`` (one of LAWS); ``detector`` (the shipped CNN with the
+    GATE_HOLD hold by default) is used by the cnn laws. Same seed -> identical series."""
     if law not in LAWS:
         raise ValueError(f"law must be one of {LAWS}, got {law!r}")
     settings = flight_settings(case.table, range_weight=case.range_weight)
@@ -160,7 +164,7 @@ def run_table_pass(
     uses_cnn = "cnn" in law
     renderer = Renderer(settings.camera, settings.world, cam_seed) if law.startswith("ftc-") \
         and law != "ftc-residual" else None  # fmt: skip
-    cnn = (detector or VisionGeDetector()) if uses_cnn else None
+    cnn = (detector or VisionGeDetector(hold=FrameHold(*GATE_HOLD))) if uses_cnn else None
     if cnn is not None:
         cnn.reset()
     foe = FoeGate(renderer.cam, np.random.default_rng(foe_seed)) if law == "ftc-foe" and \

@@ -64,6 +64,14 @@ def export(arch: Arch, module) -> GeNet:
     return GeNet(arch, params)
 
 
+def mirrored(x: np.ndarray) -> np.ndarray:
+    """Flow samples (N, H, W, 2) of the left-right mirrored scene: image columns reversed and
+    the horizontal flow negated (the label is unchanged: ground effect has no handedness)."""
+    out = x[:, :, ::-1, :].copy()
+    out[..., 0] *= -1.0
+    return out
+
+
 def train(
     arch: Arch,
     train_xy: tuple[np.ndarray, np.ndarray],
@@ -72,9 +80,11 @@ def train(
     epochs: int = 15,
     batch: int = 20,
     lr: float = 1e-3,
+    mirror: bool = False,
 ) -> tuple[GeNet, History]:
-    """Train ``arch`` on raw flow samples; returns the exported network of the epoch with the
-    lowest validation loss and the history."""
+    """Train ``arch`` on raw flow samples (with ``mirror`` also on their mirrored copies);
+    returns the exported network of the epoch with the lowest validation loss and the
+    history."""
     torch = _torch()
     torch.manual_seed(seed)
     torch.set_num_threads(1)
@@ -84,6 +94,9 @@ def train(
         x = torch.from_numpy(normalise(xy[0]).transpose(0, 3, 1, 2).copy())
         return x, torch.from_numpy(xy[1].astype(np.float32))
 
+    if mirror:
+        train_xy = (np.concatenate([train_xy[0], mirrored(train_xy[0])]),
+                    np.concatenate([train_xy[1], train_xy[1]]))  # fmt: skip
     xt, yt = tensors(train_xy)
     xv, yv = tensors(val_xy)
     net = build(arch)

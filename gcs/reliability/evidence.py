@@ -67,10 +67,14 @@ def sim_time_of(events: list[SitlEvent], unix_s: float, speed: float) -> float |
     return offset + speed * unix_s
 
 
+NEAR_GROUND_M = 0.3
+"""Below this height (ground truth) a descent is a touchdown: its speed is the impact speed."""
+
+
 @dataclass(frozen=True, slots=True)
 class TlogEvidence:
     frames_complete: int
-    max_descent_m_s: float
+    touchdown_descent_m_s: float  # fastest ground-truth descent below NEAR_GROUND_M
     final_height_m: float | None
     packets: int
 
@@ -94,7 +98,10 @@ def read_tlog(path: Path) -> TlogEvidence:
             packets += 1
             kind = msg.get_type()
             if kind == "SIM_STATE":
-                descent, last_alt_m = max(descent, float(msg.vd)), float(msg.alt)
+                last_alt_m = float(msg.alt)
+                low = home_alt_m is not None and last_alt_m - home_alt_m < NEAR_GROUND_M
+                if low and msg.vd > 0.0:  # descending near the ground (NED: vd > 0)
+                    descent = max(descent, float(msg.vd))
             elif kind == "HOME_POSITION":
                 home_alt_m = msg.altitude * 1e-3
             elif frames.feed(msg) is not None:
@@ -102,4 +109,5 @@ def read_tlog(path: Path) -> TlogEvidence:
     finally:
         conn.close()
     height = None if home_alt_m is None or last_alt_m is None else last_alt_m - home_alt_m
-    return TlogEvidence(completed, descent if packets else math.nan, height, packets)
+    descent = descent if math.isfinite(descent) else math.nan
+    return TlogEvidence(completed, descent, height, packets)

@@ -31,8 +31,8 @@ from gcs.chaos.spec import ChaosSpec
 from gcs.reliability.evidence import SetpointGaps, read_sitl_log, read_tlog, sim_time_of
 from gcs.settings import Settings
 
-SAFE_DESCENT_M_S = 1.0
-"""Faster than this downwards (ground truth) is not a safe landing (2.5x the land speed)."""
+SAFE_TOUCHDOWN_M_S = 1.0
+"""A faster ground-truth descent near the ground (2.5x the land speed) is not a safe landing."""
 ON_GROUND_M = 0.2
 """The last ground-truth height in the .tlog below this: the vehicle is on the ground (it may
 never have taken off)."""
@@ -60,7 +60,7 @@ class BlackoutOutcome:
     guard_land_s: float | None  # the GCS guard latched landing
     sitl_s: float | None  # the SITL's failsafe hold
     sitl_land_s: float | None  # the SITL's failsafe landing
-    resumed: bool  # the guard gave control back after the blackout
+    resumed: bool | None  # the guard gave control back after it (None: it never held)
 
 
 @dataclass
@@ -85,7 +85,7 @@ class FlightRecord:
     error: str | None = None
     landed: bool = False
     landed_safely: bool = False
-    max_descent_m_s: float | None = None
+    touchdown_descent_m_s: float | None = None
     wall_s: float = 0.0
     proxy: dict[str, dict[str, int]] = field(default_factory=dict)
     camera: dict[str, int] = field(default_factory=dict)
@@ -187,12 +187,13 @@ def _fill(
     period_s = 1.0 / settings.safety.setpoint_rate_hz
     record.setpoints_delivered = len(gaps.times_s)
     record.setpoint_gaps, record.max_setpoint_gap_s = gaps.gaps(3.0 * period_s)
-    record.max_descent_m_s = tlog.max_descent_m_s
+    record.touchdown_descent_m_s = tlog.touchdown_descent_m_s
     landed_by_sitl = any(e.text == "Landing detected" for e in sitl)
     on_ground = tlog.final_height_m is not None and tlog.final_height_m < ON_GROUND_M
     record.landed = bool(result.get("landed")) or landed_by_sitl or on_ground
     record.landed_safely = record.landed and (
-        not math.isfinite(tlog.max_descent_m_s) or tlog.max_descent_m_s <= SAFE_DESCENT_M_S
+        not math.isfinite(tlog.touchdown_descent_m_s)
+        or tlog.touchdown_descent_m_s <= SAFE_TOUCHDOWN_M_S
     )
     guard_all = [(t, x) for t, x in events if x.startswith("safety guard")]
     failsafes_all = [(e.sim_s, e.text) for e in sitl if e.text.startswith("Failsafe")]
@@ -207,15 +208,17 @@ def _fill(
             until = min(until, start + windows[k + 1].start_s - w.start_s)
         guard = [(t, x) for t, x in guard_all if t < until]
         failsafes = [(t, x) for t, x in failsafes_all if t < until]
+        guard_s = _first_after(guard, start, "holds")
+        resumed = any(t >= end and "resumes" in x for t, x in guard)
         record.blackouts.append(
             BlackoutOutcome(
                 start_s=start,
                 duration_s=end - start,
-                guard_s=_first_after(guard, start, "holds"),
+                guard_s=guard_s,
                 guard_land_s=_first_after(guard, start, "lands"),
                 sitl_s=_first_after(failsafes, start, "holding"),
                 sitl_land_s=_first_after(failsafes, start, "landing"),
-                resumed=any(t >= end and "resumes" in x for t, x in guard),
+                resumed=None if guard_s is None else resumed,
             )
         )
     if record.blackouts:

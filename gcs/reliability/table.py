@@ -18,7 +18,7 @@ COLUMNS = (
     "resumed",
     "mission",
     "crash",
-    "landed safely",
+    "landed safely (touchdown)",
 )
 
 
@@ -68,8 +68,12 @@ def row(r: dict[str, Any]) -> list[str]:
         resumed,
         _mission(r),
         "CRASH" if r["crashed"] else "no",
-        "yes" if r["landed_safely"] else "NO",
+        ("yes" if r["landed_safely"] else "NO") + _touchdown(r["touchdown_descent_m_s"]),
     ]
+
+
+def _touchdown(speed: float | None) -> str:
+    return "" if speed is None else f" ({speed:.2f} m/s)"
 
 
 def markdown(records: Sequence[dict[str, Any]]) -> str:

@@ -1,0 +1,67 @@
+"""Soak benchmark: a long ``gcs fly`` hold through the chaos proxy with a fault episode every
+minute (0.7 s blackout, black and frozen camera seconds, 2 % loss and 20±10 ms on the control
+link), sampling memory, CPU, asyncio tasks, live objects and proxy queues over time.
+
+    python benchmarks/bench_soak.py --minutes 30 --speed 2 --out runs/soak
+
+Prints the figures over time and, as ratios against the first sample after warm-up (the
+baseline of the same run), the end/baseline resident memory of the GCS and of the SITL, and
+the fitted memory slopes [MB/h]. Also reads the .tlog and flight CSV back.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import math
+from pathlib import Path
+
+from gcs.reliability.soak import soak
+from gcs.settings import load_settings
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--minutes", type=float, default=30.0, help="simulated minutes of hold")
+    p.add_argument("--speed", type=float, default=2.0, help="SITL speed factor")
+    p.add_argument("--seed", type=int, default=3)
+    p.add_argument("--every", type=float, default=10.0, help="sampling period [wall s]")
+    p.add_argument("--out", type=Path, default=Path("runs/soak"))
+    a = p.parse_args()
+    settings = load_settings(overrides={"clock.speed_factor": a.speed, "rerun.mode": "off"})
+    report = asyncio.run(soak(settings, a.out, a.seed, a.minutes * 60.0, a.every))
+    samples = report["samples"]
+    print(f"{'wall [s]':>8} {'sim [s]':>8} {'GCS MB':>7} {'SITL MB':>7} {'GCS cpu':>7} "
+          f"{'SITL cpu':>8} {'tasks':>5} {'objects':>8} {'queued':>6}")  # fmt: skip
+    for s in samples:
+        rss, cpu = s["rss_mb"], s["cpu"]
+        print(
+            f"{s['wall_s']:8.0f} {s['proxy_s']:8.0f} {rss.get('gcs', math.nan):7.1f} "
+            f"{rss.get('sitl', math.nan):7.1f} {cpu.get('gcs', math.nan):7.2f} "
+            f"{cpu.get('sitl', math.nan):8.2f} {s['asyncio_tasks']:5d} {s['gc_objects']:8d} "
+            f"{s['proxy_in_flight']:6d}"
+        )
+    summary = report["summary"]
+    warm = max(1, len(samples) // 5)
+    for proc in ("gcs", "sitl"):
+        if proc not in summary:
+            continue
+        base = samples[warm]["rss_mb"].get(proc, math.nan)
+        last = summary[proc]["rss_last_mb"]
+        print(
+            f"{proc}: RSS end/baseline {last / base:.3f} ({base:.1f} -> {last:.1f} MB), "
+            f"slope {summary[proc]['rss_slope_mb_per_h']:+.1f} MB/h, "
+            f"mean CPU {100 * summary[proc]['cpu_mean']:.0f} % of a core"
+        )
+    rec = report["record"]
+    print(
+        f"flight: completed={rec['completed']} crashed={rec['crashed']} "
+        f"landed_safely={rec['landed_safely']} guard={len(rec['guard_actions'])} events, "
+        f"SITL failsafes={len(rec['sitl_failsafes'])}, frames lost {rec['frames_lost']}/"
+        f"{rec['frames_sent']}"
+    )
+    print(f"logs read back: {report['logs']}")
+
+
+if __name__ == "__main__":
+    main()

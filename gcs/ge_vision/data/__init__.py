@@ -1,0 +1,2 @@
+"""Package data of gcs.ge_vision: the shipped trained network (a package so that the wheel
+includes its *.npz through the package-data globs)."""
