@@ -109,7 +109,7 @@ TARGETS = {
     "sitl": lambda d: ft.sitl_receive(datagrams(d, ft.VEHICLE_INPUT, 255, 190)),
     "gcs": lambda d: ft.gcs_receive(datagrams(d, ft.GCS_INPUT, 1, 1)),
     "frames": lambda d: ft.reassemble(frames_input(d)),
-    "config": lambda d: ft.config_text(d.decode("utf-8", "surrogateescape")),
+    "config": ft.config_file,
     "csv": lambda d: ft.log_file(d, ".csv"),
     "tlog": lambda d: ft.log_file(d, ".tlog"),
     "ulog": lambda d: ft.log_file(d, ".ulg"),

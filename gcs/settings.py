@@ -219,7 +219,10 @@ def load_settings(
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"{p}: no such configuration file")
-        text, source = p.read_text(encoding="utf-8"), str(p)
+        try:
+            text, source = p.read_text(encoding="utf-8"), str(p)
+        except UnicodeDecodeError as err:  # found by fuzzing
+            raise ConfigError(f"{p}: not a UTF-8 text file (byte {err.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:

@@ -6,6 +6,7 @@ failsafe holds within it, the mission ends and the vehicle lands). ~20 s wall.""
 from __future__ import annotations
 
 import asyncio
+import re
 from pathlib import Path
 
 from gcs.reliability.cases import SMOKE
@@ -34,6 +35,8 @@ def test_bridge_survives_loss_and_blackouts(tmp_path: Path):
     # the SITL's offboard-loss failsafe holds within COM_OF_LOSS_T of the last setpoint
     assert long.sitl_s is not None
     assert long.sitl_s <= failsafe.com_of_loss_t_s + 2 * LOG_STEP_S
-    assert not record.completed and "switched to 'hold'" in (record.error or "")
+    # the GCS sees the failsafe's HOLD or already its LAND, by the 1 Hz HEARTBEAT's phase
+    assert not record.completed
+    assert re.search(r"the vehicle switched to '(hold|land)'", record.error or ""), record.error
     assert any(e.endswith("landed") for e in record.events)
     assert record.setpoints_delivered > 100

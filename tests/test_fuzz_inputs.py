@@ -19,8 +19,8 @@ from gcs.link.tlog import _STAMP
 from gcs.reliability.fuzz_targets import (
     FakeImageMessage,
     clear_errors,
+    config_file,
     config_mapping,
-    config_text,
     log_file,
     reassemble,
 )
@@ -76,14 +76,15 @@ def test_a_handshake_claiming_65535_packets_allocates_nothing() -> None:
 
 
 yaml_text = st.one_of(
-    st.text(max_size=200),
+    st.text(max_size=200).map(str.encode),
+    st.binary(max_size=100),  # not even UTF-8 (found by fuzzing)
     st.recursive(
         st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
         lambda inner: (
             st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3)
         ),
         max_leaves=10,
-    ).map(repr),
+    ).map(lambda v: repr(v).encode()),
 )
 SECTIONS = ("vehicle", "camera", "autopilot", "safety", "link", "slam", "clock", "scenario")
 config_value = st.recursive(
@@ -98,9 +99,9 @@ config_value = st.recursive(
 
 @FUZZ
 @given(yaml_text)
-def test_config_file_gives_settings_or_a_config_error(text: str) -> None:
+def test_config_file_gives_settings_or_a_config_error(content: bytes) -> None:
     with contextlib.suppress(*CLEAR):
-        config_text(text)
+        config_file(content)
 
 
 @FUZZ

@@ -235,13 +235,13 @@ def reassemble(messages: Sequence[Any]) -> int:
     return done
 
 
-def config_text(text: str) -> None:
-    """A YAML text as a configuration file: valid settings or a ConfigError."""
+def config_file(content: bytes) -> None:
+    """A file as a configuration file: valid settings or a ConfigError."""
     from gcs.settings import load_settings
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "config.yaml"
-        path.write_text(text, encoding="utf-8", errors="surrogateescape")
+        path.write_bytes(content)
         load_settings(path)
 
 
