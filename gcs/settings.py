@@ -10,9 +10,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import Field, ValidationError, model_validator
 
+from gcs.yaml_input import describe_validation, parse_yaml, read_yaml
 from sitl.settings import (
     AltimeterSettings,
     AutopilotSettings,
@@ -154,19 +154,6 @@ class Settings(Strict):
             effect.check(EFFECTS, f"effects[{i}]")
 
 
-def _describe(err: ValidationError) -> str:
-    lines = []
-    for e in err.errors():
-        key = ".".join(str(p) for p in e["loc"]) or "<root>"
-        msg = e["msg"]
-        if e["type"] == "extra_forbidden":
-            msg = "unknown key"
-        elif e["type"] == "literal_error":
-            msg = f"{msg} (got {e.get('input')!r})"
-        lines.append(f"  {key}: {msg}")
-    return "\n".join(lines)
-
-
 def _allowed_keys(model: type[Strict], loc: tuple[Any, ...]) -> str:
     """The keys allowed at the parent of ``loc`` (for 'unknown key' messages)."""
     cls: Any = model
@@ -196,7 +183,7 @@ def parse_settings(data: Any, source: str = "<dict>") -> Settings:
                     key = ".".join(str(p) for p in e["loc"])
                     extra.append(f"  {key}: allowed keys here: {allowed}")
         raise ConfigError(
-            f"{source}: invalid configuration\n{_describe(err)}"
+            f"{source}: invalid configuration\n{describe_validation(err)}"
             + ("\n" + "\n".join(extra) if extra else "")
         ) from None
     except ValueError as err:
@@ -214,19 +201,11 @@ def load_settings(
 ) -> Settings:
     """Load ``path`` (or the embedded default), apply dotted ``overrides``, validate."""
     if path is None:
-        text, source = default_config_text(), "config.yaml (embedded default)"
+        source = "config.yaml (embedded default)"
+        data = parse_yaml(default_config_text(), source, ConfigError)
     else:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"{p}: no such configuration file")
-        try:
-            text, source = p.read_text(encoding="utf-8"), str(p)
-        except UnicodeDecodeError as err:  # found by fuzzing
-            raise ConfigError(f"{p}: not a UTF-8 text file (byte {err.start})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML: {err}") from None
+        source = str(path)
+        data = read_yaml(path, ConfigError, "configuration")
     for dotted, value in (overrides or {}).items():
         node = data
         *parents, leaf = dotted.split(".")

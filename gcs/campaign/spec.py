@@ -22,8 +22,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from gcs.yaml_input import describe_validation, read_yaml
 
 ExecutorName = Literal["local", "ray", "serial"]
 
@@ -84,12 +85,6 @@ class CampaignSpec(Strict):
         return self.out if self.out is not None else Path("campaign-results") / self.name
 
 
-def _errors(err: ValidationError) -> str:
-    return "\n  ".join(
-        f"{'.'.join(str(p) for p in e['loc']) or '<root>'}: {e['msg']}" for e in err.errors()
-    )
-
-
 def parse_campaign(data: Any, source: str = "<campaign>") -> CampaignSpec:
     """Validate a decoded campaign mapping; CampaignSpecError lists every offending key."""
     if not isinstance(data, dict):
@@ -102,16 +97,9 @@ def parse_campaign(data: Any, source: str = "<campaign>") -> CampaignSpec:
     try:
         return CampaignSpec.model_validate(data)
     except ValidationError as err:
-        raise CampaignSpecError(f"{source}: invalid campaign\n  {_errors(err)}") from None
+        raise CampaignSpecError(f"{source}: invalid campaign\n{describe_validation(err)}") from None
 
 
 def load_campaign(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign YAML file."""
-    p = Path(path)
-    if not p.is_file():
-        raise CampaignSpecError(f"{p}: no such campaign file")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as err:
-        raise CampaignSpecError(f"{p}: not valid YAML: {err}") from None
-    return parse_campaign(data, str(p))
+    return parse_campaign(read_yaml(path, CampaignSpecError, "campaign"), str(path))

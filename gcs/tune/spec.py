@@ -16,11 +16,11 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gcs.campaign.spec import ExecutorName, SeedRange
 from gcs.tune.signals import ShapedNoise
+from gcs.yaml_input import describe_validation, read_yaml
 
 
 class TuneSpecError(ValueError):
@@ -159,12 +159,6 @@ class TuneSpec(Strict):
         return self.scenario
 
 
-def _errors(err: ValidationError) -> str:
-    return "\n  ".join(
-        f"{'.'.join(str(p) for p in e['loc']) or '<root>'}: {e['msg']}" for e in err.errors()
-    )
-
-
 def parse_tuning(data: Any, source: str = "<tuning>") -> TuneSpec:
     if not isinstance(data, dict):
         raise TuneSpecError(f"{source}: a tuning file must be a mapping")
@@ -172,16 +166,9 @@ def parse_tuning(data: Any, source: str = "<tuning>") -> TuneSpec:
         spec = TuneSpec.model_validate(data)
         spec.section()
     except ValidationError as err:
-        raise TuneSpecError(f"{source}: invalid tuning spec\n  {_errors(err)}") from None
+        raise TuneSpecError(f"{source}: invalid tuning spec\n{describe_validation(err)}") from None
     return spec
 
 
 def load_tuning(path: str | Path) -> TuneSpec:
-    p = Path(path)
-    if not p.is_file():
-        raise TuneSpecError(f"{p}: no such tuning file")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as err:
-        raise TuneSpecError(f"{p}: not valid YAML: {err}") from None
-    return parse_tuning(data, str(p))
+    return parse_tuning(read_yaml(path, TuneSpecError, "tuning"), str(path))
