@@ -9,7 +9,8 @@ from __future__ import annotations
 import contextlib
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from fuzz_settings import FUZZ
+from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 from test_diagnose_logs import _ulog_bytes
@@ -26,14 +27,6 @@ from gcs.reliability.fuzz_targets import (
 )
 from sitl.camera.stream import frame_messages, jpeg_encode
 
-CASES = 150
-FUZZ = settings(
-    max_examples=CASES,
-    deadline=None,
-    derandomize=True,  # CI is reproducible; fuzz/fuzz_bridge.py explores further
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow],
-)
 CLEAR = clear_errors()
 WEIRD = st.one_of(
     st.integers(-(2**40), 2**40),

@@ -8,7 +8,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from hypothesis import HealthCheck, given, settings
+from fuzz_settings import FUZZ
+from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 
@@ -24,14 +25,6 @@ from gcs.reliability.fuzz_targets import (
     sitl_receive,
 )
 
-CASES = 150
-FUZZ = settings(
-    max_examples=CASES,
-    deadline=None,
-    derandomize=True,  # CI is reproducible; fuzz/fuzz_bridge.py explores further
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow],
-)
 SITL_COMMANDS = (400, 22, 21, 176, 512, 520, 511, 510, 178, 179)
 """ARM, TAKEOFF, LAND, DO_SET_MODE, REQUEST_MESSAGE, CAPABILITIES, SET/GET_MESSAGE_INTERVAL,
 and two the vehicle does not support."""
