@@ -3,6 +3,7 @@
 import csv
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
@@ -10,6 +11,7 @@ from typer.testing import CliRunner
 
 from gcs.cli import app
 from gcs.link.tlog import TlogWriter
+from gcs.record.columns import Columns
 from gcs.record.contract import FLIGHT_LOG_COLUMNS
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
@@ -79,3 +81,18 @@ def test_convert_reports_unreadable_input(tmp_path: Path) -> None:
     assert "junk.tlog" in res.output
     missing = CliRunner().invoke(app, ["convert", str(tmp_path / "absent.tlog")])
     assert missing.exit_code == 2 and "no such file" in missing.output
+
+
+def test_columns_store_rows_compactly_with_nan_for_missing() -> None:
+    cols = Columns(("t", "z", "flag"))
+    for i in range(1000):
+        cols.append({"t": i * 0.1, "z": None if i % 2 else 1.0, "flag": True})
+    assert len(cols) == 1000
+    assert cols.nbytes == 1000 * 3 * 8  # no per-row Python objects
+    z = cols.column("z")
+    assert np.isnan(z[1::2]).all() and (z[::2] == 1.0).all()
+    assert cols.column("flag").sum() == 1000.0
+    with pytest.raises(ValueError, match="not in this table"):
+        cols.append({"t": 1.0, "speed": 2.0})
+    with pytest.raises(KeyError, match="no column 'speed'"):
+        cols.column("speed")

@@ -1,4 +1,5 @@
-"""Scores of a flown mission: altitude RMSE, detection precision/recall, SLAM trajectory error."""
+"""Scores of a flown mission (its :class:`~gcs.record.columns.Columns` rows): altitude RMSE,
+detection precision/recall, SLAM trajectory error."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcs.record.columns import Columns
 from gcs.sim.metrics import score
 from gcs.slam.evaluation import ate_rmse, rigid_alignment
 
@@ -43,26 +45,21 @@ def trajectory_error(est_m: np.ndarray, true_m: np.ndarray, rpe_step: int = 15) 
     )
 
 
-def column(rows: list[dict[str, float | None]], name: str) -> np.ndarray:
-    """A column of the mission rows as floats (NaN where missing)."""
-    return np.array([math.nan if r.get(name) is None else float(r[name]) for r in rows])  # type: ignore[arg-type]
-
-
 def altitude_scores(
-    rows: list[dict[str, float | None]], rmse_from_s: float, truth_threshold_m: float
+    rows: Columns, rmse_from_s: float, truth_threshold_m: float
 ) -> dict[str, float]:
     """RMSE of z_ref - truth_z (z_vision when there is no truth) from ``rmse_from_s``, and
     detection precision/recall against the recorded fault truth over the whole flight (every
     vision-rate row; ``delta_true`` is the newest ALT_DELTA the SITL sent when the row was
     made): per sample (``precision`` / ``recall``) and per episode (``episode_precision`` /
     ``episode_recall``), as defined in :mod:`gcs.sim.metrics`."""
-    t = column(rows, "t")
-    truth = column(rows, "truth_z")
+    t = rows.column("t")
+    truth = rows.column("truth_z")
     has_truth = bool(np.isfinite(truth).any())
-    z = truth if has_truth else column(rows, "z_vision")
+    z = truth if has_truth else rows.column("z_vision")
     ok = np.isfinite(z)
-    delta = np.nan_to_num(column(rows, "delta_true"))
-    flagged = column(rows, "fault_flag") > 0.5
+    delta = np.nan_to_num(rows.column("delta_true"))
+    flagged = rows.column("fault_flag") > 0.5
     if not ok.any() or not (t[ok] >= rmse_from_s).any():
         return dict.fromkeys(
             ("rmse", "precision", "recall", "episode_precision", "episode_recall", "max_error"),
@@ -70,13 +67,13 @@ def altitude_scores(
         )
     m = score(
         t[ok],
-        (column(rows, "z_ref") - z)[ok],
+        (rows.column("z_ref") - z)[ok],
         flagged[ok],
         delta[ok],
         rmse_from_s,
         truth_threshold_m,
     )
-    has_fault_truth = bool(np.isfinite(column(rows, "delta_true")).any())
+    has_fault_truth = bool(np.isfinite(rows.column("delta_true")).any())
     return {
         "rmse": m.rmse_m,
         "max_error": m.max_abs_error_m,

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from gcs.app.builtin_sitl import BuiltinSitl
-from gcs.app.flight_metrics import altitude_scores, column, trajectory_error
+from gcs.app.flight_metrics import altitude_scores, trajectory_error
 from gcs.app.mission import FlightPlan, Mission, MissionError
 from gcs.app.outer_loop import OuterLoopStep
 from gcs.app.vehicle_clock import VehicleClock
@@ -132,7 +132,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     else:
         step = log.step_time_s if log.step_time_s is not None else math.inf
         scores = altitude_scores(log.rows, step + plan.rmse_after_step_s, spec.truth_threshold_m)
-        traj = trajectory_error(np.array(log.slam_pos), np.array(log.truth_pos))
+        traj = trajectory_error(*log.positions())
         result.update(
             rmse=scores["rmse"],
             max_error=scores["max_error"],
@@ -156,8 +156,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
         )
         series = FlightSeries(
             f"{req.controller}-s{req.seed}",
-            column(log.rows, "t"),
-            {c: column(log.rows, c) for c in REPORT_COLUMNS},
+            log.rows.column("t"),
+            {c: log.rows.column(c) for c in REPORT_COLUMNS},
             {k: result[k] for k in ("rmse", "precision", "recall", "slam_ate", "landed")},
         )
         write_report(

@@ -11,6 +11,7 @@ import asyncio
 import math
 import statistics
 import time
+from array import array
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,6 +25,7 @@ from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
+from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
 from gcs.settings import Settings
@@ -68,15 +70,21 @@ class FlightPlan:
         return self.settle_s + self.hold_s
 
 
+LOG_COLUMNS = (
+    *("t", "z_ref", "vz_cmd", "alt", "vz", "z_vision", "roll", "pitch", "x", "y"),
+    *("truth_x", "truth_y", "truth_z", "truth_vz", "delta_true", "fault_flag", "j"),
+)
+"""Per-step columns kept in memory for the report: the CSV row plus the true x, y."""
+
+
 @dataclass
 class FlightLog:
-    """What the mission observed, one entry per outer-loop step (vehicle time)."""
+    """What the mission observed, one row per outer-loop step (vehicle time), stored as
+    compact float columns (8 bytes per value) so that a long flight's memory stays flat."""
 
-    rows: list[dict[str, float | None]] = field(default_factory=list)
-    slam_pos: list[np.ndarray] = field(default_factory=list)
-    truth_pos: list[np.ndarray] = field(default_factory=list)
-    latency_ms: list[float] = field(default_factory=list)
-    slam_track_ms: list[float] = field(default_factory=list)
+    rows: Columns = field(default_factory=lambda: Columns(LOG_COLUMNS))
+    latency_ms: array = field(default_factory=lambda: array("d"))
+    slam_track_ms: array = field(default_factory=lambda: array("d"))
     events: list[str] = field(default_factory=list)
     step_time_s: float | None = None
     init_time_s: float | None = None
@@ -86,6 +94,14 @@ class FlightLog:
     @property
     def median_latency_ms(self) -> float:
         return statistics.median(self.latency_ms) if self.latency_ms else math.nan
+
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3) SLAM and true positions [m] of the rows that have the truth."""
+        r = self.rows
+        slam = np.column_stack([r.column("x"), r.column("y"), r.column("z_vision")])
+        truth = np.column_stack([r.column("truth_x"), r.column("truth_y"), r.column("truth_z")])
+        known = np.isfinite(truth).all(axis=1)
+        return slam[known], truth[known]
 
 
 class Mission:
@@ -315,10 +331,13 @@ class Mission:
         self.csv.write(row)
         if self.notes is not None:
             self.notes.write(t, row)
-        self.log.rows.append(row)
-        self.log.slam_pos.append(np.array(pose.pos_m, float))
-        if truth is not None:
-            self.log.truth_pos.append(truth.pos_m.copy())
+        self.log.rows.append(
+            row
+            | {
+                "truth_x": float(truth.pos_m[0]) if truth else None,
+                "truth_y": float(truth.pos_m[1]) if truth else None,
+            }
+        )
         self.view.poses(t, pose.pos_m, truth.pos_m if truth else None)
         self.view.signals(
             t,

@@ -3,7 +3,9 @@ altitude signals, residual J, fault flag, estimated delta and commands.
 
 Entity layout (timeline ``sim_time`` in seconds of simulation/vehicle time):
 ``camera/image``, ``camera/features`` (inliers green, others red), ``world/slam`` and
-``world/truth`` (trajectories, z up), ``world/map``, ``signals/<name>`` scalars.
+``world/truth`` (one point per frame, z up; the blueprint's 3D view shows every point up to the
+time cursor, so the trajectories draw without re-logging them), ``world/map``,
+``signals/<name>`` scalars.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
 from gcs.settings import RerunSettings
 
@@ -24,8 +27,6 @@ class FlightView:
     def __init__(self, settings: RerunSettings, rrd_path: Path | None, run_name: str) -> None:
         self.enabled = settings.mode != "off"
         self.rrd_path = rrd_path if settings.mode == "file" else None
-        self._slam: list[np.ndarray] = []
-        self._truth: list[np.ndarray] = []
         if not self.enabled:
             return
         self.rec = rr.RecordingStream("gebridge", recording_id=run_name)
@@ -41,6 +42,7 @@ class FlightView:
         else:
             self.rec.connect_grpc()
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.rec.send_blueprint(_blueprint())
 
     def _at(self, t_s: float) -> None:
         self.rec.set_time(TIMELINE, duration=t_s)
@@ -65,20 +67,19 @@ class FlightView:
     def poses(
         self, t_s: float, slam_pos_m: np.ndarray | None, truth_pos_m: np.ndarray | None
     ) -> None:
-        """Append the SLAM and (when known) true positions, world z up [m]."""
+        """The SLAM and (when known) true positions, world z up [m]: one point each."""
         if not self.enabled:
             return
         self._at(t_s)
-        for name, pos, trail in (
-            ("slam", slam_pos_m, self._slam),
-            ("truth", truth_pos_m, self._truth),
+        for name, pos, color in (
+            ("slam", slam_pos_m, [40, 120, 255]),
+            ("truth", truth_pos_m, [250, 250, 250]),
         ):
-            if pos is None:
-                continue
-            trail.append(np.asarray(pos, float))
-            del trail[:-2000]  # bounded memory: the last 2000 poses stay on screen
-            color = [40, 120, 255] if name == "slam" else [250, 250, 250]
-            self.rec.log(f"world/{name}", rr.LineStrips3D([np.array(trail)], colors=[color]))
+            if pos is not None:
+                self.rec.log(
+                    f"world/{name}",
+                    rr.Points3D([np.asarray(pos, float)], colors=[color], radii=0.005),
+                )
 
     def map_points(self, t_s: float, points_m: np.ndarray) -> None:
         if not self.enabled or not len(points_m):
@@ -106,3 +107,21 @@ class FlightView:
             self.rec.flush()
             self.rec.disconnect()
             self.enabled = False
+
+
+def _blueprint() -> rrb.Blueprint:
+    """3D view with the whole trajectory up to the cursor, camera, and the signal plots."""
+    history = rrb.VisibleTimeRange(
+        TIMELINE,
+        start=rrb.TimeRangeBoundary.infinite(),
+        end=rrb.TimeRangeBoundary.cursor_relative(),
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="world", time_ranges=history),
+            rrb.Vertical(
+                rrb.Spatial2DView(origin="camera"),
+                rrb.TimeSeriesView(origin="signals"),
+            ),
+        )
+    )
