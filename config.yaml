@@ -68,6 +68,23 @@ camera:
   color: gray                 # gray | bgr
   exposure_s: 0.01
   offset_body_m: [0.0, 0.0, 0.0]
+  fec_parity_fraction: 0.0    # parity chunks per data chunk, 0 = off; 0.2 with the extra 'fec'
+                              # (pip install -e '.[fec]', zfec: GPL-2+/TGPPL; docs/image-protocol.md)
+
+front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_ID_CAMERA2):
+  enabled: false              # the forward view of the optical-flow GE detector (thesis 5.3)
+  width_px: 160
+  height_px: 120
+  hfov_deg: 70.0
+  pitch_deg: -15.0
+  rate_hz: 20.0
+  jpeg_quality: 70
+  noise_std: 2.0
+  motion_blur: false
+  color: gray
+  exposure_s: 0.01
+  offset_body_m: [0.0, 0.0, 0.0]
+  fec_parity_fraction: 0.0
 
 autopilot:
   personality: px4            # px4 | ardupilot
@@ -118,6 +135,7 @@ link:
   own_component: 190
   heartbeat_timeout_s: 5.0
   signing_key_hex: null
+  camera_components: [100, 101]   # components of the vehicle's system whose image stream is taken
 
 slam:
   n_features: 600

@@ -41,6 +41,10 @@ class LinkSettings(Strict):
     own_component: int = Field(190, ge=1, le=255)
     heartbeat_timeout_s: float = Field(5.0, gt=0.0)
     signing_key_hex: str | None = None
+    camera_components: list[int] = Field(
+        default_factory=lambda: [100, 101],
+        description="components of the target system whose image-protocol messages are taken",
+    )
 
 
 class SlamSettings(Strict):
@@ -116,6 +120,13 @@ class RecordSettings(Strict):
     directory: str = "runs"
 
 
+FRONT_CAMERA_DEFAULTS = CameraSettings(
+    enabled=False, width_px=160, height_px=120, pitch_deg=-15.0, rate_hz=20.0
+)
+"""The optional second camera (MAVLink component 101): the forward view of the optical-flow
+ground-effect detector (thesis 5.3), off unless a scenario needs it."""
+
+
 class Settings(Strict):
     """Root of ``config.yaml``."""
 
@@ -127,6 +138,7 @@ class Settings(Strict):
     altimeter: AltimeterSettings = Field(default_factory=AltimeterSettings)
     inner_loop: InnerLoopSettings = Field(default_factory=InnerLoopSettings)
     camera: CameraSettings = Field(default_factory=CameraSettings)
+    front_camera: CameraSettings = Field(default_factory=lambda: FRONT_CAMERA_DEFAULTS)
     autopilot: AutopilotSettings = Field(default_factory=AutopilotSettings)
     clock: ClockSettings = Field(default_factory=ClockSettings)
     link: LinkSettings = Field(default_factory=LinkSettings)

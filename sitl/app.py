@@ -6,7 +6,8 @@ One thread, one control period (``1 / inner_loop.rate_hz`` of simulation time) p
    :data:`MIN_INPUT_BUDGET_S`, so commands get through even when the CPU is short),
 2. personality update (modes, timeouts, failsafes) -> velocity target,
 3. physics steps for the period,
-4. camera frame when due (``camera.rate_hz``, simulation time), telemetry streams when due,
+4. camera frames when due (``camera.rate_hz``, and ``front_camera`` from component 101 when
+   enabled; simulation time), telemetry streams when due,
 5. real time: wait for the period's wall deadline while serving input; a command storm is
    served only in the time physics does not need, so physics keeps its rate.
 """
@@ -21,6 +22,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from sitl.camera.stream import CameraFeed
@@ -46,6 +48,8 @@ PERSONALITIES: dict[str, type[Personality]] = {"px4": Px4, "ardupilot": ArduCopt
 MIN_MESSAGES_PER_TICK = 64
 MIN_INPUT_BUDGET_S = 0.002
 LOCKSTEP_MAX_MESSAGES = 10_000
+FRONT_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA2
+"""The second (forward) camera's frames come from this component of the vehicle's system."""
 STATS_EVERY_S = 10.0
 
 
@@ -120,7 +124,11 @@ class SitlApp:
         self.router = Router(
             self.endpoint, self.personality, self.commands, self.params, self.now_s
         )
+        front_seed = np.random.SeedSequence([self.seed, FRONT_CAMERA_COMPONENT])
         self.camera = CameraFeed(s.camera, s.world, self.seed) if s.camera.enabled else None
+        self.front_camera = (
+            CameraFeed(s.front_camera, s.world, front_seed) if s.front_camera.enabled else None
+        )
         self._stop = threading.Event()
         self._next_stats_s = time.monotonic() + STATS_EVERY_S
 
@@ -175,11 +183,14 @@ class SitlApp:
         self.stats.physics_steps += self.steps_per_tick
         self.stats.ticks += 1
         now = self.now_s()
-        if self.camera is not None:
-            frame = self.camera.poll(now, self.vehicle.truth)
+        for feed, component in (
+            (self.camera, None),
+            (self.front_camera, FRONT_CAMERA_COMPONENT),
+        ):
+            frame = feed.poll(now, self.vehicle.truth) if feed is not None else None
             if frame is not None:
                 for msg in frame.messages:
-                    self.endpoint.broadcast(msg)
+                    self.endpoint.broadcast(msg, component)
         self._send_streams(now)
         self.endpoint.flush()
 

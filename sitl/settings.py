@@ -131,6 +131,12 @@ class CameraSettings(Strict):
     color: Literal["gray", "bgr"] = "gray"
     exposure_s: float = Field(0.01, gt=0.0, le=0.2, description="motion-blur exposure time")
     offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    fec_parity_fraction: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="parity chunks per data chunk of each frame (0 = off: the plain protocol)",
+    )
 
 
 class FailsafeSettings(Strict):

@@ -70,7 +70,7 @@ def test_root_file_documents_every_setting() -> None:
         ({"ground_effect": {"name": "magic"}}, "allowed: cheeseman_bennett"),
         (
             {"controller": {"name": "lqr"}},
-            "controller.name: unknown controller 'lqr'; allowed: ftc1, ftc2",
+            "controller.name: unknown controller 'lqr'; allowed: altimeter_pd, ftc1, ftc2",
         ),
         (
             {"safety": {"min_altitude_m": 2.0, "max_altitude_m": 1.0}},

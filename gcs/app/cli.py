@@ -19,13 +19,19 @@ console = Console()
 def _fmt(value: object, spec: str = ".4f") -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "n/a"
-    return format(value, spec) if isinstance(value, float) else str(value)
+    return format(value, spec) if isinstance(value, float) and spec != "s" else str(value)
 
 
 def fly(
     controller: Annotated[
-        list[str] | None, typer.Option(help="pd | ftc1 | ftc2 | multi (repeatable)")
+        list[str] | None,
+        typer.Option(
+            help="bebop-hover: pd | ftc1 | ftc2 | multi | ..._kf; table-pass: uncorrected | pd "
+            "| ftc-residual | ftc-cnn | ftc-cnn+residual | ftc-foe (repeatable)"
+        ),
     ] = None,
+    scenario: Annotated[str, typer.Option(help="bebop-hover | table-pass")] = "bebop-hover",
+    case: Annotated[str, typer.Option(help="table-pass case: 5.3 | 6.3 (thesis)")] = "6.3",
     seed: Annotated[int | None, typer.Option(help="simulation seed (default: config seed)")] = None,
     url: Annotated[
         str | None, typer.Option(help="vehicle URL; default: start the built-in SITL")
@@ -36,8 +42,23 @@ def fly(
     rerun: Annotated[str | None, typer.Option(help="off | file | spawn | connect")] = None,
     json_file: Annotated[Path | None, typer.Option("--json", help="write the runs as JSON")] = None,
 ) -> None:
-    """Fly bebop-hover (Table 5.5 settings): PD then FTC 1 unless --controller is given."""
+    """Fly a scenario: bebop-hover (Table 5.5; PD then FTC 1 unless --controller is given) or
+    table-pass (thesis 5.3 / 6.3; PD then FTC gated by the residual)."""
     from gcs.app.fly import FlyRequest, fly_all  # heavy (OpenCV, rerun): only when flying
+    from gcs.app.fly_scenarios import fly_scenario
+
+    try:
+        chosen = fly_scenario(scenario, case)
+    except ValueError as err:
+        raise typer.BadParameter(str(err)) from None
+    default = ["pd", "ftc1"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]
+    controllers = controller or default
+    unknown = [c for c in controllers if c not in chosen.controllers()]
+    if unknown:
+        raise typer.BadParameter(
+            f"unknown controller(s) {unknown} for {scenario}; "
+            f"choose from: {', '.join(chosen.controllers())}"
+        )
 
     overrides: dict[str, object] = {}
     if speed is not None:
@@ -50,31 +71,34 @@ def fly(
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
     seed_value = settings.seed if seed is None else seed
-    requests = [FlyRequest(c, seed_value, url, video) for c in (controller or ["pd", "ftc1"])]
+    requests = [
+        FlyRequest(c, seed_value, url, video, scenario=scenario, case=case) for c in controllers
+    ]
     runs = fly_all(settings, requests)
-    table = Table(title="gcs fly: bebop-hover")
-    for col in (
-        "controller",
-        "seed",
-        "RMSE [m]",
-        "precision",
-        "recall",
-        "SLAM ATE [m]",
-        "latency [ms]",
-        "landed",
-    ):
-        table.add_column(col)
+    table = Table(title=f"gcs fly: {chosen.label}")
+    columns = [
+        ("controller", "controller", "s"),
+        ("seed", "seed", "s"),
+        ("RMSE [m]", "rmse", ".4f"),
+        ("peak [m]", "max_error", ".3f"),
+    ]
+    if scenario == "table-pass":
+        columns += [
+            ("climb [m]", "climb_m", ".3f"),
+            ("exit dip [m]", "exit_dip_m", ".3f"),
+            ("gated", "gate_fraction", ".2f"),
+        ]
+    else:
+        columns += [("precision", "precision", ".2f"), ("recall", "recall", ".2f")]
+    columns += [
+        ("SLAM ATE [m]", "slam_ate", ".4f"),
+        ("latency [ms]", "median_latency_ms", ".1f"),
+        ("landed", "landed", "s"),
+    ]
+    for title, _, _ in columns:
+        table.add_column(title)
     for r in runs:
-        table.add_row(
-            r["controller"],
-            str(r["seed"]),
-            _fmt(r.get("rmse")),
-            _fmt(r.get("precision"), ".2f"),
-            _fmt(r.get("recall"), ".2f"),
-            _fmt(r.get("slam_ate")),
-            _fmt(r.get("median_latency_ms"), ".1f"),
-            str(r.get("landed")),
-        )
+        table.add_row(*(_fmt(r.get(key), spec) for _, key, spec in columns))
     console.print(table)
     for r in runs:
         if r.get("error"):

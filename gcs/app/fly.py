@@ -1,4 +1,5 @@
-"""``gcs fly``: fly the bebop-hover mission (by default on the built-in SITL) and report.
+"""``gcs fly``: fly a scenario of :mod:`gcs.app.fly_scenarios` (bebop-hover by default, or
+table-pass) on the built-in SITL or a vehicle, and report.
 
 Each run writes into ``<record.directory>/<timestamp>-<controller>-s<seed>/``: the MAVLink
 ``flight.tlog`` (everything sent and received), ``flight.csv`` (the flight-log contract),
@@ -18,11 +19,10 @@ from typing import Any
 import numpy as np
 
 from gcs.app.builtin_sitl import BuiltinSitl
-from gcs.app.flight_metrics import altitude_scores, trajectory_error
-from gcs.app.mission import FlightPlan, Mission, MissionError
-from gcs.app.outer_loop import OuterLoopStep
+from gcs.app.flight_metrics import trajectory_error
+from gcs.app.fly_scenarios import fly_scenario, front_gate
+from gcs.app.mission import Mission, MissionError
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.control.planar_hold import PlanarHold
 from gcs.frames.video_source import VideoSource, VideoSourceError
 from gcs.link import connect
 from gcs.link.connection import LinkError
@@ -31,13 +31,12 @@ from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
 from gcs.settings import Settings
-from gcs.sim.runner import make_controller, make_detector
-from gcs.sim.scenarios import SCENARIOS
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from sitl.camera.model import CameraModel
 
 SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
+SUMMARY_KEYS = ("rmse", "max_error", "climb_m", "precision", "recall", "slam_ate", "landed")
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
 
 
@@ -48,6 +47,8 @@ class FlyRequest:
     url: str | None = None  # None: start the built-in SITL
     video: str | None = None  # None: frames from the MAVLink image stream
     sitl_urls: tuple[str, ...] = ()  # start the built-in SITL on these links anyway (proxy)
+    scenario: str = "bebop-hover"
+    case: str = "6.3"  # the table-pass case (thesis 5.3 or 6.3)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -63,7 +64,8 @@ def _jsonable(value: Any) -> Any:
 async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[str, Any]:
     """Fly one mission and write its records; returns the run's JSON entry."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    spec = SCENARIOS["bebop-hover"]()
+    scenario = fly_scenario(req.scenario, req.case)
+    settings = scenario.vehicle_settings(settings, req.controller)
     sitl = None
     url = req.url
     rate = 1.0
@@ -80,10 +82,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     csv = FlightLogWriter(files["csv"])
     view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name)
     clock = VehicleClock(rate)
-    plan = FlightPlan.from_settings(settings)
-    outer = OuterLoopStep(
-        make_controller(spec, req.controller), make_detector(spec, req.controller), PlanarHold()
-    )
+    plan = scenario.plan(settings)
+    outer = scenario.outer_loop(settings, req.controller, req.seed)
     slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
     error: str | None = None
     vehicle = None
@@ -105,7 +105,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             else VideoSource(req.video, clock=clock.now, grayscale=True).frames()
         )
         notes = TlogNotes(tlog, settings.link.own_system, settings.link.own_component)
-        mission = Mission(vehicle, settings, plan, outer, slam, clock, csv, view, frames, notes)
+        mission = Mission(
+            vehicle, settings, plan, outer, slam, clock, csv, view, frames, notes, front_gate(outer)
+        )
         log = await mission.run()
     except (MissionError, LinkError, VideoSourceError) as err:
         error = str(err)
@@ -118,7 +120,12 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
         view.close()
         if sitl is not None:
             await sitl.stop()
-    result: dict[str, Any] = {"controller": req.controller, "seed": req.seed, "files": files}
+    result: dict[str, Any] = {
+        "scenario": scenario.label,
+        "controller": req.controller,
+        "seed": req.seed,
+        "files": files,
+    }
     if log is None:
         result.update(
             rmse=math.nan,
@@ -130,18 +137,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             events=mission.log.events if mission is not None else [],
         )
     else:
-        step = log.step_time_s if log.step_time_s is not None else math.inf
-        scores = altitude_scores(log.rows, step + plan.rmse_after_step_s, spec.truth_threshold_m)
         traj = trajectory_error(*log.positions())
+        result.update(scenario.scores(log, plan))
         result.update(
-            rmse=scores["rmse"],
-            max_error=scores["max_error"],
-            precision=scores["precision"],
-            recall=scores["recall"],
-            episode_precision=scores["episode_precision"],
-            episode_recall=scores["episode_recall"],
-            fault_episodes=scores.get("fault_episodes", 0),  # absent when too short to score
-            rmse_against=scores.get("rmse_against"),
             slam_ate=traj.ate_m,
             slam_ate_fraction=traj.ate_fraction,
             slam_rpe=traj.rpe_m,
@@ -158,11 +156,11 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             f"{req.controller}-s{req.seed}",
             log.rows.column("t"),
             {c: log.rows.column(c) for c in REPORT_COLUMNS},
-            {k: result[k] for k in ("rmse", "precision", "recall", "slam_ate", "landed")},
+            {k: result[k] for k in SUMMARY_KEYS if k in result},
         )
         write_report(
             Path(files["report"]),
-            f"gcs fly: {req.controller}, seed {req.seed}",
+            f"gcs fly: {result['scenario']}, {req.controller}, seed {req.seed}",
             [series],
             log.events,
         )

@@ -10,6 +10,7 @@ import asyncio
 import time
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -17,8 +18,7 @@ from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.api import Vehicle
 from gcs.link.bus import DropOldestQueue
-
-IMAGE_MESSAGES = frozenset({"CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"})
+from gcs.link.connection import IMAGE_MESSAGES
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,9 +30,13 @@ class ReceivedFrame:
 
 
 class FramePump:
-    """Fills ``self.latest`` (maxsize 1) from the vehicle's image stream or a video source."""
+    """Fills ``self.latest`` (maxsize 1) from the vehicle's image stream or a video source.
 
-    def __init__(self) -> None:
+    ``components``: the MAVLink components whose image stream this pump takes (None: any;
+    a vehicle with two cameras needs one pump per camera)."""
+
+    def __init__(self, components: frozenset[int] | None = None) -> None:
+        self.components = components
         self.latest: DropOldestQueue = DropOldestQueue(1)
         self.reassembler = FrameReassembler()
         self.received = 0
@@ -55,7 +59,9 @@ class FramePump:
         self.frozen_run = 0
         self.latest.put_nowait(ReceivedFrame(frame, time.monotonic()))
 
-    def _on_image_message(self, msg: object) -> None:
+    def _on_image_message(self, msg: Any) -> None:
+        if self.components is not None and msg.get_srcComponent() not in self.components:
+            return
         frame = self.reassembler.feed(msg, time.monotonic())
         if frame is not None:
             self._deliver(frame)

@@ -124,8 +124,11 @@ class LiveState:
         if home is None:
             return
         lat0, lon0, alt0 = home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
-        north = math.radians(msg.lat - lat0) * EARTH_RADIUS_M
-        east = math.radians(msg.lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
+        # lat_int / lon_int [degE7] resolve ~1 cm; the float lat / lon only ~0.4 m at 47 deg
+        lat_int, lon_int = getattr(msg, "lat_int", 0), getattr(msg, "lon_int", 0)
+        lat, lon = (lat_int * 1e-7, lon_int * 1e-7) if lat_int or lon_int else (msg.lat, msg.lon)
+        north = math.radians(lat - lat0) * EARTH_RADIUS_M
+        east = math.radians(lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
         self.truth = Truth(
             t_s=self.clock.now(),
             pos_m=np.array([north, -east, msg.alt - alt0]),

@@ -14,16 +14,19 @@ import time
 from array import array
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from gcs.app.frame_pump import FramePump
+from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.app.outer_loop import OuterLoopStep
 from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.frames.frame import Frame
+from gcs.ge_vision.laws import VisionGate
 from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
@@ -33,9 +36,34 @@ from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from plugins.base import Reference
 
+SLAM_CAMERA_COMPONENT = 100
+"""MAV_COMP_ID_CAMERA: a vehicle's camera component; SLAM frames come from it or from the
+autopilot's own component (the built-in SITL's downward camera)."""
+
 
 class MissionError(RuntimeError):
     """The flight could not be carried out (the message says at which step and why)."""
+
+
+class Plan(Protocol):
+    """A mission's flight plan; times [s] relative to the SLAM initialisation."""
+
+    init_altitude_m: float
+    settle_s: float  # the main phase (reference step, forward flight) starts here
+    takeoff_timeout_s: float
+    land_timeout_s: float
+
+    @property
+    def end_s(self) -> float: ...
+
+    @property
+    def main_phase(self) -> str: ...
+
+    def reference(self, t_since_init_s: float) -> Reference: ...
+
+    def path(self, t_since_init_s: float) -> PathPoint: ...
+
+    def forward_flight(self, t_since_init_s: float) -> bool: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,9 +93,19 @@ class FlightPlan:
             return Reference(self.start_altitude_m)
         return Reference(self.reference_m)
 
+    def path(self, t_since_init_s: float) -> PathPoint:
+        return STAY
+
+    def forward_flight(self, t_since_init_s: float) -> bool:
+        return False
+
     @property
     def end_s(self) -> float:
         return self.settle_s + self.hold_s
+
+    @property
+    def main_phase(self) -> str:
+        return f"reference step to {self.reference_m} m"
 
 
 LOG_COLUMNS = (
@@ -115,7 +153,7 @@ class Mission:
         self,
         vehicle: Vehicle,
         settings: Settings,
-        plan: FlightPlan,
+        plan: Plan,
         outer: OuterLoopStep,
         slam: MetricMonoSlam,
         clock: VehicleClock,
@@ -123,6 +161,7 @@ class Mission:
         view: FlightView,
         frames: AsyncIterator[Frame] | None = None,
         notes: TlogNotes | None = None,
+        front_gate: VisionGate | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.settings = settings
@@ -136,7 +175,12 @@ class Mission:
         self.notes = notes
         self.guard = SafetyGuard(settings.safety)
         self.live = LiveState(vehicle, clock)
-        self.pump = FramePump()
+        self.pump = FramePump(frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT}))
+        self.front = (
+            None
+            if front_gate is None
+            else FrontCameraFeed(vehicle, front_gate, self.live, self._forward_flight)
+        )
         self.log = FlightLog()
         self._last_vision_z_m: float | None = None
         self._guard_state: tuple[GuardAction, str] = (GuardAction.FLY, "")
@@ -166,6 +210,11 @@ class Mission:
             if task.done() and not task.cancelled() and task.exception() is not None:
                 raise MissionError(f"frame source failed: {task.exception()}")
 
+    def _forward_flight(self, t_s: float) -> bool:
+        """The plan commands level forward flight at vehicle time ``t_s``."""
+        t0 = self.log.init_time_s
+        return t0 is not None and self.plan.forward_flight(t_s - t0)
+
     def _settled_near(self, target_m: float, tol_fraction: float = 0.15) -> bool:
         """Altitude within ``tol_fraction`` of ``target_m`` and vertical speed ~0."""
         a, vz = self.live.altitude, self.live.vz_m_s
@@ -185,6 +234,8 @@ class Mission:
             else self.pump.from_source(self.frames)
         )
         self._tasks.append(asyncio.create_task(feed))
+        if self.front is not None:
+            self._tasks.append(asyncio.create_task(self.front.run(self._wall(1.0))))
         try:
             await self._take_off()
             await self._initialise_slam()
@@ -238,11 +289,11 @@ class Mission:
                 ref = self.plan.reference(t - t_init)
                 if self.log.step_time_s is None and t - t_init >= self.plan.settle_s:
                     self.log.step_time_s = t
-                    self._event(f"reference step to {self.plan.reference_m} m")
+                    self._event(self.plan.main_phase)
                 if t - t_init >= self.plan.end_s:
                     self._event("hold complete")
                     return
-                wish, vision_ok, record = self._vision_step(rf, ref)
+                wish, vision_ok, record = self._vision_step(rf, ref, self.plan.path(t - t_init))
                 if vision_ok:
                     last_vision_s = t
                 now = max(now, t)
@@ -279,7 +330,7 @@ class Mission:
         return self._last_vision_z_m
 
     def _vision_step(
-        self, rf: Any, ref: Reference
+        self, rf: Any, ref: Reference, path: PathPoint
     ) -> tuple[VelocitySetpoint, bool, Callable[[], None]]:
         """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
         to do once the setpoint is sent (so that logging never delays the command)."""
@@ -299,7 +350,12 @@ class Mission:
             return HOLD, False, show_camera
         self._last_vision_z_m = float(pose.pos_m[2])
         step = self.outer.step(
-            pose, ref, self.live.altitude, self.live.vz_m_s, att.yaw_rad if att is not None else 0.0
+            pose,
+            ref,
+            self.live.altitude,
+            self.live.vz_m_s,
+            att.yaw_rad if att is not None else 0.0,
+            path,
         )
 
         def record() -> None:
@@ -367,4 +423,8 @@ class Mission:
             self.log.landed = True
             self._event("landed")
         except Exception as err:  # a failed landing is reported, never hides the flight data
-            self._event(f"landing not confirmed: {err}", "ERROR")
+            if self.live.landed is LandedState.ON_GROUND:  # e.g. its own failsafe landed it
+                self.log.landed = True
+                self._event(f"on the ground (land command: {err})", "WARN")
+            else:
+                self._event(f"landing not confirmed: {err}", "ERROR")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from gcs.control.planar_hold import PlanarHold, world_to_heading_frame
+from gcs.control.planar_hold import STAY, PathPoint, PlanarHold, world_to_heading_frame
 from gcs.link.api import VelocitySetpoint
 from gcs.slam.slam import SlamPose
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop, Reference
@@ -49,8 +49,10 @@ class OuterLoopStep:
         y_r: tuple[float, float],
         y_i_m_s: float,
         autopilot_yaw_rad: float,
+        path: PathPoint = STAY,
     ) -> StepResult:
-        """``y_r`` is (sample time [s], altitude [m]) of the newest altimeter sample."""
+        """``y_r`` is (sample time [s], altitude [m]) of the newest altimeter sample; ``path``
+        moves the x-y hold point (offset and feed-forward velocity, SLAM frame)."""
         t_s = pose.t_s
         meas = AltitudeMeasurements(
             t_s=t_s,
@@ -65,9 +67,12 @@ class OuterLoopStep:
         slam_yaw = yaw_of(pose.q_body_to_world)
         if self.hold_xy_yaw is None:
             self.hold_xy_yaw = (float(pose.pos_m[0]), float(pose.pos_m[1]), slam_yaw)
+        x0, y0, yaw0 = self.hold_xy_yaw
+        (dx, dy), (ff_x, ff_y) = path.offset_xy_m, path.velocity_xy_m_s
         vx_w, vy_w, yaw_rate = self.planar.update(
-            t_s, self.hold_xy_yaw, (float(pose.pos_m[0]), float(pose.pos_m[1]), slam_yaw)
+            t_s, (x0 + dx, y0 + dy, yaw0), (float(pose.pos_m[0]), float(pose.pos_m[1]), slam_yaw)
         )
+        vx_w, vy_w = vx_w + ff_x, vy_w + ff_y
         # heading-frame command, then back to the autopilot's world frame with its own yaw
         bx, by = world_to_heading_frame(vx_w, vy_w, slam_yaw)
         vx, vy = world_to_heading_frame(bx, by, -autopilot_yaw_rad)

@@ -3,8 +3,22 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from plugins.detectors.sampled_rate import SampledRate
+
+
+@dataclass(frozen=True, slots=True)
+class PathPoint:
+    """Where the x-y hold is at a plan time: offset from the hold point taken at the first
+    control step [m] and its feed-forward velocity [m/s], both in the SLAM frame."""
+
+    offset_xy_m: tuple[float, float] = (0.0, 0.0)
+    velocity_xy_m_s: tuple[float, float] = (0.0, 0.0)
+
+
+STAY = PathPoint()
+"""Hold the point where control started."""
 
 
 def wrap_angle(a_rad: float) -> float:

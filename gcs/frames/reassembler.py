@@ -6,10 +6,13 @@ message completed one. At most one frame is in assembly, and its buffer is bound
 out of range, a non-JPEG type) is rejected before anything is allocated, and the JPEG's own
 header must agree with the handshake's width and height before it is decoded.
 
-Chunks must arrive in order, as they do over one MAVLink link: a missing or out-of-order
-seqnr loses the current frame at once (later chunks of it are ignored until the next
-handshake), so chunks of two frames are never spliced together. An exact copy of the chunk
-just taken (a UDP duplicate) is ignored and counted.
+Chunks must arrive in increasing seqnr order, as they do over one MAVLink link: a seqnr
+not above the previous one loses the current frame at once (later chunks of it are ignored
+until the next handshake). Gaps are allowed: when parity chunks follow the data chunks
+(``sitl.camera.fec``), lost data chunks are rebuilt from them as soon as enough have arrived.
+A parity chunk tagged with another frame's number loses the current frame too, so chunks of
+two frames are not spliced together. A frame still missing data when the next frame starts
+is dropped. An exact copy of the chunk just taken (a UDP duplicate) is ignored and counted.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import cv2
 import numpy as np
 
 from gcs.frames.frame import Frame
+from sitl.camera import fec
 
 JPEG_TYPE = 0  # MAVLINK_DATA_STREAM_IMG_JPEG
 CHUNK_BYTES = 253  # ENCAPSULATED_DATA.data length
@@ -43,6 +47,20 @@ class FrameCounters:
 
 
 @dataclass(slots=True)
+class FecCounters:
+    """What the parity chunks did (docs/image-protocol.md, "Parity")."""
+
+    recovered_frames: int = 0  # completed after rebuilding lost data chunks from parity
+    recovered_chunks: int = 0  # data chunks rebuilt
+    unrecoverable: int = 0  # dropped still missing data although parity had arrived
+    parity_unused: int = 0  # not needed: frame or group already complete, none in assembly
+    bad_parity: int = 0  # block number beyond the code, or a short data field
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(slots=True)
 class _Partial:
     t_s: float
     seq: int
@@ -53,7 +71,19 @@ class _Partial:
     payload: int
     started_s: float | None
     buf: bytearray
-    next_chunk: int = 0
+    got: bytearray  # 1 per data chunk received
+    need: list[int]  # data chunks of each parity group
+    have: list[int]  # chunks (data + parity) held per group
+    parity: list[dict[int, bytes]]  # per group: block number -> parity block
+    data_received: int = 0
+    parity_bytes: int = 0
+    parity_seen: bool = False
+    last_seqnr: int = -1
+    last_raw: bytes | None = None
+
+    @property
+    def groups(self) -> int:
+        return len(self.need)
 
 
 class FrameReassembler:
@@ -80,14 +110,17 @@ class FrameReassembler:
         self.timeout_s = timeout_s
         self.clock_reset_s = clock_reset_s
         self.counters = FrameCounters()
+        self.fec = FecCounters()
         self._trigger: tuple[float, int] | None = None
         self._partial: _Partial | None = None
         self._last_t_s = -math.inf
 
     @property
     def buffered_bytes(self) -> int:
-        """Bytes held by the frame in assembly (0 if none)."""
-        return len(self._partial.buf) if self._partial is not None else 0
+        """Image and parity bytes held by the frame in assembly (0 if none); at most
+        max_size_bytes (plus one byte per data chunk of bookkeeping)."""
+        p = self._partial
+        return len(p.buf) + p.parity_bytes if p is not None else 0
 
     def feed(self, msg: object, now_s: float | None = None) -> Frame | None:
         """Consume one pymavlink message; returns the frame it completed, if any.
@@ -108,6 +141,7 @@ class FrameReassembler:
     def _abandon(self) -> None:
         if self._partial is not None:
             self.counters.dropped_incomplete += 1
+            self.fec.unrecoverable += self._partial.parity_seen
             self._partial = None
 
     def _on_trigger(self, msg: object) -> None:
@@ -130,6 +164,7 @@ class FrameReassembler:
             self.counters.dropped_incomplete += 1
             return
         width, height, size, packets, payload = shape
+        groups = fec.groups(packets)
         self._partial = _Partial(
             t_s=trigger[0],
             seq=trigger[1],
@@ -140,6 +175,10 @@ class FrameReassembler:
             payload=payload,
             started_s=now_s,
             buf=bytearray(size),
+            got=bytearray(packets),
+            need=[fec.group_size(packets, g) for g in range(groups)],
+            have=[0] * groups,
+            parity=[{} for _ in range(groups)],
         )
 
     def _valid_handshake(self, msg: object) -> tuple[int, int, int, int, int] | None:
@@ -163,29 +202,93 @@ class FrameReassembler:
 
     def _on_chunk(self, msg: object, now_s: float | None) -> Frame | None:
         p = self._partial
-        if p is None:
-            self.counters.ignored_chunks += 1
-            return None
-        start = p.next_chunk * p.payload
-        n = min(p.payload, p.size - start)
         try:
             seqnr = int(msg.seqnr)  # type: ignore[attr-defined]
-            raw = bytes(msg.data[: p.payload])  # type: ignore[attr-defined]
+            raw = bytes(msg.data[: p.payload]) if p is not None else b""  # type: ignore[attr-defined]
         except (AttributeError, TypeError, ValueError, OverflowError):
-            raw, seqnr = b"", -1
-        data = raw[:n]
-        if seqnr == p.next_chunk - 1 and raw == p.buf[start - p.payload : start]:
-            self.counters.duplicate_chunks += 1  # the previous chunk (always a full one) again
+            seqnr, raw = -1, b""
+        is_parity = fec.PARITY_BASE <= seqnr <= 0xFFFF
+        if p is None:
+            if is_parity:
+                self.fec.parity_unused += 1
+            else:
+                self.counters.ignored_chunks += 1
             return None
-        if seqnr != p.next_chunk or len(data) != n:
+        if seqnr == p.last_seqnr and raw == p.last_raw:
+            self.counters.duplicate_chunks += 1
+            return None
+        if seqnr <= p.last_seqnr:
             self._abandon()
             return None
-        p.buf[start : start + n] = data
-        p.next_chunk += 1
-        if p.next_chunk < p.packets:
+        if seqnr < p.packets:
+            return self._on_data(p, seqnr, raw, now_s)
+        if is_parity and fec.fec_possible(p.packets):
+            return self._on_parity(p, seqnr, raw, now_s)
+        self._abandon()  # beyond the frame: its end, and maybe the next handshake, were lost
+        return None
+
+    def _on_data(self, p: _Partial, seqnr: int, raw: bytes, now_s: float | None) -> Frame | None:
+        start = seqnr * p.payload
+        n = min(p.payload, p.size - start)
+        if len(raw) < n:
+            self._abandon()
+            return None
+        p.buf[start : start + n] = raw[:n]
+        p.got[seqnr] = 1
+        p.data_received += 1
+        p.have[seqnr % p.groups] += 1
+        p.last_seqnr, p.last_raw = seqnr, raw
+        if p.data_received < p.packets:
             return None
         self._partial = None
         return self._complete(p, now_s)
+
+    def _on_parity(self, p: _Partial, seqnr: int, raw: bytes, now_s: float | None) -> Frame | None:
+        tag, index = fec.split_parity_seqnr(seqnr)
+        if tag != fec.frame_tag(p.seq):  # another frame's parity: this frame's end was lost
+            self._abandon()
+            return None
+        p.last_seqnr, p.last_raw = seqnr, raw
+        p.parity_seen = True
+        group, block = index % p.groups, p.need[index % p.groups] + index // p.groups
+        if len(raw) != p.payload or block >= fec.BLOCKS_MAX:
+            self.fec.bad_parity += 1
+            return None
+        room = len(p.buf) + p.parity_bytes + p.payload <= self.max_size_bytes
+        if p.have[group] >= p.need[group] or not room:
+            self.fec.parity_unused += 1
+            return None
+        p.parity[group][block] = raw
+        p.parity_bytes += p.payload
+        p.have[group] += 1
+        if any(h < k for h, k in zip(p.have, p.need, strict=True)):
+            return None
+        self._partial = None
+        self._rebuild(p)
+        return self._complete(p, now_s)
+
+    def _rebuild(self, p: _Partial) -> None:
+        """Fill the lost data chunks of every group from its data and parity blocks."""
+        g = p.groups
+        for group, parity in enumerate(p.parity):
+            if not parity:
+                continue  # no data lost in this group
+            chunks = range(group, p.packets, g)  # block i of the group is data chunk chunks[i]
+            blocks = {i: self._data_block(p, c) for i, c in enumerate(chunks) if p.got[c]}
+            blocks.update(parity)
+            data = fec.recover_group(p.need[group], blocks)
+            for i, c in enumerate(chunks):
+                if not p.got[c]:
+                    start = c * p.payload
+                    p.buf[start : start + p.payload] = data[i][: p.size - start]
+                    self.fec.recovered_chunks += 1
+        self.fec.recovered_frames += 1
+
+    @staticmethod
+    def _data_block(p: _Partial, chunk: int) -> bytes:
+        """Data chunk ``chunk`` as the sender coded it: payload bytes, zero padded."""
+        start = chunk * p.payload
+        return bytes(p.buf[start : start + p.payload]).ljust(p.payload, b"\0")
 
     def _complete(self, p: _Partial, now_s: float | None) -> Frame | None:
         slow = (

@@ -30,36 +30,89 @@ def dataset_cmd(
     console.print(f"saved {out}")
 
 
+def parse_arch(text: str):
+    """``c-l-d`` (e.g. ``2-32-0``) as an :class:`~gcs.ge_vision.model.Arch`."""
+    from gcs.ge_vision.model import Arch
+
+    try:
+        return Arch(*(int(v) for v in text.split("-")))
+    except (TypeError, ValueError) as err:
+        msg = f"architecture must be convs-units-dense, e.g. 2-32-0: {err}"
+        raise typer.BadParameter(msg) from err
+
+
 @ge_app.command("train")
 def train_cmd(
     data: Annotated[Path, typer.Option(help=".npz from `gcs ge-vision dataset`")],
     out: Annotated[Path, typer.Option(help="trained network .npz")] = Path("ge_cnn.npz"),
-    seed: int = 0,
-    epochs: int = 15,
+    seed: Annotated[list[int] | None, typer.Option(help="training seed; repeat: spread")] = None,
+    epochs: Annotated[int, typer.Option(min=1)] = 15,
     search: Annotated[bool, typer.Option(help="train the thesis's 27 architectures")] = False,
+    arch: Annotated[
+        list[str] | None, typer.Option(help="architecture convs-units-dense, e.g. 1-32-0; repeat")
+    ] = None,
     mirror: Annotated[bool, typer.Option(help="add left-right mirrored samples")] = False,
+    threads: Annotated[int, typer.Option(min=1, help="torch CPU threads")] = 1,
+    patience: Annotated[
+        int, typer.Option(min=0, help="stop after this many epochs without a lower val loss; 0 off")
+    ] = 0,
+    train_samples: Annotated[
+        int, typer.Option(min=0, help="class-balanced subset of the train split; 0 = all")
+    ] = 0,
+    subset_seed: Annotated[int, typer.Option(help="seed of the --train-samples draw")] = 0,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the runs as JSON")] = None,
+    markdown: Annotated[Path | None, typer.Option(help="write a ranked markdown table")] = None,
 ) -> None:
-    """Train the chosen 2-conv-32 network (needs the optional extra ``train``: PyTorch)."""
+    """Train the chosen 2-conv-32 network, or --arch / --search ones, and score each on the
+    test flights (needs the optional extra ``train``: PyTorch). The chosen architecture (else
+    the first one) is saved to --out, one file per seed (NAME-seedS.npz) when several."""
+    import json
+
     from gcs.ge_vision.dataset import Dataset
     from gcs.ge_vision.model import CHOSEN, THESIS_FAMILY
-    from gcs.ge_vision.train import train
+    from gcs.ge_vision.train import SPREAD_FIELDS, fit_and_score, markdown_table, mean_sd
 
+    archs = list(THESIS_FAMILY) if search else [parse_arch(a) for a in arch or []] or [CHOSEN]
+    seeds = seed or [0]
+    keep = CHOSEN if CHOSEN in archs else archs[0]
+    wide = Console(width=max(console.width, 150))  # the run table has 11 columns
     ds = Dataset.load(data)
-    table = RichTable("architecture", "train loss", "train acc", "val loss", "val acc", "params")
-    for arch in THESIS_FAMILY if search else (CHOSEN,):
-        net, hist = train(
-            arch, ds.part("train"), ds.part("val"), seed, epochs=epochs, mirror=mirror
-        )
-        best = int(np.argmin(hist.val_loss))
-        n_params = sum(v.size for v in net.params.values())
-        table.add_row(
-            arch.name, f"{hist.train_loss[best]:.3f}", f"{hist.train_acc[best]:.3f}",
-            f"{hist.val_loss[best]:.3f}", f"{hist.val_acc[best]:.3f}", str(n_params),
-        )  # fmt: skip
-        if arch == CHOSEN:
-            net.save(out)
-    console.print(table)
-    console.print(f"saved {out}")
+    settings = {"data": str(data), "epochs": epochs, "patience": patience, "threads": threads,
+                "train_samples": train_samples, "subset_seed": subset_seed, "mirror": mirror,
+                "batch": 20, "seeds": seeds}  # fmt: skip
+    runs = []
+    table = RichTable("architecture", "seed", "params", "epochs (best)", "val loss", "val acc",
+                      "test acc", "precision", "recall", "ms/frame", "train s")  # fmt: skip
+    for a in archs:
+        for s in seeds:
+            net, r = fit_and_score(a, ds, s, epochs, patience, train_samples, subset_seed,
+                                   mirror, threads)  # fmt: skip
+            runs.append(r)
+            table.add_row(
+                r.arch, str(s), str(r.params), f"{r.epochs_run} ({r.best_epoch})",
+                f"{r.best_val_loss:.3f}", f"{r.val_acc:.3f}", f"{r.test_accuracy:.3f}",
+                f"{r.test_precision:.3f}", f"{r.test_recall:.3f}", f"{r.infer_ms:.2f}",
+                f"{r.train_s:.0f}",
+            )  # fmt: skip
+            console.print(f"{r.arch} seed {s}: val loss {r.best_val_loss:.3f}, "
+                          f"test acc {r.test_accuracy:.3f} ({r.train_s:.0f} s)")  # fmt: skip
+            if a == keep:
+                path = out if len(seeds) == 1 else out.with_stem(f"{out.stem}-seed{s}")
+                net.save(path)
+                console.print(f"saved {path}")
+            if json_out is not None:  # rewritten after every run: partial searches survive
+                doc = {"settings": settings, "runs": [x.as_json() for x in runs]}
+                json_out.write_text(json.dumps(doc, indent=1) + "\n")
+    wide.print(table)
+    if len(seeds) > 1:
+        spread = RichTable("architecture", *(f"{f} mean +- sd" for f in SPREAD_FIELDS))
+        for a in archs:
+            mine = [r for r in runs if r.arch == a.name]
+            spread.add_row(a.name, *("{:.3f} +- {:.3f}".format(*mean_sd(mine, f))
+                                     for f in SPREAD_FIELDS))  # fmt: skip
+        wide.print(spread)
+    if markdown is not None:
+        markdown.write_text(markdown_table(runs))
 
 
 @ge_app.command("eval")

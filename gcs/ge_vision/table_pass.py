@@ -28,7 +28,8 @@ OUTER_DT_S = 0.05
 @dataclass(frozen=True, slots=True)
 class TablePassCase:
     """Flight height above the floor, table top below the vehicle, forward speed, table
-    length along x; ``range_weight`` of the altimeter's range sensor (1: the 6.3 statement)."""
+    length along x and its near edge ``table_x0_m`` ahead of the start; ``range_weight`` of the
+    altimeter's range sensor (1: the 6.3 statement). All in metres and m/s."""
 
     height_m: float = 0.7
     gap_m: float = 0.3
@@ -36,6 +37,7 @@ class TablePassCase:
     table_length_m: float = 1.5
     range_weight: float = 1.0
     vision_noise_m: float = 0.005
+    table_x0_m: float = 0.4
 
     def __post_init__(self) -> None:
         if not 0.05 <= self.gap_m < self.height_m:
@@ -45,12 +47,14 @@ class TablePassCase:
 
     @property
     def table(self) -> Table:
-        return Table(0.4, 0.4 + self.table_length_m, -0.6, 0.6, self.height_m - self.gap_m)
+        x0 = self.table_x0_m
+        return Table(x0, x0 + self.table_length_m, -0.6, 0.6, self.height_m - self.gap_m)
 
 
 CASE_5_3 = TablePassCase()
 CASE_6_3 = TablePassCase(height_m=1.5, gap_m=0.5, speed_m_s=0.15)
 """Thesis 6.3: a 1 m table under a 1.5 m flight."""
+CASES = {"5.3": CASE_5_3, "6.3": CASE_6_3}
 
 
 @dataclass

@@ -12,7 +12,7 @@ import asyncio
 import contextlib
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +23,9 @@ from gcs.link.heartbeat import gcs_heartbeat, run_heartbeat
 from gcs.link.signing import enable_signing
 from gcs.link.transport import Transport, open_transport
 from sitl.mavlink.urls import parse_url
+
+IMAGE_MESSAGES = frozenset({"CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"})
+"""The image protocol's messages (docs/image-protocol.md), also taken from camera components."""
 
 PacketTap = Callable[[bytes, float], None]  # (raw packet, unix time [s]), e.g. TlogWriter.write
 
@@ -66,10 +69,14 @@ class MavlinkConnection:
         signing_key: bytes | None = None,
         relock_after_s: float = 5.0,
         clock: Callable[[], float] = time.monotonic,
+        camera_components: Iterable[int] = (),
     ) -> None:
+        """Only the target's messages are taken, plus the image-protocol messages
+        (:data:`IMAGE_MESSAGES`) of ``camera_components`` of the target system."""
         self.url = url
         self.target_system = target_system
         self.target_component = target_component
+        self.camera_senders = frozenset((target_system, c) for c in camera_components)
         self.mav = mavlink.MAVLink(None, srcSystem=own_system, srcComponent=own_component)
         self.mav.robust_parsing = True
         if signing_key is not None:
@@ -171,7 +178,9 @@ class MavlinkConnection:
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
         if msg_type == "HEARTBEAT":
             st.heartbeats[sender] += 1
-        if sender != (self.target_system, self.target_component):
+        if sender != (self.target_system, self.target_component) and not (
+            sender in self.camera_senders and msg_type in IMAGE_MESSAGES
+        ):
             st.ignored[sender] += 1
             return
         if self._transport is not None and self.transport.datagram and source != self._peer:
@@ -219,7 +228,8 @@ class MavlinkConnection:
 
     # ---- lifecycle --------------------------------------------------------------------------
     async def close(self) -> None:
-        """Stop the heartbeat and close the transport (idempotent)."""
+        """Stop the heartbeat and close the transport (idempotent); returns once the socket is
+        really closed, so its port can be bound again at once."""
         if self._heartbeat_task is not None:
             self._heartbeat_task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -227,3 +237,4 @@ class MavlinkConnection:
             self._heartbeat_task = None
         if self._transport is not None:
             self._transport.close()
+            await self._transport.wait_closed()

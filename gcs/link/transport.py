@@ -34,7 +34,13 @@ class Transport(Protocol):
         """Send to ``source`` from now on (meaningful for udpin only)."""
         ...
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Start closing (no more sends); the socket may close on a later loop iteration."""
+        ...
+
+    async def wait_closed(self) -> None:
+        """Return once the socket or device is really closed (its port can be bound again)."""
+        ...
 
 
 UDP_RECEIVE_BUFFER_BYTES = 4 << 20
@@ -56,6 +62,7 @@ class UdpTransport(asyncio.DatagramProtocol):
         self._transport: asyncio.DatagramTransport | None = None
         self.peer: tuple[str, int] | None = None
         self.send_errors = 0
+        self._lost = asyncio.Event()  # set by connection_lost, once asyncio closed the socket
 
     @classmethod
     async def open(cls, url: LinkUrl, on_data: OnData) -> UdpTransport:
@@ -88,6 +95,10 @@ class UdpTransport(asyncio.DatagramProtocol):
     def error_received(self, exc: Exception) -> None:
         self.send_errors += 1  # e.g. ICMP port unreachable while the vehicle is not up yet
 
+    def connection_lost(self, exc: Exception | None) -> None:
+        # asyncio closes the socket right after this returns, before any woken waiter runs
+        self._lost.set()
+
     def set_peer(self, source: object) -> None:
         if self._transport is not None and self._transport.get_extra_info("peername") is None:
             self.peer = source  # type: ignore[assignment]
@@ -104,6 +115,10 @@ class UdpTransport(asyncio.DatagramProtocol):
     def close(self) -> None:
         if self._transport is not None:
             self._transport.close()
+
+    async def wait_closed(self) -> None:
+        if self._transport is not None:
+            await self._lost.wait()
 
 
 class StreamTransport:
@@ -178,6 +193,14 @@ class StreamTransport:
             self._writer.close()
         if self._server is not None:
             self._server.close()
+
+    async def wait_closed(self) -> None:
+        await asyncio.gather(*self._readers, return_exceptions=True)
+        if self._writer is not None:
+            with contextlib.suppress(ConnectionError):
+                await self._writer.wait_closed()
+        if self._server is not None:
+            await self._server.wait_closed()
 
 
 class SerialTransport:
@@ -260,6 +283,9 @@ class SerialTransport:
         self._loop.remove_writer(fd)
         with contextlib.suppress(OSError):
             os.close(fd)
+
+    async def wait_closed(self) -> None:
+        """``close`` closes the descriptor at once."""
 
 
 async def open_transport(url: LinkUrl, on_data: OnData) -> Transport:

@@ -71,6 +71,7 @@ class PymavlinkVehicle:
             signing_key=key,
             relock_after_s=s.heartbeat_timeout_s,
             clock=clock,
+            camera_components=s.camera_components,
         )
         if tap is not None:
             conn.add_tap(tap)

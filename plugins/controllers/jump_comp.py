@@ -43,7 +43,10 @@ class JumpCompensation:
 
 @CONTROLLERS.register("jump_comp")
 class JumpCompensatedPD:
-    """v_ref = PD(y_v) (eq. 5.22, clipped to +-max_vz_m_s) + the jump compensation [m/s]."""
+    """v_ref = c + PD(y_v) (eq. 5.22) [m/s], with c the jump compensation: c first, at most
+    ``max_rate_m_s``, then the PD within what is left of +-``max_vz_m_s``. The sum must stay
+    within the vehicle's own velocity limit (``inner_loop.max_vz_m_s``): a compensation that is
+    clipped downstream is never delivered, and the inner loop keeps the rest of the jump."""
 
     def __init__(
         self,
@@ -53,7 +56,8 @@ class JumpCompensatedPD:
         max_rate_m_s: float = 0.8,
     ) -> None:
         self.pd = PD(kp1, kd1, max_vz_m_s)
-        self.comp = JumpCompensation(max_rate_m_s)
+        self.max_vz_m_s = self.pd.max_vz_m_s
+        self.comp = JumpCompensation(min(max_rate_m_s, self.max_vz_m_s))
         self._last_t_s: float | None = None
 
     def reset(self) -> None:
@@ -64,9 +68,9 @@ class JumpCompensatedPD:
     def update(self, meas: AltitudeMeasurements, ref: Reference, detection: Detection) -> float:
         dt = 0.0 if self._last_t_s is None else meas.t_s - self._last_t_s
         self._last_t_s = meas.t_s
-        return self.pd.update(meas, ref, detection) + self.comp.update(
-            detection.delta_m, detection.fault, dt
-        )
+        c = self.comp.update(detection.delta_m, detection.fault, dt)
+        limit = self.max_vz_m_s
+        return c + max(-limit - c, min(limit - c, self.pd.law(meas, ref)))
 
 
 @CONTROLLERS.register("altimeter_pd")

@@ -3,8 +3,9 @@
 One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number),
 DATA_TRANSMISSION_HANDSHAKE (type JPEG, size, width, height, packets, payload, jpg_quality),
 then ``packets`` ENCAPSULATED_DATA messages (seqnr 0..packets-1, 253 data bytes each, the
-last zero padded). Encoding is pure: it returns pymavlink message objects; the sender packs
-them with its own system/component ids and sequence numbers.
+last zero padded), then optionally parity chunks (``sitl.camera.fec``: seqnr >= 0x8000) that
+let a receiver rebuild lost data chunks. Encoding is pure: it returns pymavlink message
+objects; the sender packs them with its own system/component ids and sequence numbers.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import cv2
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from sitl.camera import fec
 from sitl.camera.renderer import Renderer
 from sitl.settings import CameraSettings, WorldSettings
 
@@ -35,9 +37,17 @@ def jpeg_encode(image: np.ndarray, quality: int) -> bytes:
 
 
 def frame_messages(
-    jpeg: bytes, width: int, height: int, quality: int, t_s: float, seq: int
+    jpeg: bytes,
+    width: int,
+    height: int,
+    quality: int,
+    t_s: float,
+    seq: int,
+    parity_fraction: float = 0.0,
 ) -> list[mavlink2.MAVLink_message]:
-    """The messages of one frame: trigger, handshake, then the chunks in seqnr order."""
+    """The messages of one frame: trigger, handshake, the data chunks in seqnr order, then
+    ceil(parity_fraction x data chunks) parity chunks (per group; none for 0: the plain
+    protocol)."""
     packets = math.ceil(len(jpeg) / PAYLOAD_BYTES)
     if not 0 < packets <= MAX_PACKETS:
         raise ValueError(f"a {len(jpeg)}-byte image does not fit 1..{MAX_PACKETS} packets")
@@ -54,9 +64,11 @@ def frame_messages(
         ),
     ]
     padded = jpeg + bytes(packets * PAYLOAD_BYTES - len(jpeg))
-    for i in range(packets):
-        chunk = padded[i * PAYLOAD_BYTES : (i + 1) * PAYLOAD_BYTES]
-        msgs.append(_MAV.encapsulated_data_encode(i, chunk))
+    chunks = [padded[i * PAYLOAD_BYTES : (i + 1) * PAYLOAD_BYTES] for i in range(packets)]
+    msgs += [_MAV.encapsulated_data_encode(i, chunk) for i, chunk in enumerate(chunks)]
+    tag = fec.frame_tag(seq)
+    for p, parity in enumerate(fec.encode_parity(chunks, parity_fraction)):
+        msgs.append(_MAV.encapsulated_data_encode(fec.parity_seqnr(tag, p), parity))
     return msgs
 
 
@@ -64,14 +76,19 @@ class ImageStreamer:
     """Turns frames into MAVLink messages, numbering frames 0, 1, 2, ..."""
 
     def __init__(self, camera: CameraSettings) -> None:
+        if camera.fec_parity_fraction > 0.0 and not fec.AVAILABLE:
+            raise RuntimeError(fec.MISSING)
         self.quality = camera.jpeg_quality
+        self.parity_fraction = camera.fec_parity_fraction
         self.seq = 0
 
     def encode(self, frame: np.ndarray, t_s: float) -> list[mavlink2.MAVLink_message]:
         """Messages for one frame exposed at simulation time t_s [s]."""
         jpeg = jpeg_encode(frame, self.quality)
         height, width = frame.shape[:2]
-        msgs = frame_messages(jpeg, width, height, self.quality, t_s, self.seq)
+        msgs = frame_messages(
+            jpeg, width, height, self.quality, t_s, self.seq, self.parity_fraction
+        )
         self.seq += 1
         return msgs
 

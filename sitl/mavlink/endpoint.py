@@ -74,10 +74,16 @@ class Link:
         self.schedule = schedule
         self._counters = counters
         self._signing_key = signing_key
-        self._encoder = mav.MAVLink(None, srcSystem=sysid, srcComponent=compid)
-        if signing_key is not None:
-            enable_signing(self._encoder, signing_key)
+        self._sysid = sysid
+        self._encoder = self._new_encoder(compid)
+        self._component_encoders: dict[int, mav.MAVLink] = {compid: self._encoder}
         self._parsers: dict[object, mav.MAVLink] = {}
+
+    def _new_encoder(self, compid: int) -> mav.MAVLink:
+        encoder = mav.MAVLink(None, srcSystem=self._sysid, srcComponent=compid)
+        if self._signing_key is not None:
+            enable_signing(encoder, self._signing_key)
+        return encoder
 
     def _parser(self, stream: object) -> mav.MAVLink:
         parser = self._parsers.get(stream)
@@ -127,13 +133,20 @@ class Link:
         parser.buf_index = 0
         parser.expected_length = mav.HEADER_LEN_V1 + 2
 
-    def pack(self, msg: Any) -> bytes:
-        data = msg.pack(self._encoder)
-        self._encoder.seq = (self._encoder.seq + 1) % 256
+    def pack(self, msg: Any, component: int | None = None) -> bytes:
+        """Frame ``msg`` as the vehicle's component, or as another ``component`` of the same
+        system (a camera); each component numbers its own packets."""
+        encoder = self._encoder
+        if component is not None:
+            encoder = self._component_encoders.get(
+                component
+            ) or self._component_encoders.setdefault(component, self._new_encoder(component))
+        data = msg.pack(encoder)
+        encoder.seq = (encoder.seq + 1) % 256
         return bytes(data)
 
-    def send(self, msg: Any) -> None:
-        self.transport.write(self.pack(msg))
+    def send(self, msg: Any, component: int | None = None) -> None:
+        self.transport.write(self.pack(msg, component))
         self._counters.sent += 1
 
     def reply(self, stream: object, msg: Any) -> None:
@@ -176,9 +189,10 @@ class Endpoint:
                 break
         return out
 
-    def broadcast(self, msg: Any) -> None:
+    def broadcast(self, msg: Any, component: int | None = None) -> None:
+        """``msg`` on every link, from the vehicle's component or from ``component``."""
         for link in self.links:
-            link.send(msg)
+            link.send(msg, component)
 
     def flush(self) -> None:
         for link in self.links:

@@ -1,0 +1,220 @@
+"""What ``gcs fly`` can fly: the vehicle set-up, flight plan, outer loop and scores of a scenario.
+
+- ``bebop-hover`` (thesis Table 5.5): step down to 0.48 m and hold while the ground effect
+  corrupts the altimeter; controllers pd / ftc1 / ftc2 / multi (+ _kf rows).
+- ``table-pass`` (thesis 5.3 / 6.3): fly forward at constant height over a table; the range
+  sensor jumps by the table height; laws of :mod:`gcs.ge_vision.laws` (uncorrected, pd,
+  ftc-residual, ftc-cnn, ftc-cnn+residual, ftc-foe). The CNN and FoE gates read the forward
+  camera (MAVLink component 101); SLAM reads the downward camera.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from gcs.app.flight_metrics import altitude_scores
+from gcs.app.mission import FlightLog, FlightPlan, Plan
+from gcs.app.outer_loop import OuterLoopStep
+from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
+from gcs.ge_vision.laws import LAWS, VisionGate, make_law
+from gcs.ge_vision.table_pass import CASES, TablePassCase
+from gcs.settings import Settings
+from gcs.sim.runner import make_controller, make_detector
+from gcs.sim.scenarios import SCENARIOS
+from plugins.base import Reference
+from sitl.camera.model import CameraModel
+
+FLY_TABLE_X0_M = 1.3
+"""Near edge of the table ahead of the take-off point [m]: out of the downward camera's view at
+the SLAM initialisation up to 1.5 m (its forward edge sees about 0.7 x height ahead)."""
+
+
+class FlyScenario(Protocol):
+    """One ``gcs fly`` scenario; ``label`` names it in reports (with its case)."""
+
+    label: str
+
+    def controllers(self) -> tuple[str, ...]: ...
+
+    def vehicle_settings(self, settings: Settings, controller: str) -> Settings: ...
+
+    def plan(self, settings: Settings) -> Plan: ...
+
+    def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep: ...
+
+    def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]: ...
+
+
+class BebopHover:
+    """Thesis Table 5.5 on the SITL (or a real vehicle)."""
+
+    label = "bebop-hover"
+
+    def __init__(self) -> None:
+        self.spec = SCENARIOS["bebop-hover"]()
+
+    def controllers(self) -> tuple[str, ...]:
+        return tuple(self.spec.controllers)
+
+    def vehicle_settings(self, settings: Settings, controller: str) -> Settings:
+        return settings
+
+    def plan(self, settings: Settings) -> Plan:
+        return FlightPlan.from_settings(settings)
+
+    def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep:
+        return OuterLoopStep(
+            make_controller(self.spec, controller),
+            make_detector(self.spec, controller),
+            PlanarHold(),
+        )
+
+    def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
+        assert isinstance(plan, FlightPlan)
+        step = log.step_time_s if log.step_time_s is not None else math.inf
+        s = altitude_scores(log.rows, step + plan.rmse_after_step_s, self.spec.truth_threshold_m)
+        return {
+            "rmse": s["rmse"],
+            "max_error": s["max_error"],
+            "precision": s["precision"],
+            "recall": s["recall"],
+            "episode_precision": s["episode_precision"],
+            "episode_recall": s["episode_recall"],
+            "fault_episodes": s.get("fault_episodes", 0),  # absent when too short to score
+            "rmse_against": s.get("rmse_against"),
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class TablePassPlan:
+    """Take off to the case height, initialise SLAM there (over the floor: the altimeter is
+    right), hover ``settle_s``, fly forward at the case speed until ``beyond_m`` past the table,
+    hover ``tail_s``. Heights and distances [m], speeds [m/s], times [s]."""
+
+    case: TablePassCase
+    settle_s: float = 3.0
+    beyond_m: float = 0.3
+    tail_s: float = 3.0
+    takeoff_timeout_s: float = 30.0
+    land_timeout_s: float = 30.0
+
+    @property
+    def init_altitude_m(self) -> float:
+        return self.case.height_m
+
+    @property
+    def travel_s(self) -> float:
+        return (self.case.table.x1_m + self.beyond_m) / self.case.speed_m_s
+
+    @property
+    def end_s(self) -> float:
+        return self.settle_s + self.travel_s + self.tail_s
+
+    @property
+    def main_phase(self) -> str:
+        return f"forward at {self.case.speed_m_s} m/s over the table"
+
+    def reference(self, t_since_init_s: float) -> Reference:
+        return Reference(self.case.height_m)
+
+    def path(self, t_since_init_s: float) -> PathPoint:
+        moving_s = t_since_init_s - self.settle_s
+        if moving_s <= 0.0:
+            return STAY
+        v = self.case.speed_m_s
+        if moving_s >= self.travel_s:
+            return PathPoint((v * self.travel_s, 0.0))
+        return PathPoint((v * moving_s, 0.0), (v, 0.0))
+
+    def forward_flight(self, t_since_init_s: float) -> bool:
+        """Level forward flight is being commanded (the FoE gate's condition)."""
+        return self.settle_s + 0.5 <= t_since_init_s < self.settle_s + self.travel_s
+
+
+class TablePass:
+    """Thesis 5.3 / 6.3 over MAVLink: a table in the SITL's world, the range jump, and the
+    forward camera streamed when the law needs it."""
+
+    def __init__(self, case: str) -> None:
+        if case not in CASES:
+            raise ValueError(f"unknown table-pass case {case!r}; choose one of: {', '.join(CASES)}")
+        self.label = f"table-pass/{case}"
+        self.case = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M)
+
+    def controllers(self) -> tuple[str, ...]:
+        return tuple(LAWS)
+
+    def vehicle_settings(self, settings: Settings, controller: str) -> Settings:
+        """``settings`` with the table, the range-jump fault and (for the vision gates) the
+        forward camera."""
+        law = LAWS.get(controller)
+        if law is None:
+            raise ValueError(
+                f"unknown table-pass law {controller!r}; choose one of: {', '.join(LAWS)}"
+            )
+        data = settings.model_dump(mode="python")
+        data["world"]["boxes"] = [self.case.table.as_box()]
+        data["altimeter"]["fault"] = {
+            "name": "range_surface_jump",
+            "params": {"range_weight": self.case.range_weight},
+        }
+        data["front_camera"]["enabled"] = law.needs_front_camera
+        # The guard's vz clamp up to the vehicle's own limit (as in-process): a tighter clamp
+        # cuts the compensation while the inner loop follows the range jump at once (at the
+        # guard's default 0.5 m/s a 1 m jump would take 2 s to compensate).
+        safety = data["safety"]
+        safety["max_vz_m_s"] = max(safety["max_vz_m_s"], data["inner_loop"]["max_vz_m_s"])
+        return Settings.model_validate(data)
+
+    def plan(self, settings: Settings) -> TablePassPlan:
+        return TablePassPlan(self.case)
+
+    def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep:
+        foe_rng = np.random.default_rng(np.random.SeedSequence([seed, 101]))
+        front = CameraModel.from_settings(settings.front_camera)
+        law, gate = make_law(controller, front, foe_rng)
+        return OuterLoopStep(law, gate, PlanarHold())
+
+    def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
+        """Height error z_ref - true z while the vehicle is over the table: RMSE, peak, and the
+        climb above the flight height; the dip below it after the table (the range sensor jumps
+        back); the gate's share of the table time."""
+        rows, table = log.rows, self.case.table
+        x, z, z_ref = rows.column("truth_x"), rows.column("truth_z"), rows.column("z_ref")
+        over = (x >= table.x0_m) & (x <= table.x1_m) & np.isfinite(z)
+        after = (x > table.x1_m) & np.isfinite(z)
+        if not over.any():
+            return {"rmse": math.nan, "max_error": math.nan, "climb_m": math.nan, "over_rows": 0}
+        e = (z_ref - z)[over]
+        gated = rows.column("fault_flag")[over] > 0.5
+        return {
+            "rmse": float(np.sqrt(np.mean(e * e))),
+            "max_error": float(np.max(np.abs(e))),
+            "climb_m": float(np.max(z[over]) - self.case.height_m),
+            "exit_dip_m": float(self.case.height_m - np.min(z[after])) if after.any() else math.nan,
+            "gate_fraction": float(np.mean(gated)),
+            "over_rows": int(over.sum()),
+            "rmse_against": "truth",
+        }
+
+
+def fly_scenario(name: str, case: str = "6.3") -> FlyScenario:
+    """The scenario ``name`` (``case``: the table-pass case, 5.3 or 6.3)."""
+    if name == "bebop-hover":
+        return BebopHover()
+    if name == "table-pass":
+        return TablePass(case)
+    raise ValueError(f"unknown scenario {name!r}; choose one of: bebop-hover, table-pass")
+
+
+def front_gate(outer: OuterLoopStep) -> VisionGate | None:
+    """The vision gate of a table-pass outer loop that reads the forward camera, else None."""
+    gate = outer.detector
+    if isinstance(gate, VisionGate) and (gate.cnn is not None or gate.foe is not None):
+        return gate
+    return None
