@@ -149,6 +149,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             p95_latency_ms=_percentile(log.latency_ms, 95.0),
             slam_track_median_ms=_percentile(log.slam_track_ms, 50.0),
             slam_lost_frames=log.slam_lost_frames,
+            front_camera_frames=mission.front.frames if mission.front is not None else None,
             steps=len(log.rows),
             events=log.events,
         )
