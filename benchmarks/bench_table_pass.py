@@ -1,0 +1,116 @@
+"""Table-pass benchmark (issue 7's numbers): ``gcs fly --scenario table-pass`` over loopback UDP
+on the built-in SITL (SLAM on the downward camera, CNN / FoE on the forward camera, the range
+jump over the table), next to the in-process 6-DOF run of the same law (vision = true height
++ 5 mm noise, no link) as the baseline measured in the same run.
+
+For every case (thesis 5.3: 0.3 m gap at 0.7 m; 6.3: a 1 m table under a 1.5 m flight), law
+and seed: height error z_ref - true z over the table (RMSE and peak), the climb above the
+flight height, the dip after the table, the share of table time the gate was on, and the
+landing. Prints the seed means (+- sd) per case and law.
+
+Usage: python benchmarks/bench_table_pass.py [--cases 5.3 6.3] [--laws uncorrected pd
+       ftc-residual ftc-cnn] [--seeds 2] [--speed 1] [--out runs/bench_table_pass]
+       [--json table_pass.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gcs.app.fly import FlyRequest, fly_once
+from gcs.app.fly_scenarios import FLY_TABLE_X0_M
+from gcs.ge_vision.table_pass import CASES, run_table_pass
+from gcs.settings import load_settings
+
+KEYS = ("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction")
+
+
+def mean_sd(values: list[float]) -> tuple[float, float]:
+    v = np.array([x for x in values if x is not None and math.isfinite(x)], float)
+    if not len(v):
+        return math.nan, math.nan
+    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0
+
+
+def in_process(case: str, law: str, seed: int) -> dict[str, float]:
+    c = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M)
+    r = run_table_pass(c, law, seed)
+    return {"rmse": r.rmse_m, "max_error": r.peak_m, "climb_m": r.climb_m}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cases", nargs="+", default=["5.3", "6.3"])
+    p.add_argument("--laws", nargs="+", default=["uncorrected", "pd", "ftc-residual", "ftc-cnn"])
+    p.add_argument("--seeds", type=int, default=2)
+    p.add_argument("--speed", type=float, default=1.0, help="SITL speed factor")
+    p.add_argument("--out", type=Path, default=Path("runs/bench_table_pass"))
+    p.add_argument("--json", type=Path, default=None)
+    a = p.parse_args()
+    settings = load_settings(
+        overrides={
+            "clock.speed_factor": a.speed,
+            "rerun.mode": "off",
+            "link.heartbeat_timeout_s": 30.0,
+        }
+    )
+    flights: list[dict[str, Any]] = []
+    for case in a.cases:
+        for law in a.laws:
+            for seed in range(a.seeds):
+                req = FlyRequest(law, seed, scenario="table-pass", case=case)
+                r = asyncio.run(fly_once(settings, req, a.out / f"{case}-{law}-s{seed}"))
+                r["case"], r["in_process"] = case, in_process(case, law, seed)
+                flights.append(r)
+                print(
+                    f"{case} {law:16s} s{seed}: climb {r.get('climb_m')} rmse {r.get('rmse')} "
+                    f"landed {r.get('landed')} {r.get('error') or ''}",
+                    flush=True,
+                )
+    head = (
+        f"{'case':4s} {'law':16s} {'n':>2s} {'RMSE [m]':>15s} {'peak [m]':>15s} "
+        f"{'climb [m]':>15s} {'exit dip [m]':>13s} {'gated':>5s} {'landed':>6s} "
+        f"{'lat ms':>6s} | {'in-process RMSE / peak / climb':>30s}"
+    )
+    print("\n" + head + "\n" + "-" * len(head))
+    rows = []
+    for case in a.cases:
+        for law in a.laws:
+            fs = [f for f in flights if f["case"] == case and f["controller"] == law]
+            stats = {k: mean_sd([f.get(k) for f in fs]) for k in KEYS}
+            ref = {k: mean_sd([f["in_process"][k] for f in fs])[0] for k in fs[0]["in_process"]}
+            lat = mean_sd([f.get("median_latency_ms") for f in fs])[0]
+            landed = sum(bool(f.get("landed")) for f in fs)
+            rows.append({"case": case, "law": law, **stats, "in_process": ref, "landed": landed})
+
+            def ms(k: str, spec: str, stats: dict = stats) -> str:
+                m, s = stats[k]
+                return "-" if not math.isfinite(m) else f"{m:{spec}} ± {s:{spec}}"
+
+            print(
+                f"{case:4s} {law:16s} {len(fs):2d} {ms('rmse', '.3f'):>15s} "
+                f"{ms('max_error', '.3f'):>15s} {ms('climb_m', '.3f'):>15s} "
+                f"{stats['exit_dip_m'][0]:13.3f} {stats['gate_fraction'][0]:5.2f} "
+                f"{landed:>3d}/{len(fs):<2d} {lat:6.1f} | "
+                f"{ref['rmse']:10.3f} {ref['max_error']:9.3f} {ref['climb_m']:9.3f}"
+            )
+    print(
+        "error = z_ref - true z over the table; climb: highest true z over the table minus the "
+        "flight height; exit dip: flight height minus the lowest z after the table; gated: "
+        "share of table rows with the gate on; lat: median frame-to-setpoint latency"
+    )
+    if a.json is not None:
+        a.json.write_text(json.dumps({"rows": rows, "flights": flights}, indent=2, default=str))
+        print(f"wrote {a.json}")
+
+
+if __name__ == "__main__":
+    main()
