@@ -36,7 +36,7 @@ SlamState = Literal["ok", "lost", "relocalised"]
 WIDE_RADIUS_FACTOR = 3.0  # search radius multiplier when the prediction was poor
 PARTNER_WINDOW = 6  # ... chosen by baseline among this many of the newest
 MIN_FRAMES_BETWEEN_KEYFRAMES = 2
-MIN_HEIGHT_M = 0.05  # floor of the camera height used to scale the keyframe distance
+MIN_DEPTH_M = 0.05  # floor of the scene depth used to scale the keyframe distance
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
@@ -68,7 +68,7 @@ class MetricMonoSlam:
             settings.n_features, settings.n_levels, settings.scale_factor, settings.fast_threshold
         )
         self._pose: Extrinsics | None = None
-        self._init_height_m = 1.0
+        self._init_depth_m = 1.0
         self._t_s = 0.0
         self._velocity_m_s = np.zeros(3)
         self._lost = False
@@ -106,7 +106,7 @@ class MetricMonoSlam:
         point_ids[idx] = ids
         self.map.add_keyframe(t_s, pose, features, point_ids)
         self._pose, self._t_s, self._velocity_m_s = pose, t_s, np.zeros(3)
-        self._init_height_m = float(pose.centre_m[2])
+        self._init_depth_m = self._median_depth_m(pose, ids)
         self._lost, self._frames_since_keyframe = False, 0
         self._hint_at_pose = quat_to_rotation(attitude_q_body_to_world)
         self.keypoints_px, self.inlier_mask = features.uv_px, point_ids >= 0
@@ -226,10 +226,10 @@ class MetricMonoSlam:
         nearest = self._nearest_keyframe(self._pose.centre_m)
         distance = float(np.linalg.norm(nearest.pose.centre_m - self._pose.centre_m))
         # Parallax and scale change go with baseline / depth: the translation that triggers a
-        # keyframe shrinks with the height above the floor.
-        height_ratio = max(self._pose.centre_m[2], MIN_HEIGHT_M) / self._init_height_m
+        # keyframe shrinks with the depth of the scene (the floor, or a table top under it).
+        depth_ratio = self._median_depth_m(self._pose, pt_ids) / self._init_depth_m
         if (
-            distance < s.keyframe_translation_m * height_ratio
+            distance < s.keyframe_translation_m * depth_ratio
             and len(pt_ids) >= s.keyframe_inlier_ratio * nearest.n_tracked
         ):
             return
@@ -247,6 +247,14 @@ class MetricMonoSlam:
             refine_window(self.camera, self.map, s.refine_window)
             self._pose = kf.pose
         self._frames_since_keyframe = 0
+
+    def _median_depth_m(self, pose: Extrinsics, point_ids: np.ndarray) -> float:
+        """Median depth [m] of map points ``point_ids`` in the camera of ``pose`` (at least
+        MIN_DEPTH_M)."""
+        if not len(point_ids):
+            return MIN_DEPTH_M
+        depth = (self.map.points_m[point_ids] @ pose.r_cw.T + pose.t_cw)[:, 2]
+        return max(float(np.median(depth)), MIN_DEPTH_M)
 
     def _triangulation_partners(self, centre_m: FloatArray) -> list[Keyframe]:
         """The newest keyframe (most overlap) and, among the last PARTNER_WINDOW, the one with
