@@ -36,6 +36,9 @@ SlamState = Literal["ok", "lost", "relocalised"]
 WIDE_RADIUS_FACTOR = 3.0  # search radius multiplier when the prediction was poor
 PARTNER_WINDOW = 6  # ... chosen by baseline among this many of the newest
 MIN_FRAMES_BETWEEN_KEYFRAMES = 2
+KEYFRAME_MIN_TRACKED_FACTOR = 4
+"""A keyframe also when fewer than this many times ``min_inliers`` points are tracked (the view
+is changing faster than the distance rule sees, e.g. a table edge passing underneath)."""
 MIN_DEPTH_M = 0.05  # floor of the scene depth used to scale the keyframe distance
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
@@ -221,7 +224,8 @@ class MetricMonoSlam:
         assert self._pose is not None
         s = self.settings
         self._frames_since_keyframe += 1
-        if self._frames_since_keyframe < MIN_FRAMES_BETWEEN_KEYFRAMES:
+        weak = len(pt_ids) < KEYFRAME_MIN_TRACKED_FACTOR * s.min_inliers
+        if self._frames_since_keyframe < MIN_FRAMES_BETWEEN_KEYFRAMES and not weak:
             return
         nearest = self._nearest_keyframe(self._pose.centre_m)
         distance = float(np.linalg.norm(nearest.pose.centre_m - self._pose.centre_m))
@@ -231,6 +235,7 @@ class MetricMonoSlam:
         if (
             distance < s.keyframe_translation_m * depth_ratio
             and len(pt_ids) >= s.keyframe_inlier_ratio * nearest.n_tracked
+            and not weak
         ):
             return
         point_ids = np.full(len(features), -1, dtype=np.int64)
