@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from scipy.special import expit
 
 from gcs.ge_vision.flight import FRAME_PX
 
@@ -123,7 +124,7 @@ class GeNet:
         for i in range(self.arch.dense):
             h = np.maximum(h @ p[f"dense{i}_w"] + p[f"dense{i}_b"], 0.0)
         z = (h @ p["out_w"] + p["out_b"])[:, 0]
-        prob = 1.0 / (1.0 + np.exp(-z))
+        prob = expit(z)  # the logistic sigmoid without overflow for large |z|
         return prob[0] if single else prob
 
     def save(self, path: str | Path) -> None:
