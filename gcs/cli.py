@@ -11,11 +11,11 @@ from rich.console import Console
 from gcs.app.cli import fly
 from gcs.campaign.cli import register as register_campaign
 from gcs.chaos.cli import register as register_chaos
+from gcs.cli_console import settings_or_exit
 from gcs.diagnose.cli import register as register_diagnose
 from gcs.ge_vision.cli import register as register_ge_vision
 from gcs.record.convert import convert
 from gcs.reliability.cli import register as register_reliability
-from gcs.settings import ConfigError, load_settings
 from gcs.sim.cli import sim_app
 from gcs.tune.cli import register as register_tune
 
@@ -41,11 +41,7 @@ def config_check(
     ] = None,
 ) -> None:
     """Validate a configuration file; exit 2 with the offending key on error."""
-    try:
-        load_settings(file)
-    except ConfigError as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
-        raise typer.Exit(2) from None
+    settings_or_exit(console, file)
     console.print(f"{file or 'embedded default config.yaml'}: ok")
 
 

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationError, model_validator
 
 from gcs.yaml_input import describe_validation, parse_yaml, read_yaml
+from sitl.mavlink.encodings import FRONT_CAMERA_COMPONENT, SLAM_CAMERA_COMPONENT
 from sitl.settings import (
     AltimeterSettings,
     AutopilotSettings,
@@ -42,7 +43,7 @@ class LinkSettings(Strict):
     heartbeat_timeout_s: float = Field(5.0, gt=0.0)
     signing_key_hex: str | None = None
     camera_components: list[int] = Field(
-        default_factory=lambda: [100, 101],
+        default_factory=lambda: [SLAM_CAMERA_COMPONENT, FRONT_CAMERA_COMPONENT],
         description="components of the target system whose image-protocol messages are taken",
     )
 

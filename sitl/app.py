@@ -29,6 +29,7 @@ from sitl.camera.stream import CameraFeed
 from sitl.clock import Clock, LockstepClock, make_clock
 from sitl.mavlink.ardupilot import ArduCopter
 from sitl.mavlink.commands import CommandHandler
+from sitl.mavlink.encodings import FRONT_CAMERA_COMPONENT
 from sitl.mavlink.endpoint import Endpoint
 from sitl.mavlink.frames import GeoPoint
 from sitl.mavlink.params import ParamTable
@@ -48,8 +49,6 @@ PERSONALITIES: dict[str, type[Personality]] = {"px4": Px4, "ardupilot": ArduCopt
 MIN_MESSAGES_PER_TICK = 64
 MIN_INPUT_BUDGET_S = 0.002
 LOCKSTEP_MAX_MESSAGES = 10_000
-FRONT_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA2
-"""The second (forward) camera's frames come from this component of the vehicle's system."""
 STATS_EVERY_S = 10.0
 
 

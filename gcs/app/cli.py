@@ -11,7 +11,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from gcs.settings import ConfigError, load_settings
+from gcs.cli_console import settings_or_exit
 
 console = Console()
 
@@ -65,11 +65,7 @@ def fly(
         overrides["clock.speed_factor"] = speed
     if rerun is not None:
         overrides["rerun.mode"] = rerun
-    try:
-        settings = load_settings(config, overrides)
-    except ConfigError as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
-        raise typer.Exit(2) from None
+    settings = settings_or_exit(console, config, overrides)
     seed_value = settings.seed if seed is None else seed
     requests = [
         FlyRequest(c, seed_value, url, video, scenario=scenario, case=case) for c in controllers

@@ -10,9 +10,7 @@ from gcs.app.frame_pump import FramePump
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.ge_vision.laws import VisionGate
 from gcs.link.api import Vehicle
-
-FRONT_CAMERA_COMPONENT = 101
-"""MAV_COMP_ID_CAMERA2: the component the forward camera's image stream comes from."""
+from sitl.mavlink.encodings import FRONT_CAMERA_COMPONENT
 
 
 class FrontCameraFeed:

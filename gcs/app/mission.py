@@ -35,10 +35,7 @@ from gcs.settings import Settings
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from plugins.base import Reference
-
-SLAM_CAMERA_COMPONENT = 100
-"""MAV_COMP_ID_CAMERA: a vehicle's camera component; SLAM frames come from it or from the
-autopilot's own component (the built-in SITL's downward camera)."""
+from sitl.mavlink.encodings import SLAM_CAMERA_COMPONENT
 
 
 class MissionError(RuntimeError):

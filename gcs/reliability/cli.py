@@ -10,7 +10,8 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 
-from gcs.settings import ConfigError, Settings, load_settings
+from gcs.cli_console import settings_or_exit
+from gcs.settings import Settings
 
 console = Console()
 reliability_app = typer.Typer(no_args_is_help=True, help="Chaos matrix and soak flights.")
@@ -20,11 +21,7 @@ def _settings(config: Path | None, speed: float, hold_s: float | None) -> Settin
     overrides: dict[str, Any] = {"clock.speed_factor": speed, "rerun.mode": "off"}
     if hold_s is not None:
         overrides["scenario.duration_s"] = hold_s
-    try:
-        return load_settings(config, overrides)
-    except ConfigError as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
-        raise typer.Exit(2) from None
+    return settings_or_exit(console, config, overrides)
 
 
 @reliability_app.command("matrix")

@@ -8,17 +8,15 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 
+from gcs.cli_console import make_console
 from gcs.settings import ConfigError, load_settings
 from gcs.sim.report import render_table, run_campaign, summarize, thesis_record
 from gcs.sim.rigid_twin import fly_twin
 from gcs.sim.scenarios import ScenarioSpec, bebop_hover, from_settings, hover_ge, multi_controller
 
 sim_app = typer.Typer(no_args_is_help=True, help="In-process lock-step simulations (no network).")
-console = Console()
-if not console.is_terminal:  # piped or captured: do not squeeze the tables into 80 columns
-    console = Console(width=160)
+console = make_console()
 
 SeedsOption = Annotated[int, typer.Option(min=1, help="run seeds 0..N-1")]
 JsonOption = Annotated[Path | None, typer.Option("--json", help="write the results here")]

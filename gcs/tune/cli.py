@@ -7,11 +7,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
-console = Console()
-if not console.is_terminal:  # piped or captured: do not squeeze the tables into 80 columns
-    console = Console(width=160)
+from gcs.cli_console import make_console
+
+console = make_console()
 
 
 def tune_command(

@@ -56,8 +56,7 @@ class JumpCompensatedPD:
         max_rate_m_s: float = 0.8,
     ) -> None:
         self.pd = PD(kp1, kd1, max_vz_m_s)
-        self.max_vz_m_s = self.pd.max_vz_m_s
-        self.comp = JumpCompensation(min(max_rate_m_s, self.max_vz_m_s))
+        self.comp = JumpCompensation(min(max_rate_m_s, self.pd.max_vz_m_s))
         self._last_t_s: float | None = None
 
     def reset(self) -> None:
@@ -69,7 +68,7 @@ class JumpCompensatedPD:
         dt = 0.0 if self._last_t_s is None else meas.t_s - self._last_t_s
         self._last_t_s = meas.t_s
         c = self.comp.update(detection.delta_m, detection.fault, dt)
-        limit = self.max_vz_m_s
+        limit = self.pd.max_vz_m_s
         return c + max(-limit - c, min(limit - c, self.pd.law(meas, ref)))
 
 

@@ -16,6 +16,12 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import common as mav
 
+SLAM_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA
+"""A vehicle's (downward) camera component; the built-in SITL sends that stream from its own
+autopilot component instead."""
+FRONT_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA2
+"""The second, forward camera's component (optical-flow GE detector, thesis 5.3)."""
+
 
 class Px4Main(IntEnum):
     """PX4 main modes (``PX4_CUSTOM_MAIN_MODE_*``)."""

@@ -136,11 +136,9 @@ class Link:
     def pack(self, msg: Any, component: int | None = None) -> bytes:
         """Frame ``msg`` as the vehicle's component, or as another ``component`` of the same
         system (a camera); each component numbers its own packets."""
-        encoder = self._encoder
-        if component is not None:
-            encoder = self._component_encoders.get(
-                component
-            ) or self._component_encoders.setdefault(component, self._new_encoder(component))
+        encoder = self._encoder if component is None else self._component_encoders.get(component)
+        if encoder is None:
+            encoder = self._component_encoders[component] = self._new_encoder(component)
         data = msg.pack(encoder)
         encoder.seq = (encoder.seq + 1) % 256
         return bytes(data)

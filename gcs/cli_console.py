@@ -1,0 +1,28 @@
+"""What every ``gcs`` command shares: the rich console and loading the configuration."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+
+from gcs.settings import ConfigError, Settings, load_settings
+
+
+def make_console() -> Console:
+    """A console; piped or captured output gets 160 columns instead of squeezed tables."""
+    console = Console()
+    return console if console.is_terminal else Console(width=160)
+
+
+def settings_or_exit(
+    console: Console, config: Path | None = None, overrides: dict[str, Any] | None = None
+) -> Settings:
+    """The validated settings, or the offending key printed and exit code 2."""
+    try:
+        return load_settings(config, overrides)
+    except ConfigError as err:
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
