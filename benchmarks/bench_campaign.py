@@ -12,10 +12,10 @@ from __future__ import annotations
 import sys
 import time
 
-from gcs.campaign.executors import Executor, LocalExecutor, RayExecutor, SerialExecutor
-from gcs.campaign.expand import expand
-from gcs.campaign.spec import parse_campaign
-from gcs.campaign.worker import execute
+from lab.campaign.executors import Executor, LocalExecutor, RayExecutor, SerialExecutor
+from lab.campaign.expand import expand
+from lab.campaign.spec import parse_campaign
+from lab.campaign.worker import execute
 
 
 def tasks(n: int):

@@ -19,7 +19,7 @@ import numpy as np
 
 from gcs.diagnose.logs import load_log, write_log
 from gcs.diagnose.pipeline import diagnose
-from gcs.diagnose.pseudo_real import BEBOP, Hidden, fly, height_grid, holds_plan, nominal_vehicle
+from lab.diagnose.pseudo_real import BEBOP, Hidden, fly, height_grid, holds_plan, nominal_vehicle
 
 
 def main() -> None:

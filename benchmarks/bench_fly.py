@@ -1,7 +1,7 @@
 """Closed-loop benchmark of ``gcs fly`` on the built-in SITL (issue 4's numbers).
 
 Flies the bebop-hover mission over loopback UDP for every seed and controller row (each row
-is one of ``gcs.sim.scenarios.bebop_hover``'s: pd / ftc1 / ftc2 with the thesis's detector,
+is one of ``gcs.scenarios.bebop_hover``'s: pd / ftc1 / ftc2 with the thesis's detector,
 ftc1_kf the product's), then prints one table:
 
 - RMSE of z_ref - truth_z in the fly window (from 3 s after the step, ``FlightPlan``) and
@@ -9,7 +9,7 @@ ftc1_kf the product's), then prints one table:
   response has decayed below 3 mm), seed mean +- sd, and the reduction 1 - x / pd of the
   means (the thesis's ratio pd / x - 1 in brackets), with seeds better than PD;
 - detection against the SITL's fault truth (ALT_DELTA, |delta| >= 0.05 m), pooled over all
-  flights of the row: per sample and per episode (definitions in ``gcs.sim.metrics``);
+  flights of the row: per sample and per episode (definitions in ``gcs.record.run_metrics``);
 - SLAM: ATE (m and % of the path), altitude RMSE, median time of one ``track`` call and the
   frame rate it allows; frame-to-setpoint latency: median of the per-flight medians, and the
   largest per-flight 95th percentile.
@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.mission import FlightPlan
-from gcs.settings import load_settings
-from gcs.sim.metrics import episode_scores
-from gcs.sim.scenarios import EPISODE_THRESHOLD_M
+from gcs.record.run_metrics import episode_scores
+from gcs.scenarios import EPISODE_THRESHOLD_M
 
 
 def flight_record(result: dict[str, Any], settled_after_s: float) -> dict[str, Any]:

@@ -12,10 +12,10 @@ import time
 
 import cv2
 
-from gcs.ge_vision.dataset import ge_flight
-from gcs.ge_vision.evaluate import time_per_frame
-from gcs.ge_vision.flight import flight_settings, fly
 from gcs.ge_vision.model import GeNet
+from lab.ge_vision.dataset import ge_flight
+from lab.ge_vision.evaluate import time_per_frame
+from lab.ge_vision.flight import flight_settings, fly
 from sitl.camera.renderer import Renderer
 
 

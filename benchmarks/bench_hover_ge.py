@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from gcs.sim.runner import build_vehicle, run_scenario
-from gcs.sim.scenarios import ScenarioSpec, bebop_hover, hover_ge, multi_controller
+from gcs.scenarios import ScenarioSpec, bebop_hover, hover_ge, multi_controller
+from lab.sim.runner import build_vehicle, run_scenario
 
 
 def best_of(fn, repeats: int) -> float:

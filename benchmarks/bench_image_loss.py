@@ -23,11 +23,11 @@ import cv2
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from core.settings import load_settings
 from gcs.chaos.proxy import TO_GCS, ChaosProxy
 from gcs.chaos.spec import ChaosSpec
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.connection import MavlinkConnection
-from gcs.settings import load_settings
 from sitl.camera.stream import CameraFeed
 
 LOSSES = (0.0, 0.05, 0.20)

@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from gcs.settings import load_settings
+from core.settings import load_settings
 from sitl.vehicle import SimVehicle
 
 DT_S = 0.001

@@ -7,7 +7,7 @@ Run: /work/venv/bin/python benchmarks/bench_render.py [--threads 1] [--px-per-m 
 
 Figures are on one OpenCV thread by default (the SITL's share of a core). The baseline is
 a bare cv2.warpPerspective of the floor texture measured in the same run; each case prints
-its ratio to it. Settings are the defaults of sitl/settings.py (= config.yaml) unless
+its ratio to it. Settings are the defaults of core/vehicle_settings.py (= config.yaml) unless
 overridden on the command line.
 """
 
@@ -21,9 +21,9 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from core.vehicle_settings import BoxSettings, CameraSettings, WorldSettings
 from sitl.camera.renderer import Renderer
 from sitl.camera.stream import PAYLOAD_BYTES, frame_messages, jpeg_encode
-from sitl.settings import BoxSettings, CameraSettings, WorldSettings
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 TABLE = BoxSettings(x_min_m=0.2, x_max_m=1.0, y_min_m=-0.5, y_max_m=0.5, height_m=0.7)

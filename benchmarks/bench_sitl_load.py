@@ -172,7 +172,7 @@ def phase(
 
 def run(seconds: float, camera: bool, storm_rates_hz: list[float]) -> list[dict[str, Any]]:
     a, b = bind_udp(), bind_udp()
-    args = [sys.executable, "-m", "sitl.cli", "--log-level", "WARNING"]
+    args = [sys.executable, "-m", "sitl", "--log-level", "WARNING"]
     for s in (a, b):
         args += ["--url", f"udpout://127.0.0.1:{s.getsockname()[1]}"]
     if not camera:

@@ -1,6 +1,6 @@
 """Benchmark of the metric monocular SLAM on rendered flights with ground truth.
 
-Flights (gcs.slam.flights): ``hover-descent-hold`` (1 m hover, descent to 0.48 m, hold with x-y
+Flights (lab.slam.flights): ``hover-descent-hold`` (1 m hover, descent to 0.48 m, hold with x-y
 drift and +-0.1 m GE-fault-like excursions) and ``table-pass`` (1 m, over a 0.4 m table and
 back), 30 s at 15 Hz, frames through a JPEG round trip (quality 70, as on the MAVLink link).
 The SLAM is initialised once from the true altitude and attitude and never sees an altimeter
@@ -12,7 +12,7 @@ of frames tracked, mean/p95 time per frame on one core (cv2.setNumThreads(1)) an
 baseline row is ORB detection alone on the same frames (the floor any ORB SLAM pays).
 
 The attitude given at initialisation and as the per-frame hint is, by default, an autopilot-like
-estimate (gcs.slam.flights.imu_attitude: 0.3 deg 1-sigma roll/pitch bias, 0.1 deg noise, yaw
+estimate (lab.slam.flights.imu_attitude: 0.3 deg 1-sigma roll/pitch bias, 0.1 deg noise, yaw
 drift); ``--truth-attitude`` uses the true attitude. With ``--no-hint`` the SLAM gets the
 attitude only at initialisation (pure vision afterwards).
 
@@ -28,13 +28,14 @@ import time
 import cv2
 import numpy as np
 
-from gcs.settings import SlamSettings
-from gcs.slam.evaluation import ate_rmse, rpe_rmse, track_flight
+from core.camera.model import CameraModel
+from core.settings import SlamSettings
+from core.vehicle_settings import CameraSettings
+from gcs.slam.evaluation import ate_rmse, rpe_rmse
 from gcs.slam.features import OrbExtractor
-from gcs.slam.flights import Flight, hover_descent_hold, imu_attitude, render_flight, table_pass
 from gcs.slam.slam import MetricMonoSlam
-from sitl.camera.model import CameraModel
-from sitl.settings import CameraSettings
+from lab.slam.flights import Flight, hover_descent_hold, imu_attitude, render_flight, table_pass
+from lab.slam.track_flight import track_flight
 
 JPEG_QUALITY = 70
 TARGET_ATE_PCT = 2.0

@@ -16,8 +16,8 @@ import asyncio
 import math
 from pathlib import Path
 
-from gcs.reliability.soak import soak
-from gcs.settings import load_settings
+from core.settings import load_settings
+from lab.reliability.soak import soak
 
 
 def main() -> None:

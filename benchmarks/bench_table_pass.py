@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.fly_scenarios import FLY_TABLE_X0_M
-from gcs.ge_vision.table_pass import CASES, run_table_pass
-from gcs.settings import load_settings
+from gcs.ge_vision.table_cases import CASES
+from lab.ge_vision.table_pass import run_table_pass
 
 KEYS = ("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction")
 

@@ -3,7 +3,7 @@
     python fuzz/fuzz_bridge.py TARGET [libFuzzer options, e.g. -runs=20000 -max_len=2048]
 
 TARGET is one of sitl, gcs, frames, config, csv, tlog, ulog (the targets of
-``gcs.reliability.fuzz_targets``). The input bytes are cut into datagrams (or taken as a
+``lab.reliability.fuzz_targets``). The input bytes are cut into datagrams (or taken as a
 file); for the MAVLink targets a leading mode byte also lets the fuzzer build valid-CRC
 messages whose field values it chooses (NaN, infinities and extremes included). A crash is
 any exception other than the target's documented clear error; libFuzzer then writes the input
@@ -27,14 +27,9 @@ import scipy.spatial.transform  # noqa: F401
 import yaml  # noqa: F401
 
 with atheris.instrument_imports():
-    import gcs.diagnose.importers
-    import gcs.diagnose.logs
-    import gcs.frames.reassembler
-    import gcs.link.connection
-    import gcs.link.telemetry
-    import gcs.settings  # noqa: F401 - lazily imported by the targets
+    import core.settings  # noqa: F401 - lazily imported by the targets
     import sitl.app  # noqa: F401 - lazily imported by the targets
-    from gcs.reliability import fuzz_targets as ft
+    from lab.reliability import fuzz_targets as ft
 
 CLEAR = ft.clear_errors()
 

@@ -8,7 +8,7 @@ from typing import Any
 import typer
 from rich.console import Console
 
-from gcs.settings import ConfigError, Settings, load_settings
+from core.settings import ConfigError, Settings, load_settings
 
 
 def make_console() -> Console:

@@ -14,8 +14,8 @@ from array import array
 
 import numpy as np
 
+from core.vehicle_settings import AltimeterSettings
 from plugins.base import AltimeterContext, AltimeterFault
-from sitl.settings import AltimeterSettings
 
 MAX_TRUTH_SAMPLES = 400_000
 """Samples of truth kept (> 1 h at the 100 Hz inner rate, ~7 MB); older ones are dropped."""

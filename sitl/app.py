@@ -25,18 +25,18 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import FRONT_CAMERA_COMPONENT
+from core.mavlink.frames import GeoPoint
+from core.mavlink.signing import parse_key
 from sitl.camera.stream import CameraFeed
 from sitl.clock import Clock, LockstepClock, make_clock
 from sitl.mavlink.ardupilot import ArduCopter
 from sitl.mavlink.commands import CommandHandler
-from sitl.mavlink.encodings import FRONT_CAMERA_COMPONENT
 from sitl.mavlink.endpoint import Endpoint
-from sitl.mavlink.frames import GeoPoint
 from sitl.mavlink.params import ParamTable
 from sitl.mavlink.personality import Personality
 from sitl.mavlink.px4 import Px4
 from sitl.mavlink.router import Router
-from sitl.mavlink.signing import parse_key
 from sitl.mavlink.sim_params import simulator_params
 from sitl.mavlink.streams import default_rates
 from sitl.mavlink.telemetry import Telemetry

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
+from core.vehicle_settings import InnerLoopSettings
 from sitl.rigid_body import world_to_body
-from sitl.settings import InnerLoopSettings
 
 MAX_YAW_ERROR_RAD = 0.5
 """The heading setpoint is kept within this of the actual heading (no yaw wind-up)."""

@@ -15,8 +15,8 @@ import signal
 import sys
 from typing import Any
 
-from gcs.settings import ConfigError, load_settings
-from sitl.mavlink.urls import LinkUrlError
+from core.mavlink.urls import LinkUrlError
+from core.settings import ConfigError, load_settings
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -105,6 +105,3 @@ def main(argv: list[str] | None = None) -> int:
         app.close()
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
+from core.vertical_pi import VerticalVelocityPI
 from plugins.base import GroundEffectModel
 from sitl.altimeter import Altimeter
-from sitl.vertical_pi import VerticalVelocityPI
 
 
 class GroundEffectTable:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from sitl.settings import VehicleSettings
+from core.vehicle_settings import VehicleSettings
 
 ROTOR_X_SIGNS = (1.0, -1.0, -1.0, 1.0)
 ROTOR_Y_SIGNS = (1.0, 1.0, -1.0, -1.0)

@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from core.vertical_pi import VerticalVelocityPI
 from plugins.base import RotorGeometry
 from plugins.effects import EFFECTS
 from plugins.faults import ALTIMETER_FAULTS
@@ -59,7 +60,6 @@ from sitl.rigid_body import RigidBody
 from sitl.rotors import RotorSet
 from sitl.state import AutopilotEstimate, ImuSample, VehicleState, vec
 from sitl.velocity_control import VelocityController
-from sitl.vertical_pi import VerticalVelocityPI
 from sitl.world import World
 
 NO_FORCE = (0.0, 0.0, 0.0)

@@ -1,7 +1,7 @@
 """Velocity loops of the simulated autopilot: world-frame velocity target -> desired thrust
 vector for the attitude loop. World frame, z up.
 
-Vertical: the PI of thesis eq. (5.23) on the ALTIMETER reading (``sitl.vertical_pi``), so the
+Vertical: the PI of thesis eq. (5.23) on the ALTIMETER reading (``core.vertical_pi``), so the
 vehicle obeys a faulty altitude. Its output is not clipped: the rotors saturate physically in
 the mixer, and an anti-windup freeze would swallow the one-sample spike of d/dt y_r that a
 fault step causes, whose integral (ki * delta) is what moves the vehicle by -delta (the
@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import math
 
-from sitl.settings import InnerLoopSettings, VehicleSettings
-from sitl.vertical_pi import VerticalVelocityPI
+from core.vehicle_settings import InnerLoopSettings, VehicleSettings
+from core.vertical_pi import VerticalVelocityPI
 
 MIN_VERTICAL_THRUST_G = 0.1
 """The vertical thrust component asked for never drops below this fraction of the weight, so

@@ -7,7 +7,7 @@ under a point is the highest top face whose footprint contains it, or the floor.
 
 from __future__ import annotations
 
-from sitl.settings import WorldSettings
+from core.vehicle_settings import WorldSettings
 
 
 class World:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.vehicle_settings import AltimeterSettings
 from plugins.base import AltimeterContext
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.faults.scheduled import ScheduledFault
 from sitl.altimeter import Altimeter
-from sitl.settings import AltimeterSettings
 
 
 def ctx(t: float) -> AltimeterContext:

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sitl.camera.model import CameraModel, quat_to_rotation
-from sitl.settings import CameraSettings
+from core.camera.model import CameraModel, quat_to_rotation
+from core.vehicle_settings import CameraSettings
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 

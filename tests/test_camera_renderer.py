@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from sitl.camera.model import CameraModel
+from core.camera.model import CameraModel
+from core.vehicle_settings import BoxSettings, CameraSettings, WorldSettings
 from sitl.camera.renderer import SKY_GRAY, Renderer
 from sitl.camera.texture import PlaneTexture
-from sitl.settings import BoxSettings, CameraSettings, WorldSettings
 from sitl.state import euler_to_quat
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])

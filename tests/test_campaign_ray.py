@@ -8,11 +8,11 @@ import pandas as pd
 import pytest
 import ray
 
-from gcs.campaign.executors import RayExecutor, RunFailed
-from gcs.campaign.expand import expand
-from gcs.campaign.runner import run_campaign
-from gcs.campaign.spec import parse_campaign
-from gcs.campaign.worker import TIMING_COLUMNS, execute
+from lab.campaign.executors import RayExecutor, RunFailed
+from lab.campaign.expand import expand
+from lab.campaign.runner import run_campaign
+from lab.campaign.spec import parse_campaign
+from lab.campaign.worker import TIMING_COLUMNS, execute
 
 SPEC = {
     "name": "ray-vs-local", "scenarios": ["hover-ge"], "controllers": ["pd", "ftc1"],

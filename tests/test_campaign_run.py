@@ -15,12 +15,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from gcs.campaign.executors import LocalExecutor, RunFailed, SerialExecutor
-from gcs.campaign.runner import run_campaign
-from gcs.campaign.spec import parse_campaign
-from gcs.campaign.summary import write_summary
-from gcs.campaign.worker import TIMING_COLUMNS
-from gcs.cli import app
+from lab.campaign.executors import LocalExecutor, RunFailed, SerialExecutor
+from lab.campaign.runner import run_campaign
+from lab.campaign.spec import parse_campaign
+from lab.campaign.summary import write_summary
+from lab.campaign.worker import TIMING_COLUMNS
+from lab.cli import app
 
 SHORT = {"duration_s": 8.0, "rmse_from_s": 4.0, "fault": "stochastic_ge",
          "fault_params.rate_hz": 0.5}  # fmt: skip

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.campaign.expand import expand, run_key
-from gcs.campaign.overrides import OverrideError, apply_override, build_spec
-from gcs.campaign.spec import CampaignSpecError, load_campaign, parse_campaign
-from gcs.sim.scenarios import bebop_hover, hover_ge
+from gcs.scenarios import bebop_hover, hover_ge
+from lab.campaign.expand import expand, run_key
+from lab.campaign.overrides import OverrideError, apply_override, build_spec
+from lab.campaign.spec import CampaignSpecError, load_campaign, parse_campaign
 
 BASE = {"name": "t", "scenarios": ["hover-ge"], "controllers": ["pd"], "seeds": {"count": 2}}
 

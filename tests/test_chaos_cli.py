@@ -11,7 +11,7 @@ import time
 
 from gcs.app.builtin_sitl import free_udp_port
 
-GCS = [sys.executable, "-c", "from gcs.cli import app; app()"]
+GCS = [sys.executable, "-c", "from lab.cli import app; app()"]
 
 
 def test_chaos_command_forwards_with_loss_and_reports_counts():

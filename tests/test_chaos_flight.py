@@ -9,9 +9,9 @@ import asyncio
 import re
 from pathlib import Path
 
-from gcs.reliability.cases import SMOKE
-from gcs.reliability.flight import fly_case
-from gcs.settings import load_settings
+from core.settings import load_settings
+from lab.reliability.cases import SMOKE
+from lab.reliability.flight import fly_case
 
 LOG_STEP_S = 0.01
 """Resolution of the SITL log's simulation times and of its wall clock fit."""

@@ -12,11 +12,11 @@ import sys
 import time
 from pathlib import Path
 
+from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
-from gcs.diagnose.importers import import_tlog
 from gcs.diagnose.logs import load_log
-from gcs.reliability.evidence import read_sitl_log
-from gcs.settings import load_settings
+from gcs.record.importers import import_tlog
+from lab.reliability.evidence import read_sitl_log
 
 ROWS_BEFORE_KILL = 20
 TLOG_FLUSH_S = 0.5  # gcs.link.tlog.TlogWriter's flush period
@@ -25,7 +25,7 @@ GCS_SCRIPT = """
 import asyncio, sys
 from pathlib import Path
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.settings import load_settings
+from core.settings import load_settings
 s = load_settings(overrides={"scenario.duration_s": 60.0, "rerun.mode": "off"})
 asyncio.run(fly_once(s, FlyRequest("ftc1", 3, url=sys.argv[1]), Path(sys.argv[2])))
 """

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.app.frame_pump import FramePump
 from gcs.chaos.camera import CameraFaults, CameraFaultSpec, split_messages
 from gcs.chaos.impair import Impairment
@@ -26,7 +27,6 @@ from gcs.chaos.spec import (
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from sitl.camera.stream import CameraFeed
-from sitl.settings import CameraSettings, WorldSettings
 
 
 def test_options_parse_with_units_and_reject_bad_values():

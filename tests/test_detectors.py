@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from gcs.sim.metrics import episodes
+from gcs.record.run_metrics import episodes
 from plugins.base import AltitudeMeasurements, Detector
 from plugins.detectors import DETECTORS
 from plugins.detectors.kalman import KalmanDetector

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gcs.diagnose.gapbench import confusion, make_cases, run_case, summarise, summary_json
-from gcs.diagnose.pseudo_real import BEBOP, Hidden, fly, holds_plan
+from lab.diagnose.gapbench import confusion, make_cases, run_case, summarise, summary_json
+from lab.diagnose.pseudo_real import BEBOP, Hidden, fly, holds_plan
 
 
 def test_same_seed_gives_bit_identical_logs() -> None:

@@ -10,10 +10,10 @@ import pytest
 from rerun.chunk import RrdReader
 from typer.testing import CliRunner
 
-from gcs.cli import app
 from gcs.diagnose.logs import write_log
 from gcs.diagnose.pipeline import GapReport, diagnose, to_json
-from gcs.diagnose.pseudo_real import (
+from lab.cli import app
+from lab.diagnose.pseudo_real import (
     BEBOP,
     Hidden,
     fly,

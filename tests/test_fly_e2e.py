@@ -17,12 +17,12 @@ import pytest
 from pymavlink import mavutil
 from rerun.chunk import RrdReader
 
+from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.record.contract import FLIGHT_LOG_COLUMNS
+from gcs.record.run_metrics import episode_scores
 from gcs.record.tlog_notes import NOTE_NAMES
-from gcs.settings import load_settings
-from gcs.sim.metrics import episode_scores
-from gcs.sim.scenarios import EPISODE_THRESHOLD_M
+from gcs.scenarios import EPISODE_THRESHOLD_M
 
 SEED = 3
 HOLD_S = 20.0

@@ -14,6 +14,8 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from core.camera.model import CameraModel
+from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.fly_scenarios import TablePass
@@ -21,11 +23,9 @@ from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.cli import app
 from gcs.ge_vision.laws import make_law
 from gcs.link import connect
-from gcs.settings import load_settings
-from sitl.camera.model import CameraModel
+from lab.cli import app
 
 
 def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> None:

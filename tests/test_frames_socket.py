@@ -8,10 +8,10 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
 
+from core.vehicle_settings import BoxSettings, CameraSettings, WorldSettings
 from gcs.frames.reassembler import FrameReassembler
 from sitl.camera.renderer import Renderer
 from sitl.camera.stream import CameraFeed
-from sitl.settings import BoxSettings, CameraSettings, WorldSettings
 
 CAMERA = CameraSettings(rate_hz=15.0)
 WORLD = WorldSettings(

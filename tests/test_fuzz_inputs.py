@@ -17,7 +17,7 @@ from test_diagnose_logs import _ulog_bytes
 
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.tlog import _STAMP
-from gcs.reliability.fuzz_targets import (
+from lab.reliability.fuzz_targets import (
     FakeImageMessage,
     clear_errors,
     config_file,

@@ -13,7 +13,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.reliability.fuzz_targets import (
+from lab.reliability.fuzz_targets import (
     ABSURD_FLOATS,
     FLOAT_TYPES,
     GCS_INPUT,
@@ -103,7 +103,7 @@ def test_gcs_receive_path_never_crashes(batch: list[bytes]) -> None:
 
 def test_absurd_setpoints_never_reach_the_physics() -> None:
     """The classic: NaN/inf velocity setpoints in OFFBOARD (targeted, not random)."""
-    from gcs.reliability.fuzz_targets import SitlTarget
+    from lab.reliability.fuzz_targets import SitlTarget
 
     t = SitlTarget()
     try:

@@ -2,14 +2,14 @@
 
 import numpy as np
 
-from gcs.ge_vision.dataset import (
+from lab.ge_vision.dataset import (
     SPLITS,
     build_dataset,
     flight_specs,
     ge_flight,
     normal_flight,
 )
-from gcs.ge_vision.flight import flight_settings, fly
+from lab.ge_vision.flight import flight_settings, fly
 
 
 def test_ge_label_only_over_the_table_while_pushed_up():

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from gcs.ge_vision.dataset import ge_flight, normal_flight
 from gcs.ge_vision.detector import FrameHold, VisionGeDetector
-from gcs.ge_vision.evaluate import detect_flight, scores
-from gcs.ge_vision.flight import flight_settings, fly
 from gcs.ge_vision.model import GeNet
+from lab.ge_vision.dataset import ge_flight, normal_flight
+from lab.ge_vision.evaluate import detect_flight, scores
+from lab.ge_vision.flight import flight_settings, fly
 
 
 def test_hold_debounces_single_frames():

@@ -4,8 +4,9 @@ import math
 
 import numpy as np
 
-from gcs.ge_vision.flight import CAMERA_PITCH_DEG, Segment, Table, flight_settings, fly
 from gcs.ge_vision.foe import FoeTracker, fit_foe
+from gcs.ge_vision.table_cases import Table
+from lab.ge_vision.flight import CAMERA_PITCH_DEG, Segment, flight_settings, fly
 
 
 def test_recovers_a_known_foe_among_outliers():

@@ -69,7 +69,7 @@ def test_shipped_model_loads_and_round_trips(tmp_path):
 
 
 def test_mirrored_flow_reverses_columns_and_negates_u():
-    from gcs.ge_vision.train import mirrored
+    from lab.ge_vision.train import mirrored
 
     x = np.random.default_rng(2).normal(size=(2, 100, 100, 2)).astype(np.float32)
     m = mirrored(x)

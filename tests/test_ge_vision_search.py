@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from gcs.ge_vision.dataset import SPLITS, Dataset
 from gcs.ge_vision.model import Arch, GeNet
-from gcs.ge_vision.train import balanced_subset
+from lab.ge_vision.dataset import SPLITS, Dataset
+from lab.ge_vision.train import balanced_subset
 
 
 def flow_dataset(per_split_class: int, seed: int) -> Dataset:
@@ -43,7 +43,7 @@ def test_balanced_subset_is_seeded_and_balanced():
 
 def test_early_stop_ends_patience_epochs_after_the_best_and_same_seed_is_identical():
     pytest.importorskip("torch")
-    from gcs.ge_vision.train import train
+    from lab.ge_vision.train import train
 
     ds = flow_dataset(10, 0)
     args = (Arch(1, 32, 0), ds.part("train"), ds.part("val"), 0)
@@ -57,7 +57,7 @@ def test_early_stop_ends_patience_epochs_after_the_best_and_same_seed_is_identic
 
 def test_train_cli_seeds_json_and_saved_nets(tmp_path):
     pytest.importorskip("torch")
-    from gcs.ge_vision.cli import ge_app
+    from lab.ge_vision.cli import ge_app
 
     data = tmp_path / "ds.npz"
     flow_dataset(10, 1).save(data)

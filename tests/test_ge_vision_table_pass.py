@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from gcs.cli import app
-from gcs.ge_vision.table_pass import CASE_6_3, run_table_pass
+from gcs.ge_vision.table_cases import CASE_6_3
+from lab.cli import app
+from lab.ge_vision.table_pass import run_table_pass
 from plugins.controllers.jump_comp import JumpCompensation
 
 FAST_6_3 = dataclasses.replace(CASE_6_3, speed_m_s=0.2, table_length_m=1.0)

@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from gcs.cli import app
-from gcs.sim.runner import LOG_COLUMNS, run_scenario
-from gcs.sim.scenarios import hover_ge
+from gcs.scenarios import hover_ge
+from lab.cli import app
+from lab.sim.runner import LOG_COLUMNS, run_scenario
 
 
 @pytest.fixture(scope="module")

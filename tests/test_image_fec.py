@@ -15,12 +15,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
+from core.camera import fec
+from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.connection import MavlinkConnection
-from sitl.camera import fec
 from sitl.camera.stream import PAYLOAD_BYTES, CameraFeed, frame_messages, jpeg_encode
-from sitl.settings import CameraSettings, WorldSettings
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 FRACTION = 0.2

@@ -8,9 +8,9 @@ import socket
 import pytest
 from link_test_peer import TestPeer, free_port, mav
 
+from core.mavlink.urls import LinkUrlError
 from gcs.link.connection import MavlinkConnection, NoHeartbeatError
 from gcs.link.transport import TransportError
-from sitl.mavlink.urls import LinkUrlError
 
 IDS = {"target_system": 1, "target_component": 1, "own_system": 255, "own_component": 190}
 

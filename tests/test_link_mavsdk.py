@@ -6,13 +6,13 @@ import pytest
 from link_test_peer import TestPeer, free_port, mav
 from pymavlink import mavutil
 
+from core.mavlink.encodings import TYPE_MASK_VELOCITY_YAW
+from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.api import CommandDenied, VelocitySetpoint
 from gcs.link.connection import LinkError, NoHeartbeatError
 from gcs.link.mavsdk_backend import MavsdkVehicle
 from gcs.link.tlog import TlogWriter
-from gcs.settings import LinkSettings
-from sitl.mavlink.encodings import TYPE_MASK_VELOCITY_YAW
 
 
 def _settings(port: int, **kw: object) -> LinkSettings:

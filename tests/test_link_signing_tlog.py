@@ -6,11 +6,11 @@ import pytest
 from link_test_peer import TestPeer, free_port, mav
 from pymavlink import mavutil
 
+from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.connection import NoHeartbeatError
 from gcs.link.signing import SigningKeyError, parse_key
 from gcs.link.tlog import TlogWriter
-from gcs.settings import LinkSettings
 
 KEY_HEX = "a1" * 32
 KEY = bytes.fromhex(KEY_HEX)

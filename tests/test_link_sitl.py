@@ -15,14 +15,14 @@ from pathlib import Path
 import pytest
 from link_test_peer import free_port
 
+from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.api import LandedState, Vehicle, VelocitySetpoint
-from gcs.settings import LinkSettings
 
 SPEED = 2.0
 CLIMB_M_S = 0.3
 CLIMB_REAL_S = 1.0  # = 2 s simulated -> 0.6 m
-SITL = [sys.executable, "-m", "sitl.cli"]
+SITL = [sys.executable, "-m", "sitl"]
 
 
 async def _wait(pred, timeout_s: float, what: str) -> None:  # type: ignore[no-untyped-def]

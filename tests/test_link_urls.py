@@ -2,7 +2,7 @@
 
 import pytest
 
-from sitl.mavlink.urls import LinkUrl, LinkUrlError, parse_url
+from core.mavlink.urls import LinkUrl, LinkUrlError, parse_url
 
 
 @pytest.mark.parametrize(

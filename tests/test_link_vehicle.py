@@ -7,11 +7,11 @@ from contextlib import aclosing
 import pytest
 from link_test_peer import TestPeer, free_port, mav
 
+from core.mavlink.encodings import TYPE_MASK_VELOCITY, TYPE_MASK_VELOCITY_YAW_RATE
+from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.api import CommandDenied, CommandTimeout, OffboardError, VelocitySetpoint
 from gcs.link.vehicle import PymavlinkVehicle
-from gcs.settings import LinkSettings
-from sitl.mavlink.encodings import TYPE_MASK_VELOCITY, TYPE_MASK_VELOCITY_YAW_RATE
 
 
 def _settings(port: int, **kw: object) -> LinkSettings:

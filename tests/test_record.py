@@ -9,12 +9,12 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 from typer.testing import CliRunner
 
-from gcs.cli import app
 from gcs.link.tlog import TlogWriter
 from gcs.record.columns import Columns
 from gcs.record.contract import FLIGHT_LOG_COLUMNS
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
+from lab.cli import app
 
 
 def test_flight_log_rows_are_on_disk_before_close(tmp_path: Path) -> None:

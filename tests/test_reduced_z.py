@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
+from core.vehicle_settings import AltimeterSettings
+from core.vertical_pi import VerticalVelocityPI
 from plugins.base import RotorGeometry
 from plugins.faults.scheduled import ScheduledFault
 from plugins.ground_effect import GROUND_EFFECTS
 from sitl.altimeter import Altimeter
 from sitl.reduced_z import GroundEffectTable, ReducedZVehicle
-from sitl.settings import AltimeterSettings
-from sitl.vertical_pi import VerticalVelocityPI
 
 GEOMETRY = RotorGeometry(rotor_radius_m=0.0762, arm_length_m=0.12)
 

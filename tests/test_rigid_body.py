@@ -6,9 +6,9 @@ import math
 
 import pytest
 
+from core.vehicle_settings import VehicleSettings
 from sitl.rigid_body import RigidBody, world_to_body
 from sitl.rotors import RotorSet
-from sitl.settings import VehicleSettings
 
 G = 9.81
 INERTIA = (2.2e-3, 2.3e-3, 4.0e-3)

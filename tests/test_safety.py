@@ -4,9 +4,9 @@ import math
 
 import pytest
 
+from core.settings import SafetySettings
 from gcs.control.safety import GuardAction, SafetyGuard
 from gcs.link.api import VelocitySetpoint
-from gcs.settings import SafetySettings
 
 
 @pytest.fixture

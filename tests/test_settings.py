@@ -6,8 +6,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from gcs.cli import app
-from gcs.settings import ConfigError, Settings, default_config_text, load_settings, parse_settings
+from core.settings import ConfigError, Settings, default_config_text, load_settings, parse_settings
+from lab.cli import app
 
 ROOT_CONFIG = Path(__file__).resolve().parents[1] / "config.yaml"
 

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
+from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.link import connect
 from gcs.link.api import CommandTimeout
 from gcs.link.connection import NoHeartbeatError
-from gcs.settings import load_settings
 
 KEY_HEX = "c3" * 32
 START_S = 30.0  # the SITL process imports for a few seconds before it speaks

@@ -11,8 +11,8 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 from test_sitl_rig import LockstepRig, Peer
 
-from gcs.settings import ConfigError, load_settings
-from sitl.mavlink.signing import enable_signing
+from core.mavlink.signing import enable_signing
+from core.settings import ConfigError, load_settings
 
 KEY_HEX = "5e" * 32
 KEY = bytes.fromhex(KEY_HEX)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from gcs.app.mission import FlightPlan
-from gcs.sim.metrics import episode_scores, episodes
-from gcs.sim.rigid_twin import TAKEOFF_S, fly_twin
-from gcs.sim.runner import make_detector, run_scenario
-from gcs.sim.scenarios import PRODUCT_DETECTOR, bebop_hover
+from gcs.record.run_metrics import episode_scores, episodes
+from gcs.scenarios import PRODUCT_DETECTOR, bebop_hover, make_detector
+from lab.sim.rigid_twin import TAKEOFF_S, fly_twin
+from lab.sim.runner import run_scenario
 from plugins.detectors.kalman import KalmanDetector
 from plugins.detectors.residual import ResidualDetector
 

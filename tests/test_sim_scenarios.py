@@ -10,10 +10,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from gcs.cli import app
-from gcs.settings import ConfigError, default_config_text, load_settings
-from gcs.sim.runner import LOG_COLUMNS, run_scenario
-from gcs.sim.scenarios import (
+from core.settings import ConfigError, default_config_text, load_settings
+from gcs.scenarios import (
     SCENARIOS,
     ScenarioSpec,
     bebop_hover,
@@ -21,7 +19,9 @@ from gcs.sim.scenarios import (
     hover_ge,
     multi_controller,
 )
-from gcs.sim.vision import VisionAltitude
+from lab.cli import app
+from lab.sim.runner import LOG_COLUMNS, run_scenario
+from lab.sim.vision import VisionAltitude
 
 
 @pytest.fixture(scope="module")

@@ -33,7 +33,7 @@ takes several seconds to settle (its integrator), which is the vehicle's, not th
 
 def start_sitl(args: list[str]) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
-        [sys.executable, "-m", "sitl.cli", "--no-camera", "--log-level", "WARNING", *args],
+        [sys.executable, "-m", "sitl", "--no-camera", "--log-level", "WARNING", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
     )

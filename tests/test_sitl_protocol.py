@@ -14,8 +14,8 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 from test_sitl_rig import LockstepRig, Peer
 
+from core.mavlink.encodings import Px4AutoSub, Px4Main
 from sitl.mavlink import px4
-from sitl.mavlink.encodings import Px4AutoSub, Px4Main
 
 NAN = math.nan
 

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.settings import load_settings
+from core.settings import load_settings
 from sitl.app import SitlApp
 from sitl.clock import LockstepClock
 from sitl.mavlink.transports import Transport, open_transport

@@ -13,15 +13,16 @@ from hypothesis import strategies as st
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.settings import ConfigError, parse_settings
-from sitl.mavlink import frames, px4
-from sitl.mavlink.encodings import CopterMode
+from core.mavlink import frames
+from core.mavlink.encodings import CopterMode
+from core.mavlink.urls import LinkUrlError, parse_url
+from core.settings import ConfigError, parse_settings
+from sitl.mavlink import px4
 from sitl.mavlink.endpoint import Counters, Link
 from sitl.mavlink.params import Param, ParamTable, decode_value, encode_value
 from sitl.mavlink.setpoints import decode_velocity_setpoint
 from sitl.mavlink.streams import StreamScheduler
 from sitl.mavlink.transports import Chunk
-from sitl.mavlink.urls import LinkUrlError, parse_url
 from sitl.state import quat_to_euler
 
 # -- URLs ----------------------------------------------------------------------------------------

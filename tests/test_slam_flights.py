@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.settings import SlamSettings
+from core.camera.model import CameraModel
+from core.settings import SlamSettings
+from core.vehicle_settings import CameraSettings
 from gcs.slam import MetricMonoSlam
-from gcs.slam.evaluation import track_flight
-from gcs.slam.flights import hover_descent_hold, imu_attitude, render_flight, table_pass
-from sitl.camera.model import CameraModel
-from sitl.settings import CameraSettings
+from lab.slam.flights import hover_descent_hold, imu_attitude, render_flight, table_pass
+from lab.slam.track_flight import track_flight
 
 CAMERA_SETTINGS = CameraSettings()
 CAMERA = CameraModel.from_settings(CAMERA_SETTINGS)

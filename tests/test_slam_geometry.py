@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
+from core.camera.model import CameraModel, Extrinsics, quat_to_rotation
 from gcs.slam.evaluation import ate_rmse, rigid_alignment, rpe_rmse
 from gcs.slam.features import level_to_image_maps
 from gcs.slam.geometry import body_pose, matrix_to_quat
 from gcs.slam.matching import hamming
 from gcs.slam.tracking import refine_pose, solve_pnp
-from sitl.camera.model import CameraModel, Extrinsics, quat_to_rotation
 from sitl.state import euler_to_quat
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.settings import SlamSettings
+from core.camera.model import CameraModel
+from core.settings import SlamSettings
+from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.slam import MetricMonoSlam
-from sitl.camera.model import CameraModel
 from sitl.camera.renderer import Renderer
-from sitl.settings import CameraSettings, WorldSettings
 from sitl.state import euler_to_quat
 
 CAMERA_SETTINGS = CameraSettings()

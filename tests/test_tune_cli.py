@@ -11,12 +11,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from gcs.campaign.executors import LocalExecutor, SerialExecutor
-from gcs.cli import app
-from gcs.tune.optimize import fd_gradient, polak_ribiere
-from gcs.tune.problems import ReducedObjective
-from gcs.tune.reduced_model import PDTuning
-from gcs.tune.spec import TuneSpecError, load_tuning, parse_tuning
+from lab.campaign.executors import LocalExecutor, SerialExecutor
+from lab.cli import app
+from lab.tune.optimize import fd_gradient, polak_ribiere
+from lab.tune.problems import ReducedObjective
+from lab.tune.reduced_model import PDTuning
+from lab.tune.spec import TuneSpecError, load_tuning, parse_tuning
 
 FTC1 = {
     "name": "ftc1-small", "problem": "scenario",

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.campaign.executors import SerialExecutor
-from gcs.tune.optimize import Counter, fd_gradient, polak_ribiere
-from gcs.tune.problems import ReducedObjective
-from gcs.tune.reduced_model import (
+from lab.campaign.executors import SerialExecutor
+from lab.tune.optimize import Counter, fd_gradient, polak_ribiere
+from lab.tune.problems import ReducedObjective
+from lab.tune.reduced_model import (
     THESIS_TABLE_4_3,
     PDTuning,
     ReducedModel,
@@ -19,7 +19,7 @@ from gcs.tune.reduced_model import (
     rhs,
     simulate,
 )
-from gcs.tune.signals import ShapedNoise
+from lab.tune.signals import ShapedNoise
 
 
 @pytest.mark.parametrize("column", sorted(THESIS_TABLE_4_3))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gcs.tune.signals import ShapedNoise
+from lab.tune.signals import ShapedNoise
 
 
 @pytest.mark.parametrize(

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from gcs.settings import load_settings
+from core.settings import load_settings
 from plugins.base import RotorGeometry
 from plugins.effects import EFFECTS
 from plugins.ground_effect import GROUND_EFFECTS

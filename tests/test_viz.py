@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 from rerun.chunk import RrdReader
 
-from gcs.settings import RerunSettings
+from core.settings import RerunSettings
 from gcs.viz.rerun_view import FlightView
 
 

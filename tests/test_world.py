@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from sitl.settings import BoxSettings, WorldSettings
+from core.vehicle_settings import BoxSettings, WorldSettings
 from sitl.world import World
 
 

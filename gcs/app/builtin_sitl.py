@@ -1,4 +1,5 @@
-"""Start the built-in SITL (``python -m sitl.cli``) as a child process for ``gcs fly``."""
+"""Start the built-in SITL as a child process for ``gcs fly``: ``python -m sitl`` (the ``sitl``
+console script) is the one entry point; the ground station never imports the simulator."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ from pathlib import Path
 
 import yaml
 
-from gcs.settings import Settings
+from core.settings import Settings
+
+SITL_COMMAND = (sys.executable, "-m", "sitl")
+"""The simulator process's command line (before its options)."""
 
 
 def free_udp_port() -> int:
@@ -50,9 +54,7 @@ class BuiltinSitl:
         log_path = run_dir / "sitl.log"
         log = log_path.open("wb")
         process = await asyncio.create_subprocess_exec(
-            sys.executable,
-            "-m",
-            "sitl.cli",
+            *SITL_COMMAND,
             "--config",
             str(config_path),
             "--seed",

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gcs.record.columns import Columns
-from gcs.sim.metrics import score
+from gcs.record.run_metrics import score
 from gcs.slam.evaluation import ate_rmse, rigid_alignment
 
 
@@ -52,7 +52,7 @@ def altitude_scores(
     detection precision/recall against the recorded fault truth over the whole flight (every
     vision-rate row; ``delta_true`` is the newest ALT_DELTA the SITL sent when the row was
     made): per sample (``precision`` / ``recall``) and per episode (``episode_precision`` /
-    ``episode_recall``), as defined in :mod:`gcs.sim.metrics`."""
+    ``episode_recall``), as defined in :mod:`gcs.record.run_metrics`."""
     t = rows.column("t")
     truth = rows.column("truth_z")
     has_truth = bool(np.isfinite(truth).any())

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from core.camera.model import CameraModel
+from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import fly_scenario, front_gate
@@ -30,10 +32,8 @@ from gcs.link.tlog import TlogWriter
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
-from gcs.settings import Settings
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
-from sitl.camera.model import CameraModel
 
 SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
 SUMMARY_KEYS = ("rmse", "max_error", "climb_m", "precision", "recall", "slam_ate", "landed")

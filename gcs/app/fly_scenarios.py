@@ -17,17 +17,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from core.camera.model import CameraModel
+from core.settings import Settings
 from gcs.app.flight_metrics import altitude_scores
 from gcs.app.mission import FlightLog, FlightPlan, Plan
 from gcs.app.outer_loop import OuterLoopStep
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
 from gcs.ge_vision.laws import LAWS, VisionGate, make_law
-from gcs.ge_vision.table_pass import CASES, TablePassCase
-from gcs.settings import Settings
-from gcs.sim.runner import make_controller, make_detector
-from gcs.sim.scenarios import SCENARIOS
+from gcs.ge_vision.table_cases import CASES, TablePassCase
+from gcs.scenarios import SCENARIOS, make_controller, make_detector
 from plugins.base import Reference
-from sitl.camera.model import CameraModel
 
 FLY_TABLE_X0_M = 1.3
 """Near edge of the table ahead of the take-off point [m]: out of the downward camera's view at

@@ -6,11 +6,11 @@ from __future__ import annotations
 import asyncio
 from collections.abc import Callable
 
+from core.mavlink.encodings import FRONT_CAMERA_COMPONENT
 from gcs.app.frame_pump import FramePump
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.ge_vision.laws import VisionGate
 from gcs.link.api import Vehicle
-from sitl.mavlink.encodings import FRONT_CAMERA_COMPONENT
 
 
 class FrontCameraFeed:

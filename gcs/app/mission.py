@@ -18,6 +18,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from core.mavlink.encodings import SLAM_CAMERA_COMPONENT
+from core.settings import Settings
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, attitude_quaternion
@@ -31,11 +33,9 @@ from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
-from gcs.settings import Settings
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from plugins.base import Reference
-from sitl.mavlink.encodings import SLAM_CAMERA_COMPONENT
 
 
 class MissionError(RuntimeError):

@@ -7,11 +7,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from core.camera.model import quat_to_rotation
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold, world_to_heading_frame
 from gcs.link.api import VelocitySetpoint
 from gcs.slam.slam import SlamPose
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop, Reference
-from sitl.camera.model import quat_to_rotation
 
 
 def yaw_of(q_body_to_world: object) -> float:

@@ -10,8 +10,8 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+from core.settings import SafetySettings
 from gcs.link.api import HOLD, VelocitySetpoint
-from gcs.settings import SafetySettings
 
 
 class GuardAction(StrEnum):

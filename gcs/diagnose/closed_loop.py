@@ -3,7 +3,7 @@
 Every ``HORIZON_S`` the replay is reset from the log (height and vertical speed from truth or
 vision, the PI integral trimmed to the logged thrust command, or to hover when there is none)
 and then runs on its own for one horizon: the inner velocity PI of thesis eq. (5.23)
-(``sitl.vertical_pi``) on a fault-free altimeter (the replayed height), the nominal motor
+(``core.vertical_pi``) on a fault-free altimeter (the replayed height), the nominal motor
 lag and ground effect, and the logged ``vz_cmd``. The residual is the logged height minus the
 k-step prediction. It shows what an effect does to the controlled flight (an altimeter fault
 moves the vehicle against it); the effects themselves are judged on the dynamics and sensor
@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
+from core.vertical_pi import VerticalVelocityPI
 from gcs.diagnose.channels import Channel, FlightSignals, nominal_ground_ratio
 from gcs.diagnose.vehicle import VehicleDescription
-from sitl.vertical_pi import VerticalVelocityPI
 
 HORIZON_S = 1.0
 INNER_PERIOD_S = 0.01

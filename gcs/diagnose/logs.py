@@ -19,6 +19,8 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
+from gcs.record.contract import LogFormatError
+from gcs.record.importers import import_tlog, import_ulog
 from plugins.base import FloatArray
 
 CONTRACT_COLUMNS: tuple[str, ...] = (
@@ -48,10 +50,6 @@ SPARSE_COLUMN_FRACTION = 0.5
 
 TimeUnit = Literal["s", "ms", "us"]
 AngleUnit = Literal["rad", "deg"]
-
-
-class LogFormatError(ValueError):
-    """A file that cannot be read as a flight log; the message names the file and the problem."""
 
 
 class MissingColumnsError(ValueError):
@@ -288,8 +286,6 @@ def load_log(path: str | Path, options: LoadOptions | None = None) -> FlightLog:
         raise LogFormatError(f"{p}: no such log file")
     suffix = p.suffix.lower()
     if suffix in (".tlog", ".ulg"):
-        from gcs.diagnose.importers import import_tlog, import_ulog
-
         frame = import_tlog(p) if suffix == ".tlog" else import_ulog(p)
         # importers already deliver SI, z up, seconds and contract names
         return to_contract(frame, p.stem, LoadOptions(), str(p))

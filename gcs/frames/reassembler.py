@@ -9,7 +9,7 @@ header must agree with the handshake's width and height before it is decoded.
 Chunks must arrive in increasing seqnr order, as they do over one MAVLink link: a seqnr
 not above the previous one loses the current frame at once (later chunks of it are ignored
 until the next handshake). Gaps are allowed: when parity chunks follow the data chunks
-(``sitl.camera.fec``), lost data chunks are rebuilt from them as soon as enough have arrived.
+(``core.camera.fec``), lost data chunks are rebuilt from them as soon as enough have arrived.
 A parity chunk tagged with another frame's number loses the current frame too, so chunks of
 two frames are not spliced together. A frame still missing data when the next frame starts
 is dropped. An exact copy of the chunk just taken (a UDP duplicate) is ignored and counted.
@@ -23,8 +23,8 @@ from dataclasses import dataclass, fields
 import cv2
 import numpy as np
 
+from core.camera import fec
 from gcs.frames.frame import Frame
-from sitl.camera import fec
 
 JPEG_TYPE = 0  # MAVLINK_DATA_STREAM_IMG_JPEG
 CHUNK_BYTES = 253  # ENCAPSULATED_DATA.data length

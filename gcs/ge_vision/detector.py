@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gcs.ge_vision.dataset import dense_flow
-from gcs.ge_vision.flight import to_frame
+from gcs.ge_vision.flow_input import dense_flow, to_frame
 from gcs.ge_vision.model import GeNet
 
 

@@ -16,12 +16,12 @@ from typing import Literal
 
 import numpy as np
 
+from core.camera.model import CameraModel
 from gcs.ge_vision.detector import FrameHold, VisionGeDetector
 from gcs.ge_vision.foe import FoeTracker
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop
 from plugins.controllers import CONTROLLERS
 from plugins.detectors import DETECTORS
-from sitl.camera.model import CameraModel
 
 GateKind = Literal["none", "residual", "cnn", "cnn+residual", "foe"]
 GATE_HOLD = (1, 3)

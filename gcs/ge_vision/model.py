@@ -3,7 +3,7 @@
 ``c`` conv layers (3x3, valid, ReLU) each followed by 2x2 max-pooling, ``d`` dense ReLU layers,
 all of ``l`` units, and a 1-unit sigmoid output; input a min-max normalised 100x100x2 flow.
 The chosen network is 2-conv-32-nodes-0-dense. Weights live in a .npz (trained with PyTorch by
-:mod:`gcs.ge_vision.train`, which is an optional extra); flying needs numpy only.
+:mod:`lab.ge_vision.train`, which is an optional extra); flying needs numpy only.
 Layouts: conv weights (3, 3, C_in, C_out); the flatten before the dense layers is channel-major
 (C, H, W), as PyTorch's; dense weights (n_in, n_out).
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.special import expit
 
-from gcs.ge_vision.flight import FRAME_PX
+from gcs.ge_vision.flow_input import FRAME_PX
 
 SHIPPED_MODEL = "ge_cnn_2conv32.npz"
 """The trained 2-conv-32-nodes-0-dense network shipped in gcs/ge_vision/data."""

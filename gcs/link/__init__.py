@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from core.settings import LinkSettings
 from gcs.link.api import Vehicle
-from gcs.settings import LinkSettings
 
 
 async def connect(settings: LinkSettings, url: str | None = None, **kwargs: Any) -> Vehicle:

@@ -18,11 +18,11 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.mavlink.urls import parse_url
 from gcs.link.bus import MessageBus
 from gcs.link.heartbeat import gcs_heartbeat, run_heartbeat
 from gcs.link.signing import enable_signing
 from gcs.link.transport import Transport, open_transport
-from sitl.mavlink.urls import parse_url
 
 IMAGE_MESSAGES = frozenset({"CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"})
 """The image protocol's messages (docs/image-protocol.md), also taken from camera components."""

@@ -36,6 +36,8 @@ from mavsdk.plugins.offboard import VelocityBodyYawspeed, VelocityNedYaw
 from mavsdk.plugins.telemetry import Telemetry
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.mavlink.frames import flip, flip_euler, yaw_ned_to_world, yaw_world_to_ned
+from core.settings import LinkSettings
 from gcs.link.api import (
     HOLD,
     Altitude,
@@ -57,8 +59,6 @@ from gcs.link.bus import DropOldestQueue, MessageBus
 from gcs.link.commands import STATUSTEXT_GRACE_S, command_name, result_name
 from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTap
 from gcs.link.modes import Autopilot, mode_command_params
-from gcs.settings import LinkSettings
-from sitl.mavlink.frames import flip, flip_euler, yaw_ned_to_world, yaw_world_to_ned
 
 T = TypeVar("T")
 QUEUE_SIZE = 8

@@ -4,7 +4,7 @@ Mode names used by the rest of the code are autopilot-neutral: ``offboard`` is P
 ArduPilot Copter GUIDED (external velocity targets); the others map as the tables below say.
 The numbers themselves (PX4 main/sub modes and their custom_mode packing, ArduCopter mode
 numbers, SET_POSITION_TARGET type masks) are the ones the SITL uses, in
-:mod:`sitl.mavlink.encodings`. Both autopilots are set with MAV_CMD_DO_SET_MODE
+:mod:`core.mavlink.encodings`. Both autopilots are set with MAV_CMD_DO_SET_MODE
 (param1 = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, param2 = custom main mode, param3 = PX4 sub mode).
 """
 
@@ -15,7 +15,7 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl.mavlink.encodings import CopterMode, Px4AutoSub, Px4Main, px4_main_sub
+from core.mavlink.encodings import CopterMode, Px4AutoSub, Px4Main, px4_main_sub
 
 
 class Autopilot(IntEnum):

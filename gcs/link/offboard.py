@@ -13,16 +13,16 @@ import asyncio
 import contextlib
 from typing import Any
 
-from gcs.link.action import PymavlinkAction
-from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
-from gcs.link.connection import MavlinkConnection
-from gcs.link.modes import FRAME_LOCAL_NED, Autopilot, mode_name
-from sitl.mavlink.encodings import (
+from core.mavlink.encodings import (
     TYPE_MASK_VELOCITY,
     TYPE_MASK_VELOCITY_YAW,
     TYPE_MASK_VELOCITY_YAW_RATE,
 )
-from sitl.mavlink.frames import flip, yaw_world_to_ned
+from core.mavlink.frames import flip, yaw_world_to_ned
+from gcs.link.action import PymavlinkAction
+from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
+from gcs.link.connection import MavlinkConnection
+from gcs.link.modes import FRAME_LOCAL_NED, Autopilot, mode_name
 
 ENTER_GRACE_S = 1.5  # the vehicle must show the offboard mode this soon after acking it
 

@@ -3,13 +3,13 @@
 When enabled, every outgoing packet is signed and every incoming packet must carry a valid
 signature from the same key (with a timestamp that never goes back per stream); unsigned and
 wrongly signed packets are rejected by the parser and counted by the link as ``bad_signature``.
-The implementation is the vehicle's (:mod:`sitl.mavlink.signing`), shared by both ends.
+The implementation is the vehicle's (:mod:`core.mavlink.signing`), shared by both ends.
 """
 
 from __future__ import annotations
 
-from sitl.mavlink.signing import KEY_LEN_BYTES, SigningKeyError, enable_signing
-from sitl.mavlink.signing import parse_key as _parse_key
+from core.mavlink.signing import KEY_LEN_BYTES, SigningKeyError, enable_signing
+from core.mavlink.signing import parse_key as _parse_key
 
 __all__ = ["KEY_LEN_BYTES", "SigningKeyError", "enable_signing", "parse_key"]
 

@@ -11,6 +11,7 @@ from typing import Any, TypeVar
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.mavlink.frames import flip, flip_euler
 from gcs.link.api import (
     Altitude,
     AltitudeSource,
@@ -25,7 +26,6 @@ from gcs.link.api import (
 )
 from gcs.link.bus import MessageBus
 from gcs.link.modes import autopilot_of, mode_name
-from sitl.mavlink.frames import flip, flip_euler
 
 T = TypeVar("T")
 QUEUE_SIZE = 8

@@ -16,7 +16,7 @@ import tty
 from collections.abc import Callable
 from typing import Protocol
 
-from sitl.mavlink.urls import BAUD_RATES, LinkUrl
+from core.mavlink.urls import BAUD_RATES, LinkUrl
 
 OnData = Callable[[bytes, object], None]
 

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from types import TracebackType
 
+from core.settings import LinkSettings
 from gcs.link.action import PymavlinkAction
 from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats, MavlinkConnection, PacketTap
@@ -20,7 +21,6 @@ from gcs.link.modes import Autopilot, autopilot_of
 from gcs.link.offboard import PymavlinkOffboard
 from gcs.link.signing import parse_key
 from gcs.link.telemetry import PymavlinkTelemetry
-from gcs.settings import LinkSettings
 
 
 class PymavlinkVehicle:

@@ -30,3 +30,7 @@ FLIGHT_LOG_COLUMNS: Final[dict[str, tuple[str, str]]] = {
 }
 
 MANDATORY_COLUMNS: Final[tuple[str, ...]] = ("t",)
+
+
+class LogFormatError(ValueError):
+    """A file that cannot be read as a flight log; the message names the file and the problem."""

@@ -8,14 +8,14 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from gcs.record.contract import FLIGHT_LOG_COLUMNS
+from gcs.record.contract import FLIGHT_LOG_COLUMNS, LogFormatError
 
 console = Console(soft_wrap=True)
 
 
 def tlog_to_csv(tlog: Path, out: Path) -> list[str]:
     """Convert ``tlog`` to ``out``; returns the columns written (contract order)."""
-    from gcs.diagnose.importers import import_tlog
+    from gcs.record.importers import import_tlog  # pandas, pymavlink: only when converting
 
     frame = import_tlog(tlog)
     columns = [c for c in FLIGHT_LOG_COLUMNS if c in frame.columns]
@@ -29,8 +29,6 @@ def convert(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV path")] = None,
 ) -> None:
     """Turn a .tlog into the flight-log CSV (columns of the design's contract)."""
-    from gcs.diagnose.logs import LogFormatError
-
     out = output or tlog.with_suffix(".csv")
     if not tlog.is_file():
         console.print(f"[red]{tlog}: no such file[/red]")

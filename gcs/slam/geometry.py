@@ -1,4 +1,4 @@
-"""Pose helpers the SLAM needs beyond :mod:`sitl.camera.model` (which owns intrinsics, mount,
+"""Pose helpers the SLAM needs beyond :mod:`core.camera.model` (which owns intrinsics, mount,
 world-to-camera extrinsics and projection).
 
 Conventions: world frame z up; quaternions Hamilton ``[w, x, y, z]`` rotating body vectors into
@@ -10,8 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from core.camera.model import CameraModel, Extrinsics
 from plugins.base import FloatArray
-from sitl.camera.model import CameraModel, Extrinsics
 
 
 def matrix_to_quat(r: FloatArray) -> FloatArray:

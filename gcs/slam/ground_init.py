@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.camera.model import CameraModel, Extrinsics
 from gcs.slam.features import Features
 from plugins.base import FloatArray
-from sitl.camera.model import CameraModel, Extrinsics
 
 MIN_GRAZING_DEG = 15.0  # rays flatter than this above the floor give unreliable depth
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.camera.model import CameraModel, Extrinsics
 from gcs.slam.features import Features
 from gcs.slam.geometry import in_image
 from gcs.slam.map import SlamMap
 from gcs.slam.matching import match_by_projection
 from plugins.base import FloatArray
-from sitl.camera.model import CameraModel, Extrinsics
 
 MIN_DEPTH_M = 0.05
 

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.camera.model import Extrinsics
 from gcs.slam.features import Features
 from plugins.base import FloatArray
-from sitl.camera.model import Extrinsics
 
 MIN_VISIBLE_TO_CULL = 12
 MIN_FOUND_RATIO = 0.25

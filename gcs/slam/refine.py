@@ -14,9 +14,9 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.sparse import csr_matrix
 
+from core.camera.model import CameraModel, Extrinsics
 from gcs.slam.map import SlamMap
 from plugins.base import FloatArray
-from sitl.camera.model import CameraModel, Extrinsics
 
 HUBER_SIGMAS = 2.0
 MAX_EVALUATIONS = 8

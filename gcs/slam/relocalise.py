@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.camera.model import CameraModel
 from gcs.slam.features import Features
 from gcs.slam.local_map import match_local
 from gcs.slam.map import SlamMap
 from gcs.slam.matching import match_all
 from gcs.slam.tracking import PnpResult, solve_pnp
-from sitl.camera.model import CameraModel
 
 RELOC_ITERATIONS = 300
 RELOC_REPROJECTION_PX = 3.0

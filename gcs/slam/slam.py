@@ -18,7 +18,8 @@ from typing import Literal
 
 import numpy as np
 
-from gcs.settings import SlamSettings
+from core.camera.model import CameraModel, Extrinsics, quat_to_rotation
+from core.settings import SlamSettings
 from gcs.slam.features import Features, OrbExtractor
 from gcs.slam.geometry import body_pose
 from gcs.slam.ground_init import ground_map_points, init_pose
@@ -29,7 +30,6 @@ from gcs.slam.relocalise import relocalise
 from gcs.slam.tracking import PnpResult, TiltPrior, solve_pnp
 from gcs.slam.triangulation import triangulate
 from plugins.base import FloatArray
-from sitl.camera.model import CameraModel, Extrinsics, quat_to_rotation
 
 SlamState = Literal["ok", "lost", "relocalised"]
 

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from core.camera.model import Extrinsics
 from gcs.slam.geometry import extrinsics_from_rvec, rvec_of
 from plugins.base import FloatArray
-from sitl.camera.model import Extrinsics
 
 CHI2_2DOF_95 = 5.991  # inlier test on the normalised squared reprojection error
 HUBER_SIGMAS = 1.345 * 1.5

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from core.camera.model import CameraModel, Extrinsics
 from gcs.slam.geometry import projection_matrix
 from gcs.slam.map import Keyframe
 from gcs.slam.matching import best_unique, hamming
 from plugins.base import FloatArray
-from sitl.camera.model import CameraModel, Extrinsics
 
 EPIPOLAR_PX = 2.0
 FLOOR_TEST_DEPTH = 0.25  # relative depth change the floor test must be able to detect

@@ -16,7 +16,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from gcs.settings import RerunSettings
+from core.settings import RerunSettings
 
 TIMELINE = "sim_time"
 

@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtri
 
-from sitl.camera.model import CameraModel, Extrinsics
+from core.camera.model import CameraModel, Extrinsics
+from core.vehicle_settings import BoxSettings, CameraSettings, WorldSettings
 from sitl.camera.texture import Image, PlaneTexture, make_texture
-from sitl.settings import BoxSettings, CameraSettings, WorldSettings
 
 FloatArray = NDArray[np.float64]
 

@@ -3,7 +3,7 @@
 One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number),
 DATA_TRANSMISSION_HANDSHAKE (type JPEG, size, width, height, packets, payload, jpg_quality),
 then ``packets`` ENCAPSULATED_DATA messages (seqnr 0..packets-1, 253 data bytes each, the
-last zero padded), then optionally parity chunks (``sitl.camera.fec``: seqnr >= 0x8000) that
+last zero padded), then optionally parity chunks (``core.camera.fec``: seqnr >= 0x8000) that
 let a receiver rebuild lost data chunks. Encoding is pure: it returns pymavlink message
 objects; the sender packs them with its own system/component ids and sequence numbers.
 """
@@ -17,9 +17,9 @@ import cv2
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from sitl.camera import fec
+from core.camera import fec
+from core.vehicle_settings import CameraSettings, WorldSettings
 from sitl.camera.renderer import Renderer
-from sitl.settings import CameraSettings, WorldSettings
 
 PAYLOAD_BYTES = 253  # ENCAPSULATED_DATA.data length
 MAX_PACKETS = 0xFFFF  # DATA_TRANSMISSION_HANDSHAKE.packets is uint16

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 from pymavlink.dialects.v20 import common as mav
 
-from sitl.mavlink.encodings import CopterMode, number_name
+from core.mavlink.encodings import CopterMode, number_name
 from sitl.mavlink.flight import Behaviour, Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
 from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied

@@ -14,7 +14,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
-from sitl.mavlink.signing import enable_signing, is_signature_reject
+from core.mavlink.signing import enable_signing, is_signature_reject
 from sitl.mavlink.streams import StreamScheduler
 from sitl.mavlink.transports import Chunk, Transport
 

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 from pymavlink.dialects.v20 import common as mav
 
-from sitl.mavlink.encodings import (
+from core.mavlink.encodings import (
     Px4AutoSub,
     Px4Main,
     number_name,
@@ -31,7 +31,7 @@ from sitl.mavlink.params import Encoding, Param
 from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
 
 Mode = tuple[int, int]
-"""(main, sub) as in :mod:`sitl.mavlink.encodings`; sub is 0 outside AUTO."""
+"""(main, sub) as in :mod:`core.mavlink.encodings`; sub is 0 outside AUTO."""
 POSCTL: Mode = (Px4Main.POSCTL, 0)
 ALTCTL: Mode = (Px4Main.ALTCTL, 0)
 HOLD: Mode = (Px4Main.AUTO, Px4AutoSub.LOITER)

@@ -13,7 +13,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mav
 
-from sitl.mavlink.encodings import (
+from core.mavlink.encodings import (
     FORCE_SETPOINT,
     IGNORE_ACCELERATION,
     IGNORE_POSITION,
@@ -21,8 +21,8 @@ from sitl.mavlink.encodings import (
     IGNORE_YAW,
     IGNORE_YAW_RATE,
 )
+from core.mavlink.frames import ned_to_world, rotate_yaw, yaw_ned_to_world
 from sitl.mavlink.flight import VelocityTarget
-from sitl.mavlink.frames import ned_to_world, rotate_yaw, yaw_ned_to_world
 
 LOCAL_FRAMES = frozenset({mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_OFFSET_NED})
 BODY_FRAMES = frozenset(

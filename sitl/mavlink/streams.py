@@ -10,25 +10,7 @@ from __future__ import annotations
 
 import math
 
-from pymavlink.dialects.v20 import common as mav
-
-STREAMABLE: dict[str, int] = {
-    "HEARTBEAT": mav.MAVLINK_MSG_ID_HEARTBEAT,
-    "SYS_STATUS": mav.MAVLINK_MSG_ID_SYS_STATUS,
-    "ATTITUDE": mav.MAVLINK_MSG_ID_ATTITUDE,
-    "ATTITUDE_QUATERNION": mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
-    "LOCAL_POSITION_NED": mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    "ALTITUDE": mav.MAVLINK_MSG_ID_ALTITUDE,
-    "DISTANCE_SENSOR": mav.MAVLINK_MSG_ID_DISTANCE_SENSOR,
-    "SCALED_PRESSURE": mav.MAVLINK_MSG_ID_SCALED_PRESSURE,
-    "HIGHRES_IMU": mav.MAVLINK_MSG_ID_HIGHRES_IMU,
-    "EXTENDED_SYS_STATE": mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-    "HOME_POSITION": mav.MAVLINK_MSG_ID_HOME_POSITION,
-    "SIM_STATE": mav.MAVLINK_MSG_ID_SIM_STATE,
-    "NAMED_VALUE_FLOAT": mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,  # ALT_DELTA: fault truth
-    "SYSTEM_TIME": mav.MAVLINK_MSG_ID_SYSTEM_TIME,
-}
-"""Messages the vehicle can stream, by MAVLink name."""
+from core.mavlink.encodings import STREAMABLE, check_streamable
 
 TIME_EPS_S = 1e-6
 """Due times closer than this to now are due (sums of float periods drift by ulps)."""
@@ -89,9 +71,7 @@ class StreamScheduler:
 
 def default_rates(rates_by_name: dict[str, float]) -> dict[int, float]:
     """Map ``autopilot.stream_rates_hz`` names to message ids (unknown names raise ValueError)."""
-    unknown = sorted(set(rates_by_name) - set(STREAMABLE))
-    if unknown:
-        raise ValueError(f"cannot stream {', '.join(unknown)}; streamable: {', '.join(STREAMABLE)}")
+    check_streamable(rates_by_name)
     rates = dict.fromkeys(STREAMABLE.values(), 0.0)
     for name, rate in rates_by_name.items():
         rates[STREAMABLE[name]] = min(float(rate), MAX_RATE_HZ)

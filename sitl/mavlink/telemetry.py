@@ -13,14 +13,14 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from sitl.mavlink.endpoint import Counters
-from sitl.mavlink.frames import (
+from core.mavlink.frames import (
     GeoPoint,
     flu_to_frd,
     quat_to_ned,
     world_to_geodetic,
     world_to_ned,
 )
+from sitl.mavlink.endpoint import Counters
 from sitl.mavlink.personality import Personality
 from sitl.state import quat_to_euler
 

@@ -21,7 +21,7 @@ import tty
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from sitl.mavlink.urls import BAUD_RATES, LinkUrl, LinkUrlError, parse_url
+from core.mavlink.urls import BAUD_RATES, LinkUrl, LinkUrlError, parse_url
 
 PEER_EXPIRY_S = 10.0
 """A UDP peer that has been silent this long (wall time) is no longer sent to."""

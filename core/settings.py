@@ -1,0 +1,228 @@
+"""The whole configuration: ``config.yaml`` loaded into validated, typed settings.
+
+A wrong key, type or range raises :class:`ConfigError` whose message names the key path
+and the allowed values. ``load_settings()`` with no argument reads the embedded default.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, ValidationError, model_validator
+
+from core.mavlink.encodings import FRONT_CAMERA_COMPONENT, SLAM_CAMERA_COMPONENT
+from core.vehicle_settings import (
+    AltimeterSettings,
+    AutopilotSettings,
+    CameraSettings,
+    ClockSettings,
+    InnerLoopSettings,
+    PluginChoice,
+    Strict,
+    VehicleSettings,
+    WorldSettings,
+)
+from core.yaml_input import describe_validation, parse_yaml, read_yaml
+
+
+class ConfigError(ValueError):
+    """A configuration file that cannot be used; the message says which key and why."""
+
+
+class LinkSettings(Strict):
+    """The GCS side of the MAVLink link (mavsdk URL convention)."""
+
+    url: str = "udpin://0.0.0.0:14540"
+    backend: Literal["pymavlink", "mavsdk"] = "pymavlink"
+    target_system: int = Field(1, ge=1, le=254)
+    target_component: int = Field(1, ge=1, le=254)
+    own_system: int = Field(255, ge=1, le=255)
+    own_component: int = Field(190, ge=1, le=255)
+    heartbeat_timeout_s: float = Field(5.0, gt=0.0)
+    signing_key_hex: str | None = None
+    camera_components: list[int] = Field(
+        default_factory=lambda: [SLAM_CAMERA_COMPONENT, FRONT_CAMERA_COMPONENT],
+        description="components of the target system whose image-protocol messages are taken",
+    )
+
+
+class SlamSettings(Strict):
+    """Metric monocular SLAM (ORB + ground-plane initialisation, thesis 2.6.1)."""
+
+    n_features: int = Field(600, ge=50, le=5000)
+    init_altitude_m: float = Field(1.0, gt=0.1)
+    keyframe_translation_m: float = Field(0.15, gt=0.0)
+    min_inliers: int = Field(25, ge=6)
+    refine: bool = False
+    n_levels: int = Field(6, ge=1, le=12)
+    scale_factor: float = Field(1.2, gt=1.0, le=2.0)
+    fast_threshold: int = Field(12, ge=1, le=100)
+    match_radius_px: float = Field(8.0, gt=0.0)
+    reprojection_px: float = Field(2.0, gt=0.0)
+    ransac_iterations: int = Field(50, ge=1)
+    keyframe_inlier_ratio: float = Field(0.6, gt=0.0, lt=1.0)
+    min_parallax_deg: float = Field(1.0, ge=0.0)
+    refine_window: int = Field(5, ge=2)
+    tilt_prior_deg: float = Field(0.5, ge=0.0, description="IMU roll/pitch 1-sigma; 0 = off")
+
+
+class SafetySettings(Strict):
+    """Clamps and watchdogs applied after the controller plugin; a plugin cannot bypass them."""
+
+    min_altitude_m: float = Field(0.15, ge=0.0)
+    max_altitude_m: float = Field(3.0, gt=0.0)
+    max_vz_m_s: float = Field(0.5, gt=0.0)
+    max_vxy_m_s: float = Field(0.5, gt=0.0)
+    setpoint_rate_hz: float = Field(20.0, ge=20.0, le=200.0)
+    vision_timeout_s: float = Field(0.5, gt=0.0)
+    link_timeout_s: float = Field(1.0, gt=0.0)
+    land_timeout_s: float = Field(3.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _altitudes(self) -> SafetySettings:
+        if self.max_altitude_m <= self.min_altitude_m:
+            raise ValueError("max_altitude_m must be greater than min_altitude_m")
+        return self
+
+
+class ScenarioSettings(Strict):
+    """Reference trajectory of a hover-near-the-ground flight (thesis 5.2.3).
+
+    ``name`` is a built-in scenario of ``gcs.scenarios`` (hover-ge, multi-controller,
+    bebop-hover); the vision_* values are the in-process runner's vision altitude (Table 5.5:
+    a variable ~15 Hz, period 1/15 s +- jitter, ~50 ms latency).
+    """
+
+    name: Literal["hover-ge", "multi-controller", "bebop-hover"] = "bebop-hover"
+    start_altitude_m: float = Field(1.0, gt=0.0)
+    reference_m: float = Field(0.48, gt=0.0)
+    duration_s: float = Field(30.0, gt=0.0)
+    outer_period_s: float = Field(0.05, gt=0.0)
+    vision_noise_m: float = Field(0.003, ge=0.0)
+    vision_delay_s: float = Field(0.05, ge=0.0)
+    vision_period_s: float = Field(0.0667, gt=0.0)
+    vision_jitter_s: float = Field(0.02, ge=0.0)
+
+    @model_validator(mode="after")
+    def _jitter(self) -> ScenarioSettings:
+        if self.vision_jitter_s >= self.vision_period_s:
+            raise ValueError("vision_jitter_s must be smaller than vision_period_s")
+        return self
+
+
+class RerunSettings(Strict):
+    mode: Literal["off", "spawn", "connect", "file"] = "file"
+    address: str | None = None
+
+
+class RecordSettings(Strict):
+    directory: str = "runs"
+
+
+FRONT_CAMERA_DEFAULTS = CameraSettings(
+    enabled=False, width_px=160, height_px=120, pitch_deg=-15.0, rate_hz=20.0
+)
+"""The optional second camera (MAVLink component 101): the forward view of the optical-flow
+ground-effect detector (thesis 5.3), off unless a scenario needs it."""
+
+
+class Settings(Strict):
+    """Root of ``config.yaml``."""
+
+    seed: int = Field(0, ge=0)
+    vehicle: VehicleSettings = Field(default_factory=VehicleSettings)
+    world: WorldSettings = Field(default_factory=WorldSettings)
+    ground_effect: PluginChoice = Field(default_factory=lambda: PluginChoice(name="thesis"))
+    effects: list[PluginChoice] = Field(default_factory=list)
+    altimeter: AltimeterSettings = Field(default_factory=AltimeterSettings)
+    inner_loop: InnerLoopSettings = Field(default_factory=InnerLoopSettings)
+    camera: CameraSettings = Field(default_factory=CameraSettings)
+    front_camera: CameraSettings = Field(default_factory=lambda: FRONT_CAMERA_DEFAULTS)
+    autopilot: AutopilotSettings = Field(default_factory=AutopilotSettings)
+    clock: ClockSettings = Field(default_factory=ClockSettings)
+    link: LinkSettings = Field(default_factory=LinkSettings)
+    slam: SlamSettings = Field(default_factory=SlamSettings)
+    detector: PluginChoice = Field(default_factory=lambda: PluginChoice(name="residual"))
+    controller: PluginChoice = Field(default_factory=lambda: PluginChoice(name="ftc1"))
+    safety: SafetySettings = Field(default_factory=SafetySettings)
+    scenario: ScenarioSettings = Field(default_factory=ScenarioSettings)
+    rerun: RerunSettings = Field(default_factory=RerunSettings)
+    record: RecordSettings = Field(default_factory=RecordSettings)
+
+    def check_plugins(self) -> None:
+        """Check every plugin name against its registry (raises ValueError naming the key)."""
+        from plugins.controllers import CONTROLLERS
+        from plugins.detectors import DETECTORS
+        from plugins.effects import EFFECTS
+        from plugins.faults import ALTIMETER_FAULTS
+        from plugins.ground_effect import GROUND_EFFECTS
+
+        self.ground_effect.check(GROUND_EFFECTS, "ground_effect")
+        self.altimeter.fault.check(ALTIMETER_FAULTS, "altimeter.fault")
+        self.detector.check(DETECTORS, "detector")
+        self.controller.check(CONTROLLERS, "controller")
+        for i, effect in enumerate(self.effects):
+            effect.check(EFFECTS, f"effects[{i}]")
+
+
+def _allowed_keys(model: type[Strict], loc: tuple[Any, ...]) -> str:
+    """The keys allowed at the parent of ``loc`` (for 'unknown key' messages)."""
+    cls: Any = model
+    for part in loc[:-1]:
+        field = cls.model_fields.get(str(part)) if hasattr(cls, "model_fields") else None
+        if field is None or not hasattr(field.annotation, "model_fields"):
+            return ""
+        cls = field.annotation
+    return ", ".join(cls.model_fields)
+
+
+def parse_settings(data: Any, source: str = "<dict>") -> Settings:
+    """Validate a mapping (already parsed YAML) into :class:`Settings`."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping of sections")
+    try:
+        settings = Settings.model_validate(data)
+        settings.check_plugins()
+    except ValidationError as err:
+        extra = []
+        for e in err.errors():
+            if e["type"] == "extra_forbidden":
+                allowed = _allowed_keys(Settings, tuple(e["loc"]))
+                if allowed:
+                    key = ".".join(str(p) for p in e["loc"])
+                    extra.append(f"  {key}: allowed keys here: {allowed}")
+        raise ConfigError(
+            f"{source}: invalid configuration\n{describe_validation(err)}"
+            + ("\n" + "\n".join(extra) if extra else "")
+        ) from None
+    except ValueError as err:
+        raise ConfigError(f"{source}: invalid configuration\n  {err}") from None
+    return settings
+
+
+def default_config_text() -> str:
+    """The embedded default ``config.yaml`` (shipped inside the package)."""
+    return resources.files("core").joinpath("data/config.yaml").read_text(encoding="utf-8")
+
+
+def load_settings(
+    path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> Settings:
+    """Load ``path`` (or the embedded default), apply dotted ``overrides``, validate."""
+    if path is None:
+        source = "config.yaml (embedded default)"
+        data = parse_yaml(default_config_text(), source, ConfigError)
+    else:
+        source = str(path)
+        data = read_yaml(path, ConfigError, "configuration")
+    for dotted, value in (overrides or {}).items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return parse_settings(data, source)
