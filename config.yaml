@@ -102,8 +102,6 @@ autopilot:
     com_of_loss_t_s: 1.0      # PX4 COM_OF_LOSS_T
     hold_before_land_s: 2.0
     guid_timeout_s: 3.0       # ArduPilot GUID_TIMEOUT
-    offboard_min_rate_hz: 2.0
-    offboard_warmup_s: 1.0
     offboard_loss_action: land
     disarm_after_land_s: 2.0
     disarm_preflight_s: 10.0

@@ -148,8 +148,6 @@ class FailsafeSettings(Strict):
     com_of_loss_t_s: float = Field(1.0, gt=0.0, le=60.0, description="PX4 COM_OF_LOSS_T")
     hold_before_land_s: float = Field(2.0, ge=0.0, le=60.0)
     guid_timeout_s: float = Field(3.0, gt=0.0, le=60.0, description="ArduPilot GUID_TIMEOUT")
-    offboard_min_rate_hz: float = Field(2.0, gt=0.0)
-    offboard_warmup_s: float = Field(1.0, ge=0.0)
     offboard_loss_action: Literal["land", "hold"] = Field(
         "land", description="PX4 COM_OBL_RC_ACT (4 = Land, 5 = Hold) after hold_before_land_s"
     )

@@ -162,21 +162,25 @@ def test_unavailable_modes_are_denied_with_reason(rig: LockstepRig) -> None:
     assert ack.result == mav.MAV_RESULT_DENIED  # no custom-mode flag
 
 
-def test_offboard_needs_a_setpoint_stream(rig: LockstepRig) -> None:
+def test_offboard_needs_a_recent_setpoint(rig: LockstepRig) -> None:
+    """PX4's offboardCheck.cpp: OFFBOARD once one setpoint is younger than COM_OF_LOSS_T."""
     take_off(rig)
     ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
     assert ack.result == mav.MAV_RESULT_DENIED
     assert "Offboard denied" in rig.wait_for("STATUSTEXT").text
-    for _ in range(4):  # 1 Hz for 3 s: too slow
-        rig.velocity(0, 0, 0)
-        rig.run(1.0)
+    rig.velocity(0, 0, 0)  # one setpoint, then older than COM_OF_LOSS_T (1 s)
+    rig.run(1.5)
     ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
     assert ack.result == mav.MAV_RESULT_DENIED
-    for _ in range(5):  # 10 Hz but only for 0.5 s: not long enough
-        rig.velocity(0, 0, 0)
-        rig.run(0.1)
+    rig.velocity(0, 0, 0)  # one fresh setpoint is enough
     ack = rig.command(mav.MAV_CMD_DO_SET_MODE, 1, Px4Main.OFFBOARD, 0)
-    assert ack.result == mav.MAV_RESULT_DENIED
+    assert ack.result == mav.MAV_RESULT_ACCEPTED
+    hb = rig.wait_for("HEARTBEAT", within_s=1.1)
+    assert px4.decode_custom_mode(hb.custom_mode) == px4.OFFBOARD
+
+
+def test_offboard_started_after_a_short_stream(rig: LockstepRig) -> None:
+    take_off(rig)
     ack = start_offboard(rig, (0.0, 0.0, 0.0))
     assert ack.result == mav.MAV_RESULT_ACCEPTED
     hb = rig.wait_for("HEARTBEAT", within_s=1.1)

@@ -18,7 +18,16 @@ from gcs.link.connection import LinkError, LinkStats
 from gcs.link.modes import Autopilot
 
 Vec3 = tuple[float, float, float]
-AltitudeSource = Literal["altitude", "local_position"]
+AltitudeSource = Literal["altitude", "local_position", "global_position", "distance_sensor"]
+"""Where y_r comes from: ALTITUDE.altitude_local, -LOCAL_POSITION_NED.z,
+GLOBAL_POSITION_INT.relative_alt, or a downward DISTANCE_SENSOR (the order a GCS prefers)."""
+ALTITUDE_MESSAGES: dict[str, str] = {
+    "altitude": "ALTITUDE",
+    "local_position": "LOCAL_POSITION_NED",
+    "global_position": "GLOBAL_POSITION_INT",
+    "distance_sensor": "DISTANCE_SENSOR",
+}
+"""The MAVLink message of each altitude source, in order of preference."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,7 +37,7 @@ class Altitude:
     t_s: float
     vehicle_time_s: float | None
     altitude_m: float
-    source: AltitudeSource  # ALTITUDE.altitude_local or -LOCAL_POSITION_NED.z
+    source: AltitudeSource
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,7 +170,7 @@ class OffboardError(LinkError):
 class Telemetry(Protocol):
     def altitude(self, source: AltitudeSource = "altitude") -> AsyncIterator[Altitude]: ...
     def local_position(self) -> AsyncIterator[LocalPosition]: ...
-    def vertical_speed(self) -> AsyncIterator[VerticalSpeed]: ...
+    def vertical_speed(self, source: str = "LOCAL_POSITION_NED") -> AsyncIterator[VerticalSpeed]: ...
     def attitude(self) -> AsyncIterator[Attitude]: ...
     def imu(self) -> AsyncIterator[Imu]: ...
     def distance_sensor(self) -> AsyncIterator[DistanceSensor]: ...
@@ -176,6 +185,16 @@ class Action(Protocol):
     async def takeoff(self, altitude_m: float) -> None: ...
     async def land(self) -> None: ...
     async def set_mode(self, name: str) -> None: ...
+
+
+class Setup(Protocol):
+    """Preflight set-up: stream rates, one-shot messages, the EKF origin, parameter reads."""
+
+    async def set_message_interval(self, name: str, rate_hz: float) -> None: ...
+    async def request_message(self, name: str) -> None: ...
+    def request_data_stream(self, name: str, rate_hz: float) -> bool: ...
+    def set_gps_global_origin(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None: ...
+    async def get_param(self, name: str) -> float: ...
 
 
 class Offboard(Protocol):
@@ -194,6 +213,7 @@ class Vehicle(Protocol):
     telemetry: Telemetry
     action: Action
     offboard: Offboard
+    setup: Setup
     raw: MessageBus  # received pymavlink messages from the target (see bus.py)
 
     @property

@@ -59,9 +59,12 @@ from gcs.link.bus import DropOldestQueue, MessageBus
 from gcs.link.commands import STATUSTEXT_GRACE_S, command_name, result_name
 from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTap
 from gcs.link.modes import Autopilot, mode_command_params
+from gcs.link.setup import message_id
 
 T = TypeVar("T")
 QUEUE_SIZE = 8
+MAVSDK_SETPOINT_RATE_HZ = 20.0
+"""mavsdk's Offboard plugin resends the newest setpoint at this rate (fixed in mavsdk)."""
 _LOG = logging.getLogger("mavsdk")
 _LOG_LEVELS = {
     LogLevel.DEBUG: logging.DEBUG,
@@ -152,7 +155,19 @@ class MavsdkTelemetry:
                 "position_velocity_ned",
                 lambda pv: Altitude(c(), None, -float(pv.position.down_m), "local_position"),
             )
-        raise ValueError(f"altitude source must be 'altitude' or 'local_position', got {source!r}")
+        if source == "global_position":
+            return self._subs.stream(
+                self._p,
+                "position",
+                lambda p: Altitude(c(), None, float(p.relative_altitude_m), "global_position"),
+            )
+        if source == "distance_sensor":
+            return self._subs.stream(
+                self._p,
+                "distance_sensor",
+                lambda d: Altitude(c(), None, float(d.current_distance_m), "distance_sensor"),
+            )
+        raise ValueError(f"unknown altitude source {source!r}")
 
     def local_position(self) -> AsyncIterator[LocalPosition]:
         c = self._clock
@@ -167,7 +182,8 @@ class MavsdkTelemetry:
             ),
         )
 
-    def vertical_speed(self) -> AsyncIterator[VerticalSpeed]:
+    def vertical_speed(self, source: str = "LOCAL_POSITION_NED") -> AsyncIterator[VerticalSpeed]:
+        """mavsdk's position_velocity_ned whatever ``source`` names (it picks the message)."""
         c = self._clock
         return self._subs.stream(
             self._p,
@@ -330,6 +346,70 @@ class MavsdkAction:
             )
 
 
+class MavsdkSetup:
+    """The :class:`gcs.link.api.Setup` service over MavlinkDirect (PX4: no data-stream groups)."""
+
+    def __init__(self, direct: MavlinkDirectAsync, target: tuple[int, int]) -> None:
+        self._direct, self._target = direct, target
+
+    async def _command(self, command: int, *params: float) -> None:
+        p = [float(x) for x in params] + [0.0] * (7 - len(params))
+        fields = {
+            "target_system": self._target[0],
+            "target_component": self._target[1],
+            "command": command,
+            "confirmation": 0,
+            **{f"param{i + 1}": v for i, v in enumerate(p)},
+        }
+        ack = await self._direct.send_command(
+            MavlinkMessage(
+                "COMMAND_LONG", 0, 0, self._target[0], self._target[1], json.dumps(fields)
+            )
+        )
+        name = command_name(command)
+        result = _fields(ack).get("result") if ack is not None else None
+        if result is None:
+            raise CommandTimeout(
+                f"{name}: no COMMAND_ACK", command=name, result=None, status_text=None
+            )
+        if result != mavlink.MAV_RESULT_ACCEPTED:
+            raise CommandDenied(
+                f"{name} refused with {result_name(result)}",
+                command=name,
+                result=result_name(result),
+                status_text=None,
+            )
+
+    async def set_message_interval(self, name: str, rate_hz: float) -> None:
+        interval_us = -1.0 if rate_hz <= 0.0 else 1e6 / rate_hz
+        await self._command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, message_id(name), interval_us)
+
+    async def request_message(self, name: str) -> None:
+        await self._command(mavlink.MAV_CMD_REQUEST_MESSAGE, message_id(name))
+
+    def request_data_stream(self, name: str, rate_hz: float) -> bool:
+        return False  # ArduPilot's stream groups: the mavsdk backend flies PX4 only
+
+    def set_gps_global_origin(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None:
+        fields = {
+            "target_system": self._target[0],
+            "latitude": round(lat_deg * 1e7),
+            "longitude": round(lon_deg * 1e7),
+            "altitude": round(alt_amsl_m * 1000.0),
+            "time_usec": int(time.time() * 1e6),
+        }
+        msg = MavlinkMessage("SET_GPS_GLOBAL_ORIGIN", 0, 0, self._target[0], 0, json.dumps(fields))
+        asyncio.get_running_loop().create_task(self._direct.send_message(msg))
+
+    async def get_param(self, name: str) -> float:
+        raise CommandDenied(
+            f"parameter read of {name}: not available on the mavsdk backend",
+            command=f"PARAM_REQUEST_READ {name}",
+            result="UNSUPPORTED",
+            status_text=None,
+        )
+
+
 class MavsdkOffboard:
     """The :class:`gcs.link.api.Offboard` service on mavsdk's Offboard plugin."""
 
@@ -462,6 +542,7 @@ class MavsdkVehicle:
             clock,
             last_text=lambda: self._texts[-1][1] if self._texts else None,
         )
+        self.setup = MavsdkSetup(MavlinkDirectAsync(system), target)
         self.raw = MessageBus()
         self._stats = LinkStats()
         self._taps: list[PacketTap] = []
@@ -516,10 +597,24 @@ class MavsdkVehicle:
         settings: LinkSettings | None = None,
         *,
         tap: PacketTap | None = None,
+        setpoint_rate_hz: float = MAVSDK_SETPOINT_RATE_HZ,
+        command_timeout_s: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> MavsdkVehicle:
         """Add ``url`` to a mavsdk instance (own ids from ``settings``) and wait for the PX4
-        autopilot ``settings.target_system`` (NoHeartbeatError / LinkError otherwise)."""
+        autopilot ``settings.target_system`` (NoHeartbeatError / LinkError otherwise).
+
+        ``setpoint_rate_hz`` and ``command_timeout_s`` are the pymavlink backend's knobs:
+        mavsdk resends setpoints at its own 20 Hz and has its own command timeouts, so they
+        are accepted for the same call and only checked (a rate below 2 Hz is refused as by
+        the pymavlink backend; a faster one is logged as not applied)."""
+        if setpoint_rate_hz < 2.0:
+            raise ValueError(f"offboard setpoint rate must be >= 2 Hz, got {setpoint_rate_hz}")
+        if setpoint_rate_hz > MAVSDK_SETPOINT_RATE_HZ:
+            _LOG.info(
+                "mavsdk resends setpoints at %g Hz, not the %g Hz asked for; the mission still "
+                "sends one per frame", MAVSDK_SETPOINT_RATE_HZ, setpoint_rate_hz
+            )
         s = settings or LinkSettings()
         if s.signing_key_hex:
             raise LinkError(

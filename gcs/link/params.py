@@ -65,3 +65,37 @@ async def set_param(
         )
     finally:
         conn.bus.unsubscribe("PARAM_VALUE", q)
+
+
+async def get_param(
+    conn: MavlinkConnection, name: str, *, timeout_s: float = 1.0, retries: int = 2
+) -> float:
+    """Read parameter ``name`` (PARAM_REQUEST_READ until its PARAM_VALUE); the value as the
+    vehicle sends it (c_cast: integers as floats). CommandTimeout when it has no such parameter."""
+    if len(name) > 16:
+        raise ValueError(f"parameter names have at most 16 characters: {name!r}")
+    q = conn.bus.subscribe("PARAM_VALUE", 32)
+    loop = asyncio.get_running_loop()
+    try:
+        for _ in range(retries + 1):
+            conn.send(
+                conn.mav.param_request_read_encode(
+                    conn.target_system, conn.target_component, name.encode("ascii"), -1
+                )
+            )
+            deadline = loop.time() + timeout_s
+            while (left := deadline - loop.time()) > 0:
+                try:
+                    msg = await asyncio.wait_for(q.get(), left)
+                except TimeoutError:
+                    break
+                if _name(msg) == name:
+                    return float(msg.param_value)
+        raise CommandTimeout(
+            f"PARAM_REQUEST_READ {name}: no PARAM_VALUE from system {conn.target_system}",
+            command=f"PARAM_REQUEST_READ {name}",
+            result=None,
+            status_text=None,
+        )
+    finally:
+        conn.bus.unsubscribe("PARAM_VALUE", q)

@@ -13,6 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from core.mavlink.frames import flip, flip_euler
 from gcs.link.api import (
+    ALTITUDE_MESSAGES,
     Altitude,
     AltitudeSource,
     Attitude,
@@ -43,6 +44,17 @@ def altitude_from_local_position(msg: Any) -> Altitude:
     return Altitude(msg.rx_time_s, _boot_s(msg), -float(msg.z), "local_position")
 
 
+def altitude_from_global_position(msg: Any) -> Altitude:
+    return Altitude(msg.rx_time_s, _boot_s(msg), msg.relative_alt * 1e-3, "global_position")
+
+
+def altitude_from_distance_sensor(msg: Any) -> Altitude | None:
+    d = distance_sensor(msg)
+    if d is None:
+        return None
+    return Altitude(d.t_s, d.vehicle_time_s, d.distance_m, "distance_sensor")
+
+
 def local_position(msg: Any) -> LocalPosition:
     return LocalPosition(
         msg.rx_time_s, _boot_s(msg), flip(msg.x, msg.y, msg.z), flip(msg.vx, msg.vy, msg.vz)
@@ -50,7 +62,9 @@ def local_position(msg: Any) -> LocalPosition:
 
 
 def vertical_speed(msg: Any) -> VerticalSpeed:
-    return VerticalSpeed(msg.rx_time_s, _boot_s(msg), -float(msg.vz))
+    """From LOCAL_POSITION_NED [m/s] or GLOBAL_POSITION_INT [cm/s] (both positive down)."""
+    scale = 0.01 if msg.get_type() == "GLOBAL_POSITION_INT" else 1.0
+    return VerticalSpeed(msg.rx_time_s, _boot_s(msg), -float(msg.vz) * scale)
 
 
 def attitude(msg: Any) -> Attitude:
@@ -115,6 +129,14 @@ def vehicle_status(msg: Any) -> VehicleStatus | None:
     )
 
 
+ALTITUDE_CONVERTERS: dict[str, Callable[[Any], Altitude | None]] = {
+    "altitude": altitude_from_altitude,
+    "local_position": altitude_from_local_position,
+    "global_position": altitude_from_global_position,
+    "distance_sensor": altitude_from_distance_sensor,
+}
+
+
 class PymavlinkTelemetry:
     """The :class:`gcs.link.api.Telemetry` service over a :class:`MessageBus`."""
 
@@ -132,17 +154,21 @@ class PymavlinkTelemetry:
             self._bus.unsubscribe(msg_type, q)
 
     def altitude(self, source: AltitudeSource = "altitude") -> AsyncIterator[Altitude]:
-        if source == "altitude":
-            return self._stream("ALTITUDE", altitude_from_altitude)
-        if source == "local_position":
-            return self._stream("LOCAL_POSITION_NED", altitude_from_local_position)
-        raise ValueError(f"altitude source must be 'altitude' or 'local_position', got {source!r}")
+        convert = ALTITUDE_CONVERTERS.get(source)
+        if convert is None:
+            raise ValueError(
+                f"altitude source must be one of {sorted(ALTITUDE_MESSAGES)}, got {source!r}"
+            )
+        return self._stream(ALTITUDE_MESSAGES[source], convert)
 
     def local_position(self) -> AsyncIterator[LocalPosition]:
         return self._stream("LOCAL_POSITION_NED", local_position)
 
-    def vertical_speed(self) -> AsyncIterator[VerticalSpeed]:
-        return self._stream("LOCAL_POSITION_NED", vertical_speed)
+    def vertical_speed(self, source: str = "LOCAL_POSITION_NED") -> AsyncIterator[VerticalSpeed]:
+        """From LOCAL_POSITION_NED (default) or GLOBAL_POSITION_INT."""
+        if source not in ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"):
+            raise ValueError(f"vertical speed comes from LOCAL_POSITION_NED or GLOBAL_POSITION_INT, not {source}")
+        return self._stream(source, vertical_speed)
 
     def attitude(self) -> AsyncIterator[Attitude]:
         return self._stream("ATTITUDE", attitude)

@@ -19,6 +19,7 @@ from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats, MavlinkConnection, PacketTap
 from gcs.link.modes import Autopilot, autopilot_of
 from gcs.link.offboard import PymavlinkOffboard
+from gcs.link.setup import PymavlinkSetup
 from gcs.link.signing import parse_key
 from gcs.link.telemetry import PymavlinkTelemetry
 
@@ -42,6 +43,7 @@ class PymavlinkVehicle:
         self.action = PymavlinkAction(conn, autopilot, timeout_s=command_timeout_s)
         self.offboard = PymavlinkOffboard(conn, autopilot, self.action, rate_hz=setpoint_rate_hz)
         self.action.on_left_offboard = self.offboard.halt
+        self.setup = PymavlinkSetup(conn, timeout_s=command_timeout_s)
 
     @classmethod
     async def connect(

@@ -45,29 +45,19 @@ def denied(reason: str) -> Outcome:
 
 
 class SetpointStream:
-    """Arrival times of setpoints: a stream is healthy when setpoints keep coming faster than
-    ``min_rate_hz`` and have done so for more than ``warmup_s`` (PX4's offboard entry rule)."""
+    """The newest velocity setpoint and its age: PX4 takes OFFBOARD while the newest setpoint
+    is younger than COM_OF_LOSS_T (recency only, see ``px4.py``); ArduPilot's GUIDED timeout
+    counts from it too."""
 
-    def __init__(self, min_rate_hz: float, warmup_s: float) -> None:
-        self.min_rate_hz = min_rate_hz
-        self.warmup_s = warmup_s
+    def __init__(self) -> None:
         self.latest: VelocityTarget | None = None
-        self._streak_start_s = -math.inf
 
     def record(self, target: VelocityTarget) -> None:
-        if self.latest is None or target.t_s - self.latest.t_s > 1.0 / self.min_rate_hz:
-            self._streak_start_s = target.t_s
         self.latest = target
 
     def age_s(self, now_s: float) -> float:
         """Time since the last setpoint (inf if none yet)."""
         return math.inf if self.latest is None else now_s - self.latest.t_s
-
-    def healthy(self, now_s: float) -> bool:
-        return (
-            self.age_s(now_s) <= 1.0 / self.min_rate_hz
-            and now_s - self._streak_start_s > self.warmup_s
-        )
 
 
 CAPABILITIES = (
@@ -96,8 +86,7 @@ class Personality(ABC):
         self.limits = Limits.from_settings(settings)
         self.director = FlightDirector(vehicle, self.limits)
         self.notify = notify
-        fs = self.failsafe
-        self.setpoints = SetpointStream(fs.offboard_min_rate_hz, fs.offboard_warmup_s)
+        self.setpoints = SetpointStream()
         self._armed_at_s = 0.0
         self._airborne = False
         self._landed_since_s: float | None = None

@@ -2,9 +2,13 @@
 
 - HEARTBEAT: autopilot MAV_AUTOPILOT_PX4, base_mode with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
   custom_mode = ``main << 16 | sub << 24`` as in PX4's ``px4_custom_mode.h``.
-- OFFBOARD is accepted only while setpoints stream faster than 2 Hz and have done so for more
-  than 1 s (PX4 offboard docs); losing them for COM_OF_LOSS_T seconds triggers the failsafe:
-  Hold for COM_FAIL_ACT_T seconds, then the COM_OBL_RC_ACT action (Land, or keep Hold).
+- OFFBOARD is accepted as soon as one setpoint arrived within COM_OF_LOSS_T: PX4 checks
+  recency only (``src/modules/commander/HealthAndArmingChecks/checks/offboardCheck.cpp``:
+  ``offboard_control_signal_lost`` unless the last offboard_control_mode is younger than
+  COM_OF_LOSS_T; the ">1 s at 2 Hz" of PX4's docs is not in the code), so MAVSDK's offboard
+  example (one set_velocity_ned, then start) works. Losing setpoints for COM_OF_LOSS_T
+  seconds triggers the failsafe: Hold for COM_FAIL_ACT_T seconds, then the COM_OBL_RC_ACT
+  action (Land, or keep Hold).
 - Take-off (AUTO_TAKEOFF) climbs to MIS_TAKEOFF_ALT (or NAV_TAKEOFF's param7, AMSL) and then
   switches to Hold (AUTO_LOITER), as PX4 does. Auto-disarm after landing (COM_DISARM_LAND) and
   when no take-off follows arming (COM_DISARM_PRFLT).
@@ -114,11 +118,10 @@ class Px4(Personality):
         mode: Mode = (main, int(sub_mode) if main == Px4Main.AUTO else 0)
         if mode not in SUPPORTED:
             return denied(f"Mode {mode_name(mode)} not available in this simulator")
-        if mode == OFFBOARD and not self.setpoints.healthy(now_s):
-            fs = self.failsafe
+        if mode == OFFBOARD and self.setpoints.age_s(now_s) > self.failsafe.com_of_loss_t_s:
             return denied(
-                f"Offboard denied: stream setpoints > {fs.offboard_min_rate_hz:g} Hz "
-                f"for > {fs.offboard_warmup_s:g} s first"
+                f"Offboard denied: no setpoint within COM_OF_LOSS_T "
+                f"({self.failsafe.com_of_loss_t_s:g} s)"
             )
         if mode == TAKEOFF and not self.vehicle.armed:
             return denied("Takeoff denied: disarmed")
