@@ -129,7 +129,7 @@ link:
   backend: pymavlink          # pymavlink | mavsdk
   target_system: 1
   target_component: 1
-  own_system: 255
+  own_system: 246            # not 255/190 (QGroundControl); ArduPilot's FS_GCS watches MAV_GCS_SYSID only
   own_component: 190
   heartbeat_timeout_s: 5.0
   signing_key_hex: null
@@ -169,6 +169,16 @@ safety:                       # applied after the controller plugin; cannot be b
   vision_timeout_s: 0.5
   link_timeout_s: 1.0
   land_timeout_s: 3.0
+
+preflight:                    # gcs fly checks these before it arms (vehicle seconds)
+  stream_window_s: 2.0        # stream rates measured over this window
+  min_rate_hz: 2.0            # a stream slower than this counts as missing
+  health_timeout_s: 60.0      # SYS_STATUS / EKF_STATUS_REPORT / ESTIMATOR_STATUS health
+  min_battery_percent: 20.0
+  frame_window_s: 2.0
+  min_frame_rate_fraction: 0.5   # of camera.rate_hz
+  max_ground_altitude_m: 0.3     # |y_r| on the ground (the altimeter sets SLAM's scale)
+  min_contrast: 8.0              # grey levels (blurred std): below it the floor has no texture
 
 scenario:                     # bebop-hover: thesis Table 5.5 set-up
   name: bebop-hover

@@ -38,7 +38,9 @@ class LinkSettings(Strict):
     backend: Literal["pymavlink", "mavsdk"] = "pymavlink"
     target_system: int = Field(1, ge=1, le=254)
     target_component: int = Field(1, ge=1, le=254)
-    own_system: int = Field(255, ge=1, le=255)
+    own_system: int = Field(
+        246, ge=1, le=255, description="not 255: QGroundControl's (255/190); see docs"
+    )
     own_component: int = Field(190, ge=1, le=255)
     heartbeat_timeout_s: float = Field(5.0, gt=0.0)
     signing_key_hex: str | None = None
@@ -85,6 +87,19 @@ class SafetySettings(Strict):
         if self.max_altitude_m <= self.min_altitude_m:
             raise ValueError("max_altitude_m must be greater than min_altitude_m")
         return self
+
+
+class PreflightSettings(Strict):
+    """What ``gcs fly`` checks before it arms (see ``gcs/app/preflight.py``); vehicle seconds."""
+
+    stream_window_s: float = Field(2.0, gt=0.0, description="stream rates measured over this")
+    min_rate_hz: float = Field(2.0, gt=0.0, description="a stream slower than this is missing")
+    health_timeout_s: float = Field(60.0, gt=0.0, description="wait this long for health")
+    min_battery_percent: float = Field(20.0, ge=0.0, le=100.0)
+    frame_window_s: float = Field(2.0, gt=0.0)
+    min_frame_rate_fraction: float = Field(0.5, gt=0.0, le=1.0, description="of camera.rate_hz")
+    max_ground_altitude_m: float = Field(0.3, gt=0.0, description="|y_r| on the ground")
+    min_contrast: float = Field(8.0, gt=0.0, description="grey levels: the image has texture")
 
 
 class ScenarioSettings(Strict):
@@ -147,6 +162,7 @@ class Settings(Strict):
     detector: PluginChoice = Field(default_factory=lambda: PluginChoice(name="residual"))
     controller: PluginChoice = Field(default_factory=lambda: PluginChoice(name="ftc1"))
     safety: SafetySettings = Field(default_factory=SafetySettings)
+    preflight: PreflightSettings = Field(default_factory=PreflightSettings)
     scenario: ScenarioSettings = Field(default_factory=ScenarioSettings)
     rerun: RerunSettings = Field(default_factory=RerunSettings)
     record: RecordSettings = Field(default_factory=RecordSettings)

@@ -37,13 +37,25 @@ def fly(
         str | None, typer.Option(help="vehicle URL; default: start the built-in SITL")
     ] = None,
     video: Annotated[str | None, typer.Option(help="video source for a real vehicle")] = None,
+    camera_url: Annotated[
+        str | None,
+        typer.Option(help="the camera component's own MAVLink link, e.g. udpin://0.0.0.0:14561"),
+    ] = None,
+    arm: Annotated[
+        bool,
+        typer.Option(
+            "--arm", help="arm and fly the vehicle at --url (without it: preflight checks only)"
+        ),
+    ] = False,
     config: Annotated[Path | None, typer.Option(help="configuration file")] = None,
     speed: Annotated[float | None, typer.Option(help="built-in SITL speed factor")] = None,
     rerun: Annotated[str | None, typer.Option(help="off | file | spawn | connect")] = None,
     json_file: Annotated[Path | None, typer.Option("--json", help="write the runs as JSON")] = None,
 ) -> None:
     """Fly a scenario: bebop-hover (Table 5.5; PD then FTC 1 unless --controller is given) or
-    table-pass (thesis 5.3 / 6.3; PD then FTC gated by the residual)."""
+    table-pass (thesis 5.3 / 6.3; PD then FTC gated by the residual). A vehicle at --url is
+    checked (streams, health, frames, SLAM) and armed only with --arm; it flies the first
+    controller only unless --controller names more."""
     from gcs.app.fly import FlyRequest, fly_all  # heavy (OpenCV, rerun): only when flying
     from gcs.app.fly_scenarios import fly_scenario
 
@@ -52,6 +64,8 @@ def fly(
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     default = ["pd", "ftc1"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]
+    if url is not None:
+        default = default[:1]  # a real vehicle flies one controller unless more are asked for
     controllers = controller or default
     unknown = [c for c in controllers if c not in chosen.controllers()]
     if unknown:
@@ -67,8 +81,22 @@ def fly(
         overrides["rerun.mode"] = rerun
     settings = settings_or_exit(console, config, overrides)
     seed_value = settings.seed if seed is None else seed
+    if url is None and (arm or camera_url):
+        raise typer.BadParameter("--arm and --camera-url are for a vehicle at --url")
+    if url is not None and not arm:
+        console.print(f"[yellow]{url}: preflight checks only; pass --arm to arm and fly[/yellow]")
     requests = [
-        FlyRequest(c, seed_value, url, video, scenario=scenario, case=case) for c in controllers
+        FlyRequest(
+            c,
+            seed_value,
+            url,
+            video,
+            scenario=scenario,
+            case=case,
+            arm=url is None or arm,
+            camera_url=camera_url,
+        )
+        for c in controllers
     ]
     runs = fly_all(settings, requests)
     table = Table(title=f"gcs fly: {chosen.label}")

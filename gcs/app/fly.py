@@ -21,6 +21,8 @@ import numpy as np
 from core.camera.model import CameraModel
 from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl
+from gcs.app.camera_link import CameraLink
+from gcs.app.flight_console import FlightConsole
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import fly_scenario, front_gate
 from gcs.app.mission import Mission, MissionError
@@ -49,6 +51,9 @@ class FlyRequest:
     sitl_urls: tuple[str, ...] = ()  # start the built-in SITL on these links anyway (proxy)
     scenario: str = "bebop-hover"
     case: str = "6.3"  # the table-pass case (thesis 5.3 or 6.3)
+    arm: bool = True  # False: preflight only (a vehicle at --url is armed on --arm only)
+    camera_url: str | None = None  # the camera component on its own MAVLink link
+    echo: bool = True  # print the live status line and STATUSTEXTs
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -78,6 +83,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
         for name, ext in (("tlog", "tlog"), ("csv", "csv"), ("rrd", "rrd"))
     }
     files["report"] = str(run_dir / "report.md")
+    files["log"] = str(run_dir / "gcs.log")
+    console = FlightConsole(Path(files["log"]), echo=req.echo)
     tlog = TlogWriter(files["tlog"])
     csv = FlightLogWriter(files["csv"])
     view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name)
@@ -87,6 +94,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
     error: str | None = None
     vehicle = None
+    camera: CameraLink | None = None
     mission: Mission | None = None
     try:
         link = settings.link
@@ -99,6 +107,10 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             tap=tlog.write,
             setpoint_rate_hz=settings.safety.setpoint_rate_hz * rate,
         )
+        console.event(f"connected to {url} ({vehicle.autopilot.name})")
+        if req.camera_url is not None:
+            camera = await CameraLink.open(req.camera_url, settings.link, vehicle.raw, tlog.write)
+            console.event(f"camera link on {req.camera_url}")
         frames = (
             None
             if req.video is None
@@ -106,15 +118,31 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
         )
         notes = TlogNotes(tlog, settings.link.own_system, settings.link.own_component)
         mission = Mission(
-            vehicle, settings, plan, outer, slam, clock, csv, view, frames, notes, front_gate(outer)
+            vehicle,
+            settings,
+            plan,
+            outer,
+            slam,
+            clock,
+            csv,
+            view,
+            frames,
+            notes,
+            front_gate(outer),
+            console=console,
+            arm=req.arm,
         )
         log = await mission.run()
     except (MissionError, LinkError, VideoSourceError) as err:
         error = str(err)
+        console.event(error, "ERROR")
         log = None
     finally:
+        if camera is not None:
+            await camera.close()
         if vehicle is not None:
             await vehicle.close()
+        console.close()
         csv.close()
         tlog.close()
         view.close()
@@ -135,7 +163,10 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             landed=False,
             error=error,
             events=mission.log.events if mission is not None else [],
+            preflight=mission.log.preflight if mission is not None else None,
         )
+    elif not log.armed:
+        result.update(landed=None, preflight=log.preflight, events=log.events, armed=False)
     else:
         traj = trajectory_error(*log.positions())
         result.update(scenario.scores(log, plan))
@@ -152,6 +183,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             front_camera_frames=mission.front.frames if mission.front is not None else None,
             steps=len(log.rows),
             events=log.events,
+            preflight=log.preflight,
         )
         series = FlightSeries(
             f"{req.controller}-s{req.seed}",

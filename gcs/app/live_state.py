@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.link.api import Attitude, LandedState, Vehicle
+from gcs.link.api import AltitudeSource, Attitude, LandedState, StatusText, Vehicle
 
 T = TypeVar("T")
 EARTH_RADIUS_M = 6_378_137.0
@@ -45,9 +45,15 @@ def attitude_quaternion(att: Attitude) -> np.ndarray:
 class LiveState:
     """Latest values; every field is None until its first message."""
 
-    def __init__(self, vehicle: Vehicle, clock: VehicleClock) -> None:
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        clock: VehicleClock,
+        on_text: Callable[[StatusText], None] | None = None,
+    ) -> None:
         self.vehicle = vehicle
         self.clock = clock
+        self._on_text_cb = on_text
         self.altitude: tuple[float, float] | None = None  # (sample time [s], y_r [m])
         self.vz_m_s: float | None = None
         self.attitude: Attitude | None = None
@@ -59,15 +65,24 @@ class LiveState:
         self._tasks: list[asyncio.Task[None]] = []
 
     def start(self) -> None:
+        """Follow everything but the altitude and vertical speed (see :meth:`follow_altitude`)."""
         tel = self.vehicle.telemetry
         self._tasks = [
-            asyncio.create_task(self._follow(tel.altitude(), self._on_altitude)),
-            asyncio.create_task(self._follow(tel.vertical_speed(), self._on_vz)),
             asyncio.create_task(self._follow(tel.attitude(), self._on_attitude)),
             asyncio.create_task(self._follow(tel.landed_state(), self._on_landed)),
             asyncio.create_task(self._follow(tel.status_text(), self._on_text)),
             asyncio.create_task(self._follow_raw("SIM_STATE", self._on_sim_state)),
             asyncio.create_task(self._follow_raw("NAMED_VALUE_FLOAT", self._on_named_value)),
+        ]
+
+    def follow_altitude(
+        self, source: AltitudeSource = "altitude", vz_source: str = "LOCAL_POSITION_NED"
+    ) -> None:
+        """Take y_r from ``source`` and y_i from ``vz_source`` (the preflight's choice)."""
+        tel = self.vehicle.telemetry
+        self._tasks += [
+            asyncio.create_task(self._follow(tel.altitude(source), self._on_altitude)),
+            asyncio.create_task(self._follow(tel.vertical_speed(vz_source), self._on_vz)),
         ]
 
     async def stop(self) -> None:
@@ -102,8 +117,10 @@ class LiveState:
     def _on_landed(self, state: LandedState) -> None:
         self.landed = state
 
-    def _on_text(self, text: Any) -> None:
+    def _on_text(self, text: StatusText) -> None:
         self.status_texts.append(text.text)
+        if self._on_text_cb is not None:
+            self._on_text_cb(text)
 
     async def _follow_raw(self, msg_type: str, handler: Callable[[Any], None]) -> None:
         bus = self.vehicle.raw

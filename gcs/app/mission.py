@@ -20,10 +20,12 @@ import numpy as np
 
 from core.mavlink.encodings import SLAM_CAMERA_COMPONENT
 from core.settings import Settings
+from gcs.app.flight_console import FlightConsole, StatusSample
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.app.outer_loop import OuterLoopStep
+from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
@@ -124,7 +126,9 @@ class FlightLog:
     step_time_s: float | None = None
     init_time_s: float | None = None
     landed: bool = False
+    armed: bool = False
     slam_lost_frames: int = 0
+    preflight: dict[str, Any] | None = None
 
     @property
     def median_latency_ms(self) -> float:
@@ -159,7 +163,10 @@ class Mission:
         frames: AsyncIterator[Frame] | None = None,
         notes: TlogNotes | None = None,
         front_gate: VisionGate | None = None,
+        console: FlightConsole | None = None,
+        arm: bool = True,
     ) -> None:
+        """``arm`` False: run the preflight only (a real vehicle is armed on request only)."""
         self.vehicle = vehicle
         self.settings = settings
         self.plan = plan
@@ -171,7 +178,12 @@ class Mission:
         self.frames = frames
         self.notes = notes
         self.guard = SafetyGuard(settings.safety)
-        self.live = LiveState(vehicle, clock)
+        self.console = console or FlightConsole(None, echo=False)
+        self.arm = arm
+        self.phase = "connect"
+        self.live = LiveState(
+            vehicle, clock, on_text=lambda t: self.console.vehicle_text(t.severity, t.text)
+        )
         self.pump = FramePump(frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT}))
         self.front = (
             None
@@ -183,11 +195,42 @@ class Mission:
         self._guard_state: tuple[GuardAction, str] = (GuardAction.FLY, "")
         self._hold_since: float | None = None
         self._tasks: list[asyncio.Task[Any]] = []
+        self._last_step: Any = None
+        self._last_vz_cmd: float | None = None
+        self._frames_mark: tuple[int, float] = (0, time.monotonic())
 
     # ---- helpers --------------------------------------------------------------------------
     def _event(self, text: str, level: str = "INFO") -> None:
         self.log.events.append(f"t={self.clock.now():.2f} s: {text}")
         self.view.event(self.clock.now(), text, level)
+        self.console.event(text, level)
+
+    def _frame_rate_hz(self) -> float | None:
+        """Frames per vehicle second since the previous status line."""
+        n0, w0 = self._frames_mark
+        n, w = self.pump.received, time.monotonic()
+        self._frames_mark = (n, w)
+        return (n - n0) / ((w - w0) * self.clock.rate) if w > w0 else None
+
+    def _status(self, force: bool = False) -> None:
+        """The live status line (printed about once a second)."""
+        if not (force or self.console.due()):
+            return
+        step = self._last_step
+        alt = self.live.altitude
+        self.console.status(
+            StatusSample(
+                t_s=self.clock.now(),
+                phase=self.phase,
+                y_r_m=alt[1] if alt is not None else None,
+                z_vision_m=self._last_vision_z_m,
+                j=step.detection.j if step is not None else None,
+                fault=step.detection.fault if step is not None else None,
+                vz_cmd_m_s=self._last_vz_cmd,
+                latency_ms=self.log.latency_ms[-1] if self.log.latency_ms else None,
+                frame_rate_hz=self._frame_rate_hz(),
+            )
+        )
 
     def _wall(self, vehicle_s: float) -> float:
         """A vehicle-time duration as wall seconds."""
@@ -196,6 +239,7 @@ class Mission:
     async def _wait_for(self, what: str, condition: Any, timeout_s: float) -> None:
         deadline = time.monotonic() + self._wall(timeout_s)
         while not condition():
+            self._status()
             if time.monotonic() > deadline:
                 texts = "; ".join(list(self.live.status_texts)[-3:]) or "no STATUSTEXT"
                 raise MissionError(f"timed out after {timeout_s} s waiting for {what} ({texts})")
@@ -234,18 +278,52 @@ class Mission:
         if self.front is not None:
             self._tasks.append(asyncio.create_task(self.front.run(self._wall(1.0))))
         try:
+            await self._preflight()
+            if not self.arm:
+                self._event("preflight passed; not arming (pass --arm to fly)")
+                return self.log
             await self._take_off()
             await self._initialise_slam()
             await self._control_loop()
         finally:
-            await self._land()
+            if self.log.armed:
+                await self._land()
+            self._status(force=True)
             await self.live.stop()
             for task in self._tasks:
                 task.cancel()
         return self.log
 
+    async def _preflight(self) -> None:
+        """Streams, altitude source, EKF origin, health, frames, SLAM (gcs/app/preflight.py)."""
+        self.phase = "preflight"
+        check = Preflight(
+            self.vehicle,
+            self.settings,
+            self.pump,
+            self._wall,
+            self._event,
+            self.plan.init_altitude_m,
+            lambda: attitude_quaternion(self.live.attitude) if self.live.attitude else None,
+        )
+        try:
+            report = await check.run(
+                MetricMonoSlam(self.slam.camera, self.settings.slam),
+                lambda: list(self.live.status_texts),
+            )
+        except PreflightRefused as err:
+            self.log.preflight = check.report.as_dict()
+            raise MissionError(f"refusing to arm: {err}") from None
+        finally:
+            self._check_tasks()
+        self.log.preflight = report.as_dict()
+        assert report.altitude_source is not None and report.vz_source is not None
+        self.live.follow_altitude(report.altitude_source, report.vz_source)
+
     async def _take_off(self) -> None:
+        self.phase = "take-off"
         await self._wait_for("vehicle telemetry", lambda: self.live.altitude is not None, 10.0)
+        self.log.armed = True  # from here on the mission always ends with a landing
         await self.vehicle.action.arm()
         self._event("armed")
         await self.vehicle.action.takeoff(self.plan.init_altitude_m)
@@ -259,6 +337,7 @@ class Mission:
 
     async def _initialise_slam(self) -> None:
         """Hover high (faultless altimeter) and build the metric map from one altitude."""
+        self.phase = "SLAM init"
         for _ in range(50):
             self._check_tasks()
             rf = await self.pump.next(self._wall(1.0))
@@ -277,6 +356,7 @@ class Mission:
         last_vision_s: float | None = t_init
         wish = HOLD
         period_s = 1.0 / self.settings.safety.setpoint_rate_hz
+        self.phase = "settle"
         while True:
             rf = await self.pump.next(self._wall(period_s))
             now = self.clock.now()
@@ -286,6 +366,7 @@ class Mission:
                 ref = self.plan.reference(t - t_init)
                 if self.log.step_time_s is None and t - t_init >= self.plan.settle_s:
                     self.log.step_time_s = t
+                    self.phase = "hold"
                     self._event(self.plan.main_phase)
                 if t - t_init >= self.plan.end_s:
                     self._event("hold complete")
@@ -298,6 +379,8 @@ class Mission:
                 now, wish, self._altitude_estimate(), last_vision_s, self.live.last_rx_vehicle_s
             )
             await self.vehicle.offboard.set_velocity(guarded.command)
+            self._last_vz_cmd = guarded.command.vz_m_s
+            self._status()
             if rf is not None:
                 self.log.latency_ms.append((time.monotonic() - rf.received_wall_s) * 1e3)
                 record()
@@ -346,7 +429,7 @@ class Mission:
             self.log.slam_lost_frames += 1
             return HOLD, False, show_camera
         self._last_vision_z_m = float(pose.pos_m[2])
-        step = self.outer.step(
+        step = self._last_step = self.outer.step(
             pose,
             ref,
             self.live.altitude,
@@ -409,6 +492,7 @@ class Mission:
 
     async def _land(self) -> None:
         """Stop offboard and land; waits for the landed state (never raises)."""
+        self.phase = "landing"
         try:
             await self.vehicle.action.land()
             self._event("landing")

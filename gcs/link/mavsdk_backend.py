@@ -613,7 +613,9 @@ class MavsdkVehicle:
         if setpoint_rate_hz > MAVSDK_SETPOINT_RATE_HZ:
             _LOG.info(
                 "mavsdk resends setpoints at %g Hz, not the %g Hz asked for; the mission still "
-                "sends one per frame", MAVSDK_SETPOINT_RATE_HZ, setpoint_rate_hz
+                "sends one per frame",
+                MAVSDK_SETPOINT_RATE_HZ,
+                setpoint_rate_hz,
             )
         s = settings or LinkSettings()
         if s.signing_key_hex:

@@ -167,7 +167,9 @@ class PymavlinkTelemetry:
     def vertical_speed(self, source: str = "LOCAL_POSITION_NED") -> AsyncIterator[VerticalSpeed]:
         """From LOCAL_POSITION_NED (default) or GLOBAL_POSITION_INT."""
         if source not in ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"):
-            raise ValueError(f"vertical speed comes from LOCAL_POSITION_NED or GLOBAL_POSITION_INT, not {source}")
+            raise ValueError(
+                f"vertical speed comes from LOCAL_POSITION_NED or GLOBAL_POSITION_INT, not {source}"
+            )
         return self._stream(source, vertical_speed)
 
     def attitude(self) -> AsyncIterator[Attitude]:

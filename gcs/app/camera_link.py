@@ -1,0 +1,55 @@
+"""The companion camera link of ``gcs fly --camera-url``: a second MAVLink connection to the
+camera component (system ``link.target_system``, component 100) whose image stream and
+simulator truth are handed to the vehicle's message bus, so frames, SLAM and scoring run as
+with a camera on the autopilot's own link. The autopilot is still commanded over ``--url``.
+
+Only the image protocol and the truth (SIM_STATE, NAMED_VALUE_FLOAT ``ALT_DELTA``) are handed
+on: the camera's HEARTBEAT must never reach the offboard service (it would read as a mode
+change of the autopilot).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from gcs.link.bus import MessageBus
+from gcs.link.connection import IMAGE_MESSAGES, MavlinkConnection, PacketTap
+from gcs.settings import LinkSettings
+from sitl.mavlink.encodings import SLAM_CAMERA_COMPONENT
+
+FORWARDED = IMAGE_MESSAGES | {"SIM_STATE", "NAMED_VALUE_FLOAT"}
+"""Message types taken from the camera link."""
+
+
+class CameraLink:
+    """Open with :meth:`open`; ``connection.stats`` counts what the camera link received."""
+
+    def __init__(self, connection: MavlinkConnection, into: MessageBus) -> None:
+        self.connection = connection
+        self._into = into
+        for name in FORWARDED:
+            connection.bus.add_listener(name, self._forward)
+
+    def _forward(self, msg: Any) -> None:
+        self._into.publish(msg)
+
+    @classmethod
+    async def open(
+        cls, url: str, link: LinkSettings, into: MessageBus, tap: PacketTap | None = None
+    ) -> CameraLink:
+        """Listen on ``url`` for the camera component of ``link.target_system``."""
+        conn = await MavlinkConnection.open(
+            url,
+            target_system=link.target_system,
+            target_component=SLAM_CAMERA_COMPONENT,
+            own_system=link.own_system,
+            own_component=link.own_component,
+            camera_components=link.camera_components,
+            relock_after_s=link.heartbeat_timeout_s,
+        )
+        if tap is not None:
+            conn.add_tap(tap)
+        return cls(conn, into)
+
+    async def close(self) -> None:
+        await self.connection.close()
