@@ -91,6 +91,7 @@ autopilot:
   system_id: 1
   component_id: 1
   urls: ["udpout://127.0.0.1:14540", "udpout://127.0.0.1:14550"]
+  unhealthy_sensors: []      # e.g. [ABSOLUTE_PRESSURE]: SYS_STATUS reports them unhealthy, arming refused
   takeoff_altitude_m: 1.0
   takeoff_speed_m_s: 0.5
   land_speed_m_s: 0.4

@@ -170,6 +170,11 @@ class AutopilotSettings(Strict):
     signing_key_hex: str | None = Field(
         None, description="MAVLink 2 signing key (64 hex digits): sign all, accept only signed"
     )
+    unhealthy_sensors: list[str] = Field(
+        default_factory=list,
+        description="MAV_SYS_STATUS_SENSOR names (e.g. ABSOLUTE_PRESSURE) reported unhealthy "
+        "in SYS_STATUS; arming is then refused, as by a real pre-arm check",
+    )
     takeoff_altitude_m: float = Field(1.0, gt=0.1, le=100.0)
     takeoff_speed_m_s: float = Field(0.5, gt=0.0, le=10.0, description="PX4 MPC_TKO_SPEED")
     land_speed_m_s: float = Field(0.4, gt=0.0, le=5.0, description="PX4 MPC_LAND_SPEED")
@@ -200,6 +205,14 @@ class AutopilotSettings(Strict):
         check_streamable(v)  # raises ValueError naming the message that cannot be streamed
         if any(rate < 0.0 for rate in v.values()):
             raise ValueError("stream rates must be >= 0 (0 = off)")
+        return v
+
+    @field_validator("unhealthy_sensors")
+    @classmethod
+    def _sensors(cls, v: list[str]) -> list[str]:
+        from sitl.mavlink.telemetry import sensor_bits
+
+        sensor_bits(v)  # raises ValueError naming the unknown sensor
         return v
 
     @field_validator("signing_key_hex")

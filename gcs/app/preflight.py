@@ -122,7 +122,7 @@ def sensor_names(bits: int) -> list[str]:
     names = []
     for value, entry in mavlink.enums["MAV_SYS_STATUS_SENSOR"].items():
         if value and bits & value and value & (value - 1) == 0:
-            names.append(entry.name.removeprefix("MAV_SYS_STATUS_"))
+            names.append(entry.name.removeprefix("MAV_SYS_STATUS_").removeprefix("SENSOR_"))
     return names
 
 

@@ -165,7 +165,10 @@ class Personality(ABC):
             return ACCEPTED
         if not v.on_ground and not force:
             return denied("Arming denied: vehicle is in the air")
-        refusal = self.arming_refusal()
+        unhealthy = self.settings.autopilot.unhealthy_sensors
+        refusal = (
+            f"PreArm: {', '.join(unhealthy)} unhealthy" if unhealthy else self.arming_refusal()
+        )
         if refusal is not None and not force:
             return denied(refusal)
         v.arm()

@@ -45,6 +45,22 @@ FLIGHT_SW_VERSION = {"px4": (1, 15, 0), "ardupilot": (4, 5, 0)}
 UINT16_MAX = 65535
 
 
+def sensor_bits(names: list[str]) -> int:
+    """MAV_SYS_STATUS_SENSOR bits of ``names`` (without the MAV_SYS_STATUS_SENSOR_ prefix)."""
+    bits = 0
+    for name in names:
+        value = getattr(mav, f"MAV_SYS_STATUS_SENSOR_{name}", None)
+        if value is None or not value & SENSORS:
+            known = [
+                e.name.removeprefix("MAV_SYS_STATUS_SENSOR_")
+                for v, e in mav.enums["MAV_SYS_STATUS_SENSOR"].items()
+                if v & SENSORS and v & (v - 1) == 0
+            ]
+            raise ValueError(f"unknown sensor {name!r}; this vehicle has: {', '.join(known)}")
+        bits |= value
+    return bits
+
+
 def _u16(n: int) -> int:
     return min(int(n), UINT16_MAX)
 
@@ -123,10 +139,11 @@ class Telemetry:
 
     def sys_status(self, now_s: float) -> Any:
         c = self.counters
+        unhealthy = sensor_bits(self.personality.settings.autopilot.unhealthy_sensors)
         return mav.MAVLink_sys_status_message(
             SENSORS,
             SENSORS if self.vehicle.armed else SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS,
-            SENSORS,
+            SENSORS & ~unhealthy,
             _u16(round(1000.0 * self._load())),
             UINT16_MAX,  # battery not simulated: voltage unknown
             -1,
