@@ -100,6 +100,7 @@ class PreflightReport:
     frame_rate_hz: float | None = None
     slam_features: int | None = None
     image_contrast: float | None = None
+    gcs_failsafe: dict[str, int | None] | None = None
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -113,6 +114,7 @@ class PreflightReport:
             "frame_rate_hz": self.frame_rate_hz,
             "slam_features": self.slam_features,
             "image_contrast": self.image_contrast,
+            "gcs_failsafe": self.gcs_failsafe,
             "notes": self.notes,
         }
 
@@ -171,7 +173,7 @@ class Preflight:
         settings: Settings,
         pump: FramePump,
         wall: Callable[[float], float],
-        event: Callable[[str], None],
+        event: Callable[..., None],
         init_altitude_m: float,
         attitude_q: Callable[[], Any],
     ) -> None:
@@ -245,6 +247,34 @@ class Preflight:
         got = self.report.obtained_hz.get(name, 0.0)
         asked = self.report.request_result.get(name, "not asked")
         return f"{name} arrives at {got:.1f} Hz (request: {asked}; need >= {self.p.min_rate_hz:g})"
+
+    # ---- ArduPilot's GCS failsafe ---------------------------------------------------------
+    async def check_gcs_failsafe(self, own_system: int) -> None:
+        """ArduPilot's FS_GCS counts only HEARTBEATs from MAV_GCS_SYSID (SYSID_MYGCS before
+        4.7) and never fires before that system was seen (ArduCopter/events.cpp
+        ``failsafe_gcs_check``): say whether it watches this GCS."""
+        if self.vehicle.autopilot is not Autopilot.ARDUPILOT:
+            return
+        setup = self.vehicle.setup
+        try:
+            enabled = int(await setup.get_param("FS_GCS_ENABLE"))
+        except CommandError:
+            return
+        gcs_sysid = None
+        for name in ("MAV_GCS_SYSID", "SYSID_MYGCS"):
+            with contextlib.suppress(CommandError):
+                gcs_sysid = int(await setup.get_param(name))
+                break
+        self.report.gcs_failsafe = {"FS_GCS_ENABLE": enabled, "MAV_GCS_SYSID": gcs_sysid}
+        if enabled and gcs_sysid != own_system:
+            self._event(
+                f"ArduPilot's GCS failsafe (FS_GCS_ENABLE={enabled}) watches system "
+                f"{gcs_sysid}, not this GCS ({own_system}): it will not fire if this link is "
+                f"lost (only GUID_TIMEOUT and the GCS's own guard will). Set MAV_GCS_SYSID="
+                f"{own_system} on the vehicle, or link.own_system={gcs_sysid} if no other GCS "
+                "uses that id",
+                "WARN",
+            )
 
     # ---- origin and health ----------------------------------------------------------------
     def _needs_origin(self) -> bool:
@@ -365,6 +395,7 @@ class Preflight:
             f"({ALTITUDE_MESSAGES[self.report.altitude_source]}), vertical speed from "  # type: ignore[index]
             f"{self.report.vz_source}"
         )
+        await self.check_gcs_failsafe(self.settings.link.own_system)
         await self.wait_healthy(texts)
         await self.check_frames()
         await self.check_slam(slam)
