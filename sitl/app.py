@@ -38,7 +38,7 @@ from sitl.mavlink.personality import Personality
 from sitl.mavlink.px4 import Px4
 from sitl.mavlink.router import Router
 from sitl.mavlink.sim_params import simulator_params
-from sitl.mavlink.streams import default_rates
+from sitl.mavlink.streams import STREAMABLE, default_rates
 from sitl.mavlink.telemetry import Telemetry
 from sitl.mavlink.transports import Transport, open_transport
 from sitl.vehicle import make_vehicle
@@ -97,11 +97,16 @@ class SitlApp:
         self.steps_per_tick = max(1, round(1.0 / (s.inner_loop.rate_hz * s.clock.physics_dt_s)))
         if transports is None:
             transports = [open_transport(url) for url in ap.urls]
+        unpublished = {STREAMABLE[n] for n in PERSONALITIES[ap.personality].unpublished}
         self.endpoint = Endpoint(
             transports,
             ap.system_id,
             ap.component_id,
-            default_rates(ap.stream_rates_hz),
+            {
+                msg_id: rate
+                for msg_id, rate in default_rates(ap.stream_rates_hz).items()
+                if msg_id not in unpublished
+            },
             parse_key(ap.signing_key_hex) if ap.signing_key_hex else None,
         )
         self.personality = PERSONALITIES[ap.personality](s, self.vehicle, self.notify)
@@ -197,6 +202,8 @@ class SitlApp:
         built: dict[int, Any] = {}
         for link in self.endpoint.links:
             for msg_id in link.schedule.due(now_s):
+                if not self.telemetry.can_build(msg_id):
+                    continue
                 if msg_id not in built:
                     built[msg_id] = self.telemetry.build(msg_id, now_s)
                 if built[msg_id] is not None:

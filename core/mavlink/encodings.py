@@ -38,6 +38,8 @@ STREAMABLE: dict[str, int] = {
     "SIM_STATE": mav.MAVLINK_MSG_ID_SIM_STATE,
     "NAMED_VALUE_FLOAT": mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,  # ALT_DELTA: fault truth
     "SYSTEM_TIME": mav.MAVLINK_MSG_ID_SYSTEM_TIME,
+    "GLOBAL_POSITION_INT": mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    "EKF_STATUS_REPORT": 193,  # ardupilotmega dialect: ArduPilot's estimator health
 }
 """Messages the vehicle can stream, by MAVLink name."""
 

@@ -6,6 +6,10 @@
 - GUIDED: MAV_CMD_NAV_TAKEOFF (param7 = altitude above home) climbs and holds; velocity targets
   (SET_POSITION_TARGET_LOCAL_NED) are obeyed once flying and expire after GUID_TIMEOUT
   seconds, after which the vehicle brakes to a stop and holds there, as ArduCopter does.
+- Streams as ArduCopter 4.7 has them: no ALTITUDE message (``mavlink_id_to_ap_message_id`` in
+  GCS_Common.cpp has none; SET_MESSAGE_INTERVAL for it is DENIED with the firmware's STATUSTEXT),
+  GLOBAL_POSITION_INT and EKF_STATUS_REPORT on request, and REQUEST_DATA_STREAM groups as in
+  GCS_MAVLink_Parameters.cpp (the messages of each group that this simulator has).
 - LAND descends at LAND_SPEED and disarms after touchdown. Without a pilot the other supported
   modes hold position (sticks centred); unsupported modes are refused with a STATUSTEXT.
 """
@@ -54,6 +58,15 @@ class ArduCopter(Personality):
     name: ClassVar[str] = "ardupilot"
     autopilot_type: ClassVar[int] = mav.MAV_AUTOPILOT_ARDUPILOTMEGA
     param_encoding: ClassVar[Encoding] = "c_cast"
+    unpublished: ClassVar[frozenset[str]] = frozenset({"ALTITUDE"})
+    unknown_interval: ClassVar[Outcome] = Outcome(mav.MAV_RESULT_DENIED)
+    data_stream_groups: ClassVar[dict[int, tuple[str, ...]]] = {
+        mav.MAV_DATA_STREAM_RAW_SENSORS: ("SCALED_PRESSURE",),
+        mav.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS",),
+        mav.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"),
+        mav.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE",),
+        mav.MAV_DATA_STREAM_EXTRA3: ("DISTANCE_SENSOR", "EKF_STATUS_REPORT"),
+    }
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)

@@ -130,9 +130,17 @@ class CommandHandler:
             return denied("DO_SET_MODE: mode parameters must be numbers")
         return self.personality.request_mode(self.now(), int(p[0]), int(p[1]), int(p[2]))
 
+    def _cannot_send(self, msg_id: int) -> Outcome:
+        """ArduPilot: DENIED and "No ap_message for mavlink id (N)" (GCS_Common.cpp,
+        ``set_message_interval``); PX4: UNSUPPORTED."""
+        outcome = self.personality.unknown_interval
+        if outcome.result == mav.MAV_RESULT_DENIED:
+            return Outcome(outcome.result, f"No ap_message for mavlink id ({msg_id})")
+        return outcome
+
     def _one_shot(self, msg_id: int) -> Outcome:
         if not self.telemetry.can_build(msg_id):
-            return UNSUPPORTED
+            return self._cannot_send(msg_id)
         msg = self.telemetry.build(msg_id, self.now())
         if msg is None:
             return Outcome(mav.MAV_RESULT_TEMPORARILY_REJECTED)
@@ -150,8 +158,11 @@ class CommandHandler:
     def _set_interval(self, inbound: Inbound, p: tuple[float, ...]) -> Outcome:
         if not math.isfinite(p[0]):
             return UNSUPPORTED
-        ok = inbound.link.schedule.set_interval_us(int(p[0]), float(p[1]), self.now())
-        return ACCEPTED if ok else UNSUPPORTED
+        msg_id = int(p[0])
+        if not self.telemetry.can_build(msg_id):
+            return self._cannot_send(msg_id)
+        ok = inbound.link.schedule.set_interval_us(msg_id, float(p[1]), self.now())
+        return ACCEPTED if ok else self._cannot_send(msg_id)
 
     def _get_interval(self, inbound: Inbound, p: tuple[float, ...]) -> Outcome:
         if not (math.isfinite(p[0]) and 0 <= p[0] <= MAX_MESSAGE_INTERVAL_ID):

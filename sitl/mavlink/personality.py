@@ -79,6 +79,12 @@ class Personality(ABC):
     name: ClassVar[str]
     autopilot_type: ClassVar[int]
     param_encoding: ClassVar[Encoding]
+    unpublished: ClassVar[frozenset[str]] = frozenset()
+    """Streamable messages this autopilot does not have (never sent, refused when asked)."""
+    unknown_interval: ClassVar[Outcome] = Outcome(mav.MAV_RESULT_UNSUPPORTED)
+    """The answer to SET_MESSAGE_INTERVAL / REQUEST_MESSAGE for a message it cannot send."""
+    data_stream_groups: ClassVar[dict[int, tuple[str, ...]]] = {}
+    """REQUEST_DATA_STREAM group -> messages (ArduPilot only; PX4 ignores the message)."""
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         self.settings = settings

@@ -17,6 +17,7 @@ from sitl.mavlink.endpoint import Endpoint, Inbound
 from sitl.mavlink.params import ParamTable, decode_name
 from sitl.mavlink.personality import Personality
 from sitl.mavlink.setpoints import decode_velocity_setpoint
+from sitl.mavlink.streams import STREAMABLE
 
 EXPLAIN_EVERY_S = 5.0
 IGNORED_QUIETLY = frozenset({"HEARTBEAT", "SYSTEM_TIME", "PING", "RADIO_STATUS"})
@@ -50,6 +51,7 @@ class Router:
             "PARAM_SET": self._param_set,
             "TIMESYNC": self._timesync,
             "MISSION_REQUEST_LIST": self._mission_list,
+            "REQUEST_DATA_STREAM": self._data_stream,
         }
 
     def handle(self, inbound: Inbound) -> None:
@@ -78,6 +80,25 @@ class Router:
             self.endpoint.statustext(mav.MAV_SEVERITY_WARNING, reason)
 
     # -- handlers ---------------------------------------------------------------------------------
+
+    def _data_stream(self, inbound: Inbound) -> None:
+        """ArduPilot's REQUEST_DATA_STREAM: every message of the group (MAV_DATA_STREAM_ALL:
+        all groups) at req_message_rate [Hz], or off (start_stop 0 or rate 0). No answer."""
+        msg = inbound.msg
+        groups = self.personality.data_stream_groups
+        if not groups:
+            self.endpoint.counters.unhandled += 1  # PX4 has no data-stream groups
+            return
+        chosen = (
+            groups.values()
+            if msg.req_stream_id == mav.MAV_DATA_STREAM_ALL
+            else [groups.get(msg.req_stream_id, ())]
+        )
+        on = msg.start_stop and msg.req_message_rate > 0
+        interval_us = 1e6 / msg.req_message_rate if on else -1.0
+        for names in chosen:
+            for name in names:
+                inbound.link.schedule.set_interval_us(STREAMABLE[name], interval_us, self.now())
 
     def _setpoint(self, inbound: Inbound) -> None:
         now = self.now()

@@ -7,10 +7,12 @@ ground truth, which only SIM_STATE carries. Timestamps are simulation time since
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as apm
 from pymavlink.dialects.v20 import common as mav
 
 from core.mavlink.frames import (
@@ -22,6 +24,7 @@ from core.mavlink.frames import (
 )
 from sitl.mavlink.endpoint import Counters
 from sitl.mavlink.personality import Personality
+from sitl.mavlink.streams import STREAMABLE
 from sitl.state import quat_to_euler
 
 SENSORS = (
@@ -43,6 +46,7 @@ RANGE_MIN_CM, RANGE_MAX_CM = 10, 500
 SEA_LEVEL_PA = 101_325.0
 FLIGHT_SW_VERSION = {"px4": (1, 15, 0), "ardupilot": (4, 5, 0)}
 UINT16_MAX = 65535
+EKF_STATUS_REPORT_ID = apm.MAVLINK_MSG_ID_EKF_STATUS_REPORT
 
 
 def sensor_bits(names: list[str]) -> int:
@@ -111,14 +115,17 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_SIM_STATE: self.sim_state,
             mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: self.altimeter_fault_truth,
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
+            mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self.global_position_int,
+            EKF_STATUS_REPORT_ID: self.ekf_status_report,
         }
+        self._unpublished = {STREAMABLE[name] for name in personality.unpublished}
 
     @property
     def vehicle(self) -> Any:
         return self.personality.vehicle
 
     def can_build(self, msg_id: int) -> bool:
-        return msg_id in self._builders
+        return msg_id in self._builders and msg_id not in self._unpublished
 
     def build(self, msg_id: int, now_s: float) -> Any | None:
         """The message ``msg_id`` now, or None when there is nothing to report yet."""
@@ -173,6 +180,31 @@ class Telemetry:
         x, y, z = world_to_ned(est.pos_m)
         vx, vy, vz = world_to_ned(est.vel_m_s)
         return mav.MAVLink_local_position_ned_message(_ms(now_s), x, y, z, vx, vy, vz)
+
+    def global_position_int(self, now_s: float) -> Any:
+        """The estimate as GLOBAL_POSITION_INT: lat/lon [degE7], AMSL and relative altitude
+        [mm], NED velocity [cm/s], heading [cdeg]."""
+        est = self.vehicle.estimate
+        geo = world_to_geodetic(est.pos_m, self.home)
+        vn, ve, vd = world_to_ned(est.vel_m_s)
+        yaw = quat_to_euler(quat_to_ned(est.q_body_to_world))[2]
+        return mav.MAVLink_global_position_int_message(
+            _ms(now_s),
+            round(geo.lat_deg * 1e7),
+            round(geo.lon_deg * 1e7),
+            round(geo.alt_amsl_m * 1000.0),
+            round(float(est.pos_m[2]) * 1000.0),
+            round(vn * 100.0),
+            round(ve * 100.0),
+            round(vd * 100.0),
+            round(math.degrees(yaw) % 360.0 * 100.0),
+        )
+
+    def ekf_status_report(self, now_s: float) -> Any:
+        """ArduPilot's EKF_STATUS_REPORT: attitude, velocities and relative/absolute positions
+        valid (the simulated estimator has no failure modes), small innovation ratios."""
+        flags = 0x01 | 0x02 | 0x04 | 0x08 | 0x10 | 0x20 | 0x40 | 0x100 | 0x200
+        return apm.MAVLink_ekf_status_report_message(flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0)
 
     def altitude(self, now_s: float) -> Any | None:
         """The altimeter's latest published reading (every ``altimeter.period_s``), stamped with
