@@ -306,3 +306,28 @@ def test_frame_pump_does_not_deliver_a_frozen_camera():
     assert pump.latest.qsize() == 1 and pump.latest.get_nowait().frame.seq == 0
     pump._deliver(Frame(t_s=1.0, seq=9, image=image + 1))
     assert pump.frozen_run == 0 and pump.latest.get_nowait().frame.seq == 9
+
+
+def test_black_out_now_drops_both_ways_for_its_duration():
+    async def main() -> tuple[int, int, dict[str, int]]:
+        gcs = _udp()
+        proxy = await ChaosProxy.start(ChaosSpec(), 0, ("127.0.0.1", 0), gcs.getsockname()[:2])
+        vehicle = _udp()
+        loop = asyncio.get_running_loop()
+        await loop.sock_sendto(vehicle, _heartbeat(0), proxy.listen_address)
+        before = len(await _recv_all(gcs, 0.1))
+        window = proxy.black_out(0.3)
+        for i in range(5):
+            await loop.sock_sendto(vehicle, _heartbeat(i + 1), proxy.listen_address)
+        during = len(await _recv_all(gcs, 0.1))
+        await asyncio.sleep(max(0.0, window.end_s - proxy.now_s()) + 0.05)
+        await loop.sock_sendto(vehicle, _heartbeat(9), proxy.listen_address)
+        after = len(await _recv_all(gcs, 0.1))
+        stats = proxy.stats[TO_GCS].as_dict()
+        await proxy.close()
+        gcs.close()
+        vehicle.close()
+        return before + 10 * after, during, stats
+
+    passed, during, stats = asyncio.run(main())
+    assert passed == 11 and during == 0 and stats["blackout_dropped"] == 5

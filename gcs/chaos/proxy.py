@@ -17,12 +17,13 @@ import itertools
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from gcs.chaos.impair import DirectionStats, Impairment
-from gcs.chaos.spec import ChaosSpec
+from gcs.chaos.spec import ChaosSpec, Window
 
 DUE_SLACK_S = 1e-6
 """A timer may fire this much (simulation s) early by float rounding; it still delivers."""
@@ -122,6 +123,15 @@ class ChaosProxy:
         if self._t0_wall_s is None or self._loop is None:
             return 0.0
         return (self._loop.time() - self._t0_wall_s) * self.spec.time_scale
+
+    def black_out(self, duration_s: float) -> Window:
+        """A link loss starting now for ``duration_s`` [simulation s], both directions (for a
+        loss timed on a flight event rather than on the proxy's start); returns its window."""
+        window = Window(self.now_s(), duration_s)
+        self.spec = replace(self.spec, blackouts=(*self.spec.blackouts, window))
+        for imp in self.impairments.values():
+            imp.spec = replace(imp.spec, blackouts=(*imp.spec.blackouts, window))
+        return window
 
     def in_flight(self) -> dict[str, int]:
         """Datagrams waiting for their delivery time, per direction."""
