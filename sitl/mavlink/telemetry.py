@@ -118,7 +118,9 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self.global_position_int,
             EKF_STATUS_REPORT_ID: self.ekf_status_report,
         }
-        self._unpublished = {STREAMABLE[name] for name in personality.unpublished}
+        # a view with only ``.vehicle`` (the JSON physics' companion link) publishes everything
+        unpublished = getattr(personality, "unpublished", frozenset())
+        self._unpublished = {STREAMABLE[name] for name in unpublished}
 
     @property
     def vehicle(self) -> Any:
