@@ -167,16 +167,20 @@ async def probe(url: str) -> dict[str, Any]:
         for name, hz in (("EXTENDED_SYS_STATE", 2.0), ("SYS_STATUS", 2.0)):
             await result_of(setup.set_message_interval(name, hz))
         out["streams_after_request_hz"] = await rec.rates(3.0)
-        out["takeoff_disarmed"] = await result_of(v.action.takeoff(TAKEOFF_M))  # GUIDED first
-        out["guided_custom_mode"] = await next_mode(v)
-        t0, arm = time.monotonic(), "not tried"
-        while time.monotonic() - t0 < 120.0:  # the firmware arms once its EKF and GPS are ready
-            arm = await result_of(v.action.arm())
+        out["guided_at_boot"] = await result_of(v.action.set_mode("offboard"))
+        t0, arm, guided = time.monotonic(), "not tried", "not tried"
+        while time.monotonic() - t0 < 150.0:  # the firmware arms once its EKF and GPS are ready
+            guided = await result_of(v.action.set_mode("offboard"))  # GUIDED
+            arm = await result_of(v.action.arm()) if guided == "ACCEPTED" else "no GUIDED"
             if arm == "ACCEPTED":
                 break
             await asyncio.sleep(2.0)
         out["arm"], out["arm_wait_s"] = arm, round(time.monotonic() - t0, 1)
+        out["guided_custom_mode"] = await next_mode(v)
         out["arm_refusals"] = sorted({t for t in rec.texts_since(t0) if "rm" in t})[:5]
+        await v.action.disarm()
+        out["takeoff_disarmed"] = await result_of(v.action.takeoff(TAKEOFF_M))
+        out["rearm"] = await result_of(v.action.arm())
         a0 = local(v)[0]  # type: ignore[index]
         await v.offboard.start()
         await stream(v, VelocitySetpoint(vz_m_s=CLIMB_M_S), 2.0)

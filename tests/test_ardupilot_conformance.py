@@ -42,7 +42,7 @@ def test_guided_mission_on_arducopter(kind: str, tmp_path: Path) -> None:
     r = probe(kind, tmp_path)
     assert r["guided_custom_mode"] == 4, r
     assert r["takeoff_disarmed"] != "ACCEPTED", r
-    assert r["arm"] == "ACCEPTED", r
+    assert r["arm"] == "ACCEPTED" and r["rearm"] == "ACCEPTED", r
     assert r["takeoff"] == "ACCEPTED", r
     assert abs(r["takeoff_alt_m"] - TAKEOFF_M) < 0.2, r
     assert abs(r["climb_m"] - CLIMB_M_S * CLIMB_S) < 0.25, r
