@@ -12,10 +12,13 @@ from __future__ import annotations
 
 from typing import Any
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from gcs.link.bus import MessageBus
 from gcs.link.connection import IMAGE_MESSAGES, MavlinkConnection, PacketTap
 from gcs.settings import LinkSettings
-from sitl.mavlink.encodings import SLAM_CAMERA_COMPONENT
+
+CAMERA_COMPONENT = mavlink.MAV_COMP_ID_CAMERA  # 100: the SLAM camera
 
 FORWARDED = IMAGE_MESSAGES | {"SIM_STATE", "NAMED_VALUE_FLOAT"}
 """Message types taken from the camera link."""
@@ -41,7 +44,7 @@ class CameraLink:
         conn = await MavlinkConnection.open(
             url,
             target_system=link.target_system,
-            target_component=SLAM_CAMERA_COMPONENT,
+            target_component=CAMERA_COMPONENT,
             own_system=link.own_system,
             own_component=link.own_component,
             camera_components=link.camera_components,
