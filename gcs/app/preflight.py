@@ -5,11 +5,13 @@
    the rates obtained are measured over ``stream_window_s`` of vehicle time.
 2. Altitude: y_r comes from the first source the autopilot publishes at >= ``min_rate_hz``:
    ALTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT.relative_alt, DISTANCE_SENSOR (said so).
-3. EKF origin (ArduPilot without a GPS fix): SET_GPS_GLOBAL_ORIGIN at the configured home,
-   since ArduPilot publishes no local position (and refuses GUIDED) without an origin.
-4. Health, waited for up to ``health_timeout_s``: SYS_STATUS sensors enabled but unhealthy
-   (ArduPilot's pre-arm bit among them), EKF_STATUS_REPORT (ArduPilot) or ESTIMATOR_STATUS
-   (PX4) flags, battery remaining.
+3. EKF origin (ArduPilot without a GPS): SET_GPS_GLOBAL_ORIGIN at the configured home, since
+   ArduPilot publishes no LOCAL_POSITION_NED and cannot arm ("Need Position Estimate") without
+   one. Health is waited for before the rates are measured and the altitude source chosen: the
+   firmware starts LOCAL_POSITION_NED only once its EKF has an origin.
+4. Health, waited for up to ``health_timeout_s`` (before 1. measures the rates): SYS_STATUS
+   sensors enabled but unhealthy (ArduPilot's pre-arm bit among them), EKF_STATUS_REPORT
+   (ArduPilot) or ESTIMATOR_STATUS (PX4) flags, battery remaining.
 5. Frames arriving at >= ``min_frame_rate_fraction`` of the camera rate.
 6. SLAM initialisable: a trial initialisation (a scratch SLAM) on the newest frame has enough
    ground-plane features or, where the downward camera is too close to the floor for ORB
@@ -281,9 +283,9 @@ class Preflight:
         if self.vehicle.autopilot is not Autopilot.ARDUPILOT:
             return False
         bus = self.vehicle.raw
-        gps = bus.latest("GPS_RAW_INT")
-        has_fix = gps is not None and gps.fix_type >= mavlink.GPS_FIX_TYPE_3D_FIX
-        return not has_fix and bus.latest("GPS_GLOBAL_ORIGIN") is None
+        gps = bus.latest("GPS_RAW_INT")  # a GPS that has no fix yet will set the origin itself
+        has_gps = gps is not None and gps.fix_type > mavlink.GPS_FIX_TYPE_NO_GPS
+        return not has_gps and bus.latest("GPS_GLOBAL_ORIGIN") is None
 
     async def set_origin_if_needed(self) -> None:
         if not self._needs_origin():
@@ -385,18 +387,16 @@ class Preflight:
 
     async def run(self, slam: MetricMonoSlam, texts: Callable[[], list[str]]) -> PreflightReport:
         await self.request_streams()
+        await asyncio.sleep(self._wall(0.5))  # the first GPS_RAW_INT says whether there is a GPS
         await self.set_origin_if_needed()
-        rates = await self.measure_rates(self.p.stream_window_s)
-        if self.report.origin_set and rates.get("LOCAL_POSITION_NED", 0.0) < self.p.min_rate_hz:
-            rates = await self.measure_rates(self.p.stream_window_s)  # after the origin
-        self.choose_sources(rates)
+        await self.check_gcs_failsafe(self.settings.link.own_system)
+        await self.wait_healthy(texts)
+        self.choose_sources(await self.measure_rates(self.p.stream_window_s))
         self._event(
             f"streams: {self._rates_text()}; altitude from {self.report.altitude_source} "
             f"({ALTITUDE_MESSAGES[self.report.altitude_source]}), vertical speed from "  # type: ignore[index]
             f"{self.report.vz_source}"
         )
-        await self.check_gcs_failsafe(self.settings.link.own_system)
-        await self.wait_healthy(texts)
         await self.check_frames()
         await self.check_slam(slam)
         self._event(

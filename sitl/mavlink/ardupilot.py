@@ -24,7 +24,7 @@ from pymavlink.dialects.v20 import common as mav
 from core.mavlink.encodings import CopterMode, number_name
 from sitl.mavlink.flight import Behaviour, Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
-from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
+from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied, failed
 
 SUPPORTED = frozenset(
     {
@@ -109,15 +109,17 @@ class ArduCopter(Personality):
         return ACCEPTED
 
     def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
+        """Refusals are MAV_RESULT_FAILED as ArduCopter's ``handle_MAV_CMD_NAV_TAKEOFF`` answers
+        a failed ``do_user_takeoff`` (the firmware sends no reason; this simulator does)."""
         v = self.vehicle
         if self.mode != CopterMode.GUIDED:
-            return denied("Takeoff denied: not in GUIDED mode")
+            return failed("Takeoff denied: not in GUIDED mode")
         if not v.armed:
-            return denied("Takeoff denied: motors not armed")
+            return failed("Takeoff denied: motors not armed")
         if not v.on_ground:
-            return denied("Takeoff denied: already flying")
+            return failed("Takeoff denied: already flying")
         if not math.isfinite(altitude_param) or altitude_param < self.limits.takeoff_acceptance_m:
-            return denied("Takeoff denied: altitude (param7) must be above 0.1 m")
+            return failed("Takeoff denied: altitude (param7) must be above 0.1 m")
         self.director.takeoff(altitude_param)
         return ACCEPTED
 

@@ -44,6 +44,10 @@ def denied(reason: str) -> Outcome:
     return Outcome(mav.MAV_RESULT_DENIED, reason)
 
 
+def failed(reason: str) -> Outcome:
+    return Outcome(mav.MAV_RESULT_FAILED, reason)
+
+
 class SetpointStream:
     """The newest velocity setpoint and its age: PX4 takes OFFBOARD while the newest setpoint
     is younger than COM_OF_LOSS_T (recency only, see ``px4.py``); ArduPilot's GUIDED timeout
