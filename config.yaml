@@ -175,6 +175,7 @@ preflight:                    # gcs fly checks these before it arms (vehicle sec
   stream_window_s: 2.0        # stream rates measured over this window
   min_rate_hz: 2.0            # a stream slower than this counts as missing
   health_timeout_s: 60.0      # SYS_STATUS / EKF_STATUS_REPORT / ESTIMATOR_STATUS health
+  origin_wait_s: 15.0         # ArduPilot: wait this long for a GPS before SET_GPS_GLOBAL_ORIGIN
   min_battery_percent: 20.0
   frame_window_s: 2.0
   min_frame_rate_fraction: 0.5   # of camera.rate_hz

@@ -95,6 +95,9 @@ class PreflightSettings(Strict):
     stream_window_s: float = Field(2.0, gt=0.0, description="stream rates measured over this")
     min_rate_hz: float = Field(2.0, gt=0.0, description="a stream slower than this is missing")
     health_timeout_s: float = Field(60.0, gt=0.0, description="wait this long for health")
+    origin_wait_s: float = Field(
+        15.0, ge=0.0, description="ArduPilot: wait this long for a GPS before setting the origin"
+    )
     min_battery_percent: float = Field(20.0, ge=0.0, le=100.0)
     frame_window_s: float = Field(2.0, gt=0.0)
     min_frame_rate_fraction: float = Field(0.5, gt=0.0, le=1.0, description="of camera.rate_hz")

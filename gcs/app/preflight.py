@@ -280,19 +280,28 @@ class Preflight:
 
     # ---- origin and health ----------------------------------------------------------------
     def _needs_origin(self) -> bool:
+        """ArduPilot with neither an EKF origin nor a GPS that reports itself."""
         if self.vehicle.autopilot is not Autopilot.ARDUPILOT:
             return False
         bus = self.vehicle.raw
-        gps = bus.latest("GPS_RAW_INT")  # a GPS that has no fix yet will set the origin itself
+        gps = bus.latest("GPS_RAW_INT")
         has_gps = gps is not None and gps.fix_type > mavlink.GPS_FIX_TYPE_NO_GPS
         return not has_gps and bus.latest("GPS_GLOBAL_ORIGIN") is None
 
     async def set_origin_if_needed(self) -> None:
+        """SET_GPS_GLOBAL_ORIGIN when there is no origin and no GPS: at once when GPS_RAW_INT
+        cannot be streamed (no GPS driver), else after ``origin_wait_s`` (ArduPilot SITL's GPS
+        reports NO_GPS for ~9 s after boot while it probes the receiver)."""
         if not self._needs_origin():
             return
         with contextlib.suppress(CommandError):  # no origin to report: set it below
             await self.vehicle.setup.request_message("GPS_GLOBAL_ORIGIN")
-        await asyncio.sleep(self._wall(0.5))
+        gps_streams = self.report.request_result.get("GPS_RAW_INT", "").startswith("ACCEPTED")
+        wait_s = self.p.origin_wait_s if gps_streams else 0.5
+        waited_s = 0.0
+        while waited_s < wait_s and self._needs_origin():
+            await asyncio.sleep(self._wall(0.5))
+            waited_s += 0.5
         if not self._needs_origin():
             return
         ap = self.settings.autopilot
@@ -301,8 +310,8 @@ class Preflight:
         )
         self.report.origin_set = True
         self._event(
-            f"no GPS fix and no EKF origin: SET_GPS_GLOBAL_ORIGIN {ap.home_lat_deg:.6f}, "
-            f"{ap.home_lon_deg:.6f}, {ap.home_alt_amsl_m:.1f} m"
+            f"no GPS and no EKF origin after {waited_s:g} s: SET_GPS_GLOBAL_ORIGIN "
+            f"{ap.home_lat_deg:.6f}, {ap.home_lon_deg:.6f}, {ap.home_alt_amsl_m:.1f} m"
         )
 
     async def wait_healthy(self, texts: Callable[[], list[str]]) -> None:
@@ -387,7 +396,6 @@ class Preflight:
 
     async def run(self, slam: MetricMonoSlam, texts: Callable[[], list[str]]) -> PreflightReport:
         await self.request_streams()
-        await asyncio.sleep(self._wall(0.5))  # the first GPS_RAW_INT says whether there is a GPS
         await self.set_origin_if_needed()
         await self.check_gcs_failsafe(self.settings.link.own_system)
         await self.wait_healthy(texts)
