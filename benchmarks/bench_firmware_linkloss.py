@@ -12,7 +12,9 @@ blacks out both directions (ChaosProxy.black_out).
 
 Measured from the flight's .tlog (the camera link keeps the truth flowing during the loss):
 the firmware's modes and STATUSTEXTs after the loss began, the guard's events, the true height
-and horizontal drift during the loss, and the end state (landed / holding).
+and horizontal drift during the loss; and from a second link to the firmware (SERIAL1,
+tcp:5762, not through the proxy, as a system FS_GCS does not count) its modes, armed flag and
+altitude until ``AFTER_GCS_S`` after ``gcs fly`` exited: the end state (landed / holding).
 
 Usage (GEBRIDGE_ARDUCOPTER=path/to/arducopter):
     python benchmarks/bench_firmware_linkloss.py --losses 2,10 --json linkloss.json
@@ -27,6 +29,7 @@ import math
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,7 @@ SETPOINT_ID = 84  # SET_POSITION_TARGET_LOCAL_NED
 CAMERA_SEND = "udpout://127.0.0.1:14561"
 CAMERA_LISTEN = "udpin://0.0.0.0:14561"
 PROXY_PORT, GCS_PORT = 14570, 14571
+AFTER_GCS_S = 20.0  # keep watching the firmware this long after gcs fly exited
 LINKLOSS_PARAMS = (
     "MAV_GCS_SYSID 246\n"  # FS_GCS watches this GCS (gcs fly's default id)
     "FS_GCS_ENABLE 5\n"  # GCS failsafe: land
@@ -80,6 +84,71 @@ class LossTrigger:
         await asyncio.sleep(max(0.0, self.first_setpoint_wall_s + self.after_s - time.monotonic()))
         self.proxy_box[0].black_out(self.loss_s)
         self.loss_unix_s = time.time()
+
+
+class FirmwareObserver:
+    """A second link to the firmware (its SERIAL1, tcp:5762, as system 250: not MAV_GCS_SYSID,
+    so FS_GCS is not fed) recording mode, armed flag, relative altitude and STATUSTEXT, also
+    after ``gcs fly`` has exited: what the firmware's own failsafes do in the end."""
+
+    def __init__(self, url: str = "tcp:127.0.0.1:5762") -> None:
+        self.url = url
+        self.modes: list[tuple[float, str, bool]] = []  # (unix s, mode, armed) on change
+        self.texts: list[tuple[float, str]] = []
+        self.alt: list[tuple[float, float]] = []  # (unix s, relative altitude [m])
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+
+    def _run(self) -> None:
+        from pymavlink import mavutil
+
+        conn = None
+        while conn is None and not self._stop.is_set():
+            try:
+                conn = mavutil.mavlink_connection(self.url, source_system=250, autoreconnect=True)
+            except OSError:
+                time.sleep(0.5)
+        asked = 0.0
+        last = None
+        while not self._stop.is_set():
+            if time.monotonic() - asked > 5.0:
+                conn.mav.request_data_stream_send(1, 1, 6, 4, 1)  # POSITION at 4 Hz, this link
+                asked = time.monotonic()
+            m = conn.recv_match(blocking=True, timeout=0.2)
+            if m is None or m.get_srcSystem() != 1 or m.get_srcComponent() != 1:
+                continue
+            kind, now = m.get_type(), time.time()
+            if kind == "HEARTBEAT":
+                state = (COPTER_MODES.get(m.custom_mode, str(m.custom_mode)),
+                         bool(m.base_mode & 128))  # fmt: skip
+                if state != last:
+                    last = state
+                    self.modes.append((now, *state))
+            elif kind == "STATUSTEXT":
+                self.texts.append((now, m.text))
+            elif kind == "GLOBAL_POSITION_INT":
+                self.alt.append((now, m.relative_alt * 1e-3))
+        conn.close()
+
+    def summary(self, t0_unix_s: float) -> dict[str, Any]:
+        end = self.modes[-1] if self.modes else None
+        since = t0_unix_s - 1.0
+        modes = [(round(t - t0_unix_s, 2), m, a) for t, m, a in self.modes if t >= since]
+        texts = [(round(t - t0_unix_s, 2), x) for t, x in self.texts if t >= since]
+        return {
+            "firmware_modes": modes,
+            "firmware_texts": texts,
+            "end_mode": end[1] if end else None,
+            "end_armed": end[2] if end else None,
+            "end_relative_alt_m": round(self.alt[-1][1], 3) if self.alt else None,
+        }
 
 
 def analyse(tlog: Path, loss_unix_s: float, loss_s: float) -> dict[str, Any]:
@@ -133,6 +202,7 @@ async def one_loss(firmware: Path, loss_s: float, after_s: float, out: Path, see
     procs: list[subprocess.Popen[bytes]] = []
     box: list[ChaosProxy] = []
     trigger = LossTrigger(box, after_s, loss_s)
+    observer = FirmwareObserver()
     proxy = await ChaosProxy.start(
         ChaosSpec(), seed, ("127.0.0.1", PROXY_PORT), ("127.0.0.1", GCS_PORT),
         observers=[trigger.observe],
@@ -158,12 +228,15 @@ async def one_loss(firmware: Path, loss_s: float, after_s: float, out: Path, see
              "--url", f"udpin://127.0.0.1:{GCS_PORT}", "--camera-url", CAMERA_LISTEN],
             cwd=ROOT, stdout=logs["gcs"], stderr=subprocess.STDOUT)  # fmt: skip
         procs.append(gcs)
+        observer.start()
         watcher = asyncio.create_task(trigger.run())
         deadline = time.monotonic() + 400.0
         while gcs.poll() is None and time.monotonic() < deadline:
             await asyncio.sleep(0.5)
         watcher.cancel()
+        await asyncio.sleep(AFTER_GCS_S)  # the firmware's own failsafes, with no GCS left
     finally:
+        observer.stop()
         for p in reversed(procs):
             bf.stop(p)
         await proxy.close()
@@ -181,6 +254,7 @@ async def one_loss(firmware: Path, loss_s: float, after_s: float, out: Path, see
     tlog = (fly.get("files") or {}).get("tlog")
     if tlog and trigger.loss_unix_s is not None:
         result.update(analyse(ROOT / tlog, trigger.loss_unix_s, loss_s))
+        result.update(observer.summary(trigger.loss_unix_s))
     return result
 
 

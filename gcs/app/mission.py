@@ -31,7 +31,7 @@ from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.ge_vision.laws import VisionGate
-from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
+from gcs.link.api import HOLD, CommandTimeout, LandedState, Vehicle, VelocitySetpoint
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
@@ -491,10 +491,21 @@ class Mission:
         )
 
     async def _land(self) -> None:
-        """Stop offboard and land; waits for the landed state (never raises)."""
+        """Stop offboard and land; waits for the landed state (never raises). A land command
+        that is not acknowledged (the link is down) is sent again until ``land_timeout_s``:
+        giving up after one command's retries would leave the vehicle hovering in GUIDED /
+        OFFBOARD with nobody commanding it (found by a 10 s link loss on ArduCopter)."""
         self.phase = "landing"
+        deadline = time.monotonic() + self._wall(self.plan.land_timeout_s)
         try:
-            await self.vehicle.action.land()
+            while True:
+                try:
+                    await self.vehicle.action.land()
+                    break
+                except CommandTimeout as err:
+                    if self.live.landed is LandedState.ON_GROUND or time.monotonic() > deadline:
+                        raise
+                    self._event(f"land command not acknowledged, sending again ({err})", "WARN")
             self._event("landing")
             await self._wait_for(
                 "landed state",
