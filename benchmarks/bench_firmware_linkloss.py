@@ -211,7 +211,7 @@ async def one_loss(firmware: Path, loss_s: float, after_s: float, out: Path, see
     run_json = out / "fly.json"
     try:
         procs.append(subprocess.Popen(
-            [sys.executable, "-m", "sitl.cli", "--ardupilot-json", "--config",
+            [sys.executable, "-m", "sitl", "--ardupilot-json", "--config",
              str(bf.physics_config(out, seed)), "--seed", str(seed), "--camera-url", CAMERA_SEND,
              "--home", bf.home_arg()],
             cwd=ROOT, stdout=logs["physics"], stderr=subprocess.STDOUT))  # fmt: skip

@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from core.mavlink.encodings import check_streamable
+from core.mavlink.encodings import check_streamable, sensor_bits
 from core.mavlink.signing import parse_key
 from core.mavlink.urls import parse_url
 from plugins.registry import Registry
@@ -210,8 +210,6 @@ class AutopilotSettings(Strict):
     @field_validator("unhealthy_sensors")
     @classmethod
     def _sensors(cls, v: list[str]) -> list[str]:
-        from sitl.mavlink.telemetry import sensor_bits
-
         sensor_bits(v)  # raises ValueError naming the unknown sensor
         return v
 

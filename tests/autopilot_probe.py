@@ -34,10 +34,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from core.settings import LinkSettings  # noqa: E402
 from gcs.link.api import CommandError, VelocitySetpoint  # noqa: E402
 from gcs.link.transport import TransportError  # noqa: E402
 from gcs.link.vehicle import PymavlinkVehicle  # noqa: E402
-from gcs.settings import LinkSettings  # noqa: E402
 
 ENV_FIRMWARE = "GEBRIDGE_ARDUCOPTER"
 ENV_INSIDE = "GEBRIDGE_NETNS"
@@ -69,7 +69,7 @@ def start_vehicle(kind: str, scratch: Path, port: int) -> subprocess.Popen[bytes
         cmd = [firmware, "--model", "quad", "--defaults", str(firmware_params(firmware)),
                "-I0", "-w", "--home", HOME]  # fmt: skip
         return subprocess.Popen(cmd, cwd=scratch, stdout=log, stderr=subprocess.STDOUT)
-    cmd = [sys.executable, "-m", "sitl.cli", "--personality", "ardupilot", "--no-camera",
+    cmd = [sys.executable, "-m", "sitl", "--personality", "ardupilot", "--no-camera",
            "--url", f"tcpin://127.0.0.1:{port}", "--seed", "1"]  # fmt: skip
     return subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
 

@@ -9,9 +9,9 @@ import socket
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.settings import LinkSettings
 from gcs.app.camera_link import CameraLink
 from gcs.link.bus import ANY, MessageBus
-from gcs.settings import LinkSettings
 
 
 def test_camera_link_forwards_images_and_truth_only() -> None:

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.settings import load_settings
 
 
 @pytest.mark.slow

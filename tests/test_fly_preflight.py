@@ -18,8 +18,8 @@ import yaml
 from pymavlink import mavutil
 from test_sitl_rig import free_port
 
+from core.settings import Settings, load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.settings import Settings, load_settings
 
 
 def start_vehicle(tmp: Path, settings: Settings, port: int, *extra: str) -> subprocess.Popen:
@@ -29,7 +29,7 @@ def start_vehicle(tmp: Path, settings: Settings, port: int, *extra: str) -> subp
         [
             sys.executable,
             "-m",
-            "sitl.cli",
+            "sitl",
             "--config",
             str(config),
             "--seed",

@@ -149,3 +149,20 @@ IGNORE_YAW_RATE = mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 TYPE_MASK_VELOCITY = IGNORE_POSITION | IGNORE_ACCELERATION | IGNORE_YAW | IGNORE_YAW_RATE  # 3527
 TYPE_MASK_VELOCITY_YAW = TYPE_MASK_VELOCITY & ~IGNORE_YAW  # 2503
 TYPE_MASK_VELOCITY_YAW_RATE = TYPE_MASK_VELOCITY & ~IGNORE_YAW_RATE  # 1479
+
+
+def sensor_bits(names: Iterable[str], present: int = -1) -> int:
+    """MAV_SYS_STATUS_SENSOR bits of ``names`` (without the MAV_SYS_STATUS_SENSOR_ prefix);
+    a ValueError names an unknown sensor or one not in the ``present`` mask."""
+    bits = 0
+    for name in names:
+        value = getattr(mav, f"MAV_SYS_STATUS_SENSOR_{name}", None)
+        if value is None or not value & present:
+            known = [
+                e.name.removeprefix("MAV_SYS_STATUS_SENSOR_")
+                for v, e in mav.enums["MAV_SYS_STATUS_SENSOR"].items()
+                if v & present and v & (v - 1) == 0 and not e.name.endswith("ENUM_END")
+            ]
+            raise ValueError(f"unknown sensor {name!r}; known: {', '.join(known)}")
+        bits |= value
+    return bits

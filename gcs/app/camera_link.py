@@ -14,9 +14,9 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.settings import LinkSettings
 from gcs.link.bus import MessageBus
 from gcs.link.connection import IMAGE_MESSAGES, MavlinkConnection, PacketTap
-from gcs.settings import LinkSettings
 
 CAMERA_COMPONENT = mavlink.MAV_COMP_ID_CAMERA  # 100: the SLAM camera
 

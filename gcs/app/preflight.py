@@ -38,11 +38,11 @@ import cv2
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
 from gcs.link.modes import Autopilot
 from gcs.link.telemetry import ALTITUDE_CONVERTERS, distance_sensor
-from gcs.settings import PreflightSettings, Settings
 from gcs.slam.slam import MetricMonoSlam
 
 EKF_REQUIRED = (

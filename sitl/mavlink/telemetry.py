@@ -15,6 +15,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as apm
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import sensor_bits
 from core.mavlink.frames import (
     GeoPoint,
     flu_to_frd,
@@ -47,22 +48,6 @@ SEA_LEVEL_PA = 101_325.0
 FLIGHT_SW_VERSION = {"px4": (1, 15, 0), "ardupilot": (4, 5, 0)}
 UINT16_MAX = 65535
 EKF_STATUS_REPORT_ID = apm.MAVLINK_MSG_ID_EKF_STATUS_REPORT
-
-
-def sensor_bits(names: list[str]) -> int:
-    """MAV_SYS_STATUS_SENSOR bits of ``names`` (without the MAV_SYS_STATUS_SENSOR_ prefix)."""
-    bits = 0
-    for name in names:
-        value = getattr(mav, f"MAV_SYS_STATUS_SENSOR_{name}", None)
-        if value is None or not value & SENSORS:
-            known = [
-                e.name.removeprefix("MAV_SYS_STATUS_SENSOR_")
-                for v, e in mav.enums["MAV_SYS_STATUS_SENSOR"].items()
-                if v & SENSORS and v & (v - 1) == 0
-            ]
-            raise ValueError(f"unknown sensor {name!r}; this vehicle has: {', '.join(known)}")
-        bits |= value
-    return bits
 
 
 def _u16(n: int) -> int:
@@ -148,7 +133,7 @@ class Telemetry:
 
     def sys_status(self, now_s: float) -> Any:
         c = self.counters
-        unhealthy = sensor_bits(self.personality.settings.autopilot.unhealthy_sensors)
+        unhealthy = sensor_bits(self.personality.settings.autopilot.unhealthy_sensors, SENSORS)
         return mav.MAVLink_sys_status_message(
             SENSORS,
             SENSORS if self.vehicle.armed else SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS,
