@@ -427,7 +427,7 @@ def test_ardupilot_mode_and_arming_rules(ardu: LockstepRig) -> None:
     assert ack.result == 0 and ardu.wait_for("HEARTBEAT", within_s=1.1).custom_mode == 0
     assert ardu.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
     ack = ardu.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.0)
-    assert ack.result == mav.MAV_RESULT_DENIED  # not in GUIDED
+    assert ack.result == mav.MAV_RESULT_FAILED  # not in GUIDED (FAILED, as ArduCopter answers)
     assert "not in GUIDED" in ardu.wait_for("STATUSTEXT").text
     ardu.velocity(0.5, 0, 0)
     ardu.run(0.1)
