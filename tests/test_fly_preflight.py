@@ -79,7 +79,7 @@ def assert_refused(result: dict, why: str) -> None:
     assert not any(e.endswith(": armed") for e in result["events"]), result["events"]
     assert not armed_ever(result["files"]["tlog"])
     log = Path(result["files"]["log"]).read_text(encoding="utf-8")
-    assert "refusing to arm" in log and "streams:" in log  # the GCS log beside the .tlog
+    assert "refusing to arm" in log and " preflight " in log  # the GCS log beside the .tlog
 
 
 @pytest.mark.slow
