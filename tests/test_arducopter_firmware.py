@@ -1,0 +1,35 @@
+"""Real ArduCopter SITL firmware on the project's physics (needs GEBRIDGE_ARDUCOPTER)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+FIRMWARE = os.environ.get("GEBRIDGE_ARDUCOPTER")
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not FIRMWARE, reason="GEBRIDGE_ARDUCOPTER unset: path of a built arducopter SITL binary"
+    ),
+]
+
+
+def test_firmware_takes_off_hovers_with_matching_thrust_and_lands() -> None:
+    probe = Path(__file__).with_name("arducopter_probe.py")
+    script = 'ip link set lo up && exec "$@"'
+    done = subprocess.run(
+        ["unshare", "-n", "bash", "-c", script, "bash", sys.executable, str(probe)],
+        capture_output=True, text=True, timeout=240, cwd=probe.parents[1],
+    )  # fmt: skip
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert "error" not in result, result
+    assert result["hover_z_ned_m"] == pytest.approx(-0.5, abs=0.15)
+    # The firmware's linearised throttle is the physical thrust fraction when the motor model
+    # (PWM range, spin min/max, thrust expo) of the parameter file matches the physics'.
+    assert result["firmware_throttle"] == pytest.approx(result["physics_hover_thrust"], abs=0.03)
+    assert result["landed"]
