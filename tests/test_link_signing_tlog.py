@@ -12,6 +12,8 @@ from gcs.link.connection import NoHeartbeatError
 from gcs.link.signing import SigningKeyError, parse_key
 from gcs.link.tlog import TlogWriter
 
+GCS_SYSTEM = LinkSettings().own_system  # the GCS's default MAVLink system id (246)
+
 KEY_HEX = "a1" * 32
 KEY = bytes.fromhex(KEY_HEX)
 
@@ -80,8 +82,8 @@ def test_tlog_tee_is_readable_by_mavutil(tmp_path) -> None:  # type: ignore[no-u
         seen[key] = seen.get(key, 0) + 1
         stamps.append(m._timestamp)
     assert seen[("HEARTBEAT", 1)] >= 1  # received from the vehicle
-    assert seen[("HEARTBEAT", 255)] >= 1  # the GCS's own, sent
-    assert seen[("COMMAND_LONG", 255)] == 1 and seen[("COMMAND_ACK", 1)] == 1
+    assert seen[("HEARTBEAT", GCS_SYSTEM)] >= 1  # the GCS's own, sent
+    assert seen[("COMMAND_LONG", GCS_SYSTEM)] == 1 and seen[("COMMAND_ACK", 1)] == 1
     assert seen[("ATTITUDE", 1)] == 1
     assert stamps == sorted(stamps) and stamps[-1] - stamps[0] < 10.0
 
