@@ -9,7 +9,8 @@ from gcs.chaos.camera import IMAGE_IDS, CameraFaultSpec
 from gcs.chaos.spec import ChaosSpec, Window
 from lab.reliability.flight import ChaosCase
 
-FAULT_AT_S = 18.0
+FAULT_AT_S = 23.0
+"""Vehicle seconds from the first datagram: mid-hold (gcs fly's preflight takes ~5 s first)."""
 
 
 def _blackout(duration_s: float) -> ChaosCase:
@@ -56,7 +57,7 @@ SMOKE = ChaosCase(
     "smoke: loss 5 % (video spared), blackout 0.7 s, then blackout 2.5 s",
     ChaosSpec(
         drop=0.05,
-        blackouts=(Window(16.0, 0.7), Window(22.0, 2.5)),
+        blackouts=(Window(21.0, 0.7), Window(27.0, 2.5)),
         exempt_ids=IMAGE_IDS,
     ),
 )
