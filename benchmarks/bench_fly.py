@@ -2,7 +2,7 @@
 
 Flies the bebop-hover mission over loopback UDP for every seed and controller row (each row
 is one of ``gcs.scenarios.bebop_hover``'s: pd / ftc1 / ftc2 with the thesis's detector,
-ftc1_kf the product's), then prints one table:
+ftc1_kf and inner_model the product's), then prints one table:
 
 - RMSE of z_ref - truth_z in the fly window (from 3 s after the step, ``FlightPlan``) and
   in a settled window (from ``--settled-after`` s after the step, where PD's own step
@@ -14,7 +14,7 @@ ftc1_kf the product's), then prints one table:
   frame rate it allows; frame-to-setpoint latency: median of the per-flight medians, and the
   largest per-flight 95th percentile.
 
-Usage: python benchmarks/bench_fly.py [--seeds 10] [--controllers pd,ftc1,ftc1_kf,ftc2]
+Usage: python benchmarks/bench_fly.py [--seeds 10] [--controllers pd,ftc1,inner_model]
        [--speed 2] [--hold 30] [--out runs/bench_fly] [--json bench_fly.json]
 """
 
@@ -207,7 +207,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--controllers", default="pd,ftc1,ftc1_kf,ftc2")
+    ap.add_argument("--controllers", default="pd,ftc1,inner_model")
     ap.add_argument("--speed", type=float, default=2.0, help="SITL speed factor")
     ap.add_argument("--hold", type=float, default=30.0, help="hold at 0.48 m [s]")
     ap.add_argument("--settled-after", type=float, default=8.0, help="[s] after the step")

@@ -18,6 +18,7 @@ attitude only at initialisation (pure vision afterwards).
 
     /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
         [--refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
+        [--n-features 600] [--n-levels 6]
 """
 
 from __future__ import annotations
@@ -96,9 +97,15 @@ def main() -> None:
     parser.add_argument("--tilt-prior-deg", type=float, default=None)
     parser.add_argument("--refine", action="store_true", help="local bundle adjustment on")
     parser.add_argument("--flights", nargs="+", default=["hover-descent-hold", "table-pass"])
+    parser.add_argument("--n-features", type=int, default=None, help="ORB features per frame")
+    parser.add_argument("--n-levels", type=int, default=None, help="ORB pyramid levels")
     args = parser.parse_args()
     cv2.setNumThreads(1)
     settings = SlamSettings(refine=args.refine, keyframe_translation_m=args.keyframe_translation_m)
+    if args.n_features is not None:
+        settings.n_features = args.n_features
+    if args.n_levels is not None:
+        settings.n_levels = args.n_levels
     if args.tilt_prior_deg is not None:
         settings.tilt_prior_deg = args.tilt_prior_deg
     makers = {"hover-descent-hold": hover_descent_hold, "table-pass": table_pass}

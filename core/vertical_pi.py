@@ -23,6 +23,7 @@ class VerticalVelocityPI:
         max_vz_m_s: float = 1.0,
         accel_min_m_s2: float = -math.inf,
         accel_max_m_s2: float = math.inf,
+        anti_windup: bool = True,
     ) -> None:
         if not (kp > 0.0 and ki >= 0.0 and max_vz_m_s > 0.0):
             raise ValueError(f"need kp > 0, ki >= 0, max_vz_m_s > 0; got {kp}, {ki}, {max_vz_m_s}")
@@ -30,6 +31,7 @@ class VerticalVelocityPI:
             raise ValueError("accel_min_m_s2 must be < accel_max_m_s2")
         self.kp, self.ki, self.max_vz_m_s = float(kp), float(ki), float(max_vz_m_s)
         self.accel_min_m_s2, self.accel_max_m_s2 = float(accel_min_m_s2), float(accel_max_m_s2)
+        self.anti_windup = bool(anti_windup)
         self.reset()
 
     def reset(self, trim_accel_m_s2: float = 0.0) -> None:
@@ -47,6 +49,9 @@ class VerticalVelocityPI:
         error = v_ref - self.vz_m_s
         integral = self.integral_m_s2 + self.ki * error * dt_s
         u = self.kp * error + integral
+        if not self.anti_windup:
+            self.integral_m_s2 = integral
+            return min(self.accel_max_m_s2, max(self.accel_min_m_s2, u))
         if u > self.accel_max_m_s2:
             u = self.accel_max_m_s2
             if error < 0.0:

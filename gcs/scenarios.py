@@ -8,6 +8,7 @@ vision feedback). ``from_settings`` builds the one ``config.yaml`` names, with i
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -109,8 +110,9 @@ def _fault_tolerant_rows(
 
 
 def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, ControllerSpec]:
-    """The product rows: ``pd_kf`` (PD, scored with the kalman detector) and ``ftc1_kf`` (FTC 1
-    with ``PRODUCT_KA``), both with ``PRODUCT_DETECTOR``."""
+    """The product rows: ``pd_kf`` (PD, scored with the kalman detector), ``ftc1_kf`` (FTC 1
+    with ``PRODUCT_KA``) and ``inner_model`` (the inner-loop fault cancellation, beyond the
+    thesis), all with ``PRODUCT_DETECTOR``."""
     pd = {"kp1": kp1, "kd1": kd1, "max_vz_m_s": max_vz}
     ftc1 = {**pd, "ka_pos": PRODUCT_KA, "ka_neg": PRODUCT_KA, "asymmetry": "fault"}
     return {
@@ -119,6 +121,13 @@ def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, Controller
         ),
         "ftc1_kf": ControllerSpec(
             "ftc1", _frozen(ftc1), f"ftc1 (kalman, ka {PRODUCT_KA})", "kalman", PRODUCT_DETECTOR
+        ),
+        "inner_model": ControllerSpec(
+            "inner_model",
+            _frozen(pd),
+            "inner-model cancellation (kalman)",
+            "kalman",
+            PRODUCT_DETECTOR,
         ),
     }
 
@@ -142,6 +151,15 @@ class ScenarioSpec:
 
     ``thrust_limited``: False is the thesis's unbounded double integrator (eq. 5.8); True
     clips thrust to [0, thrust_to_weight * m g] in the inner PI (with anti-windup).
+
+    Parts of the author's Simulink model (``sitl.reduced_z``; off by default, the Table 5.4
+    readings of ``lab.sim.table_5_4`` switch them on): ``vref_filter_s``, ``actuator_lag_s``,
+    ``drag_n_s_m``, ``trimmed_start`` (False: zero thrust and integral at t = 0), the inner
+    PI's output limit ``inner_accel_limit_m_s2`` (+-, on top of ``thrust_limited``) and its
+    ``inner_anti_windup``; ``inertial_period_s`` > 0 holds y_i like the altitude (a
+    zero-order hold at that period; 0: the current vertical speed at each outer step).
+    ``command_delay_s``: the vehicle obeys each velocity command this long after it was
+    computed (the link and a loaded autopilot; 0 in the thesis's set-ups).
 
     ``vehicle``: "reduced_z" (thesis eq. 5.8 with GE thrust) or "rigid_body" (the 6-DOF SITL
     vehicle, :mod:`lab.sim.rigid_twin`). The reference is ``start_altitude_m`` before
@@ -181,6 +199,14 @@ class ScenarioSpec:
     kp2: float = 10.0
     ki2: float = 10.0
     inner_max_vz_m_s: float = 1.0
+    inner_accel_limit_m_s2: float = math.inf
+    inner_anti_windup: bool = True
+    vref_filter_s: float = 0.0
+    actuator_lag_s: float = 0.0
+    drag_n_s_m: float = 0.0
+    trimmed_start: bool = True
+    inertial_period_s: float = 0.0
+    command_delay_s: float = 0.0
     vision_period_s: float = 0.05
     vision_jitter_s: float = 0.0
     vision_delay_s: float = 0.0
@@ -226,18 +252,63 @@ class ScenarioSpec:
         return self.start_altitude_m if t_s < self.step_at_s - 1e-9 else self.reference_m
 
 
+AUTHOR_LOOPS: Mapping[str, Any] = MappingProxyType(
+    {
+        "vref_filter_s": 0.05,
+        "trimmed_start": False,
+        "inner_accel_limit_m_s2": 9.81 / 2.0,
+        "inner_anti_windup": False,
+        "inertial_period_s": 0.2,
+    }
+)
+"""ScenarioSpec fields of the loops and holds of the thesis author's Simulink model of Table
+5.4 (``qr_vert_ctrl.slx`` and ``vars.mat`` in github.com/AMatusV/mrotor-sfaults-control; see
+``lab.sim.table_5_4``): v_ref low-pass 0.05 s, zero initial thrust and integral, inner PI
+output +-g/2 without anti-windup, y_i held every 0.2 s like y_r."""
+
+AUTHOR_PLANT_EXTRAS: Mapping[str, Any] = MappingProxyType(
+    {"actuator_lag_s": 0.1, "drag_n_s_m": 0.05}
+)
+"""What the author's file adds to the text's plant (double integrator 5.9 with 5.36): an
+actuator lag 0.1 s and drag 0.05 N s/m. Not in the default (the text names its plant)."""
+
+AUTHOR_FAULT_PERIOD_S = 0.2
+"""The author's Uniform Random Number block sample time (``sam_tim.bebop``) [s]."""
+
+
+def _hover_ge_rows() -> Mapping[str, ControllerSpec]:
+    """Table 5.4's rows as the author's model has them: FTC 1 keyed on the rate (its
+    "Proposal" block switches k_a on r2 > 0), plus FTC 1 keyed on the fault's sign."""
+    rows = dict(_fault_tolerant_rows(1.0, 0.1, 0.3, 0.1, 1.7, 0.01, 1.0))
+    fault_keyed, rate_keyed = rows.pop("ftc1"), rows.pop("ftc1_rate")
+    return _frozen(
+        {
+            "pd": rows["pd"],
+            "ftc1": dataclasses.replace(rate_keyed, label="ftc1"),
+            "ftc1_sign": dataclasses.replace(fault_keyed, label="ftc1 (sign-keyed)"),
+            "ftc2": rows["ftc2"],
+        }
+    )
+
+
 def hover_ge(fault: str = "scheduled") -> ScenarioSpec:
     """Thesis 5.2.3 / Table 5.4: reference 0.5 m from 1 m at rest, 0.5 kg, kp1 = 1, kd1 = 0.1,
     kp2 = ki2 = 10, W = diag(2, 0.5), J_th = 0.2, ka+ = 0.3, ka- = 0.1, ke = 1.7, ks = 0.01,
     30 s, faults U[0.01, 0.2] m at 5-6, 15-17, 25-28 s, loops 0.01 / 0.05 s, altitude shared
-    every 0.2 s. The thesis's sensors are noise-free zero-order holds, so are these.
+    every 0.2 s; noise-free zero-order holds; the plant is the text's, (5.9) with (5.36).
+    Where the text leaves a choice, the author's Simulink model decides (``AUTHOR_LOOPS``, a
+    new fault value every 0.2 s, FTC 1 keyed on the rate); RMSE from 5 s (the readings and
+    their numbers: ``lab.sim.table_5_4``).
     ``fault`` = "stochastic_ge" swaps in the stochastic GE fault model (default parameters,
     scored with ``EPISODE_THRESHOLD_M``).
     """
+    base = ScenarioSpec(name="hover-ge", controllers=_hover_ge_rows(), **AUTHOR_LOOPS)
     if fault == "scheduled":
-        return ScenarioSpec(name="hover-ge")
-    return ScenarioSpec(
-        name=f"hover-ge/{fault}", fault=fault, truth_threshold_m=EPISODE_THRESHOLD_M
+        return dataclasses.replace(
+            base, fault_params=_frozen({"sample_period_s": AUTHOR_FAULT_PERIOD_S})
+        )
+    return dataclasses.replace(
+        base, name=f"hover-ge/{fault}", fault=fault, truth_threshold_m=EPISODE_THRESHOLD_M
     )
 
 

@@ -4,6 +4,13 @@ zddot = (u_v + g) * T_IGE/T_OGE(z) - g: the inner loop's commanded acceleration 
 the thrust u_z = m (u_v + g) out of ground effect, scaled by the GE ratio at the rotor height
 z. RK4 at a fixed physics step (1 ms) between inner-loop updates (10 ms). Plain float math:
 the GE ratio is read from a table sampled once from the plugin.
+
+Optional parts of the thesis author's Simulink model (``qr_vert_ctrl.slx`` in
+github.com/AMatusV/mrotor-sfaults-control, read for Table 5.4; all off by default): a
+first-order low-pass filter on the velocity reference (time constant ``vref_filter_s``), a
+first-order actuator lag on the thrust (``actuator_lag_s``), linear drag b vz
+(``drag_n_s_m``), and start-up from zero thrust and zero integral (``trimmed`` = False, the
+blocks' zero initial conditions) instead of a trimmed hover.
 """
 
 from __future__ import annotations
@@ -63,12 +70,21 @@ class ReducedZVehicle:
         max_thrust_n: float,
         inner_period_s: float = 0.01,
         physics_dt_s: float = 0.001,
+        vref_filter_s: float = 0.0,
+        actuator_lag_s: float = 0.0,
+        drag_n_s_m: float = 0.0,
+        trimmed: bool = True,
     ) -> None:
         n_sub = round(inner_period_s / physics_dt_s)
         if n_sub < 1 or not math.isclose(n_sub * physics_dt_s, inner_period_s, rel_tol=1e-9):
             raise ValueError("inner_period_s must be a whole multiple of physics_dt_s")
         if not (z0_m >= 0.0 and mass_kg > 0.0 and max_thrust_n > 0.0):
             raise ValueError("need z0_m >= 0, mass_kg > 0 and max_thrust_n > 0")
+        if not (vref_filter_s >= 0.0 and actuator_lag_s >= 0.0 and drag_n_s_m >= 0.0):
+            raise ValueError("need vref_filter_s, actuator_lag_s and drag_n_s_m >= 0")
+        self._vref_decay = math.exp(-inner_period_s / vref_filter_s) if vref_filter_s else 0.0
+        self.actuator_lag_s = float(actuator_lag_s)
+        self.drag_n_s_m = float(drag_n_s_m)
         self.altimeter = altimeter
         self.inner = inner
         self.ge = GroundEffectTable(ground_effect)
@@ -83,8 +99,10 @@ class ReducedZVehicle:
         self.z_m = z0_m
         self.vz_m_s = 0.0
         self.y_r_m = z0_m
-        self.u_v_m_s2 = self.g / self.ge.ratio(z0_m) - self.g
+        self.u_v_m_s2 = self.g / self.ge.ratio(z0_m) - self.g if trimmed else 0.0
         self.thrust_n = self.mass_kg * (self.u_v_m_s2 + self.g)
+        self.rotor_thrust_n = self.thrust_n if trimmed or not actuator_lag_s else 0.0
+        self.vref_m_s = 0.0
         inner.reset(trim_accel_m_s2=self.u_v_m_s2)
 
     @property
@@ -98,10 +116,19 @@ class ReducedZVehicle:
         return self.y_r_m
 
     def act(self, vz_cmd_m_s: float) -> None:
-        """Inner PI on the last reading, then integrate one inner period."""
-        self.u_v_m_s2 = self.inner.update(vz_cmd_m_s, self.y_r_m, self.inner_period_s)
+        """Inner PI on the last reading (and the filtered reference), then integrate one
+        inner period."""
+        if self._vref_decay:  # the filter's output now; the held command drives it onward
+            v_ref = self.vref_m_s
+            self.vref_m_s = vz_cmd_m_s + (v_ref - vz_cmd_m_s) * self._vref_decay
+        else:
+            v_ref = vz_cmd_m_s
+        self.u_v_m_s2 = self.inner.update(v_ref, self.y_r_m, self.inner_period_s)
         self.thrust_n = self.mass_kg * (self.u_v_m_s2 + self.g)
-        self._integrate(self.u_v_m_s2 + self.g)
+        if self.actuator_lag_s or self.drag_n_s_m:
+            self._integrate_lagged(self.thrust_n)
+        else:
+            self._integrate(self.u_v_m_s2 + self.g)
         self._k += 1
         self.t_s = self._k * self.inner_period_s
 
@@ -121,3 +148,26 @@ class ReducedZVehicle:
             if z <= 0.0:
                 z, v = 0.0, max(v, 0.0)
         self.z_m, self.vz_m_s = z, v
+
+    def _integrate_lagged(self, thrust_cmd_n: float) -> None:
+        """RK4 of (z, vz, rotor thrust) with the actuator lag and drag [m, m/s, N]."""
+        g, h, ratio, m, b = self.g, self._h, self.ge.ratio, self.mass_kg, self.drag_n_s_m
+        lag = self.actuator_lag_s
+
+        def deriv(z: float, v: float, f: float) -> tuple[float, float, float]:
+            thrust = f if lag else thrust_cmd_n
+            df = (thrust_cmd_n - f) / lag if lag else 0.0
+            return v, (thrust * ratio(z) - b * v) / m - g, df
+
+        z, v, f = self.z_m, self.vz_m_s, self.rotor_thrust_n
+        for _ in range(self._n_sub):
+            k1 = deriv(z, v, f)
+            k2 = deriv(z + 0.5 * h * k1[0], v + 0.5 * h * k1[1], f + 0.5 * h * k1[2])
+            k3 = deriv(z + 0.5 * h * k2[0], v + 0.5 * h * k2[1], f + 0.5 * h * k2[2])
+            k4 = deriv(z + h * k3[0], v + h * k3[1], f + h * k3[2])
+            z += h * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]) / 6.0
+            v += h * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]) / 6.0
+            f += h * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]) / 6.0
+            if z <= 0.0:
+                z, v = 0.0, max(v, 0.0)
+        self.z_m, self.vz_m_s, self.rotor_thrust_n = z, v, f

@@ -41,6 +41,25 @@ def test_jump_compensation_spreads_a_step_under_the_rate_limit():
     assert comp.update(-1.0, False, 0.1) == 0.0 and comp.injected_m == pytest.approx(-1.0)
 
 
+def test_jump_compensation_is_released_when_r1_returns_with_the_gate_off():
+    """Leaving the table: r1 goes back to 0 and the gate falls mid-way; the held -1 m is
+    released (0.5 m per 0.1 s tick at 5 m/s) while the vehicle is below its reference, and
+    not while it is above."""
+    comp = JumpCompensation(max_rate_m_s=5.0)
+    comp.update(0.0, True, 0.1)
+    comp.update(-1.0, True, 0.1)
+    comp.update(-1.0, True, 0.1)
+    assert comp.injected_m == pytest.approx(-1.0)
+    comp.update(-0.8, True, 0.1, error_m=0.05)  # r1 coming back, gate still on
+    assert comp.injected_m == pytest.approx(-0.8)
+    low = [comp.update(0.0, False, 0.1, error_m=0.1) for _ in range(3)]  # gate off, dipping
+    assert low == pytest.approx([5.0, 3.0, 0.0]) and comp.injected_m == pytest.approx(0.0)
+    for _ in range(3):
+        comp.update(-1.0, True, 0.1)
+    assert comp.update(0.0, False, 0.1, error_m=-0.05) == 0.0  # above the reference: hold
+    assert comp.injected_m == pytest.approx(-1.0)
+
+
 def test_bad_case_and_law_are_rejected():
     with pytest.raises(ValueError):
         dataclasses.replace(CASE_6_3, gap_m=2.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -17,7 +18,7 @@ from lab.sim.runner import LOG_COLUMNS, run_scenario
 @pytest.fixture(scope="module")
 def table_5_4():
     spec = hover_ge()
-    return {c: run_scenario(spec, c, seed=0) for c in ("pd", "ftc1", "ftc1_rate", "ftc2")}
+    return {c: run_scenario(spec, c, seed=0) for c in ("pd", "ftc1", "ftc1_sign", "ftc2")}
 
 
 @pytest.fixture(scope="module")
@@ -25,28 +26,40 @@ def ten_seeds():
     spec = hover_ge()
     return {
         c: np.array([run_scenario(spec, c, seed=s).metrics.rmse_m for s in range(10)])
-        for c in ("pd", "ftc1", "ftc1_rate")
+        for c in ("pd", "ftc1", "ftc2")
     }
 
 
-def test_hover_ge_has_the_rows_of_table_5_4_and_the_rate_keyed_ftc1():
+def test_hover_ge_has_the_rows_of_table_5_4_and_the_authors_loops():
     spec = hover_ge()
-    assert list(spec.controllers) == ["pd", "ftc1", "ftc1_rate", "ftc2"]
-    assert spec.controllers["ftc1"].params["asymmetry"] == "fault"
-    assert spec.controllers["ftc1_rate"].params["asymmetry"] == "rate"
+    assert list(spec.controllers) == ["pd", "ftc1", "ftc1_sign", "ftc2"]
+    assert spec.controllers["ftc1"].params["asymmetry"] == "rate"
+    assert spec.controllers["ftc1_sign"].params["asymmetry"] == "fault"
+    assert spec.fault_params["sample_period_s"] == 0.2 and spec.inertial_period_s == 0.2
+    assert not spec.inner_anti_windup and spec.actuator_lag_s == 0.0
 
 
 def test_ftc2_beats_pd_on_the_thesis_faults(table_5_4):
     assert table_5_4["ftc2"].metrics.rmse_m < table_5_4["pd"].metrics.rmse_m
 
 
-def test_fault_keyed_ftc1_beats_pd_and_the_rate_keying_on_the_thesis_faults(ten_seeds):
-    """Measured (20 seeds): fault-keyed FTC 1 beats PD on 17 of 20 seeds, the rate-keyed one
-    is worse than PD on the mean (each upward step is compensated with ka+ = 0.3, its
-    removal with ka- = 0.1). Seed 0 alone is one of the three where PD wins (by 1.5 %)."""
-    pd, ftc1, rate = ten_seeds["pd"], ten_seeds["ftc1"], ten_seeds["ftc1_rate"]
-    assert ftc1.mean() < pd.mean() and np.count_nonzero(ftc1 < pd) >= 7
-    assert rate.mean() > pd.mean() > ftc1.mean()
+def test_the_default_reading_has_the_thesis_ordering_and_pd_near_0_0214(ten_seeds):
+    """Measured (20 seeds): PD 0.0194, FTC 1 0.0158 (+23.0 %), FTC 2 0.0148 (+30.9 %);
+    thesis 0.0214, 0.0172 (+24.4 %), 0.0155 (+38.1 %)."""
+    pd, ftc1, ftc2 = ten_seeds["pd"], ten_seeds["ftc1"], ten_seeds["ftc2"]
+    assert 0.016 < pd.mean() < 0.025
+    assert pd.mean() > ftc1.mean() > ftc2.mean()
+    assert np.count_nonzero(ftc1 < pd) >= 8 and np.count_nonzero(ftc2 < pd) >= 8
+
+
+def test_anti_windup_would_hide_the_fault_from_the_vehicle():
+    """The author's PI has no anti-windup: a fault step saturates it and the integral carries
+    the step; with anti-windup the vehicle barely moves (PD RMSE ~0.003)."""
+    spec = hover_ge()
+    frozen = dataclasses.replace(spec, inner_anti_windup=True)
+    assert run_scenario(frozen, "pd", seed=1).metrics.rmse_m < 0.5 * (
+        run_scenario(spec, "pd", seed=1).metrics.rmse_m
+    )
 
 
 def test_both_ftc_beat_pd_on_stochastic_ge_faults():
@@ -103,6 +116,7 @@ def test_gcs_sim_hover_ge_prints_the_table_and_writes_json(tmp_path):
     )
     assert result.exit_code == 0, result.output
     assert "0.0214" in result.output and "ftc2" in result.output and "+24.4 %" in result.output
+    assert "+38.1 %" in result.output
     record = json.loads(out.read_text())
     assert set(record["controllers"]) == {"pd", "ftc1", "ftc2"}
     assert record["controllers"]["ftc2"]["rmse"] < record["controllers"]["pd"]["rmse"]
@@ -120,4 +134,19 @@ def test_gcs_sim_rejects_an_unknown_fault_or_controller():
     result = CliRunner().invoke(app, ["sim", "hover-ge", "--fault", "nope"])
     assert result.exit_code == 2 and "unknown" in result.output
     result = CliRunner().invoke(app, ["sim", "hover-ge", "--controllers", "pd,multi"])
-    assert result.exit_code == 2 and "multi" in result.output and "ftc1_rate" in result.output
+    assert result.exit_code == 2 and "multi" in result.output and "ftc1_sign" in result.output
+
+
+def test_gcs_sim_table_5_4_prints_the_readings_beside_the_thesis(tmp_path):
+    out = tmp_path / "readings.json"
+    args = ["sim", "table-5-4", "--seeds", "2", "--json", str(out)]
+    result = CliRunner().invoke(app, [*args, "--reading", "default", "--reading", "y_i continuous"])
+    assert result.exit_code == 0, result.output
+    assert "0.0214" in result.output and "y_i continuous" in result.output
+    rows = json.loads(out.read_text())["readings"]
+    assert [r["reading"] for r in rows] == ["default", "y_i continuous"]
+    assert rows[0]["ftc1_gap_points"] == pytest.approx(
+        rows[0]["ftc1_improvement_pct"] - 24.41, abs=0.01
+    )
+    bad = CliRunner().invoke(app, ["sim", "table-5-4", "--reading", "nope"])
+    assert bad.exit_code == 2 and "unknown reading" in bad.output

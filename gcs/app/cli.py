@@ -42,7 +42,8 @@ def fly(
     rerun: Annotated[str | None, typer.Option(help="off | file | spawn | connect")] = None,
     json_file: Annotated[Path | None, typer.Option("--json", help="write the runs as JSON")] = None,
 ) -> None:
-    """Fly a scenario: bebop-hover (Table 5.5; PD then FTC 1 unless --controller is given) or
+    """Fly a scenario: bebop-hover (Table 5.5 set-up; PD then the inner-model law, both scored
+    with the Kalman detector, unless --controller is given: pd, ftc1, ftc2 are the thesis rows) or
     table-pass (thesis 5.3 / 6.3; PD then FTC gated by the residual)."""
     from gcs.app.fly import FlyRequest, fly_all  # heavy (OpenCV, rerun): only when flying
     from gcs.app.fly_scenarios import fly_scenario
@@ -51,7 +52,7 @@ def fly(
         chosen = fly_scenario(scenario, case)
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
-    default = ["pd", "ftc1"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]
+    default = ["pd_kf", "inner_model"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]
     controllers = controller or default
     unknown = [c for c in controllers if c not in chosen.controllers()]
     if unknown:

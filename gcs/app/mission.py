@@ -300,6 +300,7 @@ class Mission:
             await self.vehicle.offboard.set_velocity(guarded.command)
             if rf is not None:
                 self.log.latency_ms.append((time.monotonic() - rf.received_wall_s) * 1e3)
+                self.slam.update_map()  # the keyframe work, off the frame -> setpoint path
                 record()
             if guarded.action is GuardAction.LAND:
                 self._event(f"safety guard lands: {guarded.reason}", "WARN")
@@ -353,6 +354,7 @@ class Mission:
             self.live.vz_m_s,
             att.yaw_rad if att is not None else 0.0,
             path,
+            now_s=self.clock.now(),
         )
 
         def record() -> None:

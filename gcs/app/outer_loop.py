@@ -50,12 +50,16 @@ class OuterLoopStep:
         y_i_m_s: float,
         autopilot_yaw_rad: float,
         path: PathPoint = STAY,
+        now_s: float | None = None,
     ) -> StepResult:
         """``y_r`` is (sample time [s], altitude [m]) of the newest altimeter sample; ``path``
-        moves the x-y hold point (offset and feed-forward velocity, SLAM frame)."""
+        moves the x-y hold point (offset and feed-forward velocity, SLAM frame); ``now_s`` is
+        the vehicle time at which the command goes out (default: the frame's), so the laws
+        and detectors see the vision sample as late as it is (``t_v_s`` = the frame time)
+        and y_i, the latest telemetry, at about when it was sampled."""
         t_s = pose.t_s
         meas = AltitudeMeasurements(
-            t_s=t_s,
+            t_s=t_s if now_s is None else max(now_s, t_s),
             y_r_m=y_r[1],
             y_i_m_s=y_i_m_s,
             y_v_m=float(pose.pos_m[2]),

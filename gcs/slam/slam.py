@@ -76,6 +76,7 @@ class MetricMonoSlam:
         self._velocity_m_s = np.zeros(3)
         self._lost = False
         self._frames_since_keyframe = 0
+        self._pending_map: tuple[float, Features, np.ndarray, np.ndarray] | None = None
         self._hint_at_pose: FloatArray | None = None
         self._hint_pending: FloatArray | None = None
         self.keypoints_px: FloatArray = np.zeros((0, 2))
@@ -111,6 +112,7 @@ class MetricMonoSlam:
         self._pose, self._t_s, self._velocity_m_s = pose, t_s, np.zeros(3)
         self._init_depth_m = self._median_depth_m(pose, ids)
         self._lost, self._frames_since_keyframe = False, 0
+        self._pending_map = None
         self._hint_at_pose = quat_to_rotation(attitude_q_body_to_world)
         self.keypoints_px, self.inlier_mask = features.uv_px, point_ids >= 0
         return True
@@ -123,9 +125,14 @@ class MetricMonoSlam:
         attitude_hint_q: IMU attitude (same world frame as at initialisation). Its change since
         the last tracked frame predicts where map points appear; its gravity direction is a
         prior on the camera tilt (``SlamSettings.tilt_prior_deg``, 0 = vision only).
+
+        The map update this frame calls for (a keyframe and its triangulation) is deferred:
+        :meth:`update_map` runs it, e.g. after the pose has been used for a setpoint, and the
+        next ``track`` runs it first if nobody did, so the results are the same either way.
         """
         if self._pose is None:
             raise RuntimeError("MetricMonoSlam.track called before a successful initialise()")
+        self.update_map()
         features = self._orb.extract(image)
         predicted = self._predict(t_s, attitude_hint_q)
         state: SlamState = "lost"
@@ -154,8 +161,14 @@ class MetricMonoSlam:
         self.inlier_mask[kp_ids[result.inliers]] = True
         self._accept(t_s, result.pose, state == "relocalised")
         self._lost = False
-        self._maybe_add_keyframe(t_s, features, pt_ids[result.inliers], kp_ids[result.inliers])
+        self._pending_map = (t_s, features, pt_ids[result.inliers], kp_ids[result.inliers])
         return self._output(t_s, True, result.n_inliers, state)
+
+    def update_map(self) -> None:
+        """Run the deferred map update of the last tracked frame (no-op if none)."""
+        if self._pending_map is not None:
+            pending, self._pending_map = self._pending_map, None
+            self._maybe_add_keyframe(*pending)
 
     def _predict(self, t_s: float, attitude_hint_q: FloatArray | None) -> Extrinsics:
         """Constant-velocity prediction of the camera pose, rotated by the IMU's attitude change

@@ -108,6 +108,25 @@ def hover_ge_command(
     _finish(record, json_file)
 
 
+@sim_app.command("table-5-4")
+def table_5_4_command(
+    seeds: SeedsOption = 20,
+    json_file: JsonOption = None,
+    reading: Annotated[
+        list[str] | None, typer.Option(help="only this reading (repeatable; default: all)")
+    ] = None,
+) -> None:
+    """Thesis Table 5.4 under every reading of its open choices (lab.sim.table_5_4)."""
+    from lab.sim.table_5_4 import READINGS, interpretation_table, render_interpretations
+
+    unknown = sorted(set(reading or ()) - set(READINGS))
+    if unknown:
+        raise _fail(ValueError(f"unknown reading(s) {unknown}; choose from {list(READINGS)}"))
+    rows = interpretation_table(hover_ge(), list(range(seeds)), reading)
+    console.print(render_interpretations(rows, seeds))
+    _finish({"seeds": list(range(seeds)), "readings": rows}, json_file)
+
+
 @sim_app.command("multi-controller")
 def multi_controller_command(
     seeds: SeedsOption = 5, json_file: JsonOption = None, log_dir: LogDirOption = None

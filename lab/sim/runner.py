@@ -14,6 +14,7 @@ readings the outer loop sees at t are from t - inner_period_s at the latest.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,10 +82,14 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
         rng,
     )
     g = spec.gravity_m_s2
-    limits = (
-        (-g, (spec.thrust_to_weight - 1.0) * g) if spec.thrust_limited else (-math.inf, math.inf)
-    )
-    inner = VerticalVelocityPI(spec.kp2, spec.ki2, spec.inner_max_vz_m_s, *limits)
+    lo, hi = (-math.inf, math.inf)
+    if spec.thrust_limited:
+        lo, hi = -g, (spec.thrust_to_weight - 1.0) * g
+    cap = spec.inner_accel_limit_m_s2
+    inner = VerticalVelocityPI(
+        spec.kp2, spec.ki2, spec.inner_max_vz_m_s, max(lo, -cap), min(hi, cap),
+        anti_windup=spec.inner_anti_windup,
+    )  # fmt: skip
     return ReducedZVehicle(
         altimeter=altimeter,
         inner=inner,
@@ -95,6 +100,10 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
         max_thrust_n=spec.thrust_to_weight * spec.mass_kg * g,
         inner_period_s=spec.inner_period_s,
         physics_dt_s=spec.physics_dt_s,
+        vref_filter_s=spec.vref_filter_s,
+        actuator_lag_s=spec.actuator_lag_s,
+        drag_n_s_m=spec.drag_n_s_m,
+        trimmed=spec.trimmed_start,
     )
 
 
@@ -139,8 +148,13 @@ def run_scenario(
     n_outer = 0
     t_v_used: float | None = None
     vz_cmd = 0.0
+    y_i_held, t_i_next = 0.0, 0.0
+    in_flight: deque[tuple[float, float]] = deque()  # (time to apply, command) when delayed
+    applied = 0.0
     for _ in range(n_ticks):
         t = vehicle.t_s
+        if spec.inertial_period_s > 0.0 and t >= t_i_next - 1e-9:
+            y_i_held, t_i_next = vehicle.vz_m_s, t_i_next + spec.inertial_period_s
         ref = Reference(z_m=spec.reference_at(t))
         vision.observe(t, vehicle.z_m)
         y_r = vehicle.sense()
@@ -152,7 +166,7 @@ def run_scenario(
             seen = vision.latest(t)
             published = vehicle.altimeter.published
             if seen is not None and published is not None:
-                y_i = vehicle.vz_m_s
+                y_i = y_i_held if spec.inertial_period_s > 0.0 else vehicle.vz_m_s
                 if spec.inertial_noise_m_s > 0.0:
                     y_i += float(inertial_rng.normal(0.0, spec.inertial_noise_m_s))
                 meas = AltitudeMeasurements(
@@ -171,7 +185,14 @@ def run_scenario(
                     ("fault_flag", float(detection.fault)), ("j", detection.j),
                 ):  # fmt: skip
                     rows[col].append(value)
-        vehicle.act(vz_cmd)
+        if spec.command_delay_s > 0.0:
+            if not in_flight or in_flight[-1][1] != vz_cmd:
+                in_flight.append((t + spec.command_delay_s, vz_cmd))
+            while in_flight and in_flight[0][0] <= t + 1e-9:
+                applied = in_flight.popleft()[1]
+            vehicle.act(applied)
+        else:
+            vehicle.act(vz_cmd)
     series = {c: np.asarray(v, dtype=np.float64) for c, v in rows.items()}
     metrics = score(
         series["t"],

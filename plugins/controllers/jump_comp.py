@@ -20,7 +20,12 @@ from plugins.controllers.pd import PD, check_gain
 class JumpCompensation:
     """The change of r1 [m] since the gate came on, injected at most ``max_rate_m_s``: the
     inner loop tracks y_r, so shifting the integrated velocity reference by the jump keeps the
-    true height. While the gate is off the injected total is held and the baseline follows r1."""
+    true height. While the gate is off the injected total is held and the baseline follows r1,
+    except for a release: when r1 comes back towards its baseline (the surface below drops
+    back, e.g. leaving the table, where r1 near 0 lets the gate fall mid-way), the injected
+    total keeps following r1 back towards zero while that moves the vehicle towards its
+    reference (``error_m`` = z_ref - y_v of the same sign as the release), so the part of
+    the jump the inner loop never acted on (its saturation) is not released as an overshoot."""
 
     def __init__(self, max_rate_m_s: float = 0.8) -> None:
         self.max_rate_m_s = check_gain("max_rate_m_s", max_rate_m_s, lower=1e-9)
@@ -30,12 +35,21 @@ class JumpCompensation:
         self.injected_m = 0.0
         self._baseline: float | None = None
 
-    def update(self, r1_m: float, gate: bool, dt_s: float) -> float:
-        """Velocity to add [m/s] for an outer tick of ``dt_s`` [s]."""
-        if self._baseline is None or not gate or dt_s <= 0.0:
+    def update(self, r1_m: float, gate: bool, dt_s: float, error_m: float = 0.0) -> float:
+        """Velocity to add [m/s] for an outer tick of ``dt_s`` [s]; ``error_m`` = z_ref - y_v
+        [m] decides whether a release may go on."""
+        if self._baseline is None or dt_s <= 0.0:
             self._baseline = r1_m - self.injected_m
             return 0.0
-        want = (r1_m - self._baseline) - self.injected_m
+        target = r1_m - self._baseline
+        if not gate:
+            if target * self.injected_m < 0.0:
+                target = 0.0  # r1 went past its baseline: release all, inject nothing new
+            releasing = abs(target) < abs(self.injected_m)
+            if not releasing or (target - self.injected_m) * error_m <= 0.0:
+                self._baseline = r1_m - self.injected_m
+                return 0.0
+        want = target - self.injected_m
         step = max(-self.max_rate_m_s * dt_s, min(self.max_rate_m_s * dt_s, want))
         self.injected_m += step
         return step / dt_s
@@ -67,7 +81,7 @@ class JumpCompensatedPD:
     def update(self, meas: AltitudeMeasurements, ref: Reference, detection: Detection) -> float:
         dt = 0.0 if self._last_t_s is None else meas.t_s - self._last_t_s
         self._last_t_s = meas.t_s
-        c = self.comp.update(detection.delta_m, detection.fault, dt)
+        c = self.comp.update(detection.delta_m, detection.fault, dt, ref.z_m - meas.y_v_m)
         limit = self.pd.max_vz_m_s
         return c + max(-limit - c, min(limit - c, self.pd.law(meas, ref)))
 
