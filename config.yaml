@@ -138,12 +138,12 @@ link:
   camera_components: [100, 101]   # components of the vehicle's system whose image stream is taken
 
 slam:
-  n_features: 600
+  n_features: 300             # 300 x 4 levels: 0.73x the track time of 600 x 6, same ATE (bench_slam_budget)
   init_altitude_m: 1.0
   keyframe_translation_m: 0.15
   min_inliers: 25
   refine: false
-  n_levels: 6
+  n_levels: 4
   scale_factor: 1.2
   fast_threshold: 12
   match_radius_px: 8.0

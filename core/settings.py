@@ -51,12 +51,12 @@ class LinkSettings(Strict):
 class SlamSettings(Strict):
     """Metric monocular SLAM (ORB + ground-plane initialisation, thesis 2.6.1)."""
 
-    n_features: int = Field(600, ge=50, le=5000)
+    n_features: int = Field(300, ge=50, le=5000)
     init_altitude_m: float = Field(1.0, gt=0.1)
     keyframe_translation_m: float = Field(0.15, gt=0.0)
     min_inliers: int = Field(25, ge=6)
     refine: bool = False
-    n_levels: int = Field(6, ge=1, le=12)
+    n_levels: int = Field(4, ge=1, le=12)
     scale_factor: float = Field(1.2, gt=1.0, le=2.0)
     fast_threshold: int = Field(12, ge=1, le=100)
     match_radius_px: float = Field(8.0, gt=0.0)
