@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -105,3 +106,21 @@ def test_inner_model_beats_pd_and_ftc1_on_the_table_5_5_setup():
     }
     assert rmse["inner_model"] < 0.7 * rmse["pd"]
     assert rmse["inner_model"] < 0.85 * rmse["ftc1"]
+
+
+def test_the_twin_delays_commands_and_the_law_stays_stable_with_the_delay():
+    """``command_delay_s``: the vehicle obeys each command 0.3 s late (the first descent
+    after t = 0 starts later); inner_model identifies the delay and still beats PD."""
+    spec = bebop_hover()
+    late = dataclasses.replace(spec, command_delay_s=0.3)
+
+    def first_descent_s(r) -> float:
+        s = r.series
+        return float(s["t"][np.argmax(s["truth_vz"] < -0.05)])
+
+    assert (
+        first_descent_s(run_scenario(late, "pd", seed=0))
+        >= first_descent_s(run_scenario(spec, "pd", seed=0)) + 0.25
+    )
+    rmse = {c: run_scenario(late, c, seed=1).metrics.rmse_m for c in ("pd", "inner_model")}
+    assert rmse["inner_model"] < rmse["pd"]
