@@ -34,6 +34,7 @@ from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
+from gcs.viz.scene import Scene
 
 SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
 SUMMARY_KEYS = ("rmse", "max_error", "climb_m", "precision", "recall", "slam_ate", "landed")
@@ -80,11 +81,12 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     files["report"] = str(run_dir / "report.md")
     tlog = TlogWriter(files["tlog"])
     csv = FlightLogWriter(files["csv"])
-    view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name)
     clock = VehicleClock(rate)
     plan = scenario.plan(settings)
     outer = scenario.outer_loop(settings, req.controller, req.seed)
     slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
+    scene = Scene.from_settings(settings, slam.camera)
+    view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name, scene)
     error: str | None = None
     vehicle = None
     mission: Mission | None = None

@@ -341,7 +341,7 @@ class Mission:
         keypoints, inliers = self.slam.keypoints_px, self.slam.inlier_mask
 
         def show_camera() -> None:
-            self.view.camera(frame.t_s, frame.image, keypoints, inliers)
+            self.view.camera(frame, keypoints, inliers)
 
         if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:
             self.log.slam_lost_frames += 1
@@ -393,7 +393,8 @@ class Mission:
                 "truth_y": float(truth.pos_m[1]) if truth else None,
             }
         )
-        self.view.poses(t, pose.pos_m, truth.pos_m if truth else None)
+        self.view.poses(t, pose.pos_m, pose.q_body_to_world, truth.pos_m if truth else None)
+        self.view.slam_map(t, self.slam.map)
         self.view.signals(
             t,
             {

@@ -14,8 +14,11 @@ class Frame:
     t_s: exposure time [s] in the vehicle's clock (CAMERA_TRIGGER.time_usec) for MAVLink
     frames, receive time in the ground station's clock for a video source.
     seq: frame number from the source. image: (H, W) grayscale or (H, W, 3) BGR uint8.
+    jpeg: the JPEG the image was decoded from, when it came as one (the MAVLink image
+    protocol), kept so that a recording stores it as received.
     """
 
     t_s: float
     seq: int
     image: np.ndarray
+    jpeg: bytes | None = None

@@ -307,7 +307,7 @@ class FrameReassembler:
             return None
         self._last_t_s = p.t_s
         self.counters.completed += 1
-        return Frame(t_s=p.t_s, seq=p.seq, image=image)
+        return Frame(t_s=p.t_s, seq=p.seq, image=image, jpeg=bytes(p.buf))
 
 
 _SOF_MARKERS = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}

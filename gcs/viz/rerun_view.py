@@ -1,30 +1,50 @@
-"""The flight in rerun: camera with tracked features, SLAM and true trajectories, map points,
-altitude signals, residual J, fault flag, estimated delta and commands.
+"""The flight in rerun: the received JPEG with its tracked features in a camera frustum at the
+SLAM pose, the SLAM map, the SLAM and true paths, the floor and tables, and the signals in one
+plot per unit (entity layout and views: :mod:`gcs.viz.layout`).
 
-Entity layout (timeline ``sim_time`` in seconds of simulation/vehicle time):
-``camera/image``, ``camera/features`` (inliers green, others red), ``world/slam`` and
-``world/truth`` (one point per frame, z up; the blueprint's 3D view shows every point up to the
-time cursor, so the trajectories draw without re-logging them), ``world/map``,
-``signals/<name>`` scalars.
+Size: the JPEG as received (no raw pixels), the map only at keyframes (at most every
+``MAP_PERIOD_S``), the paths as segments (:mod:`gcs.viz.trail`); a recording grows linearly
+with the flight (``benchmarks/bench_rerun.py`` measures MB per minute).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import cv2
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
+from gcs.frames.frame import Frame
 from core.settings import RerunSettings
+from gcs.slam.map import SlamMap
+from gcs.viz.layout import CAMERA, EVENTS, IMAGE, SIGNALS, TIMELINE, VEHICLE, blueprint
+from gcs.viz.scene import Scene
+from gcs.viz.trail import Trail
 
-TIMELINE = "sim_time"
+MAP_PERIOD_S = 2.0
+"""The map is re-logged at a new keyframe only when this much vehicle time has passed [s]."""
+FRUSTUM_DEPTH_M = 0.25  # where the 3-D view draws the image plane in front of the camera
+VIDEO_JPEG_QUALITY = 80  # for frames that came decoded (video sources), re-encoded for rerun
+TRACKED_RGB, UNTRACKED_RGB = (0, 220, 0), (230, 40, 40)
+PATH_RGB = {"slam": (40, 120, 255), "truth": (60, 200, 90)}
+MAP_RGB = (255, 170, 0)
 
 
 class FlightView:
-    """One rerun recording of one flight. ``mode`` off gives a view that logs nothing."""
+    """One rerun recording of one flight; ``mode`` off gives a view that logs nothing.
 
-    def __init__(self, settings: RerunSettings, rrd_path: Path | None, run_name: str) -> None:
+    scene: the floor, boxes and camera rig (None: no floor, boxes or frustum).
+    """
+
+    def __init__(
+        self,
+        settings: RerunSettings,
+        rrd_path: Path | None,
+        run_name: str,
+        scene: Scene | None = None,
+    ) -> None:
         self.enabled = settings.mode != "off"
         self.rrd_path = rrd_path if settings.mode == "file" else None
         if not self.enabled:
@@ -41,87 +61,167 @@ class FlightView:
             self.rec.connect_grpc(settings.address)
         else:
             self.rec.connect_grpc()
-        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        self.rec.send_blueprint(_blueprint())
+        self.rec.send_blueprint(blueprint(with_camera=True))
+        self._trails = {"slam": Trail(), "truth": Trail()}
+        self._map_logged: tuple[int, float] = (0, -np.inf)  # (keyframes, time) of the last map
+        self._last_t_s = 0.0
+        self._log_static(scene)
+
+    def _log_static(self, scene: Scene | None) -> None:
+        log = self.rec.log
+        log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for series in SIGNALS.values():
+            style = rr.SeriesLines(
+                colors=[series.color],
+                names=[series.label],
+                widths=[1.5],
+                interpolation_mode="StepAfter" if series.steps else "Linear",
+            )
+            log(series.entity, style, static=True)
+        if scene is None:
+            return
+        corners = scene.floor_corners_m()
+        log(
+            "world/floor",
+            rr.Mesh3D(
+                vertex_positions=corners,
+                triangle_indices=[[0, 1, 2], [0, 2, 3]],
+                albedo_factor=[120, 120, 128, 255],
+            ),
+            static=True,
+        )
+        if len(scene.box_mins_m):
+            log(
+                "world/boxes",
+                rr.Boxes3D(
+                    mins=scene.box_mins_m,
+                    sizes=scene.box_sizes_m,
+                    colors=[[150, 105, 60, 200]],
+                    fill_mode="Solid",
+                    labels=["table"] * len(scene.box_mins_m),
+                ),
+                static=True,
+            )
+        if scene.rig is not None:
+            rig = scene.rig
+            log(CAMERA, rr.Transform3D(translation=rig.offset_body_m, mat3x3=rig.r_body_camera), static=True)
+            log(
+                IMAGE,
+                rr.Pinhole(
+                    image_from_camera=rig.k_px,
+                    resolution=[rig.width_px, rig.height_px],
+                    image_plane_distance=FRUSTUM_DEPTH_M,
+                ),
+                static=True,
+            )
 
     def _at(self, t_s: float) -> None:
+        self._last_t_s = t_s
         self.rec.set_time(TIMELINE, duration=t_s)
 
     def camera(
         self,
-        t_s: float,
-        image: np.ndarray,
+        frame: Frame,
         keypoints_px: np.ndarray | None = None,
-        inliers: np.ndarray | None = None,
+        tracked: np.ndarray | None = None,
     ) -> None:
-        """The received frame and its tracked features (N, 2) px with an inlier mask (N,)."""
+        """The frame as received (its JPEG; a decoded video frame is re-encoded) and its
+        features (N, 2) px, ``tracked`` (N,) marking those matched to the map."""
         if not self.enabled:
             return
-        self._at(t_s)
-        self.rec.log("camera/image", rr.Image(image))
-        if keypoints_px is not None and len(keypoints_px):
-            mask = np.zeros(len(keypoints_px), bool) if inliers is None else inliers.astype(bool)
-            colors = np.where(mask[:, None], [[0, 220, 0]], [[230, 40, 40]]).astype(np.uint8)
-            self.rec.log("camera/features", rr.Points2D(keypoints_px, colors=colors, radii=1.5))
+        self._at(frame.t_s)
+        self.rec.log(IMAGE, rr.EncodedImage(contents=_jpeg_of(frame), media_type="image/jpeg"))
+        if keypoints_px is None:
+            return
+        mask = np.zeros(len(keypoints_px), bool) if tracked is None else tracked.astype(bool)
+        for name, rows, color in (
+            ("tracked", mask, TRACKED_RGB),
+            ("untracked", ~mask, UNTRACKED_RGB),
+        ):
+            points = np.asarray(keypoints_px, np.float32)[rows]
+            self.rec.log(f"{IMAGE}/{name}", rr.Points2D(points, colors=[color], radii=1.5))
 
     def poses(
-        self, t_s: float, slam_pos_m: np.ndarray | None, truth_pos_m: np.ndarray | None
+        self,
+        t_s: float,
+        slam_pos_m: np.ndarray,
+        slam_q_wxyz: np.ndarray,
+        truth_pos_m: np.ndarray | None,
     ) -> None:
-        """The SLAM and (when known) true positions, world z up [m]: one point each."""
+        """The SLAM body pose (moves the camera frustum) and, when known, the true position;
+        world z up [m], ``slam_q_wxyz`` body to world [w, x, y, z]."""
         if not self.enabled:
             return
         self._at(t_s)
-        for name, pos, color in (
-            ("slam", slam_pos_m, [40, 120, 255]),
-            ("truth", truth_pos_m, [250, 250, 250]),
-        ):
-            if pos is not None:
-                self.rec.log(
-                    f"world/{name}",
-                    rr.Points3D([np.asarray(pos, float)], colors=[color], radii=0.005),
-                )
+        w, x, y, z = (float(v) for v in slam_q_wxyz)
+        self.rec.log(
+            VEHICLE,
+            rr.Transform3D(translation=slam_pos_m, quaternion=rr.Quaternion(xyzw=[x, y, z, w])),
+        )
+        self._trail("slam", t_s, slam_pos_m)
+        if truth_pos_m is not None:
+            self.rec.log(
+                "world/truth/position",
+                rr.Points3D([truth_pos_m], colors=[PATH_RGB["truth"]], radii=0.01),
+            )
+            self._trail("truth", t_s, truth_pos_m)
 
-    def map_points(self, t_s: float, points_m: np.ndarray) -> None:
-        if not self.enabled or not len(points_m):
+    def _trail(self, name: str, t_s: float, pos_m: np.ndarray) -> None:
+        for index, points in self._trails[name].add(t_s, pos_m):
+            self._log_segment(name, index, points)
+
+    def _log_segment(self, name: str, index: int, points: np.ndarray) -> None:
+        self.rec.log(
+            f"world/{name}/path/{index:04d}",
+            rr.LineStrips3D([points.astype(np.float32)], colors=[PATH_RGB[name]], radii=0.003),
+        )
+
+    def slam_map(self, t_s: float, slam_map: SlamMap) -> None:
+        """The live map points at a new keyframe (at most every MAP_PERIOD_S)."""
+        if not self.enabled:
             return
+        keyframes, logged_s = self._map_logged
+        if len(slam_map.keyframes) == keyframes or t_s - logged_s < MAP_PERIOD_S:
+            return
+        self._map_logged = (len(slam_map.keyframes), t_s)
         self._at(t_s)
-        self.rec.log("world/map", rr.Points3D(points_m, colors=[[255, 170, 0]], radii=0.004))
+        points = slam_map.points_m[slam_map.alive].astype(np.float32)
+        self.rec.log("world/map", rr.Points3D(points, colors=[MAP_RGB], radii=0.004))
 
-    def signals(self, t_s: float, values: dict[str, float]) -> None:
-        """Scalars such as z_ref, y_r, y_v, truth_z, J, fault, delta_hat, vz_cmd."""
+    def signals(self, t_s: float, values: dict[str, float | None]) -> None:
+        """Scalars by the keys of :data:`gcs.viz.layout.SIGNALS`; None / nan are skipped."""
         if not self.enabled:
             return
         self._at(t_s)
-        for name, value in values.items():
+        for key, value in values.items():
+            if key not in SIGNALS:
+                raise ValueError(f"unknown signal {key!r}; known: {', '.join(SIGNALS)}")
             if value is not None and np.isfinite(value):
-                self.rec.log(f"signals/{name}", rr.Scalars(float(value)))
+                self.rec.log(SIGNALS[key].entity, rr.Scalars(float(value)))
 
     def event(self, t_s: float, text: str, level: str = "INFO") -> None:
         if not self.enabled:
             return
         self._at(t_s)
-        self.rec.log("events", rr.TextLog(text, level=level))
+        self.rec.log(EVENTS, rr.TextLog(text, level=level))
 
     def close(self) -> None:
-        if self.enabled:
-            self.rec.flush()
-            self.rec.disconnect()
-            self.enabled = False
+        if not self.enabled:
+            return
+        self._at(self._last_t_s)
+        for name, trail in self._trails.items():
+            for index, points in trail.flush():
+                self._log_segment(name, index, points)
+        self.rec.flush()
+        self.rec.disconnect()
+        self.enabled = False
 
 
-def _blueprint() -> rrb.Blueprint:
-    """3D view with the whole trajectory up to the cursor, camera, and the signal plots."""
-    history = rrb.VisibleTimeRange(
-        TIMELINE,
-        start=rrb.TimeRangeBoundary.infinite(),
-        end=rrb.TimeRangeBoundary.cursor_relative(),
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", time_ranges=history),
-            rrb.Vertical(
-                rrb.Spatial2DView(origin="camera"),
-                rrb.TimeSeriesView(origin="signals"),
-            ),
-        )
-    )
+def _jpeg_of(frame: Any) -> bytes:
+    jpeg = getattr(frame, "jpeg", None)
+    if jpeg is not None:
+        return bytes(jpeg)
+    ok, buf = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, VIDEO_JPEG_QUALITY])
+    if not ok:
+        raise ValueError(f"could not JPEG-encode a frame of shape {frame.image.shape}")
+    return buf.tobytes()
