@@ -82,7 +82,7 @@ def blueprint(with_camera: bool) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left, row_shares=[3, 2][: len(left)]),
-            rrb.Vertical(*plots, row_shares=[3, 2, 2, 2, 1]),
+            rrb.Vertical(*plots, row_shares=[3, 2, 2, 2, 2]),
             column_shares=[3, 2],
         ),
         rrb.BlueprintPanel(state="collapsed"),

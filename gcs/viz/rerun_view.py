@@ -27,6 +27,12 @@ MAP_PERIOD_S = 2.0
 """The map is re-logged at a new keyframe only when this much vehicle time has passed [s]."""
 FRUSTUM_DEPTH_M = 0.25  # where the 3-D view draws the image plane in front of the camera
 VIDEO_JPEG_QUALITY = 80  # for frames that came decoded (video sources), re-encoded for rerun
+FILE_BATCHING = rr.ChunkBatcherConfig(
+    flush_tick=5.0, flush_num_bytes=8 * 2**20, flush_num_rows=500
+)
+"""A file gets chunks of about 2 s of a flight (500 rows: ~16 entities at 15 Hz) rather than one
+per entity every 200 ms (rerun's default, made for live viewers): each chunk costs ~1 kB of
+metadata in the file and in the writer's memory until the file is closed."""
 TRACKED_RGB, UNTRACKED_RGB = (0, 220, 0), (230, 40, 40)
 PATH_RGB = {"slam": (40, 120, 255), "truth": (60, 200, 90)}
 MAP_RGB = (255, 170, 0)
@@ -49,7 +55,8 @@ class FlightView:
         self.rrd_path = rrd_path if settings.mode == "file" else None
         if not self.enabled:
             return
-        self.rec = rr.RecordingStream("gebridge", recording_id=run_name)
+        batching = FILE_BATCHING if settings.mode == "file" else None
+        self.rec = rr.RecordingStream("gebridge", recording_id=run_name, batcher_config=batching)
         if settings.mode == "file":
             if rrd_path is None:
                 raise ValueError("rerun mode 'file' needs a path for the .rrd recording")
@@ -173,7 +180,7 @@ class FlightView:
     def _log_segment(self, name: str, index: int, points: np.ndarray) -> None:
         self.rec.log(
             f"world/{name}/path/{index:04d}",
-            rr.LineStrips3D([points.astype(np.float32)], colors=[PATH_RGB[name]], radii=0.003),
+            rr.LineStrips3D([points.astype(np.float32)], colors=[PATH_RGB[name]], radii=0.005),
         )
 
     def slam_map(self, t_s: float, slam_map: SlamMap) -> None:
