@@ -22,13 +22,13 @@ import cv2
 import numpy as np
 import rerun as rr
 
+from core.camera.model import CameraModel
+from core.settings import RerunSettings, SlamSettings, load_settings
 from gcs.frames.frame import Frame
-from gcs.settings import RerunSettings, SlamSettings, load_settings
-from gcs.slam.flights import hover_descent_hold
 from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from gcs.viz.scene import Scene
-from sitl.camera.model import CameraModel
+from lab.slam.flights import hover_descent_hold
 from sitl.camera.renderer import Renderer
 from sitl.camera.stream import jpeg_encode
 
@@ -71,7 +71,9 @@ def main() -> None:
     slam = MetricMonoSlam(camera, SlamSettings())
     out = Path(tempfile.mkdtemp(prefix="bench_rerun_"))
     new_path, old_path = out / "new.rrd", out / "previous.rrd"
-    view = FlightView(RerunSettings(mode="file"), new_path, "new", Scene.from_settings(settings, camera))
+    view = FlightView(
+        RerunSettings(mode="file"), new_path, "new", Scene.from_settings(settings, camera)
+    )
     old = PreviousLogger(old_path)
     log_s = {"new": 0.0, "previous": 0.0}
     jpeg_bytes = 0

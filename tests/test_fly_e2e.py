@@ -15,7 +15,6 @@ import numpy as np
 import pandas as pd
 import pytest
 from pymavlink import mavutil
-from rerun.chunk import RrdReader
 
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
@@ -23,10 +22,12 @@ from gcs.record.contract import FLIGHT_LOG_COLUMNS
 from gcs.record.run_metrics import episode_scores
 from gcs.record.tlog_notes import NOTE_NAMES
 from gcs.scenarios import EPISODE_THRESHOLD_M
+from gcs.viz.rrd_contents import entity_archetypes
 
 SEED = 3
 HOLD_S = 20.0
 SPEED = 2.0
+RRD_MB_PER_MIN = 15.0  # README: under 150 MB for a 10-minute flight
 
 
 def fly(tmp: Path, controller: str, rerun_mode: str) -> dict:
@@ -80,8 +81,24 @@ def test_ftc1_flight_records_are_readable(flights):
         names.add(msg.name.rstrip("\x00") if isinstance(msg.name, str) else msg.name.decode())
     assert set(NOTE_NAMES.values()) | {"ALT_DELTA"} <= names
 
-    summary = RrdReader(files["rrd"]).stream().collect().summary()
-    assert "/camera/image" in summary and "/signals/" in summary
+    found = entity_archetypes(files["rrd"])  # the recording as rerun's reader sees it
+    for entity, archetypes in {
+        "/world/floor": {"Mesh3D"},
+        "/world/vehicle": {"Transform3D"},
+        "/world/vehicle/camera": {"Transform3D"},
+        "/world/vehicle/camera/image": {"Pinhole", "EncodedImage"},
+        "/world/vehicle/camera/image/tracked": {"Points2D"},
+        "/world/map": {"Points3D"},
+        "/world/slam/path/0000": {"LineStrips3D"},
+        "/world/truth/path/0000": {"LineStrips3D"},
+        "/signals/height/z_vision": {"Scalars"},
+        "/signals/detector/fault_flag": {"Scalars"},
+        "/signals/command/vz_cmd": {"Scalars"},
+        "/events": {"TextLog"},
+    }.items():
+        assert archetypes <= found.get(entity, set()), (entity, found.get(entity))
+    mb_per_min = Path(files["rrd"]).stat().st_size / 1e6 / (df["t"].iloc[-1] - df["t"].iloc[0]) * 60
+    assert mb_per_min < RRD_MB_PER_MIN, mb_per_min
 
     report = Path(files["report"])
     assert report.is_file() and "ftc1_kf" in report.read_text(encoding="utf-8")

@@ -13,13 +13,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import rerun.blueprint as rrb
+
+from gcs.viz.scene import Scene
 
 TIMELINE = "sim_time"
 VEHICLE = "world/vehicle"
 CAMERA = f"{VEHICLE}/camera"
 IMAGE = f"{CAMERA}/image"
 EVENTS = "events"
+EYE_TARGET_HEIGHT_M = 0.6
+EYE_OFFSET = (-0.9, -1.3, 0.9)  # eye position from the target, in floor half-sides
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,18 +64,21 @@ SIGNALS = {
 """The signals the flight logs, by the key the mission passes."""
 
 
-def blueprint(with_camera: bool) -> rrb.Blueprint:
-    """3-D world and camera on the left; one plot per unit and the events on the right."""
-    left: list[rrb.View] = [
-        rrb.Spatial3DView(
-            origin="world",
-            name="world (SLAM pose, map, truth)",
-            eye_controls=rrb.EyeControls3D(
-                position=(-2.2, -2.4, 1.9), look_target=(0.3, 0.0, 0.3), eye_up=(0.0, 0.0, 1.0)
-            ),
+def blueprint(scene: Scene | None) -> rrb.Blueprint:
+    """3-D world and camera on the left; one plot per unit and the events on the right. The
+    3-D eye looks at the scene's floor from behind the take-off point, above it."""
+    eye = None
+    if scene is not None:
+        target = np.append(scene.floor_centre_m[:2], EYE_TARGET_HEIGHT_M)
+        eye = rrb.EyeControls3D(
+            position=target + scene.floor_half_m * np.array(EYE_OFFSET),
+            look_target=target,
+            eye_up=(0.0, 0.0, 1.0),
         )
+    left: list[rrb.View] = [
+        rrb.Spatial3DView(origin="world", name="world (SLAM pose, map, truth)", eye_controls=eye)
     ]
-    if with_camera:
+    if scene is not None and scene.rig is not None:
         left.append(rrb.Spatial2DView(origin=IMAGE, name="camera (tracked features)"))
     plots: list[rrb.View] = [
         rrb.TimeSeriesView(
@@ -82,10 +90,10 @@ def blueprint(with_camera: bool) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left, row_shares=[3, 2][: len(left)]),
-            rrb.Vertical(*plots, row_shares=[3, 2, 2, 2, 2]),
+            rrb.Vertical(*plots, row_shares=[3, 2, 2, 2, 3]),
             column_shares=[3, 2],
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
     )

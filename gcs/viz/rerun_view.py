@@ -16,8 +16,8 @@ import cv2
 import numpy as np
 import rerun as rr
 
-from gcs.frames.frame import Frame
 from core.settings import RerunSettings
+from gcs.frames.frame import Frame
 from gcs.slam.map import SlamMap
 from gcs.viz.layout import CAMERA, EVENTS, IMAGE, SIGNALS, TIMELINE, VEHICLE, blueprint
 from gcs.viz.scene import Scene
@@ -27,9 +27,7 @@ MAP_PERIOD_S = 2.0
 """The map is re-logged at a new keyframe only when this much vehicle time has passed [s]."""
 FRUSTUM_DEPTH_M = 0.25  # where the 3-D view draws the image plane in front of the camera
 VIDEO_JPEG_QUALITY = 80  # for frames that came decoded (video sources), re-encoded for rerun
-FILE_BATCHING = rr.ChunkBatcherConfig(
-    flush_tick=5.0, flush_num_bytes=8 * 2**20, flush_num_rows=500
-)
+FILE_BATCHING = rr.ChunkBatcherConfig(flush_tick=5.0, flush_num_bytes=8 * 2**20, flush_num_rows=500)
 """A file gets chunks of about 2 s of a flight (500 rows: ~16 entities at 15 Hz) rather than one
 per entity every 200 ms (rerun's default, made for live viewers): each chunk costs ~1 kB of
 metadata in the file and in the writer's memory until the file is closed."""
@@ -68,7 +66,7 @@ class FlightView:
             self.rec.connect_grpc(settings.address)
         else:
             self.rec.connect_grpc()
-        self.rec.send_blueprint(blueprint(with_camera=True))
+        self.rec.send_blueprint(blueprint(scene))
         self._trails = {"slam": Trail(), "truth": Trail()}
         self._map_logged: tuple[int, float] = (0, -np.inf)  # (keyframes, time) of the last map
         self._last_t_s = 0.0
@@ -111,7 +109,11 @@ class FlightView:
             )
         if scene.rig is not None:
             rig = scene.rig
-            log(CAMERA, rr.Transform3D(translation=rig.offset_body_m, mat3x3=rig.r_body_camera), static=True)
+            log(
+                CAMERA,
+                rr.Transform3D(translation=rig.offset_body_m, mat3x3=rig.r_body_camera),
+                static=True,
+            )
             log(
                 IMAGE,
                 rr.Pinhole(
