@@ -186,6 +186,7 @@ scenario:                     # bebop-hover: thesis Table 5.5 set-up
 rerun:
   mode: file                  # off | spawn | connect | file
   address: null
+  camera_every_n: 1           # record every n-th received frame (~15 MB/min at 1, ~9 at 2)
 
 record:
   directory: runs

@@ -113,8 +113,12 @@ class ScenarioSettings(Strict):
 
 
 class RerunSettings(Strict):
+    """The flight recording (gcs.viz): where it goes, and how many received camera frames go
+    into it (1 = every frame; 2 = every second one, halving its size; signals: every step)."""
+
     mode: Literal["off", "spawn", "connect", "file"] = "file"
     address: str | None = None
+    camera_every_n: int = Field(1, ge=1, le=100)
 
 
 class RecordSettings(Strict):

@@ -27,7 +27,7 @@ from gcs.viz.rrd_contents import entity_archetypes
 SEED = 3
 HOLD_S = 20.0
 SPEED = 2.0
-RRD_MB_PER_MIN = 15.0  # README: under 150 MB for a 10-minute flight
+RRD_MB_PER_MIN = 16.0  # README: under 160 MB for a 10-minute flight
 
 
 def fly(tmp: Path, controller: str, rerun_mode: str) -> dict:

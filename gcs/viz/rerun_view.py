@@ -70,6 +70,8 @@ class FlightView:
         self._trails = {"slam": Trail(), "truth": Trail()}
         self._map_logged: tuple[int, float] = (0, -np.inf)  # (keyframes, time) of the last map
         self._last_t_s = 0.0
+        self._camera_every_n = settings.camera_every_n
+        self._frames_seen = 0
         self._log_static(scene)
 
     def _log_static(self, scene: Scene | None) -> None:
@@ -135,8 +137,12 @@ class FlightView:
         tracked: np.ndarray | None = None,
     ) -> None:
         """The frame as received (its JPEG; a decoded video frame is re-encoded) and its
-        features (N, 2) px, ``tracked`` (N,) marking those matched to the map."""
+        features (N, 2) px, ``tracked`` (N,) marking those matched to the map; every
+        ``camera_every_n``-th frame only."""
         if not self.enabled:
+            return
+        self._frames_seen += 1
+        if (self._frames_seen - 1) % self._camera_every_n:
             return
         self._at(frame.t_s)
         self.rec.log(IMAGE, rr.EncodedImage(contents=_jpeg_of(frame), media_type="image/jpeg"))
