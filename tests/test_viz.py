@@ -172,3 +172,16 @@ def test_off_mode_writes_nothing(tmp_path: Path) -> None:
     view.signals(0.0, {"y_r": 1.0})
     view.close()
     assert not (tmp_path / "x.rrd").exists()
+
+
+def test_camera_every_n_keeps_every_nth_frame_and_every_signal(tmp_path: Path) -> None:
+    path = tmp_path / "thin.rrd"
+    view = FlightView(RerunSettings(mode="file", camera_every_n=3), path, "thin")
+    rng = np.random.default_rng(1)
+    for k in range(10):
+        view.camera(jpeg_frame(k / RATE_HZ, k, rng), rng.uniform(0, 30, (4, 2)))
+        view.signals(k / RATE_HZ, {"y_r": 1.0})
+    view.close()
+    assert len(column_rows(path, f"/{IMAGE}", "EncodedImage:blob")) == 4  # frames 0, 3, 6, 9
+    assert len(column_rows(path, f"/{IMAGE}/untracked", "Points2D:positions")) == 4
+    assert len(column_rows(path, "/signals/height/y_r", "Scalars:scalars")) == 10

@@ -3,9 +3,11 @@ not part of CI).
 
 Serves FLIGHT.rrd with the installed rerun's own web viewer on localhost, opens it in headless
 Chromium through chromedriver (Debian: ``apt-get install chromium chromium-driver``; Python:
-``pip install selenium``), moves the time cursor to ``--at`` seconds, waits and saves a PNG.
+``pip install selenium``), waits for the recording to load, optionally clicks once
+(``--click x,y``, e.g. on the time bar to move the time cursor), and saves a PNG.
 
-    python docs/tools/rerun_screenshot.py runs/<run>/flight.rrd docs/rerun-view.png [--at 20]
+    python docs/tools/rerun_screenshot.py runs/<run>/flight.rrd docs/rerun-view.png
+        [--click 830,793] [--wait-s 120]
 """
 
 from __future__ import annotations
@@ -17,12 +19,14 @@ import signal
 import subprocess
 import tempfile
 import time
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
 from selenium import webdriver
 from selenium.common.exceptions import TimeoutException
 from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
 CHROMIUM_FLAGS = (
     "--headless=new",
@@ -69,7 +73,11 @@ def main() -> None:
     ap.add_argument("--grpc-port", type=int, default=19876)
     ap.add_argument("--size", default="1600,1000", help="window width,height [px]")
     ap.add_argument("--wait-s", type=float, default=40.0, help="time for the viewer to load")
-    ap.add_argument("--at", type=float, default=None, help="time cursor [s of sim_time]")
+    ap.add_argument(
+        "--click",
+        default=None,
+        help="x,y [px] to click once loaded, e.g. on the time bar to move the time cursor",
+    )
     ap.add_argument("--rerun", default=shutil.which("rerun"), help="the rerun CLI")
     args = ap.parse_args()
     if args.rerun is None:
@@ -97,11 +105,15 @@ def main() -> None:
         opts.add_argument(f"--window-size={args.size}")
         driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
         try:
-            url = f"{base}/?url=rerun%2Bhttp://127.0.0.1:{args.grpc_port}/proxy"
-            if args.at is not None:
-                url += f"&time=sim_time@{args.at}s"
-            driver.get(url)
+            source = f"rerun+http://127.0.0.1:{args.grpc_port}/proxy"
+            driver.get(f"{base}/?url={urllib.parse.quote(source, safe='')}")
             time.sleep(args.wait_s)
+            if args.click:
+                x, y = (int(v) for v in args.click.split(","))
+                clicks = ActionBuilder(driver)
+                clicks.pointer_action.move_to_location(x, y).click()
+                clicks.perform()
+                time.sleep(10.0)
             args.png.parent.mkdir(parents=True, exist_ok=True)
             save_screenshot(driver, args.png)
         finally:
