@@ -70,6 +70,7 @@ def test_round_trip_equals_the_decoded_jpeg(feed: CameraFeed) -> None:
         frame = results[-1]
         expected = cv2.imdecode(np.frombuffer(jpeg_of(cap.messages), np.uint8), 0)
         np.testing.assert_array_equal(frame.image, expected)
+        assert frame.jpeg == jpeg_of(cap.messages)  # kept as received, for the recording
         assert frame.seq == cap.seq and frame.t_s == pytest.approx(cap.t_s, abs=1e-6)
         assert np.mean(np.abs(frame.image.astype(int) - cap.image.astype(int))) < 3.0
     assert out.counters.as_dict() == {

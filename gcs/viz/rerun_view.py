@@ -10,7 +10,6 @@ with the flight (``benchmarks/bench_rerun.py`` measures MB per minute).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import cv2
 import numpy as np
@@ -232,10 +231,9 @@ class FlightView:
         self.enabled = False
 
 
-def _jpeg_of(frame: Any) -> bytes:
-    jpeg = getattr(frame, "jpeg", None)
-    if jpeg is not None:
-        return bytes(jpeg)
+def _jpeg_of(frame: Frame) -> bytes:
+    if frame.jpeg is not None:
+        return frame.jpeg
     ok, buf = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, VIDEO_JPEG_QUALITY])
     if not ok:
         raise ValueError(f"could not JPEG-encode a frame of shape {frame.image.shape}")
