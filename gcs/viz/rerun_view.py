@@ -9,6 +9,7 @@ with the flight (``benchmarks/bench_rerun.py`` measures MB per minute).
 
 from __future__ import annotations
 
+from collections import defaultdict
 from pathlib import Path
 
 import cv2
@@ -22,6 +23,8 @@ from gcs.viz.layout import CAMERA, EVENTS, IMAGE, SIGNALS, TIMELINE, VEHICLE, bl
 from gcs.viz.scene import Scene
 from gcs.viz.trail import Trail
 
+SIGNAL_PERIOD_S = 1.0
+"""Signals are sent in columns at most this often [s of vehicle time] (live viewers lag by it)."""
 MAP_PERIOD_S = 2.0
 """The map is re-logged at a new keyframe only when this much vehicle time has passed [s]."""
 FRUSTUM_DEPTH_M = 0.25  # where the 3-D view draws the image plane in front of the camera
@@ -69,6 +72,8 @@ class FlightView:
         self._trails = {"slam": Trail(), "truth": Trail()}
         self._map_logged: tuple[int, float] = (0, -np.inf)  # (keyframes, time) of the last map
         self._last_t_s = 0.0
+        self._pending: dict[str, list[tuple[float, float]]] = defaultdict(list)
+        self._signals_sent_s = -np.inf
         self._camera_every_n = settings.camera_every_n
         self._frames_seen = 0
         self._log_static(scene)
@@ -144,7 +149,8 @@ class FlightView:
         if (self._frames_seen - 1) % self._camera_every_n:
             return
         self._at(frame.t_s)
-        self.rec.log(IMAGE, rr.EncodedImage(contents=_jpeg_of(frame), media_type="image/jpeg"))
+        jpeg = np.frombuffer(_jpeg_of(frame), np.uint8)  # bytes would be converted one by one
+        self.rec.log(IMAGE, rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
         if keypoints_px is None:
             return
         mask = np.zeros(len(keypoints_px), bool) if tracked is None else tracked.astype(bool)
@@ -203,15 +209,30 @@ class FlightView:
         self.rec.log("world/map", rr.Points3D(points, colors=[MAP_RGB], radii=0.004))
 
     def signals(self, t_s: float, values: dict[str, float | None]) -> None:
-        """Scalars by the keys of :data:`gcs.viz.layout.SIGNALS`; None / nan are skipped."""
+        """Scalars by the keys of :data:`gcs.viz.layout.SIGNALS`; None / nan are skipped.
+        Buffered and sent as columns every SIGNAL_PERIOD_S (one call per signal, not per
+        step)."""
         if not self.enabled:
             return
-        self._at(t_s)
         for key, value in values.items():
             if key not in SIGNALS:
                 raise ValueError(f"unknown signal {key!r}; known: {', '.join(SIGNALS)}")
             if value is not None and np.isfinite(value):
-                self.rec.log(SIGNALS[key].entity, rr.Scalars(float(value)))
+                self._pending[SIGNALS[key].entity].append((t_s, float(value)))
+        if t_s - self._signals_sent_s >= SIGNAL_PERIOD_S:
+            self._send_signals(t_s)
+
+    def _send_signals(self, t_s: float) -> None:
+        for entity, rows in self._pending.items():
+            if rows:
+                times, scalars = zip(*rows, strict=True)
+                self.rec.send_columns(
+                    entity,
+                    indexes=[rr.TimeColumn(TIMELINE, duration=times)],
+                    columns=rr.Scalars.columns(scalars=scalars),
+                )
+                rows.clear()
+        self._signals_sent_s = t_s
 
     def event(self, t_s: float, text: str, level: str = "INFO") -> None:
         if not self.enabled:
@@ -222,6 +243,7 @@ class FlightView:
     def close(self) -> None:
         if not self.enabled:
             return
+        self._send_signals(self._last_t_s)
         self._at(self._last_t_s)
         for name, trail in self._trails.items():
             for index, points in trail.flush():
