@@ -399,31 +399,56 @@ def _merged(name: str, base_name: str, base: Mapping[str, Any], new: Mapping[str
     return _frozen({**base, **new} if name == base_name else new)
 
 
+def _with_plugin_params(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
+    """``base`` with the ``controller`` and ``detector`` sections' params merged into the rows
+    and detectors that use the same plugins (the scenario keeps everything else)."""
+    ctrl, det = settings.controller, settings.detector
+
+    def on_top(
+        name: str | None, own: str, params: Mapping[str, Any], new: Mapping[str, Any]
+    ) -> Mapping[str, Any]:
+        return _frozen({**params, **new}) if name == own else params
+
+    rows = {
+        k: dataclasses.replace(
+            row,
+            params=on_top(row.plugin, ctrl.name, row.params, ctrl.params),
+            detector_params=on_top(row.detector, det.name, row.detector_params, det.params),
+        )
+        for k, row in base.controllers.items()
+    }
+    return dataclasses.replace(
+        base,
+        detector_params=on_top(base.detector, det.name, base.detector_params, det.params),
+        controllers=_frozen(rows),
+    )
+
+
 def from_settings(settings: Settings, name: str | None = None) -> ScenarioSpec:
     """The built-in scenario ``name`` (default: ``settings.scenario.name``) with the values of
-    ``settings``: the ``scenario`` section (reference, start, duration, outer period, vision),
-    vehicle, ground effect, altimeter and its fault, inner loop, physics step and detector; the
-    rows whose plugin is ``settings.controller.name`` get its params on top of theirs, and every
-    row's command limit is ``safety.max_vz_m_s``. Plugin parameters are merged (the config's
-    win) when the config names the scenario's plugin, replaced otherwise."""
+    ``settings`` on top of its own defaults.
+
+    Always: the rows whose plugin is ``settings.controller.name`` get its params on top of
+    theirs, and the scenario's detector (and a row's own) gets ``settings.detector.params`` on
+    top when it is the same plugin. When ``settings.scenario.name`` names this scenario, also:
+    the ``scenario`` section (reference, start, duration, outer period, vision), vehicle,
+    ground effect, altimeter and its fault, inner loop, physics step, the detector plugin
+    itself, and every row's command limit ``safety.max_vz_m_s``. Plugin parameters are merged
+    (the config's win) when the config names the scenario's plugin, replaced otherwise."""
     key = name or settings.scenario.name
     if key not in SCENARIOS:
         raise ValueError(
             f"scenario.name: unknown scenario {key!r}; allowed: {', '.join(SCENARIOS)}"
         )
     base = SCENARIOS[key]()
+    if settings.scenario.name != key:
+        return _with_plugin_params(base, settings)
     sc, veh, alt = settings.scenario, settings.vehicle, settings.altimeter
-    inner, ctrl = settings.inner_loop, settings.controller
+    inner, max_vz = settings.inner_loop, settings.safety.max_vz_m_s
     rows = {
-        k: dataclasses.replace(
-            row,
-            params=_frozen(
-                {**row.params, **(ctrl.params if row.plugin == ctrl.name else {}),
-                 "max_vz_m_s": settings.safety.max_vz_m_s}
-            ),
-        )
-        for k, row in base.controllers.items()
-    }  # fmt: skip
+        k: dataclasses.replace(row, params=_frozen({**row.params, "max_vz_m_s": max_vz}))
+        for k, row in _with_plugin_params(base, settings).controllers.items()
+    }
     return dataclasses.replace(
         base,
         duration_s=sc.duration_s,

@@ -25,7 +25,7 @@ from gcs.app.outer_loop import OuterLoopStep
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
 from gcs.ge_vision.laws import LAWS, VisionGate, make_law
 from gcs.ge_vision.table_cases import CASES, TablePassCase
-from gcs.scenarios import SCENARIOS, make_controller, make_detector
+from gcs.scenarios import SCENARIOS, from_settings, make_controller, make_detector
 from plugins.base import Reference
 
 FLY_TABLE_X0_M = 1.3
@@ -50,7 +50,9 @@ class FlyScenario(Protocol):
 
 
 class BebopHover:
-    """Thesis Table 5.5 on the SITL (or a real vehicle)."""
+    """Thesis Table 5.5 on the SITL (or a real vehicle): the rows of the scenario's table, each
+    built from the settings with the scenario's values beneath
+    (:func:`gcs.scenarios.from_settings`)."""
 
     label = "bebop-hover"
 
@@ -67,10 +69,9 @@ class BebopHover:
         return FlightPlan.from_settings(settings)
 
     def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep:
+        spec = from_settings(settings, self.label)
         return OuterLoopStep(
-            make_controller(self.spec, controller),
-            make_detector(self.spec, controller),
-            PlanarHold(),
+            make_controller(spec, controller), make_detector(spec, controller), PlanarHold()
         )
 
     def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
@@ -174,9 +175,18 @@ class TablePass:
         return TablePassPlan(self.case)
 
     def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep:
+        """The law's plugin and the gate's residual detector with the ``controller`` and
+        ``detector`` sections' params on top of the law's when they name the same plugins."""
         foe_rng = np.random.default_rng(np.random.SeedSequence([seed, 101]))
         front = CameraModel.from_settings(settings.front_camera)
-        law, gate = make_law(controller, front, foe_rng)
+        ctrl, det = settings.controller, settings.detector
+        law, gate = make_law(
+            controller,
+            front,
+            foe_rng,
+            controller_params=ctrl.params if ctrl.name == LAWS[controller].controller else None,
+            residual_params=det.params if det.name == "residual" else None,
+        )
         return OuterLoopStep(law, gate, PlanarHold())
 
     def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -137,15 +138,18 @@ def make_law(
     front_camera: CameraModel | None = None,
     rng: np.random.Generator | None = None,
     cnn: VisionGeDetector | None = None,
+    controller_params: Mapping[str, Any] | None = None,
+    residual_params: Mapping[str, Any] | None = None,
 ) -> tuple[OuterLoop, VisionGate]:
     """The controller and gate of law ``name``; ``front_camera`` (and ``rng`` for the FoE
     tracker) are needed by the FoE gate, ``cnn`` defaults to the shipped network with the
-    GATE_HOLD hold."""
+    GATE_HOLD hold. ``controller_params`` / ``residual_params`` go on top of ``PD_GAINS`` /
+    ``RESIDUAL_DETECTOR``."""
     if name not in LAWS:
         raise ValueError(f"unknown table-pass law {name!r}; choose one of: {', '.join(LAWS)}")
     law = LAWS[name]
-    controller = CONTROLLERS.create(law.controller, **PD_GAINS)
-    residual = DETECTORS.create("residual", **RESIDUAL_DETECTOR)
+    controller = CONTROLLERS.create(law.controller, **{**PD_GAINS, **(controller_params or {})})
+    residual = DETECTORS.create("residual", **{**RESIDUAL_DETECTOR, **(residual_params or {})})
     if law.gate in ("cnn", "cnn+residual") and cnn is None:
         cnn = VisionGeDetector(hold=FrameHold(*GATE_HOLD))
     foe = None

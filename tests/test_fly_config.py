@@ -1,0 +1,78 @@
+"""``gcs fly`` obeys the configuration's ``controller:`` and ``detector:`` sections.
+
+A config file changes PD's gain kp1 (0.6 in the bebop-hover table -> 2.0) and the residual
+detector's J_th (0.2 -> 0.001); the scenario's other values (kd1 = 0.2, W = diag(1, 0.5), the
+0.5 m/s limit) stay beneath. The built outer loops carry the file's values, and one short real
+flight on the built-in SITL records commands and flags that only those values explain.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from core.settings import Settings, load_settings
+from gcs.app.fly import FlyRequest, fly_once
+from gcs.app.fly_scenarios import BebopHover, TablePass
+
+KP1, KD1, J_TH, MAX_VZ = 2.0, 0.2, 0.001, 0.5
+CONFIG = f"""
+controller:
+  name: pd
+  params: {{kp1: {KP1}}}
+detector:
+  name: residual
+  params: {{j_th: {J_TH}}}
+"""
+
+
+def config_file(tmp: Path, **overrides: object) -> Settings:
+    path = tmp / "my.yaml"
+    path.write_text(CONFIG, encoding="utf-8")
+    return load_settings(path, overrides)
+
+
+def test_both_scenarios_build_their_outer_loop_from_the_config(tmp_path: Path) -> None:
+    settings = config_file(tmp_path)
+    hover = BebopHover().outer_loop(settings, "pd", 0)
+    assert (hover.controller.kp1, hover.controller.kd1) == (KP1, KD1)  # kd1: the scenario's
+    assert hover.detector.j_th == J_TH and hover.detector.w[0, 0] == 1.0
+    table = TablePass("6.3").outer_loop(settings, "pd", 0)
+    assert table.controller.kp1 == KP1 and table.detector.residual.j_th == J_TH
+    default = BebopHover().outer_loop(load_settings(), "pd", 0)
+    assert (default.controller.kp1, default.detector.j_th) == (0.6, 0.2)
+
+
+def pd_command(rows: pd.DataFrame, kp1: float, kd1: float) -> np.ndarray:
+    """PD (eq. 5.22) on the recorded inputs: kp1 e + kd1 de/dt, de/dt = -d/dt y_v over the
+    interval between two steps (0 at the first), clipped to the row limit."""
+    t, y_v, z_ref = (rows[c].to_numpy() for c in ("t", "z_vision", "z_ref"))
+    rate = np.concatenate([[0.0], np.diff(y_v) / np.diff(t)])
+    return np.clip(kp1 * (z_ref - y_v) - kd1 * rate, -MAX_VZ, MAX_VZ)
+
+
+@pytest.mark.slow
+def test_a_flight_with_the_config_file_uses_its_gain_and_threshold(tmp_path: Path) -> None:
+    settings = config_file(
+        tmp_path,
+        **{
+            "clock.speed_factor": 2.0,
+            "scenario.duration_s": 6.0,
+            "rerun.mode": "off",
+            "link.heartbeat_timeout_s": 30.0,  # SITL start-up on a loaded 2-core machine
+        },
+    )
+    result = asyncio.run(fly_once(settings, FlyRequest("pd", 3), tmp_path / "run"))
+    assert result.get("error") is None, result.get("error")
+    rows = pd.read_csv(result["files"]["csv"])
+    assert len(rows) > 50
+    vz_cmd = rows["vz_cmd"].to_numpy()
+    assert np.max(np.abs(vz_cmd - pd_command(rows, KP1, KD1))) < 1e-9
+    assert np.max(np.abs(vz_cmd - pd_command(rows, 0.6, KD1))) > 0.01  # the table's kp1: not
+    flag, j = rows["fault_flag"].to_numpy() > 0.5, rows["j"].to_numpy()
+    assert np.array_equal(flag, j > J_TH)
+    assert not np.array_equal(flag, j > 0.2)  # the table's J_th would flag other steps
