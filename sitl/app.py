@@ -41,7 +41,7 @@ from sitl.mavlink.sim_params import simulator_params
 from sitl.mavlink.streams import default_rates
 from sitl.mavlink.telemetry import Telemetry
 from sitl.mavlink.transports import Transport, open_transport
-from sitl.vehicle import make_vehicle
+from sitl.vehicle import SimVehicle, make_vehicle
 
 log = logging.getLogger("sitl")
 
@@ -92,7 +92,7 @@ class SitlApp:
         self.seed = s.seed if seed is None else int(seed)
         ap = s.autopilot
         self.clock = clock if clock is not None else make_clock(s)
-        self.vehicle = make_vehicle(s, self.seed)
+        self.vehicle = _sim_vehicle(s, self.seed)
         self._t_offset_s = 0.0
         self.steps_per_tick = max(1, round(1.0 / (s.inner_loop.rate_hz * s.clock.physics_dt_s)))
         if transports is None:
@@ -145,7 +145,7 @@ class SitlApp:
     def _rebuild_vehicle(self) -> None:
         """A new vehicle (same seed) after a plugin parameter changed; time continues."""
         self._t_offset_s = self.now_s()
-        self.vehicle = make_vehicle(self.settings, self.seed)
+        self.vehicle = _sim_vehicle(self.settings, self.seed)
         self.personality.replace_vehicle(self.vehicle)
         self.telemetry.t_offset_s = self._t_offset_s
         s = self.settings
@@ -262,3 +262,12 @@ class SitlApp:
 
     def close(self) -> None:
         self.endpoint.close()
+
+
+def _sim_vehicle(settings: Any, seed: int) -> SimVehicle:
+    """The 6-DOF vehicle the MAVLink SITL flies (the reduced z-axis model has no attitude,
+    arming or truth to report: a clear error instead of a crash at the first tick)."""
+    vehicle = make_vehicle(settings, seed)
+    if not isinstance(vehicle, SimVehicle):
+        raise ValueError("the MAVLink SITL needs vehicle.dynamics: rigid_body")
+    return vehicle

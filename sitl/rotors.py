@@ -88,7 +88,7 @@ class RotorSet:
         t_max = self.max_thrust_n
         rx = tx_nm / (4.0 * self.arm_offset_m)
         ry = ty_nm / (4.0 * self.arm_offset_m)
-        rp = (rx - ry, rx + ry, -rx + ry, -rx - ry)
+        rp: tuple[float, ...] = (rx - ry, rx + ry, -rx + ry, -rx - ry)
         spread = max(rp) - min(rp)
         if spread > t_max:
             scale = t_max / spread

@@ -110,7 +110,7 @@ class CameraModel:
             height_px=camera.height_px,
             hfov_deg=camera.hfov_deg,
             pitch_deg=camera.pitch_deg,
-            offset_body_m=tuple(camera.offset_body_m),
+            offset_body_m=camera.offset_body_m,
         )
 
     @property
@@ -182,7 +182,7 @@ class CameraModel:
         """
         if uv_px is None:
             u, v = np.meshgrid(np.arange(self.width_px), np.arange(self.height_px))
-            uv = np.column_stack([u.ravel(), v.ravel()])
+            uv: np.ndarray = np.column_stack([u.ravel(), v.ravel()])
             shape: tuple[int, ...] = (self.height_px, self.width_px)
         else:
             uv = np.asarray(uv_px, dtype=np.float64).reshape(-1, 2)

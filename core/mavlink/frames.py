@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from plugins.base import FloatArray
 
@@ -28,7 +29,7 @@ def world_to_ned(v: FloatArray) -> FloatArray:
     return np.asarray(v, dtype=np.float64) * _FLIP
 
 
-def ned_to_world(v: FloatArray) -> FloatArray:
+def ned_to_world(v: ArrayLike) -> FloatArray:
     """A local NED vector in the world frame (z up)."""
     return np.asarray(v, dtype=np.float64) * _FLIP
 

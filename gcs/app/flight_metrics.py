@@ -47,7 +47,7 @@ def trajectory_error(est_m: np.ndarray, true_m: np.ndarray, rpe_step: int = 15) 
 
 def altitude_scores(
     rows: Columns, rmse_from_s: float, truth_threshold_m: float
-) -> dict[str, float]:
+) -> dict[str, float | str]:
     """RMSE of z_ref - truth_z (z_vision when there is no truth) from ``rmse_from_s``, and
     detection precision/recall against the recorded fault truth over the whole flight (every
     vision-rate row; ``delta_true`` is the newest ALT_DELTA the SITL sent when the row was

@@ -12,6 +12,7 @@ import asyncio
 import json
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,7 @@ class FlyRequest:
     case: str = "6.3"  # the table-pass case (thesis 5.3 or 6.3)
 
 
-def _percentile(values: list[float], q: float) -> float:
+def _percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
 
 
@@ -137,6 +138,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             events=mission.log.events if mission is not None else [],
         )
     else:
+        assert mission is not None  # it flew: log came from it
         traj = trajectory_error(*log.positions())
         result.update(scenario.scores(log, plan))
         result.update(

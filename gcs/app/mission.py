@@ -45,10 +45,14 @@ class MissionError(RuntimeError):
 class Plan(Protocol):
     """A mission's flight plan; times [s] relative to the SLAM initialisation."""
 
-    init_altitude_m: float
-    settle_s: float  # the main phase (reference step, forward flight) starts here
-    takeoff_timeout_s: float
-    land_timeout_s: float
+    @property
+    def init_altitude_m(self) -> float: ...
+    @property
+    def settle_s(self) -> float: ...  # the main phase (reference step, forward flight) starts
+    @property
+    def takeoff_timeout_s(self) -> float: ...
+    @property
+    def land_timeout_s(self) -> float: ...
 
     @property
     def end_s(self) -> float: ...

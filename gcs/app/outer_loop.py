@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from numpy.typing import ArrayLike
+
 from core.camera.model import quat_to_rotation
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold, world_to_heading_frame
 from gcs.link.api import VelocitySetpoint
@@ -14,7 +16,7 @@ from gcs.slam.slam import SlamPose
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop, Reference
 
 
-def yaw_of(q_body_to_world: object) -> float:
+def yaw_of(q_body_to_world: ArrayLike) -> float:
     """Heading [rad] (ZYX yaw) of a body->world quaternion [w, x, y, z]."""
     r = quat_to_rotation(q_body_to_world)
     return math.atan2(r[1, 0], r[0, 0])

@@ -85,12 +85,14 @@ class Library:
         return [c for c in self.candidates if c.channel == channel]
 
 
-def _accepts(cls: type, name: str) -> bool:
+def _accepts(cls: type[Any], name: str) -> bool:
     params = inspect.signature(cls.__init__).parameters
     return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def _plugin_kwargs(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> dict:
+def _plugin_kwargs(
+    cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]
+) -> dict:
     """Constructor arguments: the fitted ones, geometry, and the vehicle's hover thrust."""
     kwargs: dict[str, Any] = {k: float(v) for k, v in params.items() if k in cls.parameters}
     if _accepts(cls, "geometry"):
@@ -139,7 +141,7 @@ def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
 
 
 def _ceiling_candidate(
-    name: str, cls: type, vehicle: VehicleDescription, top_m: float
+    name: str, cls: type[Any], vehicle: VehicleDescription, top_m: float
 ) -> Candidate:
     ceiling = ParamSpec(default=top_m + 0.3, lower=top_m + 0.02, upper=top_m + 3.0, unit="m")
 
@@ -155,7 +157,7 @@ def _ceiling_candidate(
     )
 
 
-def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _drag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**_plugin_kwargs(cls, vehicle, p))
         vel = np.zeros((len(ch.vz_m_s), 3))
@@ -170,7 +172,7 @@ def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candid
 
 
 def lag_coefficient(
-    cls: type, vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float
+    cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float
 ) -> float:
     """The one-step gain a of the plugin's lag at step dt (y += a (u - y)), probed on a step.
 
@@ -187,7 +189,7 @@ def lag_coefficient(
     return a
 
 
-def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _lag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         a = lag_coefficient(cls, vehicle, p, ch.dt_s)
         lagged = lag_filter(ch.inputs["cmd"], a)
@@ -197,12 +199,12 @@ def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candida
     return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
-def _delay_of(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
+def _delay_of(cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
     """The plugin's delay [s] (its ``delay_s`` after construction with ``params``)."""
     return float(cls(**_plugin_kwargs(cls, vehicle, params)).delay_s)
 
 
-def _latency_dynamics(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     """Command latency: the thrust acts delay_s after it was commanded.
 
     The plugin's delay line holds the newest old-enough sample; here the delayed series is
@@ -218,7 +220,7 @@ def _latency_dynamics(name: str, cls: type, vehicle: VehicleDescription) -> Cand
     return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
-def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _drift_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**_plugin_kwargs(cls, vehicle, p))
         scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
@@ -233,7 +235,9 @@ def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candi
 # -- sensor adapters ----------------------------------------------------------------------------
 
 
-def _latency_sensor(name: str, cls: type, vehicle: VehicleDescription, channel: str) -> Candidate:
+def _latency_sensor(
+    name: str, cls: type[Any], vehicle: VehicleDescription, channel: str
+) -> Candidate:
     """The sensor reports the reference height delay_s late (interpolated, see above)."""
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
@@ -250,7 +254,7 @@ def _sensor_none(channel: str) -> Candidate:
     return Candidate("none", "none", channel, {}, predict, "none")
 
 
-def _altimeter_bias(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _altimeter_bias(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**_plugin_kwargs(cls, vehicle, p))
         return ch.nominal + model.bias_m(ch.height_m)
@@ -276,7 +280,7 @@ def surface_extent(x_m: FloatArray, residual: FloatArray) -> tuple[float, float]
 
 
 def _surface_jump(
-    name: str, cls: type, vehicle: VehicleDescription, extent: tuple[float, float]
+    name: str, cls: type[Any], vehicle: VehicleDescription, extent: tuple[float, float]
 ) -> Candidate:
     """Range jump over a surface of fitted height in x in [x0, x1] (found from the data)."""
     x0, x1 = extent

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.special import expit
@@ -129,7 +130,8 @@ class GeNet:
 
     def save(self, path: str | Path) -> None:
         a = self.arch
-        np.savez(path, arch=np.array([a.convs, a.units, a.dense]), **self.params)
+        arrays: dict[str, Any] = {"arch": np.array([a.convs, a.units, a.dense]), **self.params}
+        np.savez(path, **arrays)
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> GeNet:

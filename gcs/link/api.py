@@ -189,13 +189,18 @@ class Offboard(Protocol):
 class Vehicle(Protocol):
     """What ``gcs/app`` flies: one facade per connected vehicle, whatever the backend."""
 
-    url: str
-    autopilot: Autopilot
-    telemetry: Telemetry
-    action: Action
-    offboard: Offboard
-    raw: MessageBus  # received pymavlink messages from the target (see bus.py)
-
+    @property
+    def url(self) -> str: ...
+    @property
+    def autopilot(self) -> Autopilot: ...
+    @property
+    def telemetry(self) -> Telemetry: ...
+    @property
+    def action(self) -> Action: ...
+    @property
+    def offboard(self) -> Offboard: ...
+    @property
+    def raw(self) -> MessageBus: ...  # received pymavlink messages from the target (bus.py)
     @property
     def stats(self) -> LinkStats: ...
     async def close(self) -> None: ...

@@ -19,7 +19,7 @@ def gcs_heartbeat(mav: mavlink.MAVLink) -> Any:
 
 
 async def run_heartbeat(
-    send: Callable[[Any], None], mav: mavlink.MAVLink, period_s: float = HEARTBEAT_PERIOD_S
+    send: Callable[[Any], object], mav: mavlink.MAVLink, period_s: float = HEARTBEAT_PERIOD_S
 ) -> None:
     """Send the GCS heartbeat every ``period_s`` until cancelled (first one immediately)."""
     loop = asyncio.get_running_loop()

@@ -87,7 +87,7 @@ class FlightView:
         self._at(t_s)
         self.rec.log("world/map", rr.Points3D(points_m, colors=[[255, 170, 0]], radii=0.004))
 
-    def signals(self, t_s: float, values: dict[str, float]) -> None:
+    def signals(self, t_s: float, values: dict[str, float | None]) -> None:
         """Scalars such as z_ref, y_r, y_v, truth_z, J, fault, delta_hat, vz_cmd."""
         if not self.enabled:
             return

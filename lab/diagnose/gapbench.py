@@ -134,10 +134,10 @@ def _hidden_for(
         )
     if kind == "outside:scheduled":
         windows = [(t, t + _u(rng, 1.0, 3.0)) for t in (5.0, 15.0, 25.0)]
-        fault = (
-            "scheduled",
-            {"windows_s": windows, "low_m": 0.02, "high_m": 0.15, "sample_period_s": 0.5},
-        )
+        params: dict[str, Any] = {
+            "windows_s": windows, "low_m": 0.02, "high_m": 0.15, "sample_period_s": 0.5
+        }
+        fault = ("scheduled", params)
         return Hidden(fault=fault), ()
     if kind == "outside:stochastic_ge":
         return Hidden(fault=("stochastic_ge", {"rate_hz": 0.3})), ()

@@ -199,6 +199,7 @@ def _fill(
     failsafes_all = [(e.sim_s, e.text) for e in sitl if e.text.startswith("Failsafe")]
     windows = sorted(spec.blackouts, key=lambda w: w.start_s) if proxy_t0_unix else []
     for k, w in enumerate(windows):
+        assert proxy_t0_unix is not None  # windows is empty otherwise
         start = sim_time_of(sitl, proxy_t0_unix + w.start_s / speed, speed)
         end = sim_time_of(sitl, proxy_t0_unix + w.end_s / speed, speed)
         if start is None or end is None:

@@ -73,7 +73,7 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
     if spec.vehicle == "rigid_body":
         return RigidBodyTwin(twin_settings(spec), rng)
     geometry = RotorGeometry(rotor_radius_m=spec.rotor_radius_m, arm_length_m=spec.arm_length_m)
-    ge = GROUND_EFFECTS[spec.ground_effect](geometry, **spec.ground_effect_params)
+    ge = GROUND_EFFECTS.create(spec.ground_effect, geometry=geometry, **spec.ground_effect_params)
     fault = ALTIMETER_FAULTS.create(spec.fault, **spec.fault_params)
     altimeter = Altimeter(
         AltimeterSettings(period_s=spec.altimeter_period_s, noise_m=spec.altimeter_noise_m),

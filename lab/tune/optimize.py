@@ -33,7 +33,8 @@ both CG and scipy back away from)."""
 class BatchObjective(Protocol):
     """A cost of an n-vector; ``values`` evaluates many points (in parallel)."""
 
-    n: int
+    @property
+    def n(self) -> int: ...
 
     def values(self, points: Sequence[np.ndarray]) -> list[float]: ...
 
@@ -135,7 +136,7 @@ def _parabola(a: np.ndarray, f: np.ndarray) -> float | None:
 
 
 def polak_ribiere(
-    obj: BatchObjective, x0: Sequence[float], grad: Gradient, *, max_iter: int = 200,
+    obj: BatchObjective, x0: Sequence[float] | np.ndarray, grad: Gradient, *, max_iter: int = 200,
     gtol: float = 1e-6, ftol: float = 1e-12, ls_trials: int = 6,
     callback: Callable[[int, np.ndarray, float, float], None] | None = None,
 ) -> OptResult:  # fmt: skip
@@ -149,7 +150,7 @@ def polak_ribiere(
         raise ValueError(f"the simulation diverges at the initial point {x.tolist()}")
     g = grad(x, fx)
     d = -g
-    alpha = min(1.0, 0.1 * (1.0 + np.linalg.norm(x)) / max(np.linalg.norm(g), 1e-300))
+    alpha = min(1.0, 0.1 * (1.0 + float(np.linalg.norm(x))) / max(float(np.linalg.norm(g)), 1e-300))
     res = OptResult("polak-ribiere cg", x, fx, 0, "max_iter reached")
     res.history.append((0, fx, float(np.max(np.abs(g)))))
     since_restart = 0
@@ -192,7 +193,7 @@ def polak_ribiere(
 
 
 def quasi_newton(
-    obj: BatchObjective, x0: Sequence[float], grad: Gradient, *,
+    obj: BatchObjective, x0: Sequence[float] | np.ndarray, grad: Gradient, *,
     method: Literal["BFGS", "L-BFGS-B"] = "BFGS", max_iter: int = 200, gtol: float = 1e-6,
     bounds: Sequence[tuple[float | None, float | None]] | None = None,
 ) -> OptResult:  # fmt: skip

@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import simpson
 
 SQRT2 = math.sqrt(2.0)
-THESIS_TABLE_4_3 = {
+THESIS_TABLE_4_3: dict[str, dict[str, Any]] = {
     "approximated": {
         "gains": (50.0314, 16.4364, 14.9931, 6.4145, 14.6970, 1.9649, 5.3477, 4.7844),
         "J": 0.8450,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -92,7 +92,7 @@ def optimise(
     if run.method == "cg":
         res = polak_ribiere(cnt, x0, grad, max_iter=spec.max_iter, gtol=spec.gtol, ftol=spec.ftol)
     else:
-        method = "BFGS" if run.method == "bfgs" else "L-BFGS-B"
+        method: Literal["BFGS", "L-BFGS-B"] = "BFGS" if run.method == "bfgs" else "L-BFGS-B"
         res = quasi_newton(cnt, x0, grad, method=method, max_iter=spec.max_iter, gtol=spec.gtol,
                            bounds=bounds if run.method == "lbfgsb" else None)  # fmt: skip
     return res, time.perf_counter() - t0

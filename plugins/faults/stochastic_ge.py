@@ -128,6 +128,7 @@ class StochasticGroundEffectFault:
 
     def _advance(self, t: float, p: float) -> None:
         """End the episode if due, else integrate the start hazard since the last free time."""
+        assert self._t_s is not None and self._rng is not None  # set by update / reset
         free_since = self._t_s
         if self.episode is not None:
             if t < self.episode.end_s:
@@ -144,6 +145,7 @@ class StochasticGroundEffectFault:
 
     def _draw_episode(self, start_s: float) -> FaultEpisode:
         rng = self._rng
+        assert rng is not None  # set by reset
         duration = rng.uniform(self.min_duration_s, self.max_duration_s)
         ramp_up = rng.uniform(MIN_RAMP_S, self.max_ramp_up_s)
         ramp_down = rng.uniform(*RAMP_DOWN_S)

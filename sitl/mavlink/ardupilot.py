@@ -57,7 +57,7 @@ class ArduCopter(Personality):
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)
-        self.mode = CopterMode.STABILIZE
+        self.mode: int = CopterMode.STABILIZE
 
     @property
     def mode_name(self) -> str:

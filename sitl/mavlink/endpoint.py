@@ -138,6 +138,7 @@ class Link:
         system (a camera); each component numbers its own packets."""
         encoder = self._encoder if component is None else self._component_encoders.get(component)
         if encoder is None:
+            assert component is not None  # the vehicle's own encoder always exists
             encoder = self._component_encoders[component] = self._new_encoder(component)
         data = msg.pack(encoder)
         encoder.seq = (encoder.seq + 1) % 256

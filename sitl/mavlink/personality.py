@@ -246,8 +246,8 @@ class Personality(ABC):
             out.append(
                 Param(
                     name,
-                    get=lambda f=field, k=scale: getattr(self.limits, f) * k,
-                    set=lambda x, f=field, k=scale: setattr(self.limits, f, x / k),
+                    get=lambda f=field, k=scale: getattr(self.limits, f) * k,  # type: ignore[misc]
+                    set=lambda x, f=field, k=scale: setattr(self.limits, f, x / k),  # type: ignore[misc]
                     lower=0.01 * scale,
                     upper=10.0 * scale,
                 )

@@ -41,7 +41,7 @@ OFFBOARD: Mode = (Px4Main.OFFBOARD, 0)
 SUPPORTED: frozenset[Mode] = frozenset({POSCTL, ALTCTL, HOLD, TAKEOFF, LAND, OFFBOARD})
 OBL_ACT_LAND, OBL_ACT_HOLD = 4, 5
 """COM_OBL_RC_ACT values this simulator implements (PX4: 4 = Land, 5 = Hold)."""
-AUTO_SHOWN_AS = {Px4AutoSub.READY: "AUTO_READY", Px4AutoSub.LOITER: "HOLD"}
+AUTO_SHOWN_AS: dict[int, str] = {Px4AutoSub.READY: "AUTO_READY", Px4AutoSub.LOITER: "HOLD"}
 """AUTO sub modes whose shown name is not their px4_custom_mode.h name."""
 
 
