@@ -1,6 +1,7 @@
 """Flight records: the contract CSV writer, GCS notes in the .tlog, and `gcs convert`."""
 
 import csv
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,9 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 from typer.testing import CliRunner
 
+from gcs.app.outer_loop import VisionStepRecord
+from gcs.control.safety import GuardAction
+from gcs.link.api import VelocitySetpoint
 from gcs.link.tlog import TlogWriter
 from gcs.record.columns import Columns
 from gcs.record.contract import FLIGHT_LOG_COLUMNS
@@ -96,3 +100,22 @@ def test_columns_store_rows_compactly_with_nan_for_missing() -> None:
         cols.append({"t": 1.0, "speed": 2.0})
     with pytest.raises(KeyError, match="no column 'speed'"):
         cols.column("speed")
+
+
+def test_vision_step_record_feeds_the_csv_row_report_row_and_signals() -> None:
+    rec = VisionStepRecord(
+        t_s=12.5, z_ref_m=0.48, y_r_m=0.41, y_i_m_s=-0.02, slam_pos_m=(0.1, -0.2, 0.5),
+        residual=(-0.09, 0.01), j=0.13, fault=False, delta_hat_m=-0.09, law_vz_m_s=-0.7,
+        sent=VelocitySetpoint(vz_m_s=-0.5), guard_action=GuardAction.FLY, latency_ms=21.0,
+        roll_rad=0.01, pitch_rad=-0.02, truth_pos_m=(0.12, -0.19, 0.49), truth_vz_m_s=-0.03,
+        delta_true_m=-0.08,
+    )  # fmt: skip
+    row = rec.flight_log_row()
+    assert set(row) <= set(FLIGHT_LOG_COLUMNS)
+    assert (row["alt"], row["z_vision"], row["truth_z"]) == (0.41, 0.5, 0.49)
+    assert row["vz_cmd"] == -0.7 and rec.sent.vz_m_s == -0.5  # the law's, then the guard's
+    assert row["fault_flag"] == 0.0 and row["j"] == 0.13
+    assert rec.report_row()["truth_x"] == 0.12 and rec.signals()["y_r"] == 0.41
+    untruthful = dataclasses.replace(rec, truth_pos_m=None, truth_vz_m_s=None)
+    assert untruthful.flight_log_row()["truth_z"] is None
+    assert untruthful.report_row()["truth_y"] is None

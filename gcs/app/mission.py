@@ -12,7 +12,7 @@ import math
 import statistics
 import time
 from array import array
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -23,17 +23,17 @@ from core.settings import Settings
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, attitude_quaternion
-from gcs.app.outer_loop import OuterLoopStep
+from gcs.app.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.ge_vision.laws import VisionGate
-from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
+from gcs.link.api import HOLD, LandedState, Vehicle
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
-from gcs.slam.slam import MetricMonoSlam
+from gcs.slam.slam import MetricMonoSlam, SlamPose
 from gcs.viz.rerun_view import FlightView
 from plugins.base import Reference
 
@@ -294,18 +294,22 @@ class Mission:
                 if t - t_init >= self.plan.end_s:
                     self._event("hold complete")
                     return
-                wish, vision_ok, record = self._vision_step(rf, ref, self.plan.path(t - t_init))
-                if vision_ok:
+                tracked = self._vision_step(rf, ref, self.plan.path(t - t_init))
+                wish = tracked[1].wish if tracked is not None else HOLD
+                if tracked is not None:
                     last_vision_s = t
                 now = max(now, t)
             guarded = self.guard.apply(
                 now, wish, self._altitude_estimate(), last_vision_s, self.live.last_rx_vehicle_s
             )
             await self.vehicle.offboard.set_velocity(guarded.command)
-            if rf is not None:
-                self.log.latency_ms.append((time.monotonic() - rf.received_wall_s) * 1e3)
+            if rf is not None:  # recording after the send: it never delays the command
+                latency_ms = (time.monotonic() - rf.received_wall_s) * 1e3
+                self.log.latency_ms.append(latency_ms)
+                self._show_camera(rf.frame)  # the keypoints of this frame's track
                 self.slam.update_map()  # the keyframe work, off the frame -> setpoint path
-                record()
+                if tracked is not None:
+                    self._record(self._step_record(ref, *tracked, guarded, latency_ms))
             if guarded.action is GuardAction.LAND:
                 self._event(f"safety guard lands: {guarded.reason}", "WARN")
                 return
@@ -333,23 +337,18 @@ class Mission:
 
     def _vision_step(
         self, rf: Any, ref: Reference, path: PathPoint
-    ) -> tuple[VelocitySetpoint, bool, Callable[[], None]]:
-        """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
-        to do once the setpoint is sent (so that logging never delays the command)."""
+    ) -> tuple[SlamPose, StepResult] | None:
+        """SLAM + outer loop on one frame: the pose and the step, or None when vision is not
+        good (SLAM lost, or no altitude / vertical speed yet)."""
         frame = rf.frame
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
         t0 = time.perf_counter()
         pose = self.slam.track(frame.image, frame.t_s, q)
         self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
-        keypoints, inliers = self.slam.keypoints_px, self.slam.inlier_mask
-
-        def show_camera() -> None:
-            self.view.camera(frame.t_s, frame.image, keypoints, inliers)
-
         if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:
             self.log.slam_lost_frames += 1
-            return HOLD, False, show_camera
+            return None
         self._last_vision_z_m = float(pose.pos_m[2])
         step = self.outer.step(
             pose,
@@ -360,58 +359,57 @@ class Mission:
             path,
             now_s=self.clock.now(),
         )
+        return pose, step
 
-        def record() -> None:
-            show_camera()
-            self._record(frame.t_s, ref, step, pose)
+    def _show_camera(self, frame: Frame) -> None:
+        """The frame with the SLAM's keypoints of its last track."""
+        self.view.camera(frame.t_s, frame.image, self.slam.keypoints_px, self.slam.inlier_mask)
 
-        return step.wish, True, record
+    def _step_record(
+        self,
+        ref: Reference,
+        pose: SlamPose,
+        step: StepResult,
+        guarded: GuardedCommand,
+        latency_ms: float,
+    ) -> VisionStepRecord:
+        """The record of one vision step, with the attitude and (simulator) truth now."""
+        truth, att, det = self.live.truth, self.live.attitude, step.detection
+        return VisionStepRecord(
+            t_s=pose.t_s,  # the frame time (meas.t_s may be later: now_s)
+            z_ref_m=ref.z_m,
+            y_r_m=step.meas.y_r_m,
+            y_i_m_s=step.meas.y_i_m_s,
+            slam_pos_m=(float(pose.pos_m[0]), float(pose.pos_m[1]), step.meas.y_v_m),
+            residual=det.residual,
+            j=det.j,
+            fault=det.fault,
+            delta_hat_m=det.delta_m,
+            law_vz_m_s=step.vz_world_m_s,
+            sent=guarded.command,
+            guard_action=guarded.action,
+            latency_ms=latency_ms,
+            roll_rad=att.roll_rad if att else None,
+            pitch_rad=att.pitch_rad if att else None,
+            truth_pos_m=(
+                (float(truth.pos_m[0]), float(truth.pos_m[1]), float(truth.pos_m[2]))
+                if truth
+                else None
+            ),
+            truth_vz_m_s=float(truth.vel_m_s[2]) if truth else None,
+            delta_true_m=self.live.delta_true_m,
+        )
 
-    def _record(self, t: float, ref: Reference, step: Any, pose: Any) -> None:
-        truth = self.live.truth
-        att = self.live.attitude
-        row: dict[str, float | None] = {
-            "t": t,
-            "z_ref": ref.z_m,
-            "vz_cmd": step.vz_world_m_s,
-            "alt": step.meas.y_r_m,
-            "vz": step.meas.y_i_m_s,
-            "z_vision": step.meas.y_v_m,
-            "roll": att.roll_rad if att else None,
-            "pitch": att.pitch_rad if att else None,
-            "x": float(pose.pos_m[0]),
-            "y": float(pose.pos_m[1]),
-            "truth_z": float(truth.pos_m[2]) if truth else None,
-            "truth_vz": float(truth.vel_m_s[2]) if truth else None,
-            "delta_true": self.live.delta_true_m,
-            "fault_flag": 1.0 if step.detection.fault else 0.0,
-            "j": step.detection.j,
-        }
+    def _record(self, rec: VisionStepRecord) -> None:
+        """One step into the CSV, the .tlog notes, the report's rows and rerun."""
+        row = rec.flight_log_row()
         self.csv.write(row)
         if self.notes is not None:
-            self.notes.write(t, row)
-        self.log.rows.append(
-            row
-            | {
-                "truth_x": float(truth.pos_m[0]) if truth else None,
-                "truth_y": float(truth.pos_m[1]) if truth else None,
-            }
-        )
-        self.view.poses(t, pose.pos_m, truth.pos_m if truth else None)
-        self.view.signals(
-            t,
-            {
-                "z_ref": ref.z_m,
-                "y_r": step.meas.y_r_m,
-                "y_v": step.meas.y_v_m,
-                "truth_z": row["truth_z"],
-                "J": step.detection.j,
-                "fault": row["fault_flag"],
-                "delta_hat": step.detection.delta_m,
-                "delta_true": row["delta_true"],
-                "vz_cmd": step.vz_world_m_s,
-            },
-        )
+            self.notes.write(rec.t_s, row)
+        self.log.rows.append(rec.report_row())
+        truth = None if rec.truth_pos_m is None else np.array(rec.truth_pos_m)
+        self.view.poses(rec.t_s, np.array(rec.slam_pos_m), truth)
+        self.view.signals(rec.t_s, rec.signals())
 
     async def _land(self) -> None:
         """Stop offboard and land; waits for the landed state (never raises)."""

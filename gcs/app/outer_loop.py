@@ -1,5 +1,7 @@
 """One vision-rate step of the outer loop: SLAM pose -> measurements -> detector -> altitude law
--> x-y / yaw hold -> the wished velocity setpoint (the safety guard is applied by the caller).
+-> x-y / yaw hold -> the wished velocity setpoint (the safety guard is applied by the caller),
+and :class:`VisionStepRecord`, the one record of a step that feeds the flight-log CSV, the
+.tlog notes, rerun and the report.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from numpy.typing import ArrayLike
 
 from core.camera.model import quat_to_rotation
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold, world_to_heading_frame
+from gcs.control.safety import GuardAction
 from gcs.link.api import VelocitySetpoint
 from gcs.slam.slam import SlamPose
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop, Reference
@@ -28,6 +31,87 @@ class StepResult:
     detection: Detection
     wish: VelocitySetpoint
     vz_world_m_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class VisionStepRecord:
+    """What one vision step saw and decided, in the order it ran. Vehicle time [s]; world frame
+    z up [m, m/s, rad].
+
+    Inputs: ``t_s`` (frame time), ``z_ref_m``, the altimeter's ``y_r_m``, the vertical speed
+    ``y_i_m_s``, the SLAM position ``slam_pos_m`` (its z is z_vision); detector: ``residual``
+    (r1, r2), ``j``, ``fault``, ``delta_hat_m``; commands: ``law_vz_m_s`` (the law's vz before
+    the guard) and ``sent`` (the setpoint after it, ``guard_action``); ``latency_ms`` from the
+    frame's arrival to the sent setpoint. Context at the step: ``roll_rad`` / ``pitch_rad``
+    and, from a simulator, ``truth_pos_m`` / ``truth_vz_m_s`` and ``delta_true_m``.
+    """
+
+    t_s: float
+    z_ref_m: float
+    y_r_m: float
+    y_i_m_s: float
+    slam_pos_m: tuple[float, float, float]
+    residual: tuple[float, float]
+    j: float
+    fault: bool
+    delta_hat_m: float
+    law_vz_m_s: float
+    sent: VelocitySetpoint
+    guard_action: GuardAction
+    latency_ms: float
+    roll_rad: float | None
+    pitch_rad: float | None
+    truth_pos_m: tuple[float, float, float] | None
+    truth_vz_m_s: float | None
+    delta_true_m: float | None
+
+    @property
+    def z_vision_m(self) -> float:
+        return self.slam_pos_m[2]
+
+    def flight_log_row(self) -> dict[str, float | None]:
+        """The flight-log contract columns (CSV and .tlog notes)."""
+        truth = self.truth_pos_m
+        return {
+            "t": self.t_s,
+            "z_ref": self.z_ref_m,
+            "vz_cmd": self.law_vz_m_s,
+            "alt": self.y_r_m,
+            "vz": self.y_i_m_s,
+            "z_vision": self.z_vision_m,
+            "roll": self.roll_rad,
+            "pitch": self.pitch_rad,
+            "x": self.slam_pos_m[0],
+            "y": self.slam_pos_m[1],
+            "truth_z": truth[2] if truth else None,
+            "truth_vz": self.truth_vz_m_s,
+            "delta_true": self.delta_true_m,
+            "fault_flag": 1.0 if self.fault else 0.0,
+            "j": self.j,
+        }
+
+    def report_row(self) -> dict[str, float | None]:
+        """The CSV row plus the true x, y (what the report keeps in memory)."""
+        truth = self.truth_pos_m
+        return self.flight_log_row() | {
+            "truth_x": truth[0] if truth else None,
+            "truth_y": truth[1] if truth else None,
+        }
+
+    def signals(self) -> dict[str, float | None]:
+        """The scalars shown in rerun."""
+        truth = self.truth_pos_m
+        return {
+            "z_ref": self.z_ref_m,
+            "y_r": self.y_r_m,
+            "y_v": self.z_vision_m,
+            "truth_z": truth[2] if truth else None,
+            "J": self.j,
+            "fault": 1.0 if self.fault else 0.0,
+            "delta_hat": self.delta_hat_m,
+            "delta_true": self.delta_true_m,
+            "vz_cmd": self.law_vz_m_s,
+        }
 
 
 class OuterLoopStep:
