@@ -23,7 +23,7 @@ from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.ge_vision.laws import make_law
+from gcs.control.table_pass_laws import make_law
 from gcs.link import connect
 from lab.cli import app
 

@@ -10,7 +10,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 from typer.testing import CliRunner
 
-from gcs.app.outer_loop import VisionStepRecord
+from gcs.control.outer_loop import VisionStepRecord
 from gcs.control.safety import GuardAction
 from gcs.link.api import VelocitySetpoint
 from gcs.link.tlog import TlogWriter

@@ -3,7 +3,7 @@
 - ``bebop-hover`` (thesis Table 5.5): step down to 0.48 m and hold while the ground effect
   corrupts the altimeter; controllers pd / ftc1 / ftc2 / multi (+ _kf rows).
 - ``table-pass`` (thesis 5.3 / 6.3): fly forward at constant height over a table; the range
-  sensor jumps by the table height; laws of :mod:`gcs.ge_vision.laws` (uncorrected, pd,
+  sensor jumps by the table height; laws of :mod:`gcs.control.table_pass_laws` (uncorrected, pd,
   ftc-residual, ftc-cnn, ftc-cnn+residual, ftc-foe). The CNN and FoE gates read the forward
   camera (MAVLink component 101); SLAM reads the downward camera.
 """
@@ -21,9 +21,9 @@ from core.camera.model import CameraModel
 from core.settings import Settings
 from gcs.app.flight_metrics import altitude_scores
 from gcs.app.mission import FlightLog, FlightPlan, Plan
-from gcs.app.outer_loop import OuterLoopStep
+from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
-from gcs.ge_vision.laws import LAWS, VisionGate, make_law
+from gcs.control.table_pass_laws import LAWS, VisionGate, make_law
 from gcs.ge_vision.table_cases import CASES, TablePassCase
 from gcs.scenarios import SCENARIOS, from_settings, make_controller, make_detector
 from plugins.base import Reference

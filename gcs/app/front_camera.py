@@ -9,7 +9,7 @@ from collections.abc import Callable
 from core.mavlink.encodings import FRONT_CAMERA_COMPONENT
 from gcs.app.frame_pump import FramePump
 from gcs.app.live_state import LiveState, attitude_quaternion
-from gcs.ge_vision.laws import VisionGate
+from gcs.control.table_pass_laws import VisionGate
 from gcs.link.api import Vehicle
 
 

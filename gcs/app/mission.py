@@ -23,12 +23,12 @@ from core.settings import Settings
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, attitude_quaternion
-from gcs.app.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
+from gcs.control.table_pass_laws import VisionGate
 from gcs.frames.frame import Frame
-from gcs.ge_vision.laws import VisionGate
 from gcs.link.api import HOLD, LandedState, Vehicle
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter

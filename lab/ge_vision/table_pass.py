@@ -2,7 +2,7 @@
 table, the 6-DOF SITL with per-rotor ground effect and the range jump over the table top.
 
 The outer loop (every OUTER_DT_S, as the thesis's 20 Hz) sends the vertical velocity; the
-forward speed is constant. The laws and their gates are :mod:`gcs.ge_vision.laws` (the same
+forward speed is constant. The laws and their gates are :mod:`gcs.control.table_pass_laws` (the same
 objects ``gcs fly --scenario table-pass`` flies over MAVLink); the height error is
 z_ref - true z over the table.
 """
@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gcs.control.table_pass_laws import LAWS, make_law
 from gcs.ge_vision.detector import VisionGeDetector
-from gcs.ge_vision.laws import LAWS, make_law
 from gcs.ge_vision.table_cases import TablePassCase
 from lab.ge_vision.flight import flight_settings
 from lab.sim.vision import VisionAltitude
