@@ -18,7 +18,6 @@ from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.api import Vehicle
 from gcs.link.bus import DropOldestQueue
-from gcs.link.connection import IMAGE_MESSAGES
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,13 +68,11 @@ class FramePump:
     async def from_mavlink(self, vehicle: Vehicle) -> None:
         """Reassemble frames from the vehicle's image-protocol messages, synchronously on the
         receive path (in arrival order, never dropped), until cancelled."""
-        for name in IMAGE_MESSAGES:
-            vehicle.raw.add_listener(name, self._on_image_message)
+        vehicle.images.add_listener(self._on_image_message)
         try:
             await asyncio.Event().wait()
         finally:
-            for name in IMAGE_MESSAGES:
-                vehicle.raw.remove_listener(name, self._on_image_message)
+            vehicle.images.remove_listener(self._on_image_message)
 
     async def from_source(self, frames: AsyncIterator[Frame]) -> None:
         """Forward frames of an OpenCV video source (stamped with their receive time)."""

@@ -1,15 +1,14 @@
 """The newest telemetry of the connected vehicle, kept up to date by background tasks.
 
 Altitude y_r (ALTITUDE, stamped with its sample time), vertical speed y_i and attitude from the
-autopilot; landed state and STATUSTEXT; from a simulator also the ground truth (SIM_STATE
-against HOME_POSITION) and the true altimeter fault (NAMED_VALUE_FLOAT ``ALT_DELTA``).
+autopilot; landed state and STATUSTEXT; from a simulator also the ground truth and the true
+altimeter fault (the link's :class:`~gcs.link.sim_truth.SimTruth` service).
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import math
 from collections import deque
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
@@ -20,10 +19,9 @@ from scipy.spatial.transform import Rotation
 
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.link.api import Attitude, LandedState, Vehicle
+from gcs.link.sim_truth import SimState
 
 T = TypeVar("T")
-EARTH_RADIUS_M = 6_378_137.0
-ALT_DELTA_NAME = "ALT_DELTA"
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,8 +64,8 @@ class LiveState:
             asyncio.create_task(self._follow(tel.attitude(), self._on_attitude)),
             asyncio.create_task(self._follow(tel.landed_state(), self._on_landed)),
             asyncio.create_task(self._follow(tel.status_text(), self._on_text)),
-            asyncio.create_task(self._follow_raw("SIM_STATE", self._on_sim_state)),
-            asyncio.create_task(self._follow_raw("NAMED_VALUE_FLOAT", self._on_named_value)),
+            asyncio.create_task(self._follow(self.vehicle.truth.sim_state(), self._on_sim_state)),
+            asyncio.create_task(self._follow(self.vehicle.truth.alt_delta(), self._on_alt_delta)),
         ]
 
     async def stop(self) -> None:
@@ -105,32 +103,9 @@ class LiveState:
     def _on_text(self, text: Any) -> None:
         self.status_texts.append(text.text)
 
-    async def _follow_raw(self, msg_type: str, handler: Callable[[Any], None]) -> None:
-        bus = self.vehicle.raw
-        queue = bus.subscribe(msg_type, maxsize=4)
-        try:
-            while True:
-                handler(await queue.get())
-        finally:
-            bus.unsubscribe(msg_type, queue)
+    def _on_alt_delta(self, delta_m: float) -> None:
+        self.delta_true_m = delta_m
 
-    def _on_named_value(self, msg: Any) -> None:
-        name = msg.name.decode() if isinstance(msg.name, bytes) else msg.name
-        if name.rstrip("\x00") == ALT_DELTA_NAME:
-            self.delta_true_m = float(msg.value)
-
-    def _on_sim_state(self, msg: Any) -> None:
-        home = self.vehicle.raw.latest("HOME_POSITION")
-        if home is None:
-            return
-        lat0, lon0, alt0 = home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
-        # lat_int / lon_int [degE7] resolve ~1 cm; the float lat / lon only ~0.4 m at 47 deg
-        lat_int, lon_int = getattr(msg, "lat_int", 0), getattr(msg, "lon_int", 0)
-        lat, lon = (lat_int * 1e-7, lon_int * 1e-7) if lat_int or lon_int else (msg.lat, msg.lon)
-        north = math.radians(lat - lat0) * EARTH_RADIUS_M
-        east = math.radians(lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
-        self.truth = Truth(
-            t_s=self.clock.now(),
-            pos_m=np.array([north, -east, msg.alt - alt0]),
-            vel_m_s=np.array([msg.vn, -msg.ve, -msg.vd]),
-        )
+    def _on_sim_state(self, s: SimState) -> None:
+        now = self.clock.now()
+        self.truth = Truth(t_s=now, pos_m=np.array(s.pos_m), vel_m_s=np.array(s.vel_m_s))

@@ -15,7 +15,9 @@ from typing import Literal, Protocol
 
 from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats
+from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot
+from gcs.link.sim_truth import SimTruth
 
 Vec3 = tuple[float, float, float]
 AltitudeSource = Literal["altitude", "local_position"]
@@ -199,6 +201,10 @@ class Vehicle(Protocol):
     def action(self) -> Action: ...
     @property
     def offboard(self) -> Offboard: ...
+    @property
+    def truth(self) -> SimTruth: ...  # a simulator's SIM_STATE and ALT_DELTA
+    @property
+    def images(self) -> ImageMessages: ...  # the image protocol's messages
     @property
     def raw(self) -> MessageBus: ...  # received pymavlink messages from the target (bus.py)
     @property

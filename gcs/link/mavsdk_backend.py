@@ -58,7 +58,9 @@ from gcs.link.api import (
 from gcs.link.bus import DropOldestQueue, MessageBus
 from gcs.link.commands import STATUSTEXT_GRACE_S, command_name, result_name
 from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTap
+from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot, mode_command_params
+from gcs.link.sim_truth import SimTruth
 
 T = TypeVar("T")
 QUEUE_SIZE = 8
@@ -463,6 +465,8 @@ class MavsdkVehicle:
             last_text=lambda: self._texts[-1][1] if self._texts else None,
         )
         self.raw = MessageBus()
+        self.truth = SimTruth(self.raw)
+        self.images = ImageMessages(self.raw)
         self._stats = LinkStats()
         self._taps: list[PacketTap] = []
         self._repack = mavlink.MAVLink(None)

@@ -17,9 +17,11 @@ from core.settings import LinkSettings
 from gcs.link.action import PymavlinkAction
 from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats, MavlinkConnection, PacketTap
+from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot, autopilot_of
 from gcs.link.offboard import PymavlinkOffboard
 from gcs.link.signing import parse_key
+from gcs.link.sim_truth import SimTruth
 from gcs.link.telemetry import PymavlinkTelemetry
 
 
@@ -39,6 +41,8 @@ class PymavlinkVehicle:
         self.connection = conn
         self.raw: MessageBus = conn.bus
         self.telemetry = PymavlinkTelemetry(conn.bus)
+        self.truth = SimTruth(conn.bus)
+        self.images = ImageMessages(conn.bus)
         self.action = PymavlinkAction(conn, autopilot, timeout_s=command_timeout_s)
         self.offboard = PymavlinkOffboard(conn, autopilot, self.action, rate_hz=setpoint_rate_hz)
         self.action.on_left_offboard = self.offboard.halt

@@ -165,10 +165,9 @@ _CONVERSIONS: dict[str, str] = {
 
 
 async def _gcs_receive(datagrams: Sequence[bytes]) -> None:
-    from gcs.app.frame_pump import IMAGE_MESSAGES
     from gcs.frames.reassembler import FrameReassembler
     from gcs.link import telemetry
-    from gcs.link.connection import MavlinkConnection
+    from gcs.link.connection import IMAGE_MESSAGES, MavlinkConnection
 
     conn = await MavlinkConnection.open(
         "udpin://127.0.0.1:0",

@@ -1,0 +1,79 @@
+"""The simulator's truth as a link service: SIM_STATE (against HOME_POSITION) and the true
+altimeter fault ``NAMED_VALUE_FLOAT ALT_DELTA``. A real autopilot sends neither, so on a real
+vehicle both streams stay silent.
+
+World frame z up (x north, y west), origin at home; metres, m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from core.mavlink.frames import GeoPoint, geodetic_to_world, ned_to_world
+from gcs.link.bus import MessageBus
+
+T = TypeVar("T")
+ALT_DELTA_NAME = "ALT_DELTA"
+QUEUE_SIZE = 4
+
+
+@dataclass(frozen=True, slots=True)
+class SimState:
+    """True position and velocity relative to home; ``rx_time_s``: when it arrived."""
+
+    rx_time_s: float
+    pos_m: tuple[float, float, float]
+    vel_m_s: tuple[float, float, float]
+
+
+def sim_state(msg: Any, home: Any) -> SimState:
+    """SIM_STATE relative to HOME_POSITION, flat earth (lat_int / lon_int [degE7] resolve ~1
+    cm; the float lat / lon only ~0.4 m at 47 deg, so they are the fallback)."""
+    origin = GeoPoint(home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3)
+    lat_int, lon_int = getattr(msg, "lat_int", 0), getattr(msg, "lon_int", 0)
+    lat, lon = (lat_int * 1e-7, lon_int * 1e-7) if lat_int or lon_int else (msg.lat, msg.lon)
+    x, y, z = geodetic_to_world(GeoPoint(lat, lon, msg.alt), origin)
+    vx, vy, vz = ned_to_world((msg.vn, msg.ve, msg.vd))
+    return SimState(
+        rx_time_s=getattr(msg, "rx_time_s", math.nan),
+        pos_m=(float(x), float(y), float(z)),
+        vel_m_s=(float(vx), float(vy), float(vz)),
+    )
+
+
+def alt_delta(msg: Any) -> float | None:
+    """The value of a NAMED_VALUE_FLOAT named ALT_DELTA [m], else None."""
+    name = msg.name.decode() if isinstance(msg.name, bytes) else msg.name
+    return float(msg.value) if name.rstrip("\x00") == ALT_DELTA_NAME else None
+
+
+class SimTruth:
+    """The truth streams over a vehicle's :class:`MessageBus` (newest samples win)."""
+
+    def __init__(self, bus: MessageBus) -> None:
+        self._bus = bus
+
+    async def _stream(self, msg_type: str, convert: Callable[[Any], T | None]) -> AsyncIterator[T]:
+        q = self._bus.subscribe(msg_type, QUEUE_SIZE)
+        try:
+            while True:
+                sample = convert(await q.get())
+                if sample is not None:
+                    yield sample
+        finally:
+            self._bus.unsubscribe(msg_type, q)
+
+    def _sim_state(self, msg: Any) -> SimState | None:
+        home = self._bus.latest("HOME_POSITION")
+        return None if home is None else sim_state(msg, home)
+
+    def sim_state(self) -> AsyncIterator[SimState]:
+        """SIM_STATE samples once HOME_POSITION is known."""
+        return self._stream("SIM_STATE", self._sim_state)
+
+    def alt_delta(self) -> AsyncIterator[float]:
+        """The true altimeter fault delta [m] (the SITL's ALT_DELTA)."""
+        return self._stream("NAMED_VALUE_FLOAT", alt_delta)
