@@ -1,7 +1,7 @@
 """The vehicle facade both backends implement, and the samples and errors it hands out.
 
 Units and frames are in the names: world frame z up (x north, y west; see
-``sitl/mavlink/frames.py``), body frame FLU, SI units, angles in rad. ``t_s`` is the GCS receive
+``core/mavlink/frames.py``), body frame FLU, SI units, angles in rad. ``t_s`` is the GCS receive
 time on the link's monotonic clock; ``vehicle_time_s`` is the vehicle's own timestamp (time
 since boot) when the message has one.
 """

@@ -3,7 +3,7 @@
 When enabled, every outgoing packet is signed and every incoming packet must carry a valid
 signature from the same key (with a timestamp that never goes back per stream); unsigned and
 wrongly signed packets are rejected by the parser and counted by the link as ``bad_signature``.
-The implementation is the vehicle's (:mod:`core.mavlink.signing`), shared by both ends.
+The implementation is :mod:`core.mavlink.signing`, shared by both ends.
 """
 
 from __future__ import annotations
