@@ -18,6 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.outer_loop import AltimeterSample
 from gcs.link.api import Attitude, LandedState, Vehicle
 from gcs.link.sim_truth import SimState
 
@@ -46,7 +47,7 @@ class LiveState:
     def __init__(self, vehicle: Vehicle, clock: VehicleClock) -> None:
         self.vehicle = vehicle
         self.clock = clock
-        self.altitude: tuple[float, float] | None = None  # (sample time [s], y_r [m])
+        self.altitude: AltimeterSample | None = None
         self.vz_m_s: float | None = None
         self.attitude: Attitude | None = None
         self.landed: LandedState | None = None
@@ -87,7 +88,7 @@ class LiveState:
     def _on_altitude(self, a: Any) -> None:
         self._seen(a.vehicle_time_s)
         t = a.vehicle_time_s if a.vehicle_time_s is not None else self.clock.now()
-        self.altitude = (t, a.altitude_m)
+        self.altitude = AltimeterSample(t, a.altitude_m)
 
     def _on_vz(self, v: Any) -> None:
         self._seen(v.vehicle_time_s)

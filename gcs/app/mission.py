@@ -222,7 +222,7 @@ class Mission:
         return (
             a is not None
             and vz is not None
-            and abs(a[1] - target_m) < tol_fraction * target_m
+            and abs(a.y_r_m - target_m) < tol_fraction * target_m
             and abs(vz) < 0.05
         )
 
@@ -259,7 +259,8 @@ class Mission:
             self.plan.takeoff_timeout_s,
         )
         await self.vehicle.offboard.start(HOLD)
-        self._event(f"offboard at {self.live.altitude[1]:.2f} m")  # type: ignore[index]
+        assert self.live.altitude is not None  # waited for above
+        self._event(f"offboard at {self.live.altitude.y_r_m:.2f} m")
 
     async def _initialise_slam(self) -> None:
         """Hover high (faultless altimeter) and build the metric map from one altitude."""
@@ -269,9 +270,9 @@ class Mission:
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
             q = attitude_quaternion(self.live.attitude)
-            if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude[1], q):
+            if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude.y_r_m, q):
                 self.log.init_time_s = rf.frame.t_s
-                self._event(f"SLAM initialised at y_r = {self.live.altitude[1]:.3f} m")
+                self._event(f"SLAM initialised at y_r = {self.live.altitude.y_r_m:.3f} m")
                 return
         raise MissionError("SLAM could not initialise: no textured frame with telemetry arrived")
 

@@ -26,6 +26,14 @@ def yaw_of(q_body_to_world: ArrayLike) -> float:
 
 
 @dataclass(frozen=True, slots=True)
+class AltimeterSample:
+    """The autopilot's altitude y_r [m, up] and when it was sampled (vehicle time) [s]."""
+
+    t_s: float
+    y_r_m: float
+
+
+@dataclass(frozen=True, slots=True)
 class StepResult:
     meas: AltitudeMeasurements
     detection: Detection
@@ -132,24 +140,24 @@ class OuterLoopStep:
         self,
         pose: SlamPose,
         ref: Reference,
-        y_r: tuple[float, float],
+        y_r: AltimeterSample,
         y_i_m_s: float,
         autopilot_yaw_rad: float,
         path: PathPoint = STAY,
         now_s: float | None = None,
     ) -> StepResult:
-        """``y_r`` is (sample time [s], altitude [m]) of the newest altimeter sample; ``path``
-        moves the x-y hold point (offset and feed-forward velocity, SLAM frame); ``now_s`` is
-        the vehicle time at which the command goes out (default: the frame's), so the laws
-        and detectors see the vision sample as late as it is (``t_v_s`` = the frame time)
-        and y_i, the latest telemetry, at about when it was sampled."""
+        """``y_r`` is the newest altimeter sample; ``path`` moves the x-y hold point (offset
+        and feed-forward velocity, SLAM frame); ``now_s`` is the vehicle time at which the
+        command goes out (default: the frame's), so the laws and detectors see the vision
+        sample as late as it is (``t_v_s`` = the frame time) and y_i, the latest telemetry, at
+        about when it was sampled."""
         t_s = pose.t_s
         meas = AltitudeMeasurements(
             t_s=t_s if now_s is None else max(now_s, t_s),
-            y_r_m=y_r[1],
+            y_r_m=y_r.y_r_m,
             y_i_m_s=y_i_m_s,
             y_v_m=float(pose.pos_m[2]),
-            t_r_s=y_r[0],
+            t_r_s=y_r.t_s,
             t_v_s=t_s,
         )
         detection = self.detector.update(meas)
