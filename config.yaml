@@ -180,7 +180,7 @@ scenario:                     # bebop-hover: thesis Table 5.5 set-up
   outer_period_s: 0.05
   vision_noise_m: 0.003       # in-process twin only (gcs sim): the flown mission uses real SLAM
   vision_delay_s: 0.05
-  vision_period_s: 0.0667
+  vision_period_s: 0.06666666666666667  # 1/15 s
   vision_jitter_s: 0.02
 
 rerun:

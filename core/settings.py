@@ -102,7 +102,7 @@ class ScenarioSettings(Strict):
     outer_period_s: float = Field(0.05, gt=0.0)
     vision_noise_m: float = Field(0.003, ge=0.0)
     vision_delay_s: float = Field(0.05, ge=0.0)
-    vision_period_s: float = Field(0.0667, gt=0.0)
+    vision_period_s: float = Field(1.0 / 15.0, gt=0.0)
     vision_jitter_s: float = Field(0.02, ge=0.0)
 
     @model_validator(mode="after")

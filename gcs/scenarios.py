@@ -440,8 +440,13 @@ def from_settings(settings: Settings, name: str | None = None) -> ScenarioSpec:
         raise ValueError(
             f"scenario.name: unknown scenario {key!r}; allowed: {', '.join(SCENARIOS)}"
         )
-    base = SCENARIOS[key]()
-    if settings.scenario.name != key:
+    return with_settings(SCENARIOS[key](), settings)
+
+
+def with_settings(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
+    """``base`` (a built-in scenario or a variant, e.g. ``hover_ge("stochastic_ge")``, named
+    ``<scenario>[/<variant>]``) with ``settings`` on top, as :func:`from_settings` says."""
+    if settings.scenario.name != base.name.split("/")[0]:
         return _with_plugin_params(base, settings)
     sc, veh, alt = settings.scenario, settings.vehicle, settings.altimeter
     inner, max_vz = settings.inner_loop, settings.safety.max_vz_m_s

@@ -18,6 +18,7 @@ from gcs.scenarios import (
     from_settings,
     hover_ge,
     multi_controller,
+    with_settings,
 )
 from lab.cli import app
 from lab.sim.runner import LOG_COLUMNS, run_scenario
@@ -125,6 +126,17 @@ def test_default_config_builds_the_table_5_5_spec():
     assert {k: dict(r.params) for k, r in spec.controllers.items()} == {
         k: dict(r.params) for k, r in ref.controllers.items()
     }
+    assert spec == ref  # the embedded config is the table's set-up, exactly
+
+
+def test_the_default_config_leaves_the_other_scenarios_their_own_values():
+    s = load_settings()  # scenario.name: bebop-hover
+    assert from_settings(s, "multi-controller") == multi_controller()
+    assert with_settings(hover_ge("stochastic_ge"), s) == hover_ge("stochastic_ge")
+    changed = load_settings(overrides={"controller.params": {"ka_pos": 0.4}})
+    hover = with_settings(hover_ge(), changed)
+    assert hover.controllers["ftc1"].params["ka_pos"] == 0.4  # the section of the same plugin
+    assert hover.reference_m == hover_ge().reference_m  # the scenario section is bebop-hover's
 
 
 def test_config_values_reach_the_spec_and_controller_params_merge():

@@ -9,9 +9,9 @@ from typing import Annotated, Any
 
 import typer
 
-from core.settings import ConfigError, load_settings
-from gcs.cli_console import make_console
-from gcs.scenarios import ScenarioSpec, bebop_hover, from_settings, hover_ge, multi_controller
+from core.settings import ConfigError
+from gcs.cli_console import make_console, settings_or_exit
+from gcs.scenarios import ScenarioSpec, from_settings, hover_ge, with_settings
 
 sim_app = typer.Typer(no_args_is_help=True, help="In-process lock-step simulations (no network).")
 console = make_console()
@@ -22,6 +22,10 @@ ControllersOption = Annotated[
     str | None, typer.Option(help="comma-separated rows (default: all of the scenario's)")
 ]
 LogDirOption = Annotated[Path | None, typer.Option(help="write every run's flight log CSV")]
+ConfigOption = Annotated[
+    Path | None,
+    typer.Option(help="configuration file (default: the embedded one); see from_settings"),
+]
 
 
 def _rows(spec: ScenarioSpec, controllers: str | None) -> list[str]:
@@ -88,17 +92,22 @@ def hover_ge_command(
     controllers: ControllersOption = None,
     rmse_from_s: Annotated[float, typer.Option(help="start of the RMSE window [s]")] = 5.0,
     log_dir: LogDirOption = None,
+    config: ConfigOption = None,
 ) -> None:
     """Thesis Table 5.4 (5.2.3): RMSE of PD / FTC 1 / FTC 2 next to the thesis's."""
+    settings = settings_or_exit(console, config)
     try:
-        spec = dataclasses.replace(hover_ge(fault), rmse_from_s=rmse_from_s)
+        base = with_settings(hover_ge(fault), settings)
+        spec = dataclasses.replace(base, rmse_from_s=rmse_from_s)
         rows = _rows(spec, controllers)
         record = _section(
             spec, rows, seeds,
             f"hover-ge, {fault} faults, {seeds} seed(s), RMSE from {rmse_from_s:g} s", log_dir,
         )  # fmt: skip
         if stochastic_seeds and fault != "stochastic_ge":
-            stoch = dataclasses.replace(hover_ge("stochastic_ge"), rmse_from_s=rmse_from_s)
+            stoch = dataclasses.replace(
+                with_settings(hover_ge("stochastic_ge"), settings), rmse_from_s=rmse_from_s
+            )
             record["stochastic"] = _section(
                 stoch, rows, stochastic_seeds,
                 f"hover-ge, stochastic_ge faults, {stochastic_seeds} seeds", log_dir,
@@ -129,10 +138,13 @@ def table_5_4_command(
 
 @sim_app.command("multi-controller")
 def multi_controller_command(
-    seeds: SeedsOption = 5, json_file: JsonOption = None, log_dir: LogDirOption = None
+    seeds: SeedsOption = 5,
+    json_file: JsonOption = None,
+    log_dir: LogDirOption = None,
+    config: ConfigOption = None,
 ) -> None:
     """Thesis Table 5.3 (5.1.3): classical PD vs the multi-controller on MoCap feedback."""
-    spec = multi_controller()
+    spec = from_settings(settings_or_exit(console, config), "multi-controller")
     record = _section(
         spec, _rows(spec, None), seeds,
         f"multi-controller, {seeds} seed(s), statistics from {spec.rmse_from_s:g} s", log_dir,
@@ -144,9 +156,7 @@ def multi_controller_command(
 def bebop_hover_command(
     seeds: SeedsOption = 5,
     json_file: JsonOption = None,
-    config: Annotated[
-        Path | None, typer.Option(help="take the values of this config file (see from_settings)")
-    ] = None,
+    config: ConfigOption = None,
     controllers: ControllersOption = None,
     log_dir: LogDirOption = None,
     vehicle: Annotated[
@@ -163,9 +173,7 @@ def bebop_hover_command(
     """Thesis Table 5.5 settings (5.2.3) in-process: PD / FTC 1 / FTC 2 on vision feedback
     (thesis rows) and the product rows pd_kf / ftc1_kf (kalman detector)."""
     try:
-        spec = (
-            bebop_hover() if config is None else from_settings(load_settings(config), "bebop-hover")
-        )
+        spec = from_settings(settings_or_exit(console, config), "bebop-hover")
         if vehicle == "rigid_body":
             from lab.sim.rigid_twin import fly_twin  # the fly mission's modules: only here
 
