@@ -38,13 +38,21 @@ def test_every_example_campaign_file_is_valid_and_expands():
 def test_override_paths_walk_fields_mappings_and_tuples():
     spec = hover_ge()
     s = apply_override(spec, "fault_params.magnitude_m", 0.3)
-    assert s.fault_params["magnitude_m"] == 0.3 and spec.fault_params == {}
+    assert s.fault_params["magnitude_m"] == 0.3 and "magnitude_m" not in spec.fault_params
     s = apply_override(spec, "detector_params.w.1", 0.7)
     assert s.detector_params["w"] == (2.0, 0.7)
     s = apply_override(spec, "controllers.ftc1.params.ka_pos", 0.6)
     assert s.controllers["ftc1"].params["ka_pos"] == 0.6
     assert s.controllers["pd"] is spec.controllers["pd"]
     assert apply_override(spec, "vision_delay_s", 0).vision_delay_s == 0.0
+
+
+def test_swapping_a_plugin_drops_the_old_plugins_parameters():
+    spec = hover_ge()  # scheduled faults with the author's 0.2 s sample period
+    assert spec.fault == "scheduled" and "sample_period_s" in spec.fault_params
+    s = apply_override(spec, "fault", "stochastic_ge")
+    assert s.fault == "stochastic_ge" and dict(s.fault_params) == {}
+    assert apply_override(spec, "fault", "scheduled").fault_params == spec.fault_params
 
 
 @pytest.mark.parametrize(

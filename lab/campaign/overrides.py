@@ -76,6 +76,15 @@ def _set(obj: Any, parts: list[str], value: Any, done: str) -> Any:
     raise OverrideError(f"{done}: is a {type(obj).__name__}, cannot go into {head!r}")
 
 
+PLUGIN_PARAMS = {
+    "fault": "fault_params",
+    "ground_effect": "ground_effect_params",
+    "detector": "detector_params",
+}
+"""Plugin-name fields and their parameter mappings: swapping the plugin drops the old
+plugin's parameters (the new one starts from its defaults; later overrides add to them)."""
+
+
 def apply_override(spec: ScenarioSpec, path: str, value: Any) -> ScenarioSpec:
     """``spec`` with the value at dotted ``path`` replaced (see the module)."""
     parts = path.split(".")
@@ -83,6 +92,9 @@ def apply_override(spec: ScenarioSpec, path: str, value: Any) -> ScenarioSpec:
         raise OverrideError(f"{path!r}: empty path component")
     if parts[0] == "name":
         raise OverrideError("name: the scenario name cannot be overridden")
+    params = PLUGIN_PARAMS.get(path)
+    if params is not None and getattr(spec, path) != value:
+        spec = dataclasses.replace(spec, **{params: MappingProxyType({})})
     try:
         return _set(spec, parts, value, "")
     except OverrideError:
