@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from lab.diagnose.gapbench import confusion, make_cases, run_case, summarise, summary_json
+from lab.diagnose.gapbench import (
+    KIND_ORDER,
+    confusion,
+    make_cases,
+    run_case,
+    summarise,
+    summary_json,
+)
 from lab.diagnose.pseudo_real import BEBOP, Hidden, fly, holds_plan
 
 
@@ -19,11 +26,14 @@ def test_same_seed_gives_bit_identical_logs() -> None:
 
 
 def test_cases_cycle_through_the_kinds_with_random_parameters() -> None:
-    cases = make_cases(14, seed=1)
+    n = len(KIND_ORDER)
+    cases = make_cases(n + 2, seed=1)
     kinds = [c.kind for c in cases]
     assert kinds[0] == "ground_effect_thrust" and "none" in kinds and "double" in kinds
-    assert cases[12].kind == cases[0].kind and cases[12].airframe is not cases[0].airframe
-    assert cases[0].hidden != cases[12].hidden
+    assert cases[n].kind == cases[0].kind and cases[n].airframe is not cases[0].airframe
+    assert cases[0].hidden != cases[n].hidden
+    # a range of cases is the same cases, so ranges can run in parallel
+    assert make_cases(n + 2, seed=1, first=n)[0] == cases[n]
 
 
 def test_small_blind_bench() -> None:

@@ -149,3 +149,38 @@ def test_closed_loop_replay_is_reset_from_the_log(ge_report: GapReport) -> None:
         k = round(HORIZON_S / ch.dt_s)
         assert np.allclose(ch.residual[::k], 0.0)  # every horizon starts on the logged state
         assert np.sqrt(np.mean(ch.residual**2)) > 0.0  # and then runs on its own
+
+
+def test_effect_band_is_near_the_ground_and_nothing_worse_outside(ge_report: GapReport) -> None:
+    (band,) = [b for b in ge_report.effect_bands if b.channel == "dynamics"]
+    assert band.band is not None and band.band[0] < 3.0 and band.band[1] <= 12.0
+    assert band.worse_outside == ()
+
+
+def test_export_fragment_loads_as_a_config(ge_report: GapReport, tmp_path: Path) -> None:
+    from core.settings import load_settings
+    from gcs.diagnose.export import write_fragment
+
+    frag, _ = write_fragment(ge_report.diagnosis.verdict, tmp_path / "found.yaml")
+    settings = load_settings(tmp_path / "found.yaml")
+    fit = ge_report.diagnosis.verdict.combination[0]
+    assert settings.ground_effect.name == fit.members[0].effect == frag["ground_effect"]["name"]
+    assert settings.ground_effect.params["radius_scale"] == pytest.approx(
+        fit.params["radius_scale"], rel=1e-4
+    )
+
+
+@pytest.mark.slow
+def test_simulator_rerun_with_the_found_effect_closes_the_trajectory_gap(
+    ge_logs, ge_report: GapReport
+) -> None:  # type: ignore[no-untyped-def]
+    from gcs.diagnose.export import fragment
+    from lab.diagnose.rerun import rerun
+
+    _, test = ge_logs
+    frag, _ = fragment(ge_report.diagnosis.verdict)
+    result = rerun(test, ge_report.vehicle, frag, seed=0)
+    assert result.flights == 2 and result.bands
+    assert result.rmse_after_m < 0.6 * result.rmse_before_m
+    low = [b for b in result.bands if b.hi <= 4.0]
+    assert low and all(b.rmse_after_m < b.rmse_before_m for b in low)

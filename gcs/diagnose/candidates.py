@@ -3,9 +3,10 @@
 Every ground-effect thrust model (``GROUND_EFFECTS``), every effect plugin whose ``family``
 has a forward model here (``EFFECTS``: ceiling, drag, actuator lag, latency, thrust drift,
 altimeter GE bias) and the deterministic altimeter faults (``ALTIMETER_FAULTS``:
-range_surface_jump) become candidates, plus "none". A candidate predicts the ``measured``
-series of one channel from the channel's inputs and its parameters; the plugin computes the
-effect, the adapter here only says where the effect enters the nominal model.
+range_surface_jump) become candidates, plus "none". The random ``stochastic_ge`` fault is
+identified by its statistics instead (:mod:`gcs.diagnose.stochastic`). A candidate predicts
+the ``measured`` series of one channel from the channel's inputs and its parameters; the plugin
+computes the effect, the adapter here only says where the effect enters the nominal model.
 
 Dynamics candidates also fit ``thrust_scale`` (the thrust map, a nuisance parameter common to
 all of them, "none" included) so that they are compared on equal terms.
@@ -21,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.diagnose.channels import Channel, nominal_ground_ratio
+from gcs.diagnose.channels import FAR_Z_OVER_R, Channel, nominal_ground_ratio
 from gcs.diagnose.signals import lag_filter
 from gcs.diagnose.vehicle import VehicleDescription
 from gcs.diagnose.where import WINDOW_S
@@ -319,8 +320,16 @@ def build_library(
     skipped: dict[str, str] = {}
     if "dynamics" in channels:
         cands.append(_nominal_dynamics(vehicle))
+        low_m = min(float(np.min(ch.height_m)) for ch in channels["dynamics"])
         for name in GROUND_EFFECTS.names():
-            if name != "none":
+            if name == "none":
+                continue
+            if low_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m:
+                skipped[f"ground_effect:{name}"] = (
+                    f"no train flight comes below z/r {FAR_Z_OVER_R:g} (lowest "
+                    f"{low_m / vehicle.rotor_radius_m:.1f}): ground effect is negligible there"
+                )
+            else:
                 cands.append(_ground_effect_candidate(name, vehicle))
     top_m = max((float(np.max(ch.height_m)) for ch in channels.get("dynamics", ())), default=0.0)
     for ch_name in SENSOR_CHANNELS:
@@ -358,6 +367,10 @@ def build_library(
                 skipped[f"fault:{name}"] = "needs the altimeter channel and column x"
         elif name == "ge_bias":
             skipped[f"fault:{name}"] = "the same bias as effect altimeter_ge_bias (used there)"
+        elif name == "stochastic_ge":
+            skipped[f"fault:{name}"] = (
+                "random: identified by its episode statistics (gcs.diagnose.stochastic)"
+            )
         elif name != "none":
             skipped[f"fault:{name}"] = (
                 "random or time-scheduled fault: not a function of the logged state"

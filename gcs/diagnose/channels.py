@@ -16,7 +16,7 @@ inputs the candidate effects need to predict it.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -84,6 +84,25 @@ class Channel:
     @property
     def dt_s(self) -> float:
         return float(np.median(np.diff(self.t))) if len(self.t) > 1 else 0.0
+
+
+SAMPLE_ALIGNED_INPUTS = frozenset({"cmd", "x", "y"})
+"""Channel inputs with one value per channel sample (the others, e.g. the sensor channels'
+full-rate reference ``t_full`` / ``ref_full``, are looked up by time)."""
+
+
+def subset(ch: Channel, keep: np.ndarray) -> Channel:
+    """The channel restricted to the samples where ``keep`` is True (same inputs otherwise)."""
+    inputs = {k: (v[keep] if k in SAMPLE_ALIGNED_INPUTS else v) for k, v in ch.inputs.items()}
+    return replace(
+        ch,
+        t=ch.t[keep],
+        measured=ch.measured[keep],
+        nominal=ch.nominal[keep],
+        height_m=ch.height_m[keep],
+        vz_m_s=ch.vz_m_s[keep],
+        inputs=inputs,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
 console = Console()
+
+AfterExport = Callable[[Any, Sequence[Any], dict[str, Any], int], None]
+AFTER_EXPORT: list[AfterExport] = []
+"""Run after ``--export`` with (report, test logs, fragment, seed): the tools above gcs and
+sitl register the simulator re-run here (``lab.diagnose.cli``), so gcs never imports them."""
 
 
 def diagnose_command(
@@ -34,6 +40,13 @@ def diagnose_command(
     json_: Annotated[Path | None, typer.Option("--json", help="write the JSON here too")] = None,
     rrd: Annotated[Path | None, typer.Option(help="also write a rerun recording (.rrd)")] = None,
     seed: Annotated[int, typer.Option(help="bootstrap seed")] = 0,
+    export: Annotated[
+        Path | None,
+        typer.Option(
+            help="write the found effects as a config.yaml fragment, then re-run the simulator "
+            "on the test flights with and without it"
+        ),
+    ] = None,
 ) -> None:
     """Find where the simulator disagrees with the flight logs, which unmodelled effect
     explains it, and how much of the gap it closes on the test logs."""
@@ -102,6 +115,15 @@ def diagnose_command(
         )
     console.print(table)
     console.print(f"report: {md}")
+    if export is not None:
+        from gcs.diagnose.export import write_fragment
+
+        frag, skipped = write_fragment(report.diagnosis.verdict, export)
+        console.print(f"config fragment: {export} ({', '.join(frag) or 'nothing to export'})")
+        for k, why in skipped.items():
+            console.print(f"  not exported: {k}: {why}", highlight=False)
+        for hook in AFTER_EXPORT:
+            hook(report, test_logs, frag, seed)
 
 
 def register(app: typer.Typer) -> None:

@@ -15,6 +15,15 @@ result explained, partial or unexplained.
   own channel, so IC differences to "none" are comparable across channels. Weights are Akaike
   weights with a prior that is uniform over families (then over the members of a family), so a
   family with many models is not favoured for its size.
+- Several effects on one channel: forward selection from the best single effect. An effect of
+  another family is added while it lowers the cross-validated gap across the train flights
+  (fit on all train flights but one, judge on that one; halves of the flight when there is
+  only one) by at least ``MIN_CV_GAIN`` of the nominal model's cross-validated gap; the test
+  flights take no part in the stopping rule. Each effect's share of the closure is the gain in
+  test closure when it joined.
+- Scale terms where they belong: a ground-effect model only acts near the ground, so its
+  thrust scale is fitted on the train samples far from the ground (with the GE model's own
+  small far-field term), then held while the GE parameters are fitted on all samples.
 - Verdict: only channels whose gap is significant (:mod:`gcs.diagnose.where`) may be blamed; a
   candidate must beat "none" by ``MIN_DELTA_IC``. Closure >= 0.8 is "explained", >= 0.5
   "partial", below that "unexplained" (the best leaves most of the gap).
@@ -24,13 +33,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from gcs.diagnose.candidates import Candidate, Library
-from gcs.diagnose.channels import PRACTICAL_GAP, Channel
+from gcs.diagnose.channels import FAR_Z_OVER_R, PRACTICAL_GAP, Channel, subset
 from gcs.diagnose.where import (
     WINDOW_S,
     ChannelWhere,
@@ -39,12 +49,19 @@ from gcs.diagnose.where import (
 )
 from plugins.base import FloatArray, ParamSpec
 
+if TYPE_CHECKING:
+    from gcs.diagnose.stochastic import StochasticFit
+
 EXPLAINED_CLOSURE = 0.8
 PARTIAL_CLOSURE = 0.5
 MIN_DELTA_IC = 6.0
 """A candidate must lower the IC of "none" by this much (weight ratio e^3 = 20) to be blamed."""
 MAX_EFFECTS = 3
-MIN_CLOSURE_GAIN = 0.1
+MIN_CV_GAIN = 0.1
+"""An added effect must lower the cross-validated gap by this fraction of the nominal one's."""
+SELECTION_POOL = 4
+"""Families tried at each forward-selection step (the best single fits of the channel)."""
+MIN_FAR_SAMPLES = 200
 SCAN = (0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 0.75, 1.0)
 """Scanned start points (fraction of each parameter's range, all parameters together, plus
 the ParamSpec defaults); dense near the lower bound, where delays and lags of a few ms sit and
@@ -69,6 +86,9 @@ class FitResult:
     n_eff: float
     residual_after: tuple[FloatArray, ...] = field(repr=False)
     window_s: float = WINDOW_S
+    shares: tuple[float, ...] = ()
+    """Per member: the test closure it added when forward selection took it (sums to the
+    closure); empty for a single effect."""
 
     @property
     def effect(self) -> str:
@@ -106,6 +126,8 @@ class Verdict:
     combination: tuple[FitResult, ...]
     unexplained_channels: tuple[str, ...] = ()
     """Channels with a significant gap that no library effect explains."""
+    stochastic: StochasticFit | None = None
+    """The random altimeter fault process, when its statistics identify one."""
 
     @property
     def explained(self) -> bool:
@@ -132,11 +154,19 @@ class _Model:
     specs: Mapping[str, ParamSpec]
 
     @classmethod
-    def of(cls, members: Sequence[Candidate], none: Candidate) -> _Model:
+    def of(
+        cls,
+        members: Sequence[Candidate],
+        none: Candidate,
+        fixed: Mapping[str, float] | None = None,
+    ) -> _Model:
         specs: dict[str, ParamSpec] = {}
         for i, m in enumerate(members):
             for k, s in m.specs.items():
                 specs[k if (i == 0 or k == "thrust_scale") else f"{m.effect}.{k}"] = s
+        for k, v in (fixed or {}).items():
+            if k in specs:
+                specs[k] = ParamSpec(default=v, lower=v, upper=v, unit=specs[k].unit)
         return cls(tuple(members), none, specs)
 
     def member_params(self, i: int, p: Mapping[str, float]) -> dict[str, float]:
@@ -173,9 +203,10 @@ def _starts(specs: Mapping[str, ParamSpec]) -> list[FloatArray]:
 
 
 def fit_model(
-    model: _Model, train: Sequence[Channel]
+    model: _Model, train: Sequence[Channel], start: Mapping[str, float] | None = None
 ) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
-    """Least-squares fit on the train channels: parameters and 95 % intervals."""
+    """Least-squares fit on the train channels: parameters and 95 % intervals. ``start``: a
+    known good point (one run from there instead of the scan)."""
     specs = {k: s for k, s in model.specs.items() if s.upper > s.lower}
     fixed = {k: s.lower for k, s in model.specs.items() if s.upper <= s.lower}
     if not specs:
@@ -189,9 +220,15 @@ def fit_model(
             n = sum(len(ch.t) for ch in train)
             return np.full(n, 1e3)
 
-    starts = sorted(_starts(specs), key=lambda u: float(np.sum(fun(u) ** 2)))
+    if start is not None:
+        starts = [
+            np.array([np.clip((start[k] - sp.lower) / (sp.upper - sp.lower), 0.0, 1.0)
+                      for k, sp in specs.items()])
+        ]  # fmt: skip
+    else:
+        starts = sorted(_starts(specs), key=lambda u: float(np.sum(fun(u) ** 2)))[:N_STARTS]
     best = None
-    for u0 in starts[:N_STARTS]:
+    for u0 in starts:
         res = least_squares(
             fun, u0, bounds=(0.0, 1.0), x_scale=1.0, diff_step=1e-3, max_nfev=MAX_NFEV
         )
@@ -245,11 +282,12 @@ def evaluate(
     test: Sequence[Channel],
     tau_samples: float,
     window_s: float | None = None,
+    far_cut: float | None = None,
 ) -> FitResult:
-    """Fit on ``train``, score on ``test`` (one channel) on the first member's gap window."""
+    """Fit on ``train``, score on ``test`` (one channel) on the first member's gap window.
+    ``far_cut``: height [m] of the far samples a ground effect's thrust scale is fitted on."""
     window = members[0].gap_window_s if window_s is None else window_s
-    model = _Model.of(members, none)
-    params, ci = fit_model(model, train)
+    model, params, ci = fit_members(members, none, train, far_cut)
     after = tuple(ch.measured - model.predict(ch, params) for ch in test)
     before = gap_rms(test, None, window)
     gap = gap_rms(test, after, window)
@@ -262,6 +300,46 @@ def evaluate(
     )
 
 
+def prediction(fit: FitResult, none: Candidate, ch: Channel) -> FloatArray:
+    """What the fitted model predicts for ``ch.measured``."""
+    return _Model.of(fit.members, none).predict(ch, fit.params)
+
+
+def far_cut_m(train: Sequence[Channel], rotor_radius_m: float) -> float:
+    """Height [m] above which train samples count as far from the ground: FAR_Z_OVER_R r, or
+    the top quarter of the heights when fewer than MIN_FAR_SAMPLES lie above it."""
+    heights = np.concatenate([ch.height_m for ch in train])
+    cut = FAR_Z_OVER_R * rotor_radius_m
+    if np.sum(heights >= cut) < MIN_FAR_SAMPLES:
+        cut = float(np.quantile(heights, 0.75))
+    return cut
+
+
+def fit_members(
+    members: Sequence[Candidate],
+    none: Candidate,
+    train: Sequence[Channel],
+    far_cut: float | None,
+) -> tuple[_Model, dict[str, float], dict[str, tuple[float, float]]]:
+    """Fit a model; with a ground-effect member, its thrust scale is where it belongs: fitted
+    on the far samples (with the GE model's own small far-field term), then held while the
+    GE parameters are refitted on all samples."""
+    model = _Model.of(members, none)
+    params, ci = fit_model(model, train)
+    if far_cut is None or "thrust_scale" not in model.specs:
+        return model, params, ci
+    if not any(m.kind == "ground_effect" for m in members):
+        return model, params, ci
+    far = [x for x in (subset(ch, ch.height_m >= far_cut) for ch in train) if len(x.t) >= 10]
+    if not far:
+        return model, params, ci
+    others = {k: v for k, v in params.items() if k != "thrust_scale"}
+    scale, _ = fit_model(_Model.of(members, none, others), far, start=params)
+    pinned = _Model.of(members, none, {"thrust_scale": scale["thrust_scale"]})
+    params, ci = fit_model(pinned, train, start=params)
+    return pinned, params, ci
+
+
 # -- ranking and verdict -----------------------------------------------------------------------
 
 
@@ -272,6 +350,7 @@ class Diagnosis:
     ranking: tuple[Ranked, ...]
     verdict: Verdict
     none_by_channel: Mapping[str, FitResult]
+    none_candidates: Mapping[str, Candidate] = field(default_factory=dict)
 
 
 def rank_and_decide(
@@ -279,26 +358,33 @@ def rank_and_decide(
     train: Mapping[str, Sequence[Channel]],
     test: Mapping[str, Sequence[Channel]],
     where: Mapping[str, ChannelWhere],
+    rotor_radius_m: float,
 ) -> Diagnosis:
     """Fit every candidate, rank, and decide (see the module docstring)."""
     channels = [c for c in test if c in train and library.for_channel(c)]
     none_fit: dict[str, FitResult] = {}
     none_ic: dict[tuple[str, float], float] = {}
     none_cand: dict[str, Candidate] = {}
+    far_cuts: dict[str, float | None] = {}
     fits: list[FitResult] = []
     for c in channels:
         cands = library.for_channel(c)
         none = next(x for x in cands if x.family == "none")
         none_cand[c] = none
         tau = where[c].tau_samples
+        far_cuts[c] = far_cut_m(train[c], rotor_radius_m)
         none_fit[c] = evaluate([none], none, train[c], test[c], tau, WINDOW_S)
         for window in {x.gap_window_s for x in cands}:
             none_ic[(c, window)] = evaluate([none], none, train[c], test[c], tau, window).ic
-        fits += [evaluate([x], none, train[c], test[c], tau) for x in cands if x.family != "none"]
+        fits += [
+            evaluate([x], none, train[c], test[c], tau, far_cut=far_cuts[c])
+            for x in cands
+            if x.family != "none"
+        ]
     significant = {c for c, w in where.items() if w.significant}
     ranking = _weights(fits, none_fit, none_ic, significant)
-    verdict = _decide(ranking, none_fit, none_cand, train, test, where)
-    return Diagnosis(ranking, verdict, none_fit)
+    verdict = _decide(ranking, none_fit, none_cand, train, test, where, far_cuts)
+    return Diagnosis(ranking, verdict, none_fit, dict(none_cand))
 
 
 def _weights(
@@ -340,6 +426,7 @@ def _decide(
     train: Mapping[str, Sequence[Channel]],
     test: Mapping[str, Sequence[Channel]],
     where: Mapping[str, ChannelWhere],
+    far_cuts: Mapping[str, float | None],
 ) -> Verdict:
     significant = [c for c, w in where.items() if w.significant and c in none_fit]
     if not significant:
@@ -355,13 +442,16 @@ def _decide(
     first = eligible[0]
     combo = [first.fit]
     channel = first.fit.channel
-    # same channel: add a second effect jointly when the first leaves too much
-    if first.fit.closure_test < EXPLAINED_CLOSURE:
-        better = _best_addition(
-            first, ranking, none_cand[channel], train[channel], test[channel], where[channel]
-        )
-        if better is not None:
-            combo[0] = better
+    # same channel: forward selection, stopped by cross-validation across the train flights
+    combo[0] = forward_select(
+        first.fit,
+        ranking,
+        none_cand[channel],
+        train[channel],
+        test[channel],
+        where[channel].tau_samples,
+        far_cuts.get(channel),
+    )
     # other significant channels: their own best effect (channels are independent)
     for c in significant:
         if c == channel or len(combo) >= MAX_EFFECTS:
@@ -382,30 +472,83 @@ def _decide(
     )
 
 
-def _best_addition(
-    first: Ranked,
+def _folds(train: Sequence[Channel]) -> list[tuple[list[Channel], list[Channel]]]:
+    """(fit, judge) splits: leave one train flight out; halves in time for a single flight."""
+    if len(train) >= 2:
+        return [([c for j, c in enumerate(train) if j != i], [train[i]]) for i in range(len(train))]
+    ch = train[0]
+    mid = 0.5 * (float(ch.t[0]) + float(ch.t[-1]))
+    first, second = subset(ch, ch.t < mid), subset(ch, ch.t >= mid)
+    return [([first], [second]), ([second], [first])]
+
+
+def cv_gap(
+    members: Sequence[Candidate],
+    none: Candidate,
+    train: Sequence[Channel],
+    window_s: float,
+    far_cut: float | None,
+) -> float:
+    """Cross-validated gap [channel unit] of a model over the train flights (see _folds)."""
+    total, n = 0.0, 0
+    for fit_on, judge in _folds(train):
+        model, params, _ = fit_members(members, none, fit_on, far_cut)
+        after = [ch.measured - model.predict(ch, params) for ch in judge]
+        m = sum(len(ch.t) for ch in judge)
+        total += gap_rms(judge, after, window_s) ** 2 * m
+        n += m
+    return math.sqrt(total / max(n, 1))
+
+
+def forward_select(
+    first: FitResult,
     ranking: Sequence[Ranked],
     none: Candidate,
     train: Sequence[Channel],
     test: Sequence[Channel],
-    where: ChannelWhere,
-) -> FitResult | None:
-    """The best joint fit of ``first`` with one other-family candidate on the same channel."""
-    channel = first.fit.channel
-    others = [
-        r
-        for r in ranking
-        if r.fit.channel == channel and r.fit.family not in (first.fit.family, "none")
-    ]
-    seen: set[str] = set()
-    best: FitResult | None = None
-    for r in others:
-        if r.fit.family in seen or len(seen) >= MAX_EFFECTS + 1:
+    tau_samples: float,
+    far_cut: float | None,
+) -> FitResult:
+    """Add effects of other families to ``first`` while the cross-validated gap on the train
+    flights drops by MIN_CV_GAIN of the nominal one's; the joint fit scored on test, with
+    each member's share of the closure."""
+    if first.closure_test >= 1.0 - MIN_CV_GAIN:
+        return first  # what is left is less than an addition would have to remove
+    channel = first.channel
+    pool: list[Candidate] = []
+    for r in ranking:
+        fam = r.fit.family
+        if r.fit.channel != channel or len(r.fit.members) != 1 or fam in ("none", first.family):
             continue
-        seen.add(r.fit.family)
-        joint = evaluate([*first.fit.members, *r.fit.members], none, train, test, where.tau_samples)
-        gain = joint.closure_test - first.fit.closure_test
-        better = joint.ic < first.fit.ic - MIN_DELTA_IC and gain >= MIN_CLOSURE_GAIN
-        if better and (best is None or joint.ic < best.ic):
-            best = joint
-    return best
+        if fam not in {c.family for c in pool} and len(pool) < SELECTION_POOL:
+            pool.append(r.fit.members[0])
+    chosen = list(first.members)
+    cache: dict[tuple[tuple[str, ...], float], float] = {}
+
+    def cv(members: Sequence[Candidate], window: float) -> float:
+        key = (tuple(m.key for m in members), window)
+        if key not in cache:
+            cache[key] = cv_gap(members, none, train, window, far_cut)
+        return cache[key]
+
+    while pool and len(chosen) < MAX_EFFECTS:
+        trials = []
+        for c in pool:
+            window = min(c.gap_window_s, *(m.gap_window_s for m in chosen))
+            base = cv([none], window)
+            gain = cv(chosen, window) - cv([*chosen, c], window)
+            trials.append((gain / base if base > 0 else 0.0, c))
+        gain, best = max(trials, key=lambda x: x[0])
+        if gain < MIN_CV_GAIN:
+            break
+        chosen.append(best)
+        pool = [c for c in pool if c.family != best.family]
+    if len(chosen) == len(first.members):
+        return first
+    window = min(m.gap_window_s for m in chosen)
+    closures = []
+    for k in range(1, len(chosen) + 1):
+        part = evaluate(chosen[:k], none, train, test, tau_samples, window, far_cut)
+        closures.append(part.closure_test)
+    shares = tuple(b - a for a, b in zip([0.0, *closures[:-1]], closures, strict=True))
+    return replace(part, shares=shares)

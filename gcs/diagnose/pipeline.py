@@ -9,7 +9,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -23,10 +23,20 @@ from gcs.diagnose.channels import (
     flight_signals,
 )
 from gcs.diagnose.closed_loop import closed_loop_channel
-from gcs.diagnose.fit import Diagnosis, FitResult, rank_and_decide
+from gcs.diagnose.fit import PARTIAL_CLOSURE, Diagnosis, FitResult, prediction, rank_and_decide
 from gcs.diagnose.logs import FlightLog, MissingColumnsError
+from gcs.diagnose.random_fault import attribute, deterministic_part
+from gcs.diagnose.stochastic import StochasticFit, identify
 from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription
-from gcs.diagnose.where import WINDOW_S, Z_OVER_R_EDGES, ChannelWhere, gap_series, locate
+from gcs.diagnose.where import (
+    WINDOW_S,
+    Z_OVER_R_EDGES,
+    ChannelWhere,
+    EffectBand,
+    effect_band,
+    gap_series,
+    locate,
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,8 @@ class GapReport:
     how_much: Mapping[str, tuple[BandGap, ...]]
     channels_test: Mapping[str, tuple[Channel, ...]] = field(repr=False)
     notes: tuple[str, ...] = ()
+    effect_bands: tuple[EffectBand, ...] = ()
+    """Per blamed effect: where it changes the prediction and the gap is significant."""
 
     @property
     def main_where(self) -> ChannelWhere | None:
@@ -97,6 +109,7 @@ def diagnose(
             "height (truth_z best); the altimeter channel needs alt and truth_z or z_vision; "
             "the vision channel needs z_vision and truth_z"
         )
+    notes += _unbuilt_channels([*train, *test], {*ch_train, *ch_test})
     for name in sorted(set(ch_train) ^ set(ch_test)):
         notes.append(
             f"channel {name} exists only in the {'train' if name in ch_train else 'test'} logs"
@@ -106,7 +119,12 @@ def diagnose(
         for name in ch_test
     }
     library = build_library(vehicle, ch_train)
-    diagnosis = rank_and_decide(library, ch_train, ch_test, where)
+    diagnosis = rank_and_decide(library, ch_train, ch_test, where, vehicle.rotor_radius_m)
+    diagnosis = _random_altimeter_fault(diagnosis, library, ch_train, ch_test, where, vehicle, seed)
+    bands = tuple(
+        _effect_band(f, diagnosis, ch_test[f.channel], where[f.channel], vehicle.rotor_radius_m)
+        for f in diagnosis.verdict.combination
+    )
     how_much = {
         c: _band_gaps(ch_test[c], after_for(c, diagnosis), vehicle.rotor_radius_m) for c in ch_test
     }
@@ -121,7 +139,77 @@ def diagnose(
         how_much=how_much,
         channels_test={k: tuple(v) for k, v in ch_test.items()},
         notes=tuple(notes),
+        effect_bands=bands,
     )
+
+
+def _random_altimeter_fault(
+    diagnosis: Diagnosis,
+    library: Library,
+    train: Mapping[str, Sequence[Channel]],
+    test: Mapping[str, Sequence[Channel]],
+    where: Mapping[str, ChannelWhere],
+    vehicle: VehicleDescription,
+    seed: int,
+) -> Diagnosis:
+    """A significant altimeter gap that no deterministic effect explains: look for a random
+    fault process (:mod:`gcs.diagnose.stochastic`) under any deterministic part."""
+    if "altimeter" not in train or "altimeter" not in test or not where["altimeter"].significant:
+        return diagnosis
+    blamed = after_for("altimeter", diagnosis)
+    if blamed is not None and blamed.closure_test >= PARTIAL_CLOSURE:
+        return diagnosis
+    tr, te = train["altimeter"], test["altimeter"]
+    none = diagnosis.none_candidates["altimeter"]
+    det = deterministic_part(
+        library.for_channel("altimeter"), none, tr, te, where["altimeter"].tau_samples
+    )
+
+    def residuals(chs: Sequence[Channel]) -> list[np.ndarray]:
+        return [ch.measured - prediction(det, none, ch) if det else ch.residual for ch in chs]
+
+    fit = identify(tr, te, residuals(tr), residuals(te), vehicle.rotor_radius_m, seed)
+    if fit is None:
+        return diagnosis
+    v = diagnosis.verdict
+    verdict = attribute(v, fit, det, where) if fit.recognised else replace(v, stochastic=fit)
+    return replace(diagnosis, verdict=verdict)
+
+
+def _effect_band(
+    fit: FitResult,
+    diagnosis: Diagnosis,
+    test: Sequence[Channel],
+    where: ChannelWhere,
+    rotor_radius_m: float,
+) -> EffectBand:
+    none = diagnosis.none_candidates[fit.channel]
+    base = diagnosis.none_by_channel[fit.channel]
+    change = [prediction(fit, none, ch) - prediction(base, none, ch) for ch in test]
+    return effect_band(
+        test, change, fit.residual_after, where, rotor_radius_m, fit.effect, fit.window_s
+    )
+
+
+CHANNEL_COLUMNS = {
+    "dynamics": ("thrust_cmd",),
+    "altimeter": ("alt",),
+    "vision": ("z_vision", "truth_z"),
+    "closed_loop": ("vz_cmd",),
+}
+"""The column each channel needs besides a height (truth_z best)."""
+
+
+def _unbuilt_channels(logs: Sequence[FlightLog], built: set[str]) -> list[str]:
+    """One note per channel that could not be built, naming the missing columns."""
+    out = []
+    for name, cols in CHANNEL_COLUMNS.items():
+        if name in built:
+            continue
+        missing = sorted({c for g in logs for c in cols if not g.has(c)})
+        why = f"no column {', '.join(missing)}" if missing else "too few usable samples"
+        out.append(f"channel {name} not built: {why}")
+    return out
 
 
 def _thrust_map(
@@ -200,6 +288,44 @@ def _fit_json(fit: FitResult) -> dict[str, Any]:
         "gap_before": float(fit.gap_before),
         "gap_after": float(fit.gap_after),
         "gap_window_s": float(fit.window_s),
+        "members": [m.effect for m in fit.members],
+        "shares_of_closure": [float(x) for x in fit.shares],
+    }
+
+
+def stochastic_json(fit: StochasticFit | None) -> dict[str, Any] | None:
+    """The random altimeter fault process: plugin parameters, evidence, per-band statistics."""
+    if fit is None:
+        return None
+    return {
+        "recognised": bool(fit.recognised),
+        "plugin": fit.fragment,
+        "episodes_train": fit.episodes_train,
+        "episodes_test": fit.episodes_test,
+        "height_dependent": bool(fit.height_dependent),
+        "lr_statistic": _finite(fit.lr_statistic),
+        "lr_p_value": fit.lr_p_value,
+        "wasserstein_m": {
+            "before": fit.w_before_m,
+            "after": fit.w_after_m,
+            "floor": fit.w_floor_m,
+            "null_limit": fit.w_null_limit_m,
+        },
+        "closure": fit.closure,
+        "closure_of_removable": fit.closure_of_removable,
+        "bands": [
+            {
+                "z_over_R": [b.lo, _finite(b.hi)],
+                "exposure_s": b.exposure_s,
+                "onsets": b.onsets,
+                "onset_rate_hz": b.rate_hz,
+                "mean_peak_m": b.mean_peak_m,
+                "mean_duration_s": b.mean_duration_s,
+                "w_before_m": b.w_before_m,
+                "w_after_m": b.w_after_m,
+            }
+            for b in fit.bands
+        ],
     }
 
 
@@ -231,7 +357,18 @@ def to_json(report: GapReport) -> dict[str, Any]:
             "closure_test": v.closure_test,
             "combination": [_fit_json(f) for f in v.combination],
             "unexplained_channels": list(v.unexplained_channels),
+            "stochastic": stochastic_json(v.stochastic),
         },
+        "effect_bands": [
+            {
+                "effect": b.effect,
+                "channel": b.channel,
+                "z_over_R_band": list(b.band) if b.band else [],
+                "bins": [list(x) for x in b.bins],
+                "worse_outside": [[lo, _finite(hi)] for lo, hi in b.worse_outside],
+            }
+            for b in report.effect_bands
+        ],
         "channels": {
             name: {
                 "unit": w.unit,

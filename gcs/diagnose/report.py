@@ -43,6 +43,37 @@ def _params(fit: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
+def _stochastic_lines(s: dict[str, Any] | None) -> list[str]:
+    """The random altimeter fault process: fitted plugin, episode statistics, closure."""
+    if s is None:
+        return []
+    p = s["plugin"]["params"]
+    w = s["wasserstein_m"]
+    word = "recognised" if s["recognised"] else "episodes found but not recognised"
+    lines = [
+        f"- random altimeter faults ({word}): `stochastic_ge` rate_hz={p['rate_hz']:.3g}, "
+        f"magnitude_m={p['magnitude_m']:.3g}, zone/full z/(4r)={p['zone_z_over_r']:.3g}/"
+        f"{p['full_z_over_r']:.3g}, duration {p['min_duration_s']:.2g}-{p['max_duration_s']:.2g}"
+        f" s; {s['episodes_train']} train / {s['episodes_test']} test episodes; grows near the "
+        f"ground: {'yes' if s['height_dependent'] else 'not shown'} (LR p={s['lr_p_value']:.2g})",
+        f"  - in distribution (Wasserstein, test logs): {_fmt(w['before'])} -> "
+        f"{_fmt(w['after'])} m (floor of the process itself {_fmt(w['floor'])} m), closure "
+        f"{100 * s['closure']:.0f} %, of the removable part "
+        f"{100 * s['closure_of_removable']:.0f} %",
+        "",
+        "  | z/R | free s | onsets | rate 1/s | mean peak m | mean dur s | W before | W after |",
+        "  |---|---|---|---|---|---|---|---|",
+    ]
+    for b in s["bands"]:
+        lo, hi = b["z_over_R"]
+        lines.append(
+            f"  | {lo:g}..{_fmt(hi)} | {b['exposure_s']:.0f} | {b['onsets']} | "
+            f"{b['onset_rate_hz']:.2f} | {b['mean_peak_m']:.3f} | {b['mean_duration_s']:.1f} | "
+            f"{_fmt(b['w_before_m'])} | {_fmt(b['w_after_m'])} |"
+        )
+    return [*lines, ""]
+
+
 def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
     """The report text (plots referenced by file name)."""
     j = to_json(report)
@@ -88,6 +119,20 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
                 f"- `{f['effect']}` ({f['family']}, {f['channel']}): "
                 f"gap {_fmt(f['gap_before'])} -> "
                 f"{_fmt(f['gap_after'])}, closure {100 * f['closure_test']:.0f} %; {_params(f)}"
+            )
+            if f["shares_of_closure"]:
+                shares = ", ".join(
+                    f"{m} {100 * x:.0f} %"
+                    for m, x in zip(f["members"], f["shares_of_closure"], strict=True)
+                )
+                lines.append(f"  - share of the closure: {shares}")
+        lines += _stochastic_lines(v["stochastic"])
+        for b in j["effect_bands"]:
+            lines.append(
+                f"- effect band of `{b['effect']}` ({b['channel']}): z/R "
+                f"{b['z_over_R_band'] or '-'} (changes the prediction by more than the noise "
+                f"floor where the gap is significant); worse outside it: "
+                f"{b['worse_outside'] or 'nowhere'}"
             )
     w = j["where"]
     lines += ["", "## Where", ""]

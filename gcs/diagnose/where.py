@@ -353,3 +353,62 @@ def _band(z_bins: Sequence[BinStat]) -> tuple[float, float] | None:
     top = max(abs(b.mean) for b in sig)
     strong = [b for b in sig if abs(b.mean) >= BAND_FRACTION * top]
     return (min(b.lo for b in strong), max(b.hi for b in strong))
+
+
+@dataclass(frozen=True, slots=True)
+class EffectBand:
+    """Where a fitted effect matters: the z/R bins (R = r) where it changes the prediction by
+    more than the noise floor AND the gap is significant; ``band`` spans them. worse_outside:
+    bins outside the band where the effect makes the test gap worse (should be empty)."""
+
+    channel: str
+    effect: str
+    band: tuple[float, float] | None
+    bins: tuple[tuple[float, float], ...]
+    worse_outside: tuple[tuple[float, float], ...]
+
+
+WORSE_TOLERANCE = 1.02
+"""After/before gap ratio in a bin above which the effect counts as making it worse."""
+
+
+def effect_band(
+    channels: Sequence[Channel],
+    change: Sequence[FloatArray],
+    after: Sequence[FloatArray],
+    where: ChannelWhere,
+    rotor_radius_m: float,
+    effect: str,
+    window_s: float,
+) -> EffectBand:
+    """The effect's band from its change of the prediction on the test channels (gap-window
+    averaged), the noise floor of each z/R bin (2 bootstrap SE, at least the practical gap) and
+    the significance of the bin in ``where``; and the bins outside where it worsens the gap."""
+    zr = np.concatenate([ch.height_m for ch in channels]) / rotor_radius_m
+    delta = np.concatenate(
+        [gap_series(ch, d, window_s) for ch, d in zip(channels, change, strict=True)]
+    )
+    before = np.concatenate([gap_series(ch, None, window_s) for ch in channels])
+    after_s = np.concatenate(
+        [gap_series(ch, a, window_s) for ch, a in zip(channels, after, strict=True)]
+    )
+    sig = {(b.lo, b.hi): b for b in where.z_bins}
+    inside, worse = [], []
+    for lo, hi in itertools.pairwise(Z_OVER_R_EDGES):
+        sel = (zr >= lo) & (zr < hi)
+        if sel.sum() < MIN_BIN_SAMPLES:
+            continue
+        b = sig.get((lo, hi))
+        floor = max(PRACTICAL_GAP[where.channel], 2.0 * b.se if b else 0.0)
+        if b is not None and b.significant and float(np.sqrt(np.mean(delta[sel] ** 2))) > floor:
+            inside.append((lo, hi))
+    band = (min(b[0] for b in inside), max(b[1] for b in inside)) if inside else None
+    for lo, hi in itertools.pairwise(Z_OVER_R_EDGES):
+        sel = (zr >= lo) & (zr < hi)
+        if sel.sum() < MIN_BIN_SAMPLES or (band and band[0] <= lo and hi <= band[1]):
+            continue
+        rb = float(np.sqrt(np.mean(before[sel] ** 2)))
+        ra = float(np.sqrt(np.mean(after_s[sel] ** 2)))
+        if ra > WORSE_TOLERANCE * rb + 1e-12:
+            worse.append((lo, hi))
+    return EffectBand(where.channel, effect, band, tuple(inside), tuple(worse))

@@ -1,4 +1,4 @@
-"""``gcs gap-bench``: the typer sub-command (registered on the main app)."""
+"""``gcs gap-bench`` and the simulator re-run after ``gcs diagnose --export``."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ def gap_bench_command(
     kinds: Annotated[
         str | None, typer.Option(help="only these case kinds, comma separated (e.g. none)")
     ] = None,
+    first: Annotated[int, typer.Option(help="start at this case (run ranges in parallel)")] = 0,
 ) -> None:
     """Blind benchmark: pseudo-real logs with hidden effects, diagnosed without knowing them."""
     from lab.diagnose.gapbench import confusion, run_bench, summary_json
@@ -29,7 +30,15 @@ def gap_bench_command(
             f"case {r.case.index:3d} {r.case.kind:26s} {r.case.airframe.name:12s} -> "
             f"{r.verdict.family:24s} {r.verdict.status:11s} "
             f"closure {100 * r.verdict.closure_test:4.0f} %"
-            f"  {'ok' if r.correct else 'MISS'}",
+            f"  {'ok' if r.correct else 'MISS'}"
+            f"{'' if r.found_all else ' (not all found)'}",
+            highlight=False,
+        )
+        x = r.rerun
+        console.print(
+            f"         re-run: height RMSE {1000 * x.rmse_before_m:.1f} -> "
+            f"{1000 * x.rmse_after_m:.1f} mm, tracking-error W {1000 * x.w_before_m:.1f} -> "
+            f"{1000 * x.w_after_m:.1f} mm",
             highlight=False,
         )
 
@@ -37,7 +46,7 @@ def gap_bench_command(
 
     selected = tuple(k.strip() for k in kinds.split(",")) if kinds else KIND_ORDER
     try:
-        summary = run_bench(cases, seed, progress, selected)
+        summary = run_bench(cases, seed, progress, selected, first)
     except ValueError as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
@@ -53,6 +62,8 @@ def gap_bench_command(
         "false_alarm_rate_clean": "<= 0.05",
         "mean_closure_in_library": ">= 0.80",
         "outside_unexplained_or_partial": ">= 0.80",
+        "double_found_both": ">= 0.80",
+        "stochastic_recognised": ">= 0.80",
         "diagnose_seconds_per_10min_log": "< 60",
     }
     for k, v in summary.metrics.items():
@@ -66,6 +77,47 @@ def gap_bench_command(
         json_.write_text(json.dumps(summary_json(summary), indent=2), encoding="utf-8")
 
 
+def print_rerun(report, test_logs, frag, seed: int) -> None:  # type: ignore[no-untyped-def]
+    """After ``gcs diagnose --export``: replay the test flights in the simulator with and
+    without the exported fragment and print the trajectory gap per z/R band."""
+    from lab.diagnose.rerun import rerun
+
+    try:
+        result = rerun(test_logs, report.vehicle, frag, seed)
+    except ValueError as err:
+        console.print(f"[yellow]no simulator re-run: {err}[/yellow]", highlight=False)
+        return
+    table = Table(
+        "z/R",
+        "n",
+        "height RMSE before",
+        "after",
+        "tracking-error W before",
+        "after",
+        title="simulator re-run of the test flights (sim vs real) [mm]",
+    )
+    for b in result.bands:
+        table.add_row(
+            f"{b.lo:g}..{b.hi:g}", str(b.n), f"{1000 * b.rmse_before_m:.1f}",
+            f"{1000 * b.rmse_after_m:.1f}", f"{1000 * b.w_before_m:.1f}",
+            f"{1000 * b.w_after_m:.1f}",
+        )  # fmt: skip
+    table.add_row(
+        "all", "", f"{1000 * result.rmse_before_m:.1f}", f"{1000 * result.rmse_after_m:.1f}",
+        f"{1000 * result.w_before_m:.1f}", f"{1000 * result.w_after_m:.1f}",
+    )  # fmt: skip
+    console.print(table)
+    console.print(
+        f"re-run closure: height RMSE {100 * result.closure_rmse:.0f} %, tracking-error "
+        f"distribution {100 * result.closure_w:.0f} %"
+    )
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``gap-bench`` to the ``gcs`` command line."""
+    """Add ``gap-bench`` to the ``gcs`` command line, and the simulator re-run to
+    ``gcs diagnose --export``."""
+    from gcs.diagnose.cli import AFTER_EXPORT
+
     app.command("gap-bench")(gap_bench_command)
+    if print_rerun not in AFTER_EXPORT:
+        AFTER_EXPORT.append(print_rerun)

@@ -1,12 +1,15 @@
 """Blind benchmark of the diagnoser on pseudo-real logs whose effect is withheld.
 
-Each case hides one effect from the library (randomised parameters), none, two, or one that is
+Each case hides one effect from the library (randomised parameters), none, two (pairs from
+the library, on one channel or on two), the random GE altimeter fault process, or one that is
 outside the library, in the project's simulator, on a Bebop-sized or a 1.5 kg-sized vehicle
 with randomised sensor noise. Flights are split by flight AND by condition: the train flights
 hold at some heights, the test flights at others (the table-pass flights at another height).
 The diagnoser sees only the logs and the nominal vehicle. Scores: top-1 family accuracy
 (single in-library effects), false alarms on clean flights, mean test closure (in-library),
-out-of-library cases called unexplained/partial, z/R band localisation, confusion matrix.
+pairs with both effects named, random altimeter faults recognised as such, out-of-library
+cases called unexplained/partial, z/R band localisation, confusion matrix, and per case the
+simulator re-run with the exported effects (:mod:`lab.diagnose.rerun`).
 """
 
 from __future__ import annotations
@@ -18,9 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from gcs.diagnose.export import fragment
 from gcs.diagnose.fit import Verdict
 from gcs.diagnose.logs import FlightLog
 from gcs.diagnose.pipeline import GapReport, diagnose
+from gcs.diagnose.stochastic import FAMILY as STOCHASTIC_FAMILY
 from lab.diagnose.pseudo_real import (
     BEBOP,
     MID,
@@ -34,6 +39,7 @@ from lab.diagnose.pseudo_real import (
     nominal_vehicle,
     table_pass_plan,
 )
+from lab.diagnose.rerun import RerunResult, rerun, rerun_json
 
 HOLD_S = 7.0
 TRAIN_Z_OVER_R = ((12.0, 6.0, 3.0, 2.0), (2.5, 8.0, 3.5, 14.0))
@@ -41,7 +47,8 @@ TEST_Z_OVER_R = ((9.0, 4.0, 2.2, 5.0), (16.0, 2.8, 7.0, 3.2))
 CEILING_CLEARANCE_Z_OVER_R = ((8.0, 3.0, 1.6, 5.0), (2.2, 6.0, 1.8, 10.0))
 """Train / test hold heights as z/r (r rotor radius): disjoint sets (split by condition)."""
 
-NEAR_GROUND = {"ground_effect_thrust", "altimeter_ground_effect", "outside:stochastic_ge"}
+NEAR_GROUND = {"ground_effect_thrust", "altimeter_ground_effect", STOCHASTIC_FAMILY}
+LAG_PAIR = "double:ground_effect_thrust+actuator_lag"
 KIND_ORDER = (
     "ground_effect_thrust",
     "none",
@@ -54,7 +61,8 @@ KIND_ORDER = (
     "range_surface_jump",
     "outside:scheduled",
     "double",
-    "outside:stochastic_ge",
+    STOCHASTIC_FAMILY,
+    LAG_PAIR,
 )
 
 
@@ -64,7 +72,7 @@ class BenchCase:
 
     index: int
     kind: str
-    """single family name, "none", "double" or "outside:<plugin>"."""
+    """single family name, "none", "double" / "double:<a>+<b>" (pairs), or "outside:<plugin>"."""
     truth: tuple[str, ...]
     hidden: Hidden
     airframe: Airframe
@@ -139,14 +147,22 @@ def _hidden_for(
             {"windows_s": windows, "low_m": 0.02, "high_m": 0.15, "sample_period_s": 0.5},
         )
         return Hidden(fault=fault), ()
-    if kind == "outside:stochastic_ge":
-        return Hidden(fault=("stochastic_ge", {"rate_hz": 0.3})), ()
+    if kind == STOCHASTIC_FAMILY:
+        params = {"rate_hz": _u(rng, 0.2, 0.4), "magnitude_m": _u(rng, 0.15, 0.3)}
+        return Hidden(fault=("stochastic_ge", params)), (kind,)
+    if kind == LAG_PAIR:
+        ge = ("thesis", {"radius_scale": _u(rng, 3.0, 5.0)})
+        lag = ("actuator_lag", {"tau_s": _u(rng, 0.01, 0.02)})
+        return Hidden(ground_effect=ge, effects=(lag,)), ("ground_effect_thrust", "actuator_lag")
     raise ValueError(f"unknown gap-bench case kind {kind!r}")
 
 
-def make_cases(n: int, seed: int = 0, kinds: Sequence[str] = KIND_ORDER) -> list[BenchCase]:
-    """``n`` cases cycling through ``kinds`` (default: every kind), parameters from ``seed``;
-    the airframe alternates between Bebop-sized and 1.5 kg-sized every cycle."""
+def make_cases(
+    n: int, seed: int = 0, kinds: Sequence[str] = KIND_ORDER, first: int = 0
+) -> list[BenchCase]:
+    """Cases ``first`` .. ``n - 1`` of the sequence cycling through ``kinds`` (default: every
+    kind), parameters from ``seed``; the airframe alternates between Bebop-sized and 1.5
+    kg-sized every cycle. (A range of cases is the same cases whatever ``first`` is.)"""
     unknown = sorted(set(kinds) - set(KIND_ORDER))
     if unknown or not kinds:
         raise ValueError(f"unknown gap-bench kinds {unknown}; choose from {', '.join(KIND_ORDER)}")
@@ -170,7 +186,7 @@ def make_cases(n: int, seed: int = 0, kinds: Sequence[str] = KIND_ORDER) -> list
                 table=kind == "range_surface_jump",
             )
         )
-    return cases
+    return cases[first:]
 
 
 def flight_plans(case: BenchCase) -> tuple[list[FlightPlan], list[FlightPlan]]:
@@ -228,6 +244,7 @@ class CaseResult:
     localised: bool | None
     seconds: float
     log_seconds: float
+    rerun: RerunResult | None = None
 
     @property
     def predicted(self) -> str:
@@ -244,7 +261,11 @@ class CaseResult:
 
     @property
     def found_all(self) -> bool:
-        found = {f.family for f in self.verdict.combination}
+        found = {f.family for f in self.verdict.combination} | {self.predicted}
+        for f in self.verdict.combination:
+            found |= {m.family for m in f.members}
+        if self.verdict.stochastic is not None and self.verdict.stochastic.recognised:
+            found.add(STOCHASTIC_FAMILY)
         return set(self.case.truth) <= found
 
 
@@ -279,7 +300,10 @@ def run_case(case: BenchCase) -> CaseResult:
     t2 = time.perf_counter()
     localised, band, channel = _localised(case, report)
     log_s = sum(g.duration_s for g in (*train, *test))
-    return CaseResult(case, report.diagnosis.verdict, band, channel, localised, t2 - t1, log_s)
+    frag, _ = fragment(report.diagnosis.verdict)
+    again = rerun(test, report.vehicle, frag, seed=case.seed)
+    verdict = report.diagnosis.verdict
+    return CaseResult(case, verdict, band, channel, localised, t2 - t1, log_s, again)
 
 
 @dataclass(frozen=True)
@@ -289,10 +313,12 @@ class BenchSummary:
 
 
 def summarise(results: Sequence[CaseResult]) -> BenchSummary:
-    single = [r for r in results if len(r.case.truth) == 1]
+    single = [r for r in results if len(r.case.truth) == 1 and r.case.kind != STOCHASTIC_FAMILY]
     clean = [r for r in results if r.case.kind == "none"]
     outside = [r for r in results if r.case.kind.startswith("outside:")]
-    double = [r for r in results if r.case.kind == "double"]
+    double = [r for r in results if r.case.kind.startswith("double")]
+    stochastic = [r for r in results if r.case.kind == STOCHASTIC_FAMILY]
+    reruns = [r.rerun for r in results if r.rerun is not None]
     in_lib = single + double
     loc = [r for r in results if r.localised is not None]
 
@@ -312,6 +338,15 @@ def summarise(results: Sequence[CaseResult]) -> BenchSummary:
         "n_outside": len(outside),
         "double_top1": frac([r.correct for r in double]),
         "double_found_both": frac([r.found_all for r in double]),
+        "n_double": len(double),
+        "stochastic_recognised": frac([r.correct for r in stochastic]),
+        "n_stochastic": len(stochastic),
+        "rerun_height_rmse_before_m": float(np.mean([x.rmse_before_m for x in reruns]))
+        if reruns
+        else None,
+        "rerun_height_rmse_after_m": float(np.mean([x.rmse_after_m for x in reruns]))
+        if reruns
+        else None,
         "localisation_agreement": frac([bool(r.localised) for r in loc]),
         "n_localisable": len(loc),
         "diagnose_seconds_per_10min_log": float(
@@ -343,9 +378,10 @@ def run_bench(
     seed: int = 0,
     progress: Callable[[CaseResult], None] | None = None,
     kinds: Sequence[str] = KIND_ORDER,
+    first: int = 0,
 ) -> BenchSummary:
     results = []
-    for case in make_cases(n_cases, seed, kinds):
+    for case in make_cases(n_cases, seed, kinds, first):
         res = run_case(case)
         if progress:
             progress(res)
@@ -378,7 +414,9 @@ def summary_json(summary: BenchSummary) -> dict[str, Any]:
                 "band": list(r.band) if r.band else [],
                 "localised": r.localised,
                 "correct": r.correct,
+                "found_all": r.found_all,
                 "seconds": r.seconds,
+                "rerun": rerun_json(r.rerun) if r.rerun else None,
             }
             for r in summary.results
         ],

@@ -1,0 +1,409 @@
+"""Random altimeter faults identified by their statistics (thesis 5.2.3: episodes of 2-5 s that
+grow near the ground), fitted as the parameters of the ``stochastic_ge`` fault plugin, and
+judged in distribution.
+
+A random process is not a function of the logged state, so it is not fitted sample by sample.
+Instead, on the altimeter residual (after any deterministic altimeter effect):
+
+- **Episodes**: runs where the residual averaged over ``SMOOTH_S`` exceeds ``K_HIGH`` times its
+  noise (and 1 cm), extended while it stays above half of that (hysteresis). Each has an onset
+  time and height, a signed peak and a duration.
+- **Fit** (maximum likelihood on the train flights): onsets are a Poisson process of rate
+  ``rate_hz * p(z)`` over the time free of an episode, and peak sizes ``U(0.2, 1) * magnitude_m
+  * p(z)`` (Gaussian approximation), with the plugin's proximity ``p(z) = clip((zone - z/4r) /
+  (zone - full), 0, 1)``; zone and full on a grid, rate and magnitude in closed form.
+  Durations, ramp, sign and turbulence from their sample statistics.
+- **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
+  (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
+  this plugin's fault.
+- **Closure in distribution**: per z/R band of the test flights, the 1-Wasserstein distance
+  (``scipy.stats.wasserstein_distance``) between the real residual and the residual the
+  simulator gives on the same height trajectory, without the fault (noise only) and with the
+  fitted plugin (``N_DRAWS`` seeds pooled), before and after.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2, wasserstein_distance
+
+from gcs.diagnose.channels import Channel
+from gcs.diagnose.signals import moving_average
+from gcs.diagnose.where import Z_OVER_R_EDGES, fast_noise
+from plugins.base import AltimeterContext, FloatArray
+from plugins.faults import ALTIMETER_FAULTS
+
+PLUGIN = "stochastic_ge"
+FAMILY = "stochastic_altimeter_fault"
+SMOOTH_S = 0.25
+K_HIGH = 5.0
+MIN_EPISODE_M = 0.01
+MIN_EPISODE_S = 0.3
+MERGE_GAP_S = 0.3
+MIN_EPISODES = 3
+LR_ALPHA = 0.01
+RECOGNISED_CLOSURE = 0.1
+"""The fitted process must lower the Wasserstein distance to the real residual by this much
+(the floor a true model leaves is often most of W_before on flights of a minute)."""
+N_DRAWS = 6
+"""Draws of the fitted process. The real residual is compared with all draws pooled; each draw
+with the others pooled gives the null spread (two realisations of a random process never match
+sample by sample): the floor (median) and the limit a true model stays below (mean + 3 SD)."""
+ZONE_GRID = np.linspace(1.0, 10.0, 37)
+FULL_FRACTIONS = np.linspace(0.0, 0.9, 10)
+"""full_z_over_r = fraction * zone (kept below the plugin's bound of 4)."""
+UNIFORM_MEAN, UNIFORM_STD = 0.6, 0.8 / math.sqrt(12.0)
+"""Mean and standard deviation of U(0.2, 1), the plugin's episode size factor."""
+
+
+@dataclass(frozen=True, slots=True)
+class Episode:
+    """One detected fault episode of one log: onset [s], height at onset and at the peak [m],
+    signed peak of the smoothed residual [m], duration [s], rise time to the peak [s]."""
+
+    log: str
+    t0_s: float
+    t1_s: float
+    z_onset_m: float
+    z_peak_m: float
+    peak_m: float
+    rise_s: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.t1_s - self.t0_s
+
+
+@dataclass(frozen=True, slots=True)
+class BandStats:
+    """Episode statistics in one z/R band (R = r): onsets per second of free time, mean |peak|
+    [m], mean duration [s]; and the distributional gap before/after (Wasserstein [m])."""
+
+    lo: float
+    hi: float
+    exposure_s: float
+    onsets: int
+    rate_hz: float
+    mean_peak_m: float
+    mean_duration_s: float
+    w_before_m: float = math.nan
+    w_after_m: float = math.nan
+
+
+@dataclass(frozen=True)
+class StochasticFit:
+    """The fitted fault process (``params`` of the ``stochastic_ge`` plugin) and its evidence."""
+
+    params: Mapping[str, float]
+    episodes_train: int
+    episodes_test: int
+    lr_statistic: float
+    lr_p_value: float
+    bands: tuple[BandStats, ...]
+    w_before_m: float
+    w_after_m: float
+    w_floor_m: float
+    w_null_limit_m: float
+    noise_m: float
+
+    @property
+    def closure(self) -> float:
+        """1 - W_after / W_before, pooled over the bands (sample-weighted)."""
+        return 1.0 - self.w_after_m / self.w_before_m if self.w_before_m > 0 else 0.0
+
+    @property
+    def closure_of_removable(self) -> float:
+        """(W_before - W_after) / (W_before - W_floor), in [0, 1]: the share of the gap a
+        random model can remove at all that the fitted one removes (1 - W_after / W_before
+        when the floor is not below W_before: the flights are too short to tell more)."""
+        room = self.w_before_m - self.w_floor_m
+        if room <= 0.0:
+            return max(self.closure, 0.0)
+        return float(np.clip((self.w_before_m - self.w_after_m) / room, 0.0, 1.0))
+
+    @property
+    def height_dependent(self) -> bool:
+        return bool(self.lr_p_value < LR_ALPHA)
+
+    @property
+    def recognised(self) -> bool:
+        """Enough episodes on the train flights, and on the test flights the process brings the
+        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
+        (Whether it grows near the ground is ``height_dependent``: flights that stay inside
+        the fault zone cannot show it. ``w_null_limit_m`` is reported, not required: a few
+        dozen episodes leave the distance of even the true process to the real flights
+        above the spread of its own draws.)"""
+        return bool(self.episodes_train >= MIN_EPISODES and self.closure >= RECOGNISED_CLOSURE)
+
+    @property
+    def fragment(self) -> dict[str, object]:
+        """``altimeter.fault`` of a config file."""
+        return {"name": PLUGIN, "params": {k: round(float(v), 5) for k, v in self.params.items()}}
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) of the True runs of ``mask``."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True))
+
+
+def detect_episodes(
+    ch: Channel, residual: FloatArray, noise_m: float, noise_tau: float
+) -> list[Episode]:
+    """Fault episodes of one altimeter channel (hysteresis on the smoothed residual)."""
+    dt = ch.dt_s
+    if dt <= 0 or len(residual) < 10:
+        return []
+    w = max(1, round(SMOOTH_S / dt))
+    r = moving_average(residual - float(np.median(residual)), w)
+    high = max(K_HIGH * noise_m * math.sqrt(max(noise_tau, 1.0) / w), MIN_EPISODE_M)
+    above_low = np.abs(r) > 0.5 * high
+    # merge short dips
+    gap = round(MERGE_GAP_S / dt)
+    for a, b in _runs(~above_low):
+        if b - a <= gap and a > 0 and b < len(r):
+            above_low[a:b] = True
+    out = []
+    for a, b in _runs(above_low):
+        seg = r[a:b]
+        if np.max(np.abs(seg)) < high or (b - a) * dt < MIN_EPISODE_S:
+            continue
+        k = a + int(np.argmax(np.abs(seg)))
+        out.append(
+            Episode(
+                ch.log,
+                float(ch.t[a]),
+                float(ch.t[b - 1]),
+                float(ch.height_m[a]),
+                float(ch.height_m[k]),
+                float(r[k]),
+                float(ch.t[k] - ch.t[a]),
+            )
+        )
+    return out
+
+
+def proximity(height_m: FloatArray, rotor_radius_m: float, zone: float, full: float) -> FloatArray:
+    """The plugin's p(z) (its z/R uses R = 4 r, as eq. 5.36)."""
+    cls = ALTIMETER_FAULTS[PLUGIN]
+    s = np.asarray(height_m) / (cls.radius_scale * rotor_radius_m)
+    return np.clip((zone - s) / (zone - full), 0.0, 1.0)
+
+
+def _free_heights(
+    channels: Sequence[Channel], episodes: Sequence[Episode]
+) -> tuple[FloatArray, FloatArray]:
+    """Heights [m] and time steps [s] of the samples outside every episode (the exposure)."""
+    zs, dts = [], []
+    for ch in channels:
+        free = np.ones(len(ch.t), dtype=bool)
+        for e in episodes:
+            if e.log == ch.log:
+                free &= ~((ch.t >= e.t0_s) & (ch.t <= e.t1_s))
+        zs.append(ch.height_m[free])
+        dts.append(np.full(int(free.sum()), ch.dt_s))
+    return np.concatenate(zs), np.concatenate(dts)
+
+
+def _log_likelihood(
+    episodes: Sequence[Episode],
+    z_free: FloatArray,
+    dt_free: FloatArray,
+    p_of,
+    noise_m: float,
+) -> tuple[float, float, float]:
+    """(log-likelihood, rate_hz, magnitude_m) of onsets and peak sizes for one p(z)."""
+    n = len(episodes)
+    exposure = float(np.sum(p_of(z_free) * dt_free))
+    if n == 0 or exposure <= 0:
+        return -math.inf, 0.0, 0.0
+    p_on = np.maximum(p_of(np.array([e.z_onset_m for e in episodes])), 1e-3)
+    rate = n / exposure
+    ll = float(np.sum(np.log(p_on))) + n * math.log(rate) - n
+    p_pk = np.maximum(p_of(np.array([e.z_peak_m for e in episodes])), 1e-3)
+    size = np.abs(np.array([e.peak_m for e in episodes]))
+    magnitude = float(np.mean(size / p_pk)) / UNIFORM_MEAN
+    sd = UNIFORM_STD * magnitude * p_pk + noise_m
+    ll += float(np.sum(-np.log(sd) - 0.5 * ((size - UNIFORM_MEAN * magnitude * p_pk) / sd) ** 2))
+    return ll, rate, magnitude
+
+
+def fit_process(
+    channels: Sequence[Channel],
+    episodes: Sequence[Episode],
+    rotor_radius_m: float,
+    noise_m: float,
+    turbulence_m: float,
+) -> tuple[dict[str, float], float]:
+    """Plugin parameters by maximum likelihood, and the likelihood-ratio statistic against a
+    process that does not depend on the height."""
+    z_free, dt_free = _free_heights(channels, episodes)
+    best = (-math.inf, 0.0, 0.0, 4.0, 1.0)
+    for zone, frac in itertools.product(ZONE_GRID, FULL_FRACTIONS):
+        full = min(frac * zone, 4.0)
+        if full >= zone:
+            continue
+
+        def p_of(z: FloatArray, zone: float = zone, full: float = full) -> FloatArray:
+            return proximity(z, rotor_radius_m, zone, full)
+
+        ll, rate, mag = _log_likelihood(episodes, z_free, dt_free, p_of, noise_m)
+        if ll > best[0]:
+            best = (ll, rate, mag, float(zone), float(full))
+    ll_const, _, _ = _log_likelihood(
+        episodes, z_free, dt_free, lambda z: np.ones_like(np.asarray(z, dtype=float)), noise_m
+    )
+    ll, rate, mag, zone, full = best
+    specs = ALTIMETER_FAULTS[PLUGIN].parameters
+    durations = np.array([e.duration_s for e in episodes])
+    spread = (durations.max() - durations.min()) / max(len(durations) - 1, 1)
+    lo_d = float(np.clip(durations.min() - spread, specs["min_duration_s"].lower, 10.0))
+    hi_d = float(np.clip(durations.max() + spread, lo_d, specs["max_duration_s"].upper))
+    rise = max(e.rise_s for e in episodes)
+    params = {
+        "rate_hz": float(np.clip(rate, 0.0, specs["rate_hz"].upper)),
+        "magnitude_m": float(np.clip(mag, 0.0, specs["magnitude_m"].upper)),
+        "zone_z_over_r": zone,
+        "full_z_over_r": full,
+        "min_duration_s": lo_d,
+        "max_duration_s": hi_d,
+        "max_ramp_up_s": float(np.clip(rise, specs["max_ramp_up_s"].lower, 5.0)),
+        "turbulence_m": float(np.clip(turbulence_m, 0.0, specs["turbulence_m"].upper)),
+        "p_upward": float(np.mean([e.peak_m > 0 for e in episodes])),
+    }
+    return params, 2.0 * (ll - ll_const) if math.isfinite(ll_const) else math.inf
+
+
+def simulate_residual(
+    ch: Channel, params: Mapping[str, float] | None, noise_m: float, seed: int, r_m: float
+) -> FloatArray:
+    """The altimeter residual the simulator gives on this channel's height trajectory: the
+    fault plugin (None: no fault) plus white noise of ``noise_m``."""
+    rng = np.random.default_rng(seed)
+    out = rng.normal(0.0, noise_m, len(ch.t))
+    if params is None:
+        return out
+    fault = ALTIMETER_FAULTS.create(PLUGIN, **params)
+    fault.reset(np.random.default_rng(seed + 1))
+    for i, (t, z, vz) in enumerate(zip(ch.t, ch.height_m, ch.vz_m_s, strict=True)):
+        out[i] += fault.delta(AltimeterContext(float(t), float(z), float(z), 0.0, float(vz), r_m))
+    return out
+
+
+def _band_labels(height_m: FloatArray, r_m: float) -> np.ndarray:
+    return np.searchsorted(np.asarray(Z_OVER_R_EDGES[1:-1]), height_m / r_m, side="right")
+
+
+def identify(
+    train: Sequence[Channel],
+    test: Sequence[Channel],
+    residual_train: Sequence[FloatArray],
+    residual_test: Sequence[FloatArray],
+    rotor_radius_m: float,
+    seed: int = 0,
+) -> StochasticFit | None:
+    """Fit the fault process on the train altimeter channels and judge it on the test ones.
+    None when the train flights hold fewer than ``MIN_EPISODES`` episodes."""
+    noise_m, tau = fast_noise(train)
+    eps_train = [
+        e
+        for ch, r in zip(train, residual_train, strict=True)
+        for e in detect_episodes(ch, r, noise_m, tau)
+    ]
+    if len(eps_train) < MIN_EPISODES:
+        return None
+    eps_test = [
+        e
+        for ch, r in zip(test, residual_test, strict=True)
+        for e in detect_episodes(ch, r, noise_m, tau)
+    ]
+    turbulence = _turbulence(train, residual_train, eps_train, rotor_radius_m, noise_m)
+    params, lr = fit_process(train, eps_train, rotor_radius_m, noise_m, turbulence)
+    real = np.concatenate([r - float(np.median(r)) for r in residual_test])
+    labels = np.concatenate([_band_labels(ch.height_m, rotor_radius_m) for ch in test])
+    before = np.concatenate(
+        [
+            simulate_residual(ch, None, noise_m, seed + i, rotor_radius_m)
+            for i, ch in enumerate(test)
+        ]
+    )
+    after = [
+        np.concatenate(
+            [
+                simulate_residual(ch, params, noise_m, seed + 1000 * d + i, rotor_radius_m)
+                for i, ch in enumerate(test)
+            ]
+        )
+        for d in range(N_DRAWS)
+    ]
+    bands, wb, wa, n_all = [], 0.0, 0.0, 0
+    null = np.zeros(N_DRAWS)
+    free_z, free_dt = _free_heights(test, eps_test)
+    for k, (lo, hi) in enumerate(itertools.pairwise(Z_OVER_R_EDGES)):
+        sel = labels == k
+        if sel.sum() < 10:
+            continue
+        w_b = wasserstein_distance(real[sel], before[sel])
+        w_a = wasserstein_distance(real[sel], np.concatenate([a[sel] for a in after]))
+        for d in range(N_DRAWS):
+            rest = np.concatenate([a[sel] for j, a in enumerate(after) if j != d])
+            null[d] += wasserstein_distance(after[d][sel], rest) * sel.sum()
+        n_b = int(sel.sum())
+        wb, wa, n_all = wb + w_b * n_b, wa + w_a * n_b, n_all + n_b
+        in_band = [e for e in eps_test if lo <= e.z_onset_m / rotor_radius_m < hi]
+        zr_free = free_z / rotor_radius_m
+        exposure = float(np.sum(free_dt[(zr_free >= lo) & (zr_free < hi)]))
+        bands.append(
+            BandStats(
+                lo,
+                hi,
+                exposure,
+                len(in_band),
+                len(in_band) / exposure if exposure > 0 else 0.0,
+                float(np.mean([abs(e.peak_m) for e in in_band])) if in_band else 0.0,
+                float(np.mean([e.duration_s for e in in_band])) if in_band else 0.0,
+                float(w_b),
+                float(w_a),
+            )
+        )
+    return StochasticFit(
+        params=params,
+        episodes_train=len(eps_train),
+        episodes_test=len(eps_test),
+        lr_statistic=lr,
+        lr_p_value=float(chi2.sf(lr, 2)) if math.isfinite(lr) else 0.0,
+        bands=tuple(bands),
+        w_before_m=wb / max(n_all, 1),
+        w_after_m=wa / max(n_all, 1),
+        w_floor_m=float(np.median(null)) / max(n_all, 1),
+        w_null_limit_m=float(np.mean(null) + 3.0 * np.std(null, ddof=1)) / max(n_all, 1),
+        noise_m=noise_m,
+    )
+
+
+def _turbulence(
+    channels: Sequence[Channel],
+    residuals: Sequence[FloatArray],
+    episodes: Sequence[Episode],
+    r_m: float,
+    noise_m: float,
+) -> float:
+    """Std [m] of the slow residual outside episodes below z/R = 4 beyond what the noise gives."""
+    parts = []
+    for ch, r in zip(channels, residuals, strict=True):
+        free = ch.height_m / r_m < 4.0
+        for e in episodes:
+            if e.log == ch.log:
+                free &= ~((ch.t >= e.t0_s) & (ch.t <= e.t1_s))
+        w = max(1, round(SMOOTH_S / ch.dt_s)) if ch.dt_s > 0 else 1
+        parts.append((moving_average(r - float(np.median(r)), w))[free])
+    slow = np.concatenate(parts) if parts else np.zeros(0)
+    if len(slow) < 20:
+        return 0.0
+    spread = 1.4826 * float(np.median(np.abs(slow - np.median(slow))))  # robust to small faults
+    return math.sqrt(max(spread**2 - noise_m**2 / 10.0, 0.0))
