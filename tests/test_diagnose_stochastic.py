@@ -98,3 +98,19 @@ def test_forward_selection_names_both_effects_with_their_shares() -> None:
     assert len(fit.shares) == 2 and all(s > 0.05 for s in fit.shares)
     assert sum(fit.shares) == pytest.approx(fit.closure_test)
     assert fit.closure_test >= 0.8
+
+
+def test_faults_at_the_same_flight_times_are_scheduled_not_random() -> None:
+    """Episodes at 5, 15 and 25 s of every flight (the scheduled plugin's windows)."""
+
+    def scheduled(name: str, seed: int) -> Channel:
+        ch = _altimeter(name, [0.3, 0.5, 0.3, 0.4], 9.0, None, seed)
+        bump = sum(0.08 * ((ch.t >= a) & (ch.t < a + 2.0)) for a in (5.0, 15.0, 25.0))
+        return Channel("altimeter", name, ch.t, ch.measured + bump, ch.nominal, ch.height_m,
+                       ch.vz_m_s)  # fmt: skip
+
+    train = [scheduled(f"a{i}", i) for i in range(2)]
+    test = [scheduled(f"b{i}", 10 + i) for i in range(2)]
+    fit = identify(train, test, [c.residual for c in train], [c.residual for c in test], R_M)
+    assert fit is not None and fit.episodes_train >= 6
+    assert fit.time_scheduled and not fit.recognised

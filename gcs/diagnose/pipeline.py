@@ -303,6 +303,8 @@ def stochastic_json(fit: StochasticFit | None) -> dict[str, Any] | None:
         "episodes_train": fit.episodes_train,
         "episodes_test": fit.episodes_test,
         "height_dependent": bool(fit.height_dependent),
+        "time_scheduled": bool(fit.time_scheduled),
+        "schedule_p_value": fit.schedule_p_value,
         "lr_statistic": _finite(fit.lr_statistic),
         "lr_p_value": fit.lr_p_value,
         "wasserstein_m": {

@@ -16,6 +16,9 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
 - **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
   (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
   this plugin's fault.
+- **Random or scheduled**: onsets that come at the same flight times in every flight (the
+  ``scheduled`` fault plugin's windows) are not a random process: a permutation test of the
+  alignment of onset times across flights (each flight's onsets shifted circularly at random).
 - **Closure in distribution**: per z/R band of the test flights, the 1-Wasserstein distance
   (``scipy.stats.wasserstein_distance``) between the real residual and the residual the
   simulator gives on the same height trajectory, without the fault (noise only) and with the
@@ -50,6 +53,8 @@ LR_ALPHA = 0.01
 RECOGNISED_CLOSURE = 0.1
 """The fitted process must lower the Wasserstein distance to the real residual by this much
 (the floor a true model leaves is often most of W_before on flights of a minute)."""
+SCHEDULE_ALPHA = 0.01
+N_PERMUTATIONS = 500
 N_DRAWS = 6
 """Draws of the fitted process. The real residual is compared with all draws pooled; each draw
 with the others pooled gives the null spread (two realisations of a random process never match
@@ -110,6 +115,8 @@ class StochasticFit:
     w_floor_m: float
     w_null_limit_m: float
     noise_m: float
+    schedule_p_value: float = 1.0
+    """Permutation p-value of onsets aligned in flight time across flights (small: scheduled)."""
 
     @property
     def closure(self) -> float:
@@ -127,18 +134,24 @@ class StochasticFit:
         return float(np.clip((self.w_before_m - self.w_after_m) / room, 0.0, 1.0))
 
     @property
+    def time_scheduled(self) -> bool:
+        return bool(self.schedule_p_value < SCHEDULE_ALPHA)
+
+    @property
     def height_dependent(self) -> bool:
         return bool(self.lr_p_value < LR_ALPHA)
 
     @property
     def recognised(self) -> bool:
-        """Enough episodes on the train flights, and on the test flights the process brings the
-        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
+        """Enough episodes on the train flights, not at the same flight times in every flight,
+        and on the test flights the process brings the simulated residual distribution closer
+        to the real one by RECOGNISED_CLOSURE.
         (Whether it grows near the ground is ``height_dependent``: flights that stay inside
         the fault zone cannot show it. ``w_null_limit_m`` is reported, not required: a few
         dozen episodes leave the distance of even the true process to the real flights
         above the spread of its own draws.)"""
-        return bool(self.episodes_train >= MIN_EPISODES and self.closure >= RECOGNISED_CLOSURE)
+        enough = self.episodes_train >= MIN_EPISODES and self.closure >= RECOGNISED_CLOSURE
+        return bool(enough and not self.time_scheduled)
 
     @property
     def fragment(self) -> dict[str, object]:
@@ -383,7 +396,39 @@ def identify(
         w_floor_m=float(np.median(null)) / max(n_all, 1),
         w_null_limit_m=float(np.mean(null) + 3.0 * np.std(null, ddof=1)) / max(n_all, 1),
         noise_m=noise_m,
+        schedule_p_value=schedule_p_value([*train, *test], [*eps_train, *eps_test], seed),
     )
+
+
+def _nearest_other(onsets: Sequence[np.ndarray]) -> float:
+    """Mean distance [s] from each onset to the nearest onset of another flight."""
+    d = []
+    for i, a in enumerate(onsets):
+        others = np.concatenate([b for j, b in enumerate(onsets) if j != i])
+        if len(a) and len(others):
+            d.append(np.min(np.abs(a[:, None] - others[None, :]), axis=1))
+    return float(np.mean(np.concatenate(d))) if d else math.inf
+
+
+def schedule_p_value(
+    channels: Sequence[Channel], episodes: Sequence[Episode], seed: int = 0
+) -> float:
+    """p-value that the onsets are no more aligned in flight time across flights than random
+    (each flight's onsets shifted circularly by a uniform offset, N_PERMUTATIONS times)."""
+    spans = {ch.log: (float(ch.t[0]), float(ch.t[-1] - ch.t[0])) for ch in channels}
+    onsets = [
+        np.array([e.t0_s - t0 for e in episodes if e.log == log]) for log, (t0, _) in spans.items()
+    ]
+    if sum(len(o) > 0 for o in onsets) < 2:
+        return 1.0
+    observed = _nearest_other(onsets)
+    rng = np.random.default_rng(seed)
+    durations = [d for _, d in spans.values()]
+    hits = 0
+    for _ in range(N_PERMUTATIONS):
+        shifted = [(o + rng.uniform(0, d)) % d for o, d in zip(onsets, durations, strict=True)]
+        hits += _nearest_other(shifted) <= observed
+    return (hits + 1) / (N_PERMUTATIONS + 1)
 
 
 def _turbulence(
