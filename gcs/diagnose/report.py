@@ -52,7 +52,7 @@ def _stochastic_lines(s: dict[str, Any] | None) -> list[str]:
     word = "recognised" if s["recognised"] else "episodes found but not recognised"
     if s["time_scheduled"]:
         p_s = s["schedule_p_value"]
-        word = f"at the same flight times in every flight: scheduled, not random (p={p_s:.2g})"
+        word += f"; onsets at the same flight times in every flight (p={p_s:.2g}): maybe scheduled"
     lines = [
         f"- random altimeter faults ({word}): `stochastic_ge` rate_hz={p['rate_hz']:.3g}, "
         f"magnitude_m={p['magnitude_m']:.3g}, zone/full z/(4r)={p['zone_z_over_r']:.3g}/"

@@ -16,9 +16,9 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
 - **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
   (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
   this plugin's fault.
-- **Random or scheduled**: onsets that come at the same flight times in every flight (the
-  ``scheduled`` fault plugin's windows) are not a random process: a permutation test of the
-  alignment of onset times across flights (each flight's onsets shifted circularly at random).
+- **Random or scheduled** (reported): onsets at the same flight times in every flight (like the
+  ``scheduled`` fault plugin's windows), a permutation test of the alignment of onset times
+  across flights (each flight's onsets shifted circularly at random).
 - **Closure in distribution**: per z/R band of the test flights, the 1-Wasserstein distance
   (``scipy.stats.wasserstein_distance``) between the real residual and the residual the
   simulator gives on the same height trajectory, without the fault (noise only) and with the
@@ -143,15 +143,15 @@ class StochasticFit:
 
     @property
     def recognised(self) -> bool:
-        """Enough episodes on the train flights, not at the same flight times in every flight,
-        and on the test flights the process brings the simulated residual distribution closer
-        to the real one by RECOGNISED_CLOSURE.
+        """Enough episodes on the train flights, and on the test flights the process brings the
+        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
+        ``time_scheduled`` is reported, not required: flights with the same plan (steps at the
+        same flight times) also align height-driven random episodes in time.
         (Whether it grows near the ground is ``height_dependent``: flights that stay inside
         the fault zone cannot show it. ``w_null_limit_m`` is reported, not required: a few
         dozen episodes leave the distance of even the true process to the real flights
         above the spread of its own draws.)"""
-        enough = self.episodes_train >= MIN_EPISODES and self.closure >= RECOGNISED_CLOSURE
-        return bool(enough and not self.time_scheduled)
+        return bool(self.episodes_train >= MIN_EPISODES and self.closure >= RECOGNISED_CLOSURE)
 
     @property
     def fragment(self) -> dict[str, object]:
