@@ -40,6 +40,7 @@ from gcs.diagnose.signals import moving_average
 from gcs.diagnose.where import Z_OVER_R_EDGES, fast_noise
 from plugins.base import AltimeterContext, FloatArray
 from plugins.faults import ALTIMETER_FAULTS
+from plugins.faults.stochastic_ge import StochasticGroundEffectFault
 
 PLUGIN = "stochastic_ge"
 FAMILY = "stochastic_altimeter_fault"
@@ -203,7 +204,7 @@ def detect_episodes(
 
 def proximity(height_m: FloatArray, rotor_radius_m: float, zone: float, full: float) -> FloatArray:
     """The plugin's p(z) (its z/R uses R = 4 r, as eq. 5.36)."""
-    cls = ALTIMETER_FAULTS[PLUGIN]
+    cls = StochasticGroundEffectFault
     s = np.asarray(height_m) / (cls.radius_scale * rotor_radius_m)
     return np.clip((zone - s) / (zone - full), 0.0, 1.0)
 
@@ -272,7 +273,7 @@ def fit_process(
         episodes, z_free, dt_free, lambda z: np.ones_like(np.asarray(z, dtype=float)), noise_m
     )
     ll, rate, mag, zone, full = best
-    specs = ALTIMETER_FAULTS[PLUGIN].parameters
+    specs = StochasticGroundEffectFault.parameters
     durations = np.array([e.duration_s for e in episodes])
     spread = (durations.max() - durations.min()) / max(len(durations) - 1, 1)
     lo_d = float(np.clip(durations.min() - spread, specs["min_duration_s"].lower, 10.0))

@@ -94,7 +94,7 @@ def apply_override(spec: ScenarioSpec, path: str, value: Any) -> ScenarioSpec:
         raise OverrideError("name: the scenario name cannot be overridden")
     params = PLUGIN_PARAMS.get(path)
     if params is not None and getattr(spec, path) != value:
-        spec = dataclasses.replace(spec, **{params: MappingProxyType({})})
+        spec = _set(spec, [params], MappingProxyType({}), "")
     try:
         return _set(spec, parts, value, "")
     except OverrideError:

@@ -132,7 +132,12 @@ def rerun(
     airframe = airframe_of(vehicle)
     nominal = hidden_of({}, vehicle)
     found = hidden_of(fragment, vehicle)
-    real_z, real_e, sims = [], [], {"before": ([], []), "after": ([], [])}
+    real_z: list[np.ndarray] = []
+    real_e: list[np.ndarray] = []
+    sims: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {
+        "before": ([], []),
+        "after": ([], []),
+    }
     for i, log in enumerate(test):
         plan = replay_plan(log)
         t = log["t"] - float(log["t"][0])
