@@ -25,12 +25,13 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from core.mavlink.encodings import FRONT_CAMERA_COMPONENT
+from core.mavlink.encodings import FRONT_CAMERA_COMPONENT, SLAM_CAMERA_COMPONENT
 from core.mavlink.frames import GeoPoint
 from core.mavlink.signing import parse_key
 from sitl.camera.stream import CameraFeed
 from sitl.clock import Clock, LockstepClock, make_clock
 from sitl.mavlink.ardupilot import ArduCopter
+from sitl.mavlink.camera_component import CameraComponent, video_stream
 from sitl.mavlink.commands import CommandHandler
 from sitl.mavlink.endpoint import Endpoint
 from sitl.mavlink.params import ParamTable
@@ -120,11 +121,21 @@ class SitlApp:
         )
         self.params = ParamTable(params, self.personality.param_encoding)
         self.commands = CommandHandler(self.endpoint, self.personality, self.telemetry, self.now_s)
-        self.router = Router(
-            self.endpoint, self.personality, self.commands, self.params, self.now_s
-        )
         front_seed = np.random.SeedSequence([self.seed, FRONT_CAMERA_COMPONENT])
         self.camera = CameraFeed(s.camera, s.world, self.seed) if s.camera.enabled else None
+        self.camera_component = (
+            None
+            if self.camera is None or self.camera.rtp is None
+            else CameraComponent(self.endpoint, SLAM_CAMERA_COMPONENT, video_stream(s.camera))
+        )
+        self.router = Router(
+            self.endpoint,
+            self.personality,
+            self.commands,
+            self.params,
+            self.now_s,
+            self.camera_component,
+        )
         self.front_camera = (
             CameraFeed(s.front_camera, s.world, front_seed) if s.front_camera.enabled else None
         )
@@ -190,6 +201,8 @@ class SitlApp:
             if frame is not None:
                 for msg in frame.messages:
                     self.endpoint.broadcast(msg, component)
+        if self.camera_component is not None:
+            self.camera_component.update(now)
         self._send_streams(now)
         self.endpoint.flush()
 
@@ -262,6 +275,9 @@ class SitlApp:
 
     def close(self) -> None:
         self.endpoint.close()
+        for feed in (self.camera, self.front_camera):
+            if feed is not None:
+                feed.close()
 
 
 def _sim_vehicle(settings: Any, seed: int) -> SimVehicle:

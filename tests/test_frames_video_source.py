@@ -2,6 +2,7 @@
 
 import asyncio
 import itertools
+import time
 
 import cv2
 import numpy as np
@@ -94,3 +95,22 @@ def test_source_spec_parsing() -> None:
     assert parse_source("rtsp://192.168.42.1/live")[0] == "rtsp://192.168.42.1/live"
     with pytest.raises(VideoSourceError):
         parse_source("  ")
+
+
+def test_pyav_file_source_stamps_frames_from_their_pts(video_file: str) -> None:
+    pytest.importorskip("av", reason="the PyAV source needs the 'video' extra")
+    from gcs.frames.av_source import AvSource
+    from gcs.frames.open_video import open_video
+
+    start = time.monotonic()
+    frames = asyncio.run(collect(AvSource(video_file, grayscale=True)))
+    assert time.monotonic() - start >= (N_FRAMES - 1) / 15.0  # played at 15 fps
+    assert [f.seq for f in frames] == list(range(N_FRAMES))
+    # stamped from the PTS, 1/15 s apart, anchored on the least delayed frame
+    assert np.allclose(np.diff([f.t_s for f in frames]), 1 / 15.0, atol=0.01)
+    assert start <= frames[0].t_s <= start + 1.0
+    expected = cv2.cvtColor(frame_image(5), cv2.COLOR_BGR2GRAY)
+    assert np.abs(frames[5].image.astype(int) - expected.astype(int)).mean() < 4.0
+    assert isinstance(open_video(video_file, clock=lambda: 0.0), AvSource)
+    with pytest.raises(VideoSourceError, match=r"missing\.mkv"):
+        asyncio.run(collect(AvSource(video_file.replace("clip.avi", "missing.mkv"))))

@@ -75,7 +75,7 @@ class FramePump:
             vehicle.images.remove_listener(self._on_image_message)
 
     async def from_source(self, frames: AsyncIterator[Frame]) -> None:
-        """Forward frames of an OpenCV video source (stamped with their receive time)."""
+        """Forward the frames of a video source (stamped by the source)."""
         async for frame in frames:
             self._deliver(frame)
 

@@ -25,6 +25,8 @@ from gcs.link.signing import enable_signing
 from gcs.link.transport import Transport, open_transport
 
 IMAGE_MESSAGES = frozenset({"CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"})
+CAMERA_PROTOCOL_MESSAGES = frozenset({"CAMERA_INFORMATION", "VIDEO_STREAM_INFORMATION"})
+"""Camera protocol v2 answers, taken from the camera components like the image stream."""
 """The image protocol's messages (docs/image-protocol.md), also taken from camera components."""
 
 PacketTap = Callable[[bytes, float], None]  # (raw packet, unix time [s]), e.g. TlogWriter.write
@@ -71,8 +73,9 @@ class MavlinkConnection:
         clock: Callable[[], float] = time.monotonic,
         camera_components: Iterable[int] = (),
     ) -> None:
-        """Only the target's messages are taken, plus the image-protocol messages
-        (:data:`IMAGE_MESSAGES`) of ``camera_components`` of the target system."""
+        """Only the target's messages are taken, plus the image-protocol and camera-protocol
+        messages (:data:`IMAGE_MESSAGES`, :data:`CAMERA_PROTOCOL_MESSAGES`) of
+        ``camera_components`` of the target system."""
         self.url = url
         self.target_system = target_system
         self.target_component = target_component
@@ -179,7 +182,8 @@ class MavlinkConnection:
         if msg_type == "HEARTBEAT":
             st.heartbeats[sender] += 1
         if sender != (self.target_system, self.target_component) and not (
-            sender in self.camera_senders and msg_type in IMAGE_MESSAGES
+            sender in self.camera_senders
+            and (msg_type in IMAGE_MESSAGES or msg_type in CAMERA_PROTOCOL_MESSAGES)
         ):
             st.ignored[sender] += 1
             return

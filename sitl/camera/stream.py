@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from core.camera import fec
 from core.vehicle_settings import CameraSettings, WorldSettings
 from sitl.camera.renderer import Renderer
+from sitl.camera.rtp_sender import RtpH264Sender
 
 PAYLOAD_BYTES = 253  # ENCAPSULATED_DATA.data length
 MAX_PACKETS = 0xFFFF  # DATA_TRANSMISSION_HANDSHAKE.packets is uint16
@@ -104,8 +105,8 @@ class CapturedFrame:
 
     @property
     def jpeg_bytes(self) -> int:
-        """Size of the JPEG (from the handshake)."""
-        return int(self.messages[1].size)
+        """Size of the JPEG (from the handshake; 0 when the frame went by RTP only)."""
+        return int(self.messages[1].size) if self.messages else 0
 
 
 class CameraFeed:
@@ -120,6 +121,8 @@ class CameraFeed:
     ) -> None:
         self.renderer = Renderer(camera, world, seed)
         self.streamer = ImageStreamer(camera)
+        self.rtp = None if camera.rtp_url is None else _rtp_sender(camera, seed)
+        self.mavlink_images = camera.mavlink_images or self.rtp is None
         self.period_s = 1.0 / camera.rate_hz
         self._next_slot = 0  # frame k is due at k * period_s
 
@@ -143,4 +146,27 @@ class CameraFeed:
 
     def _publish(self, t_s: float, image: np.ndarray) -> CapturedFrame:
         seq = self.streamer.seq
+        if self.rtp is not None:
+            self.rtp.send(image, t_s)
+        if not self.mavlink_images:  # RTP only: no JPEG, no messages
+            self.streamer.seq += 1
+            return CapturedFrame(t_s, seq, image, [])
         return CapturedFrame(t_s, seq, image, self.streamer.encode(image, t_s))
+
+    def close(self) -> None:
+        if self.rtp is not None:
+            self.rtp.close()
+
+
+def _rtp_sender(camera: CameraSettings, seed: int | np.random.SeedSequence) -> RtpH264Sender:
+    """The RTP sender of ``camera.rtp_url``, its SSRC and first sequence number from the seed."""
+    ssrc, first_sequence = np.random.default_rng(seed).integers(0, 2**32, size=2)
+    return RtpH264Sender(
+        str(camera.rtp_url),
+        camera.width_px,
+        camera.height_px,
+        camera.rate_hz,
+        bitrate_bps=camera.rtp_bitrate_bps,
+        ssrc=int(ssrc),
+        first_sequence=int(first_sequence),
+    )

@@ -148,8 +148,9 @@ class Link:
         self.transport.write(self.pack(msg, component))
         self._counters.sent += 1
 
-    def reply(self, stream: object, msg: Any) -> None:
-        self.transport.reply(stream, self.pack(msg))
+    def reply(self, stream: object, msg: Any, component: int | None = None) -> None:
+        """``msg`` to the peer of ``stream``, from the vehicle's component or ``component``."""
+        self.transport.reply(stream, self.pack(msg, component))
         self._counters.sent += 1
 
 

@@ -12,6 +12,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
+from sitl.mavlink.camera_component import CameraComponent
 from sitl.mavlink.commands import CommandHandler
 from sitl.mavlink.endpoint import Endpoint, Inbound
 from sitl.mavlink.params import ParamTable, decode_name
@@ -33,8 +34,11 @@ class Router:
         commands: CommandHandler,
         params: ParamTable,
         now: Callable[[], float],
+        camera: CameraComponent | None = None,
     ) -> None:
+        """``camera``: the camera component that answers commands addressed to it."""
         self.endpoint = endpoint
+        self.camera = camera
         self.personality = personality
         self.commands = commands
         self.params = params
@@ -60,6 +64,10 @@ class Router:
             return
         target = getattr(msg, "target_system", 0)
         component = getattr(msg, "target_component", 0)
+        camera = self.camera
+        if camera is not None and target == ep.sysid and component == camera.component_id:
+            camera.handle(inbound, self.now())
+            return
         if target not in (0, ep.sysid) or component not in (0, ep.compid):
             c.foreign_target += 1
             return
