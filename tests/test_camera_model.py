@@ -109,3 +109,38 @@ def test_ground_depth_is_nan_above_the_horizon() -> None:
     cam = CameraModel(pitch_deg=-10.0)
     depth = cam.ground_depth(1.0)
     assert np.all(np.isnan(depth[0])) and np.all(np.isfinite(depth[-1]))
+
+
+def test_full_mount_roll_and_yaw() -> None:
+    """Yaw swings the optical axis about the body z axis; roll turns the image about it."""
+    base = CameraModel(pitch_deg=-90.0)
+    yawed = CameraModel(pitch_deg=-30.0, yaw_deg=90.0)
+    rolled = CameraModel(pitch_deg=-90.0, roll_deg=90.0)
+    for cam in (base, yawed, rolled):
+        assert np.allclose(cam.r_bc.T @ cam.r_bc, np.eye(3)) and np.linalg.det(cam.r_bc) > 0
+    # yaw 90 deg: the optical axis points left (body +y) and 30 deg down
+    assert np.allclose(yawed.r_bc[:, 2], [0.0, math.cos(math.radians(30)), -0.5], atol=1e-12)
+    # roll 90 deg about the optical axis: image x becomes the old image y
+    assert np.allclose(rolled.r_bc[:, 2], base.r_bc[:, 2])
+    assert np.allclose(rolled.r_bc[:, 0], base.r_bc[:, 1])
+    settings = CameraSettings(roll_deg=10.0, yaw_deg=-20.0)
+    assert np.allclose(
+        CameraModel.from_settings(settings).r_bc,
+        CameraModel(roll_deg=10.0, yaw_deg=-20.0).r_bc,
+    )
+
+
+def test_lens_intrinsics_and_distortion_round_trip() -> None:
+    from core.camera.calibration import LensCalibration
+
+    lens = LensCalibration(
+        320, 240, 250.0, 240.0, 150.0, 125.0, "radtan", (-0.3, 0.1, 0.001, 0.002, 0.0)
+    )
+    cam = CameraModel(lens=lens)
+    assert cam.distorted and cam.k[0, 0] == 250.0 and cam.k[1, 1] == 240.0
+    uv = cam.project_camera(np.array([[0.1, -0.2, 1.0]]))
+    assert np.allclose(uv, [[150.0 + 25.0, 125.0 - 48.0]])
+    grid = np.array([[5.0, 5.0], [160.0, 120.0], [310.0, 230.0], [20.0, 220.0]])
+    assert np.allclose(cam.distort_px(cam.undistort_px(grid)), grid, atol=1e-6)
+    assert np.linalg.norm(cam.undistort_px(grid)[0] - grid[0]) > 10.0  # barrel at the corner
+    assert np.allclose(CameraModel().undistort_px(grid), grid)

@@ -59,7 +59,7 @@ def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
         return 0.0
     r0 = np.array([kf.pose.r_cw for kf in kfs])
     t0 = np.array([kf.pose.t_cw for kf in kfs])
-    f = camera.focal_px
+    f = np.diag(camera.k)[:2]  # (fx, fy)
     c = camera.k[:2, 2]
 
     def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -98,10 +98,10 @@ def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
         r, rx, pc = project(x)
         z = np.maximum(pc[:, 2], 1e-6)
         d_uv = np.zeros((n_obs, 2, 3))
-        d_uv[:, 0, 0] = f / z
-        d_uv[:, 1, 1] = f / z
-        d_uv[:, 0, 2] = -f * pc[:, 0] / z**2
-        d_uv[:, 1, 2] = -f * pc[:, 1] / z**2
+        d_uv[:, 0, 0] = f[0] / z
+        d_uv[:, 1, 1] = f[1] / z
+        d_uv[:, 0, 2] = -f[0] * pc[:, 0] / z**2
+        d_uv[:, 1, 2] = -f[1] * pc[:, 1] / z**2
         d_uv /= sigma[:, None, None]
         skew = np.zeros((n_obs, 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rx[:, 2], rx[:, 1], -rx[:, 0]

@@ -13,7 +13,7 @@ equal to its IMU yaw). Poses are of the vehicle body origin (metres, ``[w, x, y,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -79,7 +79,8 @@ class MetricMonoSlam:
         self._pending_map: tuple[float, Features, np.ndarray, np.ndarray] | None = None
         self._hint_at_pose: FloatArray | None = None
         self._hint_pending: FloatArray | None = None
-        self.keypoints_px: FloatArray = np.zeros((0, 2))
+        self.keypoints_px: FloatArray = np.zeros((0, 2))  # detected (image) positions
+        self._detected_px: FloatArray = self.keypoints_px
         self.inlier_mask: np.ndarray = np.zeros(0, dtype=bool)
 
     @property
@@ -100,7 +101,7 @@ class MetricMonoSlam:
         stays uninitialised) when the frame has too few usable keypoints.
         """
         pose = init_pose(self.camera, altitude_m, attitude_q_body_to_world)
-        features = self._orb.extract(image)
+        features = self._features(image)
         points, idx = ground_map_points(self.camera, pose, features)
         if len(idx) < 2 * self.settings.min_inliers:
             return False
@@ -114,7 +115,7 @@ class MetricMonoSlam:
         self._lost, self._frames_since_keyframe = False, 0
         self._pending_map = None
         self._hint_at_pose = quat_to_rotation(attitude_q_body_to_world)
-        self.keypoints_px, self.inlier_mask = features.uv_px, point_ids >= 0
+        self.keypoints_px, self.inlier_mask = self._detected_px, point_ids >= 0
         return True
 
     def track(
@@ -133,7 +134,7 @@ class MetricMonoSlam:
         if self._pose is None:
             raise RuntimeError("MetricMonoSlam.track called before a successful initialise()")
         self.update_map()
-        features = self._orb.extract(image)
+        features = self._features(image)
         predicted = self._predict(t_s, attitude_hint_q)
         state: SlamState = "lost"
         tracked = None if self._lost else self._track_local(features, predicted)
@@ -150,7 +151,7 @@ class MetricMonoSlam:
                 state = "relocalised"
         else:
             state = "ok"
-        self.keypoints_px = features.uv_px
+        self.keypoints_px = self._detected_px
         self.inlier_mask = np.zeros(len(features), dtype=bool)
         if tracked is None:
             self._lost = True
@@ -169,6 +170,16 @@ class MetricMonoSlam:
         if self._pending_map is not None:
             pending, self._pending_map = self._pending_map, None
             self._maybe_add_keyframe(*pending)
+
+    def _features(self, image: np.ndarray) -> Features:
+        """ORB features of a frame of the camera's size, at ideal (undistorted) pixels; the
+        detected image positions stay in ``keypoints_px`` for display."""
+        self.camera.check_image(image)
+        features = self._orb.extract(image)
+        self._detected_px = features.uv_px
+        if not self.camera.distorted:
+            return features
+        return replace(features, uv_px=self.camera.undistort_px(features.uv_px))
 
     def _predict(self, t_s: float, attitude_hint_q: FloatArray | None) -> Extrinsics:
         """Constant-velocity prediction of the camera pose, rotated by the IMU's attitude change

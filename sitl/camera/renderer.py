@@ -13,6 +13,7 @@ horizon) get ``SKY_GRAY``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -21,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtri
 
+from core.camera.calibration import LensCalibration
 from core.camera.model import CameraModel, Extrinsics
 from core.vehicle_settings import BoxSettings, CameraSettings, WorldSettings
 from sitl.camera.texture import Image, PlaneTexture, make_texture
@@ -32,6 +34,7 @@ SIDE_SHADE = 0.7  # box side faces are darker than the top
 MIN_CAMERA_HEIGHT_M = 0.01  # the camera is never rendered closer to the floor than this
 NEAR_PLANE_M = 0.005
 MAX_BLUR_PX = 25
+MAX_CANVAS_SCALE = 3.0  # largest pinhole canvas for a distorted lens, in image sizes
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,6 +125,36 @@ def _gaussian_lut(std: float) -> NDArray[np.int16]:
     return np.round(std * ndtri((np.arange(256) + 0.5) / 256.0)).astype(np.int16)
 
 
+def pinhole_canvas(
+    lens_camera: CameraModel,
+) -> tuple[CameraModel, tuple[NDArray[np.float32], NDArray[np.float32]] | None]:
+    """The ideal pinhole to render before the lens distorts it, and the cv2.remap maps from
+    its pixels to the lens's image (None without distortion).
+
+    The canvas has the lens's K shifted to cover every ideal pixel the lens image sees
+    (barrel distortion sees beyond the pinhole's frame), at most MAX_CANVAS_SCALE times the
+    image size; lens pixels beyond it get SKY_GRAY.
+    """
+    if not lens_camera.distorted:
+        return lens_camera, None
+    w, h = lens_camera.width_px, lens_camera.height_px
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    ideal = lens_camera.undistort_px(np.column_stack([u.ravel(), v.ravel()]))
+    limit = np.array([w, h]) * (MAX_CANVAS_SCALE - 1) / 2
+    low = np.maximum(np.floor(np.nanmin(ideal, axis=0)) - 2, -limit)
+    high = np.minimum(np.ceil(np.nanmax(ideal, axis=0)) + 2, np.array([w, h]) + limit)
+    size = (high - low).astype(int)
+    k = lens_camera.k
+    canvas_lens = LensCalibration(
+        int(size[0]), int(size[1]), k[0, 0], k[1, 1], k[0, 2] - low[0], k[1, 2] - low[1]
+    )
+    canvas = dataclasses.replace(
+        lens_camera, width_px=int(size[0]), height_px=int(size[1]), lens=canvas_lens
+    )
+    maps = (ideal - low).astype(np.float32)
+    return canvas, (maps[:, 0].reshape(h, w), maps[:, 1].reshape(h, w))
+
+
 class Renderer:
     """Renders grayscale (H, W) or BGR (H, W, 3) uint8 frames; seeded noise, optional blur.
 
@@ -132,7 +165,8 @@ class Renderer:
         self, camera: CameraSettings, world: WorldSettings, seed: int | np.random.SeedSequence
     ) -> None:
         self.settings = camera
-        self.cam = CameraModel.from_settings(camera)
+        self.lens_camera = CameraModel.from_settings(camera)
+        self.cam, self._lens_maps = pinhole_canvas(self.lens_camera)
         self.color = camera.color == "bgr"
         root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         tex_seed, box_seed, noise_seed = root.spawn(3)
@@ -152,7 +186,7 @@ class Renderer:
         ]
         self._noise_rng = np.random.default_rng(noise_seed)
         self._noise_lut = _gaussian_lut(camera.noise_std) if camera.noise_std > 0 else None
-        h, w = camera.height_px, camera.width_px
+        h, w = self.cam.height_px, self.cam.width_px
         self._image_rect = np.array([[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]], float)
 
     def render_state(self, state: object) -> Image:
@@ -185,6 +219,8 @@ class Renderer:
                     self._paste_face(img, face, extr)
         if self.settings.motion_blur and vel_m_s is not None:
             img = self._motion_blur(img, extr, np.asarray(vel_m_s, dtype=np.float64))
+        if self._lens_maps is not None:
+            img = cv2.remap(img, *self._lens_maps, cv2.INTER_LINEAR, borderValue=SKY_GRAY)
         if self._noise_lut is not None:
             img = self._add_noise(img)
         return img
