@@ -61,6 +61,9 @@ camera:
   height_px: 240
   hfov_deg: 70.0
   pitch_deg: -83.0            # from the horizon, as on the thesis's Bebop 2
+  roll_deg: 0.0               # mount: about the optical axis, then
+  yaw_deg: 0.0                # about the body z axis
+  calibration_file: null      # lens: OpenCV / ROS camera_info YAML (gcs calibrate writes one)
   rate_hz: 15.0
   jpeg_quality: 70
   noise_std: 2.0
@@ -70,6 +73,9 @@ camera:
   offset_body_m: [0.0, 0.0, 0.0]
   fec_parity_fraction: 0.0    # parity chunks per data chunk, 0 = off; 0.2 with the extra 'fec'
                               # (pip install -e '.[fec]', zfec: GPL-2+/TGPPL; docs/image-protocol.md)
+  rtp_url: null               # e.g. udp://127.0.0.1:5600: also stream RTP H.264 (PyAV, extra 'video'),
+  rtp_bitrate_bps: 1500000    # announced as VIDEO_STREAM_INFORMATION by camera component 100
+  mavlink_images: true        # the MAVLink image protocol (false: RTP only, a lighter link)
 
 front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_ID_CAMERA2):
   enabled: false              # the forward view of the optical-flow GE detector (thesis 5.3)
@@ -77,6 +83,9 @@ front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_I
   height_px: 120
   hfov_deg: 70.0
   pitch_deg: -15.0
+  roll_deg: 0.0
+  yaw_deg: 0.0
+  calibration_file: null
   rate_hz: 20.0
   jpeg_quality: 70
   noise_std: 2.0
@@ -85,6 +94,9 @@ front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_I
   exposure_s: 0.01
   offset_body_m: [0.0, 0.0, 0.0]
   fec_parity_fraction: 0.0
+  rtp_url: null
+  rtp_bitrate_bps: 1500000
+  mavlink_images: true
 
 autopilot:
   personality: px4            # px4 | ardupilot
@@ -139,6 +151,7 @@ link:
 
 slam:
   n_features: 300             # 300 x 4 levels: 0.73x the track time of 600 x 6, same ATE (bench_slam_budget)
+  camera_file: null           # the SLAM's camera (OpenCV/ROS YAML | pinhole); null: camera section
   init_altitude_m: 1.0
   keyframe_translation_m: 0.15
   min_inliers: 25

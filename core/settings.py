@@ -52,6 +52,12 @@ class SlamSettings(Strict):
     """Metric monocular SLAM (ORB + ground-plane initialisation, thesis 2.6.1)."""
 
     n_features: int = Field(300, ge=50, le=5000)
+    camera_file: str | None = Field(
+        None,
+        description="the SLAM's camera: an OpenCV or ROS camera_info YAML (frames must have its "
+        "size), 'pinhole' for the ideal pinhole of the camera section, None: the camera section "
+        "with its calibration_file",
+    )
     init_altitude_m: float = Field(1.0, gt=0.1)
     keyframe_translation_m: float = Field(0.15, gt=0.0)
     min_inliers: int = Field(25, ge=6)

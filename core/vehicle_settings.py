@@ -127,6 +127,13 @@ class CameraSettings(Strict):
     height_px: int = Field(240, ge=24, le=1080)
     hfov_deg: float = Field(70.0, gt=10.0, lt=170.0)
     pitch_deg: float = Field(-83.0, ge=-90.0, le=0.0)
+    roll_deg: float = Field(0.0, ge=-180.0, le=180.0, description="about the optical axis")
+    yaw_deg: float = Field(0.0, ge=-180.0, le=180.0, description="about the body z axis")
+    calibration_file: str | None = Field(
+        None,
+        description="lens intrinsics and distortion: OpenCV or ROS camera_info YAML "
+        "(the simulator renders through it; the SLAM uses it unless slam.camera_file is set)",
+    )
     rate_hz: float = Field(15.0, gt=0.0, le=60.0)
     jpeg_quality: int = Field(70, ge=10, le=100)
     noise_std: float = Field(2.0, ge=0.0, le=50.0)
@@ -139,6 +146,15 @@ class CameraSettings(Strict):
         ge=0.0,
         le=1.0,
         description="parity chunks per data chunk of each frame (0 = off: the plain protocol)",
+    )
+    rtp_url: str | None = Field(
+        None,
+        pattern=r"^udp://[^:]*:\d{1,5}$",
+        description="also send the frames as RTP H.264 to udp://HOST:PORT (extra 'video')",
+    )
+    rtp_bitrate_bps: int = Field(1_500_000, ge=50_000, le=50_000_000)
+    mavlink_images: bool = Field(
+        True, description="send the frames in the MAVLink image protocol (off: RTP only)"
     )
 
 

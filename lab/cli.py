@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 
 from gcs.app.cli import fly
+from gcs.calibrate.cli import register as register_calibrate
 from gcs.chaos.cli import register as register_chaos
 from gcs.cli_console import settings_or_exit
 from gcs.diagnose.cli import register as register_diagnose
@@ -29,6 +30,7 @@ console = Console()
 app.command("fly")(fly)
 app.command("convert")(convert)
 register_diagnose(app)
+register_calibrate(app)
 register_gap_bench(app)
 register_campaign(app)
 register_tune(app)

@@ -36,7 +36,15 @@ def fly(
     url: Annotated[
         str | None, typer.Option(help="vehicle URL; default: start the built-in SITL")
     ] = None,
-    video: Annotated[str | None, typer.Option(help="video source for a real vehicle")] = None,
+    video: Annotated[
+        str | None,
+        typer.Option(
+            help="frames from: udp://[HOST]:PORT (RTP H.264; the built-in SITL then streams "
+            "there), rtsp://..., a file, a device index; 'discover' (camera protocol) or "
+            "'mavlink' (image stream). Default: the MAVLink image stream on the built-in SITL, "
+            "the announced camera stream (else the image stream) on --url"
+        ),
+    ] = None,
     config: Annotated[Path | None, typer.Option(help="configuration file")] = None,
     speed: Annotated[float | None, typer.Option(help="built-in SITL speed factor")] = None,
     rerun: Annotated[str | None, typer.Option(help="off | file | spawn | connect")] = None,
@@ -45,6 +53,7 @@ def fly(
     """Fly a scenario: bebop-hover (Table 5.5 set-up; PD then the inner-model law, both scored
     with the Kalman detector, unless --controller is given: pd, ftc1, ftc2 are the thesis rows) or
     table-pass (thesis 5.3 / 6.3; PD then FTC gated by the residual)."""
+    from core.camera.calibration import CalibrationError
     from gcs.app.fly import FlyRequest, fly_all  # heavy (OpenCV, rerun): only when flying
     from gcs.app.fly_scenarios import fly_scenario
 
@@ -71,7 +80,11 @@ def fly(
     requests = [
         FlyRequest(c, seed_value, url, video, scenario=scenario, case=case) for c in controllers
     ]
-    runs = fly_all(settings, requests)
+    try:
+        runs = fly_all(settings, requests)
+    except CalibrationError as err:  # a camera file that cannot be used: before any flight
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
     table = Table(title=f"gcs fly: {chosen.label}")
     columns = [
         ("controller", "controller", "s"),
@@ -90,6 +103,7 @@ def fly(
     columns += [
         ("SLAM ATE [m]", "slam_ate", ".4f"),
         ("latency [ms]", "median_latency_ms", ".1f"),
+        ("capture->setpoint [ms]", "median_capture_latency_ms", ".1f"),
         ("landed", "landed", "s"),
     ]
     for title, _, _ in columns:

@@ -12,7 +12,7 @@ import asyncio
 import json
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,13 +21,16 @@ import numpy as np
 
 from core.camera.model import CameraModel
 from core.settings import Settings
-from gcs.app.builtin_sitl import BuiltinSitl
+from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import fly_scenario, front_gate
-from gcs.app.mission import Mission, MissionError
+from gcs.app.mission import FlightLog, Mission, MissionError
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.frames.video_source import VideoSource, VideoSourceError
+from gcs.frames.open_video import open_video
+from gcs.frames.video_source import VideoSourceError
 from gcs.link import connect
+from gcs.link.api import Vehicle
+from gcs.link.camera_discovery import discover_video_stream
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
 from gcs.record.flight_log import FlightLogWriter
@@ -47,10 +50,50 @@ class FlyRequest:
     controller: str
     seed: int
     url: str | None = None  # None: start the built-in SITL
-    video: str | None = None  # None: frames from the MAVLink image stream
+    video: str | None = None  # see resolve_video
     sitl_urls: tuple[str, ...] = ()  # start the built-in SITL on these links anyway (proxy)
     scenario: str = "bebop-hover"
     case: str = "6.3"  # the table-pass case (thesis 5.3 or 6.3)
+
+
+MAVLINK_IMAGES = "mavlink"
+DISCOVER = "discover"
+
+
+def with_sitl_video(
+    settings: Settings, video: str | None, mavlink_images: bool = False
+) -> Settings:
+    """The built-in SITL's settings for ``--video``: ``udp://[HOST]:PORT`` makes its camera
+    send RTP to that port on loopback, ``discover`` to a free port it announces; either way
+    instead of the MAVLink image stream (as a companion camera would), unless
+    ``mavlink_images`` says to send both."""
+    if video is None or not (video.startswith("udp://") or video == DISCOVER):
+        return settings
+    port = video.rpartition(":")[2] if video != DISCOVER else str(free_udp_port())
+    update = {"rtp_url": f"udp://127.0.0.1:{port}", "mavlink_images": mavlink_images}
+    camera = settings.camera.model_copy(update=update)
+    return settings.model_copy(update={"camera": camera})
+
+
+async def resolve_video(vehicle: Vehicle, req: FlyRequest, builtin: bool) -> str | None:
+    """The video spec to take frames from, None for the MAVLink image stream.
+
+    ``--video mavlink``: the image stream; ``--video discover``: the stream the vehicle's
+    camera announces (camera protocol v2), an error if none does; no ``--video`` on an
+    external vehicle: the announced stream if there is one, else the image stream; any
+    other value is opened as given (see :func:`gcs.frames.open_video.open_video`).
+    """
+    if req.video == MAVLINK_IMAGES or (req.video is None and builtin):
+        return None
+    if req.video not in (None, DISCOVER):
+        return req.video
+    conn = getattr(vehicle, "connection", None)
+    info = None if conn is None else await discover_video_stream(conn)
+    spec = None if info is None else info.video_spec
+    if spec is None and req.video == DISCOVER:
+        found = "no camera component announced itself" if info is None else f"uri {info.uri!r}"
+        raise VideoSourceError(f"--video discover: no video stream to open ({found})")
+    return spec
 
 
 def _percentile(values: Sequence[float], q: float) -> float:
@@ -63,8 +106,14 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[str, Any]:
-    """Fly one mission and write its records; returns the run's JSON entry."""
+async def fly_once(
+    settings: Settings,
+    req: FlyRequest,
+    run_dir: Path,
+    on_log: Callable[[FlightLog], None] | None = None,
+) -> dict[str, Any]:
+    """Fly one mission and write its records; returns the run's JSON entry. ``on_log``
+    gets the mission's log of a completed flight (benchmarks: per-frame timings)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario = fly_scenario(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
@@ -72,6 +121,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     url = req.url
     rate = 1.0
     if url is None or req.sitl_urls:
+        settings = with_sitl_video(settings, req.video)
         sitl = await BuiltinSitl.start(settings, req.seed, run_dir, urls=req.sitl_urls)
         url = url or sitl.gcs_url
         rate = settings.clock.speed_factor
@@ -85,13 +135,21 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     clock = VehicleClock(rate)
     plan = scenario.plan(settings)
     outer = scenario.outer_loop(settings, req.controller, req.seed)
-    slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
+    camera = CameraModel.from_settings(settings.camera, settings.slam.camera_file)
+    slam = MetricMonoSlam(camera, settings.slam)
     scene = Scene.from_settings(settings, slam.camera)
     view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name, scene)
     error: str | None = None
+    events: list[str] = []
     vehicle = None
+    source = None
     mission: Mission | None = None
     try:
+        if camera.lens is None and req.url is not None:
+            events.append(
+                f"camera not calibrated: SLAM assumes an ideal {camera.hfov_deg:g} deg pinhole, "
+                "so a real lens skews its metric scale (gcs calibrate; slam.camera_file)"
+            )
         link = settings.link
         if sitl is not None:  # the simulator process needs a few seconds to start (imports)
             startup_s = max(link.heartbeat_timeout_s, SITL_STARTUP_S)
@@ -102,11 +160,11 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             tap=tlog.write,
             setpoint_rate_hz=settings.safety.setpoint_rate_hz * rate,
         )
-        frames = (
-            None
-            if req.video is None
-            else VideoSource(req.video, clock=clock.now, grayscale=True).frames()
-        )
+        video = await resolve_video(vehicle, req, sitl is not None)
+        if video is not None:
+            events.append(f"frames from {video}")
+        source = None if video is None else open_video(video, clock.now, rate, grayscale=True)
+        frames = None if source is None else source.frames()
         notes = TlogNotes(tlog, settings.link.own_system, settings.link.own_component)
         mission = Mission(
             vehicle, settings, plan, outer, slam, clock, csv, view, frames, notes, front_gate(outer)
@@ -129,6 +187,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
         "seed": req.seed,
         "files": files,
     }
+    if source is not None and hasattr(source, "counters"):
+        result["video_counters"] = source.counters
     if log is None:
         result.update(
             rmse=math.nan,
@@ -137,10 +197,12 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             slam_ate=math.nan,
             landed=False,
             error=error,
-            events=mission.log.events if mission is not None else [],
+            events=events + (mission.log.events if mission is not None else []),
         )
     else:
         assert mission is not None  # it flew: log came from it
+        if on_log is not None:
+            on_log(log)
         traj = trajectory_error(*log.positions())
         result.update(scenario.scores(log, plan))
         result.update(
@@ -151,11 +213,13 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             landed=log.landed,
             median_latency_ms=log.median_latency_ms,
             p95_latency_ms=_percentile(log.latency_ms, 95.0),
+            median_capture_latency_ms=_percentile(log.capture_latency_ms, 50.0),
+            p95_capture_latency_ms=_percentile(log.capture_latency_ms, 95.0),
             slam_track_median_ms=_percentile(log.slam_track_ms, 50.0),
             slam_lost_frames=log.slam_lost_frames,
             front_camera_frames=mission.front.frames if mission.front is not None else None,
             steps=len(log.rows),
-            events=log.events,
+            events=events + log.events,
         )
         series = FlightSeries(
             f"{req.controller}-s{req.seed}",

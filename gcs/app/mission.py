@@ -18,6 +18,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from core.camera.calibration import CalibrationError
 from core.mavlink.encodings import SLAM_CAMERA_COMPONENT
 from core.settings import Settings
 from gcs.app.frame_pump import FramePump
@@ -122,7 +123,10 @@ class FlightLog:
     compact float columns (8 bytes per value) so that a long flight's memory stays flat."""
 
     rows: Columns = field(default_factory=lambda: Columns(LOG_COLUMNS))
-    latency_ms: array = field(default_factory=lambda: array("d"))
+    latency_ms: array = field(default_factory=lambda: array("d"))  # frame complete -> setpoint
+    capture_latency_ms: array = field(default_factory=lambda: array("d"))  # capture -> setpoint
+    frame_t_s: array = field(default_factory=lambda: array("d"))  # each frame's t_s ...
+    setpoint_wall_s: array = field(default_factory=lambda: array("d"))  # ... its setpoint sent
     slam_track_ms: array = field(default_factory=lambda: array("d"))
     events: list[str] = field(default_factory=list)
     step_time_s: float | None = None
@@ -270,7 +274,11 @@ class Mission:
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
             q = attitude_quaternion(self.live.attitude)
-            if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude.y_r_m, q):
+            try:
+                ok = self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude.y_r_m, q)
+            except CalibrationError as err:
+                raise MissionError(f"SLAM cannot use these frames: {err}") from None
+            if ok:
                 self.log.init_time_s = rf.frame.t_s
                 self._event(f"SLAM initialised at y_r = {self.live.altitude.y_r_m:.3f} m")
                 return
@@ -305,8 +313,13 @@ class Mission:
             )
             await self.vehicle.offboard.set_velocity(guarded.command)
             if rf is not None:  # recording after the send: it never delays the command
-                latency_ms = (time.monotonic() - rf.received_wall_s) * 1e3
+                sent_wall_s = time.monotonic()
+                latency_ms = (sent_wall_s - rf.received_wall_s) * 1e3
                 self.log.latency_ms.append(latency_ms)
+                self.log.frame_t_s.append(rf.frame.t_s)
+                self.log.setpoint_wall_s.append(sent_wall_s)
+                if rf.frame.latency_s is not None:
+                    self.log.capture_latency_ms.append(latency_ms + rf.frame.latency_s * 1e3)
                 self._show_camera(rf.frame)  # the keypoints of this frame's track
                 self.slam.update_map()  # the keyframe work, off the frame -> setpoint path
                 if tracked is not None:

@@ -1,0 +1,55 @@
+"""End to end: the built-in SITL renders through a distorted lens (camera.calibration_file)
+and ``gcs fly`` flies on its frames; with the lens's calibration the SLAM altitude error stays
+within 1 cm of the same flight through an ideal pinhole. (Without it the error is measured by
+benchmarks/bench_lens.py, and offline in test_calibrate.py.)"""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import pytest
+
+from core.camera.calibration import LensCalibration, write_opencv_yaml
+from core.camera.model import CameraModel
+from core.settings import load_settings
+from gcs.app.fly import FlyRequest, fly_once
+
+pytestmark = pytest.mark.slow
+NOMINAL = CameraModel()
+LENS = LensCalibration(
+    320,
+    240,
+    NOMINAL.k[0, 0] * 1.02,
+    NOMINAL.k[1, 1] * 0.99,
+    163.5,
+    116.5,
+    "radtan",
+    (-0.28, 0.08, 0.001, -0.0015, 0.0),
+)
+
+
+def fly(run_dir: Path, lens_file: str | None) -> dict:
+    settings = load_settings(
+        overrides={
+            "scenario.duration_s": 10.0,
+            "rerun.mode": "off",
+            "link.heartbeat_timeout_s": 30.0,
+            "camera.calibration_file": lens_file,
+        }
+    )
+    return asyncio.run(fly_once(settings, FlyRequest("pd", 1), run_dir))
+
+
+def test_distorted_lens_flight_with_its_calibration(tmp_path: Path) -> None:
+    lens_file = tmp_path / "lens.yaml"
+    write_opencv_yaml(LENS, lens_file)
+    pinhole = fly(tmp_path / "pinhole", None)
+    lens = fly(tmp_path / "lens", str(lens_file))
+    for r in (pinhole, lens):
+        assert r.get("error") is None, r.get("error")
+        assert r["landed"] is True and r["steps"] > 100
+    assert abs(lens["slam_z_rmse"] - pinhole["slam_z_rmse"]) < 0.01, (
+        lens["slam_z_rmse"],
+        pinhole["slam_z_rmse"],
+    )
