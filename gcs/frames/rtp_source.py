@@ -45,7 +45,7 @@ def parse_udp_url(url: str) -> tuple[str, int]:
 
 
 class _Receiver(asyncio.DatagramProtocol):
-    def __init__(self, on_datagram: Callable[[bytes], None]) -> None:
+    def __init__(self, on_datagram: Callable[[bytes], object]) -> None:
         self.on_datagram = on_datagram
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
