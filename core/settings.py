@@ -53,12 +53,18 @@ class LinkSettings(Strict):
 class SlamSettings(Strict):
     """Metric monocular SLAM (ORB + ground-plane initialisation, thesis 2.6.1)."""
 
-    n_features: int = Field(600, ge=50, le=5000)
+    n_features: int = Field(300, ge=50, le=5000)
+    camera_file: str | None = Field(
+        None,
+        description="the SLAM's camera: an OpenCV or ROS camera_info YAML (frames must have its "
+        "size), 'pinhole' for the ideal pinhole of the camera section, None: the camera section "
+        "with its calibration_file",
+    )
     init_altitude_m: float = Field(1.0, gt=0.1)
     keyframe_translation_m: float = Field(0.15, gt=0.0)
     min_inliers: int = Field(25, ge=6)
     refine: bool = False
-    n_levels: int = Field(6, ge=1, le=12)
+    n_levels: int = Field(4, ge=1, le=12)
     scale_factor: float = Field(1.2, gt=1.0, le=2.0)
     fast_threshold: int = Field(12, ge=1, le=100)
     match_radius_px: float = Field(8.0, gt=0.0)
@@ -120,7 +126,7 @@ class ScenarioSettings(Strict):
     outer_period_s: float = Field(0.05, gt=0.0)
     vision_noise_m: float = Field(0.003, ge=0.0)
     vision_delay_s: float = Field(0.05, ge=0.0)
-    vision_period_s: float = Field(0.0667, gt=0.0)
+    vision_period_s: float = Field(1.0 / 15.0, gt=0.0)
     vision_jitter_s: float = Field(0.02, ge=0.0)
 
     @model_validator(mode="after")
@@ -131,8 +137,12 @@ class ScenarioSettings(Strict):
 
 
 class RerunSettings(Strict):
+    """The flight recording (gcs.viz): where it goes, and how many received camera frames go
+    into it (1 = every frame; 2 = every second one, halving its size; signals: every step)."""
+
     mode: Literal["off", "spawn", "connect", "file"] = "file"
     address: str | None = None
+    camera_every_n: int = Field(1, ge=1, le=100)
 
 
 class RecordSettings(Strict):

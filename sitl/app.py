@@ -25,12 +25,13 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from core.mavlink.encodings import FRONT_CAMERA_COMPONENT
+from core.mavlink.encodings import FRONT_CAMERA_COMPONENT, SLAM_CAMERA_COMPONENT
 from core.mavlink.frames import GeoPoint
 from core.mavlink.signing import parse_key
 from sitl.camera.stream import CameraFeed
 from sitl.clock import Clock, LockstepClock, make_clock
 from sitl.mavlink.ardupilot import ArduCopter
+from sitl.mavlink.camera_component import CameraComponent, video_stream
 from sitl.mavlink.commands import CommandHandler
 from sitl.mavlink.endpoint import Endpoint
 from sitl.mavlink.params import ParamTable
@@ -41,7 +42,7 @@ from sitl.mavlink.sim_params import simulator_params
 from sitl.mavlink.streams import STREAMABLE, default_rates
 from sitl.mavlink.telemetry import Telemetry
 from sitl.mavlink.transports import Transport, open_transport
-from sitl.vehicle import make_vehicle
+from sitl.vehicle import SimVehicle, make_vehicle
 
 log = logging.getLogger("sitl")
 
@@ -92,7 +93,7 @@ class SitlApp:
         self.seed = s.seed if seed is None else int(seed)
         ap = s.autopilot
         self.clock = clock if clock is not None else make_clock(s)
-        self.vehicle = make_vehicle(s, self.seed)
+        self.vehicle = _sim_vehicle(s, self.seed)
         self._t_offset_s = 0.0
         self.steps_per_tick = max(1, round(1.0 / (s.inner_loop.rate_hz * s.clock.physics_dt_s)))
         if transports is None:
@@ -125,11 +126,21 @@ class SitlApp:
         )
         self.params = ParamTable(params, self.personality.param_encoding)
         self.commands = CommandHandler(self.endpoint, self.personality, self.telemetry, self.now_s)
-        self.router = Router(
-            self.endpoint, self.personality, self.commands, self.params, self.now_s
-        )
         front_seed = np.random.SeedSequence([self.seed, FRONT_CAMERA_COMPONENT])
         self.camera = CameraFeed(s.camera, s.world, self.seed) if s.camera.enabled else None
+        self.camera_component = (
+            None
+            if self.camera is None or self.camera.rtp is None
+            else CameraComponent(self.endpoint, SLAM_CAMERA_COMPONENT, video_stream(s.camera))
+        )
+        self.router = Router(
+            self.endpoint,
+            self.personality,
+            self.commands,
+            self.params,
+            self.now_s,
+            self.camera_component,
+        )
         self.front_camera = (
             CameraFeed(s.front_camera, s.world, front_seed) if s.front_camera.enabled else None
         )
@@ -150,7 +161,7 @@ class SitlApp:
     def _rebuild_vehicle(self) -> None:
         """A new vehicle (same seed) after a plugin parameter changed; time continues."""
         self._t_offset_s = self.now_s()
-        self.vehicle = make_vehicle(self.settings, self.seed)
+        self.vehicle = _sim_vehicle(self.settings, self.seed)
         self.personality.replace_vehicle(self.vehicle)
         self.telemetry.t_offset_s = self._t_offset_s
         s = self.settings
@@ -195,6 +206,8 @@ class SitlApp:
             if frame is not None:
                 for msg in frame.messages:
                     self.endpoint.broadcast(msg, component)
+        if self.camera_component is not None:
+            self.camera_component.update(now)
         self._send_streams(now)
         self.endpoint.flush()
 
@@ -269,3 +282,15 @@ class SitlApp:
 
     def close(self) -> None:
         self.endpoint.close()
+        for feed in (self.camera, self.front_camera):
+            if feed is not None:
+                feed.close()
+
+
+def _sim_vehicle(settings: Any, seed: int) -> SimVehicle:
+    """The 6-DOF vehicle the MAVLink SITL flies (the reduced z-axis model has no attitude,
+    arming or truth to report: a clear error instead of a crash at the first tick)."""
+    vehicle = make_vehicle(settings, seed)
+    if not isinstance(vehicle, SimVehicle):
+        raise ValueError("the MAVLink SITL needs vehicle.dynamics: rigid_body")
+    return vehicle

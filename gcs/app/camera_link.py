@@ -1,11 +1,13 @@
 """The companion camera link of ``gcs fly --camera-url``: a second MAVLink connection to the
 camera component (system ``link.target_system``, component 100) whose image stream and
-simulator truth are handed to the vehicle's message bus, so frames, SLAM and scoring run as
-with a camera on the autopilot's own link. The autopilot is still commanded over ``--url``.
+simulator truth are published on the vehicle's message bus (``vehicle.raw``). The vehicle's
+``images`` and ``truth`` services read that bus, so the frame pump, SLAM and scoring get the
+companion's frames and truth exactly as from a camera on the autopilot's own link (one
+SIM_STATE conversion: :mod:`gcs.link.sim_truth`). The autopilot is still commanded over
+``--url``.
 
-Only the image protocol and the truth (SIM_STATE, NAMED_VALUE_FLOAT ``ALT_DELTA``) are handed
-on: the camera's HEARTBEAT must never reach the offboard service (it would read as a mode
-change of the autopilot).
+Only the image protocol and the truth messages are handed on: the camera's HEARTBEAT must
+never reach the offboard service (it would read as a mode change of the autopilot).
 """
 
 from __future__ import annotations
@@ -17,10 +19,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from core.settings import LinkSettings
 from gcs.link.bus import MessageBus
 from gcs.link.connection import IMAGE_MESSAGES, MavlinkConnection, PacketTap
+from gcs.link.sim_truth import TRUTH_MESSAGES
 
 CAMERA_COMPONENT = mavlink.MAV_COMP_ID_CAMERA  # 100: the SLAM camera
 
-FORWARDED = IMAGE_MESSAGES | {"SIM_STATE", "NAMED_VALUE_FLOAT"}
+FORWARDED = IMAGE_MESSAGES | TRUTH_MESSAGES
 """Message types taken from the camera link."""
 
 
@@ -40,7 +43,8 @@ class CameraLink:
     async def open(
         cls, url: str, link: LinkSettings, into: MessageBus, tap: PacketTap | None = None
     ) -> CameraLink:
-        """Listen on ``url`` for the camera component of ``link.target_system``."""
+        """Listen on ``url`` for the camera component of ``link.target_system``; publish its
+        images and truth on ``into`` (the vehicle's ``raw`` bus)."""
         conn = await MavlinkConnection.open(
             url,
             target_system=link.target_system,

@@ -36,7 +36,15 @@ def fly(
     url: Annotated[
         str | None, typer.Option(help="vehicle URL; default: start the built-in SITL")
     ] = None,
-    video: Annotated[str | None, typer.Option(help="video source for a real vehicle")] = None,
+    video: Annotated[
+        str | None,
+        typer.Option(
+            help="frames from: udp://[HOST]:PORT (RTP H.264; the built-in SITL then streams "
+            "there), rtsp://..., a file, a device index; 'discover' (camera protocol) or "
+            "'mavlink' (image stream). Default: the MAVLink image stream on the built-in SITL, "
+            "the announced camera stream (else the image stream) on --url"
+        ),
+    ] = None,
     camera_url: Annotated[
         str | None,
         typer.Option(help="the camera component's own MAVLink link, e.g. udpin://0.0.0.0:14561"),
@@ -52,10 +60,12 @@ def fly(
     rerun: Annotated[str | None, typer.Option(help="off | file | spawn | connect")] = None,
     json_file: Annotated[Path | None, typer.Option("--json", help="write the runs as JSON")] = None,
 ) -> None:
-    """Fly a scenario: bebop-hover (Table 5.5; PD then FTC 1 unless --controller is given) or
+    """Fly a scenario: bebop-hover (Table 5.5 set-up; PD then the inner-model law, both scored
+    with the Kalman detector, unless --controller is given: pd, ftc1, ftc2 are the thesis rows) or
     table-pass (thesis 5.3 / 6.3; PD then FTC gated by the residual). A vehicle at --url is
     checked (streams, health, frames, SLAM) and armed only with --arm; it flies the first
     controller only unless --controller names more."""
+    from core.camera.calibration import CalibrationError
     from gcs.app.fly import FlyRequest, fly_all  # heavy (OpenCV, rerun): only when flying
     from gcs.app.fly_scenarios import fly_scenario
 
@@ -63,7 +73,7 @@ def fly(
         chosen = fly_scenario(scenario, case)
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
-    default = ["pd", "ftc1"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]
+    default = ["pd_kf", "inner_model"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]
     if url is not None:
         default = default[:1]  # a real vehicle flies one controller unless more are asked for
     controllers = controller or default
@@ -98,7 +108,11 @@ def fly(
         )
         for c in controllers
     ]
-    runs = fly_all(settings, requests)
+    try:
+        runs = fly_all(settings, requests)
+    except CalibrationError as err:  # a camera file that cannot be used: before any flight
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
     table = Table(title=f"gcs fly: {chosen.label}")
     columns = [
         ("controller", "controller", "s"),
@@ -117,6 +131,7 @@ def fly(
     columns += [
         ("SLAM ATE [m]", "slam_ate", ".4f"),
         ("latency [ms]", "median_latency_ms", ".1f"),
+        ("capture->setpoint [ms]", "median_capture_latency_ms", ".1f"),
         ("landed", "landed", "s"),
     ]
     for title, _, _ in columns:

@@ -38,6 +38,7 @@ import cv2
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from core.camera.calibration import CalibrationError
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
@@ -364,7 +365,10 @@ class Preflight:
         if q is None:
             raise PreflightRefused("SLAM cannot initialise: no ATTITUDE for the camera pose")
         image = rf.frame.image
-        ok = slam.initialise(image, rf.frame.t_s, self.init_altitude_m, q)
+        try:
+            ok = slam.initialise(image, rf.frame.t_s, self.init_altitude_m, q)
+        except CalibrationError as err:  # frames of another size than the camera file's
+            raise PreflightRefused(f"SLAM cannot use these frames: {err}") from None
         self.report.slam_features = int(slam.inlier_mask.sum()) if ok else 0
         contrast = image_contrast(image)
         self.report.image_contrast = contrast

@@ -1,7 +1,7 @@
 """The vehicle facade both backends implement, and the samples and errors it hands out.
 
 Units and frames are in the names: world frame z up (x north, y west; see
-``sitl/mavlink/frames.py``), body frame FLU, SI units, angles in rad. ``t_s`` is the GCS receive
+``core/mavlink/frames.py``), body frame FLU, SI units, angles in rad. ``t_s`` is the GCS receive
 time on the link's monotonic clock; ``vehicle_time_s`` is the vehicle's own timestamp (time
 since boot) when the message has one.
 """
@@ -15,7 +15,9 @@ from typing import Literal, Protocol
 
 from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats
+from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot
+from gcs.link.sim_truth import SimTruth
 
 Vec3 = tuple[float, float, float]
 AltitudeSource = Literal["altitude", "local_position", "global_position", "distance_sensor"]
@@ -210,14 +212,24 @@ class Offboard(Protocol):
 class Vehicle(Protocol):
     """What ``gcs/app`` flies: one facade per connected vehicle, whatever the backend."""
 
-    url: str
-    autopilot: Autopilot
-    telemetry: Telemetry
-    action: Action
-    offboard: Offboard
-    setup: Setup
-    raw: MessageBus  # received pymavlink messages from the target (see bus.py)
-
+    @property
+    def url(self) -> str: ...
+    @property
+    def autopilot(self) -> Autopilot: ...
+    @property
+    def telemetry(self) -> Telemetry: ...
+    @property
+    def action(self) -> Action: ...
+    @property
+    def offboard(self) -> Offboard: ...
+    @property
+    def setup(self) -> Setup: ...
+    @property
+    def truth(self) -> SimTruth: ...  # a simulator's SIM_STATE and ALT_DELTA
+    @property
+    def images(self) -> ImageMessages: ...  # the image protocol's messages
+    @property
+    def raw(self) -> MessageBus: ...  # received pymavlink messages from the target (bus.py)
     @property
     def stats(self) -> LinkStats: ...
     async def close(self) -> None: ...

@@ -60,7 +60,7 @@ class JsonPhysics:
         self.fault_target = fault_target
         self.frame_rate_hz = 0
         self.vehicle: SimVehicle | None = None
-        self._hover = [0, 0.0, 0.0]  # frames, sum of thrust fractions, same x GE ratio
+        self._hover: list[float] = [0, 0.0, 0.0]  # frames, sum of thrust fractions, same x GE ratio
 
     def reset(self, frame_rate_hz: int) -> None:
         """A fresh vehicle (same seed, so the same noise and faults) at rest on the floor,
@@ -98,7 +98,7 @@ class JsonPhysics:
         |vz| < 0.1 m/s) as the firmware commanded it, the same times the ground-effect ratio
         (1 / thrust_to_weight when thrust balances the weight), and the frame count."""
         n, f, fr = self._hover
-        return (f / n, fr / n, n) if n else (float("nan"), float("nan"), 0)
+        return (f / n, fr / n, int(n)) if n else (float("nan"), float("nan"), 0)
 
     @property
     def fault_delta_m(self) -> float:

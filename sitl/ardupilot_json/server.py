@@ -17,6 +17,7 @@ from sitl.ardupilot_json.baro_glitch import BaroGlitch
 from sitl.ardupilot_json.companion import CompanionLink
 from sitl.ardupilot_json.lockstep import FrameSequencer
 from sitl.ardupilot_json.servo_packet import ServoPacketError, parse_servo_packet
+from sitl.vehicle import SimVehicle
 
 log = logging.getLogger("sitl")
 
@@ -55,7 +56,7 @@ class JsonPhysicsServer:
         self.address = self.sock.getsockname()
         self._stop = threading.Event()
         self._t_offset_s = 0.0
-        self._vehicle = None
+        self._vehicle: SimVehicle | None = None
         self._next_companion_s = 0.0
         self._wall0 = time.monotonic()
         self._frames0 = 0

@@ -104,7 +104,7 @@ class Telemetry:
             EKF_STATUS_REPORT_ID: self.ekf_status_report,
         }
         # a view with only ``.vehicle`` (the JSON physics' companion link) publishes everything
-        unpublished = getattr(personality, "unpublished", frozenset())
+        unpublished: frozenset[str] = getattr(personality, "unpublished", frozenset())
         self._unpublished = {STREAMABLE[name] for name in unpublished}
 
     @property
