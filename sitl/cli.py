@@ -5,6 +5,8 @@ Examples::
     sitl                                   # PX4 personality, UDP to 14540 and 14550
     sitl --personality ardupilot --url tcpin://0.0.0.0:5760
     sitl --speed 5 --seed 3 --url udpout://127.0.0.1:14600
+    sitl --ardupilot-json --seed 1 --camera-url udpout://127.0.0.1:14561   # physics of real
+                                           # ArduCopter SITL (arducopter --model JSON:127.0.0.1)
 """
 
 from __future__ import annotations
@@ -39,6 +41,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compid", type=int, metavar="N", help="MAVLink component id (1..254)")
     p.add_argument("--no-camera", action="store_true", help="do not render or stream images")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S simulated seconds")
+    j = p.add_argument_group(
+        "ArduPilot JSON physics (the firmware is the autopilot: arducopter --model JSON)"
+    )
+    j.add_argument(
+        "--ardupilot-json", action="store_true", help="serve ArduPilot's JSON physics interface"
+    )
+    j.add_argument(
+        "--json-port", type=int, default=9002, metavar="PORT", help="servo packets in (UDP)"
+    )
+    j.add_argument(
+        "--camera-url",
+        default="udpout://127.0.0.1:14561",
+        metavar="URL",
+        help="camera component 100 link: images, SIM_STATE, ALT_DELTA (grammar of --url; none = off)",
+    )
+    j.add_argument("--home", metavar="LAT,LON,ALT[,HDG]", help="the firmware's --home")
+    j.add_argument(
+        "--fault-target",
+        choices=["rangefinder", "baro"],
+        default="rangefinder",
+        help="where the altimeter fault goes: rng_1, or SIM_BARO_GLITCH via --baro-url",
+    )
+    j.add_argument("--baro-url", default="tcpout://127.0.0.1:5762", metavar="URL")
     p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     return p
 
@@ -73,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"sitl: {err}", file=sys.stderr)
         return 2
+    if args.ardupilot_json:
+        return run_ardupilot_json(settings, args)
     from sitl.app import SitlApp  # after validation: importing the simulator takes a while
 
     try:
@@ -103,5 +130,48 @@ def main(argv: list[str] | None = None) -> int:
             app.endpoint.counters.summary(),
         )
         app.close()
+    return 0
+
+
+def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
+    """``sitl --ardupilot-json``: the physics of a real ArduPilot SITL firmware."""
+    from sitl.ardupilot_json.app import build_server, home_of, parse_home
+
+    log = logging.getLogger("sitl")
+    try:
+        home = parse_home(args.home) if args.home else home_of(settings)
+        server = build_server(
+            settings,
+            settings.seed,
+            ("127.0.0.1", args.json_port),
+            None if args.camera_url == "none" else args.camera_url,
+            home,
+            args.fault_target,
+            args.baro_url,
+        )
+    except (ValueError, OSError) as err:
+        print(f"sitl: {err}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: server.stop())
+    signal.signal(signal.SIGINT, lambda *_: server.stop())
+    log.info(
+        "JSON physics ready on udp %s:%d, seed %d, fault on %s, companion: %s",
+        *server.address,
+        settings.seed,
+        args.fault_target,
+        server.companion.describe() if server.companion is not None else "none",
+    )
+    try:
+        server.run(args.duration)
+    finally:
+        r = server.rate()
+        log.info(
+            "JSON physics stopped at t=%.1f s: %s, last %.0f frames/s (%.2fx real time)",
+            server.now_s(),
+            server.sequencer.stats.summary(),
+            r.frames_per_s,
+            r.realtime_factor,
+        )
+        server.close()
     return 0
 

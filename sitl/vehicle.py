@@ -18,6 +18,7 @@ Public API (the MAVLink endpoint builds on exactly this)::
                                      #   altimeter reading, vz inertial (truth)
     vehicle.range_m                  # downward range reading [m] (geometric, along body -z)
     vehicle.hover_at(pos_m)          # start armed and hovering at pos_m (scenarios, tests)
+    vehicle.measure_imu()            # sample the IMU at the current state (external autopilot)
     vehicle.ground_effect_ratios     # per-rotor thrust ratio of the last physics step
 
 Timing: physics every ``clock.physics_dt_s`` (RK4; rotor thrust lag solved exactly over a
@@ -305,6 +306,11 @@ class SimVehicle:
         if self.on_ground:
             self.attitude.hold_heading(yaw_of(b.qw, b.qx, b.qy, b.qz))
         self.attitude.set_target(thrust, self._yaw_rate_rad_s)
+
+    def measure_imu(self) -> None:
+        """Sample the IMU now, at the state the last step ended in (for an external autopilot
+        that drives ``rotors.command_n`` itself and reads the IMU after every step)."""
+        self._imu.measure(self.t_s, self.body, *self._acceleration())
 
     # -- snapshots ------------------------------------------------------------------------------
 
