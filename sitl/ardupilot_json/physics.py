@@ -110,7 +110,7 @@ class JsonPhysics:
         rng = self.range_m()
         return (
             "\n{"
-            f'"timestamp":{v.t_s:.6f},'
+            f'"timestamp":{v.t_s:.9f},'
             f'"imu":{{"gyro":{_vec((gx, -gy, -gz))},"accel_body":{_vec((ax, -ay, -az))}}},'
             f'"position":{_vec((b.px, -b.py, -b.pz))},'
             f'"velocity":{_vec((b.vx, -b.vy, -b.vz))},'
