@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--camera-url",
         default="udpout://127.0.0.1:14561",
         metavar="URL",
-        help="camera component 100 link: images, SIM_STATE, ALT_DELTA (grammar of --url; none = off)",
+        help="camera component 100 link: images, SIM_STATE, ALT_DELTA (as --url; none = off)",
     )
     j.add_argument("--home", metavar="LAT,LON,ALT[,HDG]", help="the firmware's --home")
     j.add_argument(

@@ -3,6 +3,7 @@ speaks the servo-packet side over real UDP; the companion link is read on a real
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -14,6 +15,7 @@ from pymavlink.dialects.v20 import common as mav
 from gcs.settings import load_settings
 from sitl.ardupilot_json.app import build_server, home_of, parse_home
 from sitl.ardupilot_json.motors import QUAD_X_ROTOR_OF_SERVO, PwmThrustCurve, rotor_commands_n
+from sitl.ardupilot_json.server import JsonPhysicsServer
 from sitl.ardupilot_json.servo_packet import (
     MAGIC_16,
     MAGIC_32,
@@ -21,7 +23,6 @@ from sitl.ardupilot_json.servo_packet import (
     encode_servo_packet,
     parse_servo_packet,
 )
-from sitl.ardupilot_json.server import JsonPhysicsServer
 from tests.firmware_standin import FirmwareStandIn
 
 RATE_HZ = 1200
@@ -90,7 +91,9 @@ def test_quad_x_servo_order_reaches_the_matching_rotor() -> None:
     ],
 )
 def test_motor_differences_turn_the_body_as_arducopter_expects(
-    served: tuple[JsonPhysicsServer, FirmwareStandIn], raised: tuple[int, int], axis: int,
+    served: tuple[JsonPhysicsServer, FirmwareStandIn],
+    raised: tuple[int, int],
+    axis: int,
     sign: float,
 ) -> None:
     _, fw = served
@@ -119,10 +122,8 @@ def test_reply_is_compact_json_and_hover_thrust_holds_the_weight(
     assert server.sequencer.physics.hover_throttle == pytest.approx(0.4)
     fw.frame_count = 1
     hover = hover_pwm(PwmThrustCurve(), 0.4)
-    for _ in range(600):  # 0.5 s on the floor at hover thrust: ground effect lifts it
+    while -state["position"][2] < 1.0:  # climb out of ground effect
         state = fw.frame([hover + 100] * 4)
-    for _ in range(1200):  # then out of ground effect the hover PWM holds the weight
-        state = fw.frame([hover] * 4) if -state["position"][2] > 1.0 else fw.frame([hover + 100] * 4)
     vz = state["velocity"][2]
     for _ in range(600):
         state = fw.frame([hover] * 4)
@@ -189,10 +190,8 @@ def test_rangefinder_carries_the_fault_and_the_companion_link_its_truth() -> Non
         for _ in range(int(0.8 * RATE_HZ)):
             state = fw.frame([1000] * 4)
             ranges.append((state["timestamp"], state["rng_1"], -state["position"][2]))
-            try:
+            with contextlib.suppress(TimeoutError):
                 received += parser.parse_buffer(listener.recv(65536)) or []
-            except TimeoutError:
-                pass
         deadline = time.monotonic() + 0.5
         while time.monotonic() < deadline:
             try:

@@ -45,9 +45,7 @@ def build_server(
     """The server on ``address``; ``camera_url`` None = no companion link; ``baro_url``
     needed (and only used) with the ``baro`` fault target."""
     physics = JsonPhysics(settings, seed, fault_target=fault_target)
-    companion = (
-        CompanionLink(settings, seed, home, camera_url) if camera_url is not None else None
-    )
+    companion = CompanionLink(settings, seed, home, camera_url) if camera_url is not None else None
     baro = None
     if fault_target == "baro":
         if baro_url is None:

@@ -72,9 +72,9 @@ class CompanionLink:
             mav.MAVLINK_MSG_ID_SIM_STATE: self.telemetry.sim_state,
             mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: self.telemetry.altimeter_fault_truth,
         }
-        self.camera = CameraFeed(settings.camera, settings.world, seed) if (
-            settings.camera.enabled
-        ) else None
+        self.camera = (
+            CameraFeed(settings.camera, settings.world, seed) if (settings.camera.enabled) else None
+        )
         self.frames_sent = 0
 
     @staticmethod

@@ -44,8 +44,10 @@ class FrameSequencer:
     def handle(self, packet: ServoPacket) -> bytes:
         """The reply line for ``packet`` (stepping the physics unless it is a duplicate)."""
         last = self._last_count
-        if last is None or packet.frame_count < last or (
-            packet.frame_rate_hz != self.physics.frame_rate_hz
+        if (
+            last is None
+            or packet.frame_count < last
+            or (packet.frame_rate_hz != self.physics.frame_rate_hz)
         ):
             if last is not None:
                 self.stats.resets += 1

@@ -125,4 +125,3 @@ class JsonPhysics:
         ArduCopter's MOT_THST_HOVER should learn): weight / (4 T_max)."""
         v = self._require()
         return v.rotors.hover_thrust_n / v.rotors.max_thrust_n
-
