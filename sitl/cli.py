@@ -164,9 +164,9 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
     try:
         server.run(args.duration)
     finally:
-        r = server.rate()
+        r = server.overall_rate()
         log.info(
-            "JSON physics stopped at t=%.1f s: %s, last %.0f frames/s (%.2fx real time)",
+            "JSON physics stopped at t=%.1f s: %s, %.0f frames/s (%.3fx real time)",
             server.now_s(),
             server.sequencer.stats.summary(),
             r.frames_per_s,

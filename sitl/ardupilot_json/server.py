@@ -59,6 +59,7 @@ class JsonPhysicsServer:
         self._next_companion_s = 0.0
         self._wall0 = time.monotonic()
         self._frames0 = 0
+        self._first_frame_wall_s: float | None = None
 
     def now_s(self) -> float:
         """Simulation time since the first frame [s], continuing across firmware restarts."""
@@ -77,6 +78,8 @@ class JsonPhysicsServer:
             self.sequencer.stats.bad_packets += 1
             log.debug("dropped datagram from %s: %s", peer, err)
             return True
+        if self._first_frame_wall_s is None:
+            self._first_frame_wall_s = time.monotonic()
         old = self.sequencer.physics.vehicle
         reply = self.sequencer.handle(packet)
         self.sock.sendto(reply, peer)
@@ -101,6 +104,15 @@ class JsonPhysicsServer:
         wall = max(now - self._wall0, 1e-9)
         fps = (frames - self._frames0) / wall
         self._wall0, self._frames0 = now, frames
+        rate_hz = self.sequencer.physics.frame_rate_hz
+        return RateReport(fps, fps / rate_hz if rate_hz else 0.0)
+
+    def overall_rate(self) -> RateReport:
+        """Frames per wall second from the first frame until now, and the real-time factor."""
+        if self._first_frame_wall_s is None:
+            return RateReport(0.0, 0.0)
+        wall = max(time.monotonic() - self._first_frame_wall_s, 1e-9)
+        fps = self.sequencer.stats.frames / wall
         rate_hz = self.sequencer.physics.frame_rate_hz
         return RateReport(fps, fps / rate_hz if rate_hz else 0.0)
 
