@@ -167,9 +167,9 @@ def record(vehicle: str, controller: str, seed: int, fly: dict[str, Any], **extr
         "recall": fly.get("recall"),
         "latency_ms": fly.get("median_latency_ms"),
         "landed": bool(fly.get("landed")),
-        "files": {"tlog": files.get("tlog"), "csv": files.get("csv")},
+        "files": {k: str(ROOT / files[k]) if files.get(k) else None for k in ("tlog", "csv")},
         "error": fly.get("error"),
-        "fault_following": fault_following(files.get("csv")),
+        "fault_following": fault_following(str(ROOT / files["csv"]) if files.get("csv") else None),
     }
     rec.update(extra)
     return rec
