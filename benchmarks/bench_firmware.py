@@ -8,8 +8,9 @@ re-executes itself there), in its own scratch folder:
    -I0 -w --home LAT,LON,ALT,0`` (MAVLink on tcp:5760, waits for the GCS there),
 2. ``sitl --ardupilot-json --seed N --camera-url udpout://127.0.0.1:14561`` (the physics:
    6-DOF body, per-rotor ground effect, stochastic GE faults on the rangefinder rng_1),
-3. ``gcs fly --url tcp:127.0.0.1:5760 --camera-url udpin://0.0.0.0:14561 --controller C
-   --seed N --json ...`` (the GCS: streams, GUIDED velocity setpoints, SLAM on the camera link),
+3. ``gcs fly --arm --url tcp:127.0.0.1:5760 --camera-url udpin://0.0.0.0:14561
+   --controller C --seed N --json ...`` (the GCS: streams, GUIDED velocity setpoints, SLAM
+   on the camera link),
 4. afterwards MOT_THST_HOVER (learned in flight) is read over the firmware's SERIAL1
    (tcp:5762) and compared with the physics' hover thrust fraction (0.40).
 
@@ -211,7 +212,7 @@ def fly_firmware(
         procs.append(fw)
         run_json = out / "fly.json"
         gcs = subprocess.Popen(
-            gcs_command(controller, seed, run_json, "--url", FIRMWARE_URL, "--camera-url",
+            gcs_command(controller, seed, run_json, "--arm", "--url", FIRMWARE_URL, "--camera-url",
                         CAMERA_LISTEN),
             cwd=ROOT, stdout=logs["gcs"], stderr=subprocess.STDOUT,
         )  # fmt: skip
