@@ -61,6 +61,7 @@ PARAM_URL = "tcp:127.0.0.1:5762"
 CAMERA_SEND = "udpout://127.0.0.1:14561"
 CAMERA_LISTEN = "udpin://0.0.0.0:14561"
 GCS_MAIN = "from gcs.cli import app; app(prog_name='gcs')"
+FIRMWARE_READY = "Waiting for connection"  # AP_HAL_SITL UARTDriver, SERIAL0 on tcp:5760
 HOVER_FRACTION = 0.40  # physics: weight / (4 T_max) = 1 / thrust_to_weight
 RATE_LINE = re.compile(r"frames/s \(([0-9.]+)x real time\)")
 STOP_LINE = re.compile(r"([0-9]+) frames/s \(([0-9.]+)x real time\)")
@@ -84,6 +85,16 @@ def stop(proc: subprocess.Popen[bytes], timeout_s: float = 5.0) -> int | None:
             proc.kill()
             proc.wait()
     return proc.returncode
+
+
+def wait_for_text(path: Path, text: str, timeout_s: float) -> bool:
+    """True once ``text`` appears in the log file at ``path`` (polled), False after timeout."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.is_file() and text in path.read_text(errors="replace"):
+            return True
+        time.sleep(0.2)
+    return False
 
 
 def read_param(name: str, timeout_s: float = 10.0) -> float | None:
@@ -210,6 +221,9 @@ def fly_firmware(
             cwd=scratch, stdout=logs["firmware"], stderr=subprocess.STDOUT,
         )  # fmt: skip
         procs.append(fw)
+        logs["firmware"].flush()
+        if not wait_for_text(out / "firmware.log", FIRMWARE_READY, 60.0):
+            return record("arducopter", controller, seed, {"error": "firmware did not start"})
         run_json = out / "fly.json"
         gcs = subprocess.Popen(
             gcs_command(controller, seed, run_json, "--arm", "--url", FIRMWARE_URL, "--camera-url",
