@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import contextlib
 import math
+import socket
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import pytest
 from pymavlink.dialects.v20 import common as mav
@@ -164,14 +166,21 @@ def test_same_seed_same_replies() -> None:
     assert lines[0] == lines[1]
 
 
-def test_rangefinder_carries_the_fault_and_the_companion_link_its_truth() -> None:
-    import socket
+def drain(sock: socket.socket, parser: Any) -> list[Any]:
+    """Every MAVLink message waiting on a non-blocking UDP socket."""
+    out: list[Any] = []
+    with contextlib.suppress(BlockingIOError):
+        while True:
+            out += parser.parse_buffer(sock.recv(65536)) or []
+    return out
 
+
+def test_rangefinder_carries_the_fault_and_the_companion_link_its_truth() -> None:
     from pymavlink import mavutil
 
     listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     listener.bind(("127.0.0.1", 0))
-    listener.settimeout(0.05)
+    listener.setblocking(False)
     port = listener.getsockname()[1]
     fault = {
         "altimeter.fault.name": "scheduled",
@@ -190,14 +199,9 @@ def test_rangefinder_carries_the_fault_and_the_companion_link_its_truth() -> Non
         for _ in range(int(0.8 * RATE_HZ)):
             state = fw.frame([1000] * 4)
             ranges.append((state["timestamp"], state["rng_1"], -state["position"][2]))
-            with contextlib.suppress(TimeoutError):
-                received += parser.parse_buffer(listener.recv(65536)) or []
-        deadline = time.monotonic() + 0.5
-        while time.monotonic() < deadline:
-            try:
-                received += parser.parse_buffer(listener.recv(65536)) or []
-            except TimeoutError:
-                break
+            received += drain(listener, parser)
+        time.sleep(0.2)
+        received += drain(listener, parser)
     finally:
         server.stop()
         thread.join(timeout=5)
