@@ -232,3 +232,38 @@ def test_home_argument_is_checked() -> None:
     for bad in ("47.1,8.5", "a,b,c", "91,0,0"):
         with pytest.raises(ValueError, match="--home"):
             parse_home(bad)
+
+
+def test_baro_target_sets_sim_baro_glitch_on_change_only() -> None:
+    from pymavlink import mavutil
+
+    from sitl.ardupilot_json.baro_glitch import MIN_PERIOD_S, BaroGlitch
+
+    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    server.settimeout(5.0)
+    glitch = BaroGlitch(f"tcpout://127.0.0.1:{server.getsockname()[1]}")
+    conn, _ = server.accept()
+    conn.settimeout(0.5)
+    try:
+        glitch.update(0.0, 0.0)  # connects; the first value may go before the socket is up
+        time.sleep(0.1)
+        t = 0.0
+        for delta in (0.10, 0.1005, 0.10, 0.12, -0.05):
+            t += MIN_PERIOD_S
+            glitch.update(t, delta)
+        glitch.update(t + 0.001, 0.3)  # too soon after the last send: held back
+        parser = mavutil.mavlink.MAVLink(None)
+        msgs: list[Any] = []
+        with contextlib.suppress(TimeoutError):
+            while True:
+                msgs += parser.parse_buffer(conn.recv(65536)) or []
+    finally:
+        glitch.close()
+        conn.close()
+        server.close()
+    sets = [m for m in msgs if m.get_type() == "PARAM_SET"]
+    assert all(m.param_id == "SIM_BARO_GLITCH" and m.target_system == 1 for m in sets)
+    values = [round(m.param_value, 4) for m in sets]
+    assert values[-3:] == [0.10, 0.12, -0.05]  # 0.1005 and 0.10 are within the resolution
