@@ -332,6 +332,7 @@ def main() -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--controllers", default="pd,ftc1")
     ap.add_argument("--failure-study", action="store_true", help="PD with GND_EFFECT_COMP 0 too")
+    ap.add_argument("--vehicles", default="arducopter,builtin", help="which to fly")
     ap.add_argument("--builtin-personality", choices=["px4", "ardupilot"], default="ardupilot")
     ap.add_argument("--timeout", type=float, default=240.0, help="per flight [s]")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_firmware"))
@@ -351,10 +352,14 @@ def main() -> int:
     runs: list[dict[str, Any]] = []
     t0 = time.monotonic()
     for seed in range(args.first_seed, args.first_seed + args.seeds):
-        jobs: list[tuple[str, str, int]] = [("arducopter", c, 1) for c in controllers]
-        if args.failure_study:
-            jobs.append(("arducopter", "pd", 0))
-        jobs += [("builtin", c, -1) for c in controllers]
+        vehicles = args.vehicles.split(",")
+        jobs: list[tuple[str, str, int]] = []
+        if "arducopter" in vehicles:
+            jobs += [("arducopter", c, 1) for c in controllers]
+            if args.failure_study:
+                jobs.append(("arducopter", "pd", 0))
+        if "builtin" in vehicles:
+            jobs += [("builtin", c, -1) for c in controllers]
         for vehicle, c, gec in jobs:
             tag = f"{vehicle}-{c}-gec{gec}" if gec >= 0 else f"{vehicle}-{c}"
             where = out / f"{tag}-s{seed}"
