@@ -64,6 +64,7 @@ GCS_MAIN = "from gcs.cli import app; app(prog_name='gcs')"
 FIRMWARE_READY = "Waiting for connection"  # AP_HAL_SITL UARTDriver, SERIAL0 on tcp:5760
 HOVER_FRACTION = 0.40  # physics: weight / (4 T_max) = 1 / thrust_to_weight
 RATE_LINE = re.compile(r"frames/s \(([0-9.]+)x real time\)")
+HOVER_LINE = re.compile(r"hover thrust: command ([0-9.na]+) of max, x GE ([0-9.na]+)")
 STOP_LINE = re.compile(r"([0-9]+) frames/s \(([0-9.]+)x real time\)")
 
 
@@ -244,10 +245,13 @@ def fly_firmware(
             f.close()
     text = (out / "physics.log").read_text(errors="replace")
     m = STOP_LINE.search(text)
+    h = HOVER_LINE.search(text)
     return record(
         "arducopter", controller, seed, fly,
         gnd_effect_comp=gnd_effect_comp,
         mot_thst_hover=hover,
+        hover_command=float(h.group(1)) if h else None,
+        hover_command_x_ge=float(h.group(2)) if h else None,
         lockstep_frames_per_s=float(m.group(1)) if m else None,
         lockstep_realtime_factor=float(m.group(2)) if m else None,
     )  # fmt: skip
@@ -293,7 +297,8 @@ def _f(x: Any, spec: str) -> str:
 def render(runs: list[dict[str, Any]]) -> str:
     head = (
         f"{'vehicle':10s} {'ctrl':5s} {'GEC':>3s} {'seed':>4s} {'RMSE [m]':>8s} {'P':>5s} "
-        f"{'R':>5s} {'lat ms':>6s} {'landed':>6s} {'slope':>6s} {'hover':>6s} {'x rt':>5s}"
+        f"{'R':>5s} {'lat ms':>6s} {'landed':>6s} {'slope':>6s} {'hover':>6s} {'thr':>6s} "
+        f"{'x rt':>5s}"
     )
     lines = [head, "-" * len(head)]
     for r in runs:
@@ -302,12 +307,13 @@ def render(runs: list[dict[str, Any]]) -> str:
             f"{r['seed']:4d} {_f(r['rmse'], '.4f'):>8s} {_f(r['precision'], '.2f'):>5s} "
             f"{_f(r['recall'], '.2f'):>5s} {_f(r['latency_ms'], '.1f'):>6s} "
             f"{r['landed']!s:>6s} {_f(r['fault_following']['slope'], '+.2f'):>6s} "
-            f"{_f(r.get('mot_thst_hover'), '.3f'):>6s} "
+            f"{_f(r.get('mot_thst_hover'), '.3f'):>6s} {_f(r.get('hover_command'), '.3f'):>6s} "
             f"{_f(r.get('lockstep_realtime_factor'), '.2f'):>5s}"
         )
     lines.append(
         "slope: d(truth_z - z_ref)/d(delta_true) over the hold (-1 = follows the fault); hover: "
-        f"MOT_THST_HOVER learned by the firmware (physics {HOVER_FRACTION:.2f}); x rt: physics "
+        f"MOT_THST_HOVER after the flight (physics {HOVER_FRACTION:.2f}); thr: mean thrust the "
+        "firmware commanded in hover (airborne, |vz| < 0.1 m/s), fraction of max; x rt: physics "
         "frames per wall second / frame rate"
     )
     groups: dict[tuple[str, str, Any], list[dict[str, Any]]] = {}

@@ -172,6 +172,14 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
             r.frames_per_s,
             r.realtime_factor,
         )
+        cmd, effective, n = server.sequencer.physics.hover_thrust
+        log.info(
+            "hover thrust: command %.4f of max, x GE %.4f (weight %.4f), %d frames",
+            cmd,
+            effective,
+            server.sequencer.physics.hover_throttle,
+            n,
+        )
         server.close()
     return 0
 

@@ -29,6 +29,8 @@ from sitl.vehicle import SimVehicle
 FaultTarget = Literal["rangefinder", "baro"]
 ALTIMETER_RATE_HZ = 100.0
 """Approximate rate at which the altimeter (and so rng_1 and its fault) is sampled."""
+HOVER_MAX_VZ_M_S = 0.1
+"""Frames airborne with |vz| below this [m/s] count as hover for :attr:`hover_thrust`."""
 MIN_TILT_COS = 0.1
 """Beyond ~84 deg of tilt the range reading is held at h / 0.1 instead of diverging."""
 
@@ -58,6 +60,7 @@ class JsonPhysics:
         self.fault_target = fault_target
         self.frame_rate_hz = 0
         self.vehicle: SimVehicle | None = None
+        self._hover = [0, 0.0, 0.0]  # frames, sum of thrust fractions, same x GE ratio
 
     def reset(self, frame_rate_hz: int) -> None:
         """A fresh vehicle (same seed, so the same noise and faults) at rest on the floor,
@@ -83,6 +86,19 @@ class JsonPhysics:
         v.rotors.command_n[:] = rotor_commands_n(pwm_us, self.curve, v.rotors.max_thrust_n)
         v.step(1)
         v.measure_imu()
+        if not v.on_ground and abs(v.body.vz) < HOVER_MAX_VZ_M_S:
+            fraction = sum(v.rotors.command_n) / (4.0 * v.rotors.max_thrust_n)
+            ratio = sum(v.ground_effect_ratios) / 4.0
+            h = self._hover
+            h[0], h[1], h[2] = h[0] + 1, h[1] + fraction, h[2] + fraction * ratio
+
+    @property
+    def hover_thrust(self) -> tuple[float, float, int]:
+        """Mean thrust command as a fraction of the maximum over the hover frames (airborne,
+        |vz| < 0.1 m/s) as the firmware commanded it, the same times the ground-effect ratio
+        (1 / thrust_to_weight when thrust balances the weight), and the frame count."""
+        n, f, fr = self._hover
+        return (f / n, fr / n, n) if n else (float("nan"), float("nan"), 0)
 
     @property
     def fault_delta_m(self) -> float:
@@ -123,5 +139,4 @@ class JsonPhysics:
     def hover_throttle(self) -> float:
         """Thrust fraction per rotor that holds the vehicle out of ground effect (what
         ArduCopter's MOT_THST_HOVER should learn): weight / (4 T_max)."""
-        v = self._require()
-        return v.rotors.hover_thrust_n / v.rotors.max_thrust_n
+        return 1.0 / self._settings.vehicle.thrust_to_weight
