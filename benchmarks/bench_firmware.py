@@ -344,6 +344,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/bench_firmware"))
     ap.add_argument("--json", type=Path, default=Path("bench_firmware.json"))
     args = ap.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # children stopped in finally
     firmware = os.environ.get(ENV_FIRMWARE)
     if not firmware:
         print(f"bench_firmware: skipped: set {ENV_FIRMWARE} to a built arducopter SITL binary")
