@@ -60,7 +60,7 @@ FIRMWARE_URL = "tcp:127.0.0.1:5760"
 PARAM_URL = "tcp:127.0.0.1:5762"
 CAMERA_SEND = "udpout://127.0.0.1:14561"
 CAMERA_LISTEN = "udpin://0.0.0.0:14561"
-GCS_MAIN = "from gcs.cli import app; app(prog_name='gcs')"
+GCS_MAIN = "from lab.cli import app; app(prog_name='gcs')"
 FIRMWARE_READY = "Waiting for connection"  # AP_HAL_SITL UARTDriver, SERIAL0 on tcp:5760
 HOVER_FRACTION = 0.40  # physics: weight / (4 T_max) = 1 / thrust_to_weight
 RATE_LINE = re.compile(r"frames/s \(([0-9.]+)x real time\)")
@@ -123,7 +123,7 @@ def read_param(name: str, timeout_s: float = 10.0) -> float | None:
 
 def physics_config(out: Path, seed: int) -> Path:
     """The physics' settings file: the embedded config (bebop-hover flies it unchanged)."""
-    from gcs.settings import load_settings
+    from core.settings import load_settings
 
     settings = load_settings(overrides={"seed": seed})
     path = out / "physics-config.yaml"
@@ -132,7 +132,7 @@ def physics_config(out: Path, seed: int) -> Path:
 
 
 def home_arg() -> str:
-    from gcs.settings import load_settings
+    from core.settings import load_settings
 
     ap = load_settings().autopilot
     return f"{ap.home_lat_deg},{ap.home_lon_deg},{ap.home_alt_amsl_m},0"
@@ -210,7 +210,7 @@ def fly_firmware(
     procs: list[subprocess.Popen[bytes]] = []
     try:
         physics = subprocess.Popen(
-            [sys.executable, "-m", "sitl.cli", "--ardupilot-json", "--config",
+            [sys.executable, "-m", "sitl", "--ardupilot-json", "--config",
              str(physics_config(out, seed)), "--seed", str(seed), "--camera-url", CAMERA_SEND,
              "--home", home_arg()],
             cwd=ROOT, stdout=logs["physics"], stderr=subprocess.STDOUT,
@@ -262,7 +262,7 @@ def fly_builtin(
 ) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     config = out / "builtin-config.yaml"
-    from gcs.settings import load_settings
+    from core.settings import load_settings
 
     settings = load_settings(overrides={"autopilot.personality": personality})
     config.write_text(yaml.safe_dump(settings.model_dump(mode="json"), sort_keys=False))

@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gcs.settings import load_settings
+from core.settings import load_settings
 from sitl.ardupilot_json.app import build_server, home_of
 from tests.firmware_standin import FirmwareStandIn
 

@@ -182,4 +182,3 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
         )
         server.close()
     return 0
-

@@ -39,7 +39,7 @@ def main() -> int:
     firmware = os.environ["GEBRIDGE_ARDUCOPTER"]
     scratch = Path(tempfile.mkdtemp(prefix="arducopter-"))
     physics = subprocess.Popen(
-        [sys.executable, "-m", "sitl.cli", "--ardupilot-json", "--seed", "1", "--no-camera",
+        [sys.executable, "-m", "sitl", "--ardupilot-json", "--seed", "1", "--no-camera",
          "--camera-url", "none", "--home", HOME],
         cwd=ROOT, stdout=(scratch / "physics.log").open("wb"), stderr=subprocess.STDOUT,
     )  # fmt: skip

@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.settings import load_settings
+from core.settings import load_settings
 from sitl.ardupilot_json.app import build_server, home_of, parse_home
 from sitl.ardupilot_json.motors import QUAD_X_ROTOR_OF_SERVO, PwmThrustCurve, rotor_commands_n
 from sitl.ardupilot_json.server import JsonPhysicsServer

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from core.mavlink.frames import GeoPoint
 from sitl.ardupilot_json.baro_glitch import BaroGlitch
 from sitl.ardupilot_json.companion import CompanionLink
 from sitl.ardupilot_json.lockstep import FrameSequencer
 from sitl.ardupilot_json.physics import FaultTarget, JsonPhysics
 from sitl.ardupilot_json.server import JsonPhysicsServer
-from sitl.mavlink.frames import GeoPoint
 
 
 def parse_home(text: str) -> GeoPoint:

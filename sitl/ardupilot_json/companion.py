@@ -17,10 +17,10 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import SLAM_CAMERA_COMPONENT
+from core.mavlink.frames import GeoPoint
 from sitl.camera.stream import CameraFeed
-from sitl.mavlink.encodings import SLAM_CAMERA_COMPONENT
 from sitl.mavlink.endpoint import Endpoint
-from sitl.mavlink.frames import GeoPoint
 from sitl.mavlink.telemetry import Telemetry
 from sitl.mavlink.transports import Transport, open_transport
 
