@@ -1,11 +1,14 @@
 """Run inside a loopback-only namespace (the test starts it with ``unshare -n``): real
 ArduCopter SITL firmware on ``sitl --ardupilot-json``, a GUIDED take-off to 0.5 m with plain
-pymavlink, 10 s of hover, LAND; prints one JSON line with what was measured."""
+pymavlink, 10 s of hover, LAND; prints one JSON line with what was measured: the hover
+height, the firmware's own throttle (VFR_HUD, its thrust-linearised command) and the thrust
+the physics received in hover as a fraction of the maximum."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -69,6 +72,8 @@ def main() -> int:
         time.sleep(10.0)
         z = [wait(conn, "LOCAL_POSITION_NED", 5).z for _ in range(20)]
         out["hover_z_ned_m"] = sum(z) / len(z)
+        throttle = [wait(conn, "VFR_HUD", 5).throttle for _ in range(20)]
+        out["firmware_throttle"] = sum(throttle) / len(throttle) / 100.0  # motors->get_throttle
         conn.mav.param_request_read_send(1, 1, b"MOT_THST_HOVER", -1)
         out["mot_thst_hover"] = wait(
             conn, "PARAM_VALUE", 5, lambda m: m.param_id == "MOT_THST_HOVER"
@@ -84,6 +89,8 @@ def main() -> int:
             p.wait(10)
     text = (scratch / "physics.log").read_text(errors="replace")
     out["physics_stop_line"] = [line for line in text.splitlines() if "stopped" in line][-1:]
+    hover = re.search(r"hover thrust: command ([0-9.]+) of max", text)
+    out["physics_hover_thrust"] = float(hover.group(1)) if hover else None
     print(json.dumps(out))
     return 0
 

@@ -19,7 +19,7 @@ pytestmark = [
 ]
 
 
-def test_firmware_takes_off_hovers_on_learned_thrust_and_lands() -> None:
+def test_firmware_takes_off_hovers_with_matching_thrust_and_lands() -> None:
     probe = Path(__file__).with_name("arducopter_probe.py")
     script = 'ip link set lo up && exec "$@"'
     done = subprocess.run(
@@ -29,5 +29,7 @@ def test_firmware_takes_off_hovers_on_learned_thrust_and_lands() -> None:
     result = json.loads(done.stdout.strip().splitlines()[-1])
     assert "error" not in result, result
     assert result["hover_z_ned_m"] == pytest.approx(-0.5, abs=0.15)
-    assert result["mot_thst_hover"] == pytest.approx(0.40, abs=0.05)  # physics: 1 / 2.5
+    # The firmware's linearised throttle is the physical thrust fraction when the motor model
+    # (PWM range, spin min/max, thrust expo) of the parameter file matches the physics'.
+    assert result["firmware_throttle"] == pytest.approx(result["physics_hover_thrust"], abs=0.03)
     assert result["landed"]
