@@ -275,6 +275,8 @@ def fly_builtin(
         try:
             gcs.wait(timeout_s)
         except subprocess.TimeoutExpired:
+            pass
+        finally:
             stop(gcs)
     return record("builtin", controller, seed, fly_json(run_json), personality=personality)
 
