@@ -63,9 +63,8 @@ CAMERA_LISTEN = "udpin://0.0.0.0:14561"
 GCS_MAIN = "from lab.cli import app; app(prog_name='gcs')"
 FIRMWARE_READY = "Waiting for connection"  # AP_HAL_SITL UARTDriver, SERIAL0 on tcp:5760
 HOVER_FRACTION = 0.40  # physics: weight / (4 T_max) = 1 / thrust_to_weight
-RATE_LINE = re.compile(r"frames/s \(([0-9.]+)x real time\)")
 HOVER_LINE = re.compile(r"hover thrust: command ([0-9.na]+) of max, x GE ([0-9.na]+)")
-STOP_LINE = re.compile(r"([0-9]+) frames/s \(([0-9.]+)x real time\)")
+STOP_LINE = re.compile(r"stopped at .* ([0-9]+) frames/s \(([0-9.]+)x real time\)")
 
 
 def reexec_in_namespace() -> None:
