@@ -323,7 +323,7 @@ def render(runs: list[dict[str, Any]]) -> str:
     for (vehicle, controller, gec), rs in groups.items():
         rmse = [r["rmse"] for r in rs if r["rmse"] is not None]
         slopes = [r["fault_following"]["slope"] for r in rs]
-        slopes = [s for s in slopes if math.isfinite(s)]
+        slopes = [s for s in slopes if s is not None and math.isfinite(s)]
         lines.append(
             f"mean {vehicle} {controller} GEC={_f(gec, 'd')}: RMSE "
             f"{_f(float(np.mean(rmse)) if rmse else math.nan, '.4f')} over {len(rmse)}, slope "
