@@ -69,7 +69,11 @@ def main() -> int:
             raise TimeoutError("firmware never armed")
         out["arm_after_s"] = round(time.monotonic() - t0, 1)
         conn.mav.command_long_send(1, 1, 22, 0, 0, 0, 0, 0, 0, 0, 0.5)
-        time.sleep(10.0)
+        ack = wait(conn, "COMMAND_ACK", 5, lambda m: m.command == 22)
+        out["takeoff_result"] = ack.result
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:  # read as we go: later reads must be fresh
+            conn.recv_match(blocking=True, timeout=0.1)
         z = [wait(conn, "LOCAL_POSITION_NED", 5).z for _ in range(20)]
         out["hover_z_ned_m"] = sum(z) / len(z)
         throttle = [wait(conn, "VFR_HUD", 5).throttle for _ in range(20)]
