@@ -63,9 +63,8 @@ CAMERA_LISTEN = "udpin://0.0.0.0:14561"
 GCS_MAIN = "from lab.cli import app; app(prog_name='gcs')"
 FIRMWARE_READY = "Waiting for connection"  # AP_HAL_SITL UARTDriver, SERIAL0 on tcp:5760
 HOVER_FRACTION = 0.40  # physics: weight / (4 T_max) = 1 / thrust_to_weight
-RATE_LINE = re.compile(r"frames/s \(([0-9.]+)x real time\)")
 HOVER_LINE = re.compile(r"hover thrust: command ([0-9.na]+) of max, x GE ([0-9.na]+)")
-STOP_LINE = re.compile(r"([0-9]+) frames/s \(([0-9.]+)x real time\)")
+STOP_LINE = re.compile(r"stopped at .* ([0-9]+) frames/s \(([0-9.]+)x real time\)")
 
 
 def reexec_in_namespace() -> None:
@@ -275,6 +274,8 @@ def fly_builtin(
         try:
             gcs.wait(timeout_s)
         except subprocess.TimeoutExpired:
+            pass
+        finally:
             stop(gcs)
     return record("builtin", controller, seed, fly_json(run_json), personality=personality)
 
@@ -322,7 +323,7 @@ def render(runs: list[dict[str, Any]]) -> str:
     for (vehicle, controller, gec), rs in groups.items():
         rmse = [r["rmse"] for r in rs if r["rmse"] is not None]
         slopes = [r["fault_following"]["slope"] for r in rs]
-        slopes = [s for s in slopes if math.isfinite(s)]
+        slopes = [s for s in slopes if s is not None and math.isfinite(s)]
         lines.append(
             f"mean {vehicle} {controller} GEC={_f(gec, 'd')}: RMSE "
             f"{_f(float(np.mean(rmse)) if rmse else math.nan, '.4f')} over {len(rmse)}, slope "
