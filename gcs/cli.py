@@ -16,6 +16,7 @@ from gcs.diagnose.cli import register as register_diagnose
 from gcs.ge_vision.cli import register as register_ge_vision
 from gcs.record.convert import convert
 from gcs.reliability.cli import register as register_reliability
+from gcs.replay.cli import replay
 from gcs.sim.cli import sim_app
 from gcs.tune.cli import register as register_tune
 
@@ -26,6 +27,7 @@ app.add_typer(sim_app, name="sim")
 console = Console()
 app.command("fly")(fly)
 app.command("convert")(convert)
+app.command("replay")(replay)
 register_diagnose(app)
 register_campaign(app)
 register_tune(app)

@@ -86,6 +86,8 @@ def fly(
         ]
     else:
         columns += [("precision", "precision", ".2f"), ("recall", "recall", ".2f")]
+    if any("rmse_vs_slam" in r for r in runs):
+        columns.append(("z_ref - z_vision RMS [m] (no truth)", "rmse_vs_slam", ".4f"))
     columns += [
         ("SLAM ATE [m]", "slam_ate", ".4f"),
         ("latency [ms]", "median_latency_ms", ".1f"),
@@ -97,6 +99,8 @@ def fly(
         table.add_row(*(_fmt(r.get(key), spec) for _, key, spec in columns))
     console.print(table)
     for r in runs:
+        if r.get("rmse_against"):
+            console.print(f"{r['controller']}: RMSE and peak measured against {r['rmse_against']}")
         if r.get("error"):
             console.print(f"[red]{r['controller']}: {r['error']}[/red]")
         console.print(f"{r['controller']}: " + ", ".join(f"{k} {v}" for k, v in r["files"].items()))

@@ -45,14 +45,20 @@ def trajectory_error(est_m: np.ndarray, true_m: np.ndarray, rpe_step: int = 15) 
     )
 
 
+NO_TRUTH = "no truth: z_ref - z_vision (SLAM), the control error, not the height error"
+
+
 def altitude_scores(
-    rows: Columns, rmse_from_s: float, truth_threshold_m: float
-) -> dict[str, float]:
-    """RMSE of z_ref - truth_z (z_vision when there is no truth) from ``rmse_from_s``, and
-    detection precision/recall against the recorded fault truth over the whole flight (every
-    vision-rate row; ``delta_true`` is the newest ALT_DELTA the SITL sent when the row was
-    made): per sample (``precision`` / ``recall``) and per episode (``episode_precision`` /
-    ``episode_recall``), as defined in :mod:`gcs.sim.metrics`."""
+    rows: Columns, rmse_from_s: float, truth_threshold_m: float, truth_source: str
+) -> dict[str, float | int | str]:
+    """RMSE and peak of the height error z_ref - truth_z from ``rmse_from_s`` (``rmse_against``
+    names ``truth_source``), and detection precision/recall against the recorded fault truth
+    over the whole flight (every vision-rate row; ``delta_true`` is the newest ALT_DELTA the
+    SITL sent when the row was made): per sample (``precision`` / ``recall``) and per episode
+    (``episode_precision`` / ``episode_recall``), as defined in :mod:`gcs.sim.metrics`.
+
+    Without truth there is no height error: ``rmse`` and ``max_error`` are NaN and the same
+    statistics of z_ref - z_vision are ``rmse_vs_slam`` / ``max_error_vs_slam``."""
     t = rows.column("t")
     truth = rows.column("truth_z")
     has_truth = bool(np.isfinite(truth).any())
@@ -60,11 +66,12 @@ def altitude_scores(
     ok = np.isfinite(z)
     delta = np.nan_to_num(rows.column("delta_true"))
     flagged = rows.column("fault_flag") > 0.5
+    against = truth_source if has_truth else NO_TRUTH
     if not ok.any() or not (t[ok] >= rmse_from_s).any():
         return dict.fromkeys(
             ("rmse", "precision", "recall", "episode_precision", "episode_recall", "max_error"),
             math.nan,
-        )
+        ) | {"rmse_against": against}
     m = score(
         t[ok],
         (rows.column("z_ref") - z)[ok],
@@ -74,13 +81,21 @@ def altitude_scores(
         truth_threshold_m,
     )
     has_fault_truth = bool(np.isfinite(rows.column("delta_true")).any())
-    return {
-        "rmse": m.rmse_m,
-        "max_error": m.max_abs_error_m,
+    errors = (
+        {"rmse": m.rmse_m, "max_error": m.max_abs_error_m}
+        if has_truth
+        else {
+            "rmse": math.nan,
+            "max_error": math.nan,
+            "rmse_vs_slam": m.rmse_m,
+            "max_error_vs_slam": m.max_abs_error_m,
+        }
+    )
+    return errors | {
+        "rmse_against": against,
         "precision": m.precision if has_fault_truth else math.nan,
         "recall": m.recall if has_fault_truth else math.nan,
         "episode_precision": m.episode_precision if has_fault_truth else math.nan,
         "episode_recall": m.episode_recall if has_fault_truth else math.nan,
         "fault_episodes": m.n_fault_episodes if has_fault_truth else 0,
-        "rmse_against": "truth" if has_truth else "slam",
     }

@@ -17,11 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.flight_metrics import trajectory_error
-from gcs.app.fly_scenarios import fly_scenario, front_gate
-from gcs.app.mission import Mission, MissionError
+from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
+from gcs.app.mission import FlightLog, Mission, MissionError, Plan
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.video_source import VideoSource, VideoSourceError
 from gcs.link import connect
@@ -35,8 +36,12 @@ from gcs.slam.slam import MetricMonoSlam
 from gcs.viz.rerun_view import FlightView
 from sitl.camera.model import CameraModel
 
+SETTINGS_FILE = "gcs-config.yaml"  # the settings of the flight, beside its records
 SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
-SUMMARY_KEYS = ("rmse", "max_error", "climb_m", "precision", "recall", "slam_ate", "landed")
+SUMMARY_KEYS = (
+    *("rmse", "rmse_against", "rmse_vs_slam", "max_error", "climb_m", "precision", "recall"),
+    *("slam_ate", "landed"),
+)
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
 
 
@@ -55,7 +60,7 @@ def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
@@ -66,6 +71,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario = fly_scenario(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
+    (run_dir / SETTINGS_FILE).write_text(  # what `gcs replay` reruns the flight with
+        yaml.safe_dump(settings.model_dump(mode="json"), sort_keys=False), encoding="utf-8"
+    )
     sitl = None
     url = req.url
     rate = 1.0
@@ -84,7 +92,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     clock = VehicleClock(rate)
     plan = scenario.plan(settings)
     outer = scenario.outer_loop(settings, req.controller, req.seed)
-    slam = MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
+    slam = flight_slam(settings)
     error: str | None = None
     vehicle = None
     mission: Mission | None = None
@@ -104,7 +112,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             if req.video is None
             else VideoSource(req.video, clock=clock.now, grayscale=True).frames()
         )
-        notes = TlogNotes(tlog, settings.link.own_system, settings.link.own_component)
+        notes = TlogNotes(tlog, settings.link.own_system)
         mission = Mission(
             vehicle, settings, plan, outer, slam, clock, csv, view, frames, notes, front_gate(outer)
         )
@@ -125,6 +133,8 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
         "controller": req.controller,
         "seed": req.seed,
         "files": files,
+        # sequence gaps of the vehicle's packets as received (mavloss on the .tlog says the same)
+        "link_lost_packets": vehicle.stats.seq_lost if vehicle is not None else None,
     }
     if log is None:
         result.update(
@@ -137,37 +147,53 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             events=mission.log.events if mission is not None else [],
         )
     else:
-        traj = trajectory_error(*log.positions())
-        result.update(scenario.scores(log, plan))
-        result.update(
-            slam_ate=traj.ate_m,
-            slam_ate_fraction=traj.ate_fraction,
-            slam_rpe=traj.rpe_m,
-            slam_z_rmse=traj.z_rmse_m,
-            landed=log.landed,
-            median_latency_ms=log.median_latency_ms,
-            p95_latency_ms=_percentile(log.latency_ms, 95.0),
-            slam_track_median_ms=_percentile(log.slam_track_ms, 50.0),
-            slam_lost_frames=log.slam_lost_frames,
-            front_camera_frames=mission.front.frames if mission.front is not None else None,
-            steps=len(log.rows),
-            events=log.events,
-        )
-        series = FlightSeries(
-            f"{req.controller}-s{req.seed}",
-            log.rows.column("t"),
-            {c: log.rows.column(c) for c in REPORT_COLUMNS},
-            {k: result[k] for k in SUMMARY_KEYS if k in result},
-        )
-        write_report(
-            Path(files["report"]),
-            f"gcs fly: {result['scenario']}, {req.controller}, seed {req.seed}",
-            [series],
-            log.events,
-        )
-    result = {k: _jsonable(v) for k, v in result.items()}
+        front_frames = mission.front.frames if mission.front is not None else None
+        result.update(flight_scores(scenario, log, plan, front_frames))
+        write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)
+    result = {k: jsonable(v) for k, v in result.items()}
     (run_dir / "summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
     return result
+
+
+def flight_slam(settings: Settings) -> MetricMonoSlam:
+    """The SLAM of a flight, with the camera of ``settings``."""
+    return MetricMonoSlam(CameraModel.from_settings(settings.camera), settings.slam)
+
+
+def flight_scores(
+    scenario: FlyScenario, log: FlightLog, plan: Plan, front_frames: int | None = None
+) -> dict[str, Any]:
+    """The scenario's scores, SLAM trajectory error, latency and counts of one flight."""
+    traj = trajectory_error(*log.positions())
+    return {
+        **scenario.scores(log, plan),
+        "slam_ate": traj.ate_m,
+        "slam_ate_fraction": traj.ate_fraction,
+        "slam_rpe": traj.rpe_m,
+        "slam_z_rmse": traj.z_rmse_m,
+        "landed": log.landed,
+        "median_latency_ms": log.median_latency_ms,
+        "p95_latency_ms": _percentile(log.latency_ms, 95.0),
+        "slam_track_median_ms": _percentile(log.slam_track_ms, 50.0),
+        "slam_lost_frames": log.slam_lost_frames,
+        "front_camera_frames": front_frames,
+        "steps": len(log.rows),
+        "events": log.events,
+    }
+
+
+def write_flight_report(path: Path, title: str, result: dict[str, Any], log: FlightLog) -> None:
+    """report.md + PNG of one flight: ``result`` holds controller, seed and the scores."""
+    label = f"{result['controller']}-s{result['seed']}"
+    series = FlightSeries(
+        label,
+        log.rows.column("t"),
+        {c: log.rows.column(c) for c in REPORT_COLUMNS},
+        {k: result[k] for k in SUMMARY_KEYS if k in result},
+    )
+    write_report(
+        path, f"{title}, {result['controller']}, seed {result['seed']}", [series], log.events
+    )
 
 
 def run_dir_for(settings: Settings, req: FlyRequest) -> Path:

@@ -77,16 +77,19 @@ class BebopHover:
     def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
         assert isinstance(plan, FlightPlan)
         step = log.step_time_s if log.step_time_s is not None else math.inf
-        s = altitude_scores(log.rows, step + plan.rmse_after_step_s, self.spec.truth_threshold_m)
-        return {
-            "rmse": s["rmse"],
-            "max_error": s["max_error"],
+        s = altitude_scores(
+            log.rows,
+            step + plan.rmse_after_step_s,
+            self.spec.truth_threshold_m,
+            log.truth_source,
+        )
+        keys = ("rmse", "max_error", "rmse_vs_slam", "max_error_vs_slam", "rmse_against")
+        return {k: s[k] for k in keys if k in s} | {
             "precision": s["precision"],
             "recall": s["recall"],
             "episode_precision": s["episode_precision"],
             "episode_recall": s["episode_recall"],
             "fault_episodes": s.get("fault_episodes", 0),  # absent when too short to score
-            "rmse_against": s.get("rmse_against"),
         }
 
 
@@ -189,7 +192,13 @@ class TablePass:
         over = (x >= table.x0_m) & (x <= table.x1_m) & np.isfinite(z)
         after = (x > table.x1_m) & np.isfinite(z)
         if not over.any():
-            return {"rmse": math.nan, "max_error": math.nan, "climb_m": math.nan, "over_rows": 0}
+            return {
+                "rmse": math.nan,
+                "max_error": math.nan,
+                "climb_m": math.nan,
+                "over_rows": 0,
+                "rmse_against": f"{log.truth_source} (none over the table)",
+            }
         e = (z_ref - z)[over]
         gated = rows.column("fault_flag")[over] > 0.5
         return {
@@ -199,7 +208,7 @@ class TablePass:
             "exit_dip_m": float(self.case.height_m - np.min(z[after])) if after.any() else math.nan,
             "gate_fraction": float(np.mean(gated)),
             "over_rows": int(over.sum()),
-            "rmse_against": "truth",
+            "rmse_against": log.truth_source,
         }
 
 

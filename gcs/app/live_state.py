@@ -50,6 +50,7 @@ class LiveState:
         self.clock = clock
         self.altitude: tuple[float, float] | None = None  # (sample time [s], y_r [m])
         self.vz_m_s: float | None = None
+        self.vz_time_s: float | None = None  # sample time [s] of vz_m_s (vehicle clock)
         self.attitude: Attitude | None = None
         self.landed: LandedState | None = None
         self.truth: Truth | None = None
@@ -93,7 +94,7 @@ class LiveState:
 
     def _on_vz(self, v: Any) -> None:
         self._seen(v.vehicle_time_s)
-        self.vz_m_s = v.vz_m_s
+        self.vz_m_s, self.vz_time_s = v.vz_m_s, v.vehicle_time_s
 
     def _on_attitude(self, att: Attitude) -> None:
         self._seen(att.vehicle_time_s)
@@ -121,16 +122,20 @@ class LiveState:
 
     def _on_sim_state(self, msg: Any) -> None:
         home = self.vehicle.raw.latest("HOME_POSITION")
-        if home is None:
-            return
-        lat0, lon0, alt0 = home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
-        # lat_int / lon_int [degE7] resolve ~1 cm; the float lat / lon only ~0.4 m at 47 deg
-        lat_int, lon_int = getattr(msg, "lat_int", 0), getattr(msg, "lon_int", 0)
-        lat, lon = (lat_int * 1e-7, lon_int * 1e-7) if lat_int or lon_int else (msg.lat, msg.lon)
-        north = math.radians(lat - lat0) * EARTH_RADIUS_M
-        east = math.radians(lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
-        self.truth = Truth(
-            t_s=self.clock.now(),
-            pos_m=np.array([north, -east, msg.alt - alt0]),
-            vel_m_s=np.array([msg.vn, -msg.ve, -msg.vd]),
-        )
+        if home is not None:
+            self.truth = truth_from_sim_state(msg, home, self.clock.now())
+
+
+def truth_from_sim_state(msg: Any, home: Any, t_s: float) -> Truth:
+    """The simulator's SIM_STATE as world z-up truth relative to HOME_POSITION, stamped t_s."""
+    lat0, lon0, alt0 = home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
+    # lat_int / lon_int [degE7] resolve ~1 cm; the float lat / lon only ~0.4 m at 47 deg
+    lat_int, lon_int = getattr(msg, "lat_int", 0), getattr(msg, "lon_int", 0)
+    lat, lon = (lat_int * 1e-7, lon_int * 1e-7) if lat_int or lon_int else (msg.lat, msg.lon)
+    north = math.radians(lat - lat0) * EARTH_RADIUS_M
+    east = math.radians(lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
+    return Truth(
+        t_s=t_s,
+        pos_m=np.array([north, -east, msg.alt - alt0]),
+        vel_m_s=np.array([msg.vn, -msg.ve, -msg.vd]),
+    )

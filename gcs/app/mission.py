@@ -20,14 +20,14 @@ import numpy as np
 
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
-from gcs.app.live_state import LiveState, attitude_quaternion
+from gcs.app.live_state import LiveState, Truth, attitude_quaternion
 from gcs.app.outer_loop import OuterLoopStep
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.ge_vision.laws import VisionGate
-from gcs.link.api import HOLD, LandedState, Vehicle, VelocitySetpoint
+from gcs.link.api import HOLD, Attitude, LandedState, Vehicle, VelocitySetpoint
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
@@ -105,6 +105,8 @@ class FlightPlan:
         return f"reference step to {self.reference_m} m"
 
 
+SIM_TRUTH = "simulator (SIM_STATE)"
+
 LOG_COLUMNS = (
     *("t", "z_ref", "vz_cmd", "alt", "vz", "z_vision", "roll", "pitch", "x", "y"),
     *("truth_x", "truth_y", "truth_z", "truth_vz", "delta_true", "fault_flag", "j"),
@@ -125,6 +127,7 @@ class FlightLog:
     init_time_s: float | None = None
     landed: bool = False
     slam_lost_frames: int = 0
+    truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled
 
     @property
     def median_latency_ms(self) -> float:
@@ -137,6 +140,40 @@ class FlightLog:
         truth = np.column_stack([r.column("truth_x"), r.column("truth_y"), r.column("truth_z")])
         known = np.isfinite(truth).all(axis=1)
         return slam[known], truth[known]
+
+
+def slam_camera_components(settings: Settings) -> frozenset[int]:
+    """The target system's components whose image stream feeds SLAM (the vehicle, camera 1)."""
+    return frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT})
+
+
+def step_row(
+    t: float,
+    ref: Reference,
+    step: Any,
+    pose: Any,
+    att: Attitude | None,
+    truth: Truth | None,
+    delta_true_m: float | None,
+) -> dict[str, float | None]:
+    """The flight-log row (contract columns) of one outer-loop step at vehicle time ``t`` [s]."""
+    return {
+        "t": t,
+        "z_ref": ref.z_m,
+        "vz_cmd": step.vz_world_m_s,
+        "alt": step.meas.y_r_m,
+        "vz": step.meas.y_i_m_s,
+        "z_vision": step.meas.y_v_m,
+        "roll": att.roll_rad if att else None,
+        "pitch": att.pitch_rad if att else None,
+        "x": float(pose.pos_m[0]),
+        "y": float(pose.pos_m[1]),
+        "truth_z": float(truth.pos_m[2]) if truth else None,
+        "truth_vz": float(truth.vel_m_s[2]) if truth else None,
+        "delta_true": delta_true_m,
+        "fault_flag": 1.0 if step.detection.fault else 0.0,
+        "j": step.detection.j,
+    }
 
 
 class Mission:
@@ -172,7 +209,7 @@ class Mission:
         self.notes = notes
         self.guard = SafetyGuard(settings.safety)
         self.live = LiveState(vehicle, clock)
-        self.pump = FramePump(frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT}))
+        self.pump = FramePump(slam_camera_components(settings))
         self.front = (
             None
             if front_gate is None
@@ -264,6 +301,7 @@ class Mission:
             rf = await self.pump.next(self._wall(1.0))
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
+            self._note_frame(rf.frame)
             q = attitude_quaternion(self.live.attitude)
             if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude[1], q):
                 self.log.init_time_s = rf.frame.t_s
@@ -322,6 +360,17 @@ class Mission:
             self._hold_since = None
         self._guard_state = state
 
+    def _note_frame(self, frame: Frame) -> None:
+        """Record in the .tlog which frame is processed with which telemetry (for replay)."""
+        if self.notes is not None:
+            alt, att = self.live.altitude, self.live.attitude
+            self.notes.frame_taken(
+                frame.t_s,
+                alt[0] if alt is not None else None,
+                self.live.vz_time_s,
+                att.vehicle_time_s if att is not None else None,
+            )
+
     def _altitude_estimate(self) -> float | None:
         """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""
         return self._last_vision_z_m
@@ -332,6 +381,7 @@ class Mission:
         """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
         to do once the setpoint is sent (so that logging never delays the command)."""
         frame = rf.frame
+        self._note_frame(frame)
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
         t0 = time.perf_counter()
@@ -363,24 +413,7 @@ class Mission:
 
     def _record(self, t: float, ref: Reference, step: Any, pose: Any) -> None:
         truth = self.live.truth
-        att = self.live.attitude
-        row: dict[str, float | None] = {
-            "t": t,
-            "z_ref": ref.z_m,
-            "vz_cmd": step.vz_world_m_s,
-            "alt": step.meas.y_r_m,
-            "vz": step.meas.y_i_m_s,
-            "z_vision": step.meas.y_v_m,
-            "roll": att.roll_rad if att else None,
-            "pitch": att.pitch_rad if att else None,
-            "x": float(pose.pos_m[0]),
-            "y": float(pose.pos_m[1]),
-            "truth_z": float(truth.pos_m[2]) if truth else None,
-            "truth_vz": float(truth.vel_m_s[2]) if truth else None,
-            "delta_true": self.live.delta_true_m,
-            "fault_flag": 1.0 if step.detection.fault else 0.0,
-            "j": step.detection.j,
-        }
+        row = step_row(t, ref, step, pose, self.live.attitude, truth, self.live.delta_true_m)
         self.csv.write(row)
         if self.notes is not None:
             self.notes.write(t, row)

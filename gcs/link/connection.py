@@ -3,7 +3,9 @@
 Only packets from the configured target system/component are published; everything else is
 counted in :class:`LinkStats` and dropped (other systems, other components, spoofed packets from
 another UDP address once the vehicle's address is known, malformed or wrongly signed packets).
-A packet tap sees every accepted received packet and every sent one (e.g. a :class:`TlogWriter`).
+A packet tap sees every received packet of the target system (all its components, also those
+not taken) and every sent one (e.g. a :class:`TlogWriter`), so a .tlog holds each component's
+packets with their consecutive sequence numbers.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ class LinkStats:
     bad_signature: int = 0  # unsigned or wrongly signed while signing is enabled
     unknown_id: int = 0  # well-formed but not in the dialect (still filtered by sender)
     foreign_address: int = 0  # UDP datagrams from another address than the vehicle's
+    seq_lost: int = 0  # target-system packets missing by their senders' sequence numbers
     sent: int = 0
     send_dropped: int = 0  # nothing to send to yet (udpin before the vehicle spoke)
     ignored: Counter[tuple[int, int]] = field(default_factory=Counter)  # (sysid, compid) -> n
@@ -89,6 +92,7 @@ class MavlinkConnection:
         self._peer: object | None = None
         self._peer_rx_s = -float("inf")
         self._taps: list[PacketTap] = []
+        self._last_seq: dict[tuple[int, int], int] = {}
         self._heartbeat_task: asyncio.Task[None] | None = None
         self._target_heartbeat = asyncio.Event()
 
@@ -110,7 +114,8 @@ class MavlinkConnection:
 
     # ---- taps -------------------------------------------------------------------------------
     def add_tap(self, tap: PacketTap) -> None:
-        """Call ``tap(packet, unix_time_s)`` for every accepted received and every sent packet."""
+        """Call ``tap(packet, unix_time_s)`` for every received packet of the target system and
+        every sent packet."""
         self._taps.append(tap)
 
     def remove_tap(self, tap: PacketTap) -> None:
@@ -123,12 +128,14 @@ class MavlinkConnection:
 
     # ---- sending ----------------------------------------------------------------------------
     def send(self, msg: Any) -> bool:
-        """Pack (sequence number, signature) and send ``msg``; False if there is no peer yet."""
+        """Pack (sequence number, signature) and send ``msg``; False if there is no peer yet.
+        The sequence number advances only with a packet really sent (and tapped), so the
+        vehicle and the .tlog see consecutive numbers."""
         packet = bytes(msg.pack(self.mav))
-        self.mav.seq = (self.mav.seq + 1) % 256
         if not self.transport.send(packet):
             self.stats.send_dropped += 1
             return False
+        self.mav.seq = (self.mav.seq + 1) % 256
         self.stats.sent += 1
         self._tee(packet, time.time())
         return True
@@ -178,6 +185,14 @@ class MavlinkConnection:
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
         if msg_type == "HEARTBEAT":
             st.heartbeats[sender] += 1
+        msg._timestamp = time.time()
+        if sender[0] == self.target_system:
+            seq, last = msg.get_seq(), self._last_seq.get(sender)
+            if last is not None:
+                st.seq_lost += (seq - last - 1) % 256
+            self._last_seq[sender] = seq
+            if self._taps:
+                self._tee(bytes(msg.get_msgbuf()), msg._timestamp)
         if sender != (self.target_system, self.target_component) and not (
             sender in self.camera_senders and msg_type in IMAGE_MESSAGES
         ):
@@ -190,10 +205,7 @@ class MavlinkConnection:
                 self.send(gcs_heartbeat(self.mav))  # greet the vehicle at once
         self._peer_rx_s = self.clock()
         st.accepted += 1
-        msg._timestamp = time.time()
         msg.rx_time_s = self._peer_rx_s
-        if self._taps:
-            self._tee(bytes(msg.get_msgbuf()), msg._timestamp)
         if msg_type == "HEARTBEAT":
             self._target_heartbeat.set()
         self.bus.publish(msg)

@@ -43,6 +43,12 @@ def altitude_from_local_position(msg: Any) -> Altitude:
     return Altitude(msg.rx_time_s, _boot_s(msg), -float(msg.z), "local_position")
 
 
+def position_world_m(msg: Any) -> tuple[float, float, float]:
+    """x, y, z of a local-NED position message (ATT_POS_MOCAP, VISION_POSITION_ESTIMATE) in
+    the world frame, z up [m]."""
+    return flip(msg.x, msg.y, msg.z)
+
+
 def local_position(msg: Any) -> LocalPosition:
     return LocalPosition(
         msg.rx_time_s, _boot_s(msg), flip(msg.x, msg.y, msg.z), flip(msg.vx, msg.vy, msg.vz)

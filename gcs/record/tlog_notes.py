@@ -1,16 +1,29 @@
-"""The ground station's own signals written into the flight's .tlog as NAMED_VALUE_FLOAT.
+"""The ground station's own records written into the flight's .tlog.
 
 They are recorded, not sent: the vehicle never sees them. With them a .tlog holds the whole
-flight-log contract (``gcs convert``), not only what the vehicle said.
+flight-log contract (``gcs convert``) and what ``gcs replay`` needs, not only what the vehicle
+said. They come from their own component, :data:`NOTES_COMPONENT` (MAV_COMP_ID_LOG) of the
+GCS's system, numbered 0, 1, 2, ... on their own, so tools that count sequence gaps per
+component (pymavlink's ``mavloss``) see neither them nor the link's sent packets as lost.
+
+- ``NAMED_VALUE_FLOAT`` per outer-loop step: the signals of :data:`NOTE_NAMES`.
+- ``DEBUG_VECT`` :data:`FRAME_NOTE` per camera frame the mission took: time_usec = the frame's
+  exposure time, x / y / z = the sample times [s, vehicle clock, float32] of the altitude,
+  vertical speed and attitude it was processed with (NaN when none), so a replay uses exactly
+  the same inputs.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.link.tlog import TlogWriter
+
+NOTES_COMPONENT = mavlink2.MAV_COMP_ID_LOG
+"""The component id of the recorded-only notes (155, "logging component")."""
 
 #: flight-log column -> NAMED_VALUE_FLOAT name (at most 10 characters). vz_cmd is not among
 #: them: the SET_POSITION_TARGET_LOCAL_NED actually sent is in the .tlog already.
@@ -21,6 +34,8 @@ NOTE_NAMES: Mapping[str, str] = {
     "j": "J_EVAL",
 }
 
+FRAME_NOTE = "FRAME_IN"
+"""DEBUG_VECT name of the per-frame input record."""
 
 #: NAMED_VALUE_FLOAT name -> flight-log column, for readers (with the SITL's fault truth)
 NOTE_COLUMNS: Mapping[str, str] = {
@@ -29,12 +44,20 @@ NOTE_COLUMNS: Mapping[str, str] = {
 }
 
 
-class TlogNotes:
-    """Packs GCS signals as NAMED_VALUE_FLOAT from ``system``/``component`` into ``tlog``."""
+def _stamp(t_s: float | None) -> float:
+    return math.nan if t_s is None else t_s
 
-    def __init__(self, tlog: TlogWriter, system: int, component: int) -> None:
+
+class TlogNotes:
+    """Packs GCS records from ``system``/``component`` into ``tlog``, numbering them."""
+
+    def __init__(self, tlog: TlogWriter, system: int, component: int = NOTES_COMPONENT) -> None:
         self._tlog = tlog
         self._mav = mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
+
+    def _record(self, msg: mavlink2.MAVLink_message) -> None:
+        self._tlog.write(bytes(msg.pack(self._mav)))
+        self._mav.seq = (self._mav.seq + 1) % 256
 
     def write(self, t_s: float, values: Mapping[str, float | None]) -> None:
         """Record ``values`` (flight-log column names) at vehicle time ``t_s`` [s]."""
@@ -42,5 +65,25 @@ class TlogNotes:
         for column, value in values.items():
             if value is None or column not in NOTE_NAMES:
                 continue
-            msg = self._mav.named_value_float_encode(boot_ms, NOTE_NAMES[column].encode(), value)
-            self._tlog.write(bytes(msg.pack(self._mav)))
+            self._record(
+                self._mav.named_value_float_encode(boot_ms, NOTE_NAMES[column].encode(), value)
+            )
+
+    def frame_taken(
+        self,
+        frame_t_s: float,
+        altitude_t_s: float | None,
+        vz_t_s: float | None,
+        attitude_t_s: float | None,
+    ) -> None:
+        """Record that the frame exposed at ``frame_t_s`` [s] is processed now, with the
+        telemetry samples of these vehicle times [s] (None: no sample yet)."""
+        self._record(
+            self._mav.debug_vect_encode(
+                FRAME_NOTE.encode(),
+                max(0, round(frame_t_s * 1e6)),
+                _stamp(altitude_t_s),
+                _stamp(vz_t_s),
+                _stamp(attitude_t_s),
+            )
+        )

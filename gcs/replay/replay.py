@@ -1,0 +1,243 @@
+"""Replay a ``gcs fly`` .tlog: the recorded frames and telemetry through SLAM, the detector, the
+controller and the safety guard again, in the recorded order, without a vehicle.
+
+The .tlog holds every image-protocol packet and telemetry message the GCS received, every
+setpoint it sent, and for each camera frame the mission processed a ``FRAME_IN`` note naming
+the frame and the telemetry samples it was processed with (``gcs.record.tlog_notes``). The
+replay processes exactly those frames with exactly those inputs, so with the flight's own
+controller it reproduces the recorded setpoints (compared after the float32 rounding of the
+recorded SET_POSITION_TARGET_LOCAL_NED). With another controller or detector it is open loop:
+the vehicle's motion (and so the height error) is the recorded one, while the commands, the
+detection and their scores are the new law's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gcs.app.fly import flight_slam
+from gcs.app.live_state import Truth, attitude_quaternion, truth_from_sim_state
+from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_row
+from gcs.app.outer_loop import OuterLoopStep
+from gcs.control.safety import GuardAction, SafetyGuard
+from gcs.frames.frame import Frame
+from gcs.frames.reassembler import FrameReassembler
+from gcs.link.api import HOLD, LandedState, VelocitySetpoint
+from gcs.link.connection import IMAGE_MESSAGES
+from gcs.link.offboard import setpoint_of_target
+from gcs.link.telemetry import landed_state
+from gcs.record.flight_log import FlightLogWriter
+from gcs.record.tlog_notes import FRAME_NOTE, NOTES_COMPONENT
+from gcs.replay.telemetry_history import TelemetryHistory
+from gcs.replay.truth import TruthTrack
+from gcs.settings import Settings
+
+FRAMES_KEPT = 16  # complete frames kept until their FRAME_IN note (the note follows quickly)
+ALT_DELTA = "ALT_DELTA"
+
+
+class ReplayError(RuntimeError):
+    """The .tlog cannot be replayed (the message says why)."""
+
+
+def _name(raw: str | bytes) -> str:
+    text = raw.decode(errors="replace") if isinstance(raw, bytes) else raw
+    return text.rstrip("\x00")
+
+
+def as_sent(sp: VelocitySetpoint) -> np.ndarray:
+    """A command as the link puts it on the wire: float32 vx, vy, vz, yaw rate [m/s, rad/s]."""
+    yaw_rate = sp.yaw_rate_rad_s if sp.yaw_rate_rad_s is not None else 0.0
+    return np.array([sp.vx_m_s, sp.vy_m_s, sp.vz_m_s, yaw_rate], dtype=np.float32)
+
+
+@dataclass
+class SetpointMatch:
+    """Replayed commands against the setpoints the flight sent after the same frames."""
+
+    compared: int = 0
+    max_abs_diff: float = 0.0  # [m/s or rad/s], after float32 rounding of the replayed one
+    differing: int = 0  # steps whose command differs from the recorded one by > tolerance
+    tolerance: float = 0.0
+
+    def add(self, replayed: VelocitySetpoint, recorded: VelocitySetpoint) -> None:
+        diff = float(np.max(np.abs(as_sent(replayed) - as_sent(recorded))))
+        self.compared += 1
+        self.max_abs_diff = max(self.max_abs_diff, diff)
+        self.differing += diff > self.tolerance
+
+
+@dataclass
+class _Pending:
+    """A replayed command waiting for the setpoint the flight sent after the same frame."""
+
+    command: VelocitySetpoint
+    action: GuardAction
+
+
+@dataclass
+class ReplayIds:
+    """Who is who in the .tlog: the vehicle, its SLAM camera components and the GCS."""
+
+    vehicle: tuple[int, int]
+    cameras: frozenset[tuple[int, int]]
+    gcs_link: tuple[int, int]
+    gcs_notes: tuple[int, int]
+
+    @classmethod
+    def from_settings(cls, s: Settings) -> ReplayIds:
+        link = s.link
+        return cls(
+            vehicle=(link.target_system, link.target_component),
+            cameras=frozenset((link.target_system, c) for c in slam_camera_components(s)),
+            gcs_link=(link.own_system, link.own_component),
+            gcs_notes=(link.own_system, NOTES_COMPONENT),
+        )
+
+
+@dataclass
+class FlightReplay:
+    """Feeds the messages of a .tlog (:meth:`feed`, in file order) through the outer loop."""
+
+    settings: Settings
+    plan: Plan
+    outer: OuterLoopStep
+    ids: ReplayIds
+    csv: FlightLogWriter
+    truth: TruthTrack | None = None  # None: the simulator's SIM_STATE in the .tlog
+    tolerance: float = 1e-6
+    log: FlightLog = field(default_factory=FlightLog)
+    match: SetpointMatch = field(default_factory=SetpointMatch)
+    unmatched_inputs: int = 0  # FRAME_IN notes naming a sample or frame not in the .tlog
+    notes: int = 0
+
+    def __post_init__(self) -> None:
+        self.slam = flight_slam(self.settings)
+        self.guard = SafetyGuard(self.settings.safety)
+        self.telemetry = TelemetryHistory()
+        self.reassembler = FrameReassembler()
+        self.frames: deque[Frame] = deque(maxlen=FRAMES_KEPT)
+        self.match.tolerance = self.tolerance
+        if self.truth is not None:
+            self.log.truth_source = self.truth.label
+        self._home: Any = None
+        self._truth: Truth | None = None
+        self._delta_m: float | None = None
+        self._last_vision_s: float | None = None
+        self._last_vision_z_m: float | None = None
+        self._pending: _Pending | None = None
+
+    # ---- input ----------------------------------------------------------------------------
+    def feed(self, msg: Any) -> None:
+        kind = msg.get_type()
+        sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        if sender == self.ids.gcs_notes:
+            if kind == "DEBUG_VECT" and _name(msg.name) == FRAME_NOTE:
+                self.notes += 1
+                self._on_frame_note(msg)
+        elif sender == self.ids.gcs_link:
+            if kind == "SET_POSITION_TARGET_LOCAL_NED":
+                self._on_sent_setpoint(msg)
+        elif kind in IMAGE_MESSAGES and sender in self.ids.cameras:
+            frame = self.reassembler.feed(msg)
+            if frame is not None:
+                self.frames.append(frame)
+        elif sender == self.ids.vehicle:
+            self._on_vehicle(kind, msg)
+
+    def _on_vehicle(self, kind: str, msg: Any) -> None:
+        self.telemetry.add(msg)
+        if kind == "HOME_POSITION":
+            self._home = msg
+        elif kind == "SIM_STATE" and self._home is not None:
+            self._truth = truth_from_sim_state(msg, self._home, math.nan)
+        elif kind == "NAMED_VALUE_FLOAT" and _name(msg.name) == ALT_DELTA:
+            self._delta_m = float(msg.value)
+        elif kind == "EXTENDED_SYS_STATE" and self.log.init_time_s is not None:
+            self.log.landed = landed_state(msg) is LandedState.ON_GROUND
+
+    def _on_sent_setpoint(self, msg: Any) -> None:
+        pending, self._pending = self._pending, None
+        if pending is None:
+            return
+        recorded = setpoint_of_target(msg)
+        if pending.action is GuardAction.FLY:
+            self.match.add(pending.command, recorded)
+
+    # ---- one frame ------------------------------------------------------------------------
+    def _frame(self, t_us: int) -> Frame | None:
+        for frame in self.frames:
+            if round(frame.t_s * 1e6) == t_us:
+                return frame
+        return None
+
+    def _on_frame_note(self, note: Any) -> None:
+        frame = self._frame(int(note.time_usec))
+        alt = self.telemetry.altitude(float(note.x))
+        vz = self.telemetry.vertical_speed(float(note.y))
+        att = self.telemetry.attitude(float(note.z))
+        named = [math.isfinite(float(v)) for v in (note.x, note.y, note.z)]
+        found = [alt is not None, vz is not None, att is not None]
+        if frame is None or named != found:
+            self.unmatched_inputs += 1
+            if frame is None:
+                return
+        altitude = None if alt is None else (alt.vehicle_time_s, alt.altitude_m)
+        if self.log.init_time_s is None:
+            if altitude is None or att is None:
+                return
+            q = attitude_quaternion(att)
+            if self.slam.initialise(frame.image, frame.t_s, altitude[1], q):
+                self.log.init_time_s = frame.t_s
+                self._last_vision_s = frame.t_s
+                self.log.events.append(
+                    f"t={frame.t_s:.2f} s: SLAM initialised at y_r = {altitude[1]:.3f} m"
+                )
+            return
+        self._control_step(frame, altitude, vz.vz_m_s if vz is not None else None, att)
+
+    def _control_step(
+        self, frame: Frame, altitude: tuple[float, float] | None, vz: float | None, att: Any
+    ) -> None:
+        """What ``Mission._control_loop`` does with one frame (the guard at the frame's time)."""
+        assert self.log.init_time_s is not None
+        t = frame.t_s
+        since = t - self.log.init_time_s
+        ref = self.plan.reference(since)
+        if self.log.step_time_s is None and since >= self.plan.settle_s:
+            self.log.step_time_s = t
+            self.log.events.append(f"t={t:.2f} s: {self.plan.main_phase}")
+        q = attitude_quaternion(att) if att is not None else None
+        t0 = time.perf_counter()
+        pose = self.slam.track(frame.image, t, q)
+        self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
+        wish = HOLD
+        step = None
+        if pose.ok and altitude is not None and vz is not None:
+            self._last_vision_z_m = float(pose.pos_m[2])
+            self._last_vision_s = t
+            yaw = att.yaw_rad if att is not None else 0.0
+            step = self.outer.step(pose, ref, altitude, vz, yaw, self.plan.path(since))
+            wish = step.wish
+        else:
+            self.log.slam_lost_frames += 1
+        guarded = self.guard.apply(t, wish, self._last_vision_z_m, self._last_vision_s, t)
+        self._pending = _Pending(guarded.command, guarded.action)
+        if step is None:
+            return
+        truth = self._truth if self.truth is None else self.truth.at(t)
+        row = step_row(t, ref, step, pose, att, truth, self._delta_m)
+        self.csv.write(row)
+        self.log.rows.append(
+            row
+            | {
+                "truth_x": float(truth.pos_m[0]) if truth else None,
+                "truth_y": float(truth.pos_m[1]) if truth else None,
+            }
+        )

@@ -1,0 +1,73 @@
+"""Recent vehicle telemetry of a recorded flight, found again by sample time.
+
+The mission records, for every frame it processes, the sample times of the altitude, vertical
+speed and attitude it used (``gcs.record.tlog_notes``, float32 seconds). This keeps the last
+samples of each stream and returns the one of a recorded time, converted exactly as the live
+link converts it (``gcs.link.telemetry``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from gcs.link.api import Altitude, Attitude, VerticalSpeed
+from gcs.link.telemetry import altitude_from_altitude, attitude, vertical_speed
+
+DEPTH = 512
+"""Samples kept per stream (a frame's inputs are at most a few hundred ms older than it)."""
+
+MATCH_S = 5e-4
+"""A recorded float32 stamp names the sample within this [s] (samples are >= 1 ms apart)."""
+
+
+def _sample_time_s(msg: Any) -> float:
+    if msg.get_type() == "ALTITUDE":
+        return msg.time_usec * 1e-6
+    return msg.time_boot_ms * 1e-3
+
+
+STREAMS: dict[str, Callable[[Any], Any]] = {
+    "ALTITUDE": altitude_from_altitude,
+    "LOCAL_POSITION_NED": vertical_speed,
+    "ATTITUDE": attitude,
+}
+"""Message type -> the live link's conversion (what ``LiveState`` gets)."""
+
+
+class TelemetryHistory:
+    """The last :data:`DEPTH` samples of ALTITUDE, LOCAL_POSITION_NED and ATTITUDE."""
+
+    def __init__(self) -> None:
+        self._samples: dict[str, deque[tuple[float, Any]]] = {
+            kind: deque(maxlen=DEPTH) for kind in STREAMS
+        }
+
+    def add(self, msg: Any) -> None:
+        """Keep ``msg`` if it is one of the streams (others are ignored)."""
+        samples = self._samples.get(msg.get_type())
+        if samples is not None:
+            t_s = _sample_time_s(msg)
+            msg.rx_time_s = t_s  # the converters want a receive time; the sample time is it
+            samples.append((t_s, msg))
+
+    def _find(self, kind: str, t_s: float) -> Any | None:
+        if not math.isfinite(t_s):
+            return None
+        best = min(self._samples[kind], key=lambda s: abs(s[0] - t_s), default=None)
+        if best is None or abs(float(np.float32(best[0])) - t_s) > MATCH_S:
+            return None
+        return STREAMS[kind](best[1])
+
+    def altitude(self, t_s: float) -> Altitude | None:
+        return self._find("ALTITUDE", t_s)
+
+    def vertical_speed(self, t_s: float) -> VerticalSpeed | None:
+        return self._find("LOCAL_POSITION_NED", t_s)
+
+    def attitude(self, t_s: float) -> Attitude | None:
+        return self._find("ATTITUDE", t_s)
