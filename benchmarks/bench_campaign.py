@@ -16,6 +16,7 @@ from gcs.campaign.executors import Executor, LocalExecutor, RayExecutor, SerialE
 from gcs.campaign.expand import expand
 from gcs.campaign.spec import parse_campaign
 from gcs.campaign.worker import execute
+from gcs.optional_extras import import_extra, main_needing_extras
 
 
 def tasks(n: int):
@@ -34,7 +35,9 @@ def timed(ex: Executor, work) -> tuple[float, float]:
     return time.perf_counter() - t0, sum(r["wall_s"] for r in rows)
 
 
+@main_needing_extras
 def main() -> None:
+    import_extra("ray", "bench_campaign.py's ray rows")  # before any timing
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 24
     work = tasks(n)
     print(f"{n} runs of hover-ge (stochastic_ge), 30 s simulated each")

@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from gcs.optional_extras import import_extra, main_needing_extras
 from gcs.settings import load_settings
 from sitl.vehicle import SimVehicle
 
@@ -28,8 +29,9 @@ HOVER_M = (0.0, 0.0, 1.0)
 
 def rotorpy_hover() -> Callable[[int], None]:
     """n steps of rotorpy's Multirotor hovering (motor speeds at the hover value)."""
-    from rotorpy.vehicles.hummingbird_params import quad_params
-    from rotorpy.vehicles.multirotor import Multirotor
+    purpose = "the rotorpy baseline of bench_physics.py"
+    quad_params = import_extra("rotorpy.vehicles.hummingbird_params", purpose).quad_params
+    Multirotor = import_extra("rotorpy.vehicles.multirotor", purpose).Multirotor
 
     vehicle = Multirotor(quad_params)
     hover_rad_s = np.sqrt(quad_params["mass"] * 9.81 / (4 * quad_params["k_eta"]))
@@ -73,6 +75,7 @@ def steps_per_s(run: Callable[[int], None], seconds: float, repeats: int) -> flo
     return best
 
 
+@main_needing_extras
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="length of one timing [s]")

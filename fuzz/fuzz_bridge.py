@@ -15,7 +15,12 @@ from __future__ import annotations
 import contextlib
 import sys
 
-import atheris
+try:
+    import atheris
+except ImportError:  # gcs.optional_extras is not imported here: gcs must be instrumented
+    print("fuzz_bridge.py needs the optional extra 'fuzz' (atheris), not installed: "
+          "pip install -e '.[fuzz]'", file=sys.stderr)  # fmt: skip
+    sys.exit(2)
 import cv2  # noqa: F401 - third-party packages first, so that only the bridge is instrumented
 import numpy  # noqa: F401
 import pandas  # noqa: F401

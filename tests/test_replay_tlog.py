@@ -84,7 +84,7 @@ def test_mavloss_sees_no_false_loss(flight: dict) -> None:
 
 def test_mavlogdump_reads_the_gcs_records(flight: dict) -> None:
     text = _tool(
-        "mavlogdump.py", "--types", "NAMED_VALUE_FLOAT,DEBUG_VECT", flight["files"]["tlog"]
+        "mavlogdump.py", "--types", "NAMED_VALUE_FLOAT,DEBUG_FLOAT_ARRAY", flight["files"]["tlog"]
     )
     steps = len(pd.read_csv(flight["files"]["csv"]))
     assert text.count("name : Z_REF") == steps

@@ -38,14 +38,15 @@ def test_notes_come_from_their_own_component_numbered_consecutively(tmp_path: Pa
     with TlogWriter(path) as tlog:
         notes = TlogNotes(tlog, system=255)
         for k in range(300):  # past a seq wrap
-            notes.frame_taken(0.1 * k, 0.1 * k - 0.02, 0.1 * k - 0.01, None)
+            notes.frame_taken(0.1 * k, 0.1 * k - 0.02, 0.1 * k - 0.01, None, 0.1 * k + 0.03)
             notes.write(0.1 * k, {"z_ref": 0.5, "z_vision": 0.49, "alt": 1.0})
     msgs = _read(path)
     assert {(m.get_srcSystem(), m.get_srcComponent()) for m in msgs} == {(255, NOTES_COMPONENT)}
     assert [m.get_seq() for m in msgs] == [k % 256 for k in range(len(msgs))]
     frame = msgs[3]
-    assert frame.get_type() == "DEBUG_VECT" and frame.name == FRAME_NOTE
-    assert frame.time_usec == 100_000 and frame.x == pytest.approx(0.08) and math.isnan(frame.z)
+    assert frame.get_type() == "DEBUG_FLOAT_ARRAY" and frame.name == FRAME_NOTE
+    assert frame.time_usec == 100_000
+    np.testing.assert_allclose(frame.data[:5], [-0.02, -0.01, np.nan, 0.03, np.nan], atol=1e-7)
 
 
 def test_link_numbers_only_sent_packets_and_counts_gaps_of_every_vehicle_component() -> None:

@@ -328,10 +328,12 @@ class Mission:
                 if t - t_init >= self.plan.end_s:
                     self._event("hold complete")
                     return
-                wish, vision_ok, record = self._vision_step(rf, ref, self.plan.path(t - t_init))
+                now = max(now, t)
+                wish, vision_ok, record = self._vision_step(
+                    rf, ref, self.plan.path(t - t_init), now
+                )
                 if vision_ok:
                     last_vision_s = t
-                now = max(now, t)
             guarded = self.guard.apply(
                 now, wish, self._altitude_estimate(), last_vision_s, self.live.last_rx_vehicle_s
             )
@@ -360,8 +362,9 @@ class Mission:
             self._hold_since = None
         self._guard_state = state
 
-    def _note_frame(self, frame: Frame) -> None:
-        """Record in the .tlog which frame is processed with which telemetry (for replay)."""
+    def _note_frame(self, frame: Frame, guard_now_s: float | None = None) -> None:
+        """Record in the .tlog which frame is processed with which telemetry and, in the
+        control loop, the guard's times (for replay)."""
         if self.notes is not None:
             alt, att = self.live.altitude, self.live.attitude
             self.notes.frame_taken(
@@ -369,6 +372,8 @@ class Mission:
                 alt[0] if alt is not None else None,
                 self.live.vz_time_s,
                 att.vehicle_time_s if att is not None else None,
+                guard_now_s,
+                self.live.last_rx_vehicle_s if guard_now_s is not None else None,
             )
 
     def _altitude_estimate(self) -> float | None:
@@ -376,12 +381,12 @@ class Mission:
         return self._last_vision_z_m
 
     def _vision_step(
-        self, rf: Any, ref: Reference, path: PathPoint
+        self, rf: Any, ref: Reference, path: PathPoint, now: float
     ) -> tuple[VelocitySetpoint, bool, Callable[[], None]]:
         """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
         to do once the setpoint is sent (so that logging never delays the command)."""
         frame = rf.frame
-        self._note_frame(frame)
+        self._note_frame(frame, now)
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
         t0 = time.perf_counter()

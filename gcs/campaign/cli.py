@@ -31,6 +31,7 @@ def campaign_command(
     from gcs.campaign.runner import run_campaign
     from gcs.campaign.spec import CampaignSpecError, load_campaign
     from gcs.campaign.summary import render, write_summary
+    from gcs.optional_extras import MissingExtraError
 
     if executor is not None and executor not in ("local", "ray", "serial"):
         console.print("[red]--executor must be local, ray or serial[/red]")
@@ -41,7 +42,7 @@ def campaign_command(
             campaign, executor=executor, workers=workers, address=address, out_dir=out,
             console=console, show_progress=progress,
         )  # fmt: skip
-    except (CampaignSpecError, OverrideError, ValueError) as err:
+    except (CampaignSpecError, OverrideError, ValueError, MissingExtraError) as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
     except RunFailed as err:

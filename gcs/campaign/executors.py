@@ -18,6 +18,8 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol, TypeVar
 
+from gcs.optional_extras import import_extra
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -119,12 +121,7 @@ class RayExecutor(_Ordered):
     name = "ray"
 
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
-        try:
-            import ray
-        except ImportError as err:
-            raise RuntimeError(
-                "the ray executor needs ray: pip install 'ray>=2.9' (or use --executor local)"
-            ) from err
+        ray = import_extra("ray", "the ray executor (or use --executor local)")
         self._ray = ray
         self._started = not ray.is_initialized()
         if self._started:

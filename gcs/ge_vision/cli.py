@@ -71,7 +71,13 @@ def train_cmd(
     from gcs.ge_vision.dataset import Dataset
     from gcs.ge_vision.model import CHOSEN, THESIS_FAMILY
     from gcs.ge_vision.train import SPREAD_FIELDS, fit_and_score, markdown_table, mean_sd
+    from gcs.optional_extras import MissingExtraError, import_extra
 
+    try:
+        import_extra("torch", "gcs ge-vision train")
+    except MissingExtraError as err:
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
     archs = list(THESIS_FAMILY) if search else [parse_arch(a) for a in arch or []] or [CHOSEN]
     seeds = seed or [0]
     keep = CHOSEN if CHOSEN in archs else archs[0]

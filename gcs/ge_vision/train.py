@@ -15,6 +15,7 @@ import numpy as np
 from gcs.ge_vision.dataset import Dataset
 from gcs.ge_vision.evaluate import scores
 from gcs.ge_vision.model import Arch, GeNet, normalise
+from gcs.optional_extras import import_extra
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,13 +29,7 @@ class History:
 
 
 def _torch():
-    try:
-        import torch
-    except ImportError as err:
-        raise RuntimeError(
-            "training needs PyTorch: pip install -e '.[train]' (torch==2.13.0, CPU)"
-        ) from err
-    return torch
+    return import_extra("torch", "training (torch==2.13.0, CPU)")
 
 
 def build(arch: Arch):

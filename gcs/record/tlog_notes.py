@@ -7,9 +7,10 @@ GCS's system, numbered 0, 1, 2, ... on their own, so tools that count sequence g
 component (pymavlink's ``mavloss``) see neither them nor the link's sent packets as lost.
 
 - ``NAMED_VALUE_FLOAT`` per outer-loop step: the signals of :data:`NOTE_NAMES`.
-- ``DEBUG_VECT`` :data:`FRAME_NOTE` per camera frame the mission took: time_usec = the frame's
-  exposure time, x / y / z = the sample times [s, vehicle clock, float32] of the altitude,
-  vertical speed and attitude it was processed with (NaN when none), so a replay uses exactly
+- ``DEBUG_FLOAT_ARRAY`` :data:`FRAME_NOTE` per camera frame the mission took: time_usec = the
+  frame's exposure time t, data = :data:`FRAME_FIELDS` as offsets from t [s, vehicle clock,
+  float32; NaN when none]: the sample times of the altitude, vertical speed and attitude it was
+  processed with, and the guard's "now" and last-telemetry time, so that a replay uses exactly
   the same inputs.
 """
 
@@ -35,17 +36,16 @@ NOTE_NAMES: Mapping[str, str] = {
 }
 
 FRAME_NOTE = "FRAME_IN"
-"""DEBUG_VECT name of the per-frame input record."""
+"""DEBUG_FLOAT_ARRAY name of the per-frame input record."""
+FRAME_FIELDS = ("altitude_t", "vz_t", "attitude_t", "guard_now", "link_rx_t")
+"""The record's data, each minus the frame's time [s]."""
+DEBUG_ARRAY_LENGTH = 58  # DEBUG_FLOAT_ARRAY.data
 
 #: NAMED_VALUE_FLOAT name -> flight-log column, for readers (with the SITL's fault truth)
 NOTE_COLUMNS: Mapping[str, str] = {
     **{name: column for column, name in NOTE_NAMES.items()},
     "ALT_DELTA": "delta_true",
 }
-
-
-def _stamp(t_s: float | None) -> float:
-    return math.nan if t_s is None else t_s
 
 
 class TlogNotes:
@@ -75,15 +75,16 @@ class TlogNotes:
         altitude_t_s: float | None,
         vz_t_s: float | None,
         attitude_t_s: float | None,
+        guard_now_s: float | None = None,
+        link_rx_s: float | None = None,
     ) -> None:
         """Record that the frame exposed at ``frame_t_s`` [s] is processed now, with the
-        telemetry samples of these vehicle times [s] (None: no sample yet)."""
+        telemetry samples of these vehicle times [s] and the guard's times (None: none)."""
+        times = (altitude_t_s, vz_t_s, attitude_t_s, guard_now_s, link_rx_s)
+        data = [math.nan if v is None else v - frame_t_s for v in times]
+        data += [0.0] * (DEBUG_ARRAY_LENGTH - len(data))  # trailing zeros are not sent
         self._record(
-            self._mav.debug_vect_encode(
-                FRAME_NOTE.encode(),
-                max(0, round(frame_t_s * 1e6)),
-                _stamp(altitude_t_s),
-                _stamp(vz_t_s),
-                _stamp(attitude_t_s),
+            self._mav.debug_float_array_encode(
+                max(0, round(frame_t_s * 1e6)), FRAME_NOTE.encode(), 0, data
             )
         )

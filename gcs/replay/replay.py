@@ -33,7 +33,7 @@ from gcs.link.connection import IMAGE_MESSAGES
 from gcs.link.offboard import setpoint_of_target
 from gcs.link.telemetry import landed_state
 from gcs.record.flight_log import FlightLogWriter
-from gcs.record.tlog_notes import FRAME_NOTE, NOTES_COMPONENT
+from gcs.record.tlog_notes import FRAME_FIELDS, FRAME_NOTE, NOTES_COMPONENT
 from gcs.replay.telemetry_history import TelemetryHistory
 from gcs.replay.truth import TruthTrack
 from gcs.settings import Settings
@@ -138,7 +138,7 @@ class FlightReplay:
         kind = msg.get_type()
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
         if sender == self.ids.gcs_notes:
-            if kind == "DEBUG_VECT" and _name(msg.name) == FRAME_NOTE:
+            if kind == "DEBUG_FLOAT_ARRAY" and _name(msg.name) == FRAME_NOTE:
                 self.notes += 1
                 self._on_frame_note(msg)
         elif sender == self.ids.gcs_link:
@@ -179,33 +179,43 @@ class FlightReplay:
 
     def _on_frame_note(self, note: Any) -> None:
         frame = self._frame(int(note.time_usec))
-        alt = self.telemetry.altitude(float(note.x))
-        vz = self.telemetry.vertical_speed(float(note.y))
-        att = self.telemetry.attitude(float(note.z))
-        named = [math.isfinite(float(v)) for v in (note.x, note.y, note.z)]
-        found = [alt is not None, vz is not None, att is not None]
-        if frame is None or named != found:
+        if frame is None:
             self.unmatched_inputs += 1
-            if frame is None:
-                return
+            return
+        t = frame.t_s
+        alt_t, vz_t, att_t, now, link_t = (t + float(v) for v in note.data[: len(FRAME_FIELDS)])
+        alt = self.telemetry.altitude(alt_t)
+        vz = self.telemetry.vertical_speed(vz_t)
+        att = self.telemetry.attitude(att_t)
+        named = [math.isfinite(v) for v in (alt_t, vz_t, att_t)]
+        if named != [alt is not None, vz is not None, att is not None]:
+            self.unmatched_inputs += 1
         altitude = None if alt is None else (alt.vehicle_time_s, alt.altitude_m)
         if self.log.init_time_s is None:
             if altitude is None or att is None:
                 return
-            q = attitude_quaternion(att)
-            if self.slam.initialise(frame.image, frame.t_s, altitude[1], q):
-                self.log.init_time_s = frame.t_s
-                self._last_vision_s = frame.t_s
+            if self.slam.initialise(frame.image, t, altitude[1], attitude_quaternion(att)):
+                self.log.init_time_s = t
+                self._last_vision_s = t
                 self.log.events.append(
-                    f"t={frame.t_s:.2f} s: SLAM initialised at y_r = {altitude[1]:.3f} m"
+                    f"t={t:.2f} s: SLAM initialised at y_r = {altitude[1]:.3f} m"
                 )
             return
-        self._control_step(frame, altitude, vz.vz_m_s if vz is not None else None, att)
+        guard_now = now if math.isfinite(now) else t
+        link = link_t if math.isfinite(link_t) else None
+        vz_m_s = vz.vz_m_s if vz is not None else None
+        self._control_step(frame, altitude, vz_m_s, att, guard_now, link)
 
     def _control_step(
-        self, frame: Frame, altitude: tuple[float, float] | None, vz: float | None, att: Any
+        self,
+        frame: Frame,
+        altitude: tuple[float, float] | None,
+        vz: float | None,
+        att: Any,
+        guard_now_s: float,
+        link_rx_s: float | None,
     ) -> None:
-        """What ``Mission._control_loop`` does with one frame (the guard at the frame's time)."""
+        """What ``Mission._control_loop`` does with one frame, the guard at its recorded times."""
         assert self.log.init_time_s is not None
         t = frame.t_s
         since = t - self.log.init_time_s
@@ -227,7 +237,9 @@ class FlightReplay:
             wish = step.wish
         else:
             self.log.slam_lost_frames += 1
-        guarded = self.guard.apply(t, wish, self._last_vision_z_m, self._last_vision_s, t)
+        guarded = self.guard.apply(
+            guard_now_s, wish, self._last_vision_z_m, self._last_vision_s, link_rx_s
+        )
         self._pending = _Pending(guarded.command, guarded.action)
         if step is None:
             return

@@ -1,9 +1,9 @@
 """Recent vehicle telemetry of a recorded flight, found again by sample time.
 
 The mission records, for every frame it processes, the sample times of the altitude, vertical
-speed and attitude it used (``gcs.record.tlog_notes``, float32 seconds). This keeps the last
-samples of each stream and returns the one of a recorded time, converted exactly as the live
-link converts it (``gcs.link.telemetry``).
+speed and attitude it used (``gcs.record.tlog_notes``, float32 offsets from the frame time).
+This keeps the last samples of each stream and returns the one of a recorded time, converted
+exactly as the live link converts it (``gcs.link.telemetry``).
 """
 
 from __future__ import annotations
@@ -13,8 +13,6 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from gcs.link.api import Altitude, Attitude, VerticalSpeed
 from gcs.link.telemetry import altitude_from_altitude, attitude, vertical_speed
 
@@ -22,7 +20,7 @@ DEPTH = 512
 """Samples kept per stream (a frame's inputs are at most a few hundred ms older than it)."""
 
 MATCH_S = 5e-4
-"""A recorded float32 stamp names the sample within this [s] (samples are >= 1 ms apart)."""
+"""A recorded stamp names the sample within this [s] (samples are >= 1 ms apart)."""
 
 
 def _sample_time_s(msg: Any) -> float:
@@ -58,8 +56,9 @@ class TelemetryHistory:
     def _find(self, kind: str, t_s: float) -> Any | None:
         if not math.isfinite(t_s):
             return None
-        best = min(self._samples[kind], key=lambda s: abs(s[0] - t_s), default=None)
-        if best is None or abs(float(np.float32(best[0])) - t_s) > MATCH_S:
+        # the newest of the closest: a repeated stamp was the newer sample when it was used
+        best = min(reversed(self._samples[kind]), key=lambda s: abs(s[0] - t_s), default=None)
+        if best is None or abs(best[0] - t_s) > MATCH_S:
             return None
         return STREAMS[kind](best[1])
 

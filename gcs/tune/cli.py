@@ -26,6 +26,7 @@ def tune_command(
     finite-difference gradient (4.7) evaluated in parallel, the adjoint gradient (4.5)-(4.6)
     on the reduced model, or scipy BFGS / L-BFGS-B."""
     from gcs.campaign.executors import RunFailed
+    from gcs.optional_extras import MissingExtraError
     from gcs.tune.report import render
     from gcs.tune.run import run_tuning
     from gcs.tune.spec import TuneSpecError, load_tuning
@@ -36,7 +37,7 @@ def tune_command(
     try:
         tuning = load_tuning(spec)
         record = run_tuning(tuning, executor=executor, workers=workers, address=address)
-    except (TuneSpecError, ValueError) as err:
+    except (TuneSpecError, ValueError, MissingExtraError) as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
     except RunFailed as err:
