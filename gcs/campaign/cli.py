@@ -43,7 +43,7 @@ def campaign_command(
             console=console, show_progress=progress,
         )  # fmt: skip
     except (CampaignSpecError, OverrideError, ValueError, MissingExtraError) as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     except RunFailed as err:
         console.print(f"[red]{err}[/red] (finished runs are stored; re-run to resume)")

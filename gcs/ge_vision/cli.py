@@ -76,7 +76,7 @@ def train_cmd(
     try:
         import_extra("torch", "gcs ge-vision train")
     except MissingExtraError as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     archs = list(THESIS_FAMILY) if search else [parse_arch(a) for a in arch or []] or [CHOSEN]
     seeds = seed or [0]

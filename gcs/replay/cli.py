@@ -46,7 +46,7 @@ def replay(
     try:
         r = run_replay(req)
     except (ReplayError, TruthError, ConfigError, ValueError) as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     rep = r["replay"]
     console.print(

@@ -38,10 +38,10 @@ def tune_command(
         tuning = load_tuning(spec)
         record = run_tuning(tuning, executor=executor, workers=workers, address=address)
     except (TuneSpecError, ValueError, MissingExtraError) as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     except RunFailed as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(1) from None
     for table in render(record):
         console.print(table)
