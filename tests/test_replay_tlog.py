@@ -139,7 +139,11 @@ def test_replay_reproduces_the_recorded_setpoints(flight: dict, replays: dict) -
     recorded = pd.read_csv(flight["files"]["csv"])
     replayed = pd.read_csv(replays["first"]["files"]["csv"])
     pd.testing.assert_frame_equal(recorded[list(SAME_COLUMNS)], replayed[list(SAME_COLUMNS)])
-    assert replays["first"]["rmse"] == pytest.approx(flight["rmse"], rel=0.05)
+    # truth is sampled for scoring only (the newest SIM_STATE before the frame was taken)
+    if flight["rmse"] is None:  # a flight the guard landed before the hold was scored
+        assert replays["first"]["rmse"] is None
+    else:
+        assert replays["first"]["rmse"] == pytest.approx(flight["rmse"], rel=0.05)
 
 
 def test_replay_is_deterministic(replays: dict) -> None:
@@ -176,7 +180,10 @@ def test_replay_scores_against_motion_capture_csv(flight: dict, tmp_path: Path) 
     mocap.to_csv(path, index=False)
     r = replay(ReplayRequest(Path(flight["files"]["tlog"]), tmp_path / "out", truth=str(path)))
     assert r["rmse_against"] == "motion capture CSV vicon.csv"
-    assert flight["rmse"] < 0.1 and 0.4 < r["rmse"] < 0.6, (flight["rmse"], r["rmse"])
+    replayed = pd.read_csv(r["files"]["csv"])
+    np.testing.assert_allclose(replayed["truth_z"], mocap["z"], atol=1e-9)
+    if flight["rmse"] is not None:  # scored when the hold was flown long enough
+        assert flight["rmse"] < 0.1 and 0.4 < r["rmse"] < 0.6, (flight["rmse"], r["rmse"])
 
 
 def test_replay_cli_reports_and_rejects(flight: dict, tmp_path: Path) -> None:
