@@ -71,10 +71,12 @@ def test_mavloss_sees_no_false_loss(flight: dict) -> None:
         (int(m[1]), int(m[2])): (int(m[3]), int(m[4]))
         for m in re.finditer(r"^\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)\s+[\d.]+%$", text, re.M)
     }
-    own = 255
-    assert rows[(own, 190)][0] > 100 and rows[(own, 190)][1] == 0, text  # sent by the link
+    link = load_settings().link
+    own, vehicle = link.own_system, link.target_system
+    own_link = (own, link.own_component)
+    assert rows[own_link][0] > 100 and rows[own_link][1] == 0, text  # sent by the link
     assert rows[(own, NOTES_COMPONENT)][0] > 100 and rows[(own, NOTES_COMPONENT)][1] == 0, text
-    vehicle_lost = sum(lost for (sysid, _), (_, lost) in rows.items() if sysid == 1)
+    vehicle_lost = sum(lost for (sysid, _), (_, lost) in rows.items() if sysid == vehicle)
     # what mavloss finds in the vehicle's packets is exactly what the link saw missing on
     # arrival (real loss: on a loaded 2-core machine the kernel drops some datagrams)
     assert vehicle_lost == flight["link_lost_packets"], text

@@ -149,10 +149,12 @@ class FlightReplay:
             if frame is not None:
                 self.frames.append(frame)
         elif sender == self.ids.vehicle:
+            self.telemetry.add(msg)
+            self._on_vehicle(kind, msg)
+        elif sender[0] == self.ids.vehicle[0]:  # a companion (camera) may send the truth
             self._on_vehicle(kind, msg)
 
     def _on_vehicle(self, kind: str, msg: Any) -> None:
-        self.telemetry.add(msg)
         if kind == "HOME_POSITION":
             self._home = msg
         elif kind == "SIM_STATE" and self._home is not None:

@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
 from typing import Any
 
 from gcs.link.api import Altitude, Attitude, VerticalSpeed
-from gcs.link.telemetry import altitude_from_altitude, attitude, vertical_speed
+from gcs.link.telemetry import (
+    altitude_from_altitude,
+    altitude_from_local_position,
+    attitude,
+    vertical_speed,
+)
 
 DEPTH = 512
 """Samples kept per stream (a frame's inputs are at most a few hundred ms older than it)."""
@@ -29,12 +33,7 @@ def _sample_time_s(msg: Any) -> float:
     return msg.time_boot_ms * 1e-3
 
 
-STREAMS: dict[str, Callable[[Any], Any]] = {
-    "ALTITUDE": altitude_from_altitude,
-    "LOCAL_POSITION_NED": vertical_speed,
-    "ATTITUDE": attitude,
-}
-"""Message type -> the live link's conversion (what ``LiveState`` gets)."""
+STREAMS = ("ALTITUDE", "LOCAL_POSITION_NED", "ATTITUDE")
 
 
 class TelemetryHistory:
@@ -54,19 +53,27 @@ class TelemetryHistory:
             samples.append((t_s, msg))
 
     def _find(self, kind: str, t_s: float) -> Any | None:
+        """The message of ``kind`` sampled at ``t_s`` [s], None if there is none."""
         if not math.isfinite(t_s):
             return None
         # the newest of the closest: a repeated stamp was the newer sample when it was used
         best = min(reversed(self._samples[kind]), key=lambda s: abs(s[0] - t_s), default=None)
         if best is None or abs(best[0] - t_s) > MATCH_S:
             return None
-        return STREAMS[kind](best[1])
+        return best[1]
 
     def altitude(self, t_s: float) -> Altitude | None:
-        return self._find("ALTITUDE", t_s)
+        """From ALTITUDE (PX4), else LOCAL_POSITION_NED (ArduPilot has no ALTITUDE)."""
+        msg = self._find("ALTITUDE", t_s)
+        if msg is not None:
+            return altitude_from_altitude(msg)
+        msg = self._find("LOCAL_POSITION_NED", t_s)
+        return None if msg is None else altitude_from_local_position(msg)
 
     def vertical_speed(self, t_s: float) -> VerticalSpeed | None:
-        return self._find("LOCAL_POSITION_NED", t_s)
+        msg = self._find("LOCAL_POSITION_NED", t_s)
+        return None if msg is None else vertical_speed(msg)
 
     def attitude(self, t_s: float) -> Attitude | None:
-        return self._find("ATTITUDE", t_s)
+        msg = self._find("ATTITUDE", t_s)
+        return None if msg is None else attitude(msg)
