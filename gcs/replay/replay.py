@@ -25,7 +25,7 @@ from gcs.app.fly import flight_slam
 from gcs.app.live_state import Truth, attitude_quaternion, truth_from_sim_state
 from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_row
 from gcs.app.outer_loop import OuterLoopStep
-from gcs.control.safety import GuardAction, SafetyGuard
+from gcs.control.safety import SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.api import HOLD, LandedState, VelocitySetpoint
@@ -71,14 +71,6 @@ class SetpointMatch:
         self.compared += 1
         self.max_abs_diff = max(self.max_abs_diff, diff)
         self.differing += diff > self.tolerance
-
-
-@dataclass
-class _Pending:
-    """A replayed command waiting for the setpoint the flight sent after the same frame."""
-
-    command: VelocitySetpoint
-    action: GuardAction
 
 
 @dataclass
@@ -131,7 +123,7 @@ class FlightReplay:
         self._delta_m: float | None = None
         self._last_vision_s: float | None = None
         self._last_vision_z_m: float | None = None
-        self._pending: _Pending | None = None
+        self._pending: VelocitySetpoint | None = None
 
     # ---- input ----------------------------------------------------------------------------
     def feed(self, msg: Any) -> None:
@@ -168,9 +160,7 @@ class FlightReplay:
         pending, self._pending = self._pending, None
         if pending is None:
             return
-        recorded = setpoint_of_target(msg)
-        if pending.action is GuardAction.FLY:
-            self.match.add(pending.command, recorded)
+        self.match.add(pending, setpoint_of_target(msg))
 
     # ---- one frame ------------------------------------------------------------------------
     def _frame(self, t_us: int) -> Frame | None:
@@ -242,7 +232,7 @@ class FlightReplay:
         guarded = self.guard.apply(
             guard_now_s, wish, self._last_vision_z_m, self._last_vision_s, link_rx_s
         )
-        self._pending = _Pending(guarded.command, guarded.action)
+        self._pending = guarded.command
         if step is None:
             return
         truth = self._truth if self.truth is None else self.truth.at(t)
