@@ -19,8 +19,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from gcs.optional_extras import import_extra, main_needing_extras
-from gcs.settings import load_settings
+from core.optional_extras import import_extra, main_needing_extras
+from core.settings import load_settings
 from sitl.vehicle import SimVehicle
 
 DT_S = 0.001

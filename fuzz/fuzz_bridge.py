@@ -3,7 +3,7 @@
     python fuzz/fuzz_bridge.py TARGET [libFuzzer options, e.g. -runs=20000 -max_len=2048]
 
 TARGET is one of sitl, gcs, frames, config, csv, tlog, ulog (the targets of
-``gcs.reliability.fuzz_targets``). The input bytes are cut into datagrams (or taken as a
+``lab.reliability.fuzz_targets``). The input bytes are cut into datagrams (or taken as a
 file); for the MAVLink targets a leading mode byte also lets the fuzzer build valid-CRC
 messages whose field values it chooses (NaN, infinities and extremes included). A crash is
 any exception other than the target's documented clear error; libFuzzer then writes the input
@@ -17,7 +17,7 @@ import sys
 
 try:
     import atheris
-except ImportError:  # gcs.optional_extras is not imported here: gcs must be instrumented
+except ImportError:  # core.optional_extras is not imported here: it must be instrumented
     print("fuzz_bridge.py needs the optional extra 'fuzz' (atheris), not installed: "
           "pip install -e '.[fuzz]'", file=sys.stderr)  # fmt: skip
     sys.exit(2)
@@ -32,14 +32,9 @@ import scipy.spatial.transform  # noqa: F401
 import yaml  # noqa: F401
 
 with atheris.instrument_imports():
-    import gcs.diagnose.importers
-    import gcs.diagnose.logs
-    import gcs.frames.reassembler
-    import gcs.link.connection
-    import gcs.link.telemetry
-    import gcs.settings  # noqa: F401 - lazily imported by the targets
+    import core.settings  # noqa: F401 - lazily imported by the targets
     import sitl.app  # noqa: F401 - lazily imported by the targets
-    from gcs.reliability import fuzz_targets as ft
+    from lab.reliability import fuzz_targets as ft
 
 CLEAR = ft.clear_errors()
 

@@ -32,7 +32,7 @@ def _script(path: str, *args: str) -> str:
 
 
 def _gcs(*args: str) -> str:
-    return f"from gcs.cli import app; app({list(args)!r})"
+    return f"from lab.cli import app; app({list(args)!r})"
 
 
 @pytest.mark.parametrize(
@@ -56,7 +56,7 @@ def test_missing_extra_names_the_extra_and_the_command(module: str, code: str, e
 def test_every_named_extra_is_in_pyproject() -> None:
     import tomllib
 
-    from gcs.optional_extras import EXTRAS
+    from core.optional_extras import EXTRAS
 
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
         "optional-dependencies"

@@ -25,11 +25,11 @@ import pytest
 from pymavlink import mavutil
 from typer.testing import CliRunner
 
+from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.cli import app
 from gcs.record.tlog_notes import NOTES_COMPONENT
 from gcs.replay.run import ReplayRequest, replay
-from gcs.settings import load_settings
+from lab.cli import app
 
 pytestmark = pytest.mark.slow
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gcs.record.columns import Columns
-from gcs.sim.metrics import score
+from gcs.record.run_metrics import score
 from gcs.slam.evaluation import ate_rmse, rigid_alignment
 
 
@@ -55,7 +55,7 @@ def altitude_scores(
     names ``truth_source``), and detection precision/recall against the recorded fault truth
     over the whole flight (every vision-rate row; ``delta_true`` is the newest ALT_DELTA the
     SITL sent when the row was made): per sample (``precision`` / ``recall``) and per episode
-    (``episode_precision`` / ``episode_recall``), as defined in :mod:`gcs.sim.metrics`.
+    (``episode_precision`` / ``episode_recall``), as defined in :mod:`gcs.record.run_metrics`.
 
     Without truth there is no height error: ``rmse`` and ``max_error`` are NaN and the same
     statistics of z_ref - z_vision are ``rmse_vs_slam`` / ``max_error_vs_slam``."""

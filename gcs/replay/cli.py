@@ -35,11 +35,11 @@ def replay(
 ) -> None:
     """Feed a recorded flight's frames and telemetry through SLAM, detector and controller again
     (no vehicle); with the flight's own law it reproduces the recorded setpoints."""
+    from core.settings import ConfigError
     from gcs.replay.replay import ReplayError
     from gcs.replay.run import ReplayRequest
     from gcs.replay.run import replay as run_replay
     from gcs.replay.truth import TruthError
-    from gcs.settings import ConfigError
 
     out_dir = out or tlog.parent / f"replay-{time.strftime('%Y%m%d-%H%M%S')}"
     req = ReplayRequest(tlog, out_dir, controller, detector, seed, config, truth)

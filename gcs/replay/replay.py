@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from core.settings import Settings
 from gcs.app.fly import flight_slam
 from gcs.app.live_state import Truth, attitude_quaternion, truth_from_sim_state
 from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_row
@@ -36,7 +37,6 @@ from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import FRAME_FIELDS, FRAME_NOTE, NOTES_COMPONENT
 from gcs.replay.telemetry_history import TelemetryHistory
 from gcs.replay.truth import TruthTrack
-from gcs.settings import Settings
 
 FRAMES_KEPT = 16  # complete frames kept until their FRAME_IN note (the note follows quickly)
 ALT_DELTA = "ALT_DELTA"

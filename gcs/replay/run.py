@@ -8,12 +8,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from core.settings import load_settings
 from gcs.app.fly import SETTINGS_FILE, flight_scores, jsonable, write_flight_report
 from gcs.app.fly_scenarios import fly_scenario, front_gate
 from gcs.record.flight_log import FlightLogWriter
 from gcs.replay.replay import FlightReplay, ReplayError, ReplayIds
 from gcs.replay.truth import MOCAP_MESSAGES, TruthTrack, mocap_from_tlog, truth_from_csv
-from gcs.settings import load_settings
 
 REPRODUCE_TOLERANCE = 1e-6
 """[m/s, rad/s]: the recorded setpoint is float32; the same inputs give the same float64
