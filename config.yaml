@@ -68,8 +68,8 @@ camera:
   color: gray                 # gray | bgr
   exposure_s: 0.01
   offset_body_m: [0.0, 0.0, 0.0]
-  fec_parity_fraction: 0.0    # parity chunks per data chunk, 0 = off; 0.2 with the extra 'fec'
-                              # (pip install -e '.[fec]', zfec: GPL-2+/TGPPL; docs/image-protocol.md)
+  fec_parity_fraction: 0.5    # parity chunks per data chunk (0 = off); frames survive 20 % loss
+  header_copies: 3            # trigger + handshake sent 3 times (docs/image-protocol.md, Parity)
 
 front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_ID_CAMERA2):
   enabled: false              # the forward view of the optical-flow GE detector (thesis 5.3)
@@ -84,7 +84,8 @@ front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_I
   color: gray
   exposure_s: 0.01
   offset_body_m: [0.0, 0.0, 0.0]
-  fec_parity_fraction: 0.0
+  fec_parity_fraction: 0.5
+  header_copies: 3
 
 autopilot:
   personality: px4            # px4 | ardupilot

@@ -135,10 +135,16 @@ class CameraSettings(Strict):
     exposure_s: float = Field(0.01, gt=0.0, le=0.2, description="motion-blur exposure time")
     offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     fec_parity_fraction: float = Field(
-        0.0,
+        0.5,
         ge=0.0,
         le=1.0,
         description="parity chunks per data chunk of each frame (0 = off: the plain protocol)",
+    )
+    header_copies: int = Field(
+        3,
+        ge=1,
+        le=8,
+        description="each frame's CAMERA_TRIGGER + DATA_TRANSMISSION_HANDSHAKE sent this often",
     )
 
 

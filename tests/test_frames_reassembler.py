@@ -16,9 +16,13 @@ from sitl.camera.stream import PAYLOAD_BYTES, CameraFeed, ImageStreamer, frame_m
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 
 
+PLAIN = CameraSettings(fec_parity_fraction=0.0, header_copies=1)
+"""The plain image protocol (these tests): one trigger and handshake, no parity."""
+
+
 @pytest.fixture(scope="module")
 def feed() -> CameraFeed:
-    return CameraFeed(CameraSettings(), WorldSettings(texture_size_m=3.0), seed=2)
+    return CameraFeed(PLAIN, WorldSettings(texture_size_m=3.0), seed=2)
 
 
 def frames_of(feed: CameraFeed, n: int, t0: float = 0.0) -> list:
@@ -80,6 +84,7 @@ def test_round_trip_equals_the_decoded_jpeg(feed: CameraFeed) -> None:
         "decode_errors": 0,
         "ignored_chunks": 0,
         "duplicate_chunks": 0,
+        "repeated_headers": 0,
     }
     assert out.buffered_bytes == 0
 
@@ -184,7 +189,7 @@ def test_jpeg_header_must_match_the_handshake(feed: CameraFeed) -> None:
 
 
 def test_streamer_numbers_frames_and_works_in_colour() -> None:
-    s = ImageStreamer(CameraSettings(jpeg_quality=90))
+    s = ImageStreamer(CameraSettings(jpeg_quality=90, fec_parity_fraction=0.0, header_copies=1))
     img = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
     m0, m1 = s.encode(img, 0.0), s.encode(img, 0.1)
     assert (m0[0].seq, m1[0].seq, m0[1].jpg_quality) == (0, 1, 90)
@@ -199,7 +204,9 @@ def test_camera_feed_schedule(feed: CameraFeed) -> None:
         q_body_to_world = LEVEL
         vel_m_s = np.zeros(3)
 
-    fresh = CameraFeed(CameraSettings(rate_hz=10.0), WorldSettings(texture_size_m=1.0), 0)
+    fresh = CameraFeed(
+        PLAIN.model_copy(update={"rate_hz": 10.0}), WorldSettings(texture_size_m=1.0), 0
+    )
     times = np.arange(0.0, 1.0, 0.01)
     got = [t for t in times if fresh.poll(float(t), State()) is not None]
     assert len(got) == 10

@@ -32,7 +32,9 @@ IMAGE_TYPES = ("CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DA
 def caps() -> list:
     """Four real rendered frames with parity (moving camera, 0.9 m above the floor)."""
     feed = CameraFeed(
-        CameraSettings(fec_parity_fraction=FRACTION), WorldSettings(texture_size_m=3.0), seed=4
+        CameraSettings(fec_parity_fraction=FRACTION, header_copies=1),
+        WorldSettings(texture_size_m=3.0),
+        seed=4,
     )
     return [feed.capture(k / 15.0, np.array([0.02 * k, 0.0, 0.9]), LEVEL) for k in range(4)]
 

@@ -2,41 +2,29 @@
 
 A frame's ``packets`` data chunks (equal-length blocks, the last zero padded) are split into
 ``groups(packets)`` interleaved groups (data chunk i is in group i % G) of at most
-:data:`GROUP_MAX_DATA` chunks. Each group is a systematic Reed-Solomon code over GF(2^8)
-(zfec, Rizzo's Vandermonde construction): any ``k`` of its chunks, data or parity, give back
-its ``k`` data chunks. Parity chunk p (0, 1, 2, ...) belongs to group p % G as that group's
-parity block ``p // G``; block j of a group does not depend on how many parity blocks are
-sent, so a receiver needs only ``packets`` (from the handshake) and each chunk's seqnr.
+:data:`GROUP_MAX_DATA` chunks. Each group is a systematic Cauchy Reed-Solomon code over GF(2^8)
+(:mod:`core.camera.erasure_code`, numpy only, MIT like the project): any ``k`` of its chunks,
+data or parity, give back its ``k`` data chunks. Parity chunk p (0, 1, 2, ...) belongs to group
+p % G as that group's parity block ``p // G``; block j of a group does not depend on how many
+parity blocks are sent, so a receiver needs only ``packets`` (from the handshake) and each
+chunk's seqnr.
 
 Parity chunks are ENCAPSULATED_DATA messages with seqnr = 0x8000 | tag << 11 | p, where
 tag = the frame's CAMERA_TRIGGER seq mod 16: above any data seqnr, and naming their frame.
-
-zfec (GPL-2+ or TGPPL, unlike this MIT project) is the optional extra ``fec``
-(``pip install -e '.[fec]'``): without it a sender refuses ``fec_parity_fraction > 0`` with a
-clear message and a receiver ignores parity chunks (counted), reading the data as before.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
-from typing import Any
 
-try:
-    import zfec
-except ImportError:  # the optional extra "fec" is not installed
-    zfec = None
+import numpy as np
 
-AVAILABLE = zfec is not None
-MISSING = (
-    "camera.fec_parity_fraction > 0 needs the optional extra 'fec': pip install -e '.[fec]' "
-    "(zfec, GPL-2+ or TGPPL); set it to 0 to stream without parity"
-)
+from core.camera import erasure_code
 
 GROUP_MAX_DATA = 128
-"""Data chunks per group at most; with parity <= data, a group has <= 256 blocks (zfec)."""
-BLOCKS_MAX = 256  # zfec: k + parity blocks of one group
+"""Data chunks per group at most; with parity <= data, a group has <= 256 blocks."""
+BLOCKS_MAX = erasure_code.BLOCKS_MAX  # k + parity blocks of one group
 PARITY_BASE = 0x8000  # seqnr of parity chunks have this bit set
 TAG_SHIFT = 11
 TAG_MASK = 0xF
@@ -46,8 +34,8 @@ PARITY_MAX = 1 << TAG_SHIFT
 
 def fec_possible(packets: int) -> bool:
     """Whether a frame of ``packets`` data chunks can carry parity (its seqnr stay below
-    :data:`PARITY_BASE`) and zfec is there to decode it."""
-    return AVAILABLE and 0 < packets <= PARITY_BASE
+    :data:`PARITY_BASE`)."""
+    return 0 < packets <= PARITY_BASE
 
 
 def groups(packets: int) -> int:
@@ -92,26 +80,14 @@ def encode_parity(chunks: Sequence[bytes], fraction: float) -> list[bytes]:
     per_group = parity_per_group(packets, fraction)
     if per_group == 0:
         return []
-    if zfec is None:
-        raise RuntimeError(MISSING)
     g = groups(packets)
-    by_group = []
-    for group in range(g):
-        data = tuple(chunks[group::g])
-        k = len(data)
-        by_group.append(zfec.Encoder(k, k + per_group).encode(data, tuple(range(k, k + per_group))))
-    return [by_group[p % g][p // g] for p in range(per_group * g)]
+    data = np.frombuffer(b"".join(chunks), dtype=np.uint8).reshape(packets, -1)
+    by_group = [erasure_code.encode(data[group::g], per_group) for group in range(g)]
+    return [by_group[p % g][p // g].tobytes() for p in range(per_group * g)]
 
 
 def recover_group(k: int, blocks: dict[int, bytes]) -> list[bytes]:
     """The ``k`` data blocks of a group from any ``k`` of its blocks, keyed by block number
     (data 0..k-1, parity block j = k + j); raises ValueError if fewer than ``k``."""
-    if len(blocks) < k:
-        raise ValueError(f"{len(blocks)} blocks cannot rebuild {k} data blocks")
-    nums = tuple(sorted(blocks)[:k])
-    return list(_decoder(k).decode(tuple(blocks[n] for n in nums), nums))
-
-
-@functools.lru_cache(maxsize=GROUP_MAX_DATA)
-def _decoder(k: int) -> Any:
-    return zfec.Decoder(k, BLOCKS_MAX)
+    arrays = {n: np.frombuffer(b, dtype=np.uint8) for n, b in blocks.items()}
+    return [row.tobytes() for row in erasure_code.recover(k, arrays)]

@@ -41,6 +41,7 @@ class FrameCounters:
     decode_errors: int = 0
     ignored_chunks: int = 0  # chunks with no frame in assembly
     duplicate_chunks: int = 0  # exact repeats of the previous chunk (dropped, frame kept)
+    repeated_headers: int = 0  # trigger / handshake copies (camera.header_copies), ignored
 
     def as_dict(self) -> dict[str, int]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -85,6 +86,11 @@ class _Partial:
     def groups(self) -> int:
         return len(self.need)
 
+    @property
+    def shape(self) -> tuple[int, int, int, int, int]:
+        """What its handshake said: (width, height, size, packets, payload)."""
+        return self.width, self.height, self.size, self.packets, self.payload
+
 
 class FrameReassembler:
     """State machine: CAMERA_TRIGGER -> DATA_TRANSMISSION_HANDSHAKE -> ENCAPSULATED_DATA*.
@@ -112,6 +118,8 @@ class FrameReassembler:
         self.counters = FrameCounters()
         self.fec = FecCounters()
         self._trigger: tuple[float, int] | None = None
+        # a handshake that came before any copy of its trigger, and its receive time
+        self._announced: tuple[tuple[int, int, int, int, int], float | None] | None = None
         self._partial: _Partial | None = None
         self._last_t_s = -math.inf
 
@@ -144,25 +152,56 @@ class FrameReassembler:
             self.fec.unrecoverable += self._partial.parity_seen
             self._partial = None
 
+    def _fresh(self) -> _Partial | None:
+        """The frame in assembly if it has taken no chunk yet (header copies may follow)."""
+        p = self._partial
+        return p if p is not None and p.last_seqnr < 0 else None
+
     def _on_trigger(self, msg: object) -> None:
-        self._abandon()
         try:
             t_us, seq = int(msg.time_usec), int(msg.seq)  # type: ignore[attr-defined]
         except (AttributeError, TypeError, ValueError, OverflowError):
-            self._trigger = None
+            self._abandon()
+            self._trigger = self._announced = None
             return
-        self._trigger = (t_us * 1e-6, seq)
+        trigger = (t_us * 1e-6, seq)
+        fresh = self._fresh()
+        if trigger == self._trigger or (fresh is not None and (fresh.t_s, fresh.seq) == trigger):
+            self.counters.repeated_headers += 1  # a copy (camera.header_copies)
+            return
+        self._abandon()
+        self._trigger = trigger
+        announced, self._announced = self._announced, None
+        if announced is not None:  # its handshake came first: an earlier trigger copy was lost
+            self._start(*announced)
 
     def _on_handshake(self, msg: object, now_s: float | None) -> None:
-        self._abandon()
-        trigger, self._trigger = self._trigger, None
         shape = self._valid_handshake(msg)
+        fresh = self._fresh()
+        if shape is not None and fresh is not None:
+            if shape == fresh.shape:
+                self.counters.repeated_headers += 1  # a copy (camera.header_copies)
+                return
+            self._partial, self._trigger = None, (fresh.t_s, fresh.seq)  # a newer handshake
+        self._abandon()
         if shape is None:
+            self._trigger = None
             self.counters.bad_handshake += 1
             return
-        if trigger is None:  # a frame without its exposure time is of no use to the SLAM
-            self.counters.dropped_incomplete += 1
+        if self._trigger is None:  # wait for a trigger copy; no frame without its exposure time
+            if self._announced is not None and self._announced[0] == shape:
+                self.counters.repeated_headers += 1
+                return
+            if self._announced is not None:  # another frame's, whose trigger never came
+                self.counters.dropped_incomplete += 1
+            self._announced = (shape, now_s)
             return
+        self._start(shape, now_s)
+
+    def _start(self, shape: tuple[int, int, int, int, int], now_s: float | None) -> None:
+        """Begin assembling the frame of the pending trigger and ``shape``."""
+        assert self._trigger is not None
+        trigger, self._trigger = self._trigger, None
         width, height, size, packets, payload = shape
         groups = fec.groups(packets)
         self._partial = _Partial(
@@ -209,6 +248,9 @@ class FrameReassembler:
             seqnr, raw = -1, b""
         is_parity = fec.PARITY_BASE <= seqnr <= 0xFFFF
         if p is None:
+            if self._announced is not None:  # no trigger copy arrived before the data
+                self._announced = None
+                self.counters.dropped_incomplete += 1
             if is_parity:
                 self.fec.parity_unused += 1
             else:

@@ -1,11 +1,12 @@
 """Camera frames as MAVLink image-transmission messages (see docs/image-protocol.md).
 
-One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number),
+One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number) and
 DATA_TRANSMISSION_HANDSHAKE (type JPEG, size, width, height, packets, payload, jpg_quality),
-then ``packets`` ENCAPSULATED_DATA messages (seqnr 0..packets-1, 253 data bytes each, the
-last zero padded), then optionally parity chunks (``core.camera.fec``: seqnr >= 0x8000) that
-let a receiver rebuild lost data chunks. Encoding is pure: it returns pymavlink message
-objects; the sender packs them with its own system/component ids and sequence numbers.
+both repeated ``camera.header_copies`` times, then ``packets`` ENCAPSULATED_DATA messages
+(seqnr 0..packets-1, 253 data bytes each, the last zero padded), then parity chunks
+(``core.camera.fec``: seqnr >= 0x8000) that let a receiver rebuild lost data chunks.
+Encoding is pure: it returns pymavlink message objects; the sender packs them with its own
+system/component ids and sequence numbers.
 """
 
 from __future__ import annotations
@@ -44,14 +45,18 @@ def frame_messages(
     t_s: float,
     seq: int,
     parity_fraction: float = 0.0,
+    header_copies: int = 1,
 ) -> list[mavlink2.MAVLink_message]:
-    """The messages of one frame: trigger, handshake, the data chunks in seqnr order, then
-    ceil(parity_fraction x data chunks) parity chunks (per group; none for 0: the plain
-    protocol)."""
+    """The messages of one frame: trigger and handshake (``header_copies`` times, so that a
+    lost one does not lose the frame), the data chunks in seqnr order, then
+    ceil(parity_fraction x data chunks) parity chunks (per group). ``parity_fraction`` 0 and
+    one header copy: the plain protocol."""
     packets = math.ceil(len(jpeg) / PAYLOAD_BYTES)
     if not 0 < packets <= MAX_PACKETS:
         raise ValueError(f"a {len(jpeg)}-byte image does not fit 1..{MAX_PACKETS} packets")
-    msgs: list[mavlink2.MAVLink_message] = [
+    if header_copies < 1:
+        raise ValueError(f"header_copies must be >= 1, got {header_copies}")
+    header = [
         _MAV.camera_trigger_encode(round(t_s * 1e6), seq & 0xFFFFFFFF),
         _MAV.data_transmission_handshake_encode(
             mavlink2.MAVLINK_DATA_STREAM_IMG_JPEG,
@@ -63,6 +68,7 @@ def frame_messages(
             quality,
         ),
     ]
+    msgs: list[mavlink2.MAVLink_message] = header * header_copies
     padded = jpeg + bytes(packets * PAYLOAD_BYTES - len(jpeg))
     chunks = [padded[i * PAYLOAD_BYTES : (i + 1) * PAYLOAD_BYTES] for i in range(packets)]
     msgs += [_MAV.encapsulated_data_encode(i, chunk) for i, chunk in enumerate(chunks)]
@@ -76,10 +82,9 @@ class ImageStreamer:
     """Turns frames into MAVLink messages, numbering frames 0, 1, 2, ..."""
 
     def __init__(self, camera: CameraSettings) -> None:
-        if camera.fec_parity_fraction > 0.0 and not fec.AVAILABLE:
-            raise RuntimeError(fec.MISSING)
         self.quality = camera.jpeg_quality
         self.parity_fraction = camera.fec_parity_fraction
+        self.header_copies = camera.header_copies
         self.seq = 0
 
     def encode(self, frame: np.ndarray, t_s: float) -> list[mavlink2.MAVLink_message]:
@@ -87,7 +92,14 @@ class ImageStreamer:
         jpeg = jpeg_encode(frame, self.quality)
         height, width = frame.shape[:2]
         msgs = frame_messages(
-            jpeg, width, height, self.quality, t_s, self.seq, self.parity_fraction
+            jpeg,
+            width,
+            height,
+            self.quality,
+            t_s,
+            self.seq,
+            self.parity_fraction,
+            self.header_copies,
         )
         self.seq += 1
         return msgs
@@ -103,9 +115,20 @@ class CapturedFrame:
     messages: list[mavlink2.MAVLink_message]
 
     @property
+    def handshake(self) -> mavlink2.MAVLink_message:
+        return self.messages[1]
+
+    @property
     def jpeg_bytes(self) -> int:
         """Size of the JPEG (from the handshake)."""
-        return int(self.messages[1].size)
+        return int(self.handshake.size)
+
+    @property
+    def jpeg(self) -> bytes:
+        """The JPEG the data chunks carry."""
+        packets = self.handshake.packets
+        data = [m for m in self.messages if m.get_type() == "ENCAPSULATED_DATA"][:packets]
+        return b"".join(bytes(m.data) for m in data)[: self.jpeg_bytes]
 
 
 class CameraFeed:
