@@ -1,14 +1,14 @@
-"""Camera frames delivered complete through a lossy link, without and with parity chunks.
+"""Camera frames delivered complete through a lossy link: the plain stream, and with parity
+chunks and repeated triggers / handshakes (the default settings: parity 0.5, 3 copies).
 
 Real rendered SITL frames (config.yaml camera and floor, a slow pass at 0.48 m) are sent as
 one UDP datagram per MAVLink message through the project's chaos proxy (``gcs.chaos``, random
 loss per datagram, seeded) to a real GCS connection (udpin) and reassembled. For each loss
-rate and parity fraction: frames delivered complete and pixel-identical to the sent JPEG,
-out of the frames whose CAMERA_TRIGGER and handshake arrived (they carry no parity: about
-(1 - loss)^2 of the frames, the most parity can save), and the bytes sent relative to the
-plain stream.
+rate and stream: frames delivered complete and pixel-identical to the sent JPEG, out of the
+frames of which at least one CAMERA_TRIGGER and one handshake copy arrived (parity cannot
+save the others), and the bytes sent relative to the plain stream.
 
-Run: /work/venv/bin/python benchmarks/bench_image_loss.py [--frames 200] [--seed 1]
+Run: python benchmarks/bench_image_loss.py [--frames 200] [--seed 1]
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import argparse
 import asyncio
 import socket
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -31,7 +31,12 @@ from gcs.link.connection import MavlinkConnection
 from sitl.camera.stream import CameraFeed
 
 LOSSES = (0.0, 0.05, 0.20)
-FRACTIONS = (0.0, 0.2, 0.5)
+STREAMS = {  # label -> (camera.fec_parity_fraction, camera.header_copies)
+    "plain": (0.0, 1),
+    "parity 0.2": (0.2, 1),
+    "parity 0.5": (0.5, 1),
+    "default: parity 0.5, 3 headers": (0.5, 3),
+}
 HEIGHT_M = 0.48
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 IDS = {"target_system": 1, "target_component": 1, "own_system": 255, "own_component": 190}
@@ -47,18 +52,18 @@ class Stream:
     data_chunks: int
 
 
-def render_stream(n_frames: int, fraction: float, seed: int) -> Stream:
+def render_stream(n_frames: int, fraction: float, copies: int, seed: int) -> Stream:
     """The SITL camera's messages for ``n_frames`` frames, packed as the vehicle sends them."""
-    s = load_settings(overrides={"camera.fec_parity_fraction": fraction})
+    s = load_settings(
+        overrides={"camera.fec_parity_fraction": fraction, "camera.header_copies": copies}
+    )
     feed = CameraFeed(s.camera, s.world, seed)
     packer = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
     datagrams, images, data_chunks = [], {}, 0
     for k in range(n_frames):
         cap = feed.capture(k / s.camera.rate_hz, np.array([0.01 * k, 0.0, HEIGHT_M]), LEVEL)
-        hs = cap.messages[1]
-        data_chunks += hs.packets
-        jpeg = b"".join(bytes(m.data) for m in cap.messages[2 : 2 + hs.packets])[: hs.size]
-        images[cap.seq] = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_UNCHANGED)
+        data_chunks += cap.handshake.packets
+        images[cap.seq] = cv2.imdecode(np.frombuffer(cap.jpeg, np.uint8), cv2.IMREAD_UNCHANGED)
         for m in cap.messages:
             datagrams.append(bytes(m.pack(packer)))
             packer.seq = (packer.seq + 1) % 256
@@ -67,10 +72,11 @@ def render_stream(n_frames: int, fraction: float, seed: int) -> Stream:
 
 @dataclass(slots=True)
 class Outcome:
-    """Frames of one run: announced = trigger and handshake arrived (the most any parity can
-    deliver); good = delivered and pixel-identical to the sent JPEG; wrong = delivered but not."""
+    """Frames of one run: announced = a trigger and a handshake copy arrived (the most any
+    parity can deliver); good = delivered and pixel-identical to the sent JPEG; wrong =
+    delivered but not."""
 
-    announced: int = 0
+    announced: set[int] = field(default_factory=set)
     good: int = 0
     wrong: int = 0
 
@@ -78,13 +84,17 @@ class Outcome:
 async def through_proxy(stream: Stream, loss: float, seed: int) -> Outcome:
     """Send ``stream`` through a chaos proxy dropping ``loss`` of the datagrams."""
     conn = await MavlinkConnection.open("udpin://127.0.0.1:0", heartbeat=False, **IDS)
-    out, result, previous = FrameReassembler(), Outcome(), [""]
+    out, result = FrameReassembler(), Outcome()
+    header: dict[str, object] = {}  # what arrived of the current frame's trigger / handshake
 
     def on_image(msg: object) -> None:
         kind = msg.get_type()  # type: ignore[attr-defined]
-        if kind == "DATA_TRANSMISSION_HANDSHAKE" and previous[0] == "CAMERA_TRIGGER":
-            result.announced += 1
-        previous[0] = kind
+        if kind == "ENCAPSULATED_DATA":
+            header.clear()
+        else:
+            header[kind] = msg.seq if kind == "CAMERA_TRIGGER" else True  # type: ignore[attr-defined]
+            if len(header) == 2:
+                result.announced.add(header["CAMERA_TRIGGER"])  # type: ignore[arg-type]
         frame = out.feed(msg)
         if frame is not None:
             if np.array_equal(frame.image, stream.images[frame.seq]):
@@ -128,27 +138,27 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
     n = args.frames
-    streams = {f: render_stream(n, f, args.seed) for f in FRACTIONS}
-    plain_bytes = sum(map(len, streams[0.0].datagrams))
-    chunks = streams[0.0].data_chunks / n
+    streams = {label: render_stream(n, f, c, args.seed) for label, (f, c) in STREAMS.items()}
+    plain_bytes = sum(map(len, streams["plain"].datagrams))
+    chunks = streams["plain"].data_chunks / n
     print(f"{n} frames, {chunks:.1f} data chunks per frame on average, seed {args.seed}")
-    print("cells: frames delivered complete and identical (of those whose trigger and handshake")
-    print("arrived, the most parity can deliver)")
+    print("cells: frames delivered complete and identical (of those of which a trigger and a")
+    print("handshake copy arrived, the most parity can deliver)")
     print()
-    print("| loss | " + " | ".join(f"FEC {f:g}" for f in FRACTIONS) + " |")
-    print("|---|" + "---|" * len(FRACTIONS))
+    print("| loss | " + " | ".join(STREAMS) + " |")
+    print("|---|" + "---|" * len(STREAMS))
     for loss in LOSSES:
         cells = []
-        for f in FRACTIONS:
-            r = asyncio.run(through_proxy(streams[f], loss, args.seed))
-            cells.append(f"{r.good}/{n} = {100 * r.good / n:.0f} % (of {r.announced})")
+        for label in STREAMS:
+            r = asyncio.run(through_proxy(streams[label], loss, args.seed))
+            cells.append(f"{r.good}/{n} = {100 * r.good / n:.0f} % (of {len(r.announced)})")
             if r.wrong:
                 cells[-1] += f", {r.wrong} WRONG"
         print(f"| {100 * loss:.0f} % | " + " | ".join(cells) + " |")
     print()
-    for f in FRACTIONS[1:]:
-        extra = sum(map(len, streams[f].datagrams)) / plain_bytes - 1
-        print(f"FEC {f:g}: {100 * extra:.1f} % more bytes on the wire than the plain stream")
+    for label in list(STREAMS)[1:]:
+        extra = sum(map(len, streams[label].datagrams)) / plain_bytes - 1
+        print(f"{label}: {100 * extra:.1f} % more bytes on the wire than the plain stream")
 
 
 if __name__ == "__main__":
