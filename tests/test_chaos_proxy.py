@@ -255,10 +255,11 @@ def camera_datagrams() -> list[bytes]:
 def _through(spec: CameraFaultSpec, datagrams: list[bytes]) -> tuple[list[Frame], CameraFaults]:
     faults = CameraFaults(spec, np.random.default_rng(0))
     out = []
-    frame_i = -1
+    frame_i, previous = -1, None
     for d in datagrams:
-        if message_id(d) == 112:
+        if message_id(d) == 112 and previous not in (112, 130):  # not a trigger copy
             frame_i += 1
+        previous = message_id(d)
         out.extend(faults(d, float(frame_i)))  # frame i at proxy time i s
     return _reassemble(out), faults
 
@@ -278,7 +279,9 @@ def test_camera_faults_freeze_black_and_stop_real_frames(camera_datagrams):
     stopped, f = _through(CameraFaultSpec(stop=(Window(8.0, 100.0),)), camera_datagrams)
     assert len(stopped) == 8 and f.stats.stopped == 4
     lossy, f = _through(CameraFaultSpec(chunk_loss=0.05), camera_datagrams)
-    assert f.stats.chunks_dropped > 0 and len(lossy) < 12
+    assert f.stats.chunks_dropped > 0 and len(lossy) == 12  # the default parity rebuilds them
+    lossy, f = _through(CameraFaultSpec(chunk_loss=0.6), camera_datagrams)
+    assert len(lossy) < 12  # more lost than the parity 0.5 (1/3 of the chunks) covers
 
 
 def test_duplicated_chunks_keep_the_frame_but_reordered_ones_lose_it(camera_datagrams):

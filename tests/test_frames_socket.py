@@ -13,7 +13,8 @@ from gcs.frames.reassembler import FrameReassembler
 from sitl.camera.renderer import Renderer
 from sitl.camera.stream import CameraFeed
 
-CAMERA = CameraSettings(rate_hz=15.0)
+CAMERA = CameraSettings(rate_hz=15.0, fec_parity_fraction=0.0, header_copies=1)
+"""The plain image protocol (no parity, one trigger and handshake)."""
 WORLD = WorldSettings(
     texture_size_m=3.0,
     boxes=[BoxSettings(x_min_m=0.3, x_max_m=0.9, y_min_m=-0.4, y_max_m=0.4, height_m=0.5)],
@@ -28,11 +29,11 @@ def pose(k: int) -> np.ndarray:
     return np.array([0.03 * k, 0.0, 1.0])
 
 
-def send_frames(port: int, drop: dict[int, set[int]]) -> None:
+def send_frames(port: int, drop: dict[int, set[int]], camera: CameraSettings) -> None:
     """Render, encode and send N_FRAMES at the camera rate; drop[k] = chunk numbers to skip."""
     link = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1)
     packer = mavlink2.MAVLink(None, srcSystem=1, srcComponent=mavlink2.MAV_COMP_ID_CAMERA)
-    feed = CameraFeed(CAMERA, WORLD, SEED)
+    feed = CameraFeed(camera, WORLD, SEED)
     try:
         for k in range(N_FRAMES):
             cap = feed.capture(k / CAMERA.rate_hz, pose(k), LEVEL)
@@ -45,10 +46,12 @@ def send_frames(port: int, drop: dict[int, set[int]]) -> None:
         link.close()
 
 
-def receive(drop: dict[int, set[int]]) -> tuple[list, FrameReassembler]:
+def receive(
+    drop: dict[int, set[int]], camera: CameraSettings = CAMERA
+) -> tuple[list, FrameReassembler]:
     link = mavutil.mavlink_connection("udpin:127.0.0.1:0")
     port = link.port.getsockname()[1]
-    sender = threading.Thread(target=send_frames, args=(port, drop), daemon=True)
+    sender = threading.Thread(target=send_frames, args=(port, drop, camera), daemon=True)
     out = FrameReassembler()
     frames = []
     try:
@@ -95,3 +98,13 @@ def test_lost_chunks_over_udp_lose_only_their_frame(expected_images: list[np.nda
     assert out.counters.dropped_incomplete == 2
     nxt = next(f for f in frames if f.seq == 4)
     assert np.abs(nxt.image.astype(int) - expected_images[4].astype(int)).mean() < 3.0
+
+
+def test_default_parity_rebuilds_the_lost_chunks(expected_images: list[np.ndarray]) -> None:
+    drop = {3: {5, 17}, 7: {0, 1, 2}}
+    frames, out = receive(drop, CameraSettings(rate_hz=15.0))
+    assert [f.seq for f in frames] == list(range(N_FRAMES))
+    assert out.fec.recovered_frames == 2 and out.fec.recovered_chunks == 5
+    for k in drop:
+        diff = np.abs(frames[k].image.astype(int) - expected_images[k].astype(int))
+        assert diff.mean() < 3.0

@@ -449,19 +449,29 @@ def test_camera_frames_travel_on_the_links() -> None:
     try:
         msgs = r.run(0.99)  # frames are due at k / rate_hz: 0, 1/15, ..., 14/15 s
         rate = r.app.settings.camera.rate_hz
-        triggers = [m for m in msgs if m.get_type() == "CAMERA_TRIGGER"]
+        copies = r.app.settings.camera.header_copies
+        triggers = [m for m in msgs if m.get_type() == "CAMERA_TRIGGER"][::copies]
         assert [m.seq for m in triggers] == list(range(round(rate)))
         tick_us = 1e6 / r.app.settings.inner_loop.rate_hz  # frames are taken at control periods
         for k, m in enumerate(triggers):
             assert k * 1e6 / rate <= m.time_usec <= k * 1e6 / rate + tick_us
-        # each frame: trigger, handshake, then exactly `packets` chunks numbered 0..packets-1
-        frames: list[tuple[int, list[int]]] = []
+        # each frame: `copies` x (trigger, handshake), then exactly `packets` chunks numbered
+        # 0..packets-1, then the parity chunks (seqnr >= 0x8000)
+        frames: list[tuple[list[str], int, list[int]]] = []
         for m in msgs:
-            if m.get_type() == "DATA_TRANSMISSION_HANDSHAKE":
-                frames.append((m.packets, []))
-            elif m.get_type() == "ENCAPSULATED_DATA" and frames:
-                frames[-1][1].append(m.seqnr)
+            kind = m.get_type()
+            if kind == "CAMERA_TRIGGER" and (not frames or frames[-1][2]):
+                frames.append(([], 0, []))
+            if kind in ("CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE") and frames:
+                frames[-1][0].append(kind)
+                if kind == "DATA_TRANSMISSION_HANDSHAKE":
+                    frames[-1] = (frames[-1][0], m.packets, frames[-1][2])
+            elif kind == "ENCAPSULATED_DATA" and frames:
+                frames[-1][2].append(m.seqnr)
         assert len(frames) == len(triggers)
-        assert all(seqs == list(range(n)) for n, seqs in frames)
+        header = ["CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE"] * copies
+        for kinds, n, seqnrs in frames:
+            assert kinds == header and seqnrs[:n] == list(range(n))
+            assert all(s >= 0x8000 for s in seqnrs[n:]) and len(seqnrs) > n
     finally:
         r.close()

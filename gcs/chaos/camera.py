@@ -9,8 +9,9 @@ ENCAPSULATED_DATA chunks. By the proxy time at a frame's trigger:
 - ``black`` windows: the frame is an all-black JPEG of the same size;
 - ``chunk_loss``: each chunk of a normal frame is lost with this probability (seeded).
 
-Replaced frames are re-packed with the vehicle's system/component id. Datagrams that are not
-image messages, or not well-formed MAVLink, pass unchanged.
+Replaced frames are re-packed with the vehicle's system/component id, once per frame (copies
+of the trigger pass, copies of the handshake are dropped) and without parity. Datagrams that
+are not image messages, or not well-formed MAVLink, pass unchanged.
 """
 
 from __future__ import annotations
@@ -113,6 +114,8 @@ class CameraFaults:
         self._capture: _Capture | None = None
         self._last_good: tuple[int, int, bytes] | None = None  # (width, height, jpeg)
         self._black: dict[tuple[int, int], bytes] = {}
+        self._frame_key: tuple[int, int] | None = None  # (time_usec, seq) of the frame's trigger
+        self._replaced = False  # the frame's substitute was sent (its copies are not)
 
     def __call__(self, data: bytes, t_s: float) -> list[bytes]:
         parts = split_messages(data)
@@ -141,6 +144,11 @@ class CameraFaults:
         return good[0] if len(good) == 1 else None
 
     def _trigger(self, raw: bytes, t_s: float) -> list[bytes]:
+        msg = self._decode(raw)
+        key = None if msg is None else (msg.time_usec, msg.seq)
+        if key is not None and key == self._frame_key:  # a copy (camera.header_copies)
+            return [] if self._mode == "stop" else [raw]
+        self._frame_key, self._replaced = key, False
         self.stats.frames += 1
         self._capture = None
         s = self.spec
@@ -168,6 +176,9 @@ class CameraFaults:
                     msg.width, msg.height, msg.size, msg.payload, msg.packets, bytearray()
                 )
             return [raw]
+        if self._replaced:  # a handshake copy of a frame already replaced
+            return []
+        self._replaced = True
         if self._mode == "freeze":
             assert self._last_good is not None
             width, height, jpeg = self._last_good
