@@ -71,8 +71,9 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario = fly_scenario(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
+    flown = settings.model_dump(mode="json", exclude={"link": {"signing_key_hex"}})  # no secret
     (run_dir / SETTINGS_FILE).write_text(  # what `gcs replay` reruns the flight with
-        yaml.safe_dump(settings.model_dump(mode="json"), sort_keys=False), encoding="utf-8"
+        yaml.safe_dump(flown, sort_keys=False), encoding="utf-8"
     )
     sitl = None
     url = req.url

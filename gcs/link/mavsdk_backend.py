@@ -466,6 +466,7 @@ class MavsdkVehicle:
         self._stats = LinkStats()
         self._taps: list[PacketTap] = []
         self._repack = mavlink.MAVLink(None)
+        self._repack_seq: dict[tuple[int, int], int] = {}  # per sender, for the tap
         self._direct = MavlinkDirect(system._system)
         self._raw_handle = self._direct.subscribe_message("", self._on_raw)
 
@@ -502,7 +503,13 @@ class MavsdkVehicle:
             self._stats.malformed += 1
             return
         self._stats.accepted += 1
-        self._repack.srcSystem, self._repack.srcComponent = m.system_id, m.component_id
+        sender = (m.system_id, m.component_id)
+        # MavlinkDirect does not give the sequence number: each sender's re-encoded packets
+        # are numbered consecutively (so the .tlog shows no false loss, and no real one)
+        seq = self._repack_seq.get(sender, 0)
+        self._repack_seq[sender] = (seq + 1) % 256
+        self._repack.srcSystem, self._repack.srcComponent = sender
+        self._repack.seq = seq
         packet = bytes(msg.pack(self._repack))  # also sets the header fields of msg
         msg._timestamp, msg.rx_time_s = unix_time_s, self._clock()
         for tap in self._taps:
