@@ -21,9 +21,9 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from core.camera.image_protocol import PAYLOAD_BYTES, frame_messages, jpeg_encode
 from core.vehicle_settings import BoxSettings, CameraSettings, WorldSettings
 from sitl.camera.renderer import Renderer
-from sitl.camera.stream import PAYLOAD_BYTES, frame_messages, jpeg_encode
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 TABLE = BoxSettings(x_min_m=0.2, x_max_m=1.0, y_min_m=-0.5, y_max_m=0.5, height_m=0.7)

@@ -9,9 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
+from core.camera.image_protocol import PAYLOAD_BYTES, frame_messages
 from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.frames.reassembler import FrameReassembler, jpeg_dimensions
-from sitl.camera.stream import PAYLOAD_BYTES, CameraFeed, ImageStreamer, frame_messages
+from sitl.camera.stream import CameraFeed, ImageStreamer
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 from test_diagnose_logs import _ulog_bytes
 
+from core.camera.image_protocol import frame_messages, jpeg_encode
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.tlog import _STAMP
 from lab.reliability.fuzz_targets import (
@@ -25,7 +26,6 @@ from lab.reliability.fuzz_targets import (
     log_file,
     reassemble,
 )
-from sitl.camera.stream import frame_messages, jpeg_encode
 
 CLEAR = clear_errors()
 WEIRD = st.one_of(

@@ -16,11 +16,12 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
 from core.camera import fec
+from core.camera.image_protocol import PAYLOAD_BYTES, frame_messages, jpeg_encode
 from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.connection import MavlinkConnection
-from sitl.camera.stream import PAYLOAD_BYTES, CameraFeed, frame_messages, jpeg_encode
+from sitl.camera.stream import CameraFeed
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 FRACTION = 0.2

@@ -152,3 +152,35 @@ def test_truth_csv_is_checked(tmp_path: Path) -> None:
     with pytest.raises(TruthError, match="fewer than 2"):
         (tmp_path / "one.csv").write_text("t,x,y,z\n0,0,0,0.5\n", encoding="utf-8")
         truth_from_csv(tmp_path / "one.csv")
+
+
+def test_video_frames_are_recorded_for_replay(tmp_path: Path) -> None:
+    """A video source's frames are not in the .tlog by themselves: the notes record them as
+    the image protocol (JPEG), and the replay takes them as frames."""
+    from core.settings import load_settings
+    from gcs.app.fly_scenarios import fly_scenario
+    from gcs.record.flight_log import FlightLogWriter
+    from gcs.replay.replay import FlightReplay, ReplayIds
+
+    image = np.random.default_rng(3).integers(0, 255, (120, 160), dtype=np.uint8)
+    path = tmp_path / "video.tlog"
+    with TlogWriter(path) as tlog:
+        notes = TlogNotes(tlog, system=246)
+        notes.frame_image(12.5, 7, image)
+        notes.frame_taken(12.5, None, None, None)
+    settings = load_settings(overrides={"link.own_system": 246})
+    scenario = fly_scenario("bebop-hover")
+    with FlightLogWriter(tmp_path / "r.csv") as csv:
+        replay = FlightReplay(
+            settings,
+            scenario.plan(settings),
+            scenario.outer_loop(settings, "pd", 0),
+            ReplayIds.from_settings(settings),
+            csv,
+        )
+        for msg in _read(path):
+            replay.feed(msg)
+    assert replay.recorded_video_frames == 1 and replay.notes == 1
+    frame = replay.frames[-1]
+    assert frame.t_s == pytest.approx(12.5) and frame.seq == 7
+    assert np.abs(frame.image.astype(int) - image.astype(int)).mean() < 6.0  # JPEG q95

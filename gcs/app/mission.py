@@ -301,7 +301,7 @@ class Mission:
             rf = await self.pump.next(self._wall(1.0))
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
-            self._note_frame(rf.frame)
+            self._frame_note(rf.frame)()
             q = attitude_quaternion(self.live.attitude)
             if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude[1], q):
                 self.log.init_time_s = rf.frame.t_s
@@ -362,19 +362,28 @@ class Mission:
             self._hold_since = None
         self._guard_state = state
 
-    def _note_frame(self, frame: Frame, guard_now_s: float | None = None) -> None:
-        """Record in the .tlog which frame is processed with which telemetry and, in the
-        control loop, the guard's times (for replay)."""
-        if self.notes is not None:
-            alt, att = self.live.altitude, self.live.attitude
-            self.notes.frame_taken(
-                frame.t_s,
-                alt[0] if alt is not None else None,
-                self.live.vz_time_s,
-                att.vehicle_time_s if att is not None else None,
-                guard_now_s,
-                self.live.last_rx_vehicle_s if guard_now_s is not None else None,
-            )
+    def _frame_note(self, frame: Frame, guard_now_s: float | None = None) -> Callable[[], None]:
+        """The .tlog record of which frame is processed with which telemetry and, in the
+        control loop, the guard's times (for replay), to write after the setpoint; frames of a
+        video source are recorded too (the MAVLink image stream is in the .tlog already)."""
+        notes = self.notes
+        if notes is None:
+            return lambda: None
+        alt, att = self.live.altitude, self.live.attitude
+        inputs = (
+            alt[0] if alt is not None else None,
+            self.live.vz_time_s,
+            att.vehicle_time_s if att is not None else None,
+            guard_now_s,
+            self.live.last_rx_vehicle_s if guard_now_s is not None else None,
+        )
+
+        def write() -> None:
+            if self.frames is not None:
+                notes.frame_image(frame.t_s, frame.seq, frame.image)
+            notes.frame_taken(frame.t_s, *inputs)
+
+        return write
 
     def _altitude_estimate(self) -> float | None:
         """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""
@@ -386,7 +395,7 @@ class Mission:
         """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
         to do once the setpoint is sent (so that logging never delays the command)."""
         frame = rf.frame
-        self._note_frame(frame, now)
+        note = self._frame_note(frame, now)
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
         t0 = time.perf_counter()
@@ -395,6 +404,7 @@ class Mission:
         keypoints, inliers = self.slam.keypoints_px, self.slam.inlier_mask
 
         def show_camera() -> None:
+            note()
             self.view.camera(frame.t_s, frame.image, keypoints, inliers)
 
         if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:

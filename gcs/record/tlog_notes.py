@@ -7,11 +7,13 @@ GCS's system, numbered 0, 1, 2, ... on their own, so tools that count sequence g
 component (pymavlink's ``mavloss``) see neither them nor the link's sent packets as lost.
 
 - ``NAMED_VALUE_FLOAT`` per outer-loop step: the signals of :data:`NOTE_NAMES`.
-- ``DEBUG_FLOAT_ARRAY`` :data:`FRAME_NOTE` per camera frame the mission took: time_usec = the
-  frame's exposure time t, data = :data:`FRAME_FIELDS` as offsets from t [s, vehicle clock,
-  float32; NaN when none]: the sample times of the altitude, vertical speed and attitude it was
-  processed with, and the guard's "now" and last-telemetry time, so that a replay uses exactly
-  the same inputs.
+- ``DEBUG_FLOAT_ARRAY`` :data:`FRAME_NOTE` per camera frame the mission took, written after the
+  setpoint it gave (so it never delays one): time_usec = the frame's exposure time t, data =
+  :data:`FRAME_FIELDS` as offsets from t [s, vehicle clock, float32; NaN when none]: the sample
+  times of the altitude, vertical speed and attitude it was processed with, and the guard's
+  "now" and last-telemetry time, so that a replay uses exactly the same inputs.
+- A frame of a video source (not in the .tlog otherwise) as image-protocol messages
+  (:func:`frame_image`, JPEG quality :data:`VIDEO_JPEG_QUALITY`), before its ``FRAME_IN``.
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from core.camera.image_protocol import frame_messages, jpeg_encode
 from gcs.link.tlog import TlogWriter
 
 NOTES_COMPONENT = mavlink2.MAV_COMP_ID_LOG
@@ -40,6 +44,9 @@ FRAME_NOTE = "FRAME_IN"
 FRAME_FIELDS = ("altitude_t", "vz_t", "attitude_t", "guard_now", "link_rx_t")
 """The record's data, each minus the frame's time [s]."""
 DEBUG_ARRAY_LENGTH = 58  # DEBUG_FLOAT_ARRAY.data
+VIDEO_JPEG_QUALITY = 95
+"""Recorded video frames are JPEG (the image protocol's type), so a replay of a video-source
+flight sees them slightly changed, not bit-identical."""
 
 #: NAMED_VALUE_FLOAT name -> flight-log column, for readers (with the SITL's fault truth)
 NOTE_COLUMNS: Mapping[str, str] = {
@@ -68,6 +75,14 @@ class TlogNotes:
             self._record(
                 self._mav.named_value_float_encode(boot_ms, NOTE_NAMES[column].encode(), value)
             )
+
+    def frame_image(self, t_s: float, seq: int, image: np.ndarray) -> None:
+        """Record one frame (exposure time ``t_s`` [s], vehicle clock) as the image protocol's
+        trigger, handshake and chunks (no parity: the .tlog loses nothing)."""
+        height, width = image.shape[:2]
+        jpeg = jpeg_encode(image, VIDEO_JPEG_QUALITY)
+        for msg in frame_messages(jpeg, width, height, VIDEO_JPEG_QUALITY, t_s, seq):
+            self._record(msg)
 
     def frame_taken(
         self,

@@ -49,6 +49,7 @@ def replay(
         console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     rep = r["replay"]
+    exact = not rep["frames_recorded_as_jpeg"]
     console.print(
         f"replayed {rep['frames_processed']} frames of {tlog} with {r['controller']}"
         + (f" + detector {r['detector']}" if r["detector"] else "")
@@ -57,6 +58,8 @@ def replay(
         console.print("open loop: the vehicle's motion is the recorded flight's")
     else:
         verdict = "reproduced" if rep["reproduces_recording"] else "NOT reproduced"
+        if not exact:
+            verdict += " (approximate: the video frames were recorded as JPEG)"
         console.print(
             f"setpoints {verdict}: {rep['setpoints_compared']} compared, "
             f"{rep['setpoints_differing']} differ by more than {rep['tolerance']:g}, "
@@ -67,5 +70,5 @@ def replay(
             console.print(f"{key}: {r[key]:.4f}")
     console.print(f"RMSE measured against: {r.get('rmse_against')}")
     console.print(", ".join(f"{k} {v}" for k, v in r["files"].items()))
-    if not rep["open_loop"] and not rep["reproduces_recording"]:
+    if not rep["open_loop"] and exact and not rep["reproduces_recording"]:
         raise typer.Exit(1)

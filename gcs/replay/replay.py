@@ -3,12 +3,14 @@ controller and the safety guard again, in the recorded order, without a vehicle.
 
 The .tlog holds every image-protocol packet and telemetry message the GCS received, every
 setpoint it sent, and for each camera frame the mission processed a ``FRAME_IN`` note naming
-the frame and the telemetry samples it was processed with (``gcs.record.tlog_notes``). The
-replay processes exactly those frames with exactly those inputs, so with the flight's own
-controller it reproduces the recorded setpoints (compared after the float32 rounding of the
-recorded SET_POSITION_TARGET_LOCAL_NED). With another controller or detector it is open loop:
-the vehicle's motion (and so the height error) is the recorded one, while the commands, the
-detection and their scores are the new law's.
+the frame and the telemetry samples it was processed with, written right after the setpoint
+that frame gave (``gcs.record.tlog_notes``; frames of a video source are recorded there too,
+as JPEG). The replay processes exactly those frames with exactly those inputs, so with the
+flight's own controller it reproduces the recorded setpoints (compared after the float32
+rounding of the recorded SET_POSITION_TARGET_LOCAL_NED; exactly for MAVLink image frames,
+approximately for the JPEG-recorded frames of a video source). With another controller or
+detector it is open loop: the vehicle's motion (and so the height error) is the recorded one,
+while the commands, the detection and their scores are the new law's.
 """
 
 from __future__ import annotations
@@ -108,12 +110,13 @@ class FlightReplay:
     match: SetpointMatch = field(default_factory=SetpointMatch)
     unmatched_inputs: int = 0  # FRAME_IN notes naming a sample or frame not in the .tlog
     notes: int = 0
+    recorded_video_frames: int = 0  # frames of a video source, recorded as JPEG by the GCS
 
     def __post_init__(self) -> None:
         self.slam = flight_slam(self.settings)
         self.guard = SafetyGuard(self.settings.safety)
         self.telemetry = TelemetryHistory()
-        self.reassembler = FrameReassembler()
+        self.reassemblers: dict[tuple[int, int], FrameReassembler] = {}  # one per sender
         self.frames: deque[Frame] = deque(maxlen=FRAMES_KEPT)
         self.match.tolerance = self.tolerance
         if self.truth is not None:
@@ -123,23 +126,24 @@ class FlightReplay:
         self._delta_m: float | None = None
         self._last_vision_s: float | None = None
         self._last_vision_z_m: float | None = None
-        self._pending: VelocitySetpoint | None = None
+        self._sent: VelocitySetpoint | None = None  # the last setpoint since the last note
 
     # ---- input ----------------------------------------------------------------------------
     def feed(self, msg: Any) -> None:
         kind = msg.get_type()
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
-        if sender == self.ids.gcs_notes:
+        if kind in IMAGE_MESSAGES and (sender in self.ids.cameras or sender == self.ids.gcs_notes):
+            frame = self.reassemblers.setdefault(sender, FrameReassembler()).feed(msg)
+            if frame is not None:
+                self.frames.append(frame)
+                self.recorded_video_frames += sender == self.ids.gcs_notes
+        elif sender == self.ids.gcs_notes:
             if kind == "DEBUG_FLOAT_ARRAY" and _name(msg.name) == FRAME_NOTE:
                 self.notes += 1
                 self._on_frame_note(msg)
         elif sender == self.ids.gcs_link:
             if kind == "SET_POSITION_TARGET_LOCAL_NED":
-                self._on_sent_setpoint(msg)
-        elif kind in IMAGE_MESSAGES and sender in self.ids.cameras:
-            frame = self.reassembler.feed(msg)
-            if frame is not None:
-                self.frames.append(frame)
+                self._sent = setpoint_of_target(msg)
         elif sender == self.ids.vehicle:
             self.telemetry.add(msg)
             self._on_vehicle(kind, msg)
@@ -155,12 +159,6 @@ class FlightReplay:
             self._delta_m = float(msg.value)
         elif kind == "EXTENDED_SYS_STATE" and self.log.init_time_s is not None:
             self.log.landed = landed_state(msg) is LandedState.ON_GROUND
-
-    def _on_sent_setpoint(self, msg: Any) -> None:
-        pending, self._pending = self._pending, None
-        if pending is None:
-            return
-        self.match.add(pending, setpoint_of_target(msg))
 
     # ---- one frame ------------------------------------------------------------------------
     def _frame(self, t_us: int) -> Frame | None:
@@ -184,6 +182,7 @@ class FlightReplay:
             self.unmatched_inputs += 1
         altitude = None if alt is None else (alt.vehicle_time_s, alt.altitude_m)
         if self.log.init_time_s is None:
+            self._sent = None  # the offboard stream's hold, not a frame's command
             if altitude is None or att is None:
                 return
             if self.slam.initialise(frame.image, t, altitude[1], attitude_quaternion(att)):
@@ -232,7 +231,9 @@ class FlightReplay:
         guarded = self.guard.apply(
             guard_now_s, wish, self._last_vision_z_m, self._last_vision_s, link_rx_s
         )
-        self._pending = guarded.command
+        sent, self._sent = self._sent, None
+        if sent is not None:  # the setpoint the flight sent for this frame, just before the note
+            self.match.add(guarded.command, sent)
         if step is None:
             return
         truth = self._truth if self.truth is None else self.truth.at(t)

@@ -120,6 +120,8 @@ def replay(req: ReplayRequest) -> dict[str, Any]:
             "tolerance": m.tolerance,
             "reproduces_recording": same_law and m.compared > 0 and m.differing == 0,
             "open_loop": not same_law,
+            # frames of a video source, recorded as JPEG: the replay is close, not exact
+            "frames_recorded_as_jpeg": run.recorded_video_frames,
         },
     }
     result.update(flight_scores(scenario, run.log, plan))
