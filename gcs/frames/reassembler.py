@@ -13,6 +13,8 @@ until the next handshake). Gaps are allowed: when parity chunks follow the data 
 A parity chunk tagged with another frame's number loses the current frame too, so chunks of
 two frames are not spliced together. A frame still missing data when the next frame starts
 is dropped. An exact copy of the chunk just taken (a UDP duplicate) is ignored and counted.
+Copies of the trigger and handshake (``camera.header_copies``) before the first chunk are
+ignored; the first of each that arrives, in either order, announces the frame.
 """
 
 from __future__ import annotations
