@@ -169,6 +169,7 @@ def flight_scores(
     return {
         **scenario.scores(log, plan),
         "slam_ate": traj.ate_m,
+        "slam_ate_against": log.truth_source if math.isfinite(traj.ate_m) else None,
         "slam_ate_fraction": traj.ate_fraction,
         "slam_rpe": traj.rpe_m,
         "slam_z_rmse": traj.z_rmse_m,
