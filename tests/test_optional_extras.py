@@ -41,12 +41,16 @@ def _gcs(*args: str) -> str:
         ("rotorpy", _script("benchmarks/bench_physics.py", "--seconds", "0.01"), "bench"),
         ("ray", _script("benchmarks/bench_campaign.py", "2"), "ray"),
         ("atheris", _script("fuzz/fuzz_bridge.py", "tlog"), "fuzz"),
-        ("ray", _gcs("campaign", "campaigns/ge-models.yaml", "--executor", "ray"), "ray"),
+        ("ray", _gcs("campaign", "{spec}", "--executor", "ray"), "ray"),
         ("torch", _gcs("ge-vision", "train", "--data", "missing.npz"), "train"),
     ],
 )
-def test_missing_extra_names_the_extra_and_the_command(module: str, code: str, extra: str):
-    out = _run_without(module, code)
+def test_missing_extra_names_the_extra_and_the_command(
+    module: str, code: str, extra: str, tmp_path: Path
+) -> None:
+    spec = tmp_path / "c.yaml"  # a one-run campaign
+    spec.write_text("name: c\nscenarios: [hover-ge]\ncontrollers: [pd]\nseeds: {count: 1}\n")
+    out = _run_without(module, code.replace("{spec}", str(spec)))
     text = out.stdout + out.stderr
     assert out.returncode == 2, text[-2000:]
     assert f"optional extra '{extra}'" in text and f"pip install -e '.[{extra}]'" in text, text
