@@ -81,7 +81,7 @@ def altitude_scores(
         truth_threshold_m,
     )
     has_fault_truth = bool(np.isfinite(rows.column("delta_true")).any())
-    errors = (
+    errors: dict[str, float | int | str] = (
         {"rmse": m.rmse_m, "max_error": m.max_abs_error_m}
         if has_truth
         else {

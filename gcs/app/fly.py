@@ -12,6 +12,7 @@ import asyncio
 import json
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,7 +58,7 @@ class FlyRequest:
     case: str = "6.3"  # the table-pass case (thesis 5.3 or 6.3)
 
 
-def _percentile(values: list[float], q: float) -> float:
+def _percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
 
 
@@ -150,6 +151,7 @@ async def fly_once(settings: Settings, req: FlyRequest, run_dir: Path) -> dict[s
             events=mission.log.events if mission is not None else [],
         )
     else:
+        assert mission is not None  # it flew: log came from it
         front_frames = mission.front.frames if mission.front is not None else None
         result.update(flight_scores(scenario, log, plan, front_frames))
         write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)

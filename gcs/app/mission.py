@@ -12,7 +12,7 @@ import math
 import statistics
 import time
 from array import array
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -23,17 +23,17 @@ from core.settings import Settings
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, Truth, attitude_quaternion
-from gcs.app.outer_loop import OuterLoopStep
 from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
+from gcs.control.table_pass_laws import VisionGate
 from gcs.frames.frame import Frame
-from gcs.ge_vision.laws import VisionGate
-from gcs.link.api import HOLD, Attitude, LandedState, Vehicle, VelocitySetpoint
+from gcs.link.api import HOLD, Attitude, LandedState, Vehicle
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
-from gcs.slam.slam import MetricMonoSlam
+from gcs.slam.slam import MetricMonoSlam, SlamPose
 from gcs.viz.rerun_view import FlightView
 from plugins.base import Reference
 
@@ -45,10 +45,14 @@ class MissionError(RuntimeError):
 class Plan(Protocol):
     """A mission's flight plan; times [s] relative to the SLAM initialisation."""
 
-    init_altitude_m: float
-    settle_s: float  # the main phase (reference step, forward flight) starts here
-    takeoff_timeout_s: float
-    land_timeout_s: float
+    @property
+    def init_altitude_m(self) -> float: ...
+    @property
+    def settle_s(self) -> float: ...  # the main phase (reference step, forward flight) starts
+    @property
+    def takeoff_timeout_s(self) -> float: ...
+    @property
+    def land_timeout_s(self) -> float: ...
 
     @property
     def end_s(self) -> float: ...
@@ -147,33 +151,55 @@ def slam_camera_components(settings: Settings) -> frozenset[int]:
     return frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT})
 
 
-def step_row(
-    t: float,
+@dataclass(frozen=True, slots=True)
+class FrameInputs:
+    """What a frame's FRAME_IN note records (``gcs.record.tlog_notes``): the vehicle times [s]
+    of the altitude, vertical speed and attitude samples it is processed with and, in the
+    control loop, the guard's ``now`` and last-receive times (None: none)."""
+
+    altitude_t_s: float | None
+    vz_t_s: float | None
+    attitude_t_s: float | None
+    guard_now_s: float | None = None
+    link_rx_s: float | None = None
+
+
+def step_record(
     ref: Reference,
-    step: Any,
-    pose: Any,
+    pose: SlamPose,
+    step: StepResult,
+    guarded: GuardedCommand,
+    latency_ms: float,
     att: Attitude | None,
     truth: Truth | None,
     delta_true_m: float | None,
-) -> dict[str, float | None]:
-    """The flight-log row (contract columns) of one outer-loop step at vehicle time ``t`` [s]."""
-    return {
-        "t": t,
-        "z_ref": ref.z_m,
-        "vz_cmd": step.vz_world_m_s,
-        "alt": step.meas.y_r_m,
-        "vz": step.meas.y_i_m_s,
-        "z_vision": step.meas.y_v_m,
-        "roll": att.roll_rad if att else None,
-        "pitch": att.pitch_rad if att else None,
-        "x": float(pose.pos_m[0]),
-        "y": float(pose.pos_m[1]),
-        "truth_z": float(truth.pos_m[2]) if truth else None,
-        "truth_vz": float(truth.vel_m_s[2]) if truth else None,
-        "delta_true": delta_true_m,
-        "fault_flag": 1.0 if step.detection.fault else 0.0,
-        "j": step.detection.j,
-    }
+) -> VisionStepRecord:
+    """The record of one vision step, with the attitude and truth at the step."""
+    det = step.detection
+    q = pose.q_body_to_world
+    return VisionStepRecord(
+        t_s=pose.t_s,  # the frame time (meas.t_s may be later: now_s)
+        z_ref_m=ref.z_m,
+        y_r_m=step.meas.y_r_m,
+        y_i_m_s=step.meas.y_i_m_s,
+        slam_pos_m=(float(pose.pos_m[0]), float(pose.pos_m[1]), step.meas.y_v_m),
+        slam_q_wxyz=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+        residual=det.residual,
+        j=det.j,
+        fault=det.fault,
+        delta_hat_m=det.delta_m,
+        law_vz_m_s=step.vz_world_m_s,
+        sent=guarded.command,
+        guard_action=guarded.action,
+        latency_ms=latency_ms,
+        roll_rad=att.roll_rad if att else None,
+        pitch_rad=att.pitch_rad if att else None,
+        truth_pos_m=(
+            (float(truth.pos_m[0]), float(truth.pos_m[1]), float(truth.pos_m[2])) if truth else None
+        ),
+        truth_vz_m_s=float(truth.vel_m_s[2]) if truth else None,
+        delta_true_m=delta_true_m,
+    )
 
 
 class Mission:
@@ -255,7 +281,7 @@ class Mission:
         return (
             a is not None
             and vz is not None
-            and abs(a[1] - target_m) < tol_fraction * target_m
+            and abs(a.y_r_m - target_m) < tol_fraction * target_m
             and abs(vz) < 0.05
         )
 
@@ -292,7 +318,8 @@ class Mission:
             self.plan.takeoff_timeout_s,
         )
         await self.vehicle.offboard.start(HOLD)
-        self._event(f"offboard at {self.live.altitude[1]:.2f} m")  # type: ignore[index]
+        assert self.live.altitude is not None  # waited for above
+        self._event(f"offboard at {self.live.altitude.y_r_m:.2f} m")
 
     async def _initialise_slam(self) -> None:
         """Hover high (faultless altimeter) and build the metric map from one altitude."""
@@ -301,11 +328,11 @@ class Mission:
             rf = await self.pump.next(self._wall(1.0))
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
-            self._frame_note(rf.frame)()
+            self._frame_note(rf.frame, self._frame_inputs())
             q = attitude_quaternion(self.live.attitude)
-            if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude[1], q):
+            if self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude.y_r_m, q):
                 self.log.init_time_s = rf.frame.t_s
-                self._event(f"SLAM initialised at y_r = {self.live.altitude[1]:.3f} m")
+                self._event(f"SLAM initialised at y_r = {self.live.altitude.y_r_m:.3f} m")
                 return
         raise MissionError("SLAM could not initialise: no textured frame with telemetry arrived")
 
@@ -329,19 +356,23 @@ class Mission:
                     self._event("hold complete")
                     return
                 now = max(now, t)
-                wish, vision_ok, record = self._vision_step(
-                    rf, ref, self.plan.path(t - t_init), now
-                )
-                if vision_ok:
+                inputs = self._frame_inputs(now)
+                tracked = self._vision_step(rf, ref, self.plan.path(t - t_init))
+                wish = tracked[1].wish if tracked is not None else HOLD
+                if tracked is not None:
                     last_vision_s = t
             guarded = self.guard.apply(
                 now, wish, self._altitude_estimate(), last_vision_s, self.live.last_rx_vehicle_s
             )
             await self.vehicle.offboard.set_velocity(guarded.command)
-            if rf is not None:
-                self.log.latency_ms.append((time.monotonic() - rf.received_wall_s) * 1e3)
+            if rf is not None:  # recording after the send: it never delays the command
+                latency_ms = (time.monotonic() - rf.received_wall_s) * 1e3
+                self.log.latency_ms.append(latency_ms)
+                self._frame_note(rf.frame, inputs)
+                self._show_camera(rf.frame)  # the keypoints of this frame's track
                 self.slam.update_map()  # the keyframe work, off the frame -> setpoint path
-                record()
+                if tracked is not None:
+                    self._record(self._step_record(ref, *tracked, guarded, latency_ms))
             if guarded.action is GuardAction.LAND:
                 self._event(f"safety guard lands: {guarded.reason}", "WARN")
                 return
@@ -363,54 +394,48 @@ class Mission:
             self._hold_since = None
         self._guard_state = state
 
-    def _frame_note(self, frame: Frame, guard_now_s: float | None = None) -> Callable[[], None]:
-        """The .tlog record of which frame is processed with which telemetry and, in the
-        control loop, the guard's times (for replay), to write after the setpoint; frames of a
-        video source are recorded too (the MAVLink image stream is in the .tlog already)."""
-        notes = self.notes
-        if notes is None:
-            return lambda: None
+    def _frame_inputs(self, guard_now_s: float | None = None) -> FrameInputs:
+        """The sample times of the telemetry now and, in the control loop, the guard's times."""
         alt, att = self.live.altitude, self.live.attitude
-        inputs = (
-            alt[0] if alt is not None else None,
+        return FrameInputs(
+            alt.t_s if alt is not None else None,
             self.live.vz_time_s,
             att.vehicle_time_s if att is not None else None,
             guard_now_s,
             self.live.last_rx_vehicle_s if guard_now_s is not None else None,
         )
 
-        def write() -> None:
-            if self.frames is not None:
-                notes.frame_image(frame.t_s, frame.seq, frame.image)
-            notes.frame_taken(frame.t_s, *inputs)
-
-        return write
+    def _frame_note(self, frame: Frame, inputs: FrameInputs) -> None:
+        """The .tlog record (for replay) of which frame was processed with which inputs,
+        written after the frame's setpoint; frames of a video source are recorded too (the
+        MAVLink image stream is in the .tlog already)."""
+        if self.notes is None:
+            return
+        if self.frames is not None:
+            self.notes.frame_image(frame.t_s, frame.seq, frame.image)
+        i = inputs
+        self.notes.frame_taken(
+            frame.t_s, i.altitude_t_s, i.vz_t_s, i.attitude_t_s, i.guard_now_s, i.link_rx_s
+        )
 
     def _altitude_estimate(self) -> float | None:
         """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""
         return self._last_vision_z_m
 
     def _vision_step(
-        self, rf: Any, ref: Reference, path: PathPoint, now: float
-    ) -> tuple[VelocitySetpoint, bool, Callable[[], None]]:
-        """SLAM + outer loop on one frame: the wish, whether vision is good, and the recording
-        to do once the setpoint is sent (so that logging never delays the command)."""
+        self, rf: Any, ref: Reference, path: PathPoint
+    ) -> tuple[SlamPose, StepResult] | None:
+        """SLAM + outer loop on one frame: the pose and the step, or None when vision is not
+        good (SLAM lost, or no altitude / vertical speed yet)."""
         frame = rf.frame
-        note = self._frame_note(frame, now)
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
         t0 = time.perf_counter()
         pose = self.slam.track(frame.image, frame.t_s, q)
         self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
-        keypoints, inliers = self.slam.keypoints_px, self.slam.inlier_mask
-
-        def show_camera() -> None:
-            note()
-            self.view.camera(frame, keypoints, inliers)
-
         if not pose.ok or self.live.altitude is None or self.live.vz_m_s is None:
             self.log.slam_lost_frames += 1
-            return HOLD, False, show_camera
+            return None
         self._last_vision_z_m = float(pose.pos_m[2])
         step = self.outer.step(
             pose,
@@ -421,42 +446,37 @@ class Mission:
             path,
             now_s=self.clock.now(),
         )
+        return pose, step
 
-        def record() -> None:
-            show_camera()
-            self._record(frame.t_s, ref, step, pose)
+    def _show_camera(self, frame: Frame) -> None:
+        """The frame with the SLAM's keypoints of its last track."""
+        self.view.camera(frame, self.slam.keypoints_px, self.slam.inlier_mask)
 
-        return step.wish, True, record
+    def _step_record(
+        self,
+        ref: Reference,
+        pose: SlamPose,
+        step: StepResult,
+        guarded: GuardedCommand,
+        latency_ms: float,
+    ) -> VisionStepRecord:
+        """The record of one vision step, with the attitude and (simulator) truth now."""
+        live = self.live
+        return step_record(
+            ref, pose, step, guarded, latency_ms, live.attitude, live.truth, live.delta_true_m
+        )
 
-    def _record(self, t: float, ref: Reference, step: Any, pose: Any) -> None:
-        truth = self.live.truth
-        row = step_row(t, ref, step, pose, self.live.attitude, truth, self.live.delta_true_m)
+    def _record(self, rec: VisionStepRecord) -> None:
+        """One step into the CSV, the .tlog notes, the report's rows and rerun."""
+        row = rec.flight_log_row()
         self.csv.write(row)
         if self.notes is not None:
-            self.notes.write(t, row)
-        self.log.rows.append(
-            row
-            | {
-                "truth_x": float(truth.pos_m[0]) if truth else None,
-                "truth_y": float(truth.pos_m[1]) if truth else None,
-            }
-        )
-        self.view.poses(t, pose.pos_m, pose.q_body_to_world, truth.pos_m if truth else None)
-        self.view.slam_map(t, self.slam.map)
-        self.view.signals(
-            t,
-            {
-                "z_ref": ref.z_m,
-                "y_r": step.meas.y_r_m,
-                "y_v": step.meas.y_v_m,
-                "truth_z": row["truth_z"],
-                "J": step.detection.j,
-                "fault": row["fault_flag"],
-                "delta_hat": step.detection.delta_m,
-                "delta_true": row["delta_true"],
-                "vz_cmd": step.vz_world_m_s,
-            },
-        )
+            self.notes.write(rec.t_s, row)
+        self.log.rows.append(rec.report_row())
+        truth = None if rec.truth_pos_m is None else np.array(rec.truth_pos_m)
+        self.view.poses(rec.t_s, np.array(rec.slam_pos_m), np.array(rec.slam_q_wxyz), truth)
+        self.view.slam_map(rec.t_s, self.slam.map)
+        self.view.signals(rec.t_s, rec.signals())
 
     async def _land(self) -> None:
         """Stop offboard and land; waits for the landed state (never raises)."""

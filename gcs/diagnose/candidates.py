@@ -3,9 +3,10 @@
 Every ground-effect thrust model (``GROUND_EFFECTS``), every effect plugin whose ``family``
 has a forward model here (``EFFECTS``: ceiling, drag, actuator lag, latency, thrust drift,
 altimeter GE bias) and the deterministic altimeter faults (``ALTIMETER_FAULTS``:
-range_surface_jump) become candidates, plus "none". A candidate predicts the ``measured``
-series of one channel from the channel's inputs and its parameters; the plugin computes the
-effect, the adapter here only says where the effect enters the nominal model.
+range_surface_jump) become candidates, plus "none". The random ``stochastic_ge`` fault is
+identified by its statistics instead (:mod:`gcs.diagnose.stochastic`). A candidate predicts
+the ``measured`` series of one channel from the channel's inputs and its parameters; the plugin
+computes the effect, the adapter here only says where the effect enters the nominal model.
 
 Dynamics candidates also fit ``thrust_scale`` (the thrust map, a nuisance parameter common to
 all of them, "none" included) so that they are compared on equal terms.
@@ -21,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.diagnose.channels import Channel, nominal_ground_ratio
+from gcs.diagnose.channels import FAR_Z_OVER_R, Channel, nominal_ground_ratio
 from gcs.diagnose.signals import lag_filter
 from gcs.diagnose.vehicle import VehicleDescription
 from gcs.diagnose.where import WINDOW_S
@@ -85,12 +86,14 @@ class Library:
         return [c for c in self.candidates if c.channel == channel]
 
 
-def _accepts(cls: type, name: str) -> bool:
+def _accepts(cls: type[Any], name: str) -> bool:
     params = inspect.signature(cls.__init__).parameters
     return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def _plugin_kwargs(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> dict:
+def _plugin_kwargs(
+    cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]
+) -> dict:
     """Constructor arguments: the fitted ones, geometry, and the vehicle's hover thrust."""
     kwargs: dict[str, Any] = {k: float(v) for k, v in params.items() if k in cls.parameters}
     if _accepts(cls, "geometry"):
@@ -139,7 +142,7 @@ def _nominal_dynamics(vehicle: VehicleDescription) -> Candidate:
 
 
 def _ceiling_candidate(
-    name: str, cls: type, vehicle: VehicleDescription, top_m: float
+    name: str, cls: type[Any], vehicle: VehicleDescription, top_m: float
 ) -> Candidate:
     ceiling = ParamSpec(default=top_m + 0.3, lower=top_m + 0.02, upper=top_m + 3.0, unit="m")
 
@@ -155,7 +158,7 @@ def _ceiling_candidate(
     )
 
 
-def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _drag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**_plugin_kwargs(cls, vehicle, p))
         vel = np.zeros((len(ch.vz_m_s), 3))
@@ -170,7 +173,7 @@ def _drag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candid
 
 
 def lag_coefficient(
-    cls: type, vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float
+    cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float], dt_s: float
 ) -> float:
     """The one-step gain a of the plugin's lag at step dt (y += a (u - y)), probed on a step.
 
@@ -187,7 +190,7 @@ def lag_coefficient(
     return a
 
 
-def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _lag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         a = lag_coefficient(cls, vehicle, p, ch.dt_s)
         lagged = lag_filter(ch.inputs["cmd"], a)
@@ -197,12 +200,12 @@ def _lag_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candida
     return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
-def _delay_of(cls: type, vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
+def _delay_of(cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
     """The plugin's delay [s] (its ``delay_s`` after construction with ``params``)."""
     return float(cls(**_plugin_kwargs(cls, vehicle, params)).delay_s)
 
 
-def _latency_dynamics(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     """Command latency: the thrust acts delay_s after it was commanded.
 
     The plugin's delay line holds the newest old-enough sample; here the delayed series is
@@ -218,7 +221,7 @@ def _latency_dynamics(name: str, cls: type, vehicle: VehicleDescription) -> Cand
     return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
-def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _drift_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**_plugin_kwargs(cls, vehicle, p))
         scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
@@ -233,7 +236,9 @@ def _drift_candidate(name: str, cls: type, vehicle: VehicleDescription) -> Candi
 # -- sensor adapters ----------------------------------------------------------------------------
 
 
-def _latency_sensor(name: str, cls: type, vehicle: VehicleDescription, channel: str) -> Candidate:
+def _latency_sensor(
+    name: str, cls: type[Any], vehicle: VehicleDescription, channel: str
+) -> Candidate:
     """The sensor reports the reference height delay_s late (interpolated, see above)."""
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
@@ -250,7 +255,7 @@ def _sensor_none(channel: str) -> Candidate:
     return Candidate("none", "none", channel, {}, predict, "none")
 
 
-def _altimeter_bias(name: str, cls: type, vehicle: VehicleDescription) -> Candidate:
+def _altimeter_bias(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**_plugin_kwargs(cls, vehicle, p))
         return ch.nominal + model.bias_m(ch.height_m)
@@ -276,7 +281,7 @@ def surface_extent(x_m: FloatArray, residual: FloatArray) -> tuple[float, float]
 
 
 def _surface_jump(
-    name: str, cls: type, vehicle: VehicleDescription, extent: tuple[float, float]
+    name: str, cls: type[Any], vehicle: VehicleDescription, extent: tuple[float, float]
 ) -> Candidate:
     """Range jump over a surface of fitted height in x in [x0, x1] (found from the data)."""
     x0, x1 = extent
@@ -319,8 +324,16 @@ def build_library(
     skipped: dict[str, str] = {}
     if "dynamics" in channels:
         cands.append(_nominal_dynamics(vehicle))
+        low_m = min(float(np.min(ch.height_m)) for ch in channels["dynamics"])
         for name in GROUND_EFFECTS.names():
-            if name != "none":
+            if name == "none":
+                continue
+            if low_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m:
+                skipped[f"ground_effect:{name}"] = (
+                    f"no train flight comes below z/r {FAR_Z_OVER_R:g} (lowest "
+                    f"{low_m / vehicle.rotor_radius_m:.1f}): ground effect is negligible there"
+                )
+            else:
                 cands.append(_ground_effect_candidate(name, vehicle))
     top_m = max((float(np.max(ch.height_m)) for ch in channels.get("dynamics", ())), default=0.0)
     for ch_name in SENSOR_CHANNELS:
@@ -358,6 +371,10 @@ def build_library(
                 skipped[f"fault:{name}"] = "needs the altimeter channel and column x"
         elif name == "ge_bias":
             skipped[f"fault:{name}"] = "the same bias as effect altimeter_ge_bias (used there)"
+        elif name == "stochastic_ge":
+            skipped[f"fault:{name}"] = (
+                "random: identified by its episode statistics (gcs.diagnose.stochastic)"
+            )
         elif name != "none":
             skipped[f"fault:{name}"] = (
                 "random or time-scheduled fault: not a function of the logged state"

@@ -25,15 +25,16 @@ import numpy as np
 
 from core.settings import Settings
 from gcs.app.fly import flight_slam
-from gcs.app.live_state import Truth, attitude_quaternion, truth_from_sim_state
-from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_row
-from gcs.app.outer_loop import OuterLoopStep
+from gcs.app.live_state import Truth, attitude_quaternion
+from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_record
+from gcs.control.outer_loop import AltimeterSample, OuterLoopStep
 from gcs.control.safety import SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.api import HOLD, LandedState, VelocitySetpoint
 from gcs.link.connection import IMAGE_MESSAGES
 from gcs.link.offboard import setpoint_of_target
+from gcs.link.sim_truth import alt_delta, sim_state
 from gcs.link.telemetry import landed_state
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import FRAME_FIELDS, FRAME_NOTE, NOTES_COMPONENT
@@ -41,7 +42,6 @@ from gcs.replay.telemetry_history import TelemetryHistory
 from gcs.replay.truth import TruthTrack
 
 FRAMES_KEPT = 16  # complete frames kept until their FRAME_IN note (the note follows quickly)
-ALT_DELTA = "ALT_DELTA"
 
 
 class ReplayError(RuntimeError):
@@ -154,9 +154,9 @@ class FlightReplay:
         if kind == "HOME_POSITION":
             self._home = msg
         elif kind == "SIM_STATE" and self._home is not None:
-            self._truth = truth_from_sim_state(msg, self._home, math.nan)
-        elif kind == "NAMED_VALUE_FLOAT" and _name(msg.name) == ALT_DELTA:
-            self._delta_m = float(msg.value)
+            self._truth = Truth.of_sim_state(sim_state(msg, self._home), math.nan)
+        elif kind == "NAMED_VALUE_FLOAT" and (delta_m := alt_delta(msg)) is not None:
+            self._delta_m = delta_m
         elif kind == "EXTENDED_SYS_STATE" and self.log.init_time_s is not None:
             self.log.landed = landed_state(msg) is LandedState.ON_GROUND
 
@@ -180,16 +180,17 @@ class FlightReplay:
         named = [math.isfinite(v) for v in (alt_t, vz_t, att_t)]
         if named != [alt is not None, vz is not None, att is not None]:
             self.unmatched_inputs += 1
-        altitude = None if alt is None else (alt.vehicle_time_s, alt.altitude_m)
+        # the history stamps a sample's receive time t_s with its sample time (exact, not float32)
+        altitude = None if alt is None else AltimeterSample(alt.t_s, alt.altitude_m)
         if self.log.init_time_s is None:
             self._sent = None  # the offboard stream's hold, not a frame's command
             if altitude is None or att is None:
                 return
-            if self.slam.initialise(frame.image, t, altitude[1], attitude_quaternion(att)):
+            if self.slam.initialise(frame.image, t, altitude.y_r_m, attitude_quaternion(att)):
                 self.log.init_time_s = t
                 self._last_vision_s = t
                 self.log.events.append(
-                    f"t={t:.2f} s: SLAM initialised at y_r = {altitude[1]:.3f} m"
+                    f"t={t:.2f} s: SLAM initialised at y_r = {altitude.y_r_m:.3f} m"
                 )
             return
         guard_now = now if math.isfinite(now) else t
@@ -200,7 +201,7 @@ class FlightReplay:
     def _control_step(
         self,
         frame: Frame,
-        altitude: tuple[float, float] | None,
+        altitude: AltimeterSample | None,
         vz: float | None,
         att: Any,
         guard_now_s: float,
@@ -237,12 +238,6 @@ class FlightReplay:
         if step is None:
             return
         truth = self._truth if self.truth is None else self.truth.at(t)
-        row = step_row(t, ref, step, pose, att, truth, self._delta_m)
-        self.csv.write(row)
-        self.log.rows.append(
-            row
-            | {
-                "truth_x": float(truth.pos_m[0]) if truth else None,
-                "truth_y": float(truth.pos_m[1]) if truth else None,
-            }
-        )
+        rec = step_record(ref, pose, step, guarded, math.nan, att, truth, self._delta_m)
+        self.csv.write(rec.flight_log_row())
+        self.log.rows.append(rec.report_row())
