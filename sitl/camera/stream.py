@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from core.camera.image_protocol import frame_messages, jpeg_encode
 from core.vehicle_settings import CameraSettings, WorldSettings
 from sitl.camera.renderer import Renderer
+from sitl.camera.rtp_sender import RtpH264Sender
 
 
 class ImageStreamer:
@@ -61,16 +62,19 @@ class CapturedFrame:
 
     @property
     def handshake(self) -> mavlink2.MAVLink_message:
+        """The DATA_TRANSMISSION_HANDSHAKE (a frame sent in the MAVLink image protocol)."""
         return self.messages[1]
 
     @property
     def jpeg_bytes(self) -> int:
-        """Size of the JPEG (from the handshake)."""
-        return int(self.handshake.size)
+        """Size of the JPEG (from the handshake; 0 when the frame went by RTP only)."""
+        return int(self.handshake.size) if self.messages else 0
 
     @property
     def jpeg(self) -> bytes:
-        """The JPEG the data chunks carry."""
+        """The JPEG the data chunks carry (empty when the frame went by RTP only)."""
+        if not self.messages:
+            return b""
         packets = self.handshake.packets
         data = [m for m in self.messages if m.get_type() == "ENCAPSULATED_DATA"][:packets]
         return b"".join(bytes(m.data) for m in data)[: self.jpeg_bytes]
@@ -88,6 +92,8 @@ class CameraFeed:
     ) -> None:
         self.renderer = Renderer(camera, world, seed)
         self.streamer = ImageStreamer(camera)
+        self.rtp = None if camera.rtp_url is None else _rtp_sender(camera, seed)
+        self.mavlink_images = camera.mavlink_images or self.rtp is None
         self.period_s = 1.0 / camera.rate_hz
         self._next_slot = 0  # frame k is due at k * period_s
 
@@ -111,4 +117,27 @@ class CameraFeed:
 
     def _publish(self, t_s: float, image: np.ndarray) -> CapturedFrame:
         seq = self.streamer.seq
+        if self.rtp is not None:
+            self.rtp.send(image, t_s)
+        if not self.mavlink_images:  # RTP only: no JPEG, no messages
+            self.streamer.seq += 1
+            return CapturedFrame(t_s, seq, image, [])
         return CapturedFrame(t_s, seq, image, self.streamer.encode(image, t_s))
+
+    def close(self) -> None:
+        if self.rtp is not None:
+            self.rtp.close()
+
+
+def _rtp_sender(camera: CameraSettings, seed: int | np.random.SeedSequence) -> RtpH264Sender:
+    """The RTP sender of ``camera.rtp_url``, its SSRC and first sequence number from the seed."""
+    ssrc, first_sequence = np.random.default_rng(seed).integers(0, 2**32, size=2)
+    return RtpH264Sender(
+        str(camera.rtp_url),
+        camera.width_px,
+        camera.height_px,
+        camera.rate_hz,
+        bitrate_bps=camera.rtp_bitrate_bps,
+        ssrc=int(ssrc),
+        first_sequence=int(first_sequence),
+    )
