@@ -71,8 +71,8 @@ camera:
   color: gray                 # gray | bgr
   exposure_s: 0.01
   offset_body_m: [0.0, 0.0, 0.0]
-  fec_parity_fraction: 0.0    # parity chunks per data chunk, 0 = off; 0.2 with the extra 'fec'
-                              # (pip install -e '.[fec]', zfec: GPL-2+/TGPPL; docs/image-protocol.md)
+  fec_parity_fraction: 0.5    # parity chunks per data chunk (0 = off); frames survive 20 % loss
+  header_copies: 3            # trigger + handshake sent 3 times (docs/image-protocol.md, Parity)
   rtp_url: null               # e.g. udp://127.0.0.1:5600: also stream RTP H.264 (PyAV, extra 'video'),
   rtp_bitrate_bps: 1500000    # announced as VIDEO_STREAM_INFORMATION by camera component 100
   mavlink_images: true        # the MAVLink image protocol (false: RTP only, a lighter link)
@@ -93,7 +93,8 @@ front_camera:                 # second camera, MAVLink component 101 (MAV_COMP_I
   color: gray
   exposure_s: 0.01
   offset_body_m: [0.0, 0.0, 0.0]
-  fec_parity_fraction: 0.0
+  fec_parity_fraction: 0.5
+  header_copies: 3
   rtp_url: null
   rtp_bitrate_bps: 1500000
   mavlink_images: true

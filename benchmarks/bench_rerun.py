@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 import rerun as rr
 
+from core.camera.image_protocol import jpeg_encode
 from core.camera.model import CameraModel
 from core.settings import RerunSettings, SlamSettings, load_settings
 from gcs.frames.frame import Frame
@@ -30,7 +31,6 @@ from gcs.viz.rerun_view import FlightView
 from gcs.viz.scene import Scene
 from lab.slam.flights import hover_descent_hold
 from sitl.camera.renderer import Renderer
-from sitl.camera.stream import jpeg_encode
 
 TARGET_MB_PER_10_MIN = 160.0
 SEED = 0

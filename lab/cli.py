@@ -15,6 +15,7 @@ from gcs.chaos.cli import register as register_chaos
 from gcs.cli_console import settings_or_exit
 from gcs.diagnose.cli import register as register_diagnose
 from gcs.record.convert import convert
+from gcs.replay.cli import replay
 from lab.campaign.cli import register as register_campaign
 from lab.diagnose.cli import register as register_gap_bench
 from lab.ge_vision.cli import register as register_ge_vision
@@ -29,6 +30,7 @@ app.add_typer(sim_app, name="sim")
 console = Console()
 app.command("fly")(fly)
 app.command("convert")(convert)
+app.command("replay")(replay)
 register_diagnose(app)
 register_calibrate(app)
 register_gap_bench(app)

@@ -16,11 +16,12 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
 from core.camera import fec
+from core.camera.image_protocol import PAYLOAD_BYTES, frame_messages, jpeg_encode
 from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.connection import MavlinkConnection
-from sitl.camera.stream import PAYLOAD_BYTES, CameraFeed, frame_messages, jpeg_encode
+from sitl.camera.stream import CameraFeed
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 FRACTION = 0.2
@@ -32,7 +33,9 @@ IMAGE_TYPES = ("CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DA
 def caps() -> list:
     """Four real rendered frames with parity (moving camera, 0.9 m above the floor)."""
     feed = CameraFeed(
-        CameraSettings(fec_parity_fraction=FRACTION), WorldSettings(texture_size_m=3.0), seed=4
+        CameraSettings(fec_parity_fraction=FRACTION, header_copies=1),
+        WorldSettings(texture_size_m=3.0),
+        seed=4,
     )
     return [feed.capture(k / 15.0, np.array([0.02 * k, 0.0, 0.9]), LEVEL) for k in range(4)]
 

@@ -33,6 +33,11 @@ class Truth:
     pos_m: np.ndarray
     vel_m_s: np.ndarray
 
+    @classmethod
+    def of_sim_state(cls, s: SimState, t_s: float) -> Truth:
+        """The link's SIM_STATE sample, stamped ``t_s`` [s]."""
+        return cls(t_s=t_s, pos_m=np.array(s.pos_m), vel_m_s=np.array(s.vel_m_s))
+
 
 def attitude_quaternion(att: Attitude) -> np.ndarray:
     """Body (FLU) -> world (z up) quaternion [w, x, y, z] of ZYX Euler angles."""
@@ -55,6 +60,7 @@ class LiveState:
         self._on_text_cb = on_text
         self.altitude: AltimeterSample | None = None
         self.vz_m_s: float | None = None
+        self.vz_time_s: float | None = None  # sample time [s] of vz_m_s (vehicle clock)
         self.attitude: Attitude | None = None
         self.landed: LandedState | None = None
         self.truth: Truth | None = None
@@ -107,7 +113,7 @@ class LiveState:
 
     def _on_vz(self, v: Any) -> None:
         self._seen(v.vehicle_time_s)
-        self.vz_m_s = v.vz_m_s
+        self.vz_m_s, self.vz_time_s = v.vz_m_s, v.vehicle_time_s
 
     def _on_attitude(self, att: Attitude) -> None:
         self._seen(att.vehicle_time_s)
@@ -125,5 +131,4 @@ class LiveState:
         self.delta_true_m = delta_m
 
     def _on_sim_state(self, s: SimState) -> None:
-        now = self.clock.now()
-        self.truth = Truth(t_s=now, pos_m=np.array(s.pos_m), vel_m_s=np.array(s.vel_m_s))
+        self.truth = Truth.of_sim_state(s, self.clock.now())

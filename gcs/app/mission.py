@@ -24,7 +24,7 @@ from core.settings import Settings
 from gcs.app.flight_console import FlightConsole, StatusSample
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
-from gcs.app.live_state import LiveState, attitude_quaternion
+from gcs.app.live_state import LiveState, Truth, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
@@ -32,7 +32,7 @@ from gcs.control.planar_hold import STAY, PathPoint
 from gcs.control.safety import GuardAction, GuardedCommand, SafetyGuard
 from gcs.control.table_pass_laws import VisionGate
 from gcs.frames.frame import Frame
-from gcs.link.api import HOLD, CommandTimeout, LandedState, Vehicle
+from gcs.link.api import HOLD, Attitude, CommandTimeout, LandedState, Vehicle
 from gcs.record.columns import Columns
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
@@ -112,6 +112,8 @@ class FlightPlan:
         return f"reference step to {self.reference_m} m"
 
 
+SIM_TRUTH = "simulator (SIM_STATE)"
+
 LOG_COLUMNS = (
     *("t", "z_ref", "vz_cmd", "alt", "vz", "z_vision", "roll", "pitch", "x", "y"),
     *("truth_x", "truth_y", "truth_z", "truth_vz", "delta_true", "fault_flag", "j"),
@@ -137,6 +139,7 @@ class FlightLog:
     armed: bool = False
     slam_lost_frames: int = 0
     preflight: dict[str, Any] | None = None
+    truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled
 
     @property
     def median_latency_ms(self) -> float:
@@ -149,6 +152,62 @@ class FlightLog:
         truth = np.column_stack([r.column("truth_x"), r.column("truth_y"), r.column("truth_z")])
         known = np.isfinite(truth).all(axis=1)
         return slam[known], truth[known]
+
+
+def slam_camera_components(settings: Settings) -> frozenset[int]:
+    """The target system's components whose image stream feeds SLAM (the vehicle, camera 1)."""
+    return frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT})
+
+
+@dataclass(frozen=True, slots=True)
+class FrameInputs:
+    """What a frame's FRAME_IN note records (``gcs.record.tlog_notes``): the vehicle times [s]
+    of the altitude, vertical speed and attitude samples it is processed with and, in the
+    control loop, the guard's ``now`` and last-receive times (None: none)."""
+
+    altitude_t_s: float | None
+    vz_t_s: float | None
+    attitude_t_s: float | None
+    guard_now_s: float | None = None
+    link_rx_s: float | None = None
+
+
+def step_record(
+    ref: Reference,
+    pose: SlamPose,
+    step: StepResult,
+    guarded: GuardedCommand,
+    latency_ms: float,
+    att: Attitude | None,
+    truth: Truth | None,
+    delta_true_m: float | None,
+) -> VisionStepRecord:
+    """The record of one vision step, with the attitude and truth at the step."""
+    det = step.detection
+    q = pose.q_body_to_world
+    return VisionStepRecord(
+        t_s=pose.t_s,  # the frame time (meas.t_s may be later: now_s)
+        z_ref_m=ref.z_m,
+        y_r_m=step.meas.y_r_m,
+        y_i_m_s=step.meas.y_i_m_s,
+        slam_pos_m=(float(pose.pos_m[0]), float(pose.pos_m[1]), step.meas.y_v_m),
+        slam_q_wxyz=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+        residual=det.residual,
+        j=det.j,
+        fault=det.fault,
+        delta_hat_m=det.delta_m,
+        law_vz_m_s=step.vz_world_m_s,
+        sent=guarded.command,
+        guard_action=guarded.action,
+        latency_ms=latency_ms,
+        roll_rad=att.roll_rad if att else None,
+        pitch_rad=att.pitch_rad if att else None,
+        truth_pos_m=(
+            (float(truth.pos_m[0]), float(truth.pos_m[1]), float(truth.pos_m[2])) if truth else None
+        ),
+        truth_vz_m_s=float(truth.vel_m_s[2]) if truth else None,
+        delta_true_m=delta_true_m,
+    )
 
 
 class Mission:
@@ -192,7 +251,7 @@ class Mission:
         self.live = LiveState(
             vehicle, clock, on_text=lambda t: self.console.vehicle_text(t.severity, t.text)
         )
-        self.pump = FramePump(frozenset({settings.link.target_component, SLAM_CAMERA_COMPONENT}))
+        self.pump = FramePump(slam_camera_components(settings))
         self.front = (
             None
             if front_gate is None
@@ -352,6 +411,7 @@ class Mission:
             rf = await self.pump.next(self._wall(1.0))
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
+            self._frame_note(rf.frame, self._frame_inputs())
             q = attitude_quaternion(self.live.attitude)
             try:
                 ok = self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude.y_r_m, q)
@@ -384,12 +444,13 @@ class Mission:
                 if t - t_init >= self.plan.end_s:
                     self._event("hold complete")
                     return
+                now = max(now, t)
+                inputs = self._frame_inputs(now)
                 tracked = self._vision_step(rf, ref, self.plan.path(t - t_init))
                 wish = tracked[1].wish if tracked is not None else HOLD
                 if tracked is not None:
                     last_vision_s = t
                     self._last_step = tracked[1]
-                now = max(now, t)
             guarded = self.guard.apply(
                 now, wish, self._altitude_estimate(), last_vision_s, self.live.last_rx_vehicle_s
             )
@@ -402,6 +463,7 @@ class Mission:
                 self.log.setpoint_wall_s.append(sent_wall_s)
                 if rf.frame.latency_s is not None:
                     self.log.capture_latency_ms.append(latency_ms + rf.frame.latency_s * 1e3)
+                self._frame_note(rf.frame, inputs)
                 self._show_camera(rf.frame)  # the keypoints of this frame's track
                 self.slam.update_map()  # the keyframe work, off the frame -> setpoint path
                 if tracked is not None:
@@ -428,6 +490,30 @@ class Mission:
             self._event(f"safety guard resumes control after {now - self._hold_since:.2f} s")
             self._hold_since = None
         self._guard_state = state
+
+    def _frame_inputs(self, guard_now_s: float | None = None) -> FrameInputs:
+        """The sample times of the telemetry now and, in the control loop, the guard's times."""
+        alt, att = self.live.altitude, self.live.attitude
+        return FrameInputs(
+            alt.t_s if alt is not None else None,
+            self.live.vz_time_s,
+            att.vehicle_time_s if att is not None else None,
+            guard_now_s,
+            self.live.last_rx_vehicle_s if guard_now_s is not None else None,
+        )
+
+    def _frame_note(self, frame: Frame, inputs: FrameInputs) -> None:
+        """The .tlog record (for replay) of which frame was processed with which inputs,
+        written after the frame's setpoint; frames of a video source are recorded too (the
+        MAVLink image stream is in the .tlog already)."""
+        if self.notes is None:
+            return
+        if self.frames is not None:
+            self.notes.frame_image(frame.t_s, frame.seq, frame.image)
+        i = inputs
+        self.notes.frame_taken(
+            frame.t_s, i.altitude_t_s, i.vz_t_s, i.attitude_t_s, i.guard_now_s, i.link_rx_s
+        )
 
     def _altitude_estimate(self) -> float | None:
         """The SLAM altitude of the last tracked frame (for the guard's envelope) [m]."""
@@ -472,32 +558,9 @@ class Mission:
         latency_ms: float,
     ) -> VisionStepRecord:
         """The record of one vision step, with the attitude and (simulator) truth now."""
-        truth, att, det = self.live.truth, self.live.attitude, step.detection
-        q = pose.q_body_to_world
-        return VisionStepRecord(
-            t_s=pose.t_s,  # the frame time (meas.t_s may be later: now_s)
-            z_ref_m=ref.z_m,
-            y_r_m=step.meas.y_r_m,
-            y_i_m_s=step.meas.y_i_m_s,
-            slam_pos_m=(float(pose.pos_m[0]), float(pose.pos_m[1]), step.meas.y_v_m),
-            slam_q_wxyz=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-            residual=det.residual,
-            j=det.j,
-            fault=det.fault,
-            delta_hat_m=det.delta_m,
-            law_vz_m_s=step.vz_world_m_s,
-            sent=guarded.command,
-            guard_action=guarded.action,
-            latency_ms=latency_ms,
-            roll_rad=att.roll_rad if att else None,
-            pitch_rad=att.pitch_rad if att else None,
-            truth_pos_m=(
-                (float(truth.pos_m[0]), float(truth.pos_m[1]), float(truth.pos_m[2]))
-                if truth
-                else None
-            ),
-            truth_vz_m_s=float(truth.vel_m_s[2]) if truth else None,
-            delta_true_m=self.live.delta_true_m,
+        live = self.live
+        return step_record(
+            ref, pose, step, guarded, latency_ms, live.attitude, live.truth, live.delta_true_m
         )
 
     def _record(self, rec: VisionStepRecord) -> None:

@@ -1,16 +1,34 @@
-"""The ground station's own signals written into the flight's .tlog as NAMED_VALUE_FLOAT.
+"""The ground station's own records written into the flight's .tlog.
 
 They are recorded, not sent: the vehicle never sees them. With them a .tlog holds the whole
-flight-log contract (``gcs convert``), not only what the vehicle said.
+flight-log contract (``gcs convert``) and what ``gcs replay`` needs, not only what the vehicle
+said. They come from their own component, :data:`NOTES_COMPONENT` (MAV_COMP_ID_LOG) of the
+GCS's system, numbered 0, 1, 2, ... on their own, so tools that count sequence gaps per
+component (pymavlink's ``mavloss``) see neither them nor the link's sent packets as lost.
+
+- ``NAMED_VALUE_FLOAT`` per outer-loop step: the signals of :data:`NOTE_NAMES`.
+- ``DEBUG_FLOAT_ARRAY`` :data:`FRAME_NOTE` per camera frame the mission took, written after the
+  setpoint it gave (so it never delays one): time_usec = the frame's exposure time t, data =
+  :data:`FRAME_FIELDS` as offsets from t [s, vehicle clock, float32; NaN when none]: the sample
+  times of the altitude, vertical speed and attitude it was processed with, and the guard's
+  "now" and last-telemetry time, so that a replay uses exactly the same inputs.
+- A frame of a video source (not in the .tlog otherwise) as image-protocol messages
+  (:func:`frame_image`, JPEG quality :data:`VIDEO_JPEG_QUALITY`), before its ``FRAME_IN``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from core.camera.image_protocol import frame_messages, jpeg_encode
 from gcs.link.tlog import TlogWriter
+
+NOTES_COMPONENT = mavlink2.MAV_COMP_ID_LOG
+"""The component id of the recorded-only notes (155, "logging component")."""
 
 #: flight-log column -> NAMED_VALUE_FLOAT name (at most 10 characters). vz_cmd is not among
 #: them: the SET_POSITION_TARGET_LOCAL_NED actually sent is in the .tlog already.
@@ -21,6 +39,14 @@ NOTE_NAMES: Mapping[str, str] = {
     "j": "J_EVAL",
 }
 
+FRAME_NOTE = "FRAME_IN"
+"""DEBUG_FLOAT_ARRAY name of the per-frame input record."""
+FRAME_FIELDS = ("altitude_t", "vz_t", "attitude_t", "guard_now", "link_rx_t")
+"""The record's data, each minus the frame's time [s]."""
+DEBUG_ARRAY_LENGTH = 58  # DEBUG_FLOAT_ARRAY.data
+VIDEO_JPEG_QUALITY = 95
+"""Recorded video frames are JPEG (the image protocol's type), so a replay of a video-source
+flight sees them slightly changed, not bit-identical."""
 
 #: NAMED_VALUE_FLOAT name -> flight-log column, for readers (with the SITL's fault truth)
 NOTE_COLUMNS: Mapping[str, str] = {
@@ -30,11 +56,15 @@ NOTE_COLUMNS: Mapping[str, str] = {
 
 
 class TlogNotes:
-    """Packs GCS signals as NAMED_VALUE_FLOAT from ``system``/``component`` into ``tlog``."""
+    """Packs GCS records from ``system``/``component`` into ``tlog``, numbering them."""
 
-    def __init__(self, tlog: TlogWriter, system: int, component: int) -> None:
+    def __init__(self, tlog: TlogWriter, system: int, component: int = NOTES_COMPONENT) -> None:
         self._tlog = tlog
         self._mav = mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
+
+    def _record(self, msg: mavlink2.MAVLink_message) -> None:
+        self._tlog.write(bytes(msg.pack(self._mav)))
+        self._mav.seq = (self._mav.seq + 1) % 256
 
     def write(self, t_s: float, values: Mapping[str, float | None]) -> None:
         """Record ``values`` (flight-log column names) at vehicle time ``t_s`` [s]."""
@@ -42,5 +72,34 @@ class TlogNotes:
         for column, value in values.items():
             if value is None or column not in NOTE_NAMES:
                 continue
-            msg = self._mav.named_value_float_encode(boot_ms, NOTE_NAMES[column].encode(), value)
-            self._tlog.write(bytes(msg.pack(self._mav)))
+            self._record(
+                self._mav.named_value_float_encode(boot_ms, NOTE_NAMES[column].encode(), value)
+            )
+
+    def frame_image(self, t_s: float, seq: int, image: np.ndarray) -> None:
+        """Record one frame (exposure time ``t_s`` [s], vehicle clock) as the image protocol's
+        trigger, handshake and chunks (no parity: the .tlog loses nothing)."""
+        height, width = image.shape[:2]
+        jpeg = jpeg_encode(image, VIDEO_JPEG_QUALITY)
+        for msg in frame_messages(jpeg, width, height, VIDEO_JPEG_QUALITY, t_s, seq):
+            self._record(msg)
+
+    def frame_taken(
+        self,
+        frame_t_s: float,
+        altitude_t_s: float | None,
+        vz_t_s: float | None,
+        attitude_t_s: float | None,
+        guard_now_s: float | None = None,
+        link_rx_s: float | None = None,
+    ) -> None:
+        """Record that the frame exposed at ``frame_t_s`` [s] is processed now, with the
+        telemetry samples of these vehicle times [s] and the guard's times (None: none)."""
+        times = (altitude_t_s, vz_t_s, attitude_t_s, guard_now_s, link_rx_s)
+        data = [math.nan if v is None else v - frame_t_s for v in times]
+        data += [0.0] * (DEBUG_ARRAY_LENGTH - len(data))  # trailing zeros are not sent
+        self._record(
+            self._mav.debug_float_array_encode(
+                max(0, round(frame_t_s * 1e6)), FRAME_NOTE.encode(), 0, data
+            )
+        )

@@ -26,6 +26,7 @@ def campaign_command(
 ) -> None:
     """Run scenarios x controllers x seeds x grid; results stream to Parquet (a re-run resumes,
     skipping finished runs); summary.csv and plots are written beside the table."""
+    from core.optional_extras import MissingExtraError
     from lab.campaign.executors import RunFailed
     from lab.campaign.overrides import OverrideError
     from lab.campaign.runner import run_campaign
@@ -41,8 +42,8 @@ def campaign_command(
             campaign, executor=executor, workers=workers, address=address, out_dir=out,
             console=console, show_progress=progress,
         )  # fmt: skip
-    except (CampaignSpecError, OverrideError, ValueError) as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+    except (CampaignSpecError, OverrideError, ValueError, MissingExtraError) as err:
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     except RunFailed as err:
         console.print(f"[red]{err}[/red] (finished runs are stored; re-run to resume)")

@@ -68,10 +68,16 @@ def train_cmd(
     the first one) is saved to --out, one file per seed (NAME-seedS.npz) when several."""
     import json
 
+    from core.optional_extras import MissingExtraError, import_extra
     from gcs.ge_vision.model import CHOSEN, THESIS_FAMILY
     from lab.ge_vision.dataset import Dataset
     from lab.ge_vision.train import SPREAD_FIELDS, fit_and_score, markdown_table, mean_sd
 
+    try:
+        import_extra("torch", "gcs ge-vision train")
+    except MissingExtraError as err:
+        console.print(str(err), style="red", markup=False, highlight=False)
+        raise typer.Exit(2) from None
     archs = list(THESIS_FAMILY) if search else [parse_arch(a) for a in arch or []] or [CHOSEN]
     seeds = seed or [0]
     keep = CHOSEN if CHOSEN in archs else archs[0]

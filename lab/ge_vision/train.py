@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from core.optional_extras import import_extra
 from gcs.ge_vision.model import Arch, GeNet, normalise
 from lab.ge_vision.dataset import Dataset
 from lab.ge_vision.evaluate import scores
@@ -28,13 +29,7 @@ class History:
 
 
 def _torch():
-    try:
-        import torch
-    except ImportError as err:
-        raise RuntimeError(
-            "training needs PyTorch: pip install -e '.[train]' (torch==2.13.0, CPU)"
-        ) from err
-    return torch
+    return import_extra("torch", "training (torch==2.13.0, CPU)")
 
 
 def build(arch: Arch):

@@ -25,6 +25,7 @@ def tune_command(
     """Tune controller parameters by simulation (thesis ch. 4): Polak-Ribiere CG with a
     finite-difference gradient (4.7) evaluated in parallel, the adjoint gradient (4.5)-(4.6)
     on the reduced model, or scipy BFGS / L-BFGS-B."""
+    from core.optional_extras import MissingExtraError
     from lab.campaign.executors import RunFailed
     from lab.tune.report import render
     from lab.tune.run import run_tuning
@@ -36,11 +37,11 @@ def tune_command(
     try:
         tuning = load_tuning(spec)
         record = run_tuning(tuning, executor=executor, workers=workers, address=address)
-    except (TuneSpecError, ValueError) as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+    except (TuneSpecError, ValueError, MissingExtraError) as err:
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(2) from None
     except RunFailed as err:
-        console.print(f"[red]{err}[/red]", highlight=False)
+        console.print(str(err), style="red", markup=False, highlight=False)
         raise typer.Exit(1) from None
     for table in render(record):
         console.print(table)

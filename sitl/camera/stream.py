@@ -1,11 +1,13 @@
-"""Camera frames as MAVLink image-transmission messages (see docs/image-protocol.md).
+"""The SITL camera: frames rendered on schedule and encoded as MAVLink image-transmission
+messages by ``core.camera.image_protocol`` (see docs/image-protocol.md).
 
-One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number),
+One frame = CAMERA_TRIGGER (time_usec = simulation time of the exposure, seq = frame number) and
 DATA_TRANSMISSION_HANDSHAKE (type JPEG, size, width, height, packets, payload, jpg_quality),
-then ``packets`` ENCAPSULATED_DATA messages (seqnr 0..packets-1, 253 data bytes each, the
-last zero padded), then optionally parity chunks (``core.camera.fec``: seqnr >= 0x8000) that
-let a receiver rebuild lost data chunks. Encoding is pure: it returns pymavlink message
-objects; the sender packs them with its own system/component ids and sequence numbers.
+both repeated ``camera.header_copies`` times, then ``packets`` ENCAPSULATED_DATA messages
+(seqnr 0..packets-1, 253 data bytes each, the last zero padded), then parity chunks
+(``core.camera.fec``: seqnr >= 0x8000) that let a receiver rebuild lost data chunks.
+Encoding is pure: it returns pymavlink message objects; the sender packs them with its own
+system/component ids and sequence numbers.
 """
 
 from __future__ import annotations
@@ -13,74 +15,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from core.camera import fec
+from core.camera.image_protocol import frame_messages, jpeg_encode
 from core.vehicle_settings import CameraSettings, WorldSettings
 from sitl.camera.renderer import Renderer
 from sitl.camera.rtp_sender import RtpH264Sender
-
-PAYLOAD_BYTES = 253  # ENCAPSULATED_DATA.data length
-MAX_PACKETS = 0xFFFF  # DATA_TRANSMISSION_HANDSHAKE.packets is uint16
-
-# The message factory only builds message objects; ids are applied by the sender's pack().
-_MAV = mavlink2.MAVLink(None, srcSystem=1, srcComponent=mavlink2.MAV_COMP_ID_CAMERA)
-
-
-def jpeg_encode(image: np.ndarray, quality: int) -> bytes:
-    """JPEG bytes of a grayscale or BGR uint8 image."""
-    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise ValueError(f"JPEG encoding failed for an image of shape {image.shape}")
-    return buf.tobytes()
-
-
-def frame_messages(
-    jpeg: bytes,
-    width: int,
-    height: int,
-    quality: int,
-    t_s: float,
-    seq: int,
-    parity_fraction: float = 0.0,
-) -> list[mavlink2.MAVLink_message]:
-    """The messages of one frame: trigger, handshake, the data chunks in seqnr order, then
-    ceil(parity_fraction x data chunks) parity chunks (per group; none for 0: the plain
-    protocol)."""
-    packets = math.ceil(len(jpeg) / PAYLOAD_BYTES)
-    if not 0 < packets <= MAX_PACKETS:
-        raise ValueError(f"a {len(jpeg)}-byte image does not fit 1..{MAX_PACKETS} packets")
-    msgs: list[mavlink2.MAVLink_message] = [
-        _MAV.camera_trigger_encode(round(t_s * 1e6), seq & 0xFFFFFFFF),
-        _MAV.data_transmission_handshake_encode(
-            mavlink2.MAVLINK_DATA_STREAM_IMG_JPEG,
-            len(jpeg),
-            width,
-            height,
-            packets,
-            PAYLOAD_BYTES,
-            quality,
-        ),
-    ]
-    padded = jpeg + bytes(packets * PAYLOAD_BYTES - len(jpeg))
-    chunks = [padded[i * PAYLOAD_BYTES : (i + 1) * PAYLOAD_BYTES] for i in range(packets)]
-    msgs += [_MAV.encapsulated_data_encode(i, chunk) for i, chunk in enumerate(chunks)]
-    tag = fec.frame_tag(seq)
-    for p, parity in enumerate(fec.encode_parity(chunks, parity_fraction)):
-        msgs.append(_MAV.encapsulated_data_encode(fec.parity_seqnr(tag, p), parity))
-    return msgs
 
 
 class ImageStreamer:
     """Turns frames into MAVLink messages, numbering frames 0, 1, 2, ..."""
 
     def __init__(self, camera: CameraSettings) -> None:
-        if camera.fec_parity_fraction > 0.0 and not fec.AVAILABLE:
-            raise RuntimeError(fec.MISSING)
         self.quality = camera.jpeg_quality
         self.parity_fraction = camera.fec_parity_fraction
+        self.header_copies = camera.header_copies
         self.seq = 0
 
     def encode(self, frame: np.ndarray, t_s: float) -> list[mavlink2.MAVLink_message]:
@@ -88,7 +38,14 @@ class ImageStreamer:
         jpeg = jpeg_encode(frame, self.quality)
         height, width = frame.shape[:2]
         msgs = frame_messages(
-            jpeg, width, height, self.quality, t_s, self.seq, self.parity_fraction
+            jpeg,
+            width,
+            height,
+            self.quality,
+            t_s,
+            self.seq,
+            self.parity_fraction,
+            self.header_copies,
         )
         self.seq += 1
         return msgs
@@ -104,9 +61,23 @@ class CapturedFrame:
     messages: list[mavlink2.MAVLink_message]
 
     @property
+    def handshake(self) -> mavlink2.MAVLink_message:
+        """The DATA_TRANSMISSION_HANDSHAKE (a frame sent in the MAVLink image protocol)."""
+        return self.messages[1]
+
+    @property
     def jpeg_bytes(self) -> int:
         """Size of the JPEG (from the handshake; 0 when the frame went by RTP only)."""
-        return int(self.messages[1].size) if self.messages else 0
+        return int(self.handshake.size) if self.messages else 0
+
+    @property
+    def jpeg(self) -> bytes:
+        """The JPEG the data chunks carry (empty when the frame went by RTP only)."""
+        if not self.messages:
+            return b""
+        packets = self.handshake.packets
+        data = [m for m in self.messages if m.get_type() == "ENCAPSULATED_DATA"][:packets]
+        return b"".join(bytes(m.data) for m in data)[: self.jpeg_bytes]
 
 
 class CameraFeed:
