@@ -12,13 +12,16 @@ from __future__ import annotations
 import asyncio
 import logging
 from collections import defaultdict
-from collections.abc import Callable
-from typing import Any
+from collections.abc import AsyncIterator, Callable
+from typing import Any, TypeVar
 
 Listener = Callable[[Any], None]
 _LOG = logging.getLogger(__name__)
 
 ANY = "*"  # subscribe to every message type
+
+
+T = TypeVar("T")
 
 
 class DropOldestQueue(asyncio.Queue[Any]):
@@ -85,6 +88,20 @@ class MessageBus:
     def latest(self, msg_type: str) -> Any | None:
         """The newest message of ``msg_type`` received so far, or None."""
         return self._latest.get(msg_type)
+
+    async def converted(
+        self, msg_type: str, convert: Callable[[Any], T | None], maxsize: int = 16
+    ) -> AsyncIterator[T]:
+        """Every later ``msg_type`` message through ``convert`` (None results are skipped), as
+        an async stream that unsubscribes when it is closed."""
+        q = self.subscribe(msg_type, maxsize)
+        try:
+            while True:
+                sample = convert(await q.get())
+                if sample is not None:
+                    yield sample
+        finally:
+            self.unsubscribe(msg_type, q)
 
     def subscriber_count(self, msg_type: str) -> int:
         return len(self._queues.get(msg_type, ()))

@@ -60,15 +60,8 @@ class SimTruth:
     def __init__(self, bus: MessageBus) -> None:
         self._bus = bus
 
-    async def _stream(self, msg_type: str, convert: Callable[[Any], T | None]) -> AsyncIterator[T]:
-        q = self._bus.subscribe(msg_type, QUEUE_SIZE)
-        try:
-            while True:
-                sample = convert(await q.get())
-                if sample is not None:
-                    yield sample
-        finally:
-            self._bus.unsubscribe(msg_type, q)
+    def _stream(self, msg_type: str, convert: Callable[[Any], T | None]) -> AsyncIterator[T]:
+        return self._bus.converted(msg_type, convert, QUEUE_SIZE)
 
     def _sim_state(self, msg: Any) -> SimState | None:
         home = self._bus.latest("HOME_POSITION")
