@@ -9,24 +9,13 @@ import asyncio
 from pathlib import Path
 
 import pytest
+from test_calibrate import LENS  # the one example distorted lens of the tests
 
-from core.camera.calibration import LensCalibration, write_opencv_yaml
-from core.camera.model import CameraModel
+from core.camera.calibration import write_opencv_yaml
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
 pytestmark = pytest.mark.slow
-NOMINAL = CameraModel()
-LENS = LensCalibration(
-    320,
-    240,
-    NOMINAL.k[0, 0] * 1.02,
-    NOMINAL.k[1, 1] * 0.99,
-    163.5,
-    116.5,
-    "radtan",
-    (-0.28, 0.08, 0.001, -0.0015, 0.0),
-)
 
 
 def fly(run_dir: Path, lens_file: str | None) -> dict:
