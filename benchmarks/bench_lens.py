@@ -16,22 +16,10 @@ import asyncio
 import json
 from pathlib import Path
 
-from core.camera.calibration import LensCalibration, write_opencv_yaml
-from core.camera.model import CameraModel
+from core.camera.calibration import EXAMPLE_LENS_FILE
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
-NOMINAL = CameraModel()
-LENS = LensCalibration(
-    320,
-    240,
-    NOMINAL.k[0, 0] * 1.02,
-    NOMINAL.k[1, 1] * 0.99,
-    163.5,
-    116.5,
-    "radtan",
-    (-0.28, 0.08, 0.001, -0.0015, 0.0),
-)
 CASES = {  # name -> (lens the SITL renders through, the SLAM's camera_file)
     "pinhole": (False, None),
     "lens, calibrated": (True, None),
@@ -48,8 +36,6 @@ def main() -> None:
     ap.add_argument("--json", type=Path, default=Path("bench_lens.json"))
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    lens_file = args.out / "lens.yaml"
-    write_opencv_yaml(LENS, lens_file)
     results = {}
     for name, (distorted, slam_camera) in CASES.items():
         settings = load_settings(
@@ -58,7 +44,7 @@ def main() -> None:
                 "clock.speed_factor": args.speed,
                 "rerun.mode": "off",
                 "link.heartbeat_timeout_s": 30.0,
-                "camera.calibration_file": str(lens_file.resolve()) if distorted else None,
+                "camera.calibration_file": str(EXAMPLE_LENS_FILE) if distorted else None,
                 "slam.camera_file": slam_camera,
             }
         )

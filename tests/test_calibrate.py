@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from core.camera.calibration import (
+    EXAMPLE_LENS_FILE,
     CalibrationError,
     LensCalibration,
     read_calibration,
@@ -32,16 +33,7 @@ from sitl.state import euler_to_quat
 PX_PER_M = 1000.0
 FLOOR_M = 1.6
 NOMINAL = CameraModel()  # 320 x 240, hfov 70 deg
-LENS = LensCalibration(  # a lens unlike the nominal pinhole: fx != fy, off-centre, barrel
-    320,
-    240,
-    NOMINAL.k[0, 0] * 1.02,
-    NOMINAL.k[1, 1] * 0.99,
-    163.5,
-    116.5,
-    "radtan",
-    (-0.28, 0.08, 0.001, -0.0015, 0.0),
-)
+LENS = read_calibration(EXAMPLE_LENS_FILE)  # fx != fy, off-centre, barrel
 
 
 @pytest.fixture(scope="module")

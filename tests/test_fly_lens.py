@@ -9,9 +9,8 @@ import asyncio
 from pathlib import Path
 
 import pytest
-from test_calibrate import LENS  # the one example distorted lens of the tests
 
-from core.camera.calibration import write_opencv_yaml
+from core.camera.calibration import EXAMPLE_LENS_FILE
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
@@ -31,10 +30,8 @@ def fly(run_dir: Path, lens_file: str | None) -> dict:
 
 
 def test_distorted_lens_flight_with_its_calibration(tmp_path: Path) -> None:
-    lens_file = tmp_path / "lens.yaml"
-    write_opencv_yaml(LENS, lens_file)
     pinhole = fly(tmp_path / "pinhole", None)
-    lens = fly(tmp_path / "lens", str(lens_file))
+    lens = fly(tmp_path / "lens", str(EXAMPLE_LENS_FILE))
     for r in (pinhole, lens):
         assert r.get("error") is None, r.get("error")
         assert r["landed"] is True and r["steps"] > 100

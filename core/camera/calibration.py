@@ -28,6 +28,9 @@ import yaml
 
 DistortionModel = Literal["none", "radtan", "equidistant"]
 RADTAN_LENGTHS = (4, 5, 8, 12, 14)
+EXAMPLE_LENS_FILE = Path(__file__).parent / "data" / "example-barrel-lens.yaml"
+"""An example 320 x 240 lens unlike the nominal pinhole (fx != fy, off-centre principal point,
+barrel distortion), OpenCV YAML: to try the calibrated-lens path without a real camera."""
 ROS_MODELS: dict[str, DistortionModel] = {
     "plumb_bob": "radtan",
     "rational_polynomial": "radtan",
