@@ -63,18 +63,12 @@ class BoxSettings(Strict):
     y_max_m: float
     height_m: float = Field(gt=0.0, le=10.0)
 
-    @field_validator("x_max_m")
+    @field_validator("x_max_m", "y_max_m")
     @classmethod
-    def _x_order(cls, v: float, info: Any) -> float:
-        if "x_min_m" in info.data and v <= info.data["x_min_m"]:
-            raise ValueError("x_max_m must be greater than x_min_m")
-        return v
-
-    @field_validator("y_max_m")
-    @classmethod
-    def _y_order(cls, v: float, info: Any) -> float:
-        if "y_min_m" in info.data and v <= info.data["y_min_m"]:
-            raise ValueError("y_max_m must be greater than y_min_m")
+    def _max_above_min(cls, v: float, info: Any) -> float:
+        low = info.field_name.replace("_max_", "_min_")
+        if low in info.data and v <= info.data[low]:
+            raise ValueError(f"{info.field_name} must be greater than {low}")
         return v
 
 
