@@ -55,7 +55,7 @@ def board_world(board: Board, folder: Path) -> tuple[WorldSettings, np.ndarray]:
     canvas[y0 : y0 + h, x0 : x0 + w] = img
     (folder / "world").mkdir(parents=True, exist_ok=True)
     path = folder / "world" / "floor.png"
-    cv2.imwrite(str(path), canvas[::-1])
+    cv2.imwrite(str(path), canvas)
     hw, hh = w / 2 / PX_PER_M, h / 2 / PX_PER_M
     corners = np.array([[-hw, -hh, 0], [hw, -hh, 0], [hw, hh, 0], [-hw, hh, 0]])
     world = WorldSettings(

@@ -126,12 +126,14 @@ def test_box_hides_the_floor_and_changes_only_its_silhouette(
 
 
 def test_marker_on_the_floor_is_drawn_where_the_model_projects_it(tmp_path) -> None:
-    """An image-file texture with one dark dot at a known world point."""
+    """An image-file texture with one dark dot at a known world point (the image as seen from
+    above: column along +x, top row at the largest y)."""
     size_m, ppm = 2.0, 400.0
     n = int(size_m * ppm)
     tex = np.full((n, n), 220, np.uint8)
     marker_xy = np.array([0.37, -0.21])
-    col, row = (marker_xy + size_m / 2) * ppm - 0.5
+    col = (marker_xy[0] + size_m / 2) * ppm - 0.5
+    row = (size_m / 2 - marker_xy[1]) * ppm - 0.5
     cv2.circle(tex, (round(col * 16), round(row * 16)), 16 * 6, 20, -1, cv2.LINE_AA, 4)
     path = tmp_path / "marker.png"
     cv2.imwrite(str(path), tex)

@@ -2,10 +2,11 @@
 
 A :class:`PlaneTexture` covers a rectangle of a plane with 2-D coordinates (a, b) in metres:
 level-0 texel (col, row) has its centre at a = a0 + (col + 0.5) / px_per_m,
-b = b0 + (row + 0.5) / px_per_m. It keeps a Gaussian pyramid (``cv2.pyrDown``: level-L texel
-c sits on level-0 texel 2^L c) so a distant view samples a pre-filtered level, not an aliased
-one. For the floor (a, b) = world (x, y) and the texture starts at (-size/2, -size/2): an
-image file's column runs along +x and its row along +y.
+b = b0 + (row + 0.5) / px_per_m (texel rows run along +b). It keeps a Gaussian pyramid
+(``cv2.pyrDown``: level-L texel c sits on level-0 texel 2^L c) so a distant view samples a
+pre-filtered level, not an aliased one. For the floor (a, b) = world (x, y) and the texture
+starts at (-size/2, -size/2). An image file is laid down as it reads seen from above (z up, x to
+the right): its columns run along +x, its top row lies at the largest y.
 
 The procedural texture is a "dead leaves" image (random overlapping polygons and discs whose
 sizes follow a 1/r^3 law, i.e. statistically scale invariant: ORB finds corners at every
@@ -157,5 +158,5 @@ def make_texture(
     if source == "procedural":
         img = procedural_texture(rows, cols, px_per_m, rng, color)
     else:
-        img = load_texture_image(source, rows, cols, color)
+        img = load_texture_image(source, rows, cols, color)[::-1]  # top row at the largest b
     return PlaneTexture.build(img, px_per_m, origin_m[0], origin_m[1])
