@@ -230,12 +230,10 @@ class ScenarioSpec:
     def __post_init__(self) -> None:
         if not self.outer_period_s >= self.inner_period_s > 0.0:
             raise ValueError("need outer_period_s >= inner_period_s > 0")
-        if not 0.0 <= self.rmse_from_s < self.duration_s:
-            raise ValueError("rmse_from_s must be in [0, duration_s)")
-        if not 0.0 <= self.outer_start_s < self.duration_s:
-            raise ValueError("outer_start_s must be in [0, duration_s)")
-        if not 0.0 <= self.step_at_s < self.duration_s:
-            raise ValueError("step_at_s must be in [0, duration_s)")
+        for name in ("rmse_from_s", "outer_start_s", "step_at_s"):
+            t_s = getattr(self, name)
+            if not 0.0 <= t_s < self.duration_s:
+                raise ValueError(f"{name} = {t_s} s lies outside the {self.duration_s} s flight")
         if self.takeoff_vz_m_s < 0.0:
             raise ValueError("takeoff_vz_m_s must be >= 0 (0: start airborne)")
         if self.baseline not in self.controllers:

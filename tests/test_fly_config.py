@@ -76,3 +76,20 @@ def test_a_flight_with_the_config_file_uses_its_gain_and_threshold(tmp_path: Pat
     flag, j = rows["fault_flag"].to_numpy() > 0.5, rows["j"].to_numpy()
     assert np.array_equal(flag, j > J_TH)
     assert not np.array_equal(flag, j > 0.2)  # the table's J_th would flag other steps
+
+
+def test_a_config_that_does_not_fit_the_scenario_is_refused_before_flying(tmp_path: Path) -> None:
+    """scenario.duration_s 4 s is shorter than bebop-hover's 5 s RMSE start: exit code 2 with
+    the offending values, and no vehicle started (no run folder written)."""
+    from typer.testing import CliRunner
+
+    from lab.cli import app
+
+    path = tmp_path / "short.yaml"
+    path.write_text("scenario:\n  duration_s: 4\n", encoding="utf-8")
+    res = CliRunner().invoke(
+        app, ["fly", "--controller", "pd", "--config", str(path), "--rerun", "off"]
+    )
+    assert res.exit_code == 2, res.output
+    said = " ".join(res.output.split())
+    assert "does not fit bebop-hover: rmse_from_s = 5.0 s lies outside the 4.0 s flight" in said

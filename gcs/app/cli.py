@@ -91,6 +91,12 @@ def fly(
         overrides["rerun.mode"] = rerun
     settings = settings_or_exit(console, config, overrides)
     seed_value = settings.seed if seed is None else seed
+    try:  # the scenario's own values under the configuration: a misfit is a config error
+        for c in controllers:
+            chosen.outer_loop(chosen.vehicle_settings(settings, c), c, seed_value)
+    except ValueError as err:
+        console.print(f"[red]configuration does not fit {scenario}: {err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
     if url is None and (arm or camera_url):
         raise typer.BadParameter("--arm and --camera-url are for a vehicle at --url")
     if url is not None and not arm:
