@@ -238,16 +238,30 @@ def default_config_text() -> str:
     return resources.files("core").joinpath("data/config.yaml").read_text(encoding="utf-8")
 
 
+def _layered(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """``top`` over ``base``: sections (mappings) merge key by key, anything else replaces."""
+    out = dict(base)
+    for key, value in top.items():
+        below = out.get(key)
+        both = isinstance(below, dict) and isinstance(value, dict)
+        out[key] = _layered(below, value) if both else value
+    return out
+
+
 def load_settings(
     path: str | Path | None = None, overrides: dict[str, Any] | None = None
 ) -> Settings:
-    """Load ``path`` (or the embedded default), apply dotted ``overrides``, validate."""
+    """The embedded default with ``path`` on top (a file names only what it changes), then
+    dotted ``overrides``, validated."""
+    data = parse_yaml(default_config_text(), "config.yaml (embedded default)", ConfigError)
     if path is None:
         source = "config.yaml (embedded default)"
-        data = parse_yaml(default_config_text(), source, ConfigError)
     else:
         source = str(path)
-        data = read_yaml(path, ConfigError, "configuration")
+        mine = read_yaml(path, ConfigError, "configuration")
+        if mine is not None and not isinstance(mine, dict):
+            raise ConfigError(f"{source}: the top level must be a mapping of sections")
+        data = _layered(data, mine or {})
     for dotted, value in (overrides or {}).items():
         node = data
         *parents, leaf = dotted.split(".")

@@ -105,3 +105,19 @@ def test_cli_config_check(tmp_path: Path) -> None:
     res = runner.invoke(app, ["config", "check", str(bad)])
     assert res.exit_code == 2
     assert "camera.rate_hz" in res.output
+
+
+def test_a_file_names_only_what_it_changes(tmp_path: Path) -> None:
+    """A partial file lies over the embedded default: its keys change, every other key keeps the
+    embedded value (texture_px_per_m 400, not the schema's 200), lists are replaced whole."""
+    path = tmp_path / "mine.yaml"
+    path.write_text("world:\n  texture_size_m: 2.5\n  boxes: []\nseed: 7\n", encoding="utf-8")
+    mine, default = load_settings(path), load_settings()
+    assert mine.world.texture_size_m == 2.5 and mine.seed == 7 and mine.world.boxes == []
+    assert mine.world.texture_px_per_m == default.world.texture_px_per_m == 400.0
+    assert mine.model_dump(exclude={"seed", "world"}) == default.model_dump(
+        exclude={"seed", "world"}
+    )
+    path.write_text("- a list\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="top level must be a mapping"):
+        load_settings(path)
