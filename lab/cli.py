@@ -7,12 +7,11 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from gcs.app.cli import fly
 from gcs.calibrate.cli import register as register_calibrate
 from gcs.chaos.cli import register as register_chaos
-from gcs.cli_console import settings_or_exit
+from gcs.cli_console import make_console, settings_or_exit
 from gcs.diagnose.cli import register as register_diagnose
 from gcs.record.convert import convert
 from gcs.replay.cli import replay
@@ -27,7 +26,7 @@ app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
 config_app = typer.Typer(no_args_is_help=True, help="Configuration files.")
 app.add_typer(config_app, name="config")
 app.add_typer(sim_app, name="sim")
-console = Console()
+console = make_console()
 app.command("fly")(fly)
 app.command("convert")(convert)
 app.command("replay")(replay)

@@ -8,12 +8,11 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
-from gcs.cli_console import settings_or_exit
+from gcs.cli_console import make_console, settings_or_exit
 
-console = Console()
+console = make_console()
 
 
 def _fmt(value: object, spec: str = ".4f") -> str:

@@ -17,7 +17,6 @@ import signal
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
 
 from gcs.chaos.spec import (
     ChaosSpec,
@@ -27,11 +26,12 @@ from gcs.chaos.spec import (
     parse_delay,
     parse_window,
 )
+from gcs.cli_console import make_console
 
 if TYPE_CHECKING:
     from gcs.chaos.camera import CameraFaultSpec
 
-console = Console()
+console = make_console()
 
 
 def build_spec(

@@ -10,8 +10,10 @@ import typer
 from rich.console import Console
 from rich.table import Table as RichTable
 
+from gcs.cli_console import make_console
+
 ge_app = typer.Typer(no_args_is_help=True, help="GE detection from optical flow (thesis 5.3).")
-console = Console()
+console = make_console()
 
 
 @ge_app.command("dataset")

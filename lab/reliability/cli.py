@@ -8,12 +8,11 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 
 from core.settings import Settings
-from gcs.cli_console import settings_or_exit
+from gcs.cli_console import make_console, settings_or_exit
 
-console = Console()
+console = make_console()
 reliability_app = typer.Typer(no_args_is_help=True, help="Chaos matrix and soak flights.")
 
 
