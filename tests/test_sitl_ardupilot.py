@@ -5,6 +5,7 @@ the vehicle's own timestamps (simulation time)."""
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -26,15 +27,27 @@ class Recorder:
         self.t_s = 0.0
         self.log: list[tuple[float, Any]] = []
 
+    def _keep(self, m: Any) -> None:
+        if hasattr(m, "time_boot_ms"):
+            self.t_s = m.time_boot_ms * 1e-3
+        self.log.append((self.t_s, m))
+
     def pump(self, wall_s: float) -> None:
         end = time.monotonic() + wall_s
         while time.monotonic() < end:
             m = self.conn.recv_match(blocking=True, timeout=0.02)
-            if m is None:
-                continue
-            if hasattr(m, "time_boot_ms"):
-                self.t_s = m.time_boot_ms * 1e-3
-            self.log.append((self.t_s, m))
+            if m is not None:
+                self._keep(m)
+
+    def drain(self) -> None:
+        """Read what is already queued: ``t_s`` is then the newest vehicle time sent."""
+        while (m := self.conn.recv_match(blocking=False)) is not None:
+            self._keep(m)
+
+    def later_stamp(self, since: int, after_s: float, skip: int = 1) -> float:
+        """The vehicle time of the (skip + 1)-th distinct stamp > ``after_s`` in log[since:]."""
+        stamps = sorted({t for t, _ in self.log[since:] if t > after_s})
+        return stamps[min(skip, len(stamps) - 1)] if stamps else math.inf
 
     def wait(self, mtype: str, cond: Any, wall_s: float = 10.0) -> Any:
         start = len(self.log)
@@ -80,6 +93,7 @@ def test_pymavlink_guided_velocity_then_guid_timeout_stop() -> None:
         rec.pump(1.0 / SPEED)
         t_first = rec.t_s
         while rec.t_s - t_first < 3.0:  # velocity targets for 3 s (simulation time)
+            rec.drain()
             conn.mav.set_position_target_local_ned_send(
                 0,
                 1,
@@ -98,7 +112,7 @@ def test_pymavlink_guided_velocity_then_guid_timeout_stop() -> None:
                 0,
                 0,
             )
-            t_last = rec.t_s
+            t_last, sent_at = rec.t_s, len(rec.log)  # sent after vehicle time t_last
             rec.pump(0.1)
         stop_text = rec.wait("STATUSTEXT", lambda m: "stopping" in m.text, wall_s=10.0)
         t_stop = next(t for t, m in rec.log if m is stop_text)
@@ -109,8 +123,15 @@ def test_pymavlink_guided_velocity_then_guid_timeout_stop() -> None:
         assert moving and min(moving) > 0.4  # obeys the targets until they expire
         # then stops: LOCAL_POSITION_NED carries the flow estimate (noise sd 0.01 m/s)
         assert stopped and abs(sum(stopped) / len(stopped)) < 0.02
-        # Expiry measured on the vehicle clock; the slack is the link and loop latency (sped up).
-        assert t_stop - t_last == pytest.approx(GUID_TIMEOUT_S, abs=0.2)
+        # Expiry on the vehicle clock, GUID_TIMEOUT after the vehicle received the last target:
+        # it was sent after vehicle time t_last and received before the second vehicle time
+        # stamped after it (under load a sped-up SITL's clock runs on while a packet waits).
+        t_received_by = rec.later_stamp(sent_at, t_last)
+        assert t_last + GUID_TIMEOUT_S - 0.2 <= t_stop <= t_received_by + GUID_TIMEOUT_S + 0.2, (
+            t_last,
+            t_received_by,
+            t_stop,
+        )
         conn.set_mode("LAND")
         assert rec.ack(mavutil.mavlink.MAV_CMD_DO_SET_MODE) == 0
         rec.wait("STATUSTEXT", lambda m: m.text.startswith("Disarmed"), wall_s=20.0)
