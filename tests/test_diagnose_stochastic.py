@@ -69,7 +69,7 @@ def _dynamics(vehicle: VehicleDescription, truth: dict[str, float], seed: int) -
         cmd = 0.4 + 0.05 * np.sin(2 * np.pi * 1.3 * t) + 0.02 * rng.standard_normal(len(t))
         ch = Channel(
             "dynamics", f"d{i}", t, np.zeros_like(z), np.zeros_like(z), z, np.gradient(z, DT_S),
-            inputs={"cmd": cmd},
+            inputs={"cmd": cmd, "t_full": t, "cmd_full": cmd},
             constants={"max_thrust_n": vehicle.weight_n / 0.4, "mass_kg": vehicle.mass_kg},
         )  # fmt: skip
         lib = build_library(vehicle, {"dynamics": [ch]})
@@ -113,4 +113,17 @@ def test_faults_at_the_same_flight_times_are_flagged_as_scheduled() -> None:
     test = [scheduled(f"b{i}", 10 + i) for i in range(2)]
     fit = identify(train, test, [c.residual for c in train], [c.residual for c in test], R_M)
     assert fit is not None and fit.episodes_train >= 6
-    assert fit.time_scheduled
+    assert fit.time_scheduled and not fit.recognised
+
+
+def test_random_faults_on_flights_of_one_plan_are_not_taken_for_scheduled() -> None:
+    """Every flight steps through the same heights at the same times, so height-driven random
+    onsets bunch in flight time; judged against the fitted process on those same heights, they
+    are still random."""
+    plan = [1.5, 0.3, 1.2, 0.35, 0.9, 0.25]
+    train = [_altimeter(f"a{i}", plan, 15.0, TRUE, 40 + i) for i in range(3)]
+    test = [_altimeter(f"b{i}", plan, 15.0, TRUE, 50 + i) for i in range(3)]
+    fit = identify(train, test, [c.residual for c in train], [c.residual for c in test], R_M)
+    assert fit is not None and fit.episodes_train >= 6
+    assert not fit.time_scheduled, fit.schedule_p_value
+    assert fit.recognised

@@ -135,6 +135,24 @@ def test_range_surface_jump_settles_with_first_order_lag():
     assert d == pytest.approx(-0.3982360, rel=1e-6)
 
 
+@pytest.mark.parametrize("settle_s", [0.0, 0.4])
+def test_range_surface_jump_series_equals_the_calls_in_turn(settle_s: float) -> None:
+    """delta_series over a table pass (irregular steps) gives what delta gives call by call."""
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.005, 0.03, 400))
+    surface = np.where((t > 2.0) & (t < 5.0), 0.45, 0.0)
+    one, batch = (ALTIMETER_FAULTS.create("range_surface_jump", settle_s=settle_s) for _ in "ab")
+    one.reset(rng)
+    batch.reset(rng)
+    pairs = zip(t, surface, strict=True)
+    calls = [one.delta(ctx(float(ti), 0.8, surface_m=float(s))) for ti, s in pairs]
+    half = len(t) // 2  # in two parts: the state carries over
+    series = np.concatenate([batch.delta_series(t[:half], surface[:half]),
+                             batch.delta_series(t[half:], surface[half:])])  # fmt: skip
+    np.testing.assert_allclose(series, calls, rtol=1e-12, atol=1e-12)
+    assert min(calls) < -0.3
+
+
 def test_ge_bias_fault_hand_value():
     bias = ALTIMETER_FAULTS.create("ge_bias")
     bias.reset(np.random.default_rng(0))

@@ -26,7 +26,7 @@ from gcs.diagnose.channels import FAR_Z_OVER_R, Channel, nominal_ground_ratio
 from gcs.diagnose.signals import lag_filter
 from gcs.diagnose.vehicle import VehicleDescription
 from gcs.diagnose.where import WINDOW_S
-from plugins.base import AltimeterContext, FloatArray, ParamSpec
+from plugins.base import FloatArray, ParamSpec
 from plugins.effects import EFFECTS
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.ground_effect import GROUND_EFFECTS
@@ -178,8 +178,8 @@ def lag_coefficient(
     """The one-step gain a of the plugin's lag at step dt (y += a (u - y)), probed on a step.
 
     The probe also checks the plugin is a first-order linear lag (the second step must give
-    1 - (1 - a)^2), so that it can be applied to whole series at once (with the step-mean
-    input of :func:`gcs.diagnose.signals.lag_filter`, as the plugin sees a held command).
+    1 - (1 - a)^2), so that it can be applied to whole series at once
+    (:func:`gcs.diagnose.signals.lag_filter`, the same lag on a sampled input).
     """
     model = cls(**_plugin_kwargs(cls, vehicle, params))
     model.reset(np.zeros(1))
@@ -190,10 +190,16 @@ def lag_coefficient(
     return a
 
 
+def _on_channel(ch: Channel, series_full: FloatArray) -> FloatArray:
+    """A series on the unbroken analysis grid (``t_full``) at the channel's samples."""
+    return np.interp(ch.t, ch.inputs["t_full"], series_full)
+
+
 def _lag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        a = lag_coefficient(cls, vehicle, p, ch.dt_s)
-        lagged = lag_filter(ch.inputs["cmd"], a)
+        t_full = ch.inputs["t_full"]
+        a = lag_coefficient(cls, vehicle, p, float(t_full[1] - t_full[0]))
+        lagged = _on_channel(ch, lag_filter(ch.inputs["cmd_full"], a))
         return _thrust(ch, p, lagged) * nominal_ground_ratio(vehicle, ch.height_m)
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
@@ -214,7 +220,7 @@ def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) ->
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         delay = _delay_of(cls, vehicle, p)
-        cmd = np.interp(ch.t - delay, ch.t, ch.inputs["cmd"])
+        cmd = np.interp(ch.t - delay, ch.inputs["t_full"], ch.inputs["cmd_full"])
         return _thrust(ch, p, cmd) * nominal_ground_ratio(vehicle, ch.height_m)
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
@@ -294,13 +300,8 @@ def _surface_jump(
         model = cls(**{k: v for k, v in p.items() if k in cls.parameters})
         model.reset(np.random.default_rng(0))
         x = ch.inputs["x"]
-        out = np.empty(len(ch.t))
-        r = vehicle.rotor_radius_m
-        for i, (t, ref, xi) in enumerate(zip(ch.t, ch.nominal, x, strict=True)):
-            surface = p["surface_m"] if x0 <= xi <= x1 else 0.0
-            ctx = AltimeterContext(float(t), float(ref), float(ref) - surface, surface, 0.0, r)
-            out[i] = ref + model.delta(ctx)
-        return out
+        surface = np.where((x >= x0) & (x <= x1), p["surface_m"], 0.0)
+        return ch.nominal + model.delta_series(ch.t, surface)
 
     notes = f"surface under x in [{x0:.2f}, {x1:.2f}] m (range_weight at its default)"
     return Candidate(name, "range_surface_jump", "altimeter", specs, predict, "fault", notes)

@@ -281,7 +281,9 @@ def dynamics_channel(
         nominal=nominal,
         height_m=height,
         vz_m_s=sig.vz_m_s[keep],
-        inputs={"cmd": cmd},
+        # the unbroken series too: a lag or a delay of the command runs through the samples
+        # left out (contact, saturation), never across the gaps they leave
+        inputs={"cmd": cmd, "t_full": sig.t, "cmd_full": sig.cmd},
         constants={
             "max_thrust_n": max_thrust_n,
             "mass_kg": vehicle.mass_kg,

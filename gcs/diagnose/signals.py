@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 from scipy.signal import savgol_filter
@@ -49,24 +51,29 @@ def is_held(x: FloatArray, min_repeat: float = 0.3) -> bool:
 
 
 def first_order_lag(u: FloatArray, dt_s: float, tau_s: float) -> FloatArray:
-    """First-order lag y' = (u - y) / tau of a sampled input, y0 = u0.
-
-    y[n] = y[n-1] + a (m[n] - y[n-1]), a = 1 - exp(-dt/tau), with m[n] = (u[n-1] + u[n]) / 2
-    the mean input over the step (exact for a linearly varying input to first order), so the
-    discrete lag has no half-step advance.
-    """
+    """First-order lag y' = (u - y) / tau of a sampled input, y0 = u0 (see :func:`lag_filter`)."""
     if tau_s <= 0.0:
         return np.asarray(u, dtype=np.float64)
     return lag_filter(u, -float(np.expm1(-dt_s / tau_s)))
 
 
 def lag_filter(u: FloatArray, a: float) -> FloatArray:
-    """y[n] = y[n-1] + a (m[n] - y[n-1]) with m[n] the step-mean input (see first_order_lag)."""
+    """The first-order lag whose one-step gain on a held input is ``a`` (a = 1 - exp(-dt/tau)),
+    applied exactly to the sampled input taken as linear between samples (first-order hold):
+
+        y[n] = (1 - a) y[n-1] + (a - b) u[n-1] + b u[n],  b = 1 + a / ln(1 - a)
+
+    (b = 1 at a = 1: no lag). Unlike a held (or step-mean) input, this adds no delay of its own
+    at any tau, so a lag much shorter than a sample step stays a lag and is not read as a
+    delay; y starts at u[0].
+    """
     from scipy.signal import lfilter
 
     u = np.asarray(u, dtype=np.float64)
-    m = np.concatenate((u[:1], 0.5 * (u[1:] + u[:-1])))
-    y, _ = lfilter([a], [1.0, -(1.0 - a)], m, zi=[(1.0 - a) * u[0]])
+    if a >= 1.0:
+        return u.copy()
+    b = 1.0 + a / math.log1p(-a)
+    y, _ = lfilter([b, a - b], [1.0, -(1.0 - a)], u, zi=[(1.0 - b) * u[0]])
     return y
 
 

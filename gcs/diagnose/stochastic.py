@@ -16,9 +16,14 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
 - **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
   (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
   this plugin's fault.
-- **Random or scheduled** (reported): onsets at the same flight times in every flight (like the
-  ``scheduled`` fault plugin's windows), a permutation test of the alignment of onset times
-  across flights (each flight's onsets shifted circularly at random).
+- **Random or scheduled**: a random process has Poisson onsets, a scheduled fault (the
+  ``scheduled`` plugin's windows) starts at the same flight times in every flight. The
+  statistic is the mean distance from each onset to the nearest onset of another flight; its
+  null distribution comes from the fitted process itself, its onsets drawn on every flight's
+  own height trajectory (``N_ONSET_DRAWS`` times), so flights with the same plan, which also
+  bunch height-driven random onsets in time, are judged against that bunching. Onsets more
+  aligned than the fitted random process gives (p < ``SCHEDULE_ALPHA``) are a time-scheduled
+  fault: not this plugin.
 - **Closure in distribution**: per z/R band of the test flights, the 1-Wasserstein distance
   (``scipy.stats.wasserstein_distance``) between the real residual and the residual the
   simulator gives on the same height trajectory, without the fault (noise only) and with the
@@ -54,8 +59,11 @@ LR_ALPHA = 0.01
 RECOGNISED_CLOSURE = 0.1
 """The fitted process must lower the Wasserstein distance to the real residual by this much
 (the floor a true model leaves is often most of W_before on flights of a minute)."""
-SCHEDULE_ALPHA = 0.01
-N_PERMUTATIONS = 500
+SCHEDULE_ALPHA = 0.001
+N_ONSET_DRAWS = 1999
+"""Onsets this unlikely under the fitted random process are taken as scheduled (a strict
+level: real random episodes must not be lost to it; a scheduled fault's onsets align to the
+detector's resolution, far beyond any draw)."""
 N_DRAWS = 6
 """Draws of the fitted process. The real residual is compared with all draws pooled; each draw
 with the others pooled gives the null spread (two realisations of a random process never match
@@ -117,7 +125,8 @@ class StochasticFit:
     w_null_limit_m: float
     noise_m: float
     schedule_p_value: float = 1.0
-    """Permutation p-value of onsets aligned in flight time across flights (small: scheduled)."""
+    """p-value of onsets this aligned in flight time across flights under the fitted random
+    process (small: a time-scheduled fault)."""
 
     @property
     def closure(self) -> float:
@@ -146,13 +155,17 @@ class StochasticFit:
     def recognised(self) -> bool:
         """Enough episodes on the train flights, and on the test flights the process brings the
         simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
-        ``time_scheduled`` is reported, not required: flights with the same plan (steps at the
-        same flight times) also align height-driven random episodes in time.
-        (Whether it grows near the ground is ``height_dependent``: flights that stay inside
-        the fault zone cannot show it. ``w_null_limit_m`` is reported, not required: a few
+        The onsets must not be ``time_scheduled`` (aligned in flight time beyond what the
+        fitted random process gives on the same height trajectories). (Whether it grows near
+        the ground is ``height_dependent``: flights that stay inside the fault zone cannot
+        show it. ``w_null_limit_m`` is reported, not required: a few
         dozen episodes leave the distance of even the true process to the real flights
         above the spread of its own draws.)"""
-        return bool(self.episodes_train >= MIN_EPISODES and self.closure >= RECOGNISED_CLOSURE)
+        return bool(
+            self.episodes_train >= MIN_EPISODES
+            and self.closure >= RECOGNISED_CLOSURE
+            and not self.time_scheduled
+        )
 
     @property
     def fragment(self) -> dict[str, object]:
@@ -397,7 +410,9 @@ def identify(
         w_floor_m=float(np.median(null)) / max(n_all, 1),
         w_null_limit_m=float(np.mean(null) + 3.0 * np.std(null, ddof=1)) / max(n_all, 1),
         noise_m=noise_m,
-        schedule_p_value=schedule_p_value([*train, *test], [*eps_train, *eps_test], seed),
+        schedule_p_value=schedule_p_value(
+            [*train, *test], [*eps_train, *eps_test], params, rotor_radius_m, seed
+        ),
     )
 
 
@@ -411,25 +426,53 @@ def _nearest_other(onsets: Sequence[np.ndarray]) -> float:
     return float(np.mean(np.concatenate(d))) if d else math.inf
 
 
+def draw_onsets(
+    ch: Channel, params: Mapping[str, float], rotor_radius_m: float, rng: np.random.Generator
+) -> FloatArray:
+    """Onset times [s] of the fitted process on one flight's height trajectory: the plugin's
+    cumulative hazard rate_hz * p(z) against Exp(1) thresholds, no onset inside an episode
+    (durations U(min_duration_s, max_duration_s))."""
+    p = proximity(ch.height_m, rotor_radius_m, params["zone_z_over_r"], params["full_z_over_r"])
+    dt = np.diff(ch.t, prepend=ch.t[0])
+    hazard = np.cumsum(params["rate_hz"] * p * dt)
+    out, free_from = [], float(ch.t[0])
+    while True:
+        k0 = int(np.searchsorted(ch.t, free_from))
+        if k0 >= len(ch.t):
+            break
+        base = hazard[k0 - 1] if k0 > 0 else 0.0
+        k = int(np.searchsorted(hazard, base + rng.exponential(), side="left"))
+        if k >= len(ch.t):
+            break
+        out.append(float(ch.t[k]))
+        free_from = out[-1] + rng.uniform(params["min_duration_s"], params["max_duration_s"])
+    return np.asarray(out)
+
+
 def schedule_p_value(
-    channels: Sequence[Channel], episodes: Sequence[Episode], seed: int = 0
+    channels: Sequence[Channel],
+    episodes: Sequence[Episode],
+    params: Mapping[str, float],
+    rotor_radius_m: float,
+    seed: int = 0,
 ) -> float:
-    """p-value that the onsets are no more aligned in flight time across flights than random
-    (each flight's onsets shifted circularly by a uniform offset, N_PERMUTATIONS times)."""
-    spans = {ch.log: (float(ch.t[0]), float(ch.t[-1] - ch.t[0])) for ch in channels}
+    """p-value that the onsets are no more aligned in flight time across flights than the
+    fitted random process makes them on the same flights (``N_ONSET_DRAWS`` draws)."""
+    starts = {ch.log: float(ch.t[0]) for ch in channels}
+    # an episode under way when the log starts has no observed onset
     onsets = [
-        np.array([e.t0_s - t0 for e in episodes if e.log == log]) for log, (t0, _) in spans.items()
+        np.array([e.t0_s - t0 for e in episodes if e.log == log and e.t0_s - t0 > SMOOTH_S])
+        for log, t0 in starts.items()
     ]
     if sum(len(o) > 0 for o in onsets) < 2:
         return 1.0
     observed = _nearest_other(onsets)
     rng = np.random.default_rng(seed)
-    durations = [d for _, d in spans.values()]
     hits = 0
-    for _ in range(N_PERMUTATIONS):
-        shifted = [(o + rng.uniform(0, d)) % d for o, d in zip(onsets, durations, strict=True)]
-        hits += _nearest_other(shifted) <= observed
-    return (hits + 1) / (N_PERMUTATIONS + 1)
+    for _ in range(N_ONSET_DRAWS):
+        drawn = [draw_onsets(ch, params, rotor_radius_m, rng) - starts[ch.log] for ch in channels]
+        hits += _nearest_other(drawn) <= observed
+    return (hits + 1) / (N_ONSET_DRAWS + 1)
 
 
 def _turbulence(

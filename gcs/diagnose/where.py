@@ -128,20 +128,41 @@ def bootstrap_bin_se(
     """Standard error of each bin's mean under the null, by moving-block bootstrap of ``noise``.
 
     ``labels`` give each sample's bin (-1: none). The resampled series keeps the bins of the
-    original positions, so the number and layout of samples per bin are preserved.
+    original positions, so the number and layout of samples per bin are preserved. A block
+    whose positions all lie in one bin adds a sum of ``block`` consecutive noise samples to it
+    (a difference of prefix sums); only blocks across a bin edge are summed sample by sample.
     """
     n = len(noise)
+    noise = np.asarray(noise, dtype=np.float64)
     n_blocks = -(-n // block)
-    onehot = np.zeros((n, n_bins), dtype=np.float64)
     valid = labels >= 0
-    onehot[np.nonzero(valid)[0], labels[valid]] = 1.0
-    counts = onehot.sum(axis=0)
+    counts = np.bincount(labels[valid], minlength=n_bins).astype(np.float64)
+    padded = np.full(n_blocks * block, -1, dtype=np.int64)
+    padded[:n] = labels
+    per_block = padded.reshape(n_blocks, block)
+    uniform = np.all(per_block == per_block[:, :1], axis=1) & (per_block[:, 0] >= 0)
+    # the last block may be cut short by the end of the series
+    lengths = np.minimum(block, n - block * np.arange(n_blocks))
+    uni, mixed = np.flatnonzero(uniform), np.flatnonzero(~uniform)
+    prefix = np.concatenate(([0.0], np.cumsum(noise)))
+    mixed_pos = (mixed[:, None] * block + np.arange(block)[None, :]).ravel()
+    mixed_ok = mixed_pos < n
+    onehot = np.zeros((len(mixed_pos), n_bins))
+    lab = np.where(mixed_ok, padded[mixed_pos], -1)
+    onehot[np.flatnonzero(lab >= 0), lab[lab >= 0]] = 1.0
     means = []
     for chunk in range(0, BOOTSTRAP_REPLICATES, 20):
         b = min(20, BOOTSTRAP_REPLICATES - chunk)
         starts = rng.integers(0, n - block + 1, size=(b, n_blocks))
-        idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(b, -1)[:, :n]
-        means.append((noise[idx] @ onehot) / np.maximum(counts, 1.0))
+        s_uni = starts[:, uni]
+        sums_uni = prefix[s_uni + lengths[uni]] - prefix[s_uni]
+        flat = (np.arange(b)[:, None] * n_bins + per_block[uni, 0][None, :]).ravel()
+        sums = np.bincount(flat, weights=sums_uni.ravel(), minlength=b * n_bins)
+        sums = sums.reshape(b, n_bins)
+        if len(mixed):
+            idx = (starts[:, mixed][:, :, None] + np.arange(block)[None, None, :]).reshape(b, -1)
+            sums += np.where(mixed_ok, noise[np.minimum(idx, n - 1)], 0.0) @ onehot
+        means.append(sums / np.maximum(counts, 1.0))
     return np.std(np.concatenate(means), axis=0, ddof=1)
 
 

@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from plugins.base import AltimeterContext, ParamSpec, resolve_params
+from plugins.base import AltimeterContext, FloatArray, ParamSpec, resolve_params
 from plugins.faults import ALTIMETER_FAULTS
 
 
@@ -52,3 +52,26 @@ class RangeSurfaceJump:
             self._delta_m = target + (self._delta_m - target) * math.exp(-dt / self.settle_s)
         self._t_s = ctx.t_s
         return self._delta_m
+
+    def delta_series(self, t_s: FloatArray, surface_m: FloatArray) -> FloatArray:
+        """``delta`` at each of the increasing times ``t_s`` [s] over the surfaces ``surface_m``
+        [m], as the same calls in turn would give (and leaving the same state), computed per
+        run of constant surface at once."""
+        t = np.asarray(t_s, dtype=np.float64)
+        target = -self.range_weight * np.asarray(surface_m, dtype=np.float64)
+        if len(t) == 0:
+            return np.zeros(0)
+        if np.any(np.diff(t) < 0.0) or (self._t_s is not None and t[0] < self._t_s):
+            raise ValueError("range_surface_jump: time went backwards")
+        if self.settle_s == 0.0:
+            out = target.copy()
+        else:
+            out = np.empty(len(t))
+            edges = np.flatnonzero(np.diff(target)) + 1
+            t_prev, d_prev = (t[0], target[0]) if self._t_s is None else (self._t_s, self._delta_m)
+            for a, b in zip((0, *edges), (*edges, len(t)), strict=True):
+                decay = np.exp(-(t[a:b] - t_prev) / self.settle_s)
+                out[a:b] = target[a] + (d_prev - target[a]) * decay
+                t_prev, d_prev = t[b - 1], out[b - 1]
+        self._t_s, self._delta_m = float(t[-1]), float(out[-1])
+        return out
