@@ -213,3 +213,21 @@ def test_unreadable_ulog_is_a_clear_error(tmp_path: Path) -> None:
     path.write_bytes(b"not a ulog at all")
     with pytest.raises(LogFormatError, match="PX4 ULog"):
         load_log(path)
+
+
+def test_the_frame_is_detected_from_gravity_or_the_heights(tmp_path: Path) -> None:
+    """No --z-down/--z-up: az holds -g in FRD (+g z up); without az, heights are negative in
+    NED; az and heights that disagree are an error asking for the frame."""
+    ned = load_log(_csv(tmp_path / "a.csv", "t,truth_z,az\n0,-1.0,-9.7\n0.01,-1.1,-9.9\n"))
+    assert np.allclose(ned["truth_z"], [1.0, 1.1]) and np.allclose(ned["az"], [9.7, 9.9])
+    assert "detected from az median -9.8" in ned.frame
+    heights = load_log(_csv(tmp_path / "b.csv", "t,alt\n0,-0.5\n0.01,-0.6\n"))
+    assert np.allclose(heights["alt"], [0.5, 0.6]) and "alt median" in heights.frame
+    up = load_log(_csv(tmp_path / "c.csv", "t,truth_z,az\n0,1.0,9.7\n0.01,1.1,9.9\n"))
+    assert np.allclose(up["truth_z"], [1.0, 1.1]) and up.frame == ""
+    with pytest.raises(LogFormatError, match="give --z-down or --z-up"):
+        load_log(_csv(tmp_path / "d.csv", "t,truth_z,az\n0,1.0,-9.7\n0.01,1.1,-9.9\n"))
+    given = load_log(
+        _csv(tmp_path / "e.csv", "t,alt\n0,-0.5\n0.01,-0.6\n"), LoadOptions(z_down=False)
+    )
+    assert np.allclose(given["alt"], [-0.5, -0.6])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +11,9 @@ import pytest
 from rerun.chunk import RrdReader
 from typer.testing import CliRunner
 
-from gcs.diagnose.logs import write_log
+from gcs.diagnose.logs import NEGATED_WHEN_Z_DOWN, FlightLog, load_logs, write_log
 from gcs.diagnose.pipeline import GapReport, diagnose, to_json
+from gcs.diagnose.signals import is_held
 from lab.cli import app
 from lab.diagnose.pseudo_real import (
     BEBOP,
@@ -184,3 +186,86 @@ def test_simulator_rerun_with_the_found_effect_closes_the_trajectory_gap(
     assert result.rmse_after_m < 0.6 * result.rmse_before_m
     low = [b for b in result.bands if b.hi <= 4.0]
     assert low and all(b.rmse_after_m < b.rmse_before_m for b in low)
+
+
+def _resampled(log: FlightLog, rate_hz: float) -> FlightLog:
+    """The log as a logger at ``rate_hz`` would have written it: continuous columns sampled
+    (linear), sample-and-hold sensor columns held (the newest value at or before each row)."""
+    t = log["t"]
+    grid = np.arange(t[0], t[-1], 1.0 / rate_hz)
+    cols = {"t": grid}
+    for c, v in log.columns.items():
+        if c == "t":
+            continue
+        if is_held(v):
+            cols[c] = v[np.searchsorted(t, grid, side="right") - 1]
+        else:
+            cols[c] = np.interp(grid, t, v)
+    return replace(log, columns=cols)
+
+
+def _as_ned(log: FlightLog) -> FlightLog:
+    """The log in NED/FRD: z, vertical speeds and specific force, y and pitch negated."""
+    return log.with_columns(**{c: -log[c] for c in NEGATED_WHEN_Z_DOWN if log.has(c)})
+
+
+def _reloaded(logs, rate_hz: float, folder: Path) -> list[FlightLog]:  # type: ignore[no-untyped-def]
+    """The logs resampled to ``rate_hz``, flipped to NED, written as CSV and loaded again."""
+    folder.mkdir()
+    paths = []
+    for g in logs:
+        paths.append(folder / f"{g.name}.csv")
+        write_log(_as_ned(_resampled(g, rate_hz)), paths[-1])
+    out = load_logs(paths)
+    assert all(g.frame.startswith("NED (z down), detected from az") for g in out)
+    assert all(np.median(g["truth_z"]) > 0.0 for g in out)
+    return out
+
+
+def _same_verdict(report: GapReport, reference: GapReport) -> None:
+    v, v0 = report.diagnosis.verdict, reference.diagnosis.verdict
+    # the family (thesis and cheeseman_bennett are one model: either may come first)
+    assert (v.family, v.channel, v.status) == (v0.family, v0.channel, v0.status)
+    assert abs(v.closure_test - v0.closure_test) < 0.05
+    assert report.main_where is not None and reference.main_where is not None
+    assert report.main_where.band == reference.main_where.band
+    assert any("detected from az" in n for n in report.notes)
+
+
+@pytest.mark.parametrize("rate_hz", [100.0, 500.0])
+def test_ned_logs_at_other_rates_get_the_same_verdict(
+    ge_logs, ge_report: GapReport, rate_hz: float, tmp_path: Path
+) -> None:  # type: ignore[no-untyped-def]
+    """Resampled (continuous columns sampled, held sensor columns held), flipped to NED and
+    written as CSV: the loader detects the frame from gravity in az, and the diagnosis of the
+    ground effect comes out as on the 200 Hz z-up logs."""
+    logs = _reloaded([*ge_logs[0], *ge_logs[1]], rate_hz, tmp_path / "logs")
+    _same_verdict(diagnose(logs[:2], logs[2:], nominal_vehicle(BEBOP), seed=0), ge_report)
+
+
+def test_a_50_hz_log_keeps_the_altimeter_verdict_and_blames_no_lag(ge_logs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """At 50 Hz the simulator's thrust command (new every 10 ms) is sampled slower than it
+    changes: the fast dynamics candidates are left out and say why, instead of a lag that
+    only smooths the folded-in content; the altimeter channel, resolved, keeps its verdict."""
+    hidden = Hidden(fault=("ge_bias", {"amplitude_m": 0.1, "decay_z_over_r": 1.5}))
+    train, test = _flights(hidden, seed=7)
+    reference = diagnose(train, test, nominal_vehicle(BEBOP), seed=0)
+    assert reference.diagnosis.verdict.family == "altimeter_ground_effect"
+    logs = _reloaded([*train, *test], 50.0, tmp_path / "logs")
+    report = diagnose(logs[:2], logs[2:], nominal_vehicle(BEBOP), seed=0)
+    _same_verdict(report, reference)
+    skipped = report.library.skipped
+    assert "not band-limited" in skipped["effect:actuator_lag@dynamics"]
+    assert "effect:latency@dynamics" in skipped
+    # the same ground-effect logs at 50 Hz: no fast effect is blamed for the dynamics gap
+    ge = _reloaded([*ge_logs[0], *ge_logs[1]], 50.0, tmp_path / "ge")
+    v = diagnose(ge[:2], ge[2:], nominal_vehicle(BEBOP), seed=0).diagnosis.verdict
+    assert v.family not in ("actuator_lag", "latency")
+
+
+def test_logs_without_thrust_say_which_channels_could_not_be_built(ge_logs) -> None:  # type: ignore[no-untyped-def]
+    train, test = ([replace(g, columns={c: v for c, v in g.columns.items() if c != "thrust_cmd"})
+                    for g in logs] for logs in ge_logs)  # fmt: skip
+    report = diagnose(train, test, nominal_vehicle(BEBOP), seed=0)
+    assert "dynamics" not in report.where
+    assert "channel dynamics not built: no column thrust_cmd" in report.notes

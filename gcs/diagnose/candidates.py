@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.diagnose.channels import FAR_Z_OVER_R, Channel, nominal_ground_ratio
+from gcs.diagnose.channels import ALIASED_BAND_RATIO, FAR_Z_OVER_R, Channel, nominal_ground_ratio
 from gcs.diagnose.signals import lag_filter
 from gcs.diagnose.vehicle import VehicleDescription
 from gcs.diagnose.where import WINDOW_S
@@ -310,6 +310,8 @@ def _surface_jump(
 # -- the library ----------------------------------------------------------------------------
 
 
+FAST_DYNAMICS = frozenset({"actuator_lag", "latency"})
+"""Families that live above a few Hz on the dynamics channel (need a resolved command)."""
 EFFECT_ADAPTERS = {
     "drag": _drag_candidate,
     "actuator_lag": _lag_candidate,
@@ -337,20 +339,29 @@ def build_library(
             else:
                 cands.append(_ground_effect_candidate(name, vehicle))
     top_m = max((float(np.max(ch.height_m)) for ch in channels.get("dynamics", ())), default=0.0)
+    band = max((ch.constants["cmd_band_ratio"] for ch in channels.get("dynamics", ())), default=0)
+    fast_ok = band < ALIASED_BAND_RATIO
     for ch_name in SENSOR_CHANNELS:
         if ch_name in channels:
             cands.append(_sensor_none(ch_name))
     for name in EFFECTS.names():
         cls = EFFECTS[name]
         family = getattr(cls, "family", None)
+        fast = family in FAST_DYNAMICS
+        if fast and "dynamics" in channels and not fast_ok:
+            skipped[f"effect:{name}@dynamics"] = (
+                f"thrust_cmd is not band-limited at the log rate (power near Nyquist {band:.2g} x "
+                "that at 1/8-1/4 of it: it changes as fast as it is logged, so its faster content "
+                "is folded in); a lag or a delay of the command cannot be told from that"
+            )
         if family in EFFECT_ADAPTERS:
-            if "dynamics" in channels:
+            if "dynamics" in channels and (fast_ok or not fast):
                 cands.append(EFFECT_ADAPTERS[family](name, cls, vehicle))
         elif family == "ceiling_effect":
             if "dynamics" in channels:
                 cands.append(_ceiling_candidate(name, cls, vehicle, top_m))
         elif family == "latency":
-            if "dynamics" in channels:
+            if "dynamics" in channels and fast_ok:
                 cands.append(_latency_dynamics(name, cls, vehicle))
             for ch_name in SENSOR_CHANNELS:
                 if ch_name in channels:

@@ -35,6 +35,10 @@ from plugins.ground_effect import GROUND_EFFECTS
 ANALYSIS_RATE_HZ = 50.0
 SMOOTHING_WINDOW_S = {"truth_z": 0.1, "az": 0.25, "z_vision": 1.0, "alt": 1.0}
 """Savitzky-Golay window per acceleration source (noisier sources need longer windows)."""
+MIN_SMOOTHING_STEPS = 20
+"""...and at least this many log steps: the filter's cut-off stays below 1/8 of the log's
+Nyquist frequency, so that what a slow log (50 Hz) aliases from a faster controller's command
+is filtered on both sides alike and not read as an actuator lag."""
 FAR_Z_OVER_R = 8.0
 """Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
 LANDED_MARGIN_M = 0.01
@@ -48,6 +52,11 @@ RESTING_CMD_FRACTION = 0.7
 """Resting: thrust_cmd below this fraction of the flight's median (hover) command; strong
 ground effect (ratio <= 4/3) lowers the hover command to 0.75 of it at most."""
 CHANNEL_UNITS = {"dynamics": "m/s^2", "altimeter": "m", "vision": "m", "closed_loop": "m"}
+ALIASED_BAND_RATIO = 0.5
+"""A thrust command whose power density in the top quarter of the log's band is at least this
+fraction of that at 1/8-1/4 of the Nyquist frequency is not band-limited at the log's rate (a
+command sampled slower than it changes: its fast content is folded in). A band-limited one
+falls off toward Nyquist by orders of magnitude."""
 PRACTICAL_GAP = {"dynamics": 0.05, "altimeter": 0.005, "vision": 0.005, "closed_loop": 0.005}
 """Smallest mean residual worth reporting per channel: 0.5 % of g, 5 mm."""
 
@@ -127,6 +136,23 @@ class FlightSignals:
     cmd: FloatArray | None
     cos_tilt: FloatArray
     landed: np.ndarray
+    cmd_band_ratio: float = 0.0
+    """See :func:`command_band_ratio` (0 without a command)."""
+
+
+def command_band_ratio(cmd: FloatArray, dt_s: float) -> float:
+    """Power density of the raw thrust command in the top quarter of the band (0.75-1 of the
+    Nyquist frequency) over that in 1/8-1/4 of it (Welch). Small for a command the log
+    resolves; about 1 or more when it changes as fast as the log samples it (aliased)."""
+    from scipy.signal import welch
+
+    if len(cmd) < 64:
+        return 0.0
+    f, p = welch(cmd - float(np.mean(cmd)), fs=1.0 / dt_s, nperseg=min(256, len(cmd)))
+    nyquist = 0.5 / dt_s
+    mid = float(np.mean(p[(f >= nyquist / 8) & (f < nyquist / 4)]))
+    top = float(np.mean(p[f >= 0.75 * nyquist]))
+    return top / mid if mid > 0.0 else 0.0
 
 
 def smooth(x: FloatArray, dt_s: float, window_s: float) -> FloatArray:
@@ -158,7 +184,7 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
         raise MissingColumnsError(
             f"{log.name}: every analysis needs a height column (truth_z, z_vision or alt)"
         )
-    window = SMOOTHING_WINDOW_S[source]
+    window = max(SMOOTHING_WINDOW_S[source], MIN_SMOOTHING_STEPS * dt)
     vz_full = (
         log["truth_vz"]
         if source == "truth_z" and log.has("truth_vz")
@@ -169,7 +195,8 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
         f_full = smooth(np.gradient(np.gradient(height_full, dt), dt), dt, window)
         f_full = f_full + vehicle.gravity_m_s2
     else:
-        accel_source, window = "az (IMU specific force, smoothed)", SMOOTHING_WINDOW_S["az"]
+        accel_source = "az (IMU specific force, smoothed)"
+        window = max(SMOOTHING_WINDOW_S["az"], MIN_SMOOTHING_STEPS * dt)
         f_full = smooth(log["az"], dt, window)
     cos_full = np.ones_like(t_full)
     if log.has("roll"):
@@ -185,7 +212,7 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     sl = slice(None, None, step)
     height = height_full[sl]
     vz = moving_average(vz_full, step)[sl]
-    landed = resting_mask(height, vz, cmd, round(ANALYSIS_RATE_HZ * 0.5))
+    landed = resting_mask(height, vz, cmd, max(1, round(0.5 / (dt * step))))
     rest_m = vehicle.rest_height_m
     if rest_m is None and landed.any():
         rest_m = float(np.median(height[landed]))
@@ -212,6 +239,7 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
         cmd=cmd,
         cos_tilt=cos_full[sl],
         landed=landed,
+        cmd_band_ratio=command_band_ratio(log["thrust_cmd"], dt) if log.has("thrust_cmd") else 0.0,
     )
 
 
@@ -259,7 +287,8 @@ def estimate_vehicle_thrust(
         raise MissingColumnsError(
             "the dynamics channel needs column thrust_cmd and a height column (truth_z best)"
         )
-    block = round(1.0 * ANALYSIS_RATE_HZ)
+    dt = float(np.median(np.diff(signals[0].t)))
+    block = max(1, round(1.0 / dt))  # 1 s of analysis samples
     return estimate_thrust_map(np.concatenate(us), np.concatenate(fs), vehicle, FAR_Z_OVER_R, block)
 
 
@@ -288,6 +317,7 @@ def dynamics_channel(
             "max_thrust_n": max_thrust_n,
             "mass_kg": vehicle.mass_kg,
             "t0_s": float(sig.log["t"][0]),
+            "cmd_band_ratio": sig.cmd_band_ratio,
         },
         source=sig.accel_source,
     )

@@ -34,7 +34,13 @@ def diagnose_command(
     ] = None,
     names: Annotated[str | None, typer.Option(help="header for header-less files")] = None,
     angles: Annotated[str, typer.Option(help="unit of roll/pitch: rad|deg")] = "rad",
-    z_down: Annotated[bool, typer.Option("--z-down", help="the logs are NED (z down)")] = False,
+    z_down: Annotated[
+        bool | None,
+        typer.Option(
+            "--z-down/--z-up",
+            help="the logs are NED (z down) / z up; default: detected from az or the heights",
+        ),
+    ] = None,
     time_unit: Annotated[str, typer.Option(help="unit of t: s|ms|us")] = "s",
     out: Annotated[Path, typer.Option(help="report directory")] = Path("diagnosis"),
     json_: Annotated[Path | None, typer.Option("--json", help="write the JSON here too")] = None,

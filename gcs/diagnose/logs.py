@@ -6,13 +6,18 @@ faulty y_r), ``vz`` [m/s] (y_i), ``z_vision`` [m] (y_v), ``az`` [m/s^2] (vertica
 force, +g at rest), ``roll``, ``pitch`` [rad], ``x``, ``y`` [m], ``truth_z`` [m],
 ``truth_vz`` [m/s]. Rows with NaN in a kept column, rows whose time does not increase and a
 truncated last line are dropped and counted, never fatal.
+
+Frame: a file in NED/FRD (z down) is converted to z up, by ``LoadOptions.z_down`` or, when it
+is None, detected (:func:`detect_z_down`): gravity's sign in ``az`` (+g in z up, -g in FRD at
+rest or hover) or, without ``az``, the sign of the heights (a vehicle above the floor has
+positive heights z up, negative z down). The log says which and why (``FlightLog.frame``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -61,14 +66,14 @@ class LoadOptions:
     """How to turn a foreign file into the contract.
 
     column_map: contract name -> name in the file (``--map truth_z=z``); names: header for a
-    header-less file; angles: unit of roll/pitch; z_down: the file is NED (z down);
-    time_unit: unit of ``t``.
+    header-less file; angles: unit of roll/pitch; z_down: the file is NED (z down), z up
+    (False), or None: detect it (:func:`detect_z_down`); time_unit: unit of ``t``.
     """
 
     column_map: Mapping[str, str] = field(default_factory=dict)
     names: tuple[str, ...] | None = None
     angles: AngleUnit = "rad"
-    z_down: bool = False
+    z_down: bool | None = None
     time_unit: TimeUnit = "s"
 
 
@@ -77,7 +82,8 @@ class FlightLog:
     """One flight in the contract: column name -> float64 array, all of the same length.
 
     dropped_rows: rows removed while loading, by reason (``nan:<column>``, ``time``,
-    ``truncated``); dropped_columns: columns removed because they were mostly NaN.
+    ``truncated``); dropped_columns: columns removed because they were mostly NaN; frame: the
+    file's vertical frame and how it was known (empty: z up as given).
     """
 
     name: str
@@ -85,6 +91,7 @@ class FlightLog:
     source: str = ""
     dropped_rows: Mapping[str, int] = field(default_factory=dict)
     dropped_columns: tuple[str, ...] = ()
+    frame: str = ""
 
     def __post_init__(self) -> None:
         if "t" not in self.columns:
@@ -121,13 +128,7 @@ class FlightLog:
 
     def with_columns(self, **columns: FloatArray) -> FlightLog:
         """A copy with columns added or replaced."""
-        return FlightLog(
-            self.name,
-            {**self.columns, **columns},
-            self.source,
-            self.dropped_rows,
-            self.dropped_columns,
-        )
+        return replace(self, columns={**self.columns, **columns})
 
     def dropped_summary(self) -> str:
         """One line: what was dropped while loading (empty if nothing)."""
@@ -258,18 +259,56 @@ def to_contract(
     if options.angles == "deg":
         for c in ANGLE_COLUMNS & values.keys():
             values[c] = np.deg2rad(values[c])
-    if options.z_down:
-        for c in NEGATED_WHEN_Z_DOWN & values.keys():
-            values[c] = -values[c]
     if len(values["t"]) < 2:
         raise LogFormatError(f"{source or name}: fewer than 2 usable rows after dropping bad ones")
+    if options.z_down is None:
+        z_down, frame = detect_z_down(values, source or name)
+    else:
+        z_down, frame = options.z_down, ("NED (z down), as given" if options.z_down else "")
+    if z_down:
+        for c in NEGATED_WHEN_Z_DOWN & values.keys():
+            values[c] = -values[c]
     return FlightLog(
         name,
         values,
         source,
         {k: v for k, v in dropped.items() if v},
         dropped_columns,
+        frame,
     )
+
+
+HEIGHT_COLUMNS = ("truth_z", "alt", "z_vision", "z_ref")
+GRAVITY_VOTE_M_S2 = 2.0
+"""|median az| above this is gravity's sign, whatever the vehicle does (hover: +-9.8)."""
+
+
+def detect_z_down(values: Mapping[str, FloatArray], where: str) -> tuple[bool, str]:
+    """(z down?, how it was known) from the file's own columns, before any conversion.
+
+    ``az`` (vertical specific force) holds gravity: its median is about +g z up and -g in FRD
+    while the vehicle rests or hovers. Without ``az``, the first height column: a vehicle above
+    the floor has a positive median height z up, a negative one z down. When both tell and
+    disagree, a clear error asks for the frame; when neither tells, z up.
+    """
+    votes: list[tuple[bool, str]] = []
+    if "az" in values and len(values["az"]):
+        med = float(np.median(values["az"]))
+        if abs(med) > GRAVITY_VOTE_M_S2:
+            votes.append((med < 0.0, f"az median {med:+.1f} m/s^2"))
+    for c in HEIGHT_COLUMNS:
+        if c in values and len(values[c]) and float(np.median(values[c])) != 0.0:
+            med = float(np.median(values[c]))
+            votes.append((med < 0.0, f"{c} median {med:+.2f} m"))
+            break
+    if len({down for down, _ in votes}) > 1:
+        why = "; ".join(w for _, w in votes)
+        raise LogFormatError(
+            f"{where}: cannot tell z up from z down ({why}); give --z-down or --z-up"
+        )
+    if not votes or not votes[0][0]:
+        return False, ""
+    return True, f"NED (z down), detected from {votes[0][1]}; converted to z up"
 
 
 def _strictly_increasing_mask(t: FloatArray) -> np.ndarray:
@@ -304,7 +343,7 @@ def load_logs(paths: Iterable[str | Path], options: LoadOptions | None = None) -
             k += 1
             name = f"{log.name}-{k}"
         seen.add(name)
-        logs.append(FlightLog(name, log.columns, log.source, log.dropped_rows, log.dropped_columns))
+        logs.append(replace(log, name=name))
     return logs
 
 
@@ -331,6 +370,4 @@ def uniform_time(log: FlightLog, max_jitter: float = 0.01) -> FlightLog:
         return log
     grid = np.arange(t[0], t[-1] + 0.5 * step, step)
     cols = {c: np.interp(grid, t, v) for c, v in log.columns.items() if c != "t"}
-    return FlightLog(
-        log.name, {"t": grid, **cols}, log.source, log.dropped_rows, log.dropped_columns
-    )
+    return replace(log, columns={"t": grid, **cols})

@@ -98,6 +98,7 @@ def diagnose(
         raise ValueError("need at least one train log and one test log")
     rng = np.random.default_rng(seed)
     notes: list[str] = [s for g in (*train, *test) if (s := g.dropped_summary())]
+    notes += [f"{g.name}: frame {g.frame}" for g in (*train, *test) if g.frame]
     sig_train = [flight_signals(g, vehicle) for g in train]
     sig_test = [flight_signals(g, vehicle) for g in test]
     thrust = _thrust_map(sig_train, vehicle, notes)
