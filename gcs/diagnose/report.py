@@ -52,7 +52,11 @@ def _stochastic_lines(s: dict[str, Any] | None) -> list[str]:
     word = "recognised" if s["recognised"] else "episodes found but not recognised"
     if s["time_scheduled"]:
         p_s = s["schedule_p_value"]
-        word += f"; onsets at the same flight times in every flight (p={p_s:.2g}): maybe scheduled"
+        word += (
+            f"; onsets aligned in flight time across flights beyond what the fitted random "
+            f"process gives on the same heights (p={p_s:.2g}): a time-scheduled fault, not "
+            "this plugin"
+        )
     lines = [
         f"- random altimeter faults ({word}): `stochastic_ge` rate_hz={p['rate_hz']:.3g}, "
         f"magnitude_m={p['magnitude_m']:.3g}, zone/full z/(4r)={p['zone_z_over_r']:.3g}/"
