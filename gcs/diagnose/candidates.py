@@ -339,7 +339,9 @@ def build_library(
             else:
                 cands.append(_ground_effect_candidate(name, vehicle))
     top_m = max((float(np.max(ch.height_m)) for ch in channels.get("dynamics", ())), default=0.0)
-    band = max((ch.constants["cmd_band_ratio"] for ch in channels.get("dynamics", ())), default=0)
+    # a channel that does not say (built by hand) is taken as resolved
+    dyn = channels.get("dynamics", ())
+    band = max((ch.constants.get("cmd_band_ratio", 0.0) for ch in dyn), default=0.0)
     fast_ok = band < ALIASED_BAND_RATIO
     for ch_name in SENSOR_CHANNELS:
         if ch_name in channels:
