@@ -269,3 +269,20 @@ def test_logs_without_thrust_say_which_channels_could_not_be_built(ge_logs) -> N
     report = diagnose(train, test, nominal_vehicle(BEBOP), seed=0)
     assert "dynamics" not in report.where
     assert "channel dynamics not built: no column thrust_cmd" in report.notes
+
+
+def test_flights_that_never_rest_take_the_resting_height_of_those_that_do(ge_logs) -> None:  # type: ignore[no-untyped-def]
+    """The hold flights never sit on the floor; a touchdown in them (a fault pushing the
+    vehicle down) is contact all the same: they get the landing flights' resting height."""
+    from gcs.diagnose.channels import flight_signals, pooled_rest_height
+
+    logs = [*ge_logs[0], *ge_logs[1]]
+    vehicle = nominal_vehicle(BEBOP)
+    own = [flight_signals(g, vehicle) for g in logs]
+    rests = {g.name: s.rest_height_m for g, s in zip(logs, own, strict=True)}
+    assert rests["train0"] is None and rests["test0"] is None  # holds only
+    assert rests["train1"] is not None and rests["test1"] is not None  # they land and sit
+    pooled = pooled_rest_height(logs, own, vehicle)
+    expected = float(np.median([rests["train1"], rests["test1"]]))
+    assert pooled[0].rest_height_m == pytest.approx(expected)
+    assert pooled[1] is own[1]  # a flight that rests keeps its own

@@ -138,6 +138,9 @@ class FlightSignals:
     landed: np.ndarray
     cmd_band_ratio: float = 0.0
     """See :func:`command_band_ratio` (0 without a command)."""
+    rest_height_m: float | None = None
+    """Height when sitting on the floor: the vehicle's, else this log's resting samples, else
+    None (a log that never rests; see :func:`pooled_rest_height`)."""
 
 
 def command_band_ratio(cmd: FloatArray, dt_s: float) -> float:
@@ -240,7 +243,24 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
         cos_tilt=cos_full[sl],
         landed=landed,
         cmd_band_ratio=command_band_ratio(log["thrust_cmd"], dt) if log.has("thrust_cmd") else 0.0,
+        rest_height_m=rest_m,
     )
+
+
+def pooled_rest_height(
+    logs: list[FlightLog], signals: list[FlightSignals], vehicle: VehicleDescription
+) -> list[FlightSignals]:
+    """Signals again for the logs that never rest, with the median resting height of the logs
+    that do: a flight that touches the floor without resting on it (a hard touchdown, a
+    bounce) has its contact left out too."""
+    known = [s.rest_height_m for s in signals if s.rest_height_m is not None]
+    if vehicle.rest_height_m is not None or not known or len(known) == len(signals):
+        return signals
+    pooled = replace(vehicle, rest_height_m=float(np.median(known)))
+    return [
+        s if s.rest_height_m is not None else flight_signals(g, pooled)
+        for g, s in zip(logs, signals, strict=True)
+    ]
 
 
 def resting_mask(

@@ -21,6 +21,7 @@ from gcs.diagnose.channels import (
     build_channels,
     estimate_vehicle_thrust,
     flight_signals,
+    pooled_rest_height,
 )
 from gcs.diagnose.closed_loop import closed_loop_channel
 from gcs.diagnose.fit import PARTIAL_CLOSURE, Diagnosis, FitResult, prediction, rank_and_decide
@@ -99,8 +100,9 @@ def diagnose(
     rng = np.random.default_rng(seed)
     notes: list[str] = [s for g in (*train, *test) if (s := g.dropped_summary())]
     notes += [f"{g.name}: frame {g.frame}" for g in (*train, *test) if g.frame]
-    sig_train = [flight_signals(g, vehicle) for g in train]
-    sig_test = [flight_signals(g, vehicle) for g in test]
+    logs = [*train, *test]
+    signals = pooled_rest_height(logs, [flight_signals(g, vehicle) for g in logs], vehicle)
+    sig_train, sig_test = signals[: len(train)], signals[len(train) :]
     thrust = _thrust_map(sig_train, vehicle, notes)
     ch_train = _channels(sig_train, vehicle, thrust)
     ch_test = _channels(sig_test, vehicle, thrust)
