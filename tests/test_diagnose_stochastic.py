@@ -127,3 +127,23 @@ def test_random_faults_on_flights_of_one_plan_are_not_taken_for_scheduled() -> N
     assert fit is not None and fit.episodes_train >= 6
     assert not fit.time_scheduled, fit.schedule_p_value
     assert fit.recognised
+
+
+def test_a_delay_picked_first_is_swapped_for_the_lag_once_ground_effect_is_in() -> None:
+    """Started from the latency fit (a delay mimics a short lag when ground effect is left
+    out), forward selection adds ground effect and the swap step replaces the delay by the
+    lag, judged by cross-validation on the train flights only."""
+    from gcs.diagnose.fit import far_cut_m, forward_select
+
+    vehicle = VehicleDescription(mass_kg=0.5, rotor_radius_m=R_M, arm_length_m=0.12)
+    truth = {"radius_scale": 4.0, "tau_s": 0.06}
+    train, test = _dynamics(vehicle, truth, 1), _dynamics(vehicle, truth, 2)
+    lib = build_library(vehicle, {"dynamics": train})
+    where = {"dynamics": locate([*train, *test], R_M, np.random.default_rng(0))}
+    d = rank_and_decide(lib, {"dynamics": train}, {"dynamics": test}, where, R_M)
+    delay = next(r.fit for r in d.ranking if r.fit.family == "latency")
+    none = d.none_candidates["dynamics"]
+    tau = where["dynamics"].tau_samples
+    fit = forward_select(delay, d.ranking, none, train, test, tau, far_cut_m(train, R_M))
+    assert {m.family for m in fit.members} == {"ground_effect_thrust", "actuator_lag"}, fit.effect
+    assert fit.closure_test >= 0.8

@@ -19,8 +19,11 @@ result explained, partial or unexplained.
   another family is added while it lowers the cross-validated gap across the train flights
   (fit on all train flights but one, judge on that one; halves of the flight when there is
   only one) by at least ``MIN_CV_GAIN`` of the nominal model's cross-validated gap; the test
-  flights take no part in the stopping rule. Each effect's share of the closure is the gain in
-  test closure when it joined.
+  flights take no part in the stopping rule. Then, by the same cross-validation, a member the
+  others make redundant is dropped (the forward rule backwards) and a member is swapped for an
+  effect of another family while that lowers the gap (the first effect was picked alone; next
+  to a second one, another may fit better: a lag, not a delay, once ground effect is in). Each effect's share of the closure is
+  the gain in test closure when it joined.
 - Scale terms where they belong: a ground-effect model only acts near the ground, so its
   thrust scale is fitted on the train samples far from the ground (with the GE model's own
   small far-field term), then held while the GE parameters are fitted on all samples.
@@ -31,8 +34,9 @@ result explained, partial or unexplained.
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -462,7 +466,7 @@ def _decide(
     main = combo[0]
     explained = {f.channel for f in combo}
     return Verdict(
-        first.fit.family,
+        main.family,
         main.effect,
         channel,
         status_of(main.closure_test),
@@ -500,6 +504,53 @@ def cv_gap(
     return math.sqrt(total / max(n, 1))
 
 
+def _pruned(
+    chosen: list[Candidate],
+    none: Candidate,
+    cv: Callable[[Sequence[Candidate], float], float],
+) -> list[Candidate]:
+    """Drop members the others make redundant: a member goes when the cross-validated gap
+    without it is less than ``MIN_CV_GAIN`` of the nominal one's above the gap with it (the
+    forward rule backwards; e.g. a delay added first, kept after a lag joined)."""
+    while len(chosen) > 1:
+        window = min(m.gap_window_s for m in chosen)
+        base = cv([none], window)
+        loss = [
+            ((cv([*chosen[:i], *chosen[i + 1 :]], window) - cv(chosen, window)) / base, i)
+            for i in range(len(chosen))
+        ]
+        worst, i = min(loss)
+        if base <= 0 or worst >= MIN_CV_GAIN:
+            break
+        chosen = [*chosen[:i], *chosen[i + 1 :]]
+    return chosen
+
+
+def _swapped(
+    chosen: list[Candidate],
+    pool: Sequence[Candidate],
+    cv: Callable[[Sequence[Candidate], float], float],
+) -> list[Candidate]:
+    """Replace members by effects of other families while that lowers the cross-validated gap
+    (same number of effects, judged on the shortest gap window of both sets): the first
+    effect was picked alone, and with a second one in the model another effect of the first
+    one's kind may fit better (e.g. a lag, not a delay, once ground effect is modelled)."""
+    for _ in range(len(chosen)):
+        best = None
+        for i, c in itertools.product(range(len(chosen)), pool):
+            if c.family in {m.family for m in chosen}:
+                continue
+            trial = [*chosen[:i], c, *chosen[i + 1 :]]
+            window = min(m.gap_window_s for m in (*chosen, *trial))
+            gain = cv(chosen, window) - cv(trial, window)
+            if gain > 0.0 and (best is None or gain > best[0]):
+                best = (gain, trial)
+        if best is None:
+            break
+        chosen = best[1]
+    return chosen
+
+
 def forward_select(
     first: FitResult,
     ranking: Sequence[Ranked],
@@ -523,6 +574,7 @@ def forward_select(
         if fam not in {c.family for c in pool} and len(pool) < SELECTION_POOL:
             pool.append(r.fit.members[0])
     chosen = list(first.members)
+    others = list(pool)  # a swap may bring back a family forward selection did not take
     cache: dict[tuple[tuple[str, ...], float], float] = {}
 
     def cv(members: Sequence[Candidate], window: float) -> float:
@@ -543,7 +595,9 @@ def forward_select(
             break
         chosen.append(best)
         pool = [c for c in pool if c.family != best.family]
-    if len(chosen) == len(first.members):
+    if len(chosen) > 1:
+        chosen = _swapped(_pruned(chosen, none, cv), others, cv)
+    if [m.key for m in chosen] == [m.key for m in first.members]:
         return first
     window = min(m.gap_window_s for m in chosen)
     closures = []
