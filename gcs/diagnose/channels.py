@@ -36,9 +36,9 @@ ANALYSIS_RATE_HZ = 50.0
 SMOOTHING_WINDOW_S = {"truth_z": 0.1, "az": 0.25, "z_vision": 1.0, "alt": 1.0}
 """Savitzky-Golay window per acceleration source (noisier sources need longer windows)."""
 MIN_SMOOTHING_STEPS = 20
-"""...and at least this many log steps: the filter's cut-off stays below 1/8 of the log's
-Nyquist frequency, so that what a slow log (50 Hz) aliases from a faster controller's command
-is filtered on both sides alike and not read as an actuator lag."""
+"""...and at least this many log steps, so the filter smooths at any log rate (its cut-off
+below about 1/8 of the log's Nyquist frequency, as a 0.1 s window has at 200 Hz; at 50 Hz a
+0.1 s window is 5 samples, which an order-3 fit passes almost unchanged)."""
 FAR_Z_OVER_R = 8.0
 """Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
 LANDED_MARGIN_M = 0.01

@@ -22,8 +22,8 @@ result explained, partial or unexplained.
   flights take no part in the stopping rule. Then, by the same cross-validation, a member the
   others make redundant is dropped (the forward rule backwards) and a member is swapped for an
   effect of another family while that lowers the gap (the first effect was picked alone; next
-  to a second one, another may fit better: a lag, not a delay, once ground effect is in). Each effect's share of the closure is
-  the gain in test closure when it joined.
+  to a second one, another may fit better: a lag, not a delay, once ground effect is in).
+  Each effect's share of the closure is the gain in test closure when it joined.
 - Scale terms where they belong: a ground-effect model only acts near the ground, so its
   thrust scale is fitted on the train samples far from the ground (with the GE model's own
   small far-field term), then held while the GE parameters are fitted on all samples.
