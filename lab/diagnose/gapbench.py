@@ -143,7 +143,10 @@ def _hidden_for(
     if kind == "outside:scheduled":
         windows = [(t, t + _u(rng, 1.0, 3.0)) for t in (5.0, 15.0, 25.0)]
         params: dict[str, Any] = {
-            "windows_s": windows, "low_m": 0.02, "high_m": 0.15, "sample_period_s": 0.5
+            "windows_s": windows,
+            "low_m": 0.02,
+            "high_m": 0.15,
+            "sample_period_s": 0.5,
         }
         fault = ("scheduled", params)
         return Hidden(fault=fault), ()
