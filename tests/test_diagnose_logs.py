@@ -217,7 +217,7 @@ def test_unreadable_ulog_is_a_clear_error(tmp_path: Path) -> None:
 
 def test_the_frame_is_detected_from_gravity_or_the_heights(tmp_path: Path) -> None:
     """No --z-down/--z-up: az holds -g in FRD (+g z up); without az, heights are negative in
-    NED; az and heights that disagree are an error asking for the frame."""
+    NED."""
     ned = load_log(_csv(tmp_path / "a.csv", "t,truth_z,az\n0,-1.0,-9.7\n0.01,-1.1,-9.9\n"))
     assert np.allclose(ned["truth_z"], [1.0, 1.1]) and np.allclose(ned["az"], [9.7, 9.9])
     assert "detected from az median -9.8" in ned.frame
@@ -225,8 +225,13 @@ def test_the_frame_is_detected_from_gravity_or_the_heights(tmp_path: Path) -> No
     assert np.allclose(heights["alt"], [0.5, 0.6]) and "alt median" in heights.frame
     up = load_log(_csv(tmp_path / "c.csv", "t,truth_z,az\n0,1.0,9.7\n0.01,1.1,9.9\n"))
     assert np.allclose(up["truth_z"], [1.0, 1.1]) and up.frame == ""
-    with pytest.raises(LogFormatError, match="give --z-down or --z-up"):
-        load_log(_csv(tmp_path / "d.csv", "t,truth_z,az\n0,1.0,-9.7\n0.01,1.1,-9.9\n"))
+    # an FRD accelerometer next to z-up positions: the heights decide, az is left out
+    mixed = load_log(_csv(tmp_path / "d.csv", "t,truth_z,az\n0,1.0,-9.7\n0.01,1.1,-9.9\n"))
+    assert np.allclose(mixed["truth_z"], [1.0, 1.1]) and not mixed.has("az")
+    assert mixed.frame.startswith("z up: az left out")
+    # a log on the ground (heights near 0) tells nothing: z up
+    ground = load_log(_csv(tmp_path / "f.csv", "t,alt\n0,-0.01\n0.01,-0.02\n"))
+    assert np.allclose(ground["alt"], [-0.01, -0.02]) and ground.frame == ""
     given = load_log(
         _csv(tmp_path / "e.csv", "t,alt\n0,-0.5\n0.01,-0.6\n"), LoadOptions(z_down=False)
     )

@@ -262,7 +262,9 @@ def to_contract(
     if len(values["t"]) < 2:
         raise LogFormatError(f"{source or name}: fewer than 2 usable rows after dropping bad ones")
     if options.z_down is None:
-        z_down, frame = detect_z_down(values, source or name)
+        z_down, frame, drop_az = detect_z_down(values)
+        if drop_az:
+            del values["az"]
     else:
         z_down, frame = options.z_down, ("NED (z down), as given" if options.z_down else "")
     if z_down:
@@ -281,34 +283,39 @@ def to_contract(
 HEIGHT_COLUMNS = ("truth_z", "alt", "z_vision", "z_ref")
 GRAVITY_VOTE_M_S2 = 2.0
 """|median az| above this is gravity's sign, whatever the vehicle does (hover: +-9.8)."""
+HEIGHT_VOTE_M = 0.05
+"""|median height| above this tells the frame; within it (a log mostly on the ground, a
+barometer zeroed there) it tells nothing."""
 
 
-def detect_z_down(values: Mapping[str, FloatArray], where: str) -> tuple[bool, str]:
-    """(z down?, how it was known) from the file's own columns, before any conversion.
+def detect_z_down(values: Mapping[str, FloatArray]) -> tuple[bool, str, bool]:
+    """(z down?, how it was known, leave az out?) from the file's own columns, before any
+    conversion.
 
     ``az`` (vertical specific force) holds gravity: its median is about +g z up and -g in FRD
-    while the vehicle rests or hovers. Without ``az``, the first height column: a vehicle above
-    the floor has a positive median height z up, a negative one z down. When both tell and
-    disagree, a clear error asks for the frame; when neither tells, z up.
+    while the vehicle rests or hovers. The first height column whose median is clear of zero
+    tells too: a vehicle above the floor has a positive median height z up, a negative one z
+    down. When they disagree (an IMU logged in its own frame next to z-up positions), the
+    heights decide and az is to be left out; when neither tells, z up.
     """
-    votes: list[tuple[bool, str]] = []
+    gravity: tuple[bool, str] | None = None
     if "az" in values and len(values["az"]):
         med = float(np.median(values["az"]))
         if abs(med) > GRAVITY_VOTE_M_S2:
-            votes.append((med < 0.0, f"az median {med:+.1f} m/s^2"))
+            gravity = (med < 0.0, f"az median {med:+.1f} m/s^2")
+    height: tuple[bool, str] | None = None
     for c in HEIGHT_COLUMNS:
-        if c in values and len(values[c]) and float(np.median(values[c])) != 0.0:
+        if c in values and len(values[c]) and abs(float(np.median(values[c]))) > HEIGHT_VOTE_M:
             med = float(np.median(values[c]))
-            votes.append((med < 0.0, f"{c} median {med:+.2f} m"))
+            height = (med < 0.0, f"{c} median {med:+.2f} m")
             break
-    if len({down for down, _ in votes}) > 1:
-        why = "; ".join(w for _, w in votes)
-        raise LogFormatError(
-            f"{where}: cannot tell z up from z down ({why}); give --z-down or --z-up"
-        )
+    if gravity and height and gravity[0] != height[0]:
+        frame = "z down" if height[0] else "z up"
+        return height[0], f"{frame}: az left out, its {gravity[1]} disagrees with {height[1]}", True
+    votes = [v for v in (gravity, height) if v is not None]
     if not votes or not votes[0][0]:
-        return False, ""
-    return True, f"NED (z down), detected from {votes[0][1]}; converted to z up"
+        return False, "", False
+    return True, f"NED (z down), detected from {votes[0][1]}; converted to z up", False
 
 
 def _strictly_increasing_mask(t: FloatArray) -> np.ndarray:
