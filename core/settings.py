@@ -243,8 +243,10 @@ def _layered(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for key, value in top.items():
         below = out.get(key)
-        both = isinstance(below, dict) and isinstance(value, dict)
-        out[key] = _layered(below, value) if both else value
+        if isinstance(below, dict) and isinstance(value, dict):
+            out[key] = _layered(below, value)
+        else:
+            out[key] = value
     return out
 
 
@@ -258,10 +260,10 @@ def load_settings(
         source = "config.yaml (embedded default)"
     else:
         source = str(path)
-        mine = read_yaml(path, ConfigError, "configuration")
-        if mine is not None and not isinstance(mine, dict):
+        mine = read_yaml(path, ConfigError, "configuration") or {}
+        if not isinstance(mine, dict):
             raise ConfigError(f"{source}: the top level must be a mapping of sections")
-        data = _layered(data, mine or {})
+        data = _layered(data, mine)
     for dotted, value in (overrides or {}).items():
         node = data
         *parents, leaf = dotted.split(".")

@@ -157,8 +157,8 @@ def bootstrap_bin_se(
         s_uni = starts[:, uni]
         sums_uni = prefix[s_uni + lengths[uni]] - prefix[s_uni]
         flat = (np.arange(b)[:, None] * n_bins + per_block[uni, 0][None, :]).ravel()
-        sums = np.bincount(flat, weights=sums_uni.ravel(), minlength=b * n_bins)
-        sums = sums.astype(np.float64).reshape(b, n_bins)  # int when no block is uniform
+        binned = np.bincount(flat, weights=sums_uni.ravel(), minlength=b * n_bins)
+        sums = binned.astype(np.float64).reshape(b, n_bins)  # int when no block is uniform
         if len(mixed):
             idx = (starts[:, mixed][:, :, None] + np.arange(block)[None, None, :]).reshape(b, -1)
             sums += np.where(mixed_ok, noise[np.minimum(idx, n - 1)], 0.0) @ onehot
