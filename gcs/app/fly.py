@@ -131,14 +131,12 @@ async def fly_once(
     (run_dir / SETTINGS_FILE).write_text(  # what `gcs replay` reruns the flight with
         yaml.safe_dump(flown, sort_keys=False), encoding="utf-8"
     )
-    sitl = None
+    sitl: BuiltinSitl | None = None  # started in the try below: always stopped
     url = req.url
-    rate = 1.0
-    if url is None or req.sitl_urls:
+    builtin = url is None or bool(req.sitl_urls)
+    rate = settings.clock.speed_factor if builtin else 1.0
+    if builtin:
         settings = with_sitl_video(settings, req.video)
-        sitl = await BuiltinSitl.start(settings, req.seed, run_dir, urls=req.sitl_urls)
-        url = url or sitl.gcs_url
-        rate = settings.clock.speed_factor
     files = {
         name: str(run_dir / f"flight.{ext}")
         for name, ext in (("tlog", "tlog"), ("csv", "csv"), ("rrd", "rrd"))
@@ -167,6 +165,9 @@ async def fly_once(
     source = None
     mission: Mission | None = None
     try:
+        if builtin:
+            sitl = await BuiltinSitl.start(settings, req.seed, run_dir, urls=req.sitl_urls)
+            url = url or sitl.gcs_url
         if camera.lens is None and req.url is not None:
             event(
                 f"camera not calibrated: SLAM assumes an ideal {camera.hfov_deg:g} deg pinhole, "
