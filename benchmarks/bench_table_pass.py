@@ -5,8 +5,10 @@ jump over the table), next to the in-process 6-DOF run of the same law (vision =
 
 For every case (thesis 5.3: 0.3 m gap at 0.7 m; 6.3: a 1 m table under a 1.5 m flight), law
 and seed: height error z_ref - true z over the table (RMSE and peak), the climb above the
-flight height, the dip after the table, the share of table time the gate was on, and the
-landing. Prints the seed means (+- sd) per case and law.
+flight height, the dip after the table, SLAM's ATE over and past the table (m and % of that
+path), the share of table time the gate was on, the landing, and pass / FAIL against issue
+15's targets (climb < 0.15 m, exit dip < 0.1 m, ATE <= 2 %). Prints the seed means (+- sd)
+per case and law.
 
 Usage: python benchmarks/bench_table_pass.py [--cases 5.3 6.3] [--laws uncorrected pd
        ftc-residual ftc-cnn] [--seeds 2] [--speed 1] [--out runs/bench_table_pass]
@@ -31,7 +33,21 @@ from gcs.app.fly_scenarios import FLY_TABLE_X0_M
 from gcs.ge_vision.table_cases import CASES
 from lab.ge_vision.table_pass import run_table_pass
 
-KEYS = ("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction")
+KEYS = ("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction", "slam_ate_table_fraction")
+TARGETS = {"climb_m": 0.15, "exit_dip_m": 0.1, "slam_ate_table_fraction": 0.02}
+"""Issue 15's targets per flight: climb < 0.15 m, exit dip < 0.1 m, SLAM ATE over and past the
+table <= 2 % of that path."""
+
+
+def verdict(flight: dict[str, Any]) -> str:
+    """'pass' or 'FAIL (...)' naming the missed targets of one flight."""
+    missed = []
+    for key, limit in TARGETS.items():
+        v = flight.get(key)
+        ok = v is not None and math.isfinite(v) and (v <= limit if "ate" in key else v < limit)
+        if not ok:
+            missed.append(key)
+    return "pass" if not missed else f"FAIL ({', '.join(missed)})"
 
 
 def mean_sd(values: list[float]) -> tuple[float, float]:
@@ -41,10 +57,20 @@ def mean_sd(values: list[float]) -> tuple[float, float]:
     return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0
 
 
+def fmt(flight: dict[str, Any], key: str, spec: str = ".3f") -> str:
+    v = flight.get(key)
+    return "-" if v is None or not math.isfinite(v) else f"{v:{spec}}"
+
+
 def in_process(case: str, law: str, seed: int) -> dict[str, float]:
     c = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M)
     r = run_table_pass(c, law, seed)
-    return {"rmse": r.rmse_m, "max_error": r.peak_m, "climb_m": r.climb_m}
+    return {
+        "rmse": r.rmse_m,
+        "max_error": r.peak_m,
+        "climb_m": r.climb_m,
+        "exit_dip_m": r.exit_dip_m,
+    }
 
 
 def main() -> None:
@@ -72,14 +98,17 @@ def main() -> None:
                 r["case"], r["in_process"] = case, in_process(case, law, seed)
                 flights.append(r)
                 print(
-                    f"{case} {law:16s} s{seed}: climb {r.get('climb_m')} rmse {r.get('rmse')} "
-                    f"landed {r.get('landed')} {r.get('error') or ''}",
+                    f"{case} {law:16s} s{seed}: RMSE {fmt(r, 'rmse')} climb {fmt(r, 'climb_m')} "
+                    f"exit dip {fmt(r, 'exit_dip_m')} SLAM ATE {fmt(r, 'slam_ate_table_m')} m = "
+                    f"{100 * (r.get('slam_ate_table_fraction') or math.nan):.1f} % of "
+                    f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}: "
+                    f"{verdict(r)} {r.get('error') or ''}",
                     flush=True,
                 )
     head = (
         f"{'case':4s} {'law':16s} {'n':>2s} {'RMSE [m]':>15s} {'peak [m]':>15s} "
-        f"{'climb [m]':>15s} {'exit dip [m]':>13s} {'gated':>5s} {'landed':>6s} "
-        f"{'lat ms':>6s} | {'in-process RMSE / peak / climb':>30s}"
+        f"{'climb [m]':>15s} {'exit dip [m]':>15s} {'ATE %':>5s} {'gated':>5s} {'landed':>6s} "
+        f"{'pass':>4s} {'lat ms':>6s} | {'in-process RMSE / peak / climb / dip':>36s}"
     )
     print("\n" + head + "\n" + "-" * len(head))
     rows = []
@@ -90,7 +119,17 @@ def main() -> None:
             ref = {k: mean_sd([f["in_process"][k] for f in fs])[0] for k in fs[0]["in_process"]}
             lat = mean_sd([f.get("median_latency_ms") for f in fs])[0]
             landed = sum(bool(f.get("landed")) for f in fs)
-            rows.append({"case": case, "law": law, **stats, "in_process": ref, "landed": landed})
+            passed = sum(verdict(f) == "pass" for f in fs)
+            rows.append(
+                {
+                    "case": case,
+                    "law": law,
+                    **stats,
+                    "in_process": ref,
+                    "landed": landed,
+                    "passed": passed,
+                }
+            )
 
             def ms(k: str, spec: str, stats: dict = stats) -> str:
                 m, s = stats[k]
@@ -99,14 +138,19 @@ def main() -> None:
             print(
                 f"{case:4s} {law:16s} {len(fs):2d} {ms('rmse', '.3f'):>15s} "
                 f"{ms('max_error', '.3f'):>15s} {ms('climb_m', '.3f'):>15s} "
-                f"{stats['exit_dip_m'][0]:13.3f} {stats['gate_fraction'][0]:5.2f} "
-                f"{landed:>3d}/{len(fs):<2d} {lat:6.1f} | "
-                f"{ref['rmse']:10.3f} {ref['max_error']:9.3f} {ref['climb_m']:9.3f}"
+                f"{ms('exit_dip_m', '.3f'):>15s} "
+                f"{100 * stats['slam_ate_table_fraction'][0]:5.1f} "
+                f"{stats['gate_fraction'][0]:5.2f} {landed:>3d}/{len(fs):<2d} "
+                f"{passed:>2d}/{len(fs):<1d} {lat:6.1f} | "
+                f"{ref['rmse']:10.3f} {ref['max_error']:7.3f} {ref['climb_m']:7.3f} "
+                f"{ref['exit_dip_m']:7.3f}"
             )
     print(
         "error = z_ref - true z over the table; climb: highest true z over the table minus the "
-        "flight height; exit dip: flight height minus the lowest z after the table; gated: "
-        "share of table rows with the gate on; lat: median frame-to-setpoint latency"
+        "flight height; exit dip: flight height minus the lowest z after the table; ATE %: "
+        "SLAM's ATE from the table's near edge to the end of the hold over that true path; "
+        "gated: share of table rows with the gate on; pass: flights meeting climb < 0.15 m, "
+        "exit dip < 0.1 m and ATE <= 2 %; lat: median frame-to-setpoint latency"
     )
     if a.json is not None:
         a.json.write_text(json.dumps({"rows": rows, "flights": flights}, indent=2, default=str))

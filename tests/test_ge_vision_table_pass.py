@@ -33,31 +33,84 @@ def test_same_seed_same_series():
     np.testing.assert_array_equal(a.series["z"], b.series["z"])
 
 
-def test_jump_compensation_spreads_a_step_under_the_rate_limit():
-    comp = JumpCompensation(max_rate_m_s=0.5)
-    assert comp.update(0.0, True, 0.1) == 0.0  # first call sets the baseline
-    out = [comp.update(-1.0, True, 0.1) for _ in range(25)]
-    assert out[0] == pytest.approx(-0.5) and sum(out) * 0.1 == pytest.approx(-1.0)
-    assert comp.update(-1.0, False, 0.1) == 0.0 and comp.injected_m == pytest.approx(-1.0)
+def fly_comp(
+    comp: JumpCompensation,
+    r1: list[float],
+    gate: bool = True,
+    push: float = 0.0,
+    dt: float = 0.05,
+    t0: float = 0.0,
+) -> float:
+    """Feed r1 (one value per tick, a new altimeter sample every tick) from ``t0``; the time
+    after the last tick."""
+    t = t0
+    for value in r1:
+        comp.update(value, gate, t, t, push)
+        t += dt
+    return t
+
+
+def settled_at(r1: float) -> JumpCompensation:
+    """A compensation that has followed a jump of r1 from 0 to ``r1`` for 8 s (8 lags)."""
+    comp = JumpCompensation(max_rate_m_s=5.0, inner_lag_s=1.0, early_push_m_s=0.12)
+    fly_comp(comp, [0.0, 0.0] + [r1] * 160)
+    assert comp.injected_m == pytest.approx(r1, abs=1e-3)
+    return comp
+
+
+def test_jump_compensation_follows_the_inner_loops_lag():
+    """A step of r1 is injected through 1 / (1 + tau s) from half a sample interval before
+    the sample that shows it (the inner PI's integral moves the vehicle so; its kp spike
+    is lost in the rotors' saturation), under the rate limit."""
+    comp = JumpCompensation(max_rate_m_s=0.8, inner_lag_s=1.0)
+    fly_comp(comp, [0.0, 0.0])  # t = 0, 0.05: baseline
+    rates = [comp.update(-1.0, True, t, t) for t in np.arange(0.1, 3.0, 0.05)]
+    t_jump = 0.075  # half the 0.05 s sample interval before the sample at 0.1 s
+    assert rates[0] == pytest.approx(-(1 - np.exp(-(0.1 - t_jump))) / 0.05)  # due by now
+    assert rates[1] == pytest.approx(-0.8)  # 1 m / tau ~ 0.95 m/s wanted, 0.8 m/s allowed
+    assert comp.injected_m == pytest.approx(-(1 - np.exp(-(2.95 - t_jump))), abs=0.01)
+    assert all(abs(r) <= 0.8 + 1e-12 for r in rates)
+    held = comp.injected_m
+    comp.update(-1.0, False, 3.0, 2.95)  # gate off, no new sample: the goal is held
+    assert comp.goal_m == pytest.approx(-1.0) and comp.injected_m < held
 
 
 def test_jump_compensation_is_released_when_r1_returns_with_the_gate_off():
-    """Leaving the table: r1 goes back to 0 and the gate falls mid-way; the held -1 m is
-    released (0.5 m per 0.1 s tick at 5 m/s) while the vehicle is below its reference, and
-    not while it is above."""
-    comp = JumpCompensation(max_rate_m_s=5.0)
-    comp.update(0.0, True, 0.1)
-    comp.update(-1.0, True, 0.1)
-    comp.update(-1.0, True, 0.1)
-    assert comp.injected_m == pytest.approx(-1.0)
-    comp.update(-0.8, True, 0.1, error_m=0.05)  # r1 coming back, gate still on
-    assert comp.injected_m == pytest.approx(-0.8)
-    low = [comp.update(0.0, False, 0.1, error_m=0.1) for _ in range(3)]  # gate off, dipping
-    assert low == pytest.approx([5.0, 3.0, 0.0]) and comp.injected_m == pytest.approx(0.0)
-    for _ in range(3):
-        comp.update(-1.0, True, 0.1)
-    assert comp.update(0.0, False, 0.1, error_m=-0.05) == 0.0  # above the reference: hold
-    assert comp.injected_m == pytest.approx(-1.0)
+    """Leaving the table: r1 goes back to 0 and the gate falls; the held -1 m is released
+    through the same lag. r1 moving further away with the gate off is not followed."""
+    comp = settled_at(-1.0)
+    t = fly_comp(comp, [0.0] * 100, gate=False, t0=8.1)
+    assert comp.injected_m == pytest.approx(0.0, abs=0.01)
+    comp = settled_at(-1.0)
+    fly_comp(comp, [-1.5] * 40, gate=False, t0=8.1)
+    assert comp.injected_m == pytest.approx(-1.0, abs=1e-3)
+    assert t > 8.1
+
+
+def test_an_unexplained_push_starts_the_release_before_the_altimeter_shows_it():
+    """Over the table (-1 m compensated) the vehicle is pushed down (y_i below the model by
+    0.3 m/s): the release starts at once; with no jump in r1 within ``confirm_s`` it is
+    taken back, and a confirmed one carries on."""
+    comp = settled_at(-1.0)
+    rate = comp.update(-1.0, True, 8.1, 8.1, push_m_s=0.3)
+    assert rate > 0.5 and comp.applied_m == 0.0  # released early, at the rate limit
+    fly_comp(comp, [-1.0] * 10, push=0.0, t0=8.15)  # 0.5 s, no jump back: taken back
+    assert comp.applied_m == pytest.approx(-1.0)
+    comp = settled_at(-1.0)
+    comp.update(-1.0, True, 8.1, 8.1, push_m_s=0.3)
+    fly_comp(comp, [0.0] * 100, push=0.0, t0=8.15)  # the altimeter shows it one tick later
+    assert comp.applied_m == pytest.approx(0.0) and comp.injected_m == pytest.approx(0, abs=0.01)
+
+
+def test_a_growing_push_starts_a_new_jump_of_at_least_what_it_shows():
+    """Before any jump: y_i above the model, growing 0.3 m/s in a tick (6 m/s^2, i.e. at
+    least 0.6 m at ki2 = 10): a provisional -0.6 m goal until the altimeter shows the jump.
+    A push below the threshold does nothing."""
+    comp = settled_at(0.0)
+    comp.update(0.0, False, 8.1, 8.1, push_m_s=-0.05)
+    assert comp.applied_m == 0.0
+    comp.update(0.0, False, 8.15, 8.15, push_m_s=-0.35)
+    assert comp.applied_m == pytest.approx(-0.6) and comp.injected_m < -0.05
 
 
 def test_bad_case_and_law_are_rejected():

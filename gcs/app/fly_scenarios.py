@@ -19,7 +19,7 @@ import numpy as np
 
 from core.camera.model import CameraModel
 from core.settings import Settings
-from gcs.app.flight_metrics import altitude_scores
+from gcs.app.flight_metrics import altitude_scores, trajectory_error
 from gcs.app.mission import FlightLog, FlightPlan, Plan
 from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
@@ -195,7 +195,8 @@ class TablePass:
     def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
         """Height error z_ref - true z while the vehicle is over the table: RMSE, peak, and the
         climb above the flight height; the dip below it after the table (the range sensor jumps
-        back); the gate's share of the table time."""
+        back); the gate's share of the table time; SLAM's ATE (rigidly aligned) from the
+        table's near edge to the end of the hold, and as a share of that true path."""
         rows, table = log.rows, self.case.table
         x, z, z_ref = rows.column("truth_x"), rows.column("truth_z"), rows.column("z_ref")
         over = (x >= table.x0_m) & (x <= table.x1_m) & np.isfinite(z)
@@ -210,6 +211,9 @@ class TablePass:
             }
         e = (z_ref - z)[over]
         gated = rows.column("fault_flag")[over] > 0.5
+        end_s = (log.init_time_s or 0.0) + plan.end_s
+        slam, truth = log.positions(x >= table.x0_m, rows.column("t") <= end_s)
+        traj = trajectory_error(slam, truth)
         return {
             "rmse": float(np.sqrt(np.mean(e * e))),
             "max_error": float(np.max(np.abs(e))),
@@ -217,6 +221,9 @@ class TablePass:
             "exit_dip_m": float(self.case.height_m - np.min(z[after])) if after.any() else math.nan,
             "gate_fraction": float(np.mean(gated)),
             "over_rows": int(over.sum()),
+            "slam_ate_table_m": traj.ate_m,
+            "slam_ate_table_fraction": traj.ate_fraction,
+            "slam_path_table_m": traj.path_length_m,
             "rmse_against": log.truth_source,
         }
 

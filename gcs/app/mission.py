@@ -145,12 +145,15 @@ class FlightLog:
     def median_latency_ms(self) -> float:
         return statistics.median(self.latency_ms) if self.latency_ms else math.nan
 
-    def positions(self) -> tuple[np.ndarray, np.ndarray]:
-        """(N, 3) SLAM and true positions [m] of the rows that have the truth."""
+    def positions(self, *masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3) SLAM and true positions [m] of the rows that have the truth (and are set in
+        every one of ``masks``, boolean per row)."""
         r = self.rows
         slam = np.column_stack([r.column("x"), r.column("y"), r.column("z_vision")])
         truth = np.column_stack([r.column("truth_x"), r.column("truth_y"), r.column("truth_z")])
-        known = np.isfinite(truth).all(axis=1)
+        known = np.isfinite(truth).all(axis=1) & np.isfinite(slam).all(axis=1)
+        for mask in masks:
+            known &= mask
         return slam[known], truth[known]
 
 

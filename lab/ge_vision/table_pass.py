@@ -24,6 +24,10 @@ from sitl.camera.renderer import Renderer
 from sitl.vehicle import SimVehicle
 
 OUTER_DT_S = 0.05
+BEYOND_M = 0.3
+"""The forward flight stops this far past the table [m] (as ``gcs fly``'s plan)..."""
+TAIL_S = 3.0
+"""...and the vehicle hovers this long there [s], so the exit dip is seen in full."""
 
 
 @dataclass
@@ -31,6 +35,7 @@ class TablePassResult:
     """Per-outer-tick series and the error figures over the table (true z_ref - z)."""
 
     law: str
+    table_x1_m: float = math.inf
     series: dict[str, np.ndarray] = field(default_factory=dict)
 
     def over_table(self) -> np.ndarray:
@@ -50,6 +55,15 @@ class TablePassResult:
         """Largest true height above the start height while over the table [m]."""
         z = self.series["z"][self.over_table()]
         return float(np.max(z) - self.series["z"][0])
+
+    @property
+    def exit_dip_m(self) -> float:
+        """Start height minus the lowest true height after the table [m] (the range sensor
+        jumps back when the surface below drops; nan if the flight never left the table)."""
+        after = self.series["x"] > self.table_x1_m
+        if not after.any():
+            return math.nan
+        return float(self.series["z"][0] - np.min(self.series["z"][after]))
 
 
 def run_table_pass(
@@ -81,7 +95,8 @@ def run_table_pass(
     ref = Reference(z_m=case.height_m)
     steps = round(OUTER_DT_S / vehicle.dt_s)
     hover_s = 1.0
-    duration = hover_s + (case.table.x1_m + 0.3) / case.speed_m_s
+    travel_s = (case.table.x1_m + BEYOND_M) / case.speed_m_s
+    duration = hover_s + travel_s + TAIL_S
     cols: dict[str, list[float]] = {k: [] for k in (
         "t", "x", "z", "alt", "z_vision", "vz_cmd", "error", "over", "j", "gate", "cnn_p", "foe_v",
     )}  # fmt: skip
@@ -101,7 +116,7 @@ def run_table_pass(
             gate.on_frame(renderer.render_state(s), s.q_body_to_world, t >= hover_s + 0.5)
         det = gate.update(meas)
         vz = controller.update(meas, ref, det)
-        forward = case.speed_m_s if t >= hover_s else 0.0
+        forward = case.speed_m_s if hover_s <= t < hover_s + travel_s else 0.0
         vehicle.set_velocity_target((forward, 0.0, vz))
         vehicle.step(steps)
         foe_v = gate.foe.v_px if gate.foe is not None else math.nan
@@ -111,4 +126,4 @@ def run_table_pass(
                float(det.fault), gate.cnn_probability, foe_v)  # fmt: skip
         for key, value in zip(cols, row, strict=True):
             cols[key].append(value)
-    return TablePassResult(law, {k: np.array(v) for k, v in cols.items()})
+    return TablePassResult(law, case.table.x1_m, {k: np.array(v) for k, v in cols.items()})

@@ -11,48 +11,146 @@ when the surface below changes, and the inner loop obeys the jump.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from plugins.base import AltitudeMeasurements, Detection, Reference
 from plugins.controllers import CONTROLLERS
+from plugins.controllers.inner_model import CommandHistory, InnerLoopModel
 from plugins.controllers.pd import PD, check_gain
 
 
 class JumpCompensation:
-    """The change of r1 [m] since the gate came on, injected at most ``max_rate_m_s``: the
-    inner loop tracks y_r, so shifting the integrated velocity reference by the jump keeps the
-    true height. While the gate is off the injected total is held and the baseline follows r1,
-    except for a release: when r1 comes back towards its baseline (the surface below drops
-    back, e.g. leaving the table, where r1 near 0 lets the gate fall mid-way), the injected
-    total keeps following r1 back towards zero while that moves the vehicle towards its
-    reference (``error_m`` = z_ref - y_v of the same sign as the release), so the part of
-    the jump the inner loop never acted on (its saturation) is not released as an overshoot."""
+    """Cancels what the inner loop does with a step of the altimeter bias r1 [m].
 
-    def __init__(self, max_rate_m_s: float = 0.8) -> None:
+    The inner PI (eq. 5.23) sees a step of the bias as a one-sample spike of d/dt y_r, which
+    the rotors cannot deliver (they saturate), and as the step ki2 * jump of its integral,
+    which they do deliver: the vehicle moves by -jump through ki2 / (s^2 + kp2 s + ki2).
+    Velocity c added to v_ref moves it by G = (kp2 s + ki2) / (s^2 + kp2 s + ki2) of the
+    injected total int c, so the injected total that cancels the jump is the jump through
+    the first-order lag 1 / (1 + tau s), tau = kp2 / ki2 (``inner_lag_s``): c starts at
+    jump / tau and decays. The step is seen at the first altimeter sample after it
+    (``t_r_s``); the lag is advanced from the step's estimated time (half a sample interval
+    before that sample) at once, and the injected total follows the lagged goal at most
+    ``max_rate_m_s``. The same at the table's near edge (r1 drops by the height) and its far
+    edge (r1 comes back).
+
+    While the gate is off the goal is held and the baseline follows r1, except for a release:
+    when r1 comes back towards its baseline (the surface below drops back, e.g. leaving the
+    table, where r1 near 0 lets the gate fall mid-way) the goal keeps following r1 back
+    towards zero."""
+
+    def __init__(
+        self,
+        max_rate_m_s: float = 0.8,
+        inner_lag_s: float = 1.0,
+        push_accel_m_s2: float = 10.0,
+        early_push_m_s: float = 0.0,
+        min_jump_m: float = 0.1,
+        confirm_s: float = 0.35,
+    ) -> None:
         self.max_rate_m_s = check_gain("max_rate_m_s", max_rate_m_s, lower=1e-9)
+        self.inner_lag_s = check_gain("inner_lag_s", inner_lag_s, lower=1e-3)
+        self.push_accel_m_s2 = check_gain("push_accel_m_s2", push_accel_m_s2, lower=1e-3)
+        self.early_push_m_s = check_gain("early_push_m_s", early_push_m_s)
+        self.min_jump_m = check_gain("min_jump_m", min_jump_m)
+        self.confirm_s = check_gain("confirm_s", confirm_s, lower=1e-3)
+        self.max_age_s = 0.25
         self.reset()
 
     def reset(self) -> None:
         self.injected_m = 0.0
+        self.goal_m = 0.0  # r1's change since the baseline, held while the gate is off
+        self.applied_m = 0.0  # the goal the lag follows: goal_m, or an early jump's
+        self.shaped_m = 0.0
         self._baseline: float | None = None
+        self._t_s: float | None = None
+        self._t_r_s: float | None = None
+        self._sample_interval_s = 0.0
+        self._push_m_s = 0.0
+        self._early: tuple[float, float, float] | None = None  # (t_s, goal, expected goal)
 
-    def update(self, r1_m: float, gate: bool, dt_s: float, error_m: float = 0.0) -> float:
-        """Velocity to add [m/s] for an outer tick of ``dt_s`` [s]; ``error_m`` = z_ref - y_v
-        [m] decides whether a release may go on."""
-        if self._baseline is None or dt_s <= 0.0:
-            self._baseline = r1_m - self.injected_m
-            return 0.0
+    def _early_jump(
+        self, goal: float, t_s: float, dt_s: float, push_m_s: float
+    ) -> tuple[float, float]:
+        """(goal, age [s]) after the early test on the fault's push ``push_m_s`` [m/s]."""
+        slope = (push_m_s - self._push_m_s) / dt_s
+        self._push_m_s = push_m_s
+        if self._early is not None:
+            t0, held, expected = self._early
+            if (goal - held) * (expected - held) >= 0.5 * (expected - held) ** 2:
+                self._early = None  # the altimeter shows the jump: r1's own goal from now on
+                return goal, 0.0
+            if t_s - t0 > self.confirm_s:
+                self._early = None  # no jump came: back to r1's goal
+                return goal, 0.0
+            return expected, 0.0
+        settled = abs(goal - self.shaped_m) < self.min_jump_m  # no jump seen or still acted on
+        if self.early_push_m_s <= 0.0 or abs(push_m_s) < self.early_push_m_s or not settled:
+            return goal, 0.0
+        if abs(goal) >= self.min_jump_m and push_m_s * goal < 0.0:
+            jump = -goal  # pushed back against the compensation: the surface dropped back
+            age = abs(push_m_s) / (self.push_accel_m_s2 * abs(goal))
+        elif slope * push_m_s > 0.0:
+            # a new jump: at least what the push's growth shows (the rotors may saturate it)
+            jump = math.copysign(abs(slope) / self.push_accel_m_s2, push_m_s)
+            age = abs(push_m_s / slope)
+            if abs(jump) < self.min_jump_m:
+                return goal, 0.0
+        else:
+            return goal, 0.0
+        self._early = (t_s, goal, goal + jump)
+        # y_i shows the push about a tick late (its own sample age, the command's delay)
+        return goal + jump, min(age + dt_s, self.max_age_s)
+
+    def _goal(self, r1_m: float, gate: bool) -> float:
+        """The injected total that would cancel r1's change since the baseline [m]."""
+        assert self._baseline is not None
         target = r1_m - self._baseline
-        if not gate:
-            if target * self.injected_m < 0.0:
-                target = 0.0  # r1 went past its baseline: release all, inject nothing new
-            releasing = abs(target) < abs(self.injected_m)
-            if not releasing or (target - self.injected_m) * error_m <= 0.0:
-                self._baseline = r1_m - self.injected_m
-                return 0.0
-        want = target - self.injected_m
-        step = max(-self.max_rate_m_s * dt_s, min(self.max_rate_m_s * dt_s, want))
+        if gate:
+            return target
+        if target * self.goal_m < 0.0:
+            target = 0.0  # r1 went past its baseline: release all, inject nothing new
+        if abs(target) < abs(self.goal_m):
+            return target  # release
+        self._baseline = r1_m - self.goal_m
+        return self.goal_m
+
+    def update(
+        self,
+        r1_m: float,
+        gate: bool,
+        t_s: float,
+        t_r_s: float | None = None,
+        push_m_s: float = 0.0,
+    ) -> float:
+        """Velocity to add [m/s] at outer tick ``t_s`` [s]; ``t_r_s``: when the altimeter
+        sample in r1 was taken [s] (None: at ``t_s``); ``push_m_s``: the vehicle's vertical
+        speed the commands do not explain (model minus y_i) [m/s]."""
+        t_r = t_s if t_r_s is None else t_r_s
+        if self._baseline is None or self._t_s is None or t_s <= self._t_s:
+            self._baseline = r1_m - self.goal_m
+            self._t_s, self._t_r_s = t_s, t_r
+            return 0.0
+        dt = t_s - self._t_s
+        self._t_s = t_s
+        lag = self.inner_lag_s
+        self.shaped_m = self.applied_m + (self.shaped_m - self.applied_m) * math.exp(-dt / lag)
+        self.goal_m = self._goal(r1_m, gate)
+        goal, early_age = self._early_jump(self.goal_m, t_s, dt, push_m_s)
+        new_sample = self._t_r_s is not None and t_r > self._t_r_s
+        if new_sample:
+            assert self._t_r_s is not None
+            self._sample_interval_s = t_r - self._t_r_s
+            self._t_r_s = t_r
+        # the step in y_r happened about half a sample interval before the sample that shows it
+        age = max(0.0, t_s - t_r + 0.5 * self._sample_interval_s) if new_sample else 0.0
+        age = max(age, early_age)
+        self.shaped_m += (goal - self.applied_m) * (1.0 - math.exp(-age / lag))
+        self.applied_m = goal
+        want = self.shaped_m - self.injected_m
+        step = max(-self.max_rate_m_s * dt, min(self.max_rate_m_s * dt, want))
         self.injected_m += step
-        return step / dt_s
+        return step / dt
 
 
 @CONTROLLERS.register("jump_comp")
@@ -68,22 +166,43 @@ class JumpCompensatedPD:
         kd1: float = 0.1,
         max_vz_m_s: float = 1.0,
         max_rate_m_s: float = 0.8,
+        kp2: float = 10.0,
+        ki2: float = 10.0,
+        inner_period_s: float = 0.01,
+        command_delay_s: float = 0.0,
+        early_push_m_s: float = 0.12,
     ) -> None:
         self.pd = PD(kp1, kd1, max_vz_m_s)
-        self.comp = JumpCompensation(min(max_rate_m_s, self.pd.max_vz_m_s))
-        self._last_t_s: float | None = None
+        self.model = InnerLoopModel(kp2, ki2, inner_period_s, command_delay_s)
+        self.commands = CommandHistory(keep_s=command_delay_s + 1.0)
+        self.comp = JumpCompensation(
+            min(max_rate_m_s, self.pd.max_vz_m_s),
+            inner_lag_s=kp2 / ki2 if ki2 > 0.0 else 1e3,
+            push_accel_m_s2=ki2,
+            early_push_m_s=early_push_m_s,
+        )
+        self._started = False
+        self.push_m_s = 0.0
 
     def reset(self) -> None:
         self.pd.reset()
         self.comp.reset()
-        self._last_t_s = None
+        self.commands.clear()
+        self._started = False
+        self.push_m_s = 0.0
 
     def update(self, meas: AltitudeMeasurements, ref: Reference, detection: Detection) -> float:
-        dt = 0.0 if self._last_t_s is None else meas.t_s - self._last_t_s
-        self._last_t_s = meas.t_s
-        c = self.comp.update(detection.delta_m, detection.fault, dt, ref.z_m - meas.y_v_m)
+        if not self._started:
+            self.model.reset(meas.y_i_m_s, meas.t_s)
+            self._started = True
+        self.push_m_s = self.model.advance(self.commands, meas.t_s) - meas.y_i_m_s
+        c = self.comp.update(
+            detection.delta_m, detection.fault, meas.t_s, meas.t_r_s, self.push_m_s
+        )
         limit = self.pd.max_vz_m_s
-        return c + max(-limit - c, min(limit - c, self.pd.law(meas, ref)))
+        w = c + max(-limit - c, min(limit - c, self.pd.law(meas, ref)))
+        self.commands.append(meas.t_s, w)
+        return w
 
 
 @CONTROLLERS.register("altimeter_pd")
