@@ -155,7 +155,7 @@ slam:
   init_altitude_m: 1.0
   keyframe_translation_m: 0.15
   min_inliers: 25
-  refine: false
+  refine: true                # local bundle adjustment over the newest keyframes (bench_slam: table-pass ATE 0.47/0.34 cm vs 0.99/0.66, hover not worse)
   n_levels: 4
   scale_factor: 1.2
   fast_threshold: 12

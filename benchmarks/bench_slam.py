@@ -17,7 +17,7 @@ drift); ``--truth-attitude`` uses the true attitude. With ``--no-hint`` the SLAM
 attitude only at initialisation (pure vision afterwards).
 
     /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
-        [--refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
+        [--no-refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
         [--n-features 600] [--n-levels 6]
 """
 
@@ -95,7 +95,12 @@ def main() -> None:
     )
     parser.add_argument("--keyframe-translation-m", type=float, default=0.15)
     parser.add_argument("--tilt-prior-deg", type=float, default=None)
-    parser.add_argument("--refine", action="store_true", help="local bundle adjustment on")
+    parser.add_argument(
+        "--refine",
+        action=argparse.BooleanOptionalAction,
+        default=SlamSettings().refine,
+        help="local bundle adjustment after each keyframe (default: on, as config.yaml)",
+    )
     parser.add_argument("--flights", nargs="+", default=["hover-descent-hold", "table-pass"])
     parser.add_argument("--n-features", type=int, default=None, help="ORB features per frame")
     parser.add_argument("--n-levels", type=int, default=None, help="ORB pyramid levels")

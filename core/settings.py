@@ -63,7 +63,7 @@ class SlamSettings(Strict):
     init_altitude_m: float = Field(1.0, gt=0.1)
     keyframe_translation_m: float = Field(0.15, gt=0.0)
     min_inliers: int = Field(25, ge=6)
-    refine: bool = False
+    refine: bool = True  # local bundle adjustment after each keyframe (gcs.slam.refine)
     n_levels: int = Field(4, ge=1, le=12)
     scale_factor: float = Field(1.2, gt=1.0, le=2.0)
     fast_threshold: int = Field(12, ge=1, le=100)

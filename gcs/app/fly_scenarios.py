@@ -189,6 +189,7 @@ class TablePass:
             foe_rng,
             controller_params=ctrl.params if ctrl.name == LAWS[controller].controller else None,
             residual_params=det.params if det.name == "residual" else None,
+            inner_loop=settings.inner_loop,
         )
         return OuterLoopStep(law, gate, PlanarHold())
 

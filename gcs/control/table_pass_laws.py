@@ -18,6 +18,7 @@ from typing import Any, Literal
 import numpy as np
 
 from core.camera.model import CameraModel
+from core.vehicle_settings import InnerLoopSettings
 from gcs.ge_vision.detector import FrameHold, VisionGeDetector
 from gcs.ge_vision.foe import FoeTracker
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop
@@ -133,6 +134,12 @@ class VisionGate:
         return dataclasses.replace(det, fault=gate)
 
 
+def inner_loop_params(inner: InnerLoopSettings) -> dict[str, float]:
+    """The vehicle's inner vertical PI (kp2, ki2 and its period [s]) as ``jump_comp`` takes
+    them: the compensation is shaped by that loop's response."""
+    return {"kp2": inner.kp_vz, "ki2": inner.ki_vz, "inner_period_s": 1.0 / inner.rate_hz}
+
+
 def make_law(
     name: str,
     front_camera: CameraModel | None = None,
@@ -140,15 +147,18 @@ def make_law(
     cnn: VisionGeDetector | None = None,
     controller_params: Mapping[str, Any] | None = None,
     residual_params: Mapping[str, Any] | None = None,
+    inner_loop: InnerLoopSettings | None = None,
 ) -> tuple[OuterLoop, VisionGate]:
     """The controller and gate of law ``name``; ``front_camera`` (and ``rng`` for the FoE
     tracker) are needed by the FoE gate, ``cnn`` defaults to the shipped network with the
     GATE_HOLD hold. ``controller_params`` / ``residual_params`` go on top of ``PD_GAINS`` /
-    ``RESIDUAL_DETECTOR``."""
+    ``RESIDUAL_DETECTOR``; ``inner_loop`` (the vehicle's) gives ``jump_comp`` its inner PI."""
     if name not in LAWS:
         raise ValueError(f"unknown table-pass law {name!r}; choose one of: {', '.join(LAWS)}")
     law = LAWS[name]
-    controller = CONTROLLERS.create(law.controller, **{**PD_GAINS, **(controller_params or {})})
+    inner = inner_loop_params(inner_loop) if inner_loop and law.controller == "jump_comp" else {}
+    params = {**PD_GAINS, **inner, **(controller_params or {})}
+    controller = CONTROLLERS.create(law.controller, **params)
     residual = DETECTORS.create("residual", **{**RESIDUAL_DETECTOR, **(residual_params or {})})
     if law.gate in ("cnn", "cnn+residual") and cnn is None:
         cnn = VisionGeDetector(hold=FrameHold(*GATE_HOLD))

@@ -192,7 +192,7 @@ def table_pass_cmd(
     if case not in cases:
         raise typer.BadParameter(f"case must be one of {sorted(cases)}")
     c = cases[case] if speed is None else dataclasses.replace(cases[case], speed_m_s=speed)
-    table = RichTable("law", "RMSE [m]", "peak [m]", "climb [m]", "climb prevented")
+    table = RichTable("law", "RMSE [m]", "peak [m]", "climb [m]", "climb prevented", "exit dip [m]")
     laws = law or list(LAWS)
     unknown = sorted(set(laws) - set(LAWS))
     if unknown:
@@ -200,11 +200,19 @@ def table_pass_cmd(
     for name in laws:
         r = run_table_pass(c, name, seed)
         prevented = "yes" if r.climb_m < 0.25 * (c.height_m - c.gap_m) else "no"
-        table.add_row(name, f"{r.rmse_m:.4f}", f"{r.peak_m:.4f}", f"{r.climb_m:.3f}", prevented)
+        table.add_row(
+            name,
+            f"{r.rmse_m:.4f}",
+            f"{r.peak_m:.4f}",
+            f"{r.climb_m:.3f}",
+            prevented,
+            f"{r.exit_dip_m:.3f}",
+        )
     console.print(
         f"table-pass {case}: flight {c.height_m:.2f} m, table top {c.height_m - c.gap_m:.2f} m, "
         f"{c.speed_m_s:.2f} m/s, seed {seed}; errors over the table; climb prevented = climb "
-        "below a quarter of the table height"
+        "below a quarter of the table height; exit dip: start height minus the lowest height "
+        "after the table"
     )
     console.print(table)
 

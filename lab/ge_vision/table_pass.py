@@ -88,6 +88,7 @@ def run_table_pass(
         renderer.cam if renderer is not None else None,
         np.random.default_rng(foe_seed),
         detector,
+        inner_loop=settings.inner_loop,
     )
     vision = VisionAltitude(
         OUTER_DT_S, OUTER_DT_S, case.vision_noise_m, np.random.default_rng(vis_seed)

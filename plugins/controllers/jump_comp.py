@@ -41,7 +41,7 @@ class JumpCompensation:
 
     def __init__(
         self,
-        max_rate_m_s: float = 0.8,
+        max_rate_m_s: float = 1.0,
         inner_lag_s: float = 1.0,
         push_accel_m_s2: float = 10.0,
         early_push_m_s: float = 0.0,
@@ -165,12 +165,12 @@ class JumpCompensatedPD:
         kp1: float = 1.0,
         kd1: float = 0.1,
         max_vz_m_s: float = 1.0,
-        max_rate_m_s: float = 0.8,
+        max_rate_m_s: float = 1.0,
         kp2: float = 10.0,
         ki2: float = 10.0,
         inner_period_s: float = 0.01,
         command_delay_s: float = 0.0,
-        early_push_m_s: float = 0.12,
+        early_push_m_s: float = 0.06,
     ) -> None:
         self.pd = PD(kp1, kd1, max_vz_m_s)
         self.model = InnerLoopModel(kp2, ki2, inner_period_s, command_delay_s)
