@@ -39,6 +39,8 @@ def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> N
     assert r["over_rows"] > 100  # the vehicle really flew over the table
     assert r["gate_fraction"] > 0.8  # the residual saw the jump for the whole table
     assert r["climb_m"] < 0.3, r["climb_m"]  # PD on vision alone: 0.39 m, uncorrected 1 m
+    assert r["exit_dip_m"] < 0.2, r["exit_dip_m"]  # the far edge's release (0.3 m before it)
+    assert r["slam_path_table_m"] > 1.5 and r["slam_ate_table_m"] < 0.2  # scored over the table
     df = pd.read_csv(r["files"]["csv"])
     over = df["alt"] < 0.8  # the autopilot's altitude jumped by the 1 m table
     assert over.sum() > 50

@@ -20,11 +20,12 @@ def test_uncorrected_climbs_by_the_table_height():
     assert 0.9 < r.climb_m < 1.3
 
 
-def test_pd_on_vision_limits_and_residual_ftc_prevents_the_climb():
+def test_pd_on_vision_limits_and_residual_ftc_prevents_the_climb_and_the_exit_dip():
     pd = run_table_pass(FAST_6_3, "pd", seed=0)
     ftc = run_table_pass(FAST_6_3, "ftc-residual", seed=0)
     assert pd.climb_m < 0.6
     assert ftc.climb_m < 0.25 and ftc.rmse_m < pd.rmse_m
+    assert ftc.exit_dip_m < 0.08 < pd.exit_dip_m  # the release at the far edge: no dip
 
 
 def test_same_seed_same_series():
@@ -100,6 +101,16 @@ def test_an_unexplained_push_starts_the_release_before_the_altimeter_shows_it():
     comp.update(-1.0, True, 8.1, 8.1, push_m_s=0.3)
     fly_comp(comp, [0.0] * 100, push=0.0, t0=8.15)  # the altimeter shows it one tick later
     assert comp.applied_m == pytest.approx(0.0) and comp.injected_m == pytest.approx(0, abs=0.01)
+
+
+def test_a_repeated_time_keeps_the_command_and_the_baseline():
+    """Two steps stamped with the same time (frames processed in one go) while the range
+    jumps back: the second returns the rate in force and the release carries on."""
+    comp = settled_at(-1.0)
+    rate = comp.update(0.0, True, 8.1, 8.1)
+    assert comp.update(0.0, True, 8.1, 8.1) == rate > 0.0
+    fly_comp(comp, [0.0] * 100, t0=8.15)
+    assert comp.injected_m == pytest.approx(0.0, abs=0.01)
 
 
 def test_a_growing_push_starts_a_new_jump_of_at_least_what_it_shows():

@@ -3,7 +3,8 @@ when the surface below changes, and the inner loop obeys the jump.
 
 - ``jump_comp``: the PD of eq. (5.22) on y_v plus :class:`JumpCompensation` of the estimated
   fault r1 = y_r - y_v (``detection.delta_m``) while the detector flags a fault (FTC 1 with
-  k_a = 1, eq. 5.28, spread under a rate limit instead of clipped).
+  k_a = 1, eq. 5.28, shaped by the inner loop's response instead of clipped, and started
+  early from the vehicle's unexplained vertical speed).
 - ``altimeter_pd``: the same PD on the autopilot's own altitude y_r (no vision): what the
   autopilot's altitude hold does, the uncorrected baseline that climbs by the table height.
 """
@@ -34,6 +35,16 @@ class JumpCompensation:
     ``max_rate_m_s``. The same at the table's near edge (r1 drops by the height) and its far
     edge (r1 comes back).
 
+    The altimeter publishes every 0.2 s, the vehicle reacts within 0.05 s: the jump shows
+    first in ``push_m_s``, the vertical speed the commands do not explain (the fault's push,
+    s H delta). While the lag has settled (no jump still being acted on), a push of at least
+    ``early_push_m_s`` starts a jump before the altimeter shows it: against the compensation
+    in place it is the release of all of it (the surface dropped back); otherwise a new jump
+    of at least what the push's growth shows (its slope / ki2; less when the rotors
+    saturate), dated from the push's growth. The altimeter's sample then takes over; if it
+    shows no jump within ``confirm_s`` the goal returns to r1's (a false start costs the
+    injection of those ticks). ``min_jump_m``: the smallest jump started early.
+
     While the gate is off the goal is held and the baseline follows r1, except for a release:
     when r1 comes back towards its baseline (the surface below drops back, e.g. leaving the
     table, where r1 near 0 lets the gate fall mid-way) the goal keeps following r1 back
@@ -59,6 +70,7 @@ class JumpCompensation:
 
     def reset(self) -> None:
         self.injected_m = 0.0
+        self.rate_m_s = 0.0
         self.goal_m = 0.0  # r1's change since the baseline, held while the gate is off
         self.applied_m = 0.0  # the goal the lag follows: goal_m, or an early jump's
         self.shaped_m = 0.0
@@ -127,10 +139,12 @@ class JumpCompensation:
         sample in r1 was taken [s] (None: at ``t_s``); ``push_m_s``: the vehicle's vertical
         speed the commands do not explain (model minus y_i) [m/s]."""
         t_r = t_s if t_r_s is None else t_r_s
-        if self._baseline is None or self._t_s is None or t_s <= self._t_s:
+        if self._baseline is None or self._t_s is None:
             self._baseline = r1_m - self.goal_m
             self._t_s, self._t_r_s = t_s, t_r
             return 0.0
+        if t_s <= self._t_s:
+            return self.rate_m_s  # no time passed: the command in force goes on
         dt = t_s - self._t_s
         self._t_s = t_s
         lag = self.inner_lag_s
@@ -150,7 +164,8 @@ class JumpCompensation:
         want = self.shaped_m - self.injected_m
         step = max(-self.max_rate_m_s * dt, min(self.max_rate_m_s * dt, want))
         self.injected_m += step
-        return step / dt
+        self.rate_m_s = step / dt
+        return self.rate_m_s
 
 
 @CONTROLLERS.register("jump_comp")
@@ -158,7 +173,14 @@ class JumpCompensatedPD:
     """v_ref = c + PD(y_v) (eq. 5.22) [m/s], with c the jump compensation: c first, at most
     ``max_rate_m_s``, then the PD within what is left of +-``max_vz_m_s``. The sum must stay
     within the vehicle's own velocity limit (``inner_loop.max_vz_m_s``): a compensation that is
-    clipped downstream is never delivered, and the inner loop keeps the rest of the jump."""
+    clipped downstream is never delivered, and the inner loop keeps the rest of the jump.
+
+    The fault's push is the model of the fault-free inner loop (kp2, ki2 at ``inner_period_s``,
+    :class:`~plugins.controllers.inner_model.InnerLoopModel`) driven by the commands sent
+    ``command_delay_s`` earlier, minus y_i. Stability: c is open-loop in the height (a
+    function of r1 and of the push, which an exact model makes independent of v_ref), so the
+    loop is the PD's (thesis Proposition 1); a model error feeds back only through an early
+    start, which the altimeter confirms or takes back within ``confirm_s``."""
 
     def __init__(
         self,
@@ -173,11 +195,12 @@ class JumpCompensatedPD:
         early_push_m_s: float = 0.06,
     ) -> None:
         self.pd = PD(kp1, kd1, max_vz_m_s)
+        ki2 = check_gain("ki2", ki2, lower=1e-6)  # the jump acts through the integral
         self.model = InnerLoopModel(kp2, ki2, inner_period_s, command_delay_s)
         self.commands = CommandHistory(keep_s=command_delay_s + 1.0)
         self.comp = JumpCompensation(
             min(max_rate_m_s, self.pd.max_vz_m_s),
-            inner_lag_s=kp2 / ki2 if ki2 > 0.0 else 1e3,
+            inner_lag_s=self.model.kp2 / ki2,
             push_accel_m_s2=ki2,
             early_push_m_s=early_push_m_s,
         )
