@@ -90,12 +90,18 @@ def test_jump_compensation_is_released_when_r1_returns_with_the_gate_off():
 
 def test_an_unexplained_push_starts_the_release_before_the_altimeter_shows_it():
     """Over the table (-1 m compensated) the vehicle is pushed down (y_i below the model by
-    0.3 m/s): the release starts at once; with no jump in r1 within ``confirm_s`` it is
-    taken back, and a confirmed one carries on."""
+    0.3 m/s): the release starts at once; when the push fades, or r1 shows no jump within
+    ``confirm_s``, it is taken back, and a confirmed one carries on."""
     comp = settled_at(-1.0)
     rate = comp.update(-1.0, True, 8.1, 8.1, push_m_s=0.3)
     assert rate > 0.5 and comp.applied_m == 0.0  # released early, at the rate limit
-    fly_comp(comp, [-1.0] * 10, push=0.0, t0=8.15)  # 0.5 s, no jump back: taken back
+    comp.update(-1.0, True, 8.15, 8.15, push_m_s=0.01)  # the push is gone: taken back
+    assert comp.applied_m == pytest.approx(-1.0)
+    comp = settled_at(-1.0)
+    comp.update(-1.0, True, 8.1, 8.1, push_m_s=0.3)
+    fly_comp(comp, [-1.0] * 6, push=0.3, t0=8.15)  # 0.3 s of push, no jump in r1 yet
+    assert comp.applied_m == 0.0
+    fly_comp(comp, [-1.0] * 2, push=0.3, t0=8.45)  # past confirm_s (0.35 s): taken back
     assert comp.applied_m == pytest.approx(-1.0)
     comp = settled_at(-1.0)
     comp.update(-1.0, True, 8.1, 8.1, push_m_s=0.3)

@@ -42,8 +42,9 @@ class JumpCompensation:
     in place it is the release of all of it (the surface dropped back); otherwise a new jump
     of at least what the push's growth shows (its slope / ki2; less when the rotors
     saturate), dated from the push's growth. The altimeter's sample then takes over; if it
-    shows no jump within ``confirm_s`` the goal returns to r1's (a false start costs the
-    injection of those ticks). ``min_jump_m``: the smallest jump started early.
+    shows no jump within ``confirm_s``, or the push falls below ``early_push_m_s`` (a jump's
+    push lasts about kp2 / ki2), the goal returns to r1's (a false start costs the injection
+    of those ticks). ``min_jump_m``: the smallest jump started early.
 
     While the gate is off the goal is held and the baseline follows r1, except for a release:
     when r1 comes back towards its baseline (the surface below drops back, e.g. leaving the
@@ -92,8 +93,8 @@ class JumpCompensation:
             if (goal - held) * (expected - held) >= 0.5 * (expected - held) ** 2:
                 self._early = None  # the altimeter shows the jump: r1's own goal from now on
                 return goal, 0.0
-            if t_s - t0 > self.confirm_s:
-                self._early = None  # no jump came: back to r1's goal
+            if t_s - t0 > self.confirm_s or abs(push_m_s) < self.early_push_m_s:
+                self._early = None  # no jump came, or the push faded: back to r1's goal
                 return goal, 0.0
             return expected, 0.0
         settled = abs(goal - self.shaped_m) < self.min_jump_m  # no jump seen or still acted on
