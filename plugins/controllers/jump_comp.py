@@ -135,17 +135,21 @@ class JumpCompensation:
         t_s: float,
         t_r_s: float | None = None,
         push_m_s: float = 0.0,
+        now_s: float | None = None,
     ) -> float:
-        """Velocity to add [m/s] at outer tick ``t_s`` [s]; ``t_r_s``: when the altimeter
-        sample in r1 was taken [s] (None: at ``t_s``); ``push_m_s``: the vehicle's vertical
-        speed the commands do not explain (model minus y_i) [m/s]."""
+        """Velocity to add [m/s] at outer tick ``t_s`` [s] (increasing: e.g. the frame's
+        time); ``t_r_s``: when the altimeter sample in r1 was taken [s] (None: at ``t_s``);
+        ``push_m_s``: the vehicle's vertical speed the commands do not explain (model minus
+        y_i) [m/s]; ``now_s``: when the command goes out [s] (None: ``t_s``), for the age of
+        a jump."""
         t_r = t_s if t_r_s is None else t_r_s
+        now = t_s if now_s is None else max(now_s, t_s)
         if self._baseline is None or self._t_s is None:
             self._baseline = r1_m - self.goal_m
             self._t_s, self._t_r_s = t_s, t_r
             return 0.0
         if t_s <= self._t_s:
-            return self.rate_m_s  # no time passed: the command in force goes on
+            return self.rate_m_s  # the same tick again: the command in force goes on
         dt = t_s - self._t_s
         self._t_s = t_s
         lag = self.inner_lag_s
@@ -158,7 +162,7 @@ class JumpCompensation:
             self._sample_interval_s = t_r - self._t_r_s
             self._t_r_s = t_r
         # the step in y_r happened about half a sample interval before the sample that shows it
-        age = max(0.0, t_s - t_r + 0.5 * self._sample_interval_s) if new_sample else 0.0
+        age = max(0.0, now - t_r + 0.5 * self._sample_interval_s) if new_sample else 0.0
         age = max(age, early_age)
         self.shaped_m += (goal - self.applied_m) * (1.0 - math.exp(-age / lag))
         self.applied_m = goal
@@ -220,8 +224,9 @@ class JumpCompensatedPD:
             self.model.reset(meas.y_i_m_s, meas.t_s)
             self._started = True
         self.push_m_s = self.model.advance(self.commands, meas.t_s) - meas.y_i_m_s
+        tick = meas.t_s if meas.t_v_s is None else meas.t_v_s  # the frame's: increasing
         c = self.comp.update(
-            detection.delta_m, detection.fault, meas.t_s, meas.t_r_s, self.push_m_s
+            detection.delta_m, detection.fault, tick, meas.t_r_s, self.push_m_s, meas.t_s
         )
         limit = self.pd.max_vz_m_s
         w = c + max(-limit - c, min(limit - c, self.pd.law(meas, ref)))
