@@ -110,13 +110,24 @@ def test_an_unexplained_push_starts_the_release_before_the_altimeter_shows_it():
 
 
 def test_a_repeated_time_keeps_the_command_and_the_baseline():
-    """Two steps stamped with the same time (frames processed in one go) while the range
-    jumps back: the second returns the rate in force and the release carries on."""
+    """Two steps stamped with the same time while the range jumps back: the second returns
+    the rate in force and the release carries on."""
     comp = settled_at(-1.0)
     rate = comp.update(0.0, True, 8.1, 8.1)
     assert comp.update(0.0, True, 8.1, 8.1) == rate > 0.0
     fly_comp(comp, [0.0] * 100, t0=8.15)
     assert comp.injected_m == pytest.approx(0.0, abs=0.01)
+
+
+def test_a_command_counts_for_the_time_it_was_in_force():
+    """Two frames processed 10 ms apart (they arrived together): the first command was in
+    force 10 ms, not a frame interval, so the second one asks for the rest."""
+    comp = JumpCompensation(max_rate_m_s=5.0, inner_lag_s=1.0)
+    fly_comp(comp, [0.0, 0.0])
+    first = comp.update(-1.0, True, 0.1, 0.1, now_s=0.2)  # frames of 0.1 and 0.15 s ...
+    second = comp.update(-1.0, True, 0.15, 0.1, now_s=0.21)  # ... processed 10 ms apart
+    assert comp.injected_m == pytest.approx(first * 0.01)
+    assert second < 0.5 * first < 0.0  # most of it is still to come (counted in advance: 8 %)
 
 
 def test_a_growing_push_starts_a_new_jump_of_at_least_what_it_shows():
@@ -126,8 +137,8 @@ def test_a_growing_push_starts_a_new_jump_of_at_least_what_it_shows():
     comp = settled_at(0.0)
     comp.update(0.0, False, 8.1, 8.1, push_m_s=-0.05)
     assert comp.applied_m == 0.0
-    comp.update(0.0, False, 8.15, 8.15, push_m_s=-0.35)
-    assert comp.applied_m == pytest.approx(-0.6) and comp.injected_m < -0.05
+    rate = comp.update(0.0, False, 8.15, 8.15, push_m_s=-0.35)
+    assert comp.applied_m == pytest.approx(-0.6) and rate < -1.0
 
 
 def test_bad_case_and_law_are_rejected():

@@ -78,6 +78,7 @@ class JumpCompensation:
         self._baseline: float | None = None
         self._t_s: float | None = None
         self._t_r_s: float | None = None
+        self._now_s = 0.0
         self._sample_interval_s = 0.0
         self._push_m_s = 0.0
         self._early: tuple[float, float, float] | None = None  # (t_s, goal, expected goal)
@@ -138,24 +139,29 @@ class JumpCompensation:
         now_s: float | None = None,
     ) -> float:
         """Velocity to add [m/s] at outer tick ``t_s`` [s] (increasing: e.g. the frame's
-        time); ``t_r_s``: when the altimeter sample in r1 was taken [s] (None: at ``t_s``);
+        time; the spacing of the ticks is how long a command is expected to stay in force);
+        ``t_r_s``: when the altimeter sample in r1 was taken [s] (None: at ``t_s``);
         ``push_m_s``: the vehicle's vertical speed the commands do not explain (model minus
-        y_i) [m/s]; ``now_s``: when the command goes out [s] (None: ``t_s``), for the age of
-        a jump."""
+        y_i) [m/s]; ``now_s``: when the command goes out [s] (None: ``t_s``). The injected
+        total counts each command for the time it was in force (``now_s`` to the next
+        ``now_s``): frames that arrive together replace a command before its tick is over."""
         t_r = t_s if t_r_s is None else t_r_s
         now = t_s if now_s is None else max(now_s, t_s)
         if self._baseline is None or self._t_s is None:
             self._baseline = r1_m - self.goal_m
-            self._t_s, self._t_r_s = t_s, t_r
+            self._t_s, self._t_r_s, self._now_s = t_s, t_r, now
             return 0.0
         if t_s <= self._t_s:
             return self.rate_m_s  # the same tick again: the command in force goes on
-        dt = t_s - self._t_s
-        self._t_s = t_s
+        horizon = t_s - self._t_s
+        elapsed = max(0.0, now - self._now_s)
+        self._t_s, self._now_s = t_s, now
+        self.injected_m += self.rate_m_s * elapsed  # what the command in force delivered
         lag = self.inner_lag_s
-        self.shaped_m = self.applied_m + (self.shaped_m - self.applied_m) * math.exp(-dt / lag)
+        keep = math.exp(-elapsed / lag)
+        self.shaped_m = self.applied_m + (self.shaped_m - self.applied_m) * keep
         self.goal_m = self._goal(r1_m, gate)
-        goal, early_age = self._early_jump(self.goal_m, t_s, dt, push_m_s)
+        goal, early_age = self._early_jump(self.goal_m, now, horizon, push_m_s)
         new_sample = self._t_r_s is not None and t_r > self._t_r_s
         if new_sample:
             assert self._t_r_s is not None
@@ -166,10 +172,8 @@ class JumpCompensation:
         age = max(age, early_age)
         self.shaped_m += (goal - self.applied_m) * (1.0 - math.exp(-age / lag))
         self.applied_m = goal
-        want = self.shaped_m - self.injected_m
-        step = max(-self.max_rate_m_s * dt, min(self.max_rate_m_s * dt, want))
-        self.injected_m += step
-        self.rate_m_s = step / dt
+        want = (self.shaped_m - self.injected_m) / horizon
+        self.rate_m_s = max(-self.max_rate_m_s, min(self.max_rate_m_s, want))
         return self.rate_m_s
 
 
