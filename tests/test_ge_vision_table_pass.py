@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from core.settings import load_settings
+from gcs.control.table_pass_laws import make_law
 from gcs.ge_vision.table_cases import CASE_6_3
 from lab.cli import app
 from lab.ge_vision.table_pass import run_table_pass
@@ -154,3 +156,13 @@ def test_cli_table_pass_prints_the_laws_and_rejects_unknown_ones():
     assert res.exit_code == 0, res.output
     assert "uncorrected" in res.output and "ftc-cnn" in res.output
     assert CliRunner().invoke(app, [*args, "--law", "magic"]).exit_code != 0
+
+
+def test_the_law_takes_the_vehicles_inner_loop():
+    """jump_comp's lag and push model come from the vehicle's inner PI (kp2 / ki2)."""
+    inner = load_settings().inner_loop.model_copy(update={"kp_vz": 6.0, "ki_vz": 3.0})
+    controller, _ = make_law("ftc-residual", inner_loop=inner)
+    assert controller.comp.inner_lag_s == pytest.approx(2.0)
+    assert (controller.model.kp2, controller.model.ki2) == (6.0, 3.0)
+    with pytest.raises(ValueError, match="ki2"):
+        make_law("ftc-residual", controller_params={"ki2": 0.0})
