@@ -50,7 +50,7 @@ def verdict(flight: dict[str, Any]) -> str:
     return "pass" if not missed else f"FAIL ({', '.join(missed)})"
 
 
-def mean_sd(values: list[float]) -> tuple[float, float]:
+def mean_sd(values: list[float | None]) -> tuple[float, float]:
     v = np.array([x for x in values if x is not None and math.isfinite(x)], float)
     if not len(v):
         return math.nan, math.nan
