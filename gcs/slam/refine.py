@@ -4,7 +4,8 @@ Jacobian) over the newest keyframes and the points they observe.
 The gauge and the metric scale stay fixed: the oldest keyframe of the window, every keyframe
 outside it and the points of the initial ground-plane map (eq. 2.8) are held constant; only the
 newer keyframe poses and the triangulated points move. Residuals are reprojection errors divided
-by the keypoint's level noise (sigma = scale ** octave px). Off by default (SlamSettings.refine).
+by the keypoint's level noise (sigma = scale ** octave px). On by default (SlamSettings.refine);
+it runs with the keyframe, after the setpoint (MetricMonoSlam.update_map).
 """
 
 from __future__ import annotations
