@@ -8,6 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from core.mavlink.encodings import check_streamable, sensor_bits
+from core.mavlink.frames import GeoPoint
 from core.mavlink.signing import parse_key
 from core.mavlink.urls import parse_url
 from plugins.registry import Registry
@@ -214,6 +215,12 @@ class AutopilotSettings(Strict):
         },
         description="simulation-time rates; a client changes them with SET_MESSAGE_INTERVAL",
     )
+
+    @property
+    def home(self) -> GeoPoint:
+        """``home_*`` as a point: the simulator's home, the origin of its world (z up from the
+        floor): the built-in SITL's and the firmware physics' (``sitl --ardupilot-json --home``)."""
+        return GeoPoint(self.home_lat_deg, self.home_lon_deg, self.home_alt_amsl_m)
 
     @field_validator("stream_rates_hz")
     @classmethod

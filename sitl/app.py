@@ -26,7 +26,6 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from core.mavlink.encodings import FRONT_CAMERA_COMPONENT, SLAM_CAMERA_COMPONENT
-from core.mavlink.frames import GeoPoint
 from core.mavlink.signing import parse_key
 from sitl.camera.stream import CameraFeed
 from sitl.clock import Clock, LockstepClock, make_clock
@@ -111,7 +110,7 @@ class SitlApp:
             parse_key(ap.signing_key_hex) if ap.signing_key_hex else None,
         )
         self.personality = PERSONALITIES[ap.personality](s, self.vehicle, self.notify)
-        home = GeoPoint(ap.home_lat_deg, ap.home_lon_deg, ap.home_alt_amsl_m)
+        home = ap.home
         self.stats = LoopStats()
         self.telemetry = Telemetry(
             self.personality,

@@ -185,6 +185,7 @@ async def fly_once(
             setpoint_rate_hz=settings.safety.setpoint_rate_hz * rate,
         )
         console.event(f"connected to {url} ({vehicle.autopilot.name})")
+        vehicle.truth.origin = settings.autopilot.home  # not HOME_POSITION: moves at arming
         if req.camera_url is not None:
             camera_link = await CameraLink.open(
                 req.camera_url, settings.link, vehicle.raw, tlog.write

@@ -121,7 +121,6 @@ class FlightReplay:
         self.match.tolerance = self.tolerance
         if self.truth is not None:
             self.log.truth_source = self.truth.label
-        self._home: Any = None
         self._truth: Truth | None = None
         self._delta_m: float | None = None
         self._last_vision_s: float | None = None
@@ -151,10 +150,8 @@ class FlightReplay:
             self._on_vehicle(kind, msg)
 
     def _on_vehicle(self, kind: str, msg: Any) -> None:
-        if kind == "HOME_POSITION":
-            self._home = msg
-        elif kind == "SIM_STATE" and self._home is not None:
-            self._truth = Truth.of_sim_state(sim_state(msg, self._home), math.nan)
+        if kind == "SIM_STATE":  # against the simulator's home, as gcs fly took it
+            self._truth = Truth.of_sim_state(sim_state(msg, self.settings.autopilot.home), math.nan)
         elif kind == "NAMED_VALUE_FLOAT" and (delta_m := alt_delta(msg)) is not None:
             self._delta_m = delta_m
         elif kind == "EXTENDED_SYS_STATE" and self.log.init_time_s is not None:

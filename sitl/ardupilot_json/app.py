@@ -29,8 +29,7 @@ def parse_home(text: str) -> GeoPoint:
 
 def home_of(settings: Any) -> GeoPoint:
     """The configured home (``autopilot.home_*``), to give the firmware as ``--home``."""
-    ap = settings.autopilot
-    return GeoPoint(ap.home_lat_deg, ap.home_lon_deg, ap.home_alt_amsl_m)
+    return settings.autopilot.home
 
 
 def build_server(
