@@ -195,6 +195,9 @@ preflight:                    # gcs fly checks these before it arms (vehicle sec
   min_frame_rate_fraction: 0.5   # of camera.rate_hz
   max_ground_altitude_m: 0.3     # |y_r| on the ground (the altimeter sets SLAM's scale)
   min_contrast: 8.0              # grey levels (blurred std): below it the floor has no texture
+  vertical_speed: autopilot      # y_i: autopilot (its vz) | vision (d/dt of the SLAM altitude):
+                                 # a real EKF fuses the faulty height into vz as into z, so
+                                 # d/dt y_r - y_i of eq. (5.18) stays ~0 (ArduCopter firmware)
 
 scenario:                     # bebop-hover: thesis Table 5.5 set-up
   name: bebop-hover

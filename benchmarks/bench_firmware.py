@@ -9,8 +9,9 @@ re-executes itself there), in its own scratch folder:
 2. ``sitl --ardupilot-json --seed N --camera-url udpout://127.0.0.1:14561`` (the physics:
    6-DOF body, per-rotor ground effect, stochastic GE faults on the rangefinder rng_1),
 3. ``gcs fly --arm --url tcp:127.0.0.1:5760 --camera-url udpin://0.0.0.0:14561
-   --controller C --seed N --json ...`` (the GCS: streams, GUIDED velocity setpoints, SLAM
-   on the camera link),
+   --config sitl/data/arducopter-bebop.gcs.yaml --controller C --seed N --json ...`` (the GCS:
+   streams, GUIDED velocity setpoints, SLAM on the camera link; y_i from the SLAM altitude's
+   rate and J_th 0.1, see that file),
 4. afterwards MOT_THST_HOVER (learned in flight) is read over the firmware's SERIAL1
    (tcp:5762) and compared with the physics' hover thrust fraction (0.40).
 
@@ -54,6 +55,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "sitl" / "data" / "arducopter-bebop.parm"
+GCS_CONFIG = ROOT / "sitl" / "data" / "arducopter-bebop.gcs.yaml"  # gcs fly on the firmware
 ENV_FIRMWARE = "GEBRIDGE_ARDUCOPTER"
 ENV_INSIDE = "GEBRIDGE_NETNS"
 FIRMWARE_URL = "tcp:127.0.0.1:5760"
@@ -195,7 +197,13 @@ def gcs_command(controller: str, seed: int, run_json: Path, *extra: str) -> list
 
 
 def fly_firmware(
-    firmware: Path, controller: str, seed: int, out: Path, timeout_s: float, gnd_effect_comp: int
+    firmware: Path,
+    controller: str,
+    seed: int,
+    out: Path,
+    timeout_s: float,
+    gnd_effect_comp: int,
+    gcs_config: Path = GCS_CONFIG,
 ) -> dict[str, Any]:
     """One flight on the firmware; the record includes the learned hover throttle and the
     physics' lock-step rate."""
@@ -227,7 +235,7 @@ def fly_firmware(
         run_json = out / "fly.json"
         gcs = subprocess.Popen(
             gcs_command(controller, seed, run_json, "--arm", "--url", FIRMWARE_URL, "--camera-url",
-                        CAMERA_LISTEN),
+                        CAMERA_LISTEN, "--config", str(gcs_config)),
             cwd=ROOT, stdout=logs["gcs"], stderr=subprocess.STDOUT,
         )  # fmt: skip
         procs.append(gcs)
@@ -344,6 +352,9 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=240.0, help="per flight [s]")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_firmware"))
     ap.add_argument("--json", type=Path, default=Path("bench_firmware.json"))
+    ap.add_argument(
+        "--gcs-config", type=Path, default=GCS_CONFIG, help="gcs fly settings on the firmware"
+    )
     args = ap.parse_args()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # children stopped in finally
     firmware = os.environ.get(ENV_FIRMWARE)
@@ -372,7 +383,9 @@ def main() -> int:
             tag = f"{vehicle}-{c}-gec{gec}" if gec >= 0 else f"{vehicle}-{c}"
             where = out / f"{tag}-s{seed}"
             if vehicle == "arducopter":
-                rec = fly_firmware(Path(firmware), c, seed, where, args.timeout, gec)
+                rec = fly_firmware(
+                    Path(firmware), c, seed, where, args.timeout, gec, args.gcs_config
+                )
             else:
                 rec = fly_builtin(c, seed, where, args.timeout, args.builtin_personality)
             runs.append(rec)

@@ -109,6 +109,11 @@ class PreflightSettings(Strict):
     min_frame_rate_fraction: float = Field(0.5, gt=0.0, le=1.0, description="of camera.rate_hz")
     max_ground_altitude_m: float = Field(0.3, gt=0.0, description="|y_r| on the ground")
     min_contrast: float = Field(8.0, gt=0.0, description="grey levels: the image has texture")
+    vertical_speed: Literal["autopilot", "vision"] = Field(
+        "autopilot",
+        description="y_i: the autopilot's vertical speed, or the rate of the SLAM altitude "
+        "(a real autopilot's EKF fuses the faulty height into its vz too)",
+    )
 
 
 class ScenarioSettings(Strict):

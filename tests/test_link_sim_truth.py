@@ -1,6 +1,7 @@
 """The link's truth and image services over a real MessageBus with real pymavlink messages:
-SIM_STATE against HOME_POSITION (world z up, x north, y west), ALT_DELTA among other
-NAMED_VALUE_FLOATs, and image-protocol listeners that see every image message only."""
+SIM_STATE against HOME_POSITION or the simulator's home (world z up, x north, y west),
+ALT_DELTA among other NAMED_VALUE_FLOATs, and image-protocol listeners that see every image
+message only."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from core.mavlink.frames import EARTH_RADIUS_M
+from core.mavlink.frames import EARTH_RADIUS_M, GeoPoint
 from gcs.link.bus import MessageBus
 from gcs.link.images import ImageMessages
 from gcs.link.sim_truth import SimTruth
@@ -50,6 +51,31 @@ def test_sim_state_is_relative_to_home_and_alt_delta_is_picked_by_name() -> None
     assert abs(x - 1.0) < 0.02 and abs(y + 2.0) < 0.02 and abs(z - 0.5) < 1e-3
     assert state.vel_m_s == (0.3, 0.2, -0.1)  # type: ignore[attr-defined]
     assert abs(delta - (-0.07)) < 1e-6
+
+
+def test_sim_state_against_the_simulator_home_ignores_a_home_moved_at_arming() -> None:
+    """ArduCopter sets HOME_POSITION to its EKF position at arming (here 0.12 m up, a faulty
+    altimeter): the truth stays on the simulator's home, the floor."""
+
+    async def run() -> tuple[object, object]:
+        bus = MessageBus()
+        truth = SimTruth(bus, origin=GeoPoint(LAT0, LON0, 488.0))
+        states = truth.sim_state()
+        q = [1.0, 0.0, 0.0, 0.0]
+        lat0, lon0 = round(LAT0 * 1e7), round(LON0 * 1e7)
+        first = asyncio.ensure_future(anext(states))
+        await asyncio.sleep(0)
+        bus.publish(sim_state(0.0, 0.0, 0.46))  # no HOME_POSITION needed
+        before = await first
+        second = asyncio.ensure_future(anext(states))
+        await asyncio.sleep(0)
+        bus.publish(MAV.home_position_encode(lat0, lon0, 488120, 0, 0, 0, q, 0, 0, 0))
+        bus.publish(sim_state(0.0, 0.0, 0.46))
+        return before, await second
+
+    before, after = asyncio.run(run())
+    assert abs(before.pos_m[2] - 0.46) < 1e-3  # type: ignore[attr-defined]
+    assert abs(after.pos_m[2] - 0.46) < 1e-3  # type: ignore[attr-defined]
 
 
 def test_image_listeners_see_the_image_protocol_messages_only() -> None:

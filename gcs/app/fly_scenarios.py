@@ -71,7 +71,10 @@ class BebopHover:
     def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep:
         spec = from_settings(settings, self.label)
         return OuterLoopStep(
-            make_controller(spec, controller), make_detector(spec, controller), PlanarHold()
+            make_controller(spec, controller),
+            make_detector(spec, controller),
+            PlanarHold(),
+            y_i_from_vision=settings.preflight.vertical_speed == "vision",
         )
 
     def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:

@@ -5,11 +5,8 @@
    the rates obtained are measured over ``stream_window_s`` of vehicle time.
 2. Altitude: y_r comes from the first source the autopilot publishes at >= ``min_rate_hz``:
    ALTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT.relative_alt, DISTANCE_SENSOR (said so);
-   except on ArduPilot whose EKF3 takes its height from the rangefinder (EK3_SRC1_POSZ = 2):
-   there y_r is the downward DISTANCE_SENSOR, the raw sensor the EKF follows (the thesis's
-   altimeter). LOCAL_POSITION_NED's z and vz come out of the same EKF, so with y_r = z and
-   y_i = vz the residual's rate term d/dt y_r - y_i (eq. 5.18) stays ~0 and the fault reaches
-   r1 only filtered: measured on ArduCopter 4.7 SITL, J never passed J_th.
+   y_i from LOCAL_POSITION_NED / GLOBAL_POSITION_INT, or with ``vertical_speed: vision`` the
+   outer loop takes it from the SLAM altitude (:class:`gcs.control.outer_loop.OuterLoopStep`).
 3. EKF origin (ArduPilot without a GPS): SET_GPS_GLOBAL_ORIGIN at the configured home, since
    ArduPilot publishes no LOCAL_POSITION_NED and cannot arm ("Need Position Estimate") without
    one. Health is waited for before the rates are measured and the altitude source chosen: the
@@ -67,9 +64,6 @@ ESTIMATOR_REQUIRED = (
     | mavlink.ESTIMATOR_POS_VERT_ABS
 )
 """ESTIMATOR_STATUS flags PX4 must show (published by PX4's EKF2 on request)."""
-EK3_SRC1_POSZ = "EK3_SRC1_POSZ"
-EK3_HEIGHT_RANGEFINDER = 2
-"""EK3_SRC1_POSZ value of a rangefinder height source (AP_NavEKF_Source::SourceZ)."""
 ESTIMATOR_BAD = mavlink.ESTIMATOR_ACCEL_ERROR | mavlink.ESTIMATOR_GPS_GLITCH
 
 
@@ -107,7 +101,6 @@ class PreflightReport:
     obtained_hz: dict[str, float] = field(default_factory=dict)
     altitude_source: AltitudeSource | None = None
     vz_source: str | None = None
-    ekf_height_source: int | None = None  # ArduPilot's EK3_SRC1_POSZ, None if unanswered
     origin_set: bool = False
     frame_rate_hz: float | None = None
     slam_features: int | None = None
@@ -122,7 +115,6 @@ class PreflightReport:
             "obtained_hz": {k: round(v, 2) for k, v in self.obtained_hz.items()},
             "altitude_source": self.altitude_source,
             "vz_source": self.vz_source,
-            "ekf_height_source": self.ekf_height_source,
             "origin_set": self.origin_set,
             "frame_rate_hz": self.frame_rate_hz,
             "slam_features": self.slam_features,
@@ -239,12 +231,6 @@ class Preflight:
             if name in ok:
                 self.report.altitude_source = source  # type: ignore[assignment]
                 break
-        if self.report.ekf_height_source == EK3_HEIGHT_RANGEFINDER and "DISTANCE_SENSOR" in ok:
-            self.report.altitude_source = "distance_sensor"
-            self.report.notes.append(
-                "altitude from the rangefinder (DISTANCE_SENSOR): the EKF's height source "
-                f"({EK3_SRC1_POSZ} = {EK3_HEIGHT_RANGEFINDER}), raw, not through the EKF"
-            )
         for name in ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"):
             if name in ok:
                 self.report.vz_source = name
@@ -294,13 +280,6 @@ class Preflight:
                 "uses that id",
                 "WARN",
             )
-
-    async def read_height_source(self) -> None:
-        """ArduPilot: which sensor the EKF3's height follows (EK3_SRC1_POSZ)."""
-        if self.vehicle.autopilot is not Autopilot.ARDUPILOT:
-            return
-        with contextlib.suppress(CommandError):  # no EKF3 (or a SITL without the parameter)
-            self.report.ekf_height_source = int(await self.vehicle.setup.get_param(EK3_SRC1_POSZ))
 
     # ---- origin and health ----------------------------------------------------------------
     def _needs_origin(self) -> bool:
@@ -425,13 +404,16 @@ class Preflight:
         await self.request_streams()
         await self.set_origin_if_needed()
         await self.check_gcs_failsafe(self.settings.link.own_system)
-        await self.read_height_source()
         await self.wait_healthy(texts)
         self.choose_sources(await self.measure_rates(self.p.stream_window_s))
         self._event(
             f"streams: {self._rates_text()}; altitude from {self.report.altitude_source} "
             f"({ALTITUDE_MESSAGES[self.report.altitude_source]}), vertical speed from "  # type: ignore[index]
-            f"{self.report.vz_source}"
+            + (
+                "the SLAM altitude's rate (preflight.vertical_speed: vision)"
+                if self.p.vertical_speed == "vision"
+                else f"{self.report.vz_source}"
+            )
         )
         await self.check_frames()
         await self.check_slam(slam)

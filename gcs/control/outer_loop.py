@@ -17,6 +17,7 @@ from gcs.control.safety import GuardAction
 from gcs.link.api import VelocitySetpoint
 from gcs.slam.slam import SlamPose
 from plugins.base import AltitudeMeasurements, Detection, Detector, OuterLoop, Reference
+from plugins.detectors.sampled_rate import SampledRate
 
 
 def yaw_of(q_body_to_world: ArrayLike) -> float:
@@ -130,13 +131,25 @@ class OuterLoopStep:
     ``hold_xy_yaw`` is the x, y [m] and yaw [rad] to hold in the SLAM frame. The x-y command is
     rotated into the heading frame with eq. (5.5) and yaw is commanded as a rate, so a yaw
     offset between the SLAM frame and the autopilot's frame cannot turn the command.
+
+    ``y_i_from_vision``: y_i is the rate of the SLAM altitude over the frame times instead of
+    the autopilot's vertical speed (``preflight.vertical_speed: vision``). A real autopilot's
+    EKF fuses the faulty height into its vz as into its z, so with its vz the residual's rate
+    term d/dt y_r - y_i (eq. 5.18) stays ~0; the SLAM altitude is fault-free.
     """
 
-    def __init__(self, controller: OuterLoop, detector: Detector, planar: PlanarHold) -> None:
+    def __init__(
+        self,
+        controller: OuterLoop,
+        detector: Detector,
+        planar: PlanarHold,
+        y_i_from_vision: bool = False,
+    ) -> None:
         self.controller = controller
         self.detector = detector
         self.planar = planar
         self.hold_xy_yaw: tuple[float, float, float] | None = None
+        self._vision_rate = SampledRate() if y_i_from_vision else None
 
     def step(
         self,
@@ -148,17 +161,21 @@ class OuterLoopStep:
         path: PathPoint = STAY,
         now_s: float | None = None,
     ) -> StepResult:
-        """``y_r`` is the newest altimeter sample; ``path`` moves the x-y hold point (offset
+        """``y_r`` is the newest altimeter sample, ``y_i_m_s`` the autopilot's vertical speed
+        (unused with ``y_i_from_vision``); ``path`` moves the x-y hold point (offset
         and feed-forward velocity, SLAM frame); ``now_s`` is the vehicle time at which the
         command goes out (default: the frame's), so the laws and detectors see the vision
         sample as late as it is (``t_v_s`` = the frame time) and y_i, the latest telemetry, at
         about when it was sampled."""
         t_s = pose.t_s
+        y_v = float(pose.pos_m[2])
+        if self._vision_rate is not None:
+            y_i_m_s = self._vision_rate.update(t_s, y_v)
         meas = AltitudeMeasurements(
             t_s=t_s if now_s is None else max(now_s, t_s),
             y_r_m=y_r.y_r_m,
             y_i_m_s=y_i_m_s,
-            y_v_m=float(pose.pos_m[2]),
+            y_v_m=y_v,
             t_r_s=y_r.t_s,
             t_v_s=t_s,
         )
