@@ -18,6 +18,9 @@ import pytest
 from core.settings import Settings, load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.fly_scenarios import BebopHover, TablePass
+from gcs.control.outer_loop import AltimeterSample
+from gcs.slam.slam import SlamPose
+from plugins.base import Reference
 
 KP1, KD1, J_TH, MAX_VZ = 2.0, 0.2, 0.001, 0.5
 CONFIG = f"""
@@ -93,3 +96,25 @@ def test_a_config_that_does_not_fit_the_scenario_is_refused_before_flying(tmp_pa
     assert res.exit_code == 2, res.output
     said = " ".join(res.output.split())
     assert "does not fit bebop-hover: rmse_from_s = 5.0 s lies outside the 4.0 s flight" in said
+
+
+def test_the_firmware_vehicle_file_takes_y_i_from_the_slam_altitude_rate() -> None:
+    """sitl/data/arducopter-bebop.gcs.yaml: y_i = d/dt of the SLAM altitude over the frame
+    times, whatever the autopilot's vz says (its EKF fuses the faulty height); J_th 0.1."""
+    path = Path(__file__).resolve().parents[1] / "sitl" / "data" / "arducopter-bebop.gcs.yaml"
+    outer = BebopHover().outer_loop(load_settings(path), "ftc1", 0)
+    assert outer.detector.j_th == 0.1 and outer.detector.w[0, 0] == 1.0
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    y_r = AltimeterSample(0.0, 0.5)
+    steps = [
+        outer.step(
+            SlamPose(t, True, np.array([0.0, 0.0, z]), q, 50, "ok"), Reference(0.5), y_r, 9.0, 0.0
+        )
+        for t, z in ((1.0, 0.50), (1.1, 0.48), (1.2, 0.47))
+    ]
+    assert [s.meas.y_i_m_s for s in steps] == pytest.approx([0.0, -0.2, -0.1])
+    default = BebopHover().outer_loop(load_settings(), "ftc1", 0)
+    step = default.step(
+        SlamPose(1.0, True, np.array([0.0, 0.0, 0.5]), q, 50, "ok"), Reference(0.5), y_r, 9.0, 0.0
+    )
+    assert step.meas.y_i_m_s == 9.0  # the autopilot's vz by default
