@@ -180,6 +180,7 @@ def record(vehicle: str, controller: str, seed: int, fly: dict[str, Any], **extr
         "precision": fly.get("precision"),
         "recall": fly.get("recall"),
         "latency_ms": fly.get("median_latency_ms"),
+        "slam_z_rmse": fly.get("slam_z_rmse"),
         "landed": bool(fly.get("landed")),
         "files": {k: str(ROOT / files[k]) if files.get(k) else None for k in ("tlog", "csv")},
         "error": fly.get("error"),
@@ -305,21 +306,23 @@ def _f(x: Any, spec: str) -> str:
 
 def render(runs: list[dict[str, Any]]) -> str:
     head = (
-        f"{'vehicle':10s} {'ctrl':5s} {'GEC':>3s} {'seed':>4s} {'RMSE [m]':>8s} {'P':>5s} "
-        f"{'R':>5s} {'lat ms':>6s} {'landed':>6s} {'slope':>6s} {'hover':>6s} {'thr':>6s} "
-        f"{'x rt':>5s}"
+        f"{'vehicle':10s} {'ctrl':11s} {'GEC':>3s} {'seed':>4s} {'RMSE [m]':>8s} {'P':>5s} "
+        f"{'R':>5s} {'SLAM z':>6s} {'lat ms':>6s} {'landed':>6s} {'slope':>6s} {'hover':>6s} "
+        f"{'thr':>6s} {'x rt':>5s}"
     )
     lines = [head, "-" * len(head)]
     for r in runs:
         lines.append(
-            f"{r['vehicle']:10s} {r['controller']:5s} {_f(r.get('gnd_effect_comp'), 'd'):>3s} "
+            f"{r['vehicle']:10s} {r['controller']:11s} {_f(r.get('gnd_effect_comp'), 'd'):>3s} "
             f"{r['seed']:4d} {_f(r['rmse'], '.4f'):>8s} {_f(r['precision'], '.2f'):>5s} "
-            f"{_f(r['recall'], '.2f'):>5s} {_f(r['latency_ms'], '.1f'):>6s} "
+            f"{_f(r['recall'], '.2f'):>5s} {_f(r.get('slam_z_rmse'), '.4f'):>6s} "
+            f"{_f(r['latency_ms'], '.1f'):>6s} "
             f"{r['landed']!s:>6s} {_f(r['fault_following']['slope'], '+.2f'):>6s} "
             f"{_f(r.get('mot_thst_hover'), '.3f'):>6s} {_f(r.get('hover_command'), '.3f'):>6s} "
             f"{_f(r.get('lockstep_realtime_factor'), '.2f'):>5s}"
         )
     lines.append(
+        "SLAM z: RMSE of the SLAM altitude against the truth [m] (in RMSE for every law alike); "
         "slope: d(truth_z - z_ref)/d(delta_true) over the hold (-1 = follows the fault); hover: "
         f"MOT_THST_HOVER after the flight (physics {HOVER_FRACTION:.2f}); thr: mean thrust the "
         "firmware commanded in hover (airborne, |vz| < 0.1 m/s), fraction of max; x rt: physics "
@@ -390,7 +393,7 @@ def main() -> int:
                 rec = fly_builtin(c, seed, where, args.timeout, args.builtin_personality)
             runs.append(rec)
             print(
-                f"[{time.monotonic() - t0:6.0f} s] {vehicle:10s} {c:5s} seed {seed}: rmse "
+                f"[{time.monotonic() - t0:6.0f} s] {vehicle:10s} {c:11s} seed {seed}: rmse "
                 f"{_f(rec['rmse'], '.4f')} landed {rec['landed']} {rec.get('error') or ''}",
                 flush=True,
             )

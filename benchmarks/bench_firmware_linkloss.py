@@ -225,7 +225,8 @@ async def one_loss(firmware: Path, loss_s: float, after_s: float, out: Path, see
         gcs = subprocess.Popen(
             [sys.executable, "-c", bf.GCS_MAIN, "fly", "--controller", "pd", "--seed", str(seed),
              "--rerun", "off", "--json", str(run_json), "--arm",
-             "--url", f"udpin://127.0.0.1:{GCS_PORT}", "--camera-url", CAMERA_LISTEN],
+             "--url", f"udpin://127.0.0.1:{GCS_PORT}", "--camera-url", CAMERA_LISTEN,
+             "--config", str(bf.GCS_CONFIG)],
             cwd=ROOT, stdout=logs["gcs"], stderr=subprocess.STDOUT)  # fmt: skip
         procs.append(gcs)
         observer.start()
