@@ -265,9 +265,12 @@ class MetricMonoSlam:
         point_ids = np.full(len(features), -1, dtype=np.int64)
         point_ids[kp_ids] = pt_ids
         previous = self._triangulation_partners(self._pose.centre_m)
+        checks = self._check_views(previous)
         kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
-        for other in previous:
-            new = triangulate(self.camera, other, kf, s.min_parallax_deg, s.reprojection_px)
+        for other, check in zip(previous, checks, strict=True):
+            new = triangulate(
+                self.camera, other, kf, s.min_parallax_deg, s.reprojection_px, check
+            )
             ids = self.map.add_points(new.points_m, kf.pose.centre_m, features, new.idx_b)
             kf.point_ids[new.idx_b] = ids
             other.point_ids[new.idx_a] = ids
@@ -292,6 +295,14 @@ class MetricMonoSlam:
         baselines = [float(np.linalg.norm(kf.pose.centre_m - centre_m)) for kf in recent]
         widest = recent[int(np.argmax(baselines))]
         return [widest] if widest is recent[-1] else [widest, recent[-1]]
+
+    def _check_views(self, partners: list[Keyframe]) -> list[Keyframe | None]:
+        """The third view that confirms the points of each partner's pair: the other partner,
+        or for a single partner the keyframe before it (None: the map has one keyframe)."""
+        if len(partners) == 2:
+            return [partners[1], partners[0]]
+        kfs = self.map.keyframes
+        return [kfs[-2] if len(kfs) >= 2 else None]
 
     def _nearest_keyframe(self, centre_m: FloatArray) -> Keyframe:
         centres = np.array([kf.pose.centre_m for kf in self.map.keyframes])
