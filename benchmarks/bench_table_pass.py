@@ -6,9 +6,11 @@ jump over the table), next to the in-process 6-DOF run of the same law (vision =
 For every case (thesis 5.3: 0.3 m gap at 0.7 m; 6.3: a 1 m table under a 1.5 m flight), law
 and seed: height error z_ref - true z over the table (RMSE and peak), the climb above the
 flight height, the dip after the table, SLAM's ATE over and past the table (m and % of that
-path), the share of table time the gate was on, the landing, and pass / FAIL against issue
-15's targets (climb < 0.15 m, exit dip < 0.1 m, ATE <= 2 %). Prints the seed means (+- sd)
-per case and law.
+path), the share of table time the gate was on, the landing, pass / FAIL against issue
+15's targets (climb < 0.15 m, exit dip < 0.1 m, ATE <= 2 %), and the GCS's worst handling lag:
+how far behind the vehicle's clock its telemetry was handled (from the .tlog: handling wall
+time vs ATTITUDE time_boot_ms, both from their first sample; a stalled GCS sends its commands
+that late too). Prints the seed means (+- sd) per case and law.
 
 Usage: python benchmarks/bench_table_pass.py [--cases 5.3 6.3] [--laws uncorrected pd
        ftc-residual ftc-cnn] [--seeds 2] [--speed 1] [--out runs/bench_table_pass]
@@ -26,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pymavlink import mavutil
 
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
@@ -62,6 +65,17 @@ def fmt(flight: dict[str, Any], key: str, spec: str = ".3f") -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v:{spec}}"
 
 
+def handling_lag_s(tlog: Path) -> float:
+    """Worst lag [s] of the GCS's handling of ATTITUDE behind the vehicle clock in ``tlog``."""
+    conn = mavutil.mavlink_connection(str(tlog), dialect="common")
+    offset, worst = None, 0.0
+    while (msg := conn.recv_match(type="ATTITUDE")) is not None:
+        lag = conn._timestamp - msg.time_boot_ms / 1e3
+        offset = lag if offset is None else offset
+        worst = max(worst, lag - offset)
+    return worst
+
+
 def in_process(case: str, law: str, seed: int) -> dict[str, float]:
     c = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M)
     r = run_table_pass(c, law, seed)
@@ -96,12 +110,15 @@ def main() -> None:
                 req = FlyRequest(law, seed, scenario="table-pass", case=case)
                 r = asyncio.run(fly_once(settings, req, a.out / f"{case}-{law}-s{seed}"))
                 r["case"], r["in_process"] = case, in_process(case, law, seed)
+                tlog = r.get("files", {}).get("tlog")
+                r["handling_lag_s"] = handling_lag_s(Path(tlog)) if tlog else None
                 flights.append(r)
                 print(
                     f"{case} {law:16s} s{seed}: RMSE {fmt(r, 'rmse')} climb {fmt(r, 'climb_m')} "
                     f"exit dip {fmt(r, 'exit_dip_m')} SLAM ATE {fmt(r, 'slam_ate_table_m')} m = "
                     f"{100 * (r.get('slam_ate_table_fraction') or math.nan):.1f} % of "
-                    f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}: "
+                    f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}; "
+                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s: "
                     f"{verdict(r)} {r.get('error') or ''}",
                     flush=True,
                 )

@@ -268,9 +268,7 @@ class MetricMonoSlam:
         checks = self._check_views(previous)
         kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
         for other, check in zip(previous, checks, strict=True):
-            new = triangulate(
-                self.camera, other, kf, s.min_parallax_deg, s.reprojection_px, check
-            )
+            new = triangulate(self.camera, other, kf, s.min_parallax_deg, s.reprojection_px, check)
             ids = self.map.add_points(new.points_m, kf.pose.centre_m, features, new.idx_b)
             kf.point_ids[new.idx_b] = ids
             other.point_ids[new.idx_a] = ids

@@ -12,8 +12,9 @@ Candidate pairs are unmatched keypoints whose descriptors agree and which lie wi
 - otherwise cv2.triangulatePoints: kept if in front of both cameras, reprojecting within
   ``max_reprojection_px`` in both, with rays meeting at ``min_parallax_deg`` or more. A table top
   fails the floor test and is mapped at its triangulated height. Given a third keyframe
-  (``kf_check``), a triangulated point must also be found there: a keypoint with a matching
-  descriptor within ``CHECK_RADIUS_FACTOR`` x ``max_reprojection_px`` of its projection. Two
+  (``kf_check``), a triangulated point that projects into that view must also be found there: a
+  keypoint with a matching descriptor within ``CHECK_RADIUS_FACTOR`` x ``max_reprojection_px``
+  of its projection (points outside it are kept: new ground entering the view). Two
   views fit any depth along their epipolar line exactly, so a pose error between them (past a
   table's far edge the pair was a few mm apart while the vehicle moved cm) comes back as a wrong
   depth that reprojects perfectly; a third view at another baseline does not fit it.
@@ -132,8 +133,9 @@ def _found_in(
     idx: np.ndarray,
     radius_px: float,
 ) -> np.ndarray:
-    """(N,) whether each point [m] projects in front of ``kf`` within ``radius_px`` of a keypoint
-    whose descriptor matches that of keypoint ``idx`` of ``features``."""
+    """(N,) False for the points [m] that project into ``kf``'s image (``radius_px`` inside its
+    border, in front) but not within ``radius_px`` of a keypoint whose descriptor matches that of
+    their keypoint ``idx`` of ``features``; True for the rest (found, or out of that view)."""
     uv, depth = camera.project(np.nan_to_num(points_m), kf.pose)
     margin = radius_px
     with np.errstate(invalid="ignore"):
@@ -149,8 +151,13 @@ def _found_in(
     front = np.flatnonzero(inside)
     f = kf.features
     pi, _ = match_by_projection(
-        uv[front], features.desc[idx[front]], features.sigma_px[idx[front]],
-        f.uv_px, f.desc, f.sigma_px, radius_px,
+        uv[front],
+        features.desc[idx[front]],
+        features.sigma_px[idx[front]],
+        f.uv_px,
+        f.desc,
+        f.sigma_px,
+        radius_px,
     )
     found[front[pi]] = True
     return found
