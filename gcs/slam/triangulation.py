@@ -26,12 +26,13 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from core.camera.model import CameraModel, Extrinsics
 from gcs.slam.features import Features
 from gcs.slam.geometry import projection_matrix
 from gcs.slam.map import Keyframe
-from gcs.slam.matching import best_unique, hamming, match_by_projection
+from gcs.slam.matching import MAX_HAMMING, best_unique, hamming
 from plugins.base import FloatArray
 
 EPIPOLAR_PX = 2.0
@@ -150,14 +151,12 @@ def _found_in(
     found = ~inside  # out of that view: it cannot tell
     front = np.flatnonzero(inside)
     f = kf.features
-    pi, _ = match_by_projection(
-        uv[front],
-        features.desc[idx[front]],
-        features.sigma_px[idx[front]],
-        f.uv_px,
-        f.desc,
-        f.sigma_px,
-        radius_px,
+    if not len(front) or not len(f.uv_px):
+        return found
+    pairs = cKDTree(uv[front]).sparse_distance_matrix(
+        cKDTree(f.uv_px), radius_px, output_type="ndarray"
     )
-    found[front[pi]] = True
+    pi, ki = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    alike = hamming(features.desc[idx[front[pi]]], f.desc[ki]) <= MAX_HAMMING
+    found[front[pi[alike]]] = True
     return found
