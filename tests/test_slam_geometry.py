@@ -8,10 +8,12 @@ import pytest
 
 from core.camera.model import CameraModel, Extrinsics, quat_to_rotation
 from gcs.slam.evaluation import ate_rmse, rigid_alignment, rpe_rmse
-from gcs.slam.features import level_to_image_maps
+from gcs.slam.features import Features, level_to_image_maps
 from gcs.slam.geometry import body_pose, matrix_to_quat
+from gcs.slam.map import Keyframe
 from gcs.slam.matching import hamming
 from gcs.slam.tracking import refine_pose, solve_pnp
+from gcs.slam.triangulation import triangulate
 from sitl.state import euler_to_quat
 
 
@@ -104,11 +106,10 @@ def test_ate_alignment_and_rpe():
     assert rpe_rmse(t, drifted, q, ref, q, 1.0) == pytest.approx(0.01, rel=1e-6)
 
 
-def _view(camera: CameraModel, kf_id: int, centre_m: list[float], points_m: np.ndarray, desc):
+def _view(
+    camera: CameraModel, kf_id: int, centre_m: list[float], points_m: np.ndarray, desc: np.ndarray
+) -> Keyframe:
     """A keyframe at ``centre_m`` (level attitude) seeing ``points_m`` at their true pixels."""
-    from gcs.slam.features import Features
-    from gcs.slam.map import Keyframe
-
     pose = camera.world_to_camera(np.array(centre_m), np.array([1.0, 0.0, 0.0, 0.0]))
     uv, _ = camera.project(points_m, pose)
     n = len(points_m)
@@ -121,8 +122,6 @@ def test_third_view_rejects_depths_of_a_narrow_pair_with_a_pose_error():
     recorded only 2 cm ahead: the pair triangulates the points nearer than they are (and they
     reproject exactly in both); a third view 5 cm back does not see most of them there (those
     that fall out of its image are kept: it cannot tell)."""
-    from gcs.slam.triangulation import triangulate
-
     camera = CameraModel()
     rng = np.random.default_rng(0)
     xy = rng.uniform(-0.08, 0.08, (60, 2))
