@@ -8,12 +8,10 @@ import pytest
 
 from core.camera.model import CameraModel, Extrinsics, quat_to_rotation
 from gcs.slam.evaluation import ate_rmse, rigid_alignment, rpe_rmse
-from gcs.slam.features import Features, level_to_image_maps
+from gcs.slam.features import level_to_image_maps
 from gcs.slam.geometry import body_pose, matrix_to_quat
-from gcs.slam.map import Keyframe
 from gcs.slam.matching import hamming
 from gcs.slam.tracking import refine_pose, solve_pnp
-from gcs.slam.triangulation import triangulate
 from sitl.state import euler_to_quat
 
 
@@ -104,36 +102,3 @@ def test_ate_alignment_and_rpe():
     assert rpe_rmse(t, ref, q, ref, q, 1.0) == pytest.approx(0.0, abs=1e-12)
     drifted = ref + np.outer(t, [0.01, 0.0, 0.0])  # 1 cm/s drift -> 1 cm per second
     assert rpe_rmse(t, drifted, q, ref, q, 1.0) == pytest.approx(0.01, rel=1e-6)
-
-
-def _view(
-    camera: CameraModel, kf_id: int, centre_m: list[float], points_m: np.ndarray, desc: np.ndarray
-) -> Keyframe:
-    """A keyframe at ``centre_m`` (level attitude) seeing ``points_m`` at their true pixels."""
-    pose = camera.world_to_camera(np.array(centre_m), np.array([1.0, 0.0, 0.0, 0.0]))
-    uv, _ = camera.project(points_m, pose)
-    n = len(points_m)
-    feats = Features(uv, np.zeros(n, dtype=np.int64), desc, np.ones(n))
-    return Keyframe(kf_id, float(kf_id), pose, feats, np.full(n, -1, dtype=np.int64), 0)
-
-
-def test_third_view_rejects_depths_of_a_narrow_pair_with_a_pose_error():
-    """A table top (z 0.4 m) seen from 0.7 m by two keyframes 3 cm apart, the newer one's pose
-    recorded only 2 cm ahead: the pair triangulates the points nearer than they are (and they
-    reproject exactly in both); a third view 5 cm back does not see most of them there (those
-    that fall out of its image are kept: it cannot tell)."""
-    camera = CameraModel()
-    rng = np.random.default_rng(0)
-    xy = rng.uniform(-0.08, 0.08, (60, 2))
-    pts = np.column_stack([xy[:, 0] + 0.1, xy[:, 1], np.full(60, 0.4)])
-    desc = rng.integers(0, 256, (60, 32), dtype=np.uint8)
-    a = _view(camera, 1, [0.0, 0.0, 0.7], pts, desc)
-    b = _view(camera, 2, [0.03, 0.0, 0.7], pts, desc)
-    check = _view(camera, 0, [-0.05, 0.0, 0.7], pts, desc)
-    ok = triangulate(camera, a, b, 1.0, 2.0)
-    assert len(ok.points_m) > 40 and np.abs(ok.points_m[:, 2] - 0.4).max() < 1e-3
-    assert len(triangulate(camera, a, b, 1.0, 2.0, check).points_m) == len(ok.points_m)
-    b.pose = camera.world_to_camera(np.array([0.02, 0.0, 0.7]), np.array([1.0, 0.0, 0.0, 0.0]))
-    wrong = triangulate(camera, a, b, 1.0, 2.0)
-    assert len(wrong.points_m) > 40 and np.median(wrong.points_m[:, 2]) > 0.45  # too near
-    assert len(triangulate(camera, a, b, 1.0, 2.0, check).points_m) < 0.5 * len(wrong.points_m)

@@ -40,10 +40,6 @@ KEYFRAME_MIN_TRACKED_FACTOR = 4
 """A keyframe also when fewer than this many times ``min_inliers`` points are tracked (the view
 is changing faster than the distance rule sees, e.g. a table edge passing underneath)."""
 MIN_DEPTH_M = 0.05  # floor of the scene depth used to scale the keyframe distance
-NARROW_BASELINE_DEPTH_RATIO = 0.1
-"""A keyframe pair closer than this share of the scene depth has its triangulated points
-confirmed in a third, wider view (gcs.slam.triangulation): the weak-view rule adds keyframes a
-few mm apart at a table edge, and their pose error became wrong depths past the far edge."""
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
@@ -269,10 +265,9 @@ class MetricMonoSlam:
         point_ids = np.full(len(features), -1, dtype=np.int64)
         point_ids[kp_ids] = pt_ids
         previous = self._triangulation_partners(self._pose.centre_m)
-        checks = self._check_views(previous, self._pose.centre_m, depth_ratio * self._init_depth_m)
         kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
-        for other, check in zip(previous, checks, strict=True):
-            new = triangulate(self.camera, other, kf, s.min_parallax_deg, s.reprojection_px, check)
+        for other in previous:
+            new = triangulate(self.camera, other, kf, s.min_parallax_deg, s.reprojection_px)
             ids = self.map.add_points(new.points_m, kf.pose.centre_m, features, new.idx_b)
             kf.point_ids[new.idx_b] = ids
             other.point_ids[new.idx_a] = ids
@@ -297,28 +292,6 @@ class MetricMonoSlam:
         baselines = [float(np.linalg.norm(kf.pose.centre_m - centre_m)) for kf in recent]
         widest = recent[int(np.argmax(baselines))]
         return [widest] if widest is recent[-1] else [widest, recent[-1]]
-
-    def _check_views(
-        self, partners: list[Keyframe], centre_m: FloatArray, depth_m: float
-    ) -> list[Keyframe | None]:
-        """The third view that confirms the points of each narrow pair (baseline under
-        NARROW_BASELINE_DEPTH_RATIO x the scene depth ``depth_m`` [m]) of a partner with the
-        keyframe at ``centre_m``: the other partner, or for a single one the keyframe before it,
-        when that view's baseline is the wider; else None (a wide pair's depths are good)."""
-        kfs = self.map.keyframes
-        if len(partners) == 2:
-            candidates: list[Keyframe | None] = [partners[1], partners[0]]
-        else:
-            candidates = [kfs[-2] if len(kfs) >= 2 else None]
-
-        def baseline(kf: Keyframe) -> float:
-            return float(np.linalg.norm(kf.pose.centre_m - centre_m))
-
-        narrow_m = NARROW_BASELINE_DEPTH_RATIO * depth_m
-        return [
-            c if c is not None and baseline(p) < narrow_m and baseline(c) > baseline(p) else None
-            for p, c in zip(partners, candidates, strict=True)
-        ]
 
     def _nearest_keyframe(self, centre_m: FloatArray) -> Keyframe:
         centres = np.array([kf.pose.centre_m for kf in self.map.keyframes])

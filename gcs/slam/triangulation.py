@@ -11,13 +11,7 @@ Candidate pairs are unmatched keypoints whose descriptors agree and which lie wi
   height exactly, so a long descent does not accumulate depth noise;
 - otherwise cv2.triangulatePoints: kept if in front of both cameras, reprojecting within
   ``max_reprojection_px`` in both, with rays meeting at ``min_parallax_deg`` or more. A table top
-  fails the floor test and is mapped at its triangulated height. Given a third keyframe
-  (``kf_check``), a triangulated point that projects into that view must also be found there: a
-  keypoint with a matching descriptor within ``CHECK_RADIUS_FACTOR`` x ``max_reprojection_px``
-  of its projection (points outside it are kept: new ground entering the view). Two
-  views fit any depth along their epipolar line exactly, so a pose error between them (past a
-  table's far edge the pair was a few mm apart while the vehicle moved cm) comes back as a wrong
-  depth that reprojects perfectly; a third view at another baseline does not fit it.
+  fails the floor test and is mapped at its triangulated height.
 """
 
 from __future__ import annotations
@@ -26,18 +20,15 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.spatial import cKDTree
 
 from core.camera.model import CameraModel, Extrinsics
-from gcs.slam.features import Features
 from gcs.slam.geometry import projection_matrix
 from gcs.slam.map import Keyframe
-from gcs.slam.matching import MAX_HAMMING, best_unique, hamming
+from gcs.slam.matching import best_unique, hamming
 from plugins.base import FloatArray
 
 EPIPOLAR_PX = 2.0
 FLOOR_TEST_DEPTH = 0.25  # relative depth change the floor test must be able to detect
-CHECK_RADIUS_FACTOR = 2.0  # third-view search radius, in max_reprojection_px
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,10 +66,8 @@ def triangulate(
     kf_b: Keyframe,
     min_parallax_deg: float,
     max_reprojection_px: float,
-    kf_check: Keyframe | None = None,
 ) -> NewPoints:
-    """Points seen by both keyframes but not yet in the map (triangulated ones confirmed in
-    ``kf_check`` when given)."""
+    """Points seen by both keyframes but not yet in the map."""
     free_a = np.flatnonzero(kf_a.point_ids < 0)
     free_b = np.flatnonzero(kf_b.point_ids < 0)
     empty = NewPoints(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
@@ -119,44 +108,6 @@ def triangulate(
         np.linalg.norm(ray_a, axis=1) * np.linalg.norm(ray_b, axis=1) + 1e-12
     )
     keep &= cos < np.cos(np.radians(min_parallax_deg))
-    if kf_check is not None:
-        keep &= _found_in(camera, kf_check, x, fb, qb, CHECK_RADIUS_FACTOR * max_reprojection_px)
     x[floor_ok] = floor[floor_ok]
     keep |= floor_ok
     return NewPoints(x[keep], qa[keep], qb[keep])
-
-
-def _found_in(
-    camera: CameraModel,
-    kf: Keyframe,
-    points_m: FloatArray,
-    features: Features,
-    idx: np.ndarray,
-    radius_px: float,
-) -> np.ndarray:
-    """(N,) False for the points [m] that project into ``kf``'s image (``radius_px`` inside its
-    border, in front) but not within ``radius_px`` of a keypoint whose descriptor matches that of
-    their keypoint ``idx`` of ``features``; True for the rest (found, or out of that view)."""
-    uv, depth = camera.project(np.nan_to_num(points_m), kf.pose)
-    margin = radius_px
-    with np.errstate(invalid="ignore"):
-        inside = (
-            np.isfinite(uv).all(axis=1)
-            & (depth > 0.05)
-            & (uv[:, 0] >= margin)
-            & (uv[:, 1] >= margin)
-            & (uv[:, 0] <= camera.width_px - 1 - margin)
-            & (uv[:, 1] <= camera.height_px - 1 - margin)
-        )
-    found = ~inside  # out of that view: it cannot tell
-    front = np.flatnonzero(inside)
-    f = kf.features
-    if not len(front) or not len(f.uv_px):
-        return found
-    pairs = cKDTree(uv[front]).sparse_distance_matrix(
-        cKDTree(f.uv_px), radius_px, output_type="ndarray"
-    )
-    pi, ki = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
-    alike = hamming(features.desc[idx[front[pi]]], f.desc[ki]) <= MAX_HAMMING
-    found[front[pi[alike]]] = True
-    return found
