@@ -468,12 +468,7 @@ class Mission:
                     self.log.capture_latency_ms.append(latency_ms + rf.frame.latency_s * 1e3)
                 self._frame_note(rf.frame, inputs)
                 self._show_camera(rf.frame)  # the keypoints of this frame's track
-                # The keyframe work (triangulation, local refine: 0.1-0.3 s per keyframe), off
-                # the frame -> setpoint path and off the event loop, which keeps reading the
-                # link meanwhile: run on it, it held the socket, and at the table's far edge
-                # (a keyframe every few frames) telemetry and frames were handled up to 1.4 s
-                # late, so the release went out after the vehicle had sunk.
-                await asyncio.to_thread(self.slam.update_map)
+                self.slam.update_map()  # the keyframe work, off the frame -> setpoint path
                 if tracked is not None:
                     self._record(self._step_record(ref, *tracked, guarded, latency_ms))
             self._last_vz_cmd = guarded.command.vz_m_s
