@@ -63,7 +63,7 @@ def test_swapping_a_plugin_drops_the_old_plugins_parameters():
         ("detector_params.w.5", 1.0, "index out of range"),
         ("vision_delay_s", "fast", "expected a number"),
         ("thrust_limited", 1, "expected true/false"),
-        ("rmse_from_s", 99.0, "rmse_from_s must be in"),
+        ("rmse_from_s", 99.0, r"rmse_from_s = 99.0 s lies outside the 30.0 s flight"),
         ("name", "x", "cannot be overridden"),
     ],
 )
