@@ -3,6 +3,8 @@ found by forward selection (no simulator: the channels are built from the plugin
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -85,13 +87,20 @@ def _dynamics(vehicle: VehicleDescription, truth: dict[str, float], seed: int) -
     return out
 
 
-def test_forward_selection_names_both_effects_with_their_shares() -> None:
+def _lag_and_ground_effect() -> tuple[list[Channel], list[Channel], dict[str, Any], Any]:
+    """Train and test dynamics flights of a 0.5 kg vehicle with a 0.06 s actuator lag and ground
+    effect (radius scale 4), where their residual is significant, and the ranked decision."""
     vehicle = VehicleDescription(mass_kg=0.5, rotor_radius_m=R_M, arm_length_m=0.12)
     truth = {"radius_scale": 4.0, "tau_s": 0.06}
     train, test = _dynamics(vehicle, truth, 1), _dynamics(vehicle, truth, 2)
     lib = build_library(vehicle, {"dynamics": train})
     where = {"dynamics": locate([*train, *test], R_M, np.random.default_rng(0))}
     d = rank_and_decide(lib, {"dynamics": train}, {"dynamics": test}, where, R_M)
+    return train, test, where, d
+
+
+def test_forward_selection_names_both_effects_with_their_shares() -> None:
+    *_, d = _lag_and_ground_effect()
     fit = d.verdict.combination[0]
     families = {m.family for m in fit.members}
     assert families == {"ground_effect_thrust", "actuator_lag"}, fit.effect
@@ -135,12 +144,7 @@ def test_a_delay_picked_first_is_swapped_for_the_lag_once_ground_effect_is_in() 
     lag, judged by cross-validation on the train flights only."""
     from gcs.diagnose.fit import far_cut_m, forward_select
 
-    vehicle = VehicleDescription(mass_kg=0.5, rotor_radius_m=R_M, arm_length_m=0.12)
-    truth = {"radius_scale": 4.0, "tau_s": 0.06}
-    train, test = _dynamics(vehicle, truth, 1), _dynamics(vehicle, truth, 2)
-    lib = build_library(vehicle, {"dynamics": train})
-    where = {"dynamics": locate([*train, *test], R_M, np.random.default_rng(0))}
-    d = rank_and_decide(lib, {"dynamics": train}, {"dynamics": test}, where, R_M)
+    train, test, where, d = _lag_and_ground_effect()
     delay = next(r.fit for r in d.ranking if r.fit.family == "latency")
     none = d.none_candidates["dynamics"]
     tau = where["dynamics"].tau_samples
