@@ -94,10 +94,29 @@ class SlamMap:
             & (self.n_visible >= MIN_VISIBLE_TO_CULL)
             & (self.n_found < MIN_FOUND_RATIO * self.n_visible)
         )
+        self.kill(np.flatnonzero(bad))
+        return int(bad.sum())
+
+    def kill(self, point_ids: np.ndarray) -> None:
+        """Mark points dead and erase every keyframe's observation of them."""
+        bad = np.zeros(len(self.points_m), dtype=bool)
+        bad[point_ids] = True
         self.alive &= ~bad
         for kf in self.keyframes:
             kf.point_ids[(kf.point_ids >= 0) & bad[np.maximum(kf.point_ids, 0)]] = -1
-        return int(bad.sum())
+
+    def erase_observations(self, kf_ids: np.ndarray, point_ids: np.ndarray) -> None:
+        """Forget that keyframe ``kf_ids[i]`` saw point ``point_ids[i]`` (the point stays)."""
+        for kf_id in np.unique(kf_ids):
+            kf = self.keyframes[kf_id]
+            kf.point_ids[np.isin(kf.point_ids, point_ids[kf_ids == kf_id])] = -1
+
+    def n_observations(self) -> np.ndarray:
+        """Keyframes observing each point (P,)."""
+        counts = np.zeros(len(self.points_m), dtype=np.int64)
+        for kf in self.keyframes:
+            np.add.at(counts, kf.point_ids[kf.point_ids >= 0], 1)
+        return counts
 
     def alive_ids(self) -> np.ndarray:
         return np.flatnonzero(self.alive)

@@ -1,50 +1,125 @@
-"""Optional local bundle adjustment: scipy.optimize.least_squares (TRF, Huber loss, analytic sparse
-Jacobian) over the newest keyframes and the points they observe.
+"""Local bundle adjustment over the newest keyframes and the points they observe:
+Levenberg-Marquardt on the Huber-weighted reprojection errors, with the points eliminated by the
+Schur complement so each step solves one dense system of 6 x (free keyframes) unknowns.
 
 The gauge and the metric scale stay fixed: the oldest keyframe of the window, every keyframe
 outside it and the points of the initial ground-plane map (eq. 2.8) are held constant; only the
-newer keyframe poses and the triangulated points move. Residuals are reprojection errors divided
-by the keypoint's level noise (sigma = scale ** octave px). On by default (SlamSettings.refine);
-it runs with the keyframe, after the setpoint (MetricMonoSlam.update_map).
+newer keyframe poses and the triangulated points seen at least twice move. Residuals are
+reprojection errors [px] divided by the keypoint's level noise (sigma = scale ** octave px). On by
+default (SlamSettings.refine); it runs with the keyframe, after the setpoint
+(MetricMonoSlam.update_map). ``benchmarks/bench_refine.py`` compares it with scipy's sparse
+trust-region solver on the same problems.
 """
 
 from __future__ import annotations
 
-import cv2
+from dataclasses import dataclass
+
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.sparse import csr_matrix
+from scipy.spatial.transform import Rotation
 
 from core.camera.model import CameraModel, Extrinsics
 from gcs.slam.map import SlamMap
 from plugins.base import FloatArray
 
-HUBER_SIGMAS = 2.0
-MAX_EVALUATIONS = 8
+HUBER_SIGMAS = 2.0  # residuals beyond this many sigmas count linearly
+MAX_ITERATIONS = 8
+INITIAL_DAMPING = 1e-3  # Marquardt: the normal equations' diagonal is scaled by (1 + damping)
+MIN_RELATIVE_DECREASE = 1e-6
+CHI2_GATE_2DOF = 5.991  # 95 % of a 2-dof chi-square: observations beyond it are erased
 
 
-def _rotations(rvecs: FloatArray) -> FloatArray:
-    return np.array([cv2.Rodrigues(np.ascontiguousarray(v))[0] for v in rvecs])
+@dataclass(frozen=True, slots=True)
+class WindowState:
+    """Every keyframe's world-to-camera rotation (K, 3, 3) and translation (K, 3) [m], and every
+    map point (P, 3) [m, world z up]; the problem moves only its free entries."""
+
+    r_cw: FloatArray
+    t_cw: FloatArray
+    points_m: FloatArray
 
 
-def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
-    """Adjust the newest ``window`` keyframes (all but the oldest of them, never the first) and
-    the triangulated points they see. Returns the RMS normalised residual (0: nothing done)."""
+@dataclass(frozen=True, slots=True)
+class WindowProblem:
+    """The observations the window's adjustment uses. ``obs_*`` index per observation the
+    keyframe and the point (global ids) and their free slots (-1: held constant)."""
+
+    free_kf: np.ndarray
+    free_pt: np.ndarray
+    obs_kf: np.ndarray
+    obs_pt: np.ndarray
+    obs_kf_slot: np.ndarray
+    obs_pt_slot: np.ndarray
+    uv_px: FloatArray
+    sigma_px: FloatArray
+    focal_px: FloatArray
+    centre_px: FloatArray
+
+    def residuals(self, s: WindowState) -> FloatArray:
+        """Normalised reprojection errors (n_obs, 2)."""
+        return self._project(s)[0]
+
+    def linearise(self, s: WindowState) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Residuals (n_obs, 2), their Jacobians by the pose increment (n_obs, 2, 6: a rotation
+        vector applied on the left, then the translation) and by the point (n_obs, 2, 3)."""
+        res, r, rx, pc = self._project(s)
+        z = np.maximum(pc[:, 2], 1e-6)
+        f = self.focal_px
+        d_uv = np.zeros((len(z), 2, 3))
+        d_uv[:, 0, 0] = f[0] / z
+        d_uv[:, 1, 1] = f[1] / z
+        d_uv[:, 0, 2] = -f[0] * pc[:, 0] / z**2
+        d_uv[:, 1, 2] = -f[1] * pc[:, 1] / z**2
+        d_uv /= self.sigma_px[:, None, None]
+        skew = np.zeros((len(z), 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rx[:, 2], rx[:, 1], -rx[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = rx[:, 2], -rx[:, 1], rx[:, 0]
+        j_pose = np.concatenate([d_uv @ -skew, d_uv], axis=2)
+        return res, j_pose, d_uv @ r
+
+    def outliers(self, s: WindowState) -> np.ndarray:
+        """Observations (n_obs,) beyond the chi-square gate or behind their camera."""
+        res, _, _, pc = self._project(s)
+        return (np.sum(res**2, axis=1) > CHI2_GATE_2DOF) | (pc[:, 2] <= 0.0)
+
+    def retract(self, s: WindowState, d_pose: FloatArray, d_point: FloatArray) -> WindowState:
+        """``s`` moved by pose increments (n_kf, 6) and point increments (n_pt, 3)."""
+        r, t, pts = s.r_cw.copy(), s.t_cw.copy(), s.points_m.copy()
+        r[self.free_kf] = Rotation.from_rotvec(d_pose[:, :3]).as_matrix() @ r[self.free_kf]
+        t[self.free_kf] += d_pose[:, 3:]
+        pts[self.free_pt] += d_point
+        return WindowState(r, t, pts)
+
+    def _project(self, s: WindowState) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        r = s.r_cw[self.obs_kf]
+        rx = (r @ s.points_m[self.obs_pt][:, :, None])[:, :, 0]
+        pc = rx + s.t_cw[self.obs_kf]
+        z = np.maximum(pc[:, 2], 1e-6)
+        uv = pc[:, :2] / z[:, None] * self.focal_px + self.centre_px
+        return (uv - self.uv_px) / self.sigma_px[:, None], r, rx, pc
+
+
+def window_problem(
+    camera: CameraModel, slam_map: SlamMap, window: int
+) -> tuple[WindowProblem, WindowState] | None:
+    """The adjustment of the newest ``window`` keyframes (all but the oldest of them, never the
+    first) and the triangulated points they see; None when there is nothing to adjust or too
+    few observations to determine it."""
     kfs = slam_map.keyframes
-    free_kf = [kf.kf_id for kf in kfs[-window:][1:] if kf.kf_id != 0]
-    if not free_kf:
-        return 0.0
+    free_kf = np.array([kf.kf_id for kf in kfs[-window:][1:] if kf.kf_id != 0], dtype=np.int64)
+    if not len(free_kf):
+        return None
     anchored = kfs[0].point_ids[kfs[0].point_ids >= 0]
-    seen = np.unique(np.concatenate([kfs[i].point_ids for i in free_kf]))
-    free_pt = np.setdiff1d(seen[seen >= 0], anchored)
-    free_pt = free_pt[slam_map.alive[free_pt]]
-    # Observations of free points, or of any point by a free keyframe.
+    seen = np.concatenate([kfs[i].point_ids for i in free_kf])
+    seen = np.setdiff1d(np.unique(seen[seen >= 0]), anchored)
+    seen = seen[slam_map.alive[seen]]
+    free_pt = seen[slam_map.n_observations()[seen] >= 2]  # a single view leaves the depth free
     kf_slot = np.full(len(kfs), -1)
     kf_slot[free_kf] = np.arange(len(free_kf))
     pt_slot = np.full(len(slam_map.points_m), -1)
     pt_slot[free_pt] = np.arange(len(free_pt))
     o_kf, o_pt, o_uv, o_sig = [], [], [], []
-    for kf in kfs:
+    for kf in kfs:  # observations of free points, or of any live point by a free keyframe
         kp = np.flatnonzero(kf.point_ids >= 0)
         pid = kf.point_ids[kp]
         use = (pt_slot[pid] >= 0) | ((kf_slot[kf.kf_id] >= 0) & slam_map.alive[pid])
@@ -53,81 +128,120 @@ def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
         o_uv.append(kf.features.uv_px[kp[use]])
         o_sig.append(kf.features.sigma_px[kp[use]])
     obs_kf, obs_pt = np.concatenate(o_kf), np.concatenate(o_pt)
-    uv, sigma = np.concatenate(o_uv), np.concatenate(o_sig)
-    obs_kf_slot, obs_pt_slot = kf_slot[obs_kf], pt_slot[obs_pt]
-    n_kf, n_pt, n_obs = len(free_kf), len(free_pt), len(obs_kf)
-    if n_obs < 6 * n_kf + 3 * n_pt:
-        return 0.0
-    r0 = np.array([kf.pose.r_cw for kf in kfs])
-    t0 = np.array([kf.pose.t_cw for kf in kfs])
-    f = np.diag(camera.k)[:2]  # (fx, fy)
-    c = camera.k[:2, 2]
-
-    def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        r, t = r0.copy(), t0.copy()
-        r[free_kf] = _rotations(x[: 3 * n_kf].reshape(n_kf, 3)) @ r0[free_kf]
-        t[free_kf] = x[3 * n_kf : 6 * n_kf].reshape(n_kf, 3)
-        pts = slam_map.points_m.copy()
-        pts[free_pt] = x[6 * n_kf :].reshape(n_pt, 3)
-        return r, t, pts
-
-    def project(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        r, t, pts = unpack(x)
-        rx = np.einsum("nij,nj->ni", r[obs_kf], pts[obs_pt])
-        pc = rx + t[obs_kf]
-        return r, rx, pc
-
-    def residuals(x: FloatArray) -> FloatArray:
-        _, _, pc = project(x)
-        z = np.maximum(pc[:, 2], 1e-6)
-        return ((pc[:, :2] / z[:, None] * f + c - uv) / sigma[:, None]).ravel()
-
-    rows = np.repeat(np.arange(2 * n_obs), 9).reshape(n_obs, 2, 9)
-    cols = np.zeros((n_obs, 2, 9), dtype=np.int64)
-    has_pt, has_kf = obs_pt_slot >= 0, obs_kf_slot >= 0
-    pt_cols = 6 * n_kf + 3 * np.maximum(obs_pt_slot, 0)[:, None] + np.arange(3)
-    rot_cols = 3 * np.maximum(obs_kf_slot, 0)[:, None] + np.arange(3)
-    tr_cols = 3 * n_kf + 3 * np.maximum(obs_kf_slot, 0)[:, None] + np.arange(3)
-    cols[:, :, :3] = pt_cols[:, None, :]
-    cols[:, :, 3:6] = rot_cols[:, None, :]
-    cols[:, :, 6:] = tr_cols[:, None, :]
-    mask = np.zeros((n_obs, 2, 9), dtype=bool)
-    mask[has_pt, :, :3] = True
-    mask[has_kf, :, 3:] = True
-
-    def jacobian(x: FloatArray) -> csr_matrix:
-        r, rx, pc = project(x)
-        z = np.maximum(pc[:, 2], 1e-6)
-        d_uv = np.zeros((n_obs, 2, 3))
-        d_uv[:, 0, 0] = f[0] / z
-        d_uv[:, 1, 1] = f[1] / z
-        d_uv[:, 0, 2] = -f[0] * pc[:, 0] / z**2
-        d_uv[:, 1, 2] = -f[1] * pc[:, 1] / z**2
-        d_uv /= sigma[:, None, None]
-        skew = np.zeros((n_obs, 3, 3))
-        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rx[:, 2], rx[:, 1], -rx[:, 0]
-        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = rx[:, 2], -rx[:, 1], rx[:, 0]
-        vals = np.concatenate([d_uv @ r[obs_kf], d_uv @ -skew, d_uv], axis=2)
-        return csr_matrix(
-            (vals[mask], (rows[mask], cols[mask])), shape=(2 * n_obs, 6 * n_kf + 3 * n_pt)
-        )
-
-    x0 = np.concatenate(
-        [np.zeros(3 * n_kf), t0[free_kf].ravel(), slam_map.points_m[free_pt].ravel()]
+    if len(obs_kf) < 6 * len(free_kf) + 3 * len(free_pt):
+        return None
+    problem = WindowProblem(
+        free_kf,
+        free_pt,
+        obs_kf,
+        obs_pt,
+        kf_slot[obs_kf],
+        pt_slot[obs_pt],
+        np.concatenate(o_uv),
+        np.concatenate(o_sig),
+        np.diag(camera.k)[:2].copy(),
+        camera.k[:2, 2].copy(),
     )
-    sol = least_squares(
-        residuals,
-        x0,
-        jac=jacobian,
-        loss="huber",
-        f_scale=HUBER_SIGMAS,
-        max_nfev=MAX_EVALUATIONS,
-        x_scale="jac",
-        method="trf",
-        tr_solver="lsmr",
+    state = WindowState(
+        np.array([kf.pose.r_cw for kf in kfs]),
+        np.array([kf.pose.t_cw for kf in kfs]),
+        slam_map.points_m,
     )
-    r, t, pts = unpack(sol.x)
-    for kf_id in free_kf:
-        kfs[kf_id].pose = Extrinsics(r_cw=r[kf_id], t_cw=t[kf_id])
-    slam_map.points_m[free_pt] = pts[free_pt]
-    return float(np.sqrt(np.mean(sol.fun**2)))
+    return problem, state
+
+
+def huber_cost(res: FloatArray) -> float:
+    """0.5 * sum of the Huber loss of each residual component (scale HUBER_SIGMAS)."""
+    a = np.abs(res)
+    k = HUBER_SIGMAS
+    return float(0.5 * np.sum(np.where(a <= k, a * a, 2 * k * a - k * k)))
+
+
+def _sum_by(index: np.ndarray, values: FloatArray, n: int) -> FloatArray:
+    """Sum of ``values`` (m, ...) per ``index`` (m,) into n rows."""
+    flat = values.reshape(len(index), int(np.prod(values.shape[1:])))
+    sums = [np.bincount(index, weights=column, minlength=n) for column in flat.T]
+    return np.stack(sums, axis=1).reshape(n, *values.shape[1:])
+
+
+def solve_schur_lm(
+    problem: WindowProblem, state: WindowState, max_iterations: int = MAX_ITERATIONS
+) -> tuple[WindowState, FloatArray]:
+    """Levenberg-Marquardt on the iteratively reweighted (Huber) normal equations, the points
+    eliminated by the Schur complement. Returns the adjusted state and its residuals."""
+    n_kf, n_pt = len(problem.free_kf), len(problem.free_pt)
+    ks, ps = problem.obs_kf_slot, problem.obs_pt_slot
+    has_kf, has_pt = ks >= 0, ps >= 0
+    both = has_kf & has_pt
+    res, j_pose, j_point = problem.linearise(state)
+    cost, damping = huber_cost(res), INITIAL_DAMPING
+    for _ in range(max_iterations):
+        a = np.abs(res)
+        w = np.where(a <= HUBER_SIGMAS, 1.0, HUBER_SIGMAS / np.maximum(a, 1e-12))
+        wj_pose, wj_point = j_pose * w[:, :, None], j_point * w[:, :, None]
+        wt_pose = wj_pose.transpose(0, 2, 1)
+        wt_point = wj_point.transpose(0, 2, 1)
+        u = _sum_by(ks[has_kf], wt_pose[has_kf] @ j_pose[has_kf], n_kf)
+        g_pose = _sum_by(ks[has_kf], wt_pose[has_kf] @ res[has_kf, :, None], n_kf)[:, :, 0]
+        v = _sum_by(ps[has_pt], wt_point[has_pt] @ j_point[has_pt], n_pt)
+        g_point = _sum_by(ps[has_pt], wt_point[has_pt] @ res[has_pt, :, None], n_pt)[:, :, 0]
+        pair = ps[both] * n_kf + ks[both]
+        coupling = _sum_by(pair, wt_pose[both] @ j_point[both], n_pt * n_kf)
+        k6 = 6 * n_kf
+        coupling_rows = coupling.reshape(n_pt, k6, 3)  # point p: its 6 x 3 block per keyframe
+        while True:
+            u_d = u + damping * u * np.eye(6)
+            v_inv = np.linalg.inv(v + damping * v * np.eye(3))
+            y = coupling_rows @ v_inv  # (n_pt, 6 n_kf, 3)
+            schur = -(
+                y.transpose(1, 0, 2).reshape(k6, -1)
+                @ coupling_rows.transpose(1, 0, 2).reshape(k6, -1).T
+            )
+            for i in range(n_kf):
+                schur[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] += u_d[i]
+            rhs = -g_pose.ravel() + (y @ g_point[:, :, None]).sum(axis=0)[:, 0]
+            d_pose = np.linalg.solve(schur, rhs)
+            back = g_point + (coupling_rows.transpose(0, 2, 1) @ d_pose)
+            d_point = -(v_inv @ back[:, :, None])[:, :, 0]
+            d_pose = d_pose.reshape(n_kf, 6)
+            trial = problem.retract(state, d_pose, d_point)
+            trial_res = problem.residuals(trial)
+            trial_cost = huber_cost(trial_res)
+            if trial_cost < cost:
+                damping = max(damping / 10.0, 1e-9)
+                break
+            damping *= 10.0
+            if damping > 1e6:
+                return state, res
+        decrease = cost - trial_cost
+        state, cost = trial, trial_cost
+        if decrease < MIN_RELATIVE_DECREASE * cost:
+            break
+        res, j_pose, j_point = problem.linearise(state)
+    return state, problem.residuals(state)
+
+
+def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
+    """Adjust the newest ``window`` keyframes and their points in place (see the module
+    docstring), as ORB-SLAM does: after a first solve, observations beyond the chi-square gate
+    are erased, free points left with fewer than two views are killed, and the window is
+    solved again without them. Returns the RMS normalised residual (0: nothing done)."""
+    rms = 0.0
+    for _ in range(2):
+        built = window_problem(camera, slam_map, window)
+        if built is None:
+            return rms
+        problem, state = built
+        state, res = solve_schur_lm(problem, state)
+        for kf_id in problem.free_kf:
+            pose = Extrinsics(r_cw=state.r_cw[kf_id], t_cw=state.t_cw[kf_id])
+            slam_map.keyframes[kf_id].pose = pose
+        slam_map.points_m[problem.free_pt] = state.points_m[problem.free_pt]
+        rms = float(np.sqrt(np.mean(res**2)))
+        bad = problem.outliers(state)
+        if not bad.any():
+            return rms
+        slam_map.erase_observations(problem.obs_kf[bad], problem.obs_pt[bad])
+        lonely = problem.free_pt[slam_map.n_observations()[problem.free_pt] < 2]
+        slam_map.kill(lonely)
+    return rms
