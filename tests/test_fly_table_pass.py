@@ -25,6 +25,7 @@ from gcs.app.live_state import LiveState
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.table_pass_laws import make_law
 from gcs.link import connect
+from gcs.replay.run import ReplayRequest, replay
 from lab.cli import app
 
 
@@ -45,6 +46,10 @@ def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> N
     over = df["alt"] < 0.8  # the autopilot's altitude jumped by the 1 m table
     assert over.sum() > 50
     assert np.abs(df["z_vision"][over] - df["truth_z"][over]).max() < 0.1  # SLAM stays metric
+    # The jump compensation counts each command for the vehicle time it was in force: the
+    # replay must give it the recorded command times to reproduce the flight's setpoints.
+    rep = replay(ReplayRequest(Path(r["files"]["tlog"]), tmp_path / "replay"))["replay"]
+    assert rep["setpoints_compared"] > 300 and rep["reproduces_recording"] is True, rep
 
 
 def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Path) -> None:

@@ -449,7 +449,7 @@ class Mission:
                     return
                 now = max(now, t)
                 inputs = self._frame_inputs(now)
-                tracked = self._vision_step(rf, ref, self.plan.path(t - t_init))
+                tracked = self._vision_step(rf, ref, self.plan.path(t - t_init), now)
                 wish = tracked[1].wish if tracked is not None else HOLD
                 if tracked is not None:
                     last_vision_s = t
@@ -523,10 +523,12 @@ class Mission:
         return self._last_vision_z_m
 
     def _vision_step(
-        self, rf: Any, ref: Reference, path: PathPoint
+        self, rf: Any, ref: Reference, path: PathPoint, now_s: float
     ) -> tuple[SlamPose, StepResult] | None:
         """SLAM + outer loop on one frame: the pose and the step, or None when vision is not
-        good (SLAM lost, or no altitude / vertical speed yet)."""
+        good (SLAM lost, or no altitude / vertical speed yet). ``now_s``: the vehicle time the
+        frame's command is computed at (the guard's, recorded in the frame's note, so a replay
+        gives the laws the same time)."""
         frame = rf.frame
         att = self.live.attitude
         q = attitude_quaternion(att) if att is not None else None
@@ -544,7 +546,7 @@ class Mission:
             self.live.vz_m_s,
             att.yaw_rad if att is not None else 0.0,
             path,
-            now_s=self.clock.now(),
+            now_s=now_s,
         )
         return pose, step
 

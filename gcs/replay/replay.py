@@ -222,7 +222,9 @@ class FlightReplay:
             self._last_vision_z_m = float(pose.pos_m[2])
             self._last_vision_s = t
             yaw = att.yaw_rad if att is not None else 0.0
-            step = self.outer.step(pose, ref, altitude, vz, yaw, self.plan.path(since))
+            step = self.outer.step(
+                pose, ref, altitude, vz, yaw, self.plan.path(since), now_s=guard_now_s
+            )
             wish = step.wish
         else:
             self.log.slam_lost_frames += 1
