@@ -71,7 +71,12 @@ class SlamSettings(Strict):
     reprojection_px: float = Field(2.0, gt=0.0)
     ransac_iterations: int = Field(50, ge=1)
     keyframe_inlier_ratio: float = Field(0.6, gt=0.0, lt=1.0)
-    min_parallax_deg: float = Field(1.0, ge=0.0)
+    min_parallax_deg: float = Field(
+        1.5,
+        ge=0.0,
+        description="rays of a triangulated point must meet at this angle; near 1 deg, noise "
+        "decides which points pass, and the ones that pass are biased near",
+    )
     refine_window: int = Field(5, ge=2)
     tilt_prior_deg: float = Field(0.5, ge=0.0, description="IMU roll/pitch 1-sigma; 0 = off")
 

@@ -8,10 +8,12 @@ import pytest
 
 from core.camera.model import CameraModel, Extrinsics, quat_to_rotation
 from gcs.slam.evaluation import ate_rmse, rigid_alignment, rpe_rmse
-from gcs.slam.features import level_to_image_maps
+from gcs.slam.features import Features, level_to_image_maps
 from gcs.slam.geometry import body_pose, matrix_to_quat
+from gcs.slam.map import Keyframe
 from gcs.slam.matching import hamming
 from gcs.slam.tracking import refine_pose, solve_pnp
+from gcs.slam.triangulation import triangulate
 from sitl.state import euler_to_quat
 
 
@@ -102,3 +104,28 @@ def test_ate_alignment_and_rpe():
     assert rpe_rmse(t, ref, q, ref, q, 1.0) == pytest.approx(0.0, abs=1e-12)
     drifted = ref + np.outer(t, [0.01, 0.0, 0.0])  # 1 cm/s drift -> 1 cm per second
     assert rpe_rmse(t, drifted, q, ref, q, 1.0) == pytest.approx(0.01, rel=1e-6)
+
+
+def test_triangulation_keeps_points_beyond_the_minimum_depth():
+    """Two keyframes 1 m up, 3 cm apart, looking down: points 0.5 m and 0.08 m under them are
+    triangulated; with a 0.2 m minimum depth only the far ones are kept."""
+    rng = np.random.default_rng(5)
+    camera = CameraModel()
+    look_down = np.diag([1.0, -1.0, -1.0])
+    kf_poses = [Extrinsics(look_down, -look_down @ np.array([x, 0.0, 1.0])) for x in (0.0, 0.03)]
+    far = np.column_stack([rng.uniform(-0.2, 0.2, (40, 2)), np.full(40, 0.5)])
+    near = np.column_stack([rng.uniform(-0.01, 0.04, (40, 2)), np.full(40, 0.92)])
+    pts = np.vstack([far, near])
+    desc = rng.integers(0, 256, (len(pts), 32), dtype=np.uint8)
+    kfs = []
+    for i, pose in enumerate(kf_poses):
+        uv, _ = camera.project(pts, pose)
+        n = len(uv)
+        feats = Features(uv, np.zeros(n, np.int32), desc, np.ones(n))
+        kfs.append(Keyframe(i, float(i), pose, feats, np.full(n, -1), 0))
+    every = triangulate(camera, kfs[0], kfs[1], 1.0, 2.0, min_depth_m=0.05)
+    far_only = triangulate(camera, kfs[0], kfs[1], 1.0, 2.0, min_depth_m=0.2)
+    assert (every.idx_b >= 40).sum() > 30 and (every.idx_b < 40).sum() > 30
+    assert (far_only.idx_b < 40).sum() == (every.idx_b < 40).sum()
+    assert not (far_only.idx_b >= 40).any()
+    assert np.allclose(far_only.points_m, pts[far_only.idx_b], atol=1e-6)

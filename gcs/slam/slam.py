@@ -40,6 +40,10 @@ KEYFRAME_MIN_TRACKED_FACTOR = 4
 """A keyframe also when fewer than this many times ``min_inliers`` points are tracked (the view
 is changing faster than the distance rule sees, e.g. a table edge passing underneath)."""
 MIN_DEPTH_M = 0.05  # floor of the scene depth used to scale the keyframe distance
+MIN_DEPTH_FRACTION = 0.3
+"""New points must lie at least this share of the keyframe's median scene depth in front of the
+camera: at a table edge a nearly lost view's pose error can put a whole triangulation a few cm in
+front of the lens, which the next frames then track with the camera frozen in place."""
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
@@ -267,7 +271,14 @@ class MetricMonoSlam:
         previous = self._triangulation_partners(self._pose.centre_m)
         kf = self.map.add_keyframe(t_s, self._pose, features, point_ids)
         for other in previous:
-            new = triangulate(self.camera, other, kf, s.min_parallax_deg, s.reprojection_px)
+            new = triangulate(
+                self.camera,
+                other,
+                kf,
+                s.min_parallax_deg,
+                s.reprojection_px,
+                MIN_DEPTH_FRACTION * depth_ratio * self._init_depth_m,
+            )
             ids = self.map.add_points(new.points_m, kf.pose.centre_m, features, new.idx_b)
             kf.point_ids[new.idx_b] = ids
             other.point_ids[new.idx_a] = ids

@@ -9,7 +9,8 @@ Candidate pairs are unmatched keypoints whose descriptors agree and which lie wi
   by ``FLOOR_TEST_DEPTH`` of its depth must shift that reprojection by more than the tolerance
   (otherwise a table top seen from a short baseline would pass as floor). The plane pins the
   height exactly, so a long descent does not accumulate depth noise;
-- otherwise cv2.triangulatePoints: kept if in front of both cameras, reprojecting within
+- otherwise cv2.triangulatePoints: kept if at least ``min_depth_m`` in front of both cameras,
+  reprojecting within
   ``max_reprojection_px`` in both, with rays meeting at ``min_parallax_deg`` or more. A table top
   fails the floor test and is mapped at its triangulated height.
 """
@@ -66,8 +67,10 @@ def triangulate(
     kf_b: Keyframe,
     min_parallax_deg: float,
     max_reprojection_px: float,
+    min_depth_m: float = 0.05,
 ) -> NewPoints:
-    """Points seen by both keyframes but not yet in the map."""
+    """Points seen by both keyframes but not yet in the map, at least ``min_depth_m`` in front
+    of both cameras."""
     free_a = np.flatnonzero(kf_a.point_ids < 0)
     free_b = np.flatnonzero(kf_b.point_ids < 0)
     empty = NewPoints(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
@@ -101,7 +104,9 @@ def triangulate(
     for pose, uv in ((kf_a.pose, fa.uv_px[qa]), (kf_b.pose, fb.uv_px[qb])):
         proj, depth = camera.project(np.nan_to_num(x), pose)
         with np.errstate(invalid="ignore"):
-            keep &= (depth > 0.05) & (np.linalg.norm(proj - uv, axis=1) < max_reprojection_px)
+            keep &= (depth > min_depth_m) & (
+                np.linalg.norm(proj - uv, axis=1) < max_reprojection_px
+            )
     ray_a = x - kf_a.pose.centre_m
     ray_b = x - kf_b.pose.centre_m
     cos = (ray_a * ray_b).sum(axis=1) / (
