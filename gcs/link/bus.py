@@ -40,6 +40,16 @@ class DropOldestQueue(asyncio.Queue[Any]):
         super().put_nowait(item)
 
 
+async def converted_items(
+    q: asyncio.Queue[Any], convert: Callable[[Any], T | None]
+) -> AsyncIterator[T]:
+    """Every item of ``q`` through ``convert``, skipping None results (an endless stream)."""
+    while True:
+        sample = convert(await q.get())
+        if sample is not None:
+            yield sample
+
+
 class MessageBus:
     """Fan-out of messages by type name (``msg.get_type()``, e.g. ``"ATTITUDE"``) or :data:`ANY`."""
 
@@ -96,10 +106,8 @@ class MessageBus:
         an async stream that unsubscribes when it is closed."""
         q = self.subscribe(msg_type, maxsize)
         try:
-            while True:
-                sample = convert(await q.get())
-                if sample is not None:
-                    yield sample
+            async for sample in converted_items(q, convert):
+                yield sample
         finally:
             self.unsubscribe(msg_type, q)
 

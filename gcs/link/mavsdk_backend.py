@@ -55,7 +55,7 @@ from gcs.link.api import (
     VelocitySetpoint,
     VerticalSpeed,
 )
-from gcs.link.bus import DropOldestQueue, MessageBus
+from gcs.link.bus import DropOldestQueue, MessageBus, converted_items
 from gcs.link.commands import STATUSTEXT_GRACE_S, command_name, result_name
 from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTap
 from gcs.link.images import ImageMessages
@@ -115,10 +115,8 @@ class _Subscriptions:
             lambda data, _ud: self._loop.call_soon_threadsafe(q.put_nowait, data)
         )
         try:
-            while True:
-                sample = convert(await q.get())
-                if sample is not None:
-                    yield sample
+            async for sample in converted_items(q, convert):
+                yield sample
         finally:
             getattr(plugin, f"unsubscribe_{topic}")(handle)
 
