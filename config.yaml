@@ -153,6 +153,7 @@ slam:
   n_features: 300             # 300 x 4 levels: 0.73x the track time of 600 x 6, same ATE (bench_slam_budget)
   camera_file: null           # the SLAM's camera (OpenCV/ROS YAML | pinhole); null: camera section
   init_altitude_m: 1.0
+  scale_source: range_sensor  # range_sensor (downward DISTANCE_SENSOR, else y_r) | altitude (y_r)
   keyframe_translation_m: 0.15
   min_inliers: 25
   refine: true                # local bundle adjustment over the newest keyframes (bench_slam: table-pass ATE 0.47/0.34 cm vs 0.99/0.66, hover not worse)

@@ -181,6 +181,7 @@ def record(vehicle: str, controller: str, seed: int, fly: dict[str, Any], **extr
         "recall": fly.get("recall"),
         "latency_ms": fly.get("median_latency_ms"),
         "slam_z_rmse": fly.get("slam_z_rmse"),
+        "slam_scale": fly.get("slam_scale"),
         "landed": bool(fly.get("landed")),
         "files": {k: str(ROOT / files[k]) if files.get(k) else None for k in ("tlog", "csv")},
         "error": fly.get("error"),

@@ -61,6 +61,12 @@ class SlamSettings(Strict):
         "with its calibration_file",
     )
     init_altitude_m: float = Field(1.0, gt=0.1)
+    scale_source: Literal["range_sensor", "altitude"] = Field(
+        "range_sensor",
+        description="the height the SLAM is scaled from at init_altitude_m: range_sensor = the "
+        "downward DISTANCE_SENSOR (tilt-corrected) when usable, else the altitude y_r; "
+        "altitude = always y_r (gcs.app.slam_scale)",
+    )
     keyframe_translation_m: float = Field(0.15, gt=0.0)
     min_inliers: int = Field(25, ge=6)
     refine: bool = True  # local bundle adjustment after each keyframe (gcs.slam.refine)

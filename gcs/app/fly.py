@@ -287,6 +287,7 @@ def flight_scores(
         "slam_ate_fraction": traj.ate_fraction,
         "slam_rpe": traj.rpe_m,
         "slam_z_rmse": traj.z_rmse_m,
+        "slam_scale": log.slam_scale,
         "landed": log.landed,
         "median_latency_ms": log.median_latency_ms,
         "p95_latency_ms": _percentile(log.latency_ms, 95.0),

@@ -1,8 +1,9 @@
 """The newest telemetry of the connected vehicle, kept up to date by background tasks.
 
-Altitude y_r (ALTITUDE, stamped with its sample time), vertical speed y_i and attitude from the
-autopilot; landed state and STATUSTEXT; from a simulator also the ground truth and the true
-altimeter fault (the link's :class:`~gcs.link.sim_truth.SimTruth` service).
+Altitude y_r (ALTITUDE, stamped with its sample time), vertical speed y_i, attitude and the
+downward range sensor from the autopilot; landed state and STATUSTEXT; from a simulator also the
+ground truth and the true altimeter fault (the link's :class:`~gcs.link.sim_truth.SimTruth`
+service).
 """
 
 from __future__ import annotations
@@ -19,7 +20,14 @@ from scipy.spatial.transform import Rotation
 
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.outer_loop import AltimeterSample
-from gcs.link.api import AltitudeSource, Attitude, LandedState, StatusText, Vehicle
+from gcs.link.api import (
+    AltitudeSource,
+    Attitude,
+    DistanceSensor,
+    LandedState,
+    StatusText,
+    Vehicle,
+)
 from gcs.link.sim_truth import SimState
 
 T = TypeVar("T")
@@ -62,6 +70,7 @@ class LiveState:
         self.vz_m_s: float | None = None
         self.vz_time_s: float | None = None  # sample time [s] of vz_m_s (vehicle clock)
         self.attitude: Attitude | None = None
+        self.range: DistanceSensor | None = None  # the newest downward DISTANCE_SENSOR
         self.landed: LandedState | None = None
         self.truth: Truth | None = None
         self.delta_true_m: float | None = None
@@ -74,6 +83,7 @@ class LiveState:
         tel = self.vehicle.telemetry
         self._tasks = [
             asyncio.create_task(self._follow(tel.attitude(), self._on_attitude)),
+            asyncio.create_task(self._follow(tel.distance_sensor(), self._on_range)),
             asyncio.create_task(self._follow(tel.landed_state(), self._on_landed)),
             asyncio.create_task(self._follow(tel.status_text(), self._on_text)),
             asyncio.create_task(self._follow(self.vehicle.truth.sim_state(), self._on_sim_state)),
@@ -118,6 +128,9 @@ class LiveState:
     def _on_attitude(self, att: Attitude) -> None:
         self._seen(att.vehicle_time_s)
         self.attitude = att
+
+    def _on_range(self, rng: DistanceSensor) -> None:
+        self.range = rng
 
     def _on_landed(self, state: LandedState) -> None:
         self.landed = state

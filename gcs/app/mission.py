@@ -26,6 +26,7 @@ from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, Truth, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
+from gcs.app.slam_scale import ScaleHeight, scale_height
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.control.planar_hold import STAY, PathPoint
@@ -139,6 +140,7 @@ class FlightLog:
     armed: bool = False
     slam_lost_frames: int = 0
     preflight: dict[str, Any] | None = None
+    slam_scale: dict[str, Any] | None = None  # ScaleHeight.as_dict of the SLAM initialisation
     truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled
 
     @property
@@ -165,14 +167,16 @@ def slam_camera_components(settings: Settings) -> frozenset[int]:
 @dataclass(frozen=True, slots=True)
 class FrameInputs:
     """What a frame's FRAME_IN note records (``gcs.record.tlog_notes``): the vehicle times [s]
-    of the altitude, vertical speed and attitude samples it is processed with and, in the
-    control loop, the guard's ``now`` and last-receive times (None: none)."""
+    of the altitude, vertical speed and attitude samples it is processed with, in the control
+    loop the guard's ``now`` and last-receive times, and at the SLAM initialisation the range
+    sample the scale came from (None: none)."""
 
     altitude_t_s: float | None
     vz_t_s: float | None
     attitude_t_s: float | None
     guard_now_s: float | None = None
     link_rx_s: float | None = None
+    range_t_s: float | None = None
 
 
 def step_record(
@@ -261,6 +265,7 @@ class Mission:
             else FrontCameraFeed(vehicle, front_gate, self.live, self._forward_flight)
         )
         self.log = FlightLog()
+        self._altitude_source: str = "altitude"  # y_r's source, the preflight's choice
         self._last_vision_z_m: float | None = None
         self._guard_state: tuple[GuardAction, str] = (GuardAction.FLY, "")
         self._hold_since: float | None = None
@@ -388,6 +393,7 @@ class Mission:
             self._check_tasks()
         self.log.preflight = report.as_dict()
         assert report.altitude_source is not None and report.vz_source is not None
+        self._altitude_source = report.altitude_source
         self.live.follow_altitude(report.altitude_source, report.vz_source)
 
     async def _take_off(self) -> None:
@@ -406,23 +412,36 @@ class Mission:
         assert self.live.altitude is not None  # waited for above
         self._event(f"offboard at {self.live.altitude.y_r_m:.2f} m")
 
+    def _scale_height(self) -> ScaleHeight:
+        """The height SLAM is scaled from now (``slam.scale_source``, gcs.app.slam_scale)."""
+        live = self.live
+        assert live.altitude is not None and live.attitude is not None
+        use_range = self.settings.slam.scale_source == "range_sensor"
+        rng = live.range if use_range else None
+        return scale_height(live.altitude, self._altitude_source, rng, live.attitude)
+
     async def _initialise_slam(self) -> None:
-        """Hover high (faultless altimeter) and build the metric map from one altitude."""
+        """Hover high (faultless altimeter) and build the metric map from one height: the
+        range sensor's or y_r (:meth:`_scale_height`); y_r's datum offset against it is taken
+        out of y_r by the outer loop from then on."""
         self.phase = "SLAM init"
         for _ in range(50):
             self._check_tasks()
             rf = await self.pump.next(self._wall(1.0))
             if rf is None or self.live.attitude is None or self.live.altitude is None:
                 continue
-            self._frame_note(rf.frame, self._frame_inputs())
+            height = self._scale_height()
+            self._frame_note(rf.frame, self._frame_inputs(range_t_s=height.range_t_s))
             q = attitude_quaternion(self.live.attitude)
             try:
-                ok = self.slam.initialise(rf.frame.image, rf.frame.t_s, self.live.altitude.y_r_m, q)
+                ok = self.slam.initialise(rf.frame.image, rf.frame.t_s, height.height_m, q)
             except CalibrationError as err:
                 raise MissionError(f"SLAM cannot use these frames: {err}") from None
             if ok:
                 self.log.init_time_s = rf.frame.t_s
-                self._event(f"SLAM initialised at y_r = {self.live.altitude.y_r_m:.3f} m")
+                self.log.slam_scale = height.as_dict()
+                self.outer.y_r_datum_offset_m = height.datum_offset_m
+                self._event(f"SLAM initialised: {height.describe()}")
                 return
         raise MissionError("SLAM could not initialise: no textured frame with telemetry arrived")
 
@@ -494,8 +513,11 @@ class Mission:
             self._hold_since = None
         self._guard_state = state
 
-    def _frame_inputs(self, guard_now_s: float | None = None) -> FrameInputs:
-        """The sample times of the telemetry now and, in the control loop, the guard's times."""
+    def _frame_inputs(
+        self, guard_now_s: float | None = None, range_t_s: float | None = None
+    ) -> FrameInputs:
+        """The sample times of the telemetry now and, in the control loop, the guard's times
+        (at the SLAM initialisation the range sample's)."""
         alt, att = self.live.altitude, self.live.attitude
         return FrameInputs(
             alt.t_s if alt is not None else None,
@@ -503,6 +525,7 @@ class Mission:
             att.vehicle_time_s if att is not None else None,
             guard_now_s,
             self.live.last_rx_vehicle_s if guard_now_s is not None else None,
+            range_t_s,
         )
 
     def _frame_note(self, frame: Frame, inputs: FrameInputs) -> None:
@@ -515,7 +538,13 @@ class Mission:
             self.notes.frame_image(frame.t_s, frame.seq, frame.image)
         i = inputs
         self.notes.frame_taken(
-            frame.t_s, i.altitude_t_s, i.vz_t_s, i.attitude_t_s, i.guard_now_s, i.link_rx_s
+            frame.t_s,
+            i.altitude_t_s,
+            i.vz_t_s,
+            i.attitude_t_s,
+            i.guard_now_s,
+            i.link_rx_s,
+            i.range_t_s,
         )
 
     def _altitude_estimate(self) -> float | None:

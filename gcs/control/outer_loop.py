@@ -136,6 +136,10 @@ class OuterLoopStep:
     the autopilot's vertical speed (``preflight.vertical_speed: vision``). A real autopilot's
     EKF fuses the faulty height into its vz as into its z, so with its vz the residual's rate
     term d/dt y_r - y_i (eq. 5.18) stays ~0; the SLAM altitude is fault-free.
+
+    ``y_r_datum_offset_m``: the autopilot altitude's constant offset against the height the
+    SLAM was scaled from (y_r - that height at the initialisation, ``gcs.app.slam_scale``),
+    taken out of every y_r here, so no detector or law reads it as a fault. 0 until set.
     """
 
     def __init__(
@@ -149,6 +153,7 @@ class OuterLoopStep:
         self.detector = detector
         self.planar = planar
         self.hold_xy_yaw: tuple[float, float, float] | None = None
+        self.y_r_datum_offset_m = 0.0
         self._vision_rate = SampledRate() if y_i_from_vision else None
 
     def step(
@@ -161,7 +166,8 @@ class OuterLoopStep:
         path: PathPoint = STAY,
         now_s: float | None = None,
     ) -> StepResult:
-        """``y_r`` is the newest altimeter sample, ``y_i_m_s`` the autopilot's vertical speed
+        """``y_r`` is the newest altimeter sample (its datum offset is taken out here, once),
+        ``y_i_m_s`` the autopilot's vertical speed
         (unused with ``y_i_from_vision``); ``path`` moves the x-y hold point (offset
         and feed-forward velocity, SLAM frame); ``now_s`` is the vehicle time at which the
         command goes out (default: the frame's), so the laws and detectors see the vision
@@ -173,7 +179,7 @@ class OuterLoopStep:
             y_i_m_s = self._vision_rate.update(t_s, y_v)
         meas = AltitudeMeasurements(
             t_s=t_s if now_s is None else max(now_s, t_s),
-            y_r_m=y_r.y_r_m,
+            y_r_m=y_r.y_r_m - self.y_r_datum_offset_m,
             y_i_m_s=y_i_m_s,
             y_v_m=y_v,
             t_r_s=y_r.t_s,

@@ -85,13 +85,15 @@ class Imu:
 
 @dataclass(frozen=True, slots=True)
 class DistanceSensor:
-    """A range reading [m] with the sensor's valid interval [m]."""
+    """A range reading [m] with the sensor's valid interval [m] and its signal quality
+    (MAVLink's: 0 unknown, 1 invalid, 100 perfect)."""
 
     t_s: float
     vehicle_time_s: float | None
     distance_m: float
     min_distance_m: float
     max_distance_m: float
+    signal_quality: int = 0
 
 
 class LandedState(IntEnum):

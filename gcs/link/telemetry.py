@@ -104,6 +104,7 @@ def distance_sensor(msg: Any) -> DistanceSensor | None:
         msg.current_distance * 0.01,
         msg.min_distance * 0.01,
         msg.max_distance * 0.01,
+        int(msg.signal_quality),
     )
 
 

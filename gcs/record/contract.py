@@ -14,7 +14,11 @@ FLIGHT_LOG_COLUMNS: Final[dict[str, tuple[str, str]]] = {
     "z_ref": ("m", "altitude reference of the outer loop"),
     "vz_cmd": ("m/s", "vertical velocity setpoint sent by the outer loop"),
     "thrust_cmd": ("1", "normalised collective thrust command, 0-1"),
-    "alt": ("m", "the autopilot's altitude y_r (faulty near the ground)"),
+    "alt": (
+        "m",
+        "the autopilot's altitude y_r (faulty near the ground); from gcs fly less its datum "
+        "offset against the SLAM's scale height (gcs.app.slam_scale)",
+    ),
     "vz": ("m/s", "the autopilot's vertical speed y_i"),
     "z_vision": ("m", "SLAM altitude y_v"),
     "az": ("m/s^2", "IMU vertical specific force"),

@@ -10,8 +10,10 @@ component (pymavlink's ``mavloss``) see neither them nor the link's sent packets
 - ``DEBUG_FLOAT_ARRAY`` :data:`FRAME_NOTE` per camera frame the mission took, written after the
   setpoint it gave (so it never delays one): time_usec = the frame's exposure time t, data =
   :data:`FRAME_FIELDS` as offsets from t [s, vehicle clock, float32; NaN when none]: the sample
-  times of the altitude, vertical speed and attitude it was processed with, and the guard's
-  "now" and last-telemetry time, so that a replay uses exactly the same inputs.
+  times of the altitude, vertical speed and attitude it was processed with, the guard's
+  "now" and last-telemetry time and, on the SLAM's initialisation frame, the DISTANCE_SENSOR
+  sample its scale came from (``gcs.app.slam_scale``), so that a replay uses exactly the same
+  inputs.
 - A frame of a video source (not in the .tlog otherwise) as image-protocol messages
   (:func:`frame_image`, JPEG quality :data:`VIDEO_JPEG_QUALITY`), before its ``FRAME_IN``.
 """
@@ -41,7 +43,7 @@ NOTE_NAMES: Mapping[str, str] = {
 
 FRAME_NOTE = "FRAME_IN"
 """DEBUG_FLOAT_ARRAY name of the per-frame input record."""
-FRAME_FIELDS = ("altitude_t", "vz_t", "attitude_t", "guard_now", "link_rx_t")
+FRAME_FIELDS = ("altitude_t", "vz_t", "attitude_t", "guard_now", "link_rx_t", "range_t")
 """The record's data, each minus the frame's time [s]."""
 DEBUG_ARRAY_LENGTH = 58  # DEBUG_FLOAT_ARRAY.data
 VIDEO_JPEG_QUALITY = 95
@@ -92,10 +94,11 @@ class TlogNotes:
         attitude_t_s: float | None,
         guard_now_s: float | None = None,
         link_rx_s: float | None = None,
+        range_t_s: float | None = None,
     ) -> None:
         """Record that the frame exposed at ``frame_t_s`` [s] is processed now, with the
         telemetry samples of these vehicle times [s] and the guard's times (None: none)."""
-        times = (altitude_t_s, vz_t_s, attitude_t_s, guard_now_s, link_rx_s)
+        times = (altitude_t_s, vz_t_s, attitude_t_s, guard_now_s, link_rx_s, range_t_s)
         data = [math.nan if v is None else v - frame_t_s for v in times]
         data += [0.0] * (DEBUG_ARRAY_LENGTH - len(data))  # trailing zeros are not sent
         self._record(

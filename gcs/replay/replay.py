@@ -27,6 +27,7 @@ from core.settings import Settings
 from gcs.app.fly import flight_slam
 from gcs.app.live_state import Truth, attitude_quaternion
 from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_record
+from gcs.app.slam_scale import scale_height
 from gcs.control.outer_loop import AltimeterSample, OuterLoopStep
 from gcs.control.safety import SafetyGuard
 from gcs.frames.frame import Frame
@@ -170,7 +171,9 @@ class FlightReplay:
             self.unmatched_inputs += 1
             return
         t = frame.t_s
-        alt_t, vz_t, att_t, now, link_t = (t + float(v) for v in note.data[: len(FRAME_FIELDS)])
+        alt_t, vz_t, att_t, now, link_t, range_t = (
+            t + float(v) for v in note.data[: len(FRAME_FIELDS)]
+        )
         alt = self.telemetry.altitude(alt_t)
         vz = self.telemetry.vertical_speed(vz_t)
         att = self.telemetry.attitude(att_t)
@@ -181,14 +184,19 @@ class FlightReplay:
         altitude = None if alt is None else AltimeterSample(alt.t_s, alt.altitude_m)
         if self.log.init_time_s is None:
             self._sent = None  # the offboard stream's hold, not a frame's command
-            if altitude is None or att is None:
+            if alt is None or altitude is None or att is None:
                 return
-            if self.slam.initialise(frame.image, t, altitude.y_r_m, attitude_quaternion(att)):
+            # the range sample the flight's scale came from (None: it took the altitude)
+            rng = self.telemetry.distance_sensor(range_t) if math.isfinite(range_t) else None
+            if math.isfinite(range_t) and rng is None:
+                self.unmatched_inputs += 1
+            height = scale_height(altitude, alt.source, rng, att)
+            if self.slam.initialise(frame.image, t, height.height_m, attitude_quaternion(att)):
                 self.log.init_time_s = t
+                self.log.slam_scale = height.as_dict()
+                self.outer.y_r_datum_offset_m = height.datum_offset_m
                 self._last_vision_s = t
-                self.log.events.append(
-                    f"t={t:.2f} s: SLAM initialised at y_r = {altitude.y_r_m:.3f} m"
-                )
+                self.log.events.append(f"t={t:.2f} s: SLAM initialised: {height.describe()}")
             return
         guard_now = now if math.isfinite(now) else t
         link = link_t if math.isfinite(link_t) else None

@@ -1,9 +1,10 @@
 """Recent vehicle telemetry of a recorded flight, found again by sample time.
 
 The mission records, for every frame it processes, the sample times of the altitude, vertical
-speed and attitude it used (``gcs.record.tlog_notes``, float32 offsets from the frame time).
-This keeps the last samples of each stream and returns the one of a recorded time, converted
-exactly as the live link converts it (``gcs.link.telemetry``).
+speed and attitude it used, and the range sample the SLAM's scale came from
+(``gcs.record.tlog_notes``, float32 offsets from the frame time). This keeps the last samples
+of each stream and returns the one of a recorded time, converted exactly as the live link
+converts it (``gcs.link.telemetry``).
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ import math
 from collections import deque
 from typing import Any
 
-from gcs.link.api import Altitude, Attitude, VerticalSpeed
+from gcs.link.api import Altitude, Attitude, DistanceSensor, VerticalSpeed
 from gcs.link.telemetry import (
     altitude_from_altitude,
     altitude_from_local_position,
     attitude,
+    distance_sensor,
     vertical_speed,
 )
 
@@ -33,11 +35,12 @@ def _sample_time_s(msg: Any) -> float:
     return msg.time_boot_ms * 1e-3
 
 
-STREAMS = ("ALTITUDE", "LOCAL_POSITION_NED", "ATTITUDE")
+STREAMS = ("ALTITUDE", "LOCAL_POSITION_NED", "ATTITUDE", "DISTANCE_SENSOR")
 
 
 class TelemetryHistory:
-    """The last :data:`DEPTH` samples of ALTITUDE, LOCAL_POSITION_NED and ATTITUDE."""
+    """The last :data:`DEPTH` samples of ALTITUDE, LOCAL_POSITION_NED, ATTITUDE and
+    DISTANCE_SENSOR."""
 
     def __init__(self) -> None:
         self._samples: dict[str, deque[tuple[float, Any]]] = {
@@ -77,3 +80,8 @@ class TelemetryHistory:
     def attitude(self, t_s: float) -> Attitude | None:
         msg = self._find("ATTITUDE", t_s)
         return None if msg is None else attitude(msg)
+
+    def distance_sensor(self, t_s: float) -> DistanceSensor | None:
+        """The downward DISTANCE_SENSOR sampled at ``t_s`` (None: none, or not downward)."""
+        msg = self._find("DISTANCE_SENSOR", t_s)
+        return None if msg is None else distance_sensor(msg)

@@ -207,7 +207,9 @@ class Telemetry:
         )
 
     def distance_sensor(self, now_s: float) -> Any:
-        cm = max(0, min(round(float(self.vehicle.range_m) * 100.0), UINT16_MAX))
+        """Whole cm, truncated as ArduPilot's ``GCS_MAVLINK::send_distance_sensor`` and PX4's
+        DISTANCE_SENSOR stream convert their float metres to uint16."""
+        cm = max(0, min(int(float(self.vehicle.range_m) * 100.0), UINT16_MAX))
         return mav.MAVLink_distance_sensor_message(
             _ms(now_s),
             RANGE_MIN_CM,
