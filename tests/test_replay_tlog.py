@@ -138,6 +138,9 @@ def test_replay_reproduces_the_recorded_setpoints(flight: dict, replays: dict) -
     assert rep["setpoints_compared"] >= 100 and rep["setpoints_compared"] >= flight["steps"]
     assert rep["setpoints_differing"] == 0 and rep["max_abs_setpoint_diff"] <= 1e-6, rep
     assert rep["reproduces_recording"] is True
+    # the scale came from the built-in's DISTANCE_SENSOR, found again by the replay
+    assert flight["slam_scale"]["source"] == "distance_sensor"
+    assert replays["first"]["slam_scale"] == flight["slam_scale"]
     recorded = pd.read_csv(flight["files"]["csv"])
     replayed = pd.read_csv(replays["first"]["files"]["csv"])
     pd.testing.assert_frame_equal(recorded[list(SAME_COLUMNS)], replayed[list(SAME_COLUMNS)])
