@@ -8,6 +8,7 @@ SLAM initialisation. Every command goes through the :class:`SafetyGuard`.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import math
 import statistics
 import time
@@ -416,9 +417,10 @@ class Mission:
         """The height SLAM is scaled from now (``slam.scale_source``, gcs.app.slam_scale)."""
         live = self.live
         assert live.altitude is not None and live.attitude is not None
-        use_range = self.settings.slam.scale_source == "range_sensor"
-        rng = live.range if use_range else None
-        return scale_height(live.altitude, self._altitude_source, rng, live.attitude)
+        if self.settings.slam.scale_source == "altitude":
+            height = scale_height(live.altitude, self._altitude_source, None, live.attitude)
+            return dataclasses.replace(height, why_not_range="slam.scale_source: altitude")
+        return scale_height(live.altitude, self._altitude_source, live.range, live.attitude)
 
     async def _initialise_slam(self) -> None:
         """Hover high (faultless altimeter) and build the metric map from one height: the
