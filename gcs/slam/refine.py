@@ -161,7 +161,7 @@ def _sum_by(index: np.ndarray, values: FloatArray, n: int) -> FloatArray:
     """Sum of ``values`` (m, ...) per ``index`` (m,) into n rows."""
     flat = values.reshape(len(index), int(np.prod(values.shape[1:])))
     sums = [np.bincount(index, weights=column, minlength=n) for column in flat.T]
-    return np.stack(sums, axis=1).reshape(n, *values.shape[1:])
+    return np.stack(sums, axis=1).astype(np.float64).reshape(n, *values.shape[1:])
 
 
 def solve_schur_lm(
