@@ -180,6 +180,15 @@ class FrameInputs:
     range_t_s: float | None = None
 
 
+def slam_initialised(log: FlightLog, outer: OuterLoopStep, t_s: float, height: ScaleHeight) -> str:
+    """Record a SLAM initialisation at frame time ``t_s`` from ``height`` (the log's init time
+    and scale, y_r's datum offset into the outer loop); returns the event's text."""
+    log.init_time_s = t_s
+    log.slam_scale = height.as_dict()
+    outer.y_r_datum_offset_m = height.datum_offset_m
+    return f"SLAM initialised: {height.describe()}"
+
+
 def step_record(
     ref: Reference,
     pose: SlamPose,
@@ -440,10 +449,7 @@ class Mission:
             except CalibrationError as err:
                 raise MissionError(f"SLAM cannot use these frames: {err}") from None
             if ok:
-                self.log.init_time_s = rf.frame.t_s
-                self.log.slam_scale = height.as_dict()
-                self.outer.y_r_datum_offset_m = height.datum_offset_m
-                self._event(f"SLAM initialised: {height.describe()}")
+                self._event(slam_initialised(self.log, self.outer, rf.frame.t_s, height))
                 return
         raise MissionError("SLAM could not initialise: no textured frame with telemetry arrived")
 

@@ -26,7 +26,13 @@ import numpy as np
 from core.settings import Settings
 from gcs.app.fly import flight_slam
 from gcs.app.live_state import Truth, attitude_quaternion
-from gcs.app.mission import FlightLog, Plan, slam_camera_components, step_record
+from gcs.app.mission import (
+    FlightLog,
+    Plan,
+    slam_camera_components,
+    slam_initialised,
+    step_record,
+)
 from gcs.app.slam_scale import scale_height
 from gcs.control.outer_loop import AltimeterSample, OuterLoopStep
 from gcs.control.safety import SafetyGuard
@@ -192,11 +198,9 @@ class FlightReplay:
                 self.unmatched_inputs += 1
             height = scale_height(altitude, alt.source, rng, att)
             if self.slam.initialise(frame.image, t, height.height_m, attitude_quaternion(att)):
-                self.log.init_time_s = t
-                self.log.slam_scale = height.as_dict()
-                self.outer.y_r_datum_offset_m = height.datum_offset_m
                 self._last_vision_s = t
-                self.log.events.append(f"t={t:.2f} s: SLAM initialised: {height.describe()}")
+                text = slam_initialised(self.log, self.outer, t, height)
+                self.log.events.append(f"t={t:.2f} s: {text}")
             return
         guard_now = now if math.isfinite(now) else t
         link = link_t if math.isfinite(link_t) else None
