@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.diagnose.logs import load_log, write_log
-from gcs.diagnose.pipeline import diagnose
 from lab.diagnose.pseudo_real import BEBOP, Hidden, fly, height_grid, holds_plan, nominal_vehicle
+from simgap.logs import load_log, write_log
+from simgap.pipeline import diagnose
 
 
 def main() -> None:

@@ -38,8 +38,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from gcs.chaos.proxy import TO_VEHICLE, ChaosProxy  # noqa: E402
-from gcs.chaos.spec import ChaosSpec  # noqa: E402
+from lab.chaos.proxy import TO_VEHICLE, ChaosProxy  # noqa: E402
+from lab.chaos.spec import ChaosSpec  # noqa: E402
 
 ENV_FIRMWARE = "GEBRIDGE_ARDUCOPTER"
 ENV_INSIDE = "GEBRIDGE_NETNS"

@@ -2,7 +2,7 @@
 chunks and repeated triggers / handshakes (the default settings: parity 0.5, 3 copies).
 
 Real rendered SITL frames (config.yaml camera and floor, a slow pass at 0.48 m) are sent as
-one UDP datagram per MAVLink message through the project's chaos proxy (``gcs.chaos``, random
+one UDP datagram per MAVLink message through the project's chaos proxy (``lab.chaos``, random
 loss per datagram, seeded) to a real GCS connection (udpin) and reassembled. For each loss
 rate and stream: frames delivered complete and pixel-identical to the sent JPEG, out of the
 frames of which at least one CAMERA_TRIGGER and one handshake copy arrived (parity cannot
@@ -24,10 +24,10 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from core.settings import load_settings
-from gcs.chaos.proxy import TO_GCS, ChaosProxy
-from gcs.chaos.spec import ChaosSpec
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.connection import MavlinkConnection
+from lab.chaos.proxy import TO_GCS, ChaosProxy
+from lab.chaos.spec import ChaosSpec
 from sitl.camera.stream import CameraFeed
 
 LOSSES = (0.0, 0.05, 0.20)

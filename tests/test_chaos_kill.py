@@ -12,11 +12,11 @@ import sys
 import time
 from pathlib import Path
 
+from core.flightlog.importers import import_tlog
 from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
-from gcs.diagnose.logs import load_log
-from gcs.record.importers import import_tlog
 from lab.reliability.evidence import read_sitl_log
+from simgap.logs import load_log
 
 ROWS_BEFORE_KILL = 20
 TLOG_FLUSH_S = 0.5  # gcs.link.tlog.TlogWriter's flush period

@@ -12,10 +12,12 @@ from pymavlink.dialects.v20 import common as mav
 
 from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.app.frame_pump import FramePump
-from gcs.chaos.camera import CameraFaults, CameraFaultSpec, split_messages
-from gcs.chaos.impair import Impairment
-from gcs.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy
-from gcs.chaos.spec import (
+from gcs.frames.frame import Frame
+from gcs.frames.reassembler import FrameReassembler
+from lab.chaos.camera import CameraFaults, CameraFaultSpec, split_messages
+from lab.chaos.impair import Impairment
+from lab.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy
+from lab.chaos.spec import (
     ChaosSpec,
     ChaosSpecError,
     Window,
@@ -24,8 +26,6 @@ from gcs.chaos.spec import (
     parse_delay,
     parse_window,
 )
-from gcs.frames.frame import Frame
-from gcs.frames.reassembler import FrameReassembler
 from sitl.camera.stream import CameraFeed
 
 

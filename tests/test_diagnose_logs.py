@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.diagnose.logs import (
+from simgap.logs import (
     LoadOptions,
     LogFormatError,
     MissingColumnsError,
@@ -19,7 +19,7 @@ from gcs.diagnose.logs import (
     parse_column_map,
     parse_names,
 )
-from gcs.diagnose.vehicle import parse_vehicle
+from simgap.vehicle import parse_vehicle
 
 
 def _csv(path: Path, text: str) -> Path:

@@ -11,9 +11,6 @@ import pytest
 from rerun.chunk import RrdReader
 from typer.testing import CliRunner
 
-from gcs.diagnose.logs import NEGATED_WHEN_Z_DOWN, FlightLog, load_logs, write_log
-from gcs.diagnose.pipeline import GapReport, diagnose, to_json
-from gcs.diagnose.signals import is_held
 from lab.cli import app
 from lab.diagnose.pseudo_real import (
     BEBOP,
@@ -24,6 +21,9 @@ from lab.diagnose.pseudo_real import (
     landing_plan,
     nominal_vehicle,
 )
+from simgap.logs import NEGATED_WHEN_Z_DOWN, FlightLog, load_logs, write_log
+from simgap.pipeline import GapReport, diagnose, to_json
+from simgap.signals import is_held
 
 HOLD_S = 5.0
 
@@ -145,7 +145,7 @@ def test_cli_says_which_analysis_needs_which_column(tmp_path: Path) -> None:
 
 
 def test_closed_loop_replay_is_reset_from_the_log(ge_report: GapReport) -> None:
-    from gcs.diagnose.closed_loop import HORIZON_S
+    from simgap.closed_loop import HORIZON_S
 
     for ch in ge_report.channels_test["closed_loop"]:
         k = round(HORIZON_S / ch.dt_s)
@@ -161,7 +161,7 @@ def test_effect_band_is_near_the_ground_and_nothing_worse_outside(ge_report: Gap
 
 def test_export_fragment_loads_as_a_config(ge_report: GapReport, tmp_path: Path) -> None:
     from core.settings import load_settings
-    from gcs.diagnose.export import write_fragment
+    from simgap.export import write_fragment
 
     frag, _ = write_fragment(ge_report.diagnosis.verdict, tmp_path / "found.yaml")
     settings = load_settings(tmp_path / "found.yaml")
@@ -176,8 +176,8 @@ def test_export_fragment_loads_as_a_config(ge_report: GapReport, tmp_path: Path)
 def test_simulator_rerun_with_the_found_effect_closes_the_trajectory_gap(
     ge_logs, ge_report: GapReport
 ) -> None:  # type: ignore[no-untyped-def]
-    from gcs.diagnose.export import fragment
     from lab.diagnose.rerun import rerun
+    from simgap.export import fragment
 
     _, test = ge_logs
     frag, _ = fragment(ge_report.diagnosis.verdict)
@@ -274,7 +274,7 @@ def test_logs_without_thrust_say_which_channels_could_not_be_built(ge_logs) -> N
 def test_flights_that_never_rest_take_the_resting_height_of_those_that_do(ge_logs) -> None:  # type: ignore[no-untyped-def]
     """The hold flights never sit on the floor; a touchdown in them (a fault pushing the
     vehicle down) is contact all the same: they get the landing flights' resting height."""
-    from gcs.diagnose.channels import flight_signals, pooled_rest_height
+    from simgap.channels import flight_signals, pooled_rest_height
 
     logs = [*ge_logs[0], *ge_logs[1]]
     vehicle = nominal_vehicle(BEBOP)

@@ -8,12 +8,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from gcs.diagnose.candidates import build_library
-from gcs.diagnose.channels import Channel
-from gcs.diagnose.fit import _Model, rank_and_decide
-from gcs.diagnose.stochastic import identify, simulate_residual
-from gcs.diagnose.vehicle import VehicleDescription
-from gcs.diagnose.where import locate
+from simgap.candidates import build_library
+from simgap.channels import Channel
+from simgap.fit import _Model, rank_and_decide
+from simgap.stochastic import identify, simulate_residual
+from simgap.vehicle import VehicleDescription
+from simgap.where import locate
 
 R_M = 0.0762
 DT_S = 0.02
@@ -142,7 +142,7 @@ def test_a_delay_picked_first_is_swapped_for_the_lag_once_ground_effect_is_in() 
     """Started from the latency fit (a delay mimics a short lag when ground effect is left
     out), forward selection adds ground effect and the swap step replaces the delay by the
     lag, judged by cross-validation on the train flights only."""
-    from gcs.diagnose.fit import far_cut_m, forward_select
+    from simgap.fit import far_cut_m, forward_select
 
     train, test, where, d = _lag_and_ground_effect()
     delay = next(r.fit for r in d.ranking if r.fit.family == "latency")

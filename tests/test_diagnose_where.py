@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.diagnose.where import BOOTSTRAP_REPLICATES, bootstrap_bin_se
+from simgap.where import BOOTSTRAP_REPLICATES, bootstrap_bin_se
 
 
 def _gathered(noise: np.ndarray, labels: np.ndarray, n_bins: int, block: int, seed: int):  # type: ignore[no-untyped-def]

@@ -16,11 +16,11 @@ import pandas as pd
 import pytest
 from pymavlink import mavutil
 
+from core.flightlog.contract import FLIGHT_LOG_COLUMNS
+from core.flightlog.notes import NOTE_NAMES
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.record.contract import FLIGHT_LOG_COLUMNS
 from gcs.record.run_metrics import episode_scores
-from gcs.record.tlog_notes import NOTE_NAMES
 from gcs.scenarios import EPISODE_THRESHOLD_M
 from gcs.viz.rrd_contents import entity_archetypes
 

@@ -1,9 +1,10 @@
 """The package layering and the import graph, read from every module's source (AST).
 
 Layers, bottom up: ``plugins`` (models and registries) < ``core`` (what both sides share:
-MAVLink vocabulary, camera model, erasure code, settings schema) < ``gcs`` | ``sitl`` (the
-live ground station and the simulator, never each other) < ``lab`` (tools that put both
-together on purpose). Every import counts, also those inside functions or under
+MAVLink vocabulary, camera model, erasure code, settings schema, flight-log contract) <
+``gcs`` | ``sitl`` | ``simgap`` (the live ground station, the simulator and the offline
+sim-to-real gap diagnoser, never each other) < ``lab`` (tools that put them together on
+purpose). Every import counts, also those inside functions or under
 ``TYPE_CHECKING``, and ``importlib.import_module("...")`` with a literal name.
 """
 
@@ -15,13 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("plugins", "core", "gcs", "sitl", "lab")
+PACKAGES = ("plugins", "core", "gcs", "sitl", "simgap", "lab")
 ALLOWED: dict[str, frozenset[str]] = {
     "plugins": frozenset({"plugins"}),
     "core": frozenset({"plugins", "core"}),
     "gcs": frozenset({"plugins", "core", "gcs"}),
     "sitl": frozenset({"plugins", "core", "sitl"}),
-    "lab": frozenset({"plugins", "core", "gcs", "sitl", "lab"}),
+    "simgap": frozenset({"plugins", "core", "simgap"}),
+    "lab": frozenset({"plugins", "core", "gcs", "sitl", "simgap", "lab"}),
 }
 """Which first-party packages a package may import (its own and those below it)."""
 FIRST_PARTY = frozenset((*PACKAGES, "tests", "benchmarks", "fuzz"))

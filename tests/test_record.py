@@ -10,12 +10,12 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 from typer.testing import CliRunner
 
+from core.flightlog.contract import FLIGHT_LOG_COLUMNS
 from gcs.control.outer_loop import VisionStepRecord
 from gcs.control.safety import GuardAction
 from gcs.link.api import VelocitySetpoint
 from gcs.link.tlog import TlogWriter
 from gcs.record.columns import Columns
-from gcs.record.contract import FLIGHT_LOG_COLUMNS
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
 from lab.cli import app

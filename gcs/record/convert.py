@@ -8,14 +8,14 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from gcs.record.contract import FLIGHT_LOG_COLUMNS, LogFormatError
+from core.flightlog.contract import FLIGHT_LOG_COLUMNS, LogFormatError
 
 console = Console(soft_wrap=True)
 
 
 def tlog_to_csv(tlog: Path, out: Path) -> list[str]:
     """Convert ``tlog`` to ``out``; returns the columns written (contract order)."""
-    from gcs.record.importers import import_tlog  # pandas, pymavlink: only when converting
+    from core.flightlog.importers import import_tlog  # pandas, pymavlink: only when converting
 
     frame = import_tlog(tlog)
     columns = [c for c in FLIGHT_LOG_COLUMNS if c in frame.columns]

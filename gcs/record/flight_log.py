@@ -9,7 +9,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
 
-from gcs.record.contract import FLIGHT_LOG_COLUMNS
+from core.flightlog.contract import FLIGHT_LOG_COLUMNS
 
 
 class FlightLogWriter:

@@ -27,19 +27,11 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from core.camera.image_protocol import frame_messages, jpeg_encode
+from core.flightlog.notes import NOTE_NAMES
 from gcs.link.tlog import TlogWriter
 
 NOTES_COMPONENT = mavlink2.MAV_COMP_ID_LOG
 """The component id of the recorded-only notes (155, "logging component")."""
-
-#: flight-log column -> NAMED_VALUE_FLOAT name (at most 10 characters). vz_cmd is not among
-#: them: the SET_POSITION_TARGET_LOCAL_NED actually sent is in the .tlog already.
-NOTE_NAMES: Mapping[str, str] = {
-    "z_ref": "Z_REF",
-    "z_vision": "Z_VISION",
-    "fault_flag": "FAULT",
-    "j": "J_EVAL",
-}
 
 FRAME_NOTE = "FRAME_IN"
 """DEBUG_FLOAT_ARRAY name of the per-frame input record."""
@@ -49,13 +41,6 @@ DEBUG_ARRAY_LENGTH = 58  # DEBUG_FLOAT_ARRAY.data
 VIDEO_JPEG_QUALITY = 95
 """Recorded video frames are JPEG (the image protocol's type), so a replay of a video-source
 flight sees them slightly changed, not bit-identical."""
-
-#: NAMED_VALUE_FLOAT name -> flight-log column, for readers (with the SITL's fault truth)
-NOTE_COLUMNS: Mapping[str, str] = {
-    **{name: column for column, name in NOTE_NAMES.items()},
-    "ALT_DELTA": "delta_true",
-}
-
 
 class TlogNotes:
     """Packs GCS records from ``system``/``component`` into ``tlog``, numbering them."""

@@ -116,7 +116,7 @@ def print_rerun(report, test_logs, frag, seed: int) -> None:  # type: ignore[no-
 def register(app: typer.Typer) -> None:
     """Add ``gap-bench`` to the ``gcs`` command line, and the simulator re-run to
     ``gcs diagnose --export``."""
-    from gcs.diagnose.cli import AFTER_EXPORT
+    from simgap.cli import AFTER_EXPORT
 
     app.command("gap-bench")(gap_bench_command)
     if print_rerun not in AFTER_EXPORT:

@@ -21,11 +21,6 @@ from typing import Any
 
 import numpy as np
 
-from gcs.diagnose.export import fragment
-from gcs.diagnose.fit import Verdict
-from gcs.diagnose.logs import FlightLog
-from gcs.diagnose.pipeline import GapReport, diagnose
-from gcs.diagnose.stochastic import FAMILY as STOCHASTIC_FAMILY
 from lab.diagnose.pseudo_real import (
     BEBOP,
     MID,
@@ -40,6 +35,11 @@ from lab.diagnose.pseudo_real import (
     table_pass_plan,
 )
 from lab.diagnose.rerun import RerunResult, rerun, rerun_json
+from simgap.export import fragment
+from simgap.fit import Verdict
+from simgap.logs import FlightLog
+from simgap.pipeline import GapReport, diagnose
+from simgap.stochastic import FAMILY as STOCHASTIC_FAMILY
 
 HOLD_S = 7.0
 TRAIN_Z_OVER_R = ((12.0, 6.0, 3.0, 2.0), (2.5, 8.0, 3.5, 14.0))

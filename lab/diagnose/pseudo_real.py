@@ -18,14 +18,14 @@ import numpy as np
 
 from core.settings import Settings
 from core.vehicle_settings import BoxSettings, PluginChoice
-from gcs.diagnose.candidates import build_library
-from gcs.diagnose.channels import build_channels, estimate_vehicle_thrust, flight_signals
-from gcs.diagnose.fit import _Model, fit_model
-from gcs.diagnose.logs import FlightLog
-from gcs.diagnose.vehicle import VehicleDescription
 from lab.sim.vision import VisionAltitude
 from plugins.base import NO_DETECTION, AltitudeMeasurements, Reference
 from plugins.controllers import CONTROLLERS
+from simgap.candidates import build_library
+from simgap.channels import build_channels, estimate_vehicle_thrust, flight_signals
+from simgap.fit import _Model, fit_model
+from simgap.logs import FlightLog
+from simgap.vehicle import VehicleDescription
 from sitl.vehicle import SimVehicle
 
 LOG_RATE_HZ = 200.0

@@ -3,7 +3,7 @@
 Each test flight's commands are replayed through the project's simulator
 (:func:`lab.diagnose.pseudo_real.fly`: ``sitl.vehicle.SimVehicle`` flown by the thesis's outer
 PD loop on 15 Hz vision) twice: with the nominal vehicle, and with the exported config
-fragment (:mod:`gcs.diagnose.export`) added. The commands are the logged height reference
+fragment (:mod:`simgap.export`) added. The commands are the logged height reference
 ``z_ref`` and the logged x path (the outer loop closes on the simulated vision, as the real
 vehicle closed on its own). Reported per z/R band (R = r, bands of the real height):
 
@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 from scipy.stats import wasserstein_distance
 
-from gcs.diagnose.logs import FlightLog
-from gcs.diagnose.vehicle import VehicleDescription
-from gcs.diagnose.where import Z_OVER_R_EDGES
 from lab.diagnose.pseudo_real import BEBOP, Airframe, Hidden, fly
+from simgap.logs import FlightLog
+from simgap.vehicle import VehicleDescription
+from simgap.where import Z_OVER_R_EDGES
 
 MIN_BAND_SAMPLES = 200
 

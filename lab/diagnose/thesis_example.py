@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from gcs.diagnose.logs import FlightLog, write_log
-from gcs.diagnose.vehicle import VehicleDescription
 from lab.diagnose.pseudo_real import BEBOP, Hidden, fly, holds_plan, nominal_vehicle
+from simgap.logs import FlightLog, write_log
+from simgap.vehicle import VehicleDescription
 
 REAL = Hidden(
     ground_effect=("thesis", {}),

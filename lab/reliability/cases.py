@@ -5,8 +5,8 @@ start at :data:`FAULT_AT_S`, inside the hold at the low reference of the default
 
 from __future__ import annotations
 
-from gcs.chaos.camera import IMAGE_IDS, CameraFaultSpec
-from gcs.chaos.spec import ChaosSpec, Window
+from lab.chaos.camera import IMAGE_IDS, CameraFaultSpec
+from lab.chaos.spec import ChaosSpec, Window
 from lab.reliability.flight import ChaosCase
 
 FAULT_AT_S = 23.0

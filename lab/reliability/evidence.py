@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.chaos.proxy import TO_VEHICLE
-from gcs.chaos.spec import message_id
 from gcs.frames.reassembler import FrameReassembler
+from lab.chaos.proxy import TO_VEHICLE
+from lab.chaos.spec import message_id
 
 SETPOINT_ID = mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
 _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\d.]+) (.*)$")

@@ -26,9 +26,9 @@ import numpy as np
 from core.settings import Settings
 from gcs.app.builtin_sitl import free_udp_port
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.chaos.camera import CameraFaults, CameraFaultSpec
-from gcs.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy, ProxyThread
-from gcs.chaos.spec import ChaosSpec
+from lab.chaos.camera import CameraFaults, CameraFaultSpec
+from lab.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy, ProxyThread
+from lab.chaos.spec import ChaosSpec
 from lab.reliability.evidence import SetpointGaps, read_sitl_log, read_tlog, sim_time_of
 
 SAFE_TOUCHDOWN_M_S = 1.0

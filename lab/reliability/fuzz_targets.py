@@ -252,7 +252,7 @@ def config_mapping(data: Any) -> None:
 
 def log_file(content: bytes, suffix: str) -> None:
     """A file as a flight log (.csv, .tlog, .ulg): a contract log or a clear error."""
-    from gcs.diagnose.logs import load_log
+    from simgap.logs import load_log
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / f"flight{suffix}"
@@ -265,6 +265,6 @@ def log_file(content: bytes, suffix: str) -> None:
 def clear_errors() -> tuple[type[BaseException], ...]:
     """The documented errors of the targets above."""
     from core.settings import ConfigError
-    from gcs.diagnose.logs import LogFormatError, MissingColumnsError
+    from simgap.logs import LogFormatError, MissingColumnsError
 
     return (ConfigError, LogFormatError, MissingColumnsError)

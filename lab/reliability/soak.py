@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from core.settings import Settings
-from gcs.chaos.camera import IMAGE_IDS, CameraFaultSpec
-from gcs.chaos.proxy import ChaosProxy
-from gcs.chaos.spec import ChaosSpec, Window
+from lab.chaos.camera import IMAGE_IDS, CameraFaultSpec
+from lab.chaos.proxy import ChaosProxy
+from lab.chaos.spec import ChaosSpec, Window
 from lab.reliability.flight import ChaosCase, fly_case
 from lab.reliability.sampler import ProcessSampler, children
 
@@ -116,8 +116,8 @@ def slope_per_h(t_s: list[float], values: list[float], skip_fraction: float = 0.
 
 def check_logs(run_dir: Path) -> dict[str, Any]:
     """Read the flight CSV and .tlog back through the diagnoser's loaders."""
-    from gcs.diagnose.logs import load_log
-    from gcs.record.importers import import_tlog
+    from core.flightlog.importers import import_tlog
+    from simgap.logs import load_log
 
     out: dict[str, Any] = {}
     for name, path in (("csv", run_dir / "flight.csv"), ("tlog", run_dir / "flight.tlog")):

@@ -11,7 +11,7 @@ Formats (the files stay outside the repository: their licences do not allow redi
   github.com/XinLong-Li/air_garage_cflib, ``examples/mocap/mocap_data``) -> truth_z, x, y,
   roll, pitch (no thrust command: only the channels that need none can be built).
 
-    python -m gcs.diagnose.public_logs neural-fly IN.csv OUT.csv
+    python -m simgap.public_logs neural-fly IN.csv OUT.csv
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gcs.diagnose.logs import FlightLog, LogFormatError, write_log
+from simgap.logs import FlightLog, LogFormatError, write_log
 
 
 def _vectors(series: pd.Series) -> np.ndarray:
@@ -77,7 +77,7 @@ FORMATS = {"neural-fly": neural_fly, "mocap-pose": mocap_pose}
 def main(argv: list[str]) -> None:
     if len(argv) != 3 or argv[0] not in FORMATS:
         raise SystemExit(
-            f"usage: python -m gcs.diagnose.public_logs {{{'|'.join(FORMATS)}}} IN OUT"
+            f"usage: python -m simgap.public_logs {{{'|'.join(FORMATS)}}} IN OUT"
         )
     log = FORMATS[argv[0]](argv[1])
     write_log(log, argv[2])

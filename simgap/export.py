@@ -18,8 +18,8 @@ from typing import Any
 import yaml
 
 from core.settings import parse_settings
-from gcs.diagnose.candidates import Candidate
-from gcs.diagnose.fit import FitResult, Verdict
+from simgap.candidates import Candidate
+from simgap.fit import FitResult, Verdict
 
 ALTIMETER_FAULT_OF_FAMILY = {"altimeter_ground_effect": "ge_bias"}
 """Effect families whose simulator counterpart is an altimeter fault plugin."""

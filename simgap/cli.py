@@ -56,7 +56,7 @@ def diagnose_command(
 ) -> None:
     """Find where the simulator disagrees with the flight logs, which unmodelled effect
     explains it, and how much of the gap it closes on the test logs."""
-    from gcs.diagnose.logs import (
+    from simgap.logs import (
         LoadOptions,
         LogFormatError,
         MissingColumnsError,
@@ -64,9 +64,9 @@ def diagnose_command(
         parse_column_map,
         parse_names,
     )
-    from gcs.diagnose.pipeline import diagnose, split_by_flight, to_json
-    from gcs.diagnose.report import write_report
-    from gcs.diagnose.vehicle import parse_vehicle
+    from simgap.pipeline import diagnose, split_by_flight, to_json
+    from simgap.report import write_report
+    from simgap.vehicle import parse_vehicle
 
     if angles not in ("rad", "deg") or time_unit not in ("s", "ms", "us"):
         console.print("[red]--angles must be rad|deg and --time-unit s|ms|us[/red]")
@@ -94,7 +94,7 @@ def diagnose_command(
         raise typer.Exit(2) from None
     md = write_report(report, out)
     if rrd is not None:
-        from gcs.diagnose.recording import write_recording
+        from simgap.recording import write_recording
 
         console.print(f"recording: {write_recording(report, rrd)}")
     data = to_json(report)
@@ -122,7 +122,7 @@ def diagnose_command(
     console.print(table)
     console.print(f"report: {md}")
     if export is not None:
-        from gcs.diagnose.export import write_fragment
+        from simgap.export import write_fragment
 
         frag, skipped = write_fragment(report.diagnosis.verdict, export)
         console.print(f"config fragment: {export} ({', '.join(frag) or 'nothing to export'})")

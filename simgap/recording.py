@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from gcs.diagnose.pipeline import GapReport, after_for
+from simgap.pipeline import GapReport, after_for
 
 TIMELINE = "log_time"
 

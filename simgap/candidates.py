@@ -4,7 +4,7 @@ Every ground-effect thrust model (``GROUND_EFFECTS``), every effect plugin whose
 has a forward model here (``EFFECTS``: ceiling, drag, actuator lag, latency, thrust drift,
 altimeter GE bias) and the deterministic altimeter faults (``ALTIMETER_FAULTS``:
 range_surface_jump) become candidates, plus "none". The random ``stochastic_ge`` fault is
-identified by its statistics instead (:mod:`gcs.diagnose.stochastic`). A candidate predicts
+identified by its statistics instead (:mod:`simgap.stochastic`). A candidate predicts
 the ``measured`` series of one channel from the channel's inputs and its parameters; the plugin
 computes the effect, the adapter here only says where the effect enters the nominal model.
 
@@ -22,14 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from gcs.diagnose.channels import ALIASED_BAND_RATIO, FAR_Z_OVER_R, Channel, nominal_ground_ratio
-from gcs.diagnose.signals import lag_filter
-from gcs.diagnose.vehicle import VehicleDescription
-from gcs.diagnose.where import WINDOW_S
 from plugins.base import FloatArray, ParamSpec
 from plugins.effects import EFFECTS
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.ground_effect import GROUND_EFFECTS
+from simgap.channels import ALIASED_BAND_RATIO, FAR_Z_OVER_R, Channel, nominal_ground_ratio
+from simgap.signals import lag_filter
+from simgap.vehicle import VehicleDescription
+from simgap.where import WINDOW_S
 
 FAMILIES: tuple[str, ...] = (
     "ground_effect_thrust",
@@ -179,7 +179,7 @@ def lag_coefficient(
 
     The probe also checks the plugin is a first-order linear lag (the second step must give
     1 - (1 - a)^2), so that it can be applied to whole series at once
-    (:func:`gcs.diagnose.signals.lag_filter`, the same lag on a sampled input).
+    (:func:`simgap.signals.lag_filter`, the same lag on a sampled input).
     """
     model = cls(**_plugin_kwargs(cls, vehicle, params))
     model.reset(np.zeros(1))
@@ -387,7 +387,7 @@ def build_library(
             skipped[f"fault:{name}"] = "the same bias as effect altimeter_ge_bias (used there)"
         elif name == "stochastic_ge":
             skipped[f"fault:{name}"] = (
-                "random: identified by its episode statistics (gcs.diagnose.stochastic)"
+                "random: identified by its episode statistics (simgap.stochastic)"
             )
         elif name != "none":
             skipped[f"fault:{name}"] = (

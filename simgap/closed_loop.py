@@ -19,8 +19,8 @@ import math
 import numpy as np
 
 from core.vertical_pi import VerticalVelocityPI
-from gcs.diagnose.channels import Channel, FlightSignals, nominal_ground_ratio
-from gcs.diagnose.vehicle import VehicleDescription
+from simgap.channels import Channel, FlightSignals, nominal_ground_ratio
+from simgap.vehicle import VehicleDescription
 
 HORIZON_S = 1.0
 INNER_PERIOD_S = 0.01

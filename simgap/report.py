@@ -18,8 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from gcs.diagnose.pipeline import GapReport, to_json
-from gcs.diagnose.where import VZ_EDGES_M_S, Z_OVER_R_EDGES, gap_series
+from simgap.pipeline import GapReport, to_json
+from simgap.where import VZ_EDGES_M_S, Z_OVER_R_EDGES, gap_series
 
 TOP_RANKED = 12
 

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gcs.record.contract import LogFormatError
-from gcs.record.tlog_notes import NOTE_COLUMNS
+from core.flightlog.contract import LogFormatError
+from core.flightlog.notes import NOTE_COLUMNS
 
 MAX_GRID_RATE_HZ = 200.0
 Series = tuple[list[float], list[float]]

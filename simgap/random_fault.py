@@ -1,6 +1,6 @@
 """A random altimeter fault in the diagnosis: the deterministic part under it (fitted outside
 the fault episodes) and the verdict that attributes the altimeter gap to the fault process
-(:mod:`gcs.diagnose.stochastic`)."""
+(:mod:`simgap.stochastic`)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from gcs.diagnose.candidates import Candidate
-from gcs.diagnose.channels import PRACTICAL_GAP, Channel, subset
-from gcs.diagnose.fit import FitResult, Verdict, evaluate, prediction, status_of
-from gcs.diagnose.stochastic import FAMILY, PLUGIN, Episode, StochasticFit, detect_episodes
-from gcs.diagnose.where import ChannelWhere, fast_noise
+from simgap.candidates import Candidate
+from simgap.channels import PRACTICAL_GAP, Channel, subset
+from simgap.fit import FitResult, Verdict, evaluate, prediction, status_of
+from simgap.stochastic import FAMILY, PLUGIN, Episode, StochasticFit, detect_episodes
+from simgap.where import ChannelWhere, fast_noise
 
 MIN_DETERMINISTIC_CLOSURE = 0.2
 """A deterministic altimeter effect under the faults is kept when it closes this much of the

@@ -24,8 +24,8 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
-from gcs.record.contract import LogFormatError
-from gcs.record.importers import import_tlog, import_ulog
+from core.flightlog.contract import LogFormatError
+from core.flightlog.importers import import_tlog, import_ulog
 from plugins.base import FloatArray
 
 CONTRACT_COLUMNS: tuple[str, ...] = (

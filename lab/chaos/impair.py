@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from gcs.chaos.spec import ChaosSpec, in_any, message_id
+from lab.chaos.spec import ChaosSpec, in_any, message_id
 
 DRAWS_PER_DATAGRAM = 8
 

@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from gcs.chaos.spec import (
+from gcs.cli_console import make_console
+from lab.chaos.spec import (
     ChaosSpec,
     ChaosSpecError,
     parse_address,
@@ -26,10 +27,9 @@ from gcs.chaos.spec import (
     parse_delay,
     parse_window,
 )
-from gcs.cli_console import make_console
 
 if TYPE_CHECKING:
-    from gcs.chaos.camera import CameraFaultSpec
+    from lab.chaos.camera import CameraFaultSpec
 
 console = make_console()
 
@@ -70,8 +70,8 @@ async def _serve(
 ) -> dict[str, object]:
     import numpy as np
 
-    from gcs.chaos.camera import CameraFaults
-    from gcs.chaos.proxy import DIRECTIONS, ChaosProxy
+    from lab.chaos.camera import CameraFaults
+    from lab.chaos.proxy import DIRECTIONS, ChaosProxy
 
     faults = CameraFaults(camera, np.random.default_rng([seed, 1]))
     filters = [] if camera.clean else [faults]
@@ -116,7 +116,7 @@ def chaos(
 ) -> None:
     """Forward UDP between a vehicle and a GCS with seeded loss, delay, corruption, blackouts
     and camera faults; prints the counts per direction as JSON when stopped."""
-    from gcs.chaos.camera import CameraFaultSpec  # OpenCV: only when the proxy runs
+    from lab.chaos.camera import CameraFaultSpec  # OpenCV: only when the proxy runs
 
     try:
         spec = build_spec(drop, dup, reorder, delay, corrupt, blackout or [], burst, time_scale)

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from gcs.diagnose.candidates import Library, build_library
-from gcs.diagnose.channels import (
+from simgap.candidates import Library, build_library
+from simgap.channels import (
     Channel,
     FlightSignals,
     build_channels,
@@ -23,13 +23,13 @@ from gcs.diagnose.channels import (
     flight_signals,
     pooled_rest_height,
 )
-from gcs.diagnose.closed_loop import closed_loop_channel
-from gcs.diagnose.fit import PARTIAL_CLOSURE, Diagnosis, FitResult, prediction, rank_and_decide
-from gcs.diagnose.logs import FlightLog, MissingColumnsError
-from gcs.diagnose.random_fault import attribute, deterministic_part
-from gcs.diagnose.stochastic import StochasticFit, identify
-from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription
-from gcs.diagnose.where import (
+from simgap.closed_loop import closed_loop_channel
+from simgap.fit import PARTIAL_CLOSURE, Diagnosis, FitResult, prediction, rank_and_decide
+from simgap.logs import FlightLog, MissingColumnsError
+from simgap.random_fault import attribute, deterministic_part
+from simgap.stochastic import StochasticFit, identify
+from simgap.vehicle import ThrustMapEstimate, VehicleDescription
+from simgap.where import (
     WINDOW_S,
     Z_OVER_R_EDGES,
     ChannelWhere,
@@ -156,7 +156,7 @@ def _random_altimeter_fault(
     seed: int,
 ) -> Diagnosis:
     """A significant altimeter gap that no deterministic effect explains: look for a random
-    fault process (:mod:`gcs.diagnose.stochastic`) under any deterministic part."""
+    fault process (:mod:`simgap.stochastic`) under any deterministic part."""
     if "altimeter" not in train or "altimeter" not in test or not where["altimeter"].significant:
         return diagnosis
     blamed = after_for("altimeter", diagnosis)

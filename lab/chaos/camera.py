@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.chaos.spec import ChaosSpecError, Window, in_any
+from lab.chaos.spec import ChaosSpecError, Window, in_any
 
 CHUNK_BYTES = 253
 TRIGGER, HANDSHAKE, CHUNK = (
@@ -101,7 +101,7 @@ class _Capture:
 
 
 class CameraFaults:
-    """A :data:`gcs.chaos.proxy.DatagramFilter` for the vehicle-to-GCS direction."""
+    """A :data:`lab.chaos.proxy.DatagramFilter` for the vehicle-to-GCS direction."""
 
     def __init__(self, spec: CameraFaultSpec, rng: np.random.Generator) -> None:
         self.spec = spec

@@ -7,7 +7,7 @@
 - ``altimeter`` [m]: the autopilot altitude (at its own update instants) minus truth (or
   vision when there is no truth).
 - ``vision`` [m]: the vision altitude (at its update instants) minus truth.
-- ``closed_loop`` [m]: see :mod:`gcs.diagnose.closed_loop`.
+- ``closed_loop`` [m]: see :mod:`simgap.closed_loop`.
 
 Every channel lives on its own time grid (at most ``ANALYSIS_RATE_HZ``) and carries the
 inputs the candidate effects need to predict it.
@@ -20,17 +20,17 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gcs.diagnose.logs import FlightLog, MissingColumnsError, uniform_time
-from gcs.diagnose.signals import (
+from plugins.base import FloatArray
+from plugins.ground_effect import GROUND_EFFECTS
+from simgap.logs import FlightLog, MissingColumnsError, uniform_time
+from simgap.signals import (
     first_order_lag,
     is_held,
     moving_average,
     savgol_derivative,
     update_mask,
 )
-from gcs.diagnose.vehicle import ThrustMapEstimate, VehicleDescription, estimate_thrust_map
-from plugins.base import FloatArray
-from plugins.ground_effect import GROUND_EFFECTS
+from simgap.vehicle import ThrustMapEstimate, VehicleDescription, estimate_thrust_map
 
 ANALYSIS_RATE_HZ = 50.0
 SMOOTHING_WINDOW_S = {"truth_z": 0.1, "az": 0.25, "z_vision": 1.0, "alt": 1.0}

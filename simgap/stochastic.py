@@ -40,12 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2, wasserstein_distance
 
-from gcs.diagnose.channels import Channel
-from gcs.diagnose.signals import moving_average
-from gcs.diagnose.where import Z_OVER_R_EDGES, fast_noise
 from plugins.base import AltimeterContext, FloatArray
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.faults.stochastic_ge import StochasticGroundEffectFault
+from simgap.channels import Channel
+from simgap.signals import moving_average
+from simgap.where import Z_OVER_R_EDGES, fast_noise
 
 PLUGIN = "stochastic_ge"
 FAMILY = "stochastic_altimeter_fault"

@@ -27,7 +27,7 @@ result explained, partial or unexplained.
 - Scale terms where they belong: a ground-effect model only acts near the ground, so its
   thrust scale is fitted on the train samples far from the ground (with the GE model's own
   small far-field term), then held while the GE parameters are fitted on all samples.
-- Verdict: only channels whose gap is significant (:mod:`gcs.diagnose.where`) may be blamed; a
+- Verdict: only channels whose gap is significant (:mod:`simgap.where`) may be blamed; a
   candidate must beat "none" by ``MIN_DELTA_IC``. Closure >= 0.8 is "explained", >= 0.5
   "partial", below that "unexplained" (the best leaves most of the gap).
 """
@@ -43,18 +43,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import least_squares
 
-from gcs.diagnose.candidates import Candidate, Library
-from gcs.diagnose.channels import FAR_Z_OVER_R, PRACTICAL_GAP, Channel, subset
-from gcs.diagnose.where import (
+from plugins.base import FloatArray, ParamSpec
+from simgap.candidates import Candidate, Library
+from simgap.channels import FAR_Z_OVER_R, PRACTICAL_GAP, Channel, subset
+from simgap.where import (
     WINDOW_S,
     ChannelWhere,
     gap_rms,
     integrated_autocorrelation,
 )
-from plugins.base import FloatArray, ParamSpec
 
 if TYPE_CHECKING:
-    from gcs.diagnose.stochastic import StochasticFit
+    from simgap.stochastic import StochasticFit
 
 EXPLAINED_CLOSURE = 0.8
 PARTIAL_CLOSURE = 0.5
@@ -271,7 +271,7 @@ def _intervals(
 def _n_eff(test: Sequence[Channel], window_s: float, tau_samples: float) -> float:
     """Independent samples in the test gap series: samples / max(noise correlation time,
     averaging window), the noise being the residual with its z/R, phase and time structure
-    removed (:mod:`gcs.diagnose.where`), not the gap itself."""
+    removed (:mod:`simgap.where`), not the gap itself."""
     n_eff = 0.0
     for ch in test:
         window = window_s / ch.dt_s if ch.dt_s > 0 else 1.0

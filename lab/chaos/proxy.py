@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from gcs.chaos.impair import DirectionStats, Impairment
-from gcs.chaos.spec import ChaosSpec, Window
+from lab.chaos.impair import DirectionStats, Impairment
+from lab.chaos.spec import ChaosSpec, Window
 
 DUE_SLACK_S = 1e-6
 """A timer may fire this much (simulation s) early by float rounding; it still delivers."""

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import erfc
 
-from gcs.diagnose.channels import PRACTICAL_GAP, Channel
-from gcs.diagnose.signals import moving_average
 from plugins.base import FloatArray
+from simgap.channels import PRACTICAL_GAP, Channel
+from simgap.signals import moving_average
 
 Z_OVER_R_EDGES: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, math.inf)
 VZ_EDGES_M_S: tuple[float, ...] = (-math.inf, -0.3, -0.1, 0.1, 0.3, math.inf)
