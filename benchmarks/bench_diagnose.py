@@ -1,7 +1,7 @@
 """Speed of ``gcs diagnose`` on a 10-minute 200 Hz log (target: < 60 s), against a baseline
 measured in the same run: loading the same log from CSV (what any analysis has to pay).
 
-    /work/venv/bin/python benchmarks/bench_diagnose.py [--minutes 10]
+    python benchmarks/bench_diagnose.py [--minutes 10]
 
 The log is flown by the project's simulator (ground-effect thrust hidden), written as CSV,
 then diagnosed with the first half of the flight time as one train flight and the second as

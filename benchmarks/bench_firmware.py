@@ -27,8 +27,8 @@ completely, 0: not at all), for PD with GND_EFFECT_COMP 1 and 0 and for FTC 1.
 Written: ``--json FILE`` = {"runs": [{"vehicle": "arducopter" | "builtin", "controller",
 "seed", "rmse", "precision", "recall", "latency_ms", "landed", "files": {"tlog", "csv"}, ...}]}.
 
-Needs the firmware: ``GEBRIDGE_ARDUCOPTER=/path/to/arducopter`` (README "fly real ArduPilot
-firmware"); without it the script says so and exits 0 without flying.
+Needs the firmware: ``GEBRIDGE_ARDUCOPTER=/path/to/arducopter`` (docs/arducopter-firmware.md);
+without it the script says so and exits 0 without flying.
 
 Usage: python benchmarks/bench_firmware.py --seeds 5 --controllers pd,ftc1 --json fw.json
        [--failure-study] [--out runs/bench_firmware] [--timeout 240]

@@ -6,7 +6,7 @@
 2. Over loopback UDP: a sender socket bursts the datagrams at the GCS's udpin endpoint;
    received messages/s and the fraction lost (the kernel drops what the loop cannot read).
 
-Run: /work/venv/bin/python benchmarks/bench_link.py
+Run: python benchmarks/bench_link.py
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Also the ORB keypoints (cv2.ORB_create(600), default FAST threshold) found in the decoded
 JPEG at each height, a quick check that the texture serves the SLAM from low to high.
 
-Run: /work/venv/bin/python benchmarks/bench_render.py [--threads 1] [--px-per-m 200]
+Run: python benchmarks/bench_render.py [--threads 1] [--px-per-m 200]
 
 Figures are on one OpenCV thread by default (the SITL's share of a core). The baseline is
 a bare cv2.warpPerspective of the floor texture measured in the same run; each case prints

@@ -8,7 +8,7 @@ stretched to N minutes, rendered by the SITL's camera at 15 Hz (320x240 grey, JP
 as the MAVLink image stream carries it), tracked by the real SLAM (its keypoints, inliers,
 poses and map), and the nine signals of a ``gcs fly`` step per frame.
 
-    python benchmarks/bench_rerun.py [minutes]        (default 2; the README quotes 10)
+    python benchmarks/bench_rerun.py [minutes]        (default 2; the docs quote 10)
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ estimate (lab.slam.flights.imu_attitude: 0.3 deg 1-sigma roll/pitch bias, 0.1 de
 drift); ``--truth-attitude`` uses the true attitude. With ``--no-hint`` the SLAM gets the
 attitude only at initialisation (pure vision afterwards).
 
-    /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
+    python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
         [--no-refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
         [--n-features 600] [--n-levels 6]
 """
