@@ -1,6 +1,6 @@
 """Lock-step rate of ``sitl --ardupilot-json`` against real time, without the firmware.
 
-A firmware stand-in (tests/firmware_standin.py) sends servo packets over loopback UDP and
+A firmware stand-in (tests/support/firmware_standin.py) sends servo packets over loopback UDP and
 waits for each reply, as ArduCopter does; the figure is frames answered per wall second and
 its ratio to the frame rate (1200 Hz: SIM_RATE_HZ's default), with the camera + truth
 companion link on and off. Above 1.0 the physics keeps up with real-time firmware.
@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.settings import load_settings
 from sitl.ardupilot_json.app import build_server, home_of
-from tests.firmware_standin import FirmwareStandIn
+from tests.support.firmware_standin import FirmwareStandIn
 
 RATE_HZ = 1200
 HOVERISH_PWM = 1600

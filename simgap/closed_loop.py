@@ -9,7 +9,7 @@ k-step prediction. It shows what an effect does to the controlled flight (an alt
 moves the vehicle against it); the effects themselves are judged on the dynamics and sensor
 channels, so a cause is not counted twice. Known limit: on clean simulated flights the
 1 s replay still drifts from the 6-DOF vehicle by a few cm (RMS ~5 cm on the test flights of
-tests/test_diagnose_pipeline.py), so its significance is a consequence indicator, not a gap.
+tests/simgap/test_diagnose_pipeline.py), so its significance is a consequence indicator, not a gap.
 """
 
 from __future__ import annotations
