@@ -32,8 +32,8 @@ import numpy as np
 import pandas as pd
 
 from core.settings import load_settings
+from gcs.app.flight_data import FlightPlan
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.app.mission import FlightPlan
 from gcs.record.run_metrics import episode_scores
 from gcs.scenarios import EPISODE_THRESHOLD_M
 

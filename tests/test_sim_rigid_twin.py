@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.app.mission import FlightPlan
+from gcs.app.flight_data import FlightPlan
 from gcs.record.run_metrics import episode_scores, episodes
 from gcs.scenarios import PRODUCT_DETECTOR, bebop_hover, make_detector
 from lab.sim.rigid_twin import TAKEOFF_S, fly_twin

@@ -25,9 +25,10 @@ from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.app.camera_link import CameraLink
 from gcs.app.flight_console import FlightConsole
+from gcs.app.flight_data import FlightLog, Plan
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
-from gcs.app.mission import FlightLog, Mission, MissionError, Plan
+from gcs.app.mission import Mission, MissionError
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.open_video import open_video
 from gcs.frames.video_source import VideoSourceError

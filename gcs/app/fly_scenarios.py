@@ -19,8 +19,8 @@ import numpy as np
 
 from core.camera.model import CameraModel
 from core.settings import Settings
+from gcs.app.flight_data import FlightLog, FlightPlan, Plan
 from gcs.app.flight_metrics import altitude_scores, trajectory_error
-from gcs.app.mission import FlightLog, FlightPlan, Plan
 from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
 from gcs.control.table_pass_laws import LAWS, VisionGate, make_law

@@ -16,7 +16,6 @@ while the commands, the detection and their scores are the new law's.
 from __future__ import annotations
 
 import math
-import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,21 +23,16 @@ from typing import Any
 import numpy as np
 
 from core.settings import Settings
+from gcs.app.flight_data import FlightLog, Plan, slam_camera_components
 from gcs.app.fly import flight_slam
-from gcs.app.live_state import Truth, attitude_quaternion
-from gcs.app.mission import (
-    FlightLog,
-    Plan,
-    slam_camera_components,
-    slam_initialised,
-    step_record,
-)
+from gcs.app.live_state import Truth
 from gcs.app.slam_scale import scale_height
+from gcs.app.step_recorder import StepRecorder
+from gcs.app.vision_step import Telemetry, VisionStep
 from gcs.control.outer_loop import AltimeterSample, OuterLoopStep
-from gcs.control.safety import SafetyGuard
 from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
-from gcs.link.api import HOLD, LandedState, VelocitySetpoint
+from gcs.link.api import Attitude, LandedState, VelocitySetpoint
 from gcs.link.connection import IMAGE_MESSAGES
 from gcs.link.offboard import setpoint_of_target
 from gcs.link.sim_truth import alt_delta, sim_state
@@ -121,7 +115,8 @@ class FlightReplay:
 
     def __post_init__(self) -> None:
         self.slam = flight_slam(self.settings)
-        self.guard = SafetyGuard(self.settings.safety)
+        self.vision = VisionStep(self.plan, self.slam, self.outer, self.settings.safety, self.log)
+        self.recorder = StepRecorder(self.csv, self.log)
         self.telemetry = TelemetryHistory()
         self.reassemblers: dict[tuple[int, int], FrameReassembler] = {}  # one per sender
         self.frames: deque[Frame] = deque(maxlen=FRAMES_KEPT)
@@ -130,8 +125,6 @@ class FlightReplay:
             self.log.truth_source = self.truth.label
         self._truth: Truth | None = None
         self._delta_m: float | None = None
-        self._last_vision_s: float | None = None
-        self._last_vision_z_m: float | None = None
         self._sent: VelocitySetpoint | None = None  # the last setpoint since the last note
 
     # ---- input ----------------------------------------------------------------------------
@@ -197,9 +190,7 @@ class FlightReplay:
             if math.isfinite(range_t) and rng is None:
                 self.unmatched_inputs += 1
             height = scale_height(altitude, alt.source, rng, att)
-            if self.slam.initialise(frame.image, t, height.height_m, attitude_quaternion(att)):
-                self._last_vision_s = t
-                text = slam_initialised(self.log, self.outer, t, height)
+            if (text := self.vision.initialise(frame, height, att)) is not None:
                 self.log.events.append(f"t={t:.2f} s: {text}")
             return
         guard_now = now if math.isfinite(now) else t
@@ -212,43 +203,18 @@ class FlightReplay:
         frame: Frame,
         altitude: AltimeterSample | None,
         vz: float | None,
-        att: Any,
+        att: Attitude | None,
         guard_now_s: float,
         link_rx_s: float | None,
     ) -> None:
-        """What ``Mission._control_loop`` does with one frame, the guard at its recorded times."""
-        assert self.log.init_time_s is not None
-        t = frame.t_s
-        since = t - self.log.init_time_s
-        ref = self.plan.reference(since)
-        if self.log.step_time_s is None and since >= self.plan.settle_s:
-            self.log.step_time_s = t
-            self.log.events.append(f"t={t:.2f} s: {self.plan.main_phase}")
-        q = attitude_quaternion(att) if att is not None else None
-        t0 = time.perf_counter()
-        pose = self.slam.track(frame.image, t, q)
-        self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
-        wish = HOLD
-        step = None
-        if pose.ok and altitude is not None and vz is not None:
-            self._last_vision_z_m = float(pose.pos_m[2])
-            self._last_vision_s = t
-            yaw = att.yaw_rad if att is not None else 0.0
-            step = self.outer.step(
-                pose, ref, altitude, vz, yaw, self.plan.path(since), now_s=guard_now_s
-            )
-            wish = step.wish
-        else:
-            self.log.slam_lost_frames += 1
-        guarded = self.guard.apply(
-            guard_now_s, wish, self._last_vision_z_m, self._last_vision_s, link_rx_s
-        )
+        """The flight's :class:`VisionStep` on one frame, with its recorded inputs and times."""
+        outcome = self.vision.step(frame, Telemetry(altitude, vz, att, link_rx_s), guard_now_s)
+        if outcome.main_phase_started:
+            self.log.events.append(f"t={frame.t_s:.2f} s: {self.plan.main_phase}")
         sent, self._sent = self._sent, None
         if sent is not None:  # the setpoint the flight sent for this frame, just before the note
-            self.match.add(guarded.command, sent)
-        if step is None:
-            return
-        truth = self._truth if self.truth is None else self.truth.at(t)
-        rec = step_record(ref, pose, step, guarded, math.nan, att, truth, self._delta_m)
-        self.csv.write(rec.flight_log_row())
-        self.log.rows.append(rec.report_row())
+            self.match.add(outcome.guarded.command, sent)
+        truth = self._truth if self.truth is None else self.truth.at(frame.t_s)
+        rec = outcome.record(math.nan, truth, self._delta_m)
+        if rec is not None:
+            self.recorder.record(rec)

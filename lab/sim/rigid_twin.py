@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 
 from core.settings import Settings, load_settings
-from gcs.app.mission import FlightPlan  # the fly mission's plan is the one source of timing
+from gcs.app.flight_data import FlightPlan  # the fly mission's plan is the one source of timing
 from gcs.scenarios import ScenarioSpec
 from sitl.altimeter import Altimeter
 from sitl.vehicle import SimVehicle
