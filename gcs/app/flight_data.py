@@ -115,6 +115,7 @@ class FlightLog:
     landed: bool = False
     armed: bool = False
     slam_lost_frames: int = 0
+    step_errors: dict[str, int] = field(default_factory=dict)  # vision-step error -> times
     preflight: dict[str, Any] | None = None
     slam_scale: dict[str, Any] | None = None  # ScaleHeight.as_dict of the SLAM initialisation
     truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled

@@ -12,6 +12,7 @@ import asyncio
 import json
 import math
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -213,11 +214,13 @@ async def fly_once(
             console=console,
             arm=req.arm,
         )
-        log = await mission.run()
+        await mission.run()
     except (MissionError, LinkError, VideoSourceError) as err:
         error = str(err)
         console.event(error, "ERROR")
-        log = None
+    except Exception as err:  # a fault of the GCS itself: the vehicle has landed, keep the data
+        error = f"{type(err).__name__}: {err}"
+        console.event(f"unexpected error: {error}\n{traceback.format_exc().rstrip()}", "ERROR")
     finally:
         if camera_link is not None:
             await camera_link.close()
@@ -239,7 +242,10 @@ async def fly_once(
     }
     if source is not None and hasattr(source, "counters"):
         result["video_counters"] = source.counters
-    if log is None:
+    log = mission.log if mission is not None else None
+    if error is not None and log is not None and log.armed:
+        log.events.append(f"flight ended by an error (landed: {log.landed}): {error}")
+    if log is None or (error is not None and not log.armed):
         result.update(
             rmse=math.nan,
             precision=math.nan,
@@ -252,13 +258,15 @@ async def fly_once(
         )
     elif not log.armed:
         result.update(landed=None, preflight=log.preflight, events=events + log.events, armed=False)
-    else:
-        assert mission is not None  # it flew: log came from it
-        if on_log is not None:
+    else:  # it flew, to the end or until an error (then landed by the mission)
+        assert mission is not None  # log came from it
+        if on_log is not None and error is None:
             on_log(log)
         front_frames = mission.front.frames if mission.front is not None else None
         result.update(flight_scores(scenario, log, plan, front_frames, events))
         result["preflight"] = log.preflight
+        if error is not None:
+            result["error"] = error
         write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)
     result = {k: jsonable(v) for k, v in result.items()}
     (run_dir / "summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
@@ -296,6 +304,7 @@ def flight_scores(
         "p95_capture_latency_ms": _percentile(log.capture_latency_ms, 95.0),
         "slam_track_median_ms": _percentile(log.slam_track_ms, 50.0),
         "slam_lost_frames": log.slam_lost_frames,
+        "step_errors": log.step_errors,  # vision-step exceptions (held as vision lost) -> times
         "front_camera_frames": front_frames,
         "steps": len(log.rows),
         "events": [*events, *log.events],

@@ -27,7 +27,7 @@ from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.slam_scale import ScaleHeight, scale_height
 from gcs.app.step_recorder import StepRecorder
 from gcs.app.vehicle_clock import VehicleClock
-from gcs.app.vision_step import Telemetry, VisionStep
+from gcs.app.vision_step import StepError, Telemetry, VisionStep
 from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.safety import GuardAction, GuardedCommand
 from gcs.control.table_pass_laws import VisionGate
@@ -286,6 +286,7 @@ class Mission:
                 now = max(now, t)
                 inputs = self._frame_inputs(now)
                 outcome = self.vision.step(rf.frame, self._telemetry(), now)
+                self._step_error(outcome.error)
                 if outcome.main_phase_started:
                     self.phase = "hold"
                     self._event(self.plan.main_phase)
@@ -301,7 +302,7 @@ class Mission:
                     self.log.capture_latency_ms.append(latency_ms + rf.frame.latency_s * 1e3)
                 self._frame_note(rf.frame, inputs)
                 self._show_camera(rf.frame)  # the keypoints of this frame's track
-                self.vision.update_map()  # the keyframe work, off the frame -> setpoint path
+                self._step_error(self.vision.update_map())  # off the frame -> setpoint path
                 rec = outcome.record(latency_ms, self.live.truth, self.live.delta_true_m)
                 if rec is not None:
                     self.recorder.record(rec)
@@ -311,6 +312,14 @@ class Mission:
                 self._event(f"safety guard lands: {guarded.reason}", "WARN")
                 return
             self._report_guard(now, guarded)
+
+    def _step_error(self, error: StepError | None) -> None:
+        """An event (report, gcs.log with the traceback) the first time an error occurs; the
+        guard treats the frame as vision lost, the log counts the repeats."""
+        if error is None or not error.first:
+            return
+        self._event(f"vision step error: {error.describe()} ({error.consequence})", "ERROR")
+        self.console.event(error.traceback.rstrip(), "ERROR")
 
     def _telemetry(self) -> Telemetry:
         """The telemetry a frame is processed with: the newest samples."""

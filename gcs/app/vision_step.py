@@ -5,11 +5,17 @@ SLAM tracks the frame; with a good pose and the altitude and vertical speed know
 loop (detector, altitude law, x-y / yaw hold) follows the plan's reference and path; the
 safety guard turns its wish (HOLD without vision) into the command to send. Vehicle times [s];
 the plan's times are relative to the SLAM initialisation.
+
+No exception ends a flight here: one raised by the SLAM (track, keyframe refine), the detector
+or the law is caught at the step and the frame counts as vision lost (the guard holds, then
+lands, as for a lost SLAM); it comes back as a :class:`StepError` with its traceback and is
+counted in ``FlightLog.step_errors``.
 """
 
 from __future__ import annotations
 
 import time
+import traceback
 from dataclasses import dataclass
 
 from core.settings import SafetySettings
@@ -22,6 +28,8 @@ from gcs.frames.frame import Frame
 from gcs.link.api import HOLD, Attitude, VelocitySetpoint
 from gcs.slam.slam import MetricMonoSlam, SlamPose
 from plugins.base import Reference
+
+LOST = "the frame is held as vision lost"
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,24 +45,42 @@ class Telemetry:
 
 
 @dataclass(frozen=True, slots=True)
+class StepError:
+    """An exception caught in a vision step: in which part (``stage``), what (``text``: type
+    and message), what it did to the flight (``consequence``), its ``traceback``; ``first``:
+    the first time this stage and text occurred in the flight (repeats are only counted)."""
+
+    stage: str
+    text: str
+    consequence: str
+    traceback: str
+    first: bool
+
+    def describe(self) -> str:
+        return f"{self.stage} failed: {self.text}"
+
+
+@dataclass(frozen=True, slots=True)
 class StepOutcome:
     """What one step decided: the plan's reference, the SLAM pose, the outer loop's step
-    (None: vision not good, SLAM lost or no altitude / vertical speed yet) and the command
-    after the guard; ``main_phase_started``: this frame started the plan's main phase."""
+    (None: vision not good, SLAM lost or no altitude / vertical speed yet, or ``error``) and
+    the command after the guard; ``main_phase_started``: this frame started the plan's main
+    phase; ``pose`` is None when the SLAM raised."""
 
     ref: Reference
-    pose: SlamPose
+    pose: SlamPose | None
     step: StepResult | None
     guarded: GuardedCommand
     attitude: Attitude | None
     main_phase_started: bool = False
+    error: StepError | None = None
 
     def record(
         self, latency_ms: float, truth: Truth | None, delta_true_m: float | None
     ) -> VisionStepRecord | None:
         """The step's record (None without a step): ``latency_ms`` from the frame's arrival to
         its sent setpoint, the truth and true altimeter fault (a simulator's) at the step."""
-        if self.step is None:
+        if self.step is None or self.pose is None:
             return None
         return step_record(
             self.ref,
@@ -164,23 +190,33 @@ class VisionStep:
             self.log.step_time_s = frame.t_s
         att = telemetry.attitude
         q = attitude_quaternion(att) if att is not None else None
+        step, error = None, None
         t0 = time.perf_counter()
-        pose = self.slam.track(frame.image, frame.t_s, q)
+        try:
+            pose: SlamPose | None = self.slam.track(frame.image, frame.t_s, q)
+        except Exception as err:
+            pose, error = None, self._caught("SLAM track", err, LOST)
         self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
-        step = None
-        if pose.ok and telemetry.altitude is not None and telemetry.vz_m_s is not None:
-            self.last_vision_z_m = float(pose.pos_m[2])
-            self.last_vision_s = frame.t_s
+        if pose is None:
+            pass
+        elif pose.ok and telemetry.altitude is not None and telemetry.vz_m_s is not None:
             yaw = att.yaw_rad if att is not None else 0.0
-            step = self.outer.step(
-                pose, ref, telemetry.altitude, telemetry.vz_m_s, yaw, self.plan.path(since), now_s
-            )
-            self.last_step = step
+            path = self.plan.path(since)
+            try:
+                step = self.outer.step(
+                    pose, ref, telemetry.altitude, telemetry.vz_m_s, yaw, path, now_s
+                )
+            except Exception as err:
+                error = self._caught("outer loop (detector, law, x-y hold)", err, LOST)
+            else:
+                self.last_vision_z_m = float(pose.pos_m[2])
+                self.last_vision_s = frame.t_s
+                self.last_step = step
         else:
             self.log.slam_lost_frames += 1
         self._wish = step.wish if step is not None else HOLD
         guarded = self.without_frame(now_s, telemetry.link_rx_s)
-        return StepOutcome(ref, pose, step, guarded, att, started)
+        return StepOutcome(ref, pose, step, guarded, att, started, error)
 
     def without_frame(self, now_s: float, link_rx_s: float | None) -> GuardedCommand:
         """The last wish through the guard at ``now_s`` [s] (no frame came in time)."""
@@ -188,6 +224,19 @@ class VisionStep:
             now_s, self._wish, self.last_vision_z_m, self.last_vision_s, link_rx_s
         )
 
-    def update_map(self) -> None:
-        """The SLAM's keyframe work for the last frame, off the frame -> setpoint path."""
-        self.slam.update_map()
+    def update_map(self) -> StepError | None:
+        """The SLAM's keyframe work for the last frame, off the frame -> setpoint path (an
+        exception in it is caught: the map stays as it was)."""
+        try:
+            self.slam.update_map()
+        except Exception as err:
+            return self._caught("SLAM map update", err, "the map stays as it was")
+        return None
+
+    def _caught(self, stage: str, err: Exception, consequence: str) -> StepError:
+        """Count ``err`` (raised in ``stage``) in the log and describe it."""
+        text = f"{type(err).__name__}: {err}"
+        key = f"{stage} failed: {text}"
+        count = self.log.step_errors.get(key, 0)
+        self.log.step_errors[key] = count + 1
+        return StepError(stage, text, consequence, traceback.format_exc(), first=count == 0)

@@ -211,6 +211,9 @@ class FlightReplay:
         outcome = self.vision.step(frame, Telemetry(altitude, vz, att, link_rx_s), guard_now_s)
         if outcome.main_phase_started:
             self.log.events.append(f"t={frame.t_s:.2f} s: {self.plan.main_phase}")
+        for error in (outcome.error, self.vision.update_map()):  # as the flight, after its send
+            if error is not None and error.first:
+                self.log.events.append(f"t={frame.t_s:.2f} s: {error.describe()}")
         sent, self._sent = self._sent, None
         if sent is not None:  # the setpoint the flight sent for this frame, just before the note
             self.match.add(outcome.guarded.command, sent)
