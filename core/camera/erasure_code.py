@@ -51,7 +51,7 @@ def cauchy(k: int, r: int) -> np.ndarray:
         raise ValueError(f"a GF(256) code has at most {BLOCKS_MAX} blocks, asked {k} + {r}")
     x = np.arange(k, k + r)[:, None]
     y = np.arange(k)[None, :]
-    m = INV[x ^ y]
+    m: np.ndarray = INV[x ^ y]
     m.setflags(write=False)
     return m
 

@@ -27,7 +27,7 @@ def jpeg_encode(image: np.ndarray, quality: int) -> bytes:
     ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     if not ok:
         raise ValueError(f"JPEG encoding failed for an image of shape {image.shape}")
-    return buf.tobytes()
+    return bytes(buf.tobytes())
 
 
 def frame_messages(

@@ -73,7 +73,8 @@ def mount_rotation(pitch_deg: float, roll_deg: float = 0.0, yaw_deg: float = 0.0
     about_optical_axis = np.array(
         [[math.cos(r), -math.sin(r), 0.0], [math.sin(r), math.cos(r), 0.0], [0.0, 0.0, 1.0]]
     )
-    return about_body_z @ pitched @ about_optical_axis
+    r_bc: FloatArray = about_body_z @ pitched @ about_optical_axis
+    return r_bc
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,7 +199,7 @@ class CameraModel:
             out = cv2.undistortPoints(
                 pts, self.k, dist, R=None, P=self.k, criteria=UNDISTORT_CRITERIA
             )
-        return out.reshape(-1, 2)
+        return np.asarray(out, dtype=np.float64).reshape(-1, 2)
 
     def distort_px(self, uv_ideal_px: ArrayLike) -> FloatArray:
         """Ideal pixels (N, 2) -> image pixels (N, 2): the inverse of :meth:`undistort_px`."""
@@ -212,7 +213,7 @@ class CameraModel:
             out = cv2.fisheye.distortPoints(rays[:, None, :2].copy(), self.k, dist)
         else:
             out, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), self.k, dist)
-        return out.reshape(-1, 2)
+        return np.asarray(out, dtype=np.float64).reshape(-1, 2)
 
     def world_to_camera(self, pos_m: ArrayLike, q_body_to_world: ArrayLike) -> Extrinsics:
         """Extrinsics of the camera for a body pose (pos_m: body origin in the world, (3,))."""

@@ -26,17 +26,20 @@ EARTH_RADIUS_M = 6_378_137.0
 
 def world_to_ned(v: FloatArray) -> FloatArray:
     """A world (z up) vector [m or m/s] in local NED."""
-    return np.asarray(v, dtype=np.float64) * _FLIP
+    out: FloatArray = np.asarray(v, dtype=np.float64) * _FLIP
+    return out
 
 
 def ned_to_world(v: ArrayLike) -> FloatArray:
     """A local NED vector in the world frame (z up)."""
-    return np.asarray(v, dtype=np.float64) * _FLIP
+    out: FloatArray = np.asarray(v, dtype=np.float64) * _FLIP
+    return out
 
 
 def flu_to_frd(v: FloatArray) -> FloatArray:
     """A body FLU vector (rates, specific force) in body FRD."""
-    return np.asarray(v, dtype=np.float64) * _FLIP
+    out: FloatArray = np.asarray(v, dtype=np.float64) * _FLIP
+    return out
 
 
 def flip(x: float, y: float, z: float) -> tuple[float, float, float]:

@@ -11,7 +11,7 @@ import math
 import statistics
 from array import array
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, TypedDict
 
 import numpy as np
 
@@ -104,11 +104,13 @@ class FlightLog:
     compact float columns (8 bytes per value) so that a long flight's memory stays flat."""
 
     rows: Columns = field(default_factory=lambda: Columns(LOG_COLUMNS))
-    latency_ms: array = field(default_factory=lambda: array("d"))  # frame complete -> setpoint
-    capture_latency_ms: array = field(default_factory=lambda: array("d"))  # capture -> setpoint
-    frame_t_s: array = field(default_factory=lambda: array("d"))  # each frame's t_s ...
-    setpoint_wall_s: array = field(default_factory=lambda: array("d"))  # ... its setpoint sent
-    slam_track_ms: array = field(default_factory=lambda: array("d"))
+    # [ms] frame complete -> setpoint sent; the same from the frame's capture
+    latency_ms: array[float] = field(default_factory=lambda: array("d"))
+    capture_latency_ms: array[float] = field(default_factory=lambda: array("d"))
+    # each frame's t_s [s, vehicle] and when its setpoint was sent [s, wall]
+    frame_t_s: array[float] = field(default_factory=lambda: array("d"))
+    setpoint_wall_s: array[float] = field(default_factory=lambda: array("d"))
+    slam_track_ms: array[float] = field(default_factory=lambda: array("d"))
     events: list[str] = field(default_factory=list)
     step_time_s: float | None = None
     init_time_s: float | None = None
@@ -117,7 +119,7 @@ class FlightLog:
     slam_lost_frames: int = 0
     step_errors: dict[str, int] = field(default_factory=dict)  # vision-step error -> times
     preflight: dict[str, Any] | None = None
-    slam_scale: dict[str, Any] | None = None  # ScaleHeight.as_dict of the SLAM initialisation
+    slam_scale: dict[str, float | str | None] | None = None  # ScaleHeight.as_dict at SLAM init
     truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled
 
     @property
@@ -154,3 +156,55 @@ class FrameInputs:
     guard_now_s: float | None = None
     link_rx_s: float | None = None
     range_t_s: float | None = None
+
+
+class FlightResult(TypedDict, total=False):
+    """summary.json of one ``gcs fly`` run: what flew, its files, and its scores (NaN as
+    None; none when it did not fly: ``error`` says why, or ``armed`` False for a
+    preflight-only run). Heights and errors [m], latencies and times [ms]; absent keys do not
+    apply to the scenario (bebop-hover: detection; table-pass: the table's)."""
+
+    scenario: str
+    controller: str
+    seed: int
+    files: dict[str, str]
+    link_lost_packets: int | None
+    video_counters: dict[str, int]
+    error: str | None
+    armed: bool
+    preflight: dict[str, Any] | None
+
+    rmse: float | None
+    max_error: float | None
+    rmse_vs_slam: float | None
+    max_error_vs_slam: float | None
+    rmse_against: str | None
+    precision: float | None
+    recall: float | None
+    episode_precision: float | None
+    episode_recall: float | None
+    fault_episodes: int
+    climb_m: float | None
+    exit_dip_m: float | None
+    gate_fraction: float | None
+    over_rows: int
+    slam_ate_table_m: float | None
+    slam_ate_table_fraction: float | None
+    slam_path_table_m: float | None
+    slam_ate: float | None
+    slam_ate_against: str | None
+    slam_ate_fraction: float | None
+    slam_rpe: float | None
+    slam_z_rmse: float | None
+    slam_scale: dict[str, float | str | None] | None
+    landed: bool | None
+    median_latency_ms: float | None
+    p95_latency_ms: float | None
+    median_capture_latency_ms: float | None
+    p95_capture_latency_ms: float | None
+    slam_track_median_ms: float | None
+    slam_lost_frames: int
+    step_errors: dict[str, int]
+    front_camera_frames: int | None
+    steps: int
+    events: list[str]

@@ -13,10 +13,10 @@ import json
 import math
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TypeVar, cast
 
 import numpy as np
 import yaml
@@ -26,7 +26,7 @@ from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.app.camera_link import CameraLink
 from gcs.app.flight_console import FlightConsole
-from gcs.app.flight_data import FlightLog, Plan
+from gcs.app.flight_data import FlightLog, FlightResult, Plan
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
 from gcs.app.mission import Mission, MissionError
@@ -51,6 +51,7 @@ SUMMARY_KEYS = (
     *("rmse", "rmse_against", "rmse_vs_slam", "max_error", "climb_m", "precision", "recall"),
     *("slam_ate", "landed"),
 )
+Metrics = Mapping[str, float | int | bool | str]
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
 
 
@@ -68,6 +69,8 @@ class FlyRequest:
     echo: bool = True  # print the live status line and STATUSTEXTs
 
 
+T = TypeVar("T")
+R = TypeVar("R", bound=Mapping[str, object])
 MAVLINK_IMAGES = "mavlink"
 DISCOVER = "discover"
 
@@ -112,10 +115,16 @@ def _percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
 
 
-def jsonable(value: Any) -> Any:
+def jsonable(value: T) -> T | None:
+    """``value``, None for a non-finite float (JSON has no NaN)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def json_safe(result: R) -> R:
+    """``result`` with every non-finite float value None."""
+    return cast(R, {k: jsonable(v) for k, v in result.items()})
 
 
 async def fly_once(
@@ -123,7 +132,7 @@ async def fly_once(
     req: FlyRequest,
     run_dir: Path,
     on_log: Callable[[FlightLog], None] | None = None,
-) -> dict[str, Any]:
+) -> FlightResult:
     """Fly one mission and write its records; returns the run's JSON entry. ``on_log``
     gets the mission's log of a completed flight (benchmarks: per-frame timings)."""
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -232,7 +241,7 @@ async def fly_once(
         view.close()
         if sitl is not None:
             await sitl.stop()
-    result: dict[str, Any] = {
+    result: FlightResult = {
         "scenario": scenario.label,
         "controller": req.controller,
         "seed": req.seed,
@@ -241,23 +250,32 @@ async def fly_once(
         "link_lost_packets": vehicle.stats.seq_lost if vehicle is not None else None,
     }
     if source is not None and hasattr(source, "counters"):
-        result["video_counters"] = source.counters
+        result["video_counters"] = source.counters  # an RTP source's
     log = mission.log if mission is not None else None
     if error is not None and log is not None and log.armed:
         log.events.append(f"flight ended by an error (landed: {log.landed}): {error}")
     if log is None or (error is not None and not log.armed):
         result.update(
-            rmse=math.nan,
-            precision=math.nan,
-            recall=math.nan,
-            slam_ate=math.nan,
-            landed=False,
-            error=error,
-            events=events + (mission.log.events if mission is not None else []),
-            preflight=mission.log.preflight if mission is not None else None,
+            {
+                "rmse": math.nan,
+                "precision": math.nan,
+                "recall": math.nan,
+                "slam_ate": math.nan,
+                "landed": False,
+                "error": error,
+                "events": events + (mission.log.events if mission is not None else []),
+                "preflight": mission.log.preflight if mission is not None else None,
+            }
         )
     elif not log.armed:
-        result.update(landed=None, preflight=log.preflight, events=events + log.events, armed=False)
+        result.update(
+            {
+                "landed": None,
+                "preflight": log.preflight,
+                "events": events + log.events,
+                "armed": False,
+            }
+        )
     else:  # it flew, to the end or until an error (then landed by the mission)
         assert mission is not None  # log came from it
         if on_log is not None and error is None:
@@ -268,7 +286,7 @@ async def fly_once(
         if error is not None:
             result["error"] = error
         write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)
-    result = {k: jsonable(v) for k, v in result.items()}
+    result = json_safe(result)
     (run_dir / "summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
     return result
 
@@ -285,7 +303,7 @@ def flight_scores(
     plan: Plan,
     front_frames: int | None = None,
     events: Sequence[str] = (),
-) -> dict[str, Any]:
+) -> FlightResult:
     """The scenario's scores, SLAM trajectory error, latency and counts of one flight;
     ``events`` (frame source, calibration) come before the mission's own."""
     traj = trajectory_error(*log.positions())
@@ -311,14 +329,16 @@ def flight_scores(
     }
 
 
-def write_flight_report(path: Path, title: str, result: dict[str, Any], log: FlightLog) -> None:
+def write_flight_report(
+    path: Path, title: str, result: Mapping[str, object], log: FlightLog
+) -> None:
     """report.md + PNG of one flight: ``result`` holds controller, seed and the scores."""
     label = f"{result['controller']}-s{result['seed']}"
     series = FlightSeries(
         label,
         log.rows.column("t"),
         {c: log.rows.column(c) for c in REPORT_COLUMNS},
-        {k: result[k] for k in SUMMARY_KEYS if k in result},
+        cast(Metrics, {k: result[k] for k in SUMMARY_KEYS if k in result}),
     )
     write_report(
         path, f"{title}, {result['controller']}, seed {result['seed']}", [series], log.events
@@ -330,6 +350,6 @@ def run_dir_for(settings: Settings, req: FlyRequest) -> Path:
     return Path(settings.record.directory) / f"{stamp}-{req.controller}-s{req.seed}"
 
 
-def fly_all(settings: Settings, requests: list[FlyRequest]) -> list[dict[str, Any]]:
+def fly_all(settings: Settings, requests: list[FlyRequest]) -> list[FlightResult]:
     """Fly the requests one after the other (each in its own run directory)."""
     return [asyncio.run(fly_once(settings, r, run_dir_for(settings, r))) for r in requests]

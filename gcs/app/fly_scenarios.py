@@ -13,13 +13,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
 from core.camera.model import CameraModel
 from core.settings import Settings
-from gcs.app.flight_data import FlightLog, FlightPlan, Plan
+from gcs.app.flight_data import FlightLog, FlightPlan, FlightResult, Plan
 from gcs.app.flight_metrics import altitude_scores, trajectory_error
 from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.planar_hold import STAY, PathPoint, PlanarHold
@@ -46,7 +46,7 @@ class FlyScenario(Protocol):
 
     def outer_loop(self, settings: Settings, controller: str, seed: int) -> OuterLoopStep: ...
 
-    def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]: ...
+    def scores(self, log: FlightLog, plan: Plan) -> FlightResult: ...
 
 
 class BebopHover:
@@ -77,7 +77,7 @@ class BebopHover:
             y_i_from_vision=settings.preflight.vertical_speed == "vision",
         )
 
-    def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
+    def scores(self, log: FlightLog, plan: Plan) -> FlightResult:
         assert isinstance(plan, FlightPlan)
         step = log.step_time_s if log.step_time_s is not None else math.inf
         s = altitude_scores(
@@ -87,13 +87,14 @@ class BebopHover:
             log.truth_source,
         )
         keys = ("rmse", "max_error", "rmse_vs_slam", "max_error_vs_slam", "rmse_against")
-        return {k: s[k] for k in keys if k in s} | {
+        scores = {k: s[k] for k in keys if k in s} | {
             "precision": s["precision"],
             "recall": s["recall"],
             "episode_precision": s["episode_precision"],
             "episode_recall": s["episode_recall"],
             "fault_episodes": s.get("fault_episodes", 0),  # absent when too short to score
         }
+        return cast(FlightResult, scores)  # altitude_scores' keys, typed here
 
 
 @dataclass(frozen=True, slots=True)
@@ -196,7 +197,7 @@ class TablePass:
         )
         return OuterLoopStep(law, gate, PlanarHold())
 
-    def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]:
+    def scores(self, log: FlightLog, plan: Plan) -> FlightResult:
         """Height error z_ref - true z while the vehicle is over the table: RMSE, peak, and the
         climb above the flight height; the dip below it after the table (the range sensor jumps
         back); the gate's share of the table time; SLAM's ATE (rigidly aligned) from the

@@ -36,7 +36,7 @@ class FramePump:
 
     def __init__(self, components: frozenset[int] | None = None) -> None:
         self.components = components
-        self.latest: DropOldestQueue = DropOldestQueue(1)
+        self.latest: DropOldestQueue[ReceivedFrame] = DropOldestQueue(1)
         self.reassembler = FrameReassembler()
         self.received = 0
         self.frozen = 0

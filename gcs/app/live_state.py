@@ -13,7 +13,7 @@ import contextlib
 from collections import deque
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TypeVar
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -21,12 +21,14 @@ from scipy.spatial.transform import Rotation
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.outer_loop import AltimeterSample
 from gcs.link.api import (
+    Altitude,
     AltitudeSource,
     Attitude,
     DistanceSensor,
     LandedState,
     StatusText,
     Vehicle,
+    VerticalSpeed,
 )
 from gcs.link.sim_truth import SimState
 
@@ -49,9 +51,9 @@ class Truth:
 
 def attitude_quaternion(att: Attitude) -> np.ndarray:
     """Body (FLU) -> world (z up) quaternion [w, x, y, z] of ZYX Euler angles."""
-    return Rotation.from_euler("ZYX", [att.yaw_rad, att.pitch_rad, att.roll_rad]).as_quat(
-        scalar_first=True
-    )
+    rotation = Rotation.from_euler("ZYX", [att.yaw_rad, att.pitch_rad, att.roll_rad])
+    q: np.ndarray = rotation.as_quat(scalar_first=True)
+    return q
 
 
 class LiveState:
@@ -116,12 +118,12 @@ class LiveState:
         self.clock.observe(vehicle_time_s)
         self.last_rx_vehicle_s = self.clock.now()
 
-    def _on_altitude(self, a: Any) -> None:
+    def _on_altitude(self, a: Altitude) -> None:
         self._seen(a.vehicle_time_s)
         t = a.vehicle_time_s if a.vehicle_time_s is not None else self.clock.now()
         self.altitude = AltimeterSample(t, a.altitude_m)
 
-    def _on_vz(self, v: Any) -> None:
+    def _on_vz(self, v: VerticalSpeed) -> None:
         self._seen(v.vehicle_time_s)
         self.vz_m_s, self.vz_time_s = v.vz_m_s, v.vehicle_time_s
 

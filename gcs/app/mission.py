@@ -14,7 +14,6 @@ import asyncio
 import dataclasses
 import time
 from collections.abc import AsyncIterator, Callable
-from typing import Any
 
 from core.camera.calibration import CalibrationError
 from core.settings import Settings
@@ -93,7 +92,7 @@ class Mission:
         self._altitude_source: str = "altitude"  # y_r's source, the preflight's choice
         self._guard_state: tuple[GuardAction, str] = (GuardAction.FLY, "")
         self._hold_since: float | None = None
-        self._tasks: list[asyncio.Task[Any]] = []
+        self._tasks: list[asyncio.Task[None]] = []
         self._last_vz_cmd: float | None = None
         self._frames_mark: tuple[int, float] = (0, time.monotonic())
 

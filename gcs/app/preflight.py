@@ -44,6 +44,7 @@ from core.camera.calibration import CalibrationError
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
+from gcs.link.bus import MessageBus
 from gcs.link.modes import Autopilot
 from gcs.link.telemetry import ALTITUDE_CONVERTERS, distance_sensor
 from gcs.slam.slam import MetricMonoSlam
@@ -140,7 +141,7 @@ def image_contrast(image: np.ndarray) -> float:
     return float(cv2.GaussianBlur(grey, (5, 5), 0).std())
 
 
-def health_problems(bus: Any, autopilot: Autopilot, min_battery_percent: float) -> list[str]:
+def health_problems(bus: MessageBus, autopilot: Autopilot, min_battery_percent: float) -> list[str]:
     """What is unhealthy in the newest SYS_STATUS, EKF_STATUS_REPORT / ESTIMATOR_STATUS."""
     problems = []
     status = bus.latest("SYS_STATUS")
@@ -180,7 +181,7 @@ class Preflight:
         wall: Callable[[float], float],
         event: Callable[..., None],
         init_altitude_m: float,
-        attitude_q: Callable[[], Any],
+        attitude_q: Callable[[], np.ndarray | None],
     ) -> None:
         self.vehicle = vehicle
         self.settings = settings

@@ -24,7 +24,7 @@ ANY = "*"  # subscribe to every message type
 T = TypeVar("T")
 
 
-class DropOldestQueue(asyncio.Queue[Any]):
+class DropOldestQueue(asyncio.Queue[T]):
     """An ``asyncio.Queue`` whose ``put_nowait`` drops the oldest item instead of failing."""
 
     def __init__(self, maxsize: int) -> None:
@@ -33,7 +33,7 @@ class DropOldestQueue(asyncio.Queue[Any]):
         super().__init__(maxsize)
         self.dropped = 0
 
-    def put_nowait(self, item: Any) -> None:
+    def put_nowait(self, item: T) -> None:
         if self.full():
             self.get_nowait()
             self.dropped += 1
@@ -59,9 +59,9 @@ class MessageBus:
         self._listeners: dict[str, list[Listener]] = defaultdict(list)
         self.listener_errors = 0
 
-    def subscribe(self, msg_type: str, maxsize: int = 16) -> DropOldestQueue:
+    def subscribe(self, msg_type: str, maxsize: int = 16) -> DropOldestQueue[Any]:
         """A new queue receiving every later message of ``msg_type`` (or all with :data:`ANY`)."""
-        q = DropOldestQueue(maxsize)
+        q: DropOldestQueue[Any] = DropOldestQueue(maxsize)
         self._queues[msg_type].append(q)
         return q
 

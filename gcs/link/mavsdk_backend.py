@@ -110,7 +110,7 @@ class _Subscriptions:
     async def stream(
         self, plugin: Any, topic: str, convert: Callable[[Any], T | None], maxsize: int = QUEUE_SIZE
     ) -> AsyncIterator[T]:
-        q = DropOldestQueue(maxsize)
+        q: DropOldestQueue[Any] = DropOldestQueue(maxsize)
         handle = getattr(plugin, f"subscribe_{topic}")(
             lambda data, _ud: self._loop.call_soon_threadsafe(q.put_nowait, data)
         )

@@ -25,6 +25,7 @@ import numpy as np
 
 from core.settings import Settings
 from gcs.app.builtin_sitl import free_udp_port
+from gcs.app.flight_data import FlightResult
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.chaos.camera import CameraFaults, CameraFaultSpec
 from gcs.chaos.proxy import TO_GCS, TO_VEHICLE, ChaosProxy, ProxyThread
@@ -141,7 +142,7 @@ async def fly_case(
     )
     record = FlightRecord(case.name, seed, controller)
     t0 = time.monotonic()
-    result: dict[str, Any] = {}
+    result: FlightResult = {}
     watcher = asyncio.create_task(monitor(proxy)) if monitor is not None else None
     try:
         result = await fly_once(settings, req, run_dir)
@@ -164,7 +165,7 @@ async def fly_case(
 
 def _fill(
     record: FlightRecord,
-    result: dict[str, Any],
+    result: FlightResult,
     settings: Settings,
     spec: ChaosSpec,
     camera: CameraFaults,

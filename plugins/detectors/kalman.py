@@ -32,7 +32,8 @@ def vision_row(age_s: float) -> np.ndarray:
 
 def _white_accel_q(sigma: float, dt: float) -> np.ndarray:
     """Process noise of a (position, rate) pair driven by white acceleration of density sigma^2."""
-    return sigma * sigma * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+    q: np.ndarray = sigma * sigma * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+    return q
 
 
 @DETECTORS.register("kalman")

@@ -42,4 +42,5 @@ class ActuatorLag:
         u = np.asarray(u, dtype=np.float64)
         alpha = 1.0 if self.tau_s == 0.0 else -math.expm1(-dt_s / self.tau_s)
         self._y = self._y + (u - self._y) * alpha
-        return self._y.copy()
+        y: FloatArray = self._y.copy()
+        return y

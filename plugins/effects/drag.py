@@ -50,4 +50,5 @@ class QuadraticDrag:
     def force_n(self, vel_world_m_s: ArrayLike) -> FloatArray:
         """Drag force [N], shape like the (..., 3) world velocity [m/s]."""
         v = _velocities(vel_world_m_s)
-        return -self.coefficient * np.linalg.norm(v, axis=-1, keepdims=True) * v
+        force: FloatArray = -self.coefficient * np.linalg.norm(v, axis=-1, keepdims=True) * v
+        return force
