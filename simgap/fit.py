@@ -1,0 +1,608 @@
+"""Which effect: fit every candidate on the train logs, score it on the test logs, rank by an
+information criterion with weights that read as probabilities, combine greedily, and call the
+result explained, partial or unexplained.
+
+- Fit: ``scipy.optimize.least_squares`` on the raw residual of the train logs, parameters
+  normalised to their ParamSpec bounds, three starts. 95 % intervals from the Jacobian, the
+  residual variance widened by the residual's integrated autocorrelation time.
+- Score: the gap is the RMS of the residual on the test logs, averaged over the channel's
+  gap window (1 s for the noisy sensor channels, so noise averages out and a systematic
+  disagreement stays; the dynamics residual is already low-passed and is taken as it is, so
+  fast effects such as actuator lag stay visible); closure_test = 1 - gap_after / gap_before.
+- Rank: AIC on the test logs, IC = n_eff ln(gap^2 + g0^2) + 2 k, n_eff = test samples /
+  max(noise correlation time, gap window), g0 the channel's practical gap (a gap far below it
+  is as good as none, however precisely it is measured). A single-effect model changes only its
+  own channel, so IC differences to "none" are comparable across channels. Weights are Akaike
+  weights with a prior that is uniform over families (then over the members of a family), so a
+  family with many models is not favoured for its size.
+- Several effects on one channel: forward selection from the best single effect. An effect of
+  another family is added while it lowers the cross-validated gap across the train flights
+  (fit on all train flights but one, judge on that one; halves of the flight when there is
+  only one) by at least ``MIN_CV_GAIN`` of the nominal model's cross-validated gap; the test
+  flights take no part in the stopping rule. Then, by the same cross-validation, a member the
+  others make redundant is dropped (the forward rule backwards) and a member is swapped for an
+  effect of another family while that lowers the gap (the first effect was picked alone; next
+  to a second one, another may fit better: a lag, not a delay, once ground effect is in).
+  Each effect's share of the closure is the gain in test closure when it joined.
+- Scale terms where they belong: a ground-effect model only acts near the ground, so its
+  thrust scale is fitted on the train samples far from the ground (with the GE model's own
+  small far-field term), then held while the GE parameters are fitted on all samples.
+- Verdict: only channels whose gap is significant (:mod:`simgap.where`) may be blamed; a
+  candidate must beat "none" by ``MIN_DELTA_IC``. Closure >= 0.8 is "explained", >= 0.5
+  "partial", below that "unexplained" (the best leaves most of the gap).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from plugins.base import FloatArray, ParamSpec
+from simgap.candidates import Candidate, Library
+from simgap.channels import FAR_Z_OVER_R, PRACTICAL_GAP, Channel, subset
+from simgap.where import (
+    WINDOW_S,
+    ChannelWhere,
+    gap_rms,
+    integrated_autocorrelation,
+)
+
+if TYPE_CHECKING:
+    from simgap.stochastic import StochasticFit
+
+EXPLAINED_CLOSURE = 0.8
+PARTIAL_CLOSURE = 0.5
+MIN_DELTA_IC = 6.0
+"""A candidate must lower the IC of "none" by this much (weight ratio e^3 = 20) to be blamed."""
+MAX_EFFECTS = 3
+MIN_CV_GAIN = 0.1
+"""An added effect must lower the cross-validated gap by this fraction of the nominal one's."""
+SELECTION_POOL = 4
+"""Families tried at each forward-selection step (the best single fits of the channel)."""
+MIN_FAR_SAMPLES = 200
+SCAN = (0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 0.75, 1.0)
+"""Scanned start points (fraction of each parameter's range, all parameters together, plus
+the ParamSpec defaults); dense near the lower bound, where delays and lags of a few ms sit and
+where a periodic command makes the cost ripple."""
+N_STARTS = 3
+"""Least squares runs from the best scanned points."""
+MAX_NFEV = 80
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """A candidate (or a combination, members > 1) fitted on train and scored on test."""
+
+    members: tuple[Candidate, ...]
+    params: Mapping[str, float]
+    ci95: Mapping[str, tuple[float, float]]
+    channel: str
+    gap_before: float
+    gap_after: float
+    ic: float
+    k: int
+    n_eff: float
+    residual_after: tuple[FloatArray, ...] = field(repr=False)
+    window_s: float = WINDOW_S
+    shares: tuple[float, ...] = ()
+    """Per member: the test closure it added when forward selection took it (sums to the
+    closure); empty for a single effect."""
+
+    @property
+    def effect(self) -> str:
+        return "+".join(m.effect for m in self.members)
+
+    @property
+    def family(self) -> str:
+        return self.members[0].family
+
+    @property
+    def closure_test(self) -> float:
+        if self.gap_before <= 0.0:
+            return 0.0
+        return 1.0 - self.gap_after / self.gap_before
+
+
+@dataclass(frozen=True)
+class Ranked:
+    """A single-effect fit with its weight and IC difference to "none"."""
+
+    fit: FitResult
+    weight: float
+    delta_ic: float
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The diagnosis. status: no_gap, explained, partial or unexplained."""
+
+    family: str
+    effect: str
+    channel: str
+    status: str
+    closure_test: float
+    combination: tuple[FitResult, ...]
+    unexplained_channels: tuple[str, ...] = ()
+    """Channels with a significant gap that no library effect explains."""
+    stochastic: StochasticFit | None = None
+    """The random altimeter fault process, when its statistics identify one."""
+
+    @property
+    def explained(self) -> bool:
+        return self.status in ("explained", "no_gap")
+
+
+def status_of(closure: float) -> str:
+    if closure >= EXPLAINED_CLOSURE:
+        return "explained"
+    if closure >= PARTIAL_CLOSURE:
+        return "partial"
+    return "unexplained"
+
+
+# -- fitting one model ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Model:
+    """Members combined on one channel: pred = pred_1 + sum_i>1 (pred_i - pred_none)."""
+
+    members: tuple[Candidate, ...]
+    none: Candidate
+    specs: Mapping[str, ParamSpec]
+
+    @classmethod
+    def of(
+        cls,
+        members: Sequence[Candidate],
+        none: Candidate,
+        fixed: Mapping[str, float] | None = None,
+    ) -> _Model:
+        specs: dict[str, ParamSpec] = {}
+        for i, m in enumerate(members):
+            for k, s in m.specs.items():
+                specs[k if (i == 0 or k == "thrust_scale") else f"{m.effect}.{k}"] = s
+        for k, v in (fixed or {}).items():
+            if k in specs:
+                specs[k] = ParamSpec(default=v, lower=v, upper=v, unit=specs[k].unit)
+        return cls(tuple(members), none, specs)
+
+    def member_params(self, i: int, p: Mapping[str, float]) -> dict[str, float]:
+        m = self.members[i]
+        return {k: p[k if (i == 0 or k == "thrust_scale") else f"{m.effect}.{k}"] for k in m.specs}
+
+    def predict(self, ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        out = self.members[0].predict(ch, self.member_params(0, p))
+        if len(self.members) > 1:
+            base = self.none.predict(ch, {k: p[k] for k in self.none.specs})
+            for i in range(1, len(self.members)):
+                out = out + self.members[i].predict(ch, self.member_params(i, p)) - base
+        return out
+
+
+def _to_params(specs: Mapping[str, ParamSpec], u: FloatArray) -> dict[str, float]:
+    return {
+        k: s.lower + float(ui) * (s.upper - s.lower)
+        for (k, s), ui in zip(specs.items(), u, strict=True)
+    }
+
+
+def _starts(specs: Mapping[str, ParamSpec]) -> list[FloatArray]:
+    default = [
+        (min(max(s.default, s.lower), s.upper) - s.lower) / (s.upper - s.lower)
+        for s in specs.values()
+    ]
+    out = [np.asarray(default, dtype=np.float64)]
+    for start in SCAN:
+        # the nuisance thrust scale stays at its default; the effect parameters scan
+        u = [d if k == "thrust_scale" else start for d, k in zip(default, specs, strict=True)]
+        out.append(np.asarray(u, dtype=np.float64))
+    return out
+
+
+def fit_model(
+    model: _Model, train: Sequence[Channel], start: Mapping[str, float] | None = None
+) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
+    """Least-squares fit on the train channels: parameters and 95 % intervals. ``start``: a
+    known good point (one run from there instead of the scan)."""
+    specs = {k: s for k, s in model.specs.items() if s.upper > s.lower}
+    fixed = {k: s.lower for k, s in model.specs.items() if s.upper <= s.lower}
+    if not specs:
+        return fixed, {k: (v, v) for k, v in fixed.items()}
+
+    def fun(u: FloatArray) -> FloatArray:
+        p = {**fixed, **_to_params(specs, u)}
+        try:
+            return np.concatenate([ch.measured - model.predict(ch, p) for ch in train])
+        except ValueError:  # a plugin rejected the point (e.g. an invalid combination)
+            n = sum(len(ch.t) for ch in train)
+            return np.full(n, 1e3)
+
+    if start is not None:
+        starts = [
+            np.array([np.clip((start[k] - sp.lower) / (sp.upper - sp.lower), 0.0, 1.0)
+                      for k, sp in specs.items()])
+        ]  # fmt: skip
+    else:
+        starts = sorted(_starts(specs), key=lambda u: float(np.sum(fun(u) ** 2)))[:N_STARTS]
+    best = None
+    for u0 in starts:
+        res = least_squares(
+            fun, u0, bounds=(0.0, 1.0), x_scale=1.0, diff_step=1e-3, max_nfev=MAX_NFEV
+        )
+        if best is None or res.cost < best.cost:
+            best = res
+    assert best is not None
+    params = {**fixed, **_to_params(specs, best.x)}
+    ci = _intervals(specs, best, train)
+    ci.update({k: (v, v) for k, v in fixed.items()})
+    return params, ci
+
+
+def _intervals(
+    specs: Mapping[str, ParamSpec], res, train: Sequence[Channel]
+) -> dict[str, tuple[float, float]]:
+    """95 % intervals from J^T J, widened by the autocorrelation time of the residual."""
+    n, k = len(res.fun), len(specs)
+    tau = 1.0
+    start = 0
+    taus = []
+    for ch in train:
+        seg = res.fun[start : start + len(ch.t)]
+        start += len(ch.t)
+        taus.append(integrated_autocorrelation(seg))
+    tau = float(np.mean(taus)) if taus else 1.0
+    s2 = 2.0 * res.cost / max(n - k, 1)
+    cov = np.linalg.pinv(res.jac.T @ res.jac) * s2 * tau
+    out = {}
+    for i, (name, s) in enumerate(specs.items()):
+        half = 1.96 * math.sqrt(max(float(cov[i, i]), 0.0)) * (s.upper - s.lower)
+        v = s.lower + float(res.x[i]) * (s.upper - s.lower)
+        out[name] = (v - half, v + half)
+    return out
+
+
+def _n_eff(test: Sequence[Channel], window_s: float, tau_samples: float) -> float:
+    """Independent samples in the test gap series: samples / max(noise correlation time,
+    averaging window), the noise being the residual with its z/R, phase and time structure
+    removed (:mod:`simgap.where`), not the gap itself."""
+    n_eff = 0.0
+    for ch in test:
+        window = window_s / ch.dt_s if ch.dt_s > 0 else 1.0
+        n_eff += len(ch.t) / max(tau_samples, window, 1.0)
+    return max(n_eff, 2.0)
+
+
+def evaluate(
+    members: Sequence[Candidate],
+    none: Candidate,
+    train: Sequence[Channel],
+    test: Sequence[Channel],
+    tau_samples: float,
+    window_s: float | None = None,
+    far_cut: float | None = None,
+) -> FitResult:
+    """Fit on ``train``, score on ``test`` (one channel) on the first member's gap window.
+    ``far_cut``: height [m] of the far samples a ground effect's thrust scale is fitted on."""
+    window = members[0].gap_window_s if window_s is None else window_s
+    model, params, ci = fit_members(members, none, train, far_cut)
+    after = tuple(ch.measured - model.predict(ch, params) for ch in test)
+    before = gap_rms(test, None, window)
+    gap = gap_rms(test, after, window)
+    n_eff = _n_eff(test, window, tau_samples)
+    k = sum(1 for s in model.specs.values() if s.upper > s.lower)
+    floor = PRACTICAL_GAP[test[0].name]
+    ic = n_eff * math.log(gap**2 + floor**2) + 2.0 * k
+    return FitResult(
+        tuple(members), params, ci, test[0].name, before, gap, ic, k, n_eff, after, window
+    )
+
+
+def prediction(fit: FitResult, none: Candidate, ch: Channel) -> FloatArray:
+    """What the fitted model predicts for ``ch.measured``."""
+    return _Model.of(fit.members, none).predict(ch, fit.params)
+
+
+def far_cut_m(train: Sequence[Channel], rotor_radius_m: float) -> float:
+    """Height [m] above which train samples count as far from the ground: FAR_Z_OVER_R r, or
+    the top quarter of the heights when fewer than MIN_FAR_SAMPLES lie above it."""
+    heights = np.concatenate([ch.height_m for ch in train])
+    cut = FAR_Z_OVER_R * rotor_radius_m
+    if np.sum(heights >= cut) < MIN_FAR_SAMPLES:
+        cut = float(np.quantile(heights, 0.75))
+    return cut
+
+
+def fit_members(
+    members: Sequence[Candidate],
+    none: Candidate,
+    train: Sequence[Channel],
+    far_cut: float | None,
+) -> tuple[_Model, dict[str, float], dict[str, tuple[float, float]]]:
+    """Fit a model; with a ground-effect member, its thrust scale is where it belongs: fitted
+    on the far samples (with the GE model's own small far-field term), then held while the
+    GE parameters are refitted on all samples."""
+    model = _Model.of(members, none)
+    params, ci = fit_model(model, train)
+    if far_cut is None or "thrust_scale" not in model.specs:
+        return model, params, ci
+    if not any(m.kind == "ground_effect" for m in members):
+        return model, params, ci
+    far = [x for x in (subset(ch, ch.height_m >= far_cut) for ch in train) if len(x.t) >= 10]
+    if not far:
+        return model, params, ci
+    others = {k: v for k, v in params.items() if k != "thrust_scale"}
+    scale, _ = fit_model(_Model.of(members, none, others), far, start=params)
+    pinned = _Model.of(members, none, {"thrust_scale": scale["thrust_scale"]})
+    params, ci = fit_model(pinned, train, start=params)
+    return pinned, params, ci
+
+
+# -- ranking and verdict -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Ranking (single effects, best first) and verdict; none_by_channel: the baseline fits."""
+
+    ranking: tuple[Ranked, ...]
+    verdict: Verdict
+    none_by_channel: Mapping[str, FitResult]
+    none_candidates: Mapping[str, Candidate] = field(default_factory=dict)
+
+
+def rank_and_decide(
+    library: Library,
+    train: Mapping[str, Sequence[Channel]],
+    test: Mapping[str, Sequence[Channel]],
+    where: Mapping[str, ChannelWhere],
+    rotor_radius_m: float,
+) -> Diagnosis:
+    """Fit every candidate, rank, and decide (see the module docstring)."""
+    channels = [c for c in test if c in train and library.for_channel(c)]
+    none_fit: dict[str, FitResult] = {}
+    none_ic: dict[tuple[str, float], float] = {}
+    none_cand: dict[str, Candidate] = {}
+    far_cuts: dict[str, float | None] = {}
+    fits: list[FitResult] = []
+    for c in channels:
+        cands = library.for_channel(c)
+        none = next(x for x in cands if x.family == "none")
+        none_cand[c] = none
+        tau = where[c].tau_samples
+        far_cuts[c] = far_cut_m(train[c], rotor_radius_m)
+        none_fit[c] = evaluate([none], none, train[c], test[c], tau, WINDOW_S)
+        for window in {x.gap_window_s for x in cands}:
+            none_ic[(c, window)] = evaluate([none], none, train[c], test[c], tau, window).ic
+        fits += [
+            evaluate([x], none, train[c], test[c], tau, far_cut=far_cuts[c])
+            for x in cands
+            if x.family != "none"
+        ]
+    significant = {c for c, w in where.items() if w.significant}
+    ranking = _weights(fits, none_fit, none_ic, significant)
+    verdict = _decide(ranking, none_fit, none_cand, train, test, where, far_cuts)
+    return Diagnosis(ranking, verdict, none_fit, dict(none_cand))
+
+
+def _weights(
+    fits: Sequence[FitResult],
+    none_fit: Mapping[str, FitResult],
+    none_ic: Mapping[tuple[str, float], float],
+    significant: set[str],
+) -> tuple[Ranked, ...]:
+    """Akaike weights (family-uniform prior) over "none" and the candidates on channels with
+    a significant gap; candidates on other channels get weight 0 (nothing there to explain)."""
+    ranked_out = [f for f in fits if f.channel not in significant]
+    fits = [f for f in fits if f.channel in significant]
+    families = {f.family for f in fits} | {"none"}
+    members: dict[str, int] = {}
+    for f in fits:
+        members[f.family] = members.get(f.family, 0) + 1
+    deltas = [f.ic - none_ic[(f.channel, f.window_s)] for f in fits]
+    logw = [
+        -0.5 * d - math.log(len(families) * members[f.family])
+        for f, d in zip(fits, deltas, strict=True)
+    ]
+    log_none = -math.log(len(families))
+    top = max([log_none, *logw])
+    z = math.exp(log_none - top) + sum(math.exp(v - top) for v in logw)
+    ranked = [
+        Ranked(f, math.exp(v - top) / z, d) for f, v, d in zip(fits, logw, deltas, strict=True)
+    ]
+    none_channel = max(none_fit, key=lambda c: none_fit[c].gap_before) if none_fit else ""
+    if none_channel:
+        ranked.append(Ranked(none_fit[none_channel], math.exp(log_none - top) / z, 0.0))
+    ranked += [Ranked(f, 0.0, f.ic - none_ic[(f.channel, f.window_s)]) for f in ranked_out]
+    return tuple(sorted(ranked, key=lambda r: (-r.weight, r.delta_ic)))
+
+
+def _decide(
+    ranking: Sequence[Ranked],
+    none_fit: Mapping[str, FitResult],
+    none_cand: Mapping[str, Candidate],
+    train: Mapping[str, Sequence[Channel]],
+    test: Mapping[str, Sequence[Channel]],
+    where: Mapping[str, ChannelWhere],
+    far_cuts: Mapping[str, float | None],
+) -> Verdict:
+    significant = [c for c, w in where.items() if w.significant and c in none_fit]
+    if not significant:
+        return Verdict("none", "none", "", "no_gap", 0.0, ())
+    eligible = [
+        r
+        for r in ranking
+        if r.fit.family != "none" and r.fit.channel in significant and r.delta_ic < -MIN_DELTA_IC
+    ]
+    strongest = max(significant, key=lambda c: where[c].strength)
+    if not eligible:
+        return Verdict("none", "none", strongest, "unexplained", 0.0, (), tuple(significant))
+    first = eligible[0]
+    combo = [first.fit]
+    channel = first.fit.channel
+    # same channel: forward selection, stopped by cross-validation across the train flights
+    combo[0] = forward_select(
+        first.fit,
+        ranking,
+        none_cand[channel],
+        train[channel],
+        test[channel],
+        where[channel].tau_samples,
+        far_cuts.get(channel),
+    )
+    # other significant channels: their own best effect (channels are independent)
+    for c in significant:
+        if c == channel or len(combo) >= MAX_EFFECTS:
+            continue
+        own = [r for r in eligible if r.fit.channel == c]
+        if own:
+            combo.append(own[0].fit)
+    main = combo[0]
+    explained = {f.channel for f in combo}
+    return Verdict(
+        main.family,
+        main.effect,
+        channel,
+        status_of(main.closure_test),
+        main.closure_test,
+        tuple(combo),
+        tuple(c for c in significant if c not in explained),
+    )
+
+
+def _folds(train: Sequence[Channel]) -> list[tuple[list[Channel], list[Channel]]]:
+    """(fit, judge) splits: leave one train flight out; halves in time for a single flight."""
+    if len(train) >= 2:
+        return [([c for j, c in enumerate(train) if j != i], [train[i]]) for i in range(len(train))]
+    ch = train[0]
+    mid = 0.5 * (float(ch.t[0]) + float(ch.t[-1]))
+    first, second = subset(ch, ch.t < mid), subset(ch, ch.t >= mid)
+    return [([first], [second]), ([second], [first])]
+
+
+def cv_gap(
+    members: Sequence[Candidate],
+    none: Candidate,
+    train: Sequence[Channel],
+    window_s: float,
+    far_cut: float | None,
+) -> float:
+    """Cross-validated gap [channel unit] of a model over the train flights (see _folds)."""
+    total, n = 0.0, 0
+    for fit_on, judge in _folds(train):
+        model, params, _ = fit_members(members, none, fit_on, far_cut)
+        after = [ch.measured - model.predict(ch, params) for ch in judge]
+        m = sum(len(ch.t) for ch in judge)
+        total += gap_rms(judge, after, window_s) ** 2 * m
+        n += m
+    return math.sqrt(total / max(n, 1))
+
+
+def _pruned(
+    chosen: list[Candidate],
+    none: Candidate,
+    cv: Callable[[Sequence[Candidate], float], float],
+) -> list[Candidate]:
+    """Drop members the others make redundant: a member goes when the cross-validated gap
+    without it is less than ``MIN_CV_GAIN`` of the nominal one's above the gap with it (the
+    forward rule backwards; e.g. a delay added first, kept after a lag joined)."""
+    while len(chosen) > 1:
+        window = min(m.gap_window_s for m in chosen)
+        base = cv([none], window)
+        loss = [
+            ((cv([*chosen[:i], *chosen[i + 1 :]], window) - cv(chosen, window)) / base, i)
+            for i in range(len(chosen))
+        ]
+        worst, i = min(loss)
+        if base <= 0 or worst >= MIN_CV_GAIN:
+            break
+        chosen = [*chosen[:i], *chosen[i + 1 :]]
+    return chosen
+
+
+def _swapped(
+    chosen: list[Candidate],
+    pool: Sequence[Candidate],
+    cv: Callable[[Sequence[Candidate], float], float],
+) -> list[Candidate]:
+    """Replace members by effects of other families while that lowers the cross-validated gap
+    (same number of effects, judged on the shortest gap window of both sets): the first
+    effect was picked alone, and with a second one in the model another effect of the first
+    one's kind may fit better (e.g. a lag, not a delay, once ground effect is modelled)."""
+    for _ in range(len(chosen)):
+        best = None
+        for i, c in itertools.product(range(len(chosen)), pool):
+            if c.family in {m.family for m in chosen}:
+                continue
+            trial = [*chosen[:i], c, *chosen[i + 1 :]]
+            window = min(m.gap_window_s for m in (*chosen, *trial))
+            gain = cv(chosen, window) - cv(trial, window)
+            if gain > 0.0 and (best is None or gain > best[0]):
+                best = (gain, trial)
+        if best is None:
+            break
+        chosen = best[1]
+    return chosen
+
+
+def forward_select(
+    first: FitResult,
+    ranking: Sequence[Ranked],
+    none: Candidate,
+    train: Sequence[Channel],
+    test: Sequence[Channel],
+    tau_samples: float,
+    far_cut: float | None,
+) -> FitResult:
+    """Add effects of other families to ``first`` while the cross-validated gap on the train
+    flights drops by MIN_CV_GAIN of the nominal one's; the joint fit scored on test, with
+    each member's share of the closure."""
+    if first.closure_test >= 1.0 - MIN_CV_GAIN:
+        return first  # what is left is less than an addition would have to remove
+    channel = first.channel
+    pool: list[Candidate] = []
+    for r in ranking:
+        fam = r.fit.family
+        if r.fit.channel != channel or len(r.fit.members) != 1 or fam in ("none", first.family):
+            continue
+        if fam not in {c.family for c in pool} and len(pool) < SELECTION_POOL:
+            pool.append(r.fit.members[0])
+    chosen = list(first.members)
+    others = list(pool)  # a swap may bring back a family forward selection did not take
+    cache: dict[tuple[tuple[str, ...], float], float] = {}
+
+    def cv(members: Sequence[Candidate], window: float) -> float:
+        key = (tuple(m.key for m in members), window)
+        if key not in cache:
+            cache[key] = cv_gap(members, none, train, window, far_cut)
+        return cache[key]
+
+    while pool and len(chosen) < MAX_EFFECTS:
+        trials = []
+        for c in pool:
+            window = min(c.gap_window_s, *(m.gap_window_s for m in chosen))
+            base = cv([none], window)
+            gain = cv(chosen, window) - cv([*chosen, c], window)
+            trials.append((gain / base if base > 0 else 0.0, c))
+        gain, best = max(trials, key=lambda x: x[0])
+        if gain < MIN_CV_GAIN:
+            break
+        chosen.append(best)
+        pool = [c for c in pool if c.family != best.family]
+    if len(chosen) > 1:
+        chosen = _swapped(_pruned(chosen, none, cv), others, cv)
+    if [m.key for m in chosen] == [m.key for m in first.members]:
+        return first
+    window = min(m.gap_window_s for m in chosen)
+    closures = []
+    for k in range(1, len(chosen) + 1):
+        part = evaluate(chosen[:k], none, train, test, tau_samples, window, far_cut)
+        closures.append(part.closure_test)
+    shares = tuple(b - a for a, b in zip([0.0, *closures[:-1]], closures, strict=True))
+    return replace(part, shares=shares)
