@@ -114,7 +114,10 @@ def import_tlog(path: str | Path) -> pd.DataFrame:
     return resample_hold(series, str(p))
 
 
-def _quat_roll_pitch(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, q3: np.ndarray):
+def _quat_roll_pitch(
+    q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, q3: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch [rad] (ZYX) of unit quaternions [w, x, y, z], elementwise."""
     roll = np.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
     pitch = np.arcsin(np.clip(2.0 * (q0 * q2 - q3 * q1), -1.0, 1.0))
     return roll, pitch
