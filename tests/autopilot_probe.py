@@ -36,8 +36,8 @@ sys.path.insert(0, str(ROOT))
 
 from core.settings import LinkSettings  # noqa: E402
 from gcs.link.api import CommandError, VelocitySetpoint  # noqa: E402
+from gcs.link.pymavlink.vehicle import PymavlinkVehicle  # noqa: E402
 from gcs.link.transport import TransportError  # noqa: E402
-from gcs.link.vehicle import PymavlinkVehicle  # noqa: E402
 
 ENV_FIRMWARE = "GEBRIDGE_ARDUCOPTER"
 ENV_INSIDE = "GEBRIDGE_NETNS"

@@ -11,7 +11,7 @@ from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.api import CommandDenied, VelocitySetpoint
 from gcs.link.connection import LinkError, NoHeartbeatError
-from gcs.link.mavsdk_backend import MavsdkVehicle
+from gcs.link.mavsdk.vehicle import MavsdkVehicle
 from gcs.link.tlog import TlogWriter
 
 

@@ -11,7 +11,7 @@ from core.mavlink.encodings import TYPE_MASK_VELOCITY, TYPE_MASK_VELOCITY_YAW_RA
 from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.api import CommandDenied, CommandTimeout, OffboardError, VelocitySetpoint
-from gcs.link.vehicle import PymavlinkVehicle
+from gcs.link.pymavlink.vehicle import PymavlinkVehicle
 
 
 def _settings(port: int, **kw: object) -> LinkSettings:

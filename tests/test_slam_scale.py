@@ -15,7 +15,7 @@ from gcs.app.fly_scenarios import BebopHover
 from gcs.app.slam_scale import RANGE_SOURCE, scale_height
 from gcs.control.outer_loop import AltimeterSample
 from gcs.link.api import Attitude
-from gcs.link.telemetry import altitude_from_local_position, attitude, distance_sensor
+from gcs.link.messages import altitude_from_local_position, attitude, distance_sensor
 from gcs.replay.telemetry_history import TelemetryHistory
 from gcs.slam.slam import SlamPose
 from plugins.base import Reference

@@ -45,8 +45,8 @@ from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
 from gcs.link.bus import MessageBus
+from gcs.link.messages import ALTITUDE_CONVERTERS, distance_sensor
 from gcs.link.modes import Autopilot
-from gcs.link.telemetry import ALTITUDE_CONVERTERS, distance_sensor
 from gcs.slam.slam import MetricMonoSlam
 
 EKF_REQUIRED = (

@@ -34,9 +34,8 @@ from gcs.frames.frame import Frame
 from gcs.frames.reassembler import FrameReassembler
 from gcs.link.api import Attitude, LandedState, VelocitySetpoint
 from gcs.link.connection import IMAGE_MESSAGES
-from gcs.link.offboard import setpoint_of_target
+from gcs.link.messages import landed_state, setpoint_of_target
 from gcs.link.sim_truth import alt_delta, sim_state
-from gcs.link.telemetry import landed_state
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import FRAME_FIELDS, FRAME_NOTE, NOTES_COMPONENT
 from gcs.replay.telemetry_history import TelemetryHistory

@@ -4,7 +4,7 @@ The mission records, for every frame it processes, the sample times of the altit
 speed and attitude it used, and the range sample the SLAM's scale came from
 (``gcs.record.tlog_notes``, float32 offsets from the frame time). This keeps the last samples
 of each stream and returns the one of a recorded time, converted exactly as the live link
-converts it (``gcs.link.telemetry``).
+converts it (``gcs.link.messages``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections import deque
 from typing import Any
 
 from gcs.link.api import Altitude, Attitude, DistanceSensor, VerticalSpeed
-from gcs.link.telemetry import (
+from gcs.link.messages import (
     altitude_from_altitude,
     altitude_from_local_position,
     attitude,

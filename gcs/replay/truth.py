@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from gcs.app.live_state import Truth
-from gcs.link.telemetry import position_world_m
+from gcs.link.messages import position_world_m
 
 MOCAP_MESSAGES = ("ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE")
 

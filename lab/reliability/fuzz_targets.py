@@ -166,7 +166,7 @@ _CONVERSIONS: dict[str, str] = {
 
 async def _gcs_receive(datagrams: Sequence[bytes]) -> None:
     from gcs.frames.reassembler import FrameReassembler
-    from gcs.link import telemetry
+    from gcs.link import messages
     from gcs.link.connection import IMAGE_MESSAGES, MavlinkConnection
 
     conn = await MavlinkConnection.open(
@@ -188,9 +188,9 @@ async def _gcs_receive(datagrams: Sequence[bytes]) -> None:
         for msg in seen:
             kind = msg.get_type()
             if kind in _CONVERSIONS:
-                getattr(telemetry, _CONVERSIONS[kind])(msg)
+                getattr(messages, _CONVERSIONS[kind])(msg)
             elif kind == "LOCAL_POSITION_NED":
-                telemetry.vertical_speed(msg)
+                messages.vertical_speed(msg)
             if kind in IMAGE_MESSAGES:
                 frames.feed(msg, 0.0)
                 assert frames.buffered_bytes <= frames.max_size_bytes

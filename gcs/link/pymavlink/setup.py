@@ -12,9 +12,9 @@ import time
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.link.commands import send_command
 from gcs.link.connection import MavlinkConnection
-from gcs.link.params import get_param
+from gcs.link.pymavlink.commands import send_command
+from gcs.link.pymavlink.params import get_param
 
 ARDUPILOT_STREAM_GROUPS: dict[str, int] = {
     "SYS_STATUS": mavlink.MAV_DATA_STREAM_EXTENDED_STATUS,

@@ -12,10 +12,10 @@ from collections.abc import Awaitable, Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.link.commands import send_command
 from gcs.link.connection import MavlinkConnection
 from gcs.link.modes import Autopilot, mode_command_params, mode_name
-from gcs.link.params import set_param
+from gcs.link.pymavlink.commands import send_command
+from gcs.link.pymavlink.params import set_param
 
 PX4_TAKEOFF_ALT_PARAM = "MIS_TAKEOFF_ALT"
 

@@ -18,11 +18,11 @@ from core.mavlink.encodings import (
     TYPE_MASK_VELOCITY_YAW,
     TYPE_MASK_VELOCITY_YAW_RATE,
 )
-from core.mavlink.frames import flip, yaw_ned_to_world, yaw_world_to_ned
-from gcs.link.action import PymavlinkAction
+from core.mavlink.frames import flip, yaw_world_to_ned
 from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
 from gcs.link.connection import MavlinkConnection
 from gcs.link.modes import FRAME_LOCAL_NED, Autopilot, mode_name
+from gcs.link.pymavlink.action import PymavlinkAction
 
 ENTER_GRACE_S = 1.5  # the vehicle must show the offboard mode this soon after acking it
 
@@ -53,13 +53,6 @@ def velocity_target(conn: MavlinkConnection, sp: VelocitySetpoint, time_boot_ms:
         yaw,
         yaw_rate,
     )
-
-
-def setpoint_of_target(msg: Any) -> VelocitySetpoint:
-    """The velocity and yaw rate of a SET_POSITION_TARGET_LOCAL_NED (as sent by
-    :func:`velocity_target`) in the world frame, z up."""
-    vx, vy, vz = flip(msg.vx, msg.vy, msg.vz)
-    return VelocitySetpoint(vx, vy, vz, yaw_rate_rad_s=yaw_ned_to_world(float(msg.yaw_rate)))
 
 
 class PymavlinkOffboard:

@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from gcs.link.api import CommandDenied, CommandTimeout
 from gcs.link.bus import DropOldestQueue
 from gcs.link.connection import MavlinkConnection
-from gcs.link.telemetry import status_text
+from gcs.link.messages import status_text
 
 STATUSTEXT_GRACE_S = 0.2
 

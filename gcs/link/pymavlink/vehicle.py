@@ -14,16 +14,16 @@ from collections.abc import Callable
 from types import TracebackType
 
 from core.settings import LinkSettings
-from gcs.link.action import PymavlinkAction
 from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats, MavlinkConnection, PacketTap
 from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot, autopilot_of
-from gcs.link.offboard import PymavlinkOffboard
-from gcs.link.setup import PymavlinkSetup
+from gcs.link.pymavlink.action import PymavlinkAction
+from gcs.link.pymavlink.offboard import PymavlinkOffboard
+from gcs.link.pymavlink.setup import PymavlinkSetup
+from gcs.link.pymavlink.telemetry import PymavlinkTelemetry
 from gcs.link.signing import parse_key
 from gcs.link.sim_truth import SimTruth
-from gcs.link.telemetry import PymavlinkTelemetry
 
 
 class PymavlinkVehicle:

@@ -1,0 +1,115 @@
+"""Offboard service of the mavsdk backend on mavsdk's Offboard plugin (which resends the newest
+setpoint at 20 Hz by itself)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+from collections.abc import Callable
+
+from mavsdk.asyncio.plugins.offboard import OffboardAsync
+from mavsdk.plugins.offboard import OffboardError as MavsdkOffboardError
+from mavsdk.plugins.offboard import VelocityBodyYawspeed, VelocityNedYaw
+
+from core.mavlink.frames import flip, yaw_world_to_ned
+from gcs.link.api import (
+    HOLD,
+    OffboardError,
+    VelocitySetpoint,
+)
+
+
+class MavsdkOffboard:
+    """The :class:`gcs.link.api.Offboard` service on mavsdk's Offboard plugin."""
+
+    def __init__(
+        self,
+        offboard: OffboardAsync,
+        yaw_rad: Callable[[], float],
+        mode: Callable[[], str],
+        clock: Callable[[], float],
+        *,
+        last_text: Callable[[], str | None],
+        stale_after_s: float = 0.5,
+        warmup_s: float = 1.2,
+    ) -> None:
+        self._o, self._yaw_rad, self._mode, self._clock = offboard, yaw_rad, mode, clock
+        self._last_text = last_text
+        self._stale_after_s = stale_after_s
+        self._warmup_s = warmup_s
+        self._hold_yaw_rad = 0.0
+        self._set_s = 0.0
+        self._task: asyncio.Task[None] | None = None
+        self.left_mode: str | None = None
+
+    @property
+    def is_active(self) -> bool:
+        return self._task is not None and not self._task.done()
+
+    async def _send(self, sp: VelocitySetpoint) -> None:
+        """World z-up setpoint -> mavsdk NED (absolute yaw) or body (yaw rate) velocity."""
+        vn, ve, vd = flip(sp.vx_m_s, sp.vy_m_s, sp.vz_m_s)
+        if sp.yaw_rate_rad_s is None:
+            yaw_world = self._hold_yaw_rad if sp.yaw_rad is None else sp.yaw_rad
+            await self._o.set_velocity_ned(
+                VelocityNedYaw(vn, ve, vd, math.degrees(yaw_world_to_ned(yaw_world)))
+            )
+            return
+        psi = yaw_world_to_ned(self._yaw_rad())  # NED heading: rotate north/east into forward/right
+        fwd = math.cos(psi) * vn + math.sin(psi) * ve
+        right = -math.sin(psi) * vn + math.cos(psi) * ve
+        await self._o.set_velocity_body(
+            VelocityBodyYawspeed(fwd, right, vd, math.degrees(yaw_world_to_ned(sp.yaw_rate_rad_s)))
+        )
+
+    async def start(self, initial: VelocitySetpoint = HOLD) -> None:
+        if self.is_active:
+            return
+        self._hold_yaw_rad, self.left_mode = self._yaw_rad(), None
+        await self._send(initial)  # mavsdk resends it at 20 Hz from now on
+        await asyncio.sleep(self._warmup_s)  # PX4 wants setpoints flowing before OFFBOARD
+        try:
+            await self._o.start()
+        except MavsdkOffboardError as err:
+            text = self._last_text()
+            said = f" (vehicle said: {text!r})" if text else ""
+            raise OffboardError(f"offboard start refused: {err.result.name}{said}") from None
+        self._set_s = self._clock()
+        self._task = asyncio.get_running_loop().create_task(self._watch(), name="offboard-watch")
+
+    async def set_velocity(self, setpoint: VelocitySetpoint) -> None:
+        if not self.is_active:
+            why = f" (the vehicle switched to {self.left_mode!r})" if self.left_mode else ""
+            raise OffboardError(f"offboard is not active{why}; call offboard.start() first")
+        self._set_s = self._clock()
+        await self._send(setpoint)
+
+    async def stop(self) -> None:
+        was_active = self.is_active
+        await self.cancel()
+        if was_active:
+            with contextlib.suppress(MavsdkOffboardError):
+                await self._o.stop()  # mavsdk switches PX4 to hold
+
+    async def cancel(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+
+    async def _watch(self) -> None:
+        entered, stale_sent = False, False
+        while True:
+            await asyncio.sleep(0.05)
+            mode = self._mode()
+            if mode == "offboard":
+                entered = True
+            elif entered:
+                self.left_mode = mode
+                return
+            stale = self._clock() - self._set_s > self._stale_after_s
+            if stale and not stale_sent:
+                await self._send(HOLD)
+            stale_sent = stale
