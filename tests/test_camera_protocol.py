@@ -17,7 +17,6 @@ from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.frames.rtp_h264 import H264Depacketizer
 from gcs.link import connect
-from gcs.link.camera_discovery import announced_cameras, discover_video_stream
 
 CAMERA = mav.MAV_COMP_ID_CAMERA
 
@@ -76,10 +75,16 @@ def test_no_camera_component_without_an_rtp_stream() -> None:
 
 
 @pytest.mark.slow
-def test_gcs_discovers_the_builtin_sitl_stream(tmp_path: Path) -> None:
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_gcs_discovers_the_builtin_sitl_stream(tmp_path: Path, backend: str) -> None:
+    """Through the facade (``vehicle.cameras``) on both backends."""
     port = free_port()
     settings = load_settings(
-        overrides={"camera.rtp_url": f"udp://127.0.0.1:{port}", "link.heartbeat_timeout_s": 30.0}
+        overrides={
+            "camera.rtp_url": f"udp://127.0.0.1:{port}",
+            "link.heartbeat_timeout_s": 30.0,
+            "link.backend": backend,
+        }
     )
 
     async def main() -> tuple:
@@ -87,8 +92,8 @@ def test_gcs_discovers_the_builtin_sitl_stream(tmp_path: Path) -> None:
         vehicle = None
         try:
             vehicle = await connect(settings.link, sitl.gcs_url)
-            info = await discover_video_stream(vehicle.connection)  # type: ignore[attr-defined]
-            return info, announced_cameras(vehicle.connection)  # type: ignore[attr-defined]
+            info = await vehicle.cameras.video_stream()
+            return info, vehicle.cameras.announced()
         finally:
             if vehicle is not None:
                 await vehicle.close()

@@ -35,7 +35,6 @@ from gcs.frames.open_video import open_video
 from gcs.frames.video_source import VideoSourceError
 from gcs.link import connect
 from gcs.link.api import Vehicle
-from gcs.link.camera_discovery import discover_video_stream
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
 from gcs.record.flight_log import FlightLogWriter
@@ -102,8 +101,7 @@ async def resolve_video(vehicle: Vehicle, req: FlyRequest, builtin: bool) -> str
         return None
     if req.video not in (None, DISCOVER):
         return req.video
-    conn = getattr(vehicle, "connection", None)
-    info = None if conn is None else await discover_video_stream(conn)
+    info = await vehicle.cameras.video_stream()
     spec = None if info is None else info.video_spec
     if spec is None and req.video == DISCOVER:
         found = "no camera component announced itself" if info is None else f"uri {info.uri!r}"

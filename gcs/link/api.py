@@ -11,9 +11,10 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Literal, Protocol
+from typing import Literal, Protocol, Self
 
 from gcs.link.bus import MessageBus
+from gcs.link.camera_discovery import VideoStreamInfo
 from gcs.link.connection import LinkError, LinkStats
 from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot
@@ -158,6 +159,18 @@ class CommandError(LinkError):
         self.result = result
         self.status_text = status_text
 
+    @classmethod
+    def refused(cls, command: str, result: str, status_text: str | None) -> Self:
+        """The vehicle's answer ``result`` to ``command``, quoting its STATUSTEXT (both
+        backends word a refusal so)."""
+        said = f"vehicle said: {status_text!r}" if status_text else "the vehicle sent no STATUSTEXT"
+        return cls(
+            f"{command} refused with {result} ({said})",
+            command=command,
+            result=result,
+            status_text=status_text,
+        )
+
 
 class CommandDenied(CommandError):
     """The vehicle answered the command with a failure (DENIED, FAILED, UNSUPPORTED ...)."""
@@ -209,6 +222,14 @@ class Offboard(Protocol):
     async def start(self, initial: VelocitySetpoint = HOLD) -> None: ...
     async def set_velocity(self, setpoint: VelocitySetpoint) -> None: ...
     async def stop(self) -> None: ...
+    async def halt(self) -> None: ...  # stop streaming without asking for a mode change
+
+
+class Cameras(Protocol):
+    """The MAVLink camera protocol's components of the vehicle and their video streams."""
+
+    def announced(self) -> list[int]: ...
+    async def video_stream(self, announce_wait_s: float = ...) -> VideoStreamInfo | None: ...
 
 
 class Vehicle(Protocol):
@@ -226,6 +247,8 @@ class Vehicle(Protocol):
     def offboard(self) -> Offboard: ...
     @property
     def setup(self) -> Setup: ...
+    @property
+    def cameras(self) -> Cameras: ...  # camera protocol discovery (--video discover)
     @property
     def truth(self) -> SimTruth: ...  # a simulator's SIM_STATE and ALT_DELTA
     @property

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.link.connection import MavlinkConnection
+from gcs.link.bus import MessageBus
 
 ANNOUNCE_WAIT_S = 1.5  # camera heartbeats come at 1 Hz
 REQUEST_TIMEOUT_S = 1.0
@@ -48,52 +49,52 @@ class VideoStreamInfo:
         return None
 
 
-def announced_cameras(conn: MavlinkConnection) -> list[int]:
-    """Camera components of the target system that sent a HEARTBEAT, lowest first."""
-    seen = conn.stats.heartbeats
-    return sorted(c for (s, c) in conn.camera_senders if seen[(s, c)] > 0)
+class CameraDiscovery:
+    """The vehicle's ``cameras`` service (both backends): ``announced`` gives the camera
+    components of the target system that sent a HEARTBEAT (lowest first), ``request`` sends
+    one of them MAV_CMD_REQUEST_MESSAGE(VIDEO_STREAM_INFORMATION) with a confirmation number;
+    the answers arrive on ``bus``."""
 
+    def __init__(
+        self,
+        bus: MessageBus,
+        announced: Callable[[], list[int]],
+        request: Callable[[int, int], Awaitable[None]],
+    ) -> None:
+        self._bus = bus
+        self.announced = announced
+        self._request = request
 
-async def discover_video_stream(
-    conn: MavlinkConnection, announce_wait_s: float = ANNOUNCE_WAIT_S
-) -> VideoStreamInfo | None:
-    """The first camera's stream, or None when no camera announces itself within
-    ``announce_wait_s`` or none answers the request."""
-    deadline = time.monotonic() + announce_wait_s
-    while not (cameras := announced_cameras(conn)) and time.monotonic() < deadline:
-        await asyncio.sleep(0.05)
-    for component in cameras:
-        info = await _request_stream(conn, component)
-        if info is not None:
-            return info
-    return None
-
-
-async def _request_stream(conn: MavlinkConnection, component: int) -> VideoStreamInfo | None:
-    answers = conn.bus.subscribe("VIDEO_STREAM_INFORMATION", 4)
-    try:
-        for confirmation in range(REQUEST_TRIES):
-            conn.send(
-                conn.mav.command_long_encode(
-                    conn.target_system,
-                    component,
-                    mav.MAV_CMD_REQUEST_MESSAGE,
-                    confirmation,
-                    mav.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION,
-                    *([0.0] * 6),
-                )
-            )
-            deadline = time.monotonic() + REQUEST_TIMEOUT_S
-            while (left := deadline - time.monotonic()) > 0:
-                try:
-                    msg = await asyncio.wait_for(answers.get(), left)
-                except TimeoutError:
-                    break
-                if msg.get_srcComponent() == component:
-                    return _info(component, msg)
+    async def video_stream(
+        self, announce_wait_s: float = ANNOUNCE_WAIT_S
+    ) -> VideoStreamInfo | None:
+        """The first camera's stream, or None when no camera announces itself within
+        ``announce_wait_s`` or none answers the request."""
+        deadline = time.monotonic() + announce_wait_s
+        while not (cameras := self.announced()) and time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
+        for component in cameras:
+            info = await self._request_stream(component)
+            if info is not None:
+                return info
         return None
-    finally:
-        conn.bus.unsubscribe("VIDEO_STREAM_INFORMATION", answers)
+
+    async def _request_stream(self, component: int) -> VideoStreamInfo | None:
+        answers = self._bus.subscribe("VIDEO_STREAM_INFORMATION", 4)
+        try:
+            for confirmation in range(REQUEST_TRIES):
+                await self._request(component, confirmation)
+                deadline = time.monotonic() + REQUEST_TIMEOUT_S
+                while (left := deadline - time.monotonic()) > 0:
+                    try:
+                        msg = await asyncio.wait_for(answers.get(), left)
+                    except TimeoutError:
+                        break
+                    if msg.get_srcComponent() == component:
+                        return _info(component, msg)
+            return None
+        finally:
+            self._bus.unsubscribe("VIDEO_STREAM_INFORMATION", answers)
 
 
 def _info(component: int, msg: Any) -> VideoStreamInfo:

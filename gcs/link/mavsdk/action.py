@@ -53,15 +53,8 @@ class MavsdkAction:
             await call()
         except ActionError as err:
             text = await self._quote(t0)
-            said = f"vehicle said: {text!r}" if text else "the vehicle sent no STATUSTEXT"
-            result = err.result.name
             cls = CommandTimeout if err.result == ActionResult.TIMEOUT else CommandDenied
-            raise cls(
-                f"{name} refused with {result} ({said})",
-                command=name,
-                result=result,
-                status_text=text,
-            ) from None
+            raise cls.refused(name, err.result.name, text) from None
 
     async def arm(self) -> None:
         await self._run("arm", self._action.arm)
@@ -111,11 +104,4 @@ class MavsdkAction:
                 status_text=await self._quote(t0),
             )
         if result != mavlink.MAV_RESULT_ACCEPTED:
-            text = await self._quote(t0)
-            said = f"vehicle said: {text!r}" if text else "the vehicle sent no STATUSTEXT"
-            raise CommandDenied(
-                f"{cmd} refused with {result_name(result)} ({said})",
-                command=cmd,
-                result=result_name(result),
-                status_text=text,
-            )
+            raise CommandDenied.refused(cmd, result_name(result), await self._quote(t0))

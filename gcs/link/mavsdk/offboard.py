@@ -13,14 +13,11 @@ from mavsdk.plugins.offboard import OffboardError as MavsdkOffboardError
 from mavsdk.plugins.offboard import VelocityBodyYawspeed, VelocityNedYaw
 
 from core.mavlink.frames import flip, yaw_world_to_ned
-from gcs.link.api import (
-    HOLD,
-    OffboardError,
-    VelocitySetpoint,
-)
+from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
+from gcs.link.offboard_rules import OffboardService
 
 
-class MavsdkOffboard:
+class MavsdkOffboard(OffboardService):
     """The :class:`gcs.link.api.Offboard` service on mavsdk's Offboard plugin."""
 
     def __init__(
@@ -34,18 +31,11 @@ class MavsdkOffboard:
         stale_after_s: float = 0.5,
         warmup_s: float = 1.2,
     ) -> None:
-        self._o, self._yaw_rad, self._mode, self._clock = offboard, yaw_rad, mode, clock
+        super().__init__(clock, stale_after_s)
+        self._o, self._yaw_rad, self._mode = offboard, yaw_rad, mode
         self._last_text = last_text
-        self._stale_after_s = stale_after_s
         self._warmup_s = warmup_s
         self._hold_yaw_rad = 0.0
-        self._set_s = 0.0
-        self._task: asyncio.Task[None] | None = None
-        self.left_mode: str | None = None
-
-    @property
-    def is_active(self) -> bool:
-        return self._task is not None and not self._task.done()
 
     async def _send(self, sp: VelocitySetpoint) -> None:
         """World z-up setpoint -> mavsdk NED (absolute yaw) or body (yaw rate) velocity."""
@@ -75,29 +65,20 @@ class MavsdkOffboard:
             text = self._last_text()
             said = f" (vehicle said: {text!r})" if text else ""
             raise OffboardError(f"offboard start refused: {err.result.name}{said}") from None
-        self._set_s = self._clock()
+        self._renew()
         self._task = asyncio.get_running_loop().create_task(self._watch(), name="offboard-watch")
 
     async def set_velocity(self, setpoint: VelocitySetpoint) -> None:
-        if not self.is_active:
-            why = f" (the vehicle switched to {self.left_mode!r})" if self.left_mode else ""
-            raise OffboardError(f"offboard is not active{why}; call offboard.start() first")
-        self._set_s = self._clock()
+        self._require_active()
+        self._renew()
         await self._send(setpoint)
 
     async def stop(self) -> None:
         was_active = self.is_active
-        await self.cancel()
+        await self.halt()
         if was_active:
             with contextlib.suppress(MavsdkOffboardError):
                 await self._o.stop()  # mavsdk switches PX4 to hold
-
-    async def cancel(self) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
 
     async def _watch(self) -> None:
         entered, stale_sent = False, False
@@ -109,7 +90,7 @@ class MavsdkOffboard:
             elif entered:
                 self.left_mode = mode
                 return
-            stale = self._clock() - self._set_s > self._stale_after_s
+            stale = self._stale(self._clock())
             if stale and not stale_sent:
                 await self._send(HOLD)
             stale_sent = stale

@@ -47,12 +47,7 @@ class MavsdkSetup:
                 f"{name}: no COMMAND_ACK", command=name, result=None, status_text=None
             )
         if result != mavlink.MAV_RESULT_ACCEPTED:
-            raise CommandDenied(
-                f"{name} refused with {result_name(result)}",
-                command=name,
-                result=result_name(result),
-                status_text=None,
-            )
+            raise CommandDenied.refused(name, result_name(result), None)
 
     async def set_message_interval(self, name: str, rate_hz: float) -> None:
         interval_us = -1.0 if rate_hz <= 0.0 else 1e6 / rate_hz

@@ -17,7 +17,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from types import TracebackType
 from typing import Any
 
@@ -40,11 +40,13 @@ from gcs.link.bus import MessageBus
 from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTap
 from gcs.link.images import ImageMessages
 from gcs.link.mavsdk.action import MavsdkAction
+from gcs.link.mavsdk.cameras import mavsdk_cameras
 from gcs.link.mavsdk.direct import json_fields, wire_value
 from gcs.link.mavsdk.offboard import MavsdkOffboard
 from gcs.link.mavsdk.setup import MavsdkSetup
 from gcs.link.mavsdk.telemetry import MavsdkTelemetry, Subscriptions, neutral_mode
 from gcs.link.modes import Autopilot
+from gcs.link.offboard_rules import check_setpoint_rate
 from gcs.link.sim_truth import SimTruth
 
 MAVSDK_SETPOINT_RATE_HZ = 20.0
@@ -74,6 +76,7 @@ class MavsdkVehicle:
         system: Any,
         target: tuple[int, int],
         clock: Callable[[], float],
+        camera_components: Iterable[int] = (),
     ) -> None:
         self.url = url
         self.autopilot = Autopilot.PX4
@@ -103,6 +106,9 @@ class MavsdkVehicle:
         )
         self.setup = MavsdkSetup(MavlinkDirectAsync(system), target)
         self.raw = MessageBus()
+        self.cameras = mavsdk_cameras(
+            self.raw, MavlinkDirectAsync(system), target[0], camera_components
+        )
         self.truth = SimTruth(self.raw)
         self.images = ImageMessages(self.raw)
         self._stats = LinkStats()
@@ -176,8 +182,7 @@ class MavsdkVehicle:
         mavsdk resends setpoints at its own 20 Hz and has its own command timeouts, so they
         are accepted for the same call and only checked (a rate below 2 Hz is refused as by
         the pymavlink backend; a faster one is logged as not applied)."""
-        if setpoint_rate_hz < 2.0:
-            raise ValueError(f"offboard setpoint rate must be >= 2 Hz, got {setpoint_rate_hz}")
+        check_setpoint_rate(setpoint_rate_hz)
         if setpoint_rate_hz > MAVSDK_SETPOINT_RATE_HZ:
             _LOG.info(
                 "mavsdk resends setpoints at %g Hz, not the %g Hz asked for; the mission still "
@@ -220,7 +225,8 @@ class MavsdkVehicle:
         except BaseException:
             sdk.destroy()
             raise
-        vehicle = cls(url, sdk, system, (s.target_system, s.target_component), clock)
+        target = (s.target_system, s.target_component)
+        vehicle = cls(url, sdk, system, target, clock, s.camera_components)
         if tap is not None:
             vehicle._taps.append(tap)
         return vehicle
@@ -230,7 +236,7 @@ class MavsdkVehicle:
         return self._stats
 
     async def close(self) -> None:
-        await self.offboard.cancel()
+        await self.offboard.halt()
         self._direct.unsubscribe_message(self._raw_handle)
         self.telemetry.close()
         for topic, handle in self._handles:

@@ -39,7 +39,7 @@ class PymavlinkAction:
     async def _command(self, command: int, *params: float) -> None:
         await send_command(self._conn, command, params, timeout_s=self._timeout_s)
 
-    def current_mode(self) -> str | None:
+    def _current_mode(self) -> str | None:
         """Neutral mode name from the newest HEARTBEAT, None before any."""
         hb = self._conn.bus.latest("HEARTBEAT")
         return None if hb is None else mode_name(self._autopilot, hb.custom_mode)
@@ -70,7 +70,7 @@ class PymavlinkAction:
             await self._command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, nan, nan, nan, nan)
             await self._left_offboard()  # PX4 flies the take-off in AUTO.TAKEOFF
             return
-        if self.current_mode() != "offboard":
+        if self._current_mode() != "offboard":
             await self.set_mode("offboard")  # GUIDED
         await self._command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, nan, 0.0, 0.0, altitude_m)
 

@@ -76,11 +76,7 @@ async def send_command(
                 text = status_text(await asyncio.wait_for(texts.get(), STATUSTEXT_GRACE_S)).text
             except TimeoutError:
                 text = None
-        result = result_name(ack.result)
-        said = f"vehicle said: {text!r}" if text else "the vehicle sent no STATUSTEXT"
-        raise CommandDenied(
-            f"{name} refused with {result} ({said})", command=name, result=result, status_text=text
-        )
+        raise CommandDenied.refused(name, result_name(ack.result), text)
     finally:
         conn.bus.unsubscribe("COMMAND_ACK", acks)
         conn.bus.unsubscribe("STATUSTEXT", texts)

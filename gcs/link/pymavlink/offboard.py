@@ -10,7 +10,6 @@ watchdog). Streaming ends by itself when the vehicle leaves the offboard mode (f
 from __future__ import annotations
 
 import asyncio
-import contextlib
 from typing import Any
 
 from core.mavlink.encodings import (
@@ -19,9 +18,10 @@ from core.mavlink.encodings import (
     TYPE_MASK_VELOCITY_YAW_RATE,
 )
 from core.mavlink.frames import flip, yaw_world_to_ned
-from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
+from gcs.link.api import HOLD, VelocitySetpoint
 from gcs.link.connection import MavlinkConnection
 from gcs.link.modes import FRAME_LOCAL_NED, Autopilot, mode_name
+from gcs.link.offboard_rules import OffboardService, check_setpoint_rate
 from gcs.link.pymavlink.action import PymavlinkAction
 
 ENTER_GRACE_S = 1.5  # the vehicle must show the offboard mode this soon after acking it
@@ -55,7 +55,7 @@ def velocity_target(conn: MavlinkConnection, sp: VelocitySetpoint, time_boot_ms:
     )
 
 
-class PymavlinkOffboard:
+class PymavlinkOffboard(OffboardService):
     """The :class:`gcs.link.api.Offboard` service over a :class:`MavlinkConnection`."""
 
     def __init__(
@@ -68,26 +68,18 @@ class PymavlinkOffboard:
         stale_after_s: float = 0.5,
         warmup_s: float = 1.2,
     ) -> None:
-        if rate_hz < 2.0:
-            raise ValueError(f"offboard setpoint rate must be >= 2 Hz, got {rate_hz}")
+        check_setpoint_rate(rate_hz)
+        super().__init__(conn.clock, stale_after_s)
         self._conn = conn
         self._autopilot = autopilot
         self._action = action
         self._period_s = 1.0 / rate_hz
-        self._stale_after_s = stale_after_s
         self._warmup_s = warmup_s
         self._t0_s = conn.clock()
         self._setpoint = HOLD
-        self._set_s = 0.0
         self._sent_s = -float("inf")
-        self._task: asyncio.Task[None] | None = None
         self._accepted_s: float | None = None  # when the vehicle acked the offboard mode
-        self.left_mode: str | None = None  # the mode the vehicle switched to when streaming ended
         self.sent = 0
-
-    @property
-    def is_active(self) -> bool:
-        return self._task is not None and not self._task.done()
 
     def _send(self, sp: VelocitySetpoint) -> None:
         now = self._conn.clock()
@@ -101,7 +93,8 @@ class PymavlinkOffboard:
             return
         warmup_s = self._warmup_s if self._autopilot is Autopilot.PX4 else 0.0
         # ``initial`` is not stale before the mode switch: date it at the end of the warm-up
-        self._setpoint, self._set_s = initial, self._conn.clock() + warmup_s
+        self._setpoint = initial
+        self._renew(self._conn.clock() + warmup_s)
         self.left_mode = None
         self._task = asyncio.get_running_loop().create_task(self._stream(), name="offboard")
         self._accepted_s = None
@@ -111,14 +104,14 @@ class PymavlinkOffboard:
         except BaseException:
             await self.halt()
             raise
-        self._set_s = self._accepted_s = self._conn.clock()
+        self._accepted_s = self._conn.clock()
+        self._renew(self._accepted_s)
 
     async def set_velocity(self, setpoint: VelocitySetpoint) -> None:
         """Send ``setpoint`` now and keep it as the one the stream repeats."""
-        if not self.is_active:
-            why = f" (the vehicle switched to {self.left_mode!r})" if self.left_mode else ""
-            raise OffboardError(f"offboard is not active{why}; call offboard.start() first")
-        self._setpoint, self._set_s = setpoint, self._conn.clock()
+        self._require_active()
+        self._setpoint = setpoint
+        self._renew()
         self._send(setpoint)
 
     async def stop(self) -> None:
@@ -132,14 +125,6 @@ class PymavlinkOffboard:
         else:
             self._send(HOLD)
 
-    async def halt(self) -> None:
-        """Stop streaming without asking for a mode change."""
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
-
     async def _stream(self) -> None:
         heartbeats = self._conn.bus.subscribe("HEARTBEAT", 32)
         entered = False
@@ -147,8 +132,7 @@ class PymavlinkOffboard:
             while True:
                 now = self._conn.clock()
                 if now - self._sent_s >= self._period_s * 0.98:
-                    stale = now - self._set_s > self._stale_after_s
-                    self._send(HOLD if stale else self._setpoint)
+                    self._send(HOLD if self._stale(now) else self._setpoint)
                 while not heartbeats.empty():
                     mode = mode_name(self._autopilot, heartbeats.get_nowait().custom_mode)
                     if mode == "offboard":

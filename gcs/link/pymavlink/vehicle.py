@@ -19,6 +19,7 @@ from gcs.link.connection import LinkError, LinkStats, MavlinkConnection, PacketT
 from gcs.link.images import ImageMessages
 from gcs.link.modes import Autopilot, autopilot_of
 from gcs.link.pymavlink.action import PymavlinkAction
+from gcs.link.pymavlink.cameras import pymavlink_cameras
 from gcs.link.pymavlink.offboard import PymavlinkOffboard
 from gcs.link.pymavlink.setup import PymavlinkSetup
 from gcs.link.pymavlink.telemetry import PymavlinkTelemetry
@@ -48,6 +49,7 @@ class PymavlinkVehicle:
         self.offboard = PymavlinkOffboard(conn, autopilot, self.action, rate_hz=setpoint_rate_hz)
         self.action.on_left_offboard = self.offboard.halt
         self.setup = PymavlinkSetup(conn, timeout_s=command_timeout_s)
+        self.cameras = pymavlink_cameras(conn)
 
     @classmethod
     async def connect(
