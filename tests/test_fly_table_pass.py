@@ -56,6 +56,8 @@ def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Pa
     settings = TablePass("5.3").vehicle_settings(load_settings(), "ftc-cnn")
     assert settings.front_camera.enabled and settings.world.boxes
 
+    errors: list[Exception] = []  # the gate's exceptions (none expected)
+
     async def run() -> tuple[int, float, set[tuple[int, int]]]:
         sitl = await BuiltinSitl.start(settings, 1, tmp_path)
         link = settings.link.model_copy(update={"heartbeat_timeout_s": 30.0})
@@ -64,7 +66,7 @@ def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Pa
             _, gate = make_law("ftc-cnn", CameraModel.from_settings(settings.front_camera))
             live = LiveState(vehicle, VehicleClock(1.0))
             live.start()
-            front = FrontCameraFeed(vehicle, gate, live, lambda t_s: False)
+            front = FrontCameraFeed(vehicle, gate, live, lambda t_s: False, errors.append)
             slam_pump = FramePump(frozenset({settings.link.target_component, 100}))
             tasks = [
                 asyncio.create_task(front.run(0.5)),
@@ -87,6 +89,7 @@ def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Pa
     assert frames >= 20  # 20 Hz forward stream for the ~3 s above
     assert 0.0 <= probability <= 1.0  # the CNN ran on the flow of real received frames
     assert slam_sizes == {(240, 320)}  # only the downward camera reached the SLAM's pump
+    assert not errors, errors
 
 
 def test_unknown_law_and_case_are_rejected() -> None:

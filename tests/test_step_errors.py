@@ -6,6 +6,7 @@ after the SLAM initialisation on, the PD law raises on every call. The first is 
 flight goes on; the second is held as lost vision until the guard lands. The run lands and
 writes summary.json, the CSV, the .tlog and a report naming both errors, with the tracebacks
 in gcs.log; the replay of its .tlog meets the same errors and reproduces every setpoint.
+The table-pass forward camera's gate (CNN) raising is reported and its feed goes on.
 """
 
 from __future__ import annotations
@@ -20,8 +21,16 @@ import pandas as pd
 import pytest
 
 import gcs.slam.slam as slam_module
+from core.camera.model import CameraModel
 from core.settings import load_settings
+from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.fly import FlyRequest, fly_once
+from gcs.app.fly_scenarios import TablePass
+from gcs.app.front_camera import FrontCameraFeed
+from gcs.app.live_state import LiveState
+from gcs.app.vehicle_clock import VehicleClock
+from gcs.control.table_pass_laws import make_law
+from gcs.link import connect
 from gcs.replay.run import ReplayRequest, replay
 from plugins.controllers.pd import PD
 
@@ -113,3 +122,43 @@ def test_the_replay_meets_the_same_errors_and_reproduces_the_setpoints(
     assert rep["unmatched_inputs"] == 0 and rep["setpoints_differing"] == 0, rep
     assert rep["reproduces_recording"] is True
     assert r["step_errors"] == flight["step_errors"]
+
+
+def test_a_failing_forward_camera_gate_is_reported_and_fed_on(tmp_path: Path) -> None:
+    """The table-pass CNN gate raising on every other forward frame (real frames of the
+    built-in SITL's forward camera): each exception reaches ``on_error``, the feed goes on."""
+    settings = TablePass("5.3").vehicle_settings(load_settings(), "ftc-cnn")
+    errors: list[Exception] = []
+
+    async def run() -> int:
+        sitl = await BuiltinSitl.start(settings, 1, tmp_path)
+        link = settings.link.model_copy(update={"heartbeat_timeout_s": 30.0})
+        vehicle = await connect(link, sitl.gcs_url)
+        try:
+            _, gate = make_law("ftc-cnn", CameraModel.from_settings(settings.front_camera))
+            real, calls = gate.on_frame, [0]
+
+            def flaky(*args: Any) -> None:
+                calls[0] += 1
+                if calls[0] % 2 == 0:
+                    raise RuntimeError(f"gate made to fail on frame {calls[0]}")
+                real(*args)
+
+            gate.on_frame = flaky  # type: ignore[method-assign]
+            live = LiveState(vehicle, VehicleClock(1.0))
+            live.start()
+            front = FrontCameraFeed(vehicle, gate, live, lambda t_s: False, errors.append)
+            task = asyncio.create_task(front.run(0.5))
+            await asyncio.sleep(3.0)
+            task.cancel()
+            await live.stop()
+            assert not task.done() or task.cancelled()  # it never ended by itself
+            return front.frames
+        finally:
+            await vehicle.close()
+            await sitl.stop()
+
+    frames = asyncio.run(run())
+    assert frames >= 10 and len(errors) >= 10, (frames, len(errors))
+    assert abs(frames - len(errors)) <= 1
+    assert all("gate made to fail" in str(e) for e in errors)

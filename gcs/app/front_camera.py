@@ -17,7 +17,8 @@ class FrontCameraFeed:
     """Feeds every complete forward frame to ``gate.on_frame`` with the newest attitude;
     ``forward_flight(t_s)`` says whether level forward flight is commanded at frame time t_s
     (vehicle clock). The gate runs in a worker thread (OpenCV flow releases the GIL), so the
-    control loop is not delayed by it."""
+    control loop is not delayed by it. An exception of the gate goes to ``on_error`` and the
+    feed goes on with the next frame (the gate keeps its last state)."""
 
     def __init__(
         self,
@@ -25,11 +26,13 @@ class FrontCameraFeed:
         gate: VisionGate,
         live: LiveState,
         forward_flight: Callable[[float], bool],
+        on_error: Callable[[Exception], None],
     ) -> None:
         self.vehicle = vehicle
         self.gate = gate
         self.live = live
         self.forward_flight = forward_flight
+        self.on_error = on_error
         self.pump = FramePump(frozenset({FRONT_CAMERA_COMPONENT}))
         self.frames = 0
 
@@ -43,7 +46,11 @@ class FrontCameraFeed:
                     continue
                 q = attitude_quaternion(self.live.attitude)
                 flying = self.forward_flight(rf.frame.t_s)
-                await asyncio.to_thread(self.gate.on_frame, rf.frame.image, q, flying)
+                try:
+                    await asyncio.to_thread(self.gate.on_frame, rf.frame.image, q, flying)
+                except Exception as err:
+                    self.on_error(err)
+                    continue
                 self.frames += 1
         finally:
             feed.cancel()

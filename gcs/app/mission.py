@@ -84,7 +84,9 @@ class Mission:
         self.front = (
             None
             if front_gate is None
-            else FrontCameraFeed(vehicle, front_gate, self.live, self._forward_flight)
+            else FrontCameraFeed(
+                vehicle, front_gate, self.live, self._forward_flight, self._front_gate_error
+            )
         )
         self.log = FlightLog()
         self.vision = VisionStep(plan, slam, outer, settings.safety, self.log)
@@ -319,6 +321,11 @@ class Mission:
             return
         self._event(f"vision step error: {error.describe()} ({error.consequence})", "ERROR")
         self.console.event(error.traceback.rstrip(), "ERROR")
+
+    def _front_gate_error(self, err: Exception) -> None:
+        """An exception of the forward camera's gate (CNN, FoE), reported as a step error."""
+        stage, consequence = "forward camera gate (CNN, FoE)", "the gate keeps its last state"
+        self._step_error(self.vision.caught(stage, err, consequence))
 
     def _telemetry(self) -> Telemetry:
         """The telemetry a frame is processed with: the newest samples."""

@@ -195,7 +195,7 @@ class VisionStep:
         try:
             pose: SlamPose | None = self.slam.track(frame.image, frame.t_s, q)
         except Exception as err:
-            pose, error = None, self._caught("SLAM track", err, LOST)
+            pose, error = None, self.caught("SLAM track", err, LOST)
         self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
         if pose is None:
             pass
@@ -207,7 +207,7 @@ class VisionStep:
                     pose, ref, telemetry.altitude, telemetry.vz_m_s, yaw, path, now_s
                 )
             except Exception as err:
-                error = self._caught("outer loop (detector, law, x-y hold)", err, LOST)
+                error = self.caught("outer loop (detector, law, x-y hold)", err, LOST)
             else:
                 self.last_vision_z_m = float(pose.pos_m[2])
                 self.last_vision_s = frame.t_s
@@ -230,13 +230,15 @@ class VisionStep:
         try:
             self.slam.update_map()
         except Exception as err:
-            return self._caught("SLAM map update", err, "the map stays as it was")
+            return self.caught("SLAM map update", err, "the map stays as it was")
         return None
 
-    def _caught(self, stage: str, err: Exception, consequence: str) -> StepError:
-        """Count ``err`` (raised in ``stage``) in the log and describe it."""
+    def caught(self, stage: str, err: Exception, consequence: str) -> StepError:
+        """Count ``err`` (raised in ``stage``, with that ``consequence``) in the log and
+        describe it, with its traceback."""
         text = f"{type(err).__name__}: {err}"
         key = f"{stage} failed: {text}"
         count = self.log.step_errors.get(key, 0)
         self.log.step_errors[key] = count + 1
-        return StepError(stage, text, consequence, traceback.format_exc(), first=count == 0)
+        trace = "".join(traceback.format_exception(err))
+        return StepError(stage, text, consequence, trace, first=count == 0)
