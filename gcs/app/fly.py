@@ -251,7 +251,7 @@ async def fly_once(
         result["video_counters"] = source.counters  # an RTP source's
     log = mission.log if mission is not None else None
     if error is not None and log is not None and log.armed:
-        log.events.append(f"flight ended by an error (landed: {log.landed}): {error}")
+        log.events.append(f"t={clock.now():.2f} s: flight ended by an error: {error}")
     if log is None or (error is not None and not log.armed):
         result.update(
             {
