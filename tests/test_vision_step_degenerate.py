@@ -24,7 +24,7 @@ from gcs.app.vision_step import Telemetry, VisionStep
 from gcs.control.outer_loop import AltimeterSample
 from gcs.control.safety import GuardAction
 from gcs.frames.frame import Frame
-from gcs.link.api import Attitude
+from gcs.link.api import HOLD, Attitude
 from sitl.camera.renderer import Renderer
 
 SETTINGS = load_settings(overrides={"rerun.mode": "off"})
@@ -108,3 +108,29 @@ def test_degenerate_frames_give_finite_clamped_commands(
         if out.step is None:  # no pose: the wish is zero velocity
             assert (cmd.vx_m_s, cmd.vy_m_s, cmd.vz_m_s) == (0.0, 0.0, 0.0)
     assert not step.log.step_errors, step.log.step_errors
+
+
+def test_a_raising_law_holds_and_is_counted_once_per_kind(renderer: Renderer) -> None:
+    """A law that raises with a new message every frame: each frame is held as vision lost
+    (zero velocity), the first error is reported, the rest counted under its name."""
+    step = _step(renderer)
+    calls = [0]
+
+    def failing(*_: object) -> float:
+        calls[0] += 1
+        raise ValueError(f"law failed on call {calls[0]}")
+
+    step.outer.controller.update = failing  # type: ignore[method-assign]
+    firsts = []
+    for k in range(1, 7):
+        t = k / 15.0
+        telemetry = Telemetry(AltimeterSample(t, 1.3), 0.0, ATT, t)
+        out = step.step(Frame(t, k, renderer.render([0.0, 0.0, 1.3], LEVEL)), telemetry, t)
+        assert out.step is None and out.error is not None
+        assert out.guarded.command == HOLD
+        firsts.append(out.error.first)
+    assert firsts == [True, False, False, False, False, False]
+    key = "outer loop (detector, law, x-y hold) failed: ValueError: law failed on call 1"
+    assert step.log.step_errors == {key: 6}
+    assert step.log.slam_lost_frames == 0
+    assert step.last_vision_s == 0.0  # the initialisation's: vision is stale for the guard

@@ -156,6 +156,7 @@ class VisionStep:
         self.last_vision_z_m: float | None = None  # the guard's altitude estimate [m]
         self.last_step: StepResult | None = None
         self._wish: VelocitySetpoint = HOLD
+        self._error_keys: dict[tuple[str, str], str] = {}  # (stage, exception type) -> key
 
     def initialise(self, frame: Frame, height: ScaleHeight, attitude: Attitude) -> str | None:
         """Build the metric map from ``frame`` at ``height`` (the log's init time and scale,
@@ -197,9 +198,12 @@ class VisionStep:
         except Exception as err:
             pose, error = None, self.caught("SLAM track", err, LOST)
         self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
-        if pose is None:
-            pass
-        elif pose.ok and telemetry.altitude is not None and telemetry.vz_m_s is not None:
+        if (
+            pose is not None
+            and pose.ok
+            and telemetry.altitude is not None
+            and telemetry.vz_m_s is not None
+        ):
             yaw = att.yaw_rad if att is not None else 0.0
             path = self.plan.path(since)
             try:
@@ -212,7 +216,7 @@ class VisionStep:
                 self.last_vision_z_m = float(pose.pos_m[2])
                 self.last_vision_s = frame.t_s
                 self.last_step = step
-        else:
+        elif error is None:
             self.log.slam_lost_frames += 1
         self._wish = step.wish if step is not None else HOLD
         guarded = self.without_frame(now_s, telemetry.link_rx_s)
@@ -235,10 +239,13 @@ class VisionStep:
 
     def caught(self, stage: str, err: Exception, consequence: str) -> StepError:
         """Count ``err`` (raised in ``stage``, with that ``consequence``) in the log and
-        describe it, with its traceback."""
+        describe it, with its traceback. Errors of one stage and exception type count as one
+        (named by the first one's message), so a message that changes from frame to frame
+        neither floods the report nor grows the log."""
         text = f"{type(err).__name__}: {err}"
-        key = f"{stage} failed: {text}"
-        count = self.log.step_errors.get(key, 0)
-        self.log.step_errors[key] = count + 1
+        kind = (stage, type(err).__name__)
+        first = kind not in self._error_keys
+        key = self._error_keys.setdefault(kind, f"{stage} failed: {text}")
+        self.log.step_errors[key] = self.log.step_errors.get(key, 0) + 1
         trace = "".join(traceback.format_exception(err))
-        return StepError(stage, text, consequence, trace, first=count == 0)
+        return StepError(stage, text, consequence, trace, first)
