@@ -12,10 +12,11 @@ import asyncio
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+import traceback
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TypeVar, cast
 
 import numpy as np
 import yaml
@@ -25,15 +26,15 @@ from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.app.camera_link import CameraLink
 from gcs.app.flight_console import FlightConsole
+from gcs.app.flight_data import FlightLog, FlightResult, Plan
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
-from gcs.app.mission import FlightLog, Mission, MissionError, Plan
+from gcs.app.mission import Mission, MissionError
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.open_video import open_video
 from gcs.frames.video_source import VideoSourceError
 from gcs.link import connect
 from gcs.link.api import Vehicle
-from gcs.link.camera_discovery import discover_video_stream
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
 from gcs.record.flight_log import FlightLogWriter
@@ -49,6 +50,7 @@ SUMMARY_KEYS = (
     *("rmse", "rmse_against", "rmse_vs_slam", "max_error", "climb_m", "precision", "recall"),
     *("slam_ate", "landed"),
 )
+Metrics = Mapping[str, float | int | bool | str]
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
 
 
@@ -66,6 +68,8 @@ class FlyRequest:
     echo: bool = True  # print the live status line and STATUSTEXTs
 
 
+T = TypeVar("T")
+R = TypeVar("R", bound=Mapping[str, object])
 MAVLINK_IMAGES = "mavlink"
 DISCOVER = "discover"
 
@@ -97,8 +101,7 @@ async def resolve_video(vehicle: Vehicle, req: FlyRequest, builtin: bool) -> str
         return None
     if req.video not in (None, DISCOVER):
         return req.video
-    conn = getattr(vehicle, "connection", None)
-    info = None if conn is None else await discover_video_stream(conn)
+    info = await vehicle.cameras.video_stream()
     spec = None if info is None else info.video_spec
     if spec is None and req.video == DISCOVER:
         found = "no camera component announced itself" if info is None else f"uri {info.uri!r}"
@@ -110,10 +113,16 @@ def _percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
 
 
-def jsonable(value: Any) -> Any:
+def jsonable(value: T) -> T | None:
+    """``value``, None for a non-finite float (JSON has no NaN)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def json_safe(result: R) -> R:
+    """``result`` with every non-finite float value None."""
+    return cast(R, {k: jsonable(v) for k, v in result.items()})
 
 
 async def fly_once(
@@ -121,7 +130,7 @@ async def fly_once(
     req: FlyRequest,
     run_dir: Path,
     on_log: Callable[[FlightLog], None] | None = None,
-) -> dict[str, Any]:
+) -> FlightResult:
     """Fly one mission and write its records; returns the run's JSON entry. ``on_log``
     gets the mission's log of a completed flight (benchmarks: per-frame timings)."""
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -212,11 +221,13 @@ async def fly_once(
             console=console,
             arm=req.arm,
         )
-        log = await mission.run()
+        await mission.run()
     except (MissionError, LinkError, VideoSourceError) as err:
         error = str(err)
         console.event(error, "ERROR")
-        log = None
+    except Exception as err:  # a fault of the GCS itself: the vehicle has landed, keep the data
+        error = f"{type(err).__name__}: {err}"
+        console.event(f"unexpected error: {error}\n{traceback.format_exc().rstrip()}", "ERROR")
     finally:
         if camera_link is not None:
             await camera_link.close()
@@ -228,7 +239,7 @@ async def fly_once(
         view.close()
         if sitl is not None:
             await sitl.stop()
-    result: dict[str, Any] = {
+    result: FlightResult = {
         "scenario": scenario.label,
         "controller": req.controller,
         "seed": req.seed,
@@ -237,29 +248,43 @@ async def fly_once(
         "link_lost_packets": vehicle.stats.seq_lost if vehicle is not None else None,
     }
     if source is not None and hasattr(source, "counters"):
-        result["video_counters"] = source.counters
-    if log is None:
+        result["video_counters"] = source.counters  # an RTP source's
+    log = mission.log if mission is not None else None
+    if error is not None and log is not None and log.armed:
+        log.events.append(f"t={clock.now():.2f} s: flight ended by an error: {error}")
+    if log is None or (error is not None and not log.armed):
         result.update(
-            rmse=math.nan,
-            precision=math.nan,
-            recall=math.nan,
-            slam_ate=math.nan,
-            landed=False,
-            error=error,
-            events=events + (mission.log.events if mission is not None else []),
-            preflight=mission.log.preflight if mission is not None else None,
+            {
+                "rmse": math.nan,
+                "precision": math.nan,
+                "recall": math.nan,
+                "slam_ate": math.nan,
+                "landed": False,
+                "error": error,
+                "events": events + (mission.log.events if mission is not None else []),
+                "preflight": mission.log.preflight if mission is not None else None,
+            }
         )
     elif not log.armed:
-        result.update(landed=None, preflight=log.preflight, events=events + log.events, armed=False)
-    else:
-        assert mission is not None  # it flew: log came from it
-        if on_log is not None:
+        result.update(
+            {
+                "landed": None,
+                "preflight": log.preflight,
+                "events": events + log.events,
+                "armed": False,
+            }
+        )
+    else:  # it flew, to the end or until an error (then landed by the mission)
+        assert mission is not None  # log came from it
+        if on_log is not None and error is None:
             on_log(log)
         front_frames = mission.front.frames if mission.front is not None else None
         result.update(flight_scores(scenario, log, plan, front_frames, events))
         result["preflight"] = log.preflight
+        if error is not None:
+            result["error"] = error
         write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)
-    result = {k: jsonable(v) for k, v in result.items()}
+    result = json_safe(result)
     (run_dir / "summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
     return result
 
@@ -276,7 +301,7 @@ def flight_scores(
     plan: Plan,
     front_frames: int | None = None,
     events: Sequence[str] = (),
-) -> dict[str, Any]:
+) -> FlightResult:
     """The scenario's scores, SLAM trajectory error, latency and counts of one flight;
     ``events`` (frame source, calibration) come before the mission's own."""
     traj = trajectory_error(*log.positions())
@@ -295,20 +320,23 @@ def flight_scores(
         "p95_capture_latency_ms": _percentile(log.capture_latency_ms, 95.0),
         "slam_track_median_ms": _percentile(log.slam_track_ms, 50.0),
         "slam_lost_frames": log.slam_lost_frames,
+        "step_errors": log.step_errors,  # vision-step exceptions (held as vision lost) -> times
         "front_camera_frames": front_frames,
         "steps": len(log.rows),
         "events": [*events, *log.events],
     }
 
 
-def write_flight_report(path: Path, title: str, result: dict[str, Any], log: FlightLog) -> None:
+def write_flight_report(
+    path: Path, title: str, result: Mapping[str, object], log: FlightLog
+) -> None:
     """report.md + PNG of one flight: ``result`` holds controller, seed and the scores."""
     label = f"{result['controller']}-s{result['seed']}"
     series = FlightSeries(
         label,
         log.rows.column("t"),
         {c: log.rows.column(c) for c in REPORT_COLUMNS},
-        {k: result[k] for k in SUMMARY_KEYS if k in result},
+        cast(Metrics, {k: result[k] for k in SUMMARY_KEYS if k in result}),
     )
     write_report(
         path, f"{title}, {result['controller']}, seed {result['seed']}", [series], log.events
@@ -320,6 +348,6 @@ def run_dir_for(settings: Settings, req: FlyRequest) -> Path:
     return Path(settings.record.directory) / f"{stamp}-{req.controller}-s{req.seed}"
 
 
-def fly_all(settings: Settings, requests: list[FlyRequest]) -> list[dict[str, Any]]:
+def fly_all(settings: Settings, requests: list[FlyRequest]) -> list[FlightResult]:
     """Fly the requests one after the other (each in its own run directory)."""
     return [asyncio.run(fly_once(settings, r, run_dir_for(settings, r))) for r in requests]
