@@ -74,7 +74,7 @@ def test_refine_recovers_the_window_and_keeps_the_gauge():
     _perturb(slam_map, rng)
     held = [kf.pose for kf in slam_map.keyframes[:2]]
     before = _centre_errors_mm(slam_map, poses)
-    rms = refine_window(camera, slam_map, window=5)
+    rms = refine_window(camera, slam_map, window=5).rms
     after = _centre_errors_mm(slam_map, poses)
     assert before[2:].min() > 3.0  # the perturbation was real
     assert after[2:].max() < 1.0, after  # free keyframes back within 1 mm

@@ -164,11 +164,47 @@ def _sum_by(index: np.ndarray, values: FloatArray, n: int) -> FloatArray:
     return np.stack(sums, axis=1).astype(np.float64).reshape(n, *values.shape[1:])
 
 
+def _damped_step(
+    u: FloatArray,
+    v: FloatArray,
+    g_pose: FloatArray,
+    g_point: FloatArray,
+    coupling_rows: FloatArray,
+    damping: float,
+) -> tuple[FloatArray, FloatArray] | None:
+    """The Marquardt-damped Gauss-Newton step: pose increments (n_kf, 6) and point increments
+    (n_pt, 3) from the pose blocks ``u`` (n_kf, 6, 6), point blocks ``v`` (n_pt, 3, 3), their
+    gradients and the pose-point coupling (n_pt, 6 n_kf, 3). None when the system is singular
+    or the step not finite (Marquardt's scaling leaves a zero diagonal at zero)."""
+    n_kf, k6 = len(u), 6 * len(u)
+    u_d = u + damping * u * np.eye(6)
+    try:
+        v_inv = np.linalg.inv(v + damping * v * np.eye(3))
+        y = coupling_rows @ v_inv  # (n_pt, 6 n_kf, 3)
+        schur = -(
+            y.transpose(1, 0, 2).reshape(k6, -1)
+            @ coupling_rows.transpose(1, 0, 2).reshape(k6, -1).T
+        )
+        for i in range(n_kf):
+            schur[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] += u_d[i]
+        rhs = -g_pose.ravel() + (y @ g_point[:, :, None]).sum(axis=0)[:, 0]
+        d_pose = np.linalg.solve(schur, rhs)
+    except np.linalg.LinAlgError:
+        return None
+    back = g_point + (coupling_rows.transpose(0, 2, 1) @ d_pose)
+    d_point = -(v_inv @ back[:, :, None])[:, :, 0]
+    if not (np.all(np.isfinite(d_pose)) and np.all(np.isfinite(d_point))):
+        return None
+    return d_pose.reshape(n_kf, 6), d_point
+
+
 def solve_schur_lm(
     problem: WindowProblem, state: WindowState, max_iterations: int = MAX_ITERATIONS
-) -> tuple[WindowState, FloatArray]:
+) -> tuple[WindowState, FloatArray, bool]:
     """Levenberg-Marquardt on the iteratively reweighted (Huber) normal equations, the points
-    eliminated by the Schur complement. Returns the adjusted state and its residuals."""
+    eliminated by the Schur complement. Returns the adjusted state, its residuals and whether
+    the solve stopped at a singular system (the state is then the last accepted one: the
+    input when the first system is singular)."""
     n_kf, n_pt = len(problem.free_kf), len(problem.free_pt)
     ks, ps = problem.obs_kf_slot, problem.obs_pt_slot
     has_kf, has_pt = ks >= 0, ps >= 0
@@ -187,24 +223,12 @@ def solve_schur_lm(
         g_point = _sum_by(ps[has_pt], wt_point[has_pt] @ res[has_pt, :, None], n_pt)[:, :, 0]
         pair = ps[both] * n_kf + ks[both]
         coupling = _sum_by(pair, wt_pose[both] @ j_point[both], n_pt * n_kf)
-        k6 = 6 * n_kf
-        coupling_rows = coupling.reshape(n_pt, k6, 3)  # point p: its 6 x 3 block per keyframe
+        coupling_rows = coupling.reshape(n_pt, 6 * n_kf, 3)  # point p: 6 x 3 per keyframe
         while True:
-            u_d = u + damping * u * np.eye(6)
-            v_inv = np.linalg.inv(v + damping * v * np.eye(3))
-            y = coupling_rows @ v_inv  # (n_pt, 6 n_kf, 3)
-            schur = -(
-                y.transpose(1, 0, 2).reshape(k6, -1)
-                @ coupling_rows.transpose(1, 0, 2).reshape(k6, -1).T
-            )
-            for i in range(n_kf):
-                schur[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] += u_d[i]
-            rhs = -g_pose.ravel() + (y @ g_point[:, :, None]).sum(axis=0)[:, 0]
-            d_pose = np.linalg.solve(schur, rhs)
-            back = g_point + (coupling_rows.transpose(0, 2, 1) @ d_pose)
-            d_point = -(v_inv @ back[:, :, None])[:, :, 0]
-            d_pose = d_pose.reshape(n_kf, 6)
-            trial = problem.retract(state, d_pose, d_point)
+            step = _damped_step(u, v, g_pose, g_point, coupling_rows, damping)
+            if step is None:  # singular even damped (a point or keyframe left unconstrained)
+                return state, res, True
+            trial = problem.retract(state, *step)
             trial_res = problem.residuals(trial)
             trial_cost = huber_cost(trial_res)
             if trial_cost < cost:
@@ -212,36 +236,47 @@ def solve_schur_lm(
                 break
             damping *= 10.0
             if damping > 1e6:
-                return state, res
+                return state, res, False
         decrease = cost - trial_cost
         state, cost = trial, trial_cost
         if decrease < MIN_RELATIVE_DECREASE * cost:
             break
         res, j_pose, j_point = problem.linearise(state)
-    return state, problem.residuals(state)
+    return state, problem.residuals(state), False
 
 
-def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> float:
+@dataclass(frozen=True, slots=True)
+class RefineResult:
+    """What one refine did: the RMS normalised residual (0: nothing adjusted) and whether a
+    solve met a singular system (it then kept its last accepted step, or nothing)."""
+
+    rms: float
+    singular: bool
+
+
+def refine_window(camera: CameraModel, slam_map: SlamMap, window: int) -> RefineResult:
     """Adjust the newest ``window`` keyframes and their points in place (see the module
     docstring), as ORB-SLAM does: after a first solve, observations beyond the chi-square gate
     are erased, free points left with fewer than two views are killed, and the window is
-    solved again without them. Returns the RMS normalised residual (0: nothing done)."""
-    rms = 0.0
+    solved again without them. Never raises on a degenerate window: a singular system ends
+    the solve (flagged in the result) and the map keeps its last accepted state."""
+    rms, singular = 0.0, False
     for _ in range(2):
         built = window_problem(camera, slam_map, window)
         if built is None:
-            return rms
+            break
         problem, state = built
-        state, res = solve_schur_lm(problem, state)
+        state, res, stopped = solve_schur_lm(problem, state)
+        singular |= stopped
         for kf_id in problem.free_kf:
             pose = Extrinsics(r_cw=state.r_cw[kf_id], t_cw=state.t_cw[kf_id])
             slam_map.keyframes[kf_id].pose = pose
         slam_map.points_m[problem.free_pt] = state.points_m[problem.free_pt]
         rms = float(np.sqrt(np.mean(res**2)))
         bad = problem.outliers(state)
-        if not bad.any():
-            return rms
+        if stopped or not bad.any():
+            break
         slam_map.erase_observations(problem.obs_kf[bad], problem.obs_pt[bad])
         lonely = problem.free_pt[slam_map.n_observations()[problem.free_pt] < 2]
         slam_map.kill(lonely)
-    return rms
+    return RefineResult(rms, singular)

@@ -86,6 +86,7 @@ class MetricMonoSlam:
         self.keypoints_px: FloatArray = np.zeros((0, 2))  # detected (image) positions
         self._detected_px: FloatArray = self.keypoints_px
         self.inlier_mask: np.ndarray = np.zeros(0, dtype=bool)
+        self.refine_singular = 0  # keyframe refines cut short by a singular system
 
     @property
     def initialised(self) -> bool:
@@ -284,7 +285,8 @@ class MetricMonoSlam:
             other.point_ids[new.idx_a] = ids
         self.map.cull()
         if s.refine:
-            refine_window(self.camera, self.map, s.refine_window)
+            if refine_window(self.camera, self.map, s.refine_window).singular:
+                self.refine_singular += 1
             self._pose = kf.pose
         self._frames_since_keyframe = 0
 
