@@ -1,13 +1,17 @@
 """Connection URLs, parsed into a typed :class:`LinkUrl`: the one parser of the SITL and the GCS.
 
-Accepted forms (mavsdk's convention; the legacy ``udp`` and ``tcp`` mean udpin and tcpout, and
-pymavlink's single-colon spelling ``udpin:HOST:PORT`` is accepted too):
+Accepted forms (mavsdk's convention; the legacy ``udp`` and ``tcp`` mean udpin and tcpout,
+pymavlink's single-colon spelling ``udpin:HOST:PORT`` is accepted too, and MAVProxy's
+``--master`` serial form ``DEVICE[,BAUD]``):
 
 - ``udpin://HOST:PORT``   bind HOST:PORT (empty HOST = 0.0.0.0, port 0 = any free port)
 - ``udpout://HOST:PORT``  send to HOST:PORT from an ephemeral local port
+- ``udpbcast://HOST:PORT`` send to the broadcast address HOST:PORT until a peer answers, then
+  to that peer only (pymavlink's ``udpbcast:``, e.g. ``udpbcast:192.168.1.255:14550``)
 - ``tcpin://HOST:PORT``   listen for TCP clients on HOST:PORT
 - ``tcpout://HOST:PORT``  connect to the TCP server at HOST:PORT
 - ``serial:///dev/ttyX:BAUD``  a tty at BAUD (default 57600); one of :data:`BAUD_RATES`
+- ``/dev/ttyX,BAUD`` or ``/dev/ttyX``  the same tty (MAVProxy's ``--master=/dev/ttyACM0,115200``)
 
 What each side's transport does with a URL is in ``sitl/mavlink/transports.py`` (non-blocking
 sockets for the physics loop) and ``gcs/link/transport.py`` (asyncio).
@@ -19,12 +23,13 @@ import termios
 from dataclasses import dataclass
 from typing import Literal
 
-Scheme = Literal["udpin", "udpout", "tcpin", "tcpout", "serial"]
+Scheme = Literal["udpin", "udpout", "udpbcast", "tcpin", "tcpout", "serial"]
 
 _ALIASES: dict[str, Scheme] = {
     "udp": "udpin",
     "udpin": "udpin",
     "udpout": "udpout",
+    "udpbcast": "udpbcast",
     "tcpin": "tcpin",
     "tcp": "tcpout",
     "tcpout": "tcpout",
@@ -38,8 +43,8 @@ BAUD_RATES: dict[int, int] = {
 """Baud rate -> termios speed constant, for every rate this OS can set on a tty."""
 DEFAULT_BAUD = 57600
 _FORMS = (
-    "udpin://HOST:PORT, udpout://HOST:PORT, tcpin://HOST:PORT, tcpout://HOST:PORT, "
-    "serial:///dev/ttyX:BAUD"
+    "udpin://HOST:PORT, udpout://HOST:PORT, udpbcast://HOST:PORT, tcpin://HOST:PORT, "
+    "tcpout://HOST:PORT, serial:///dev/ttyX:BAUD, /dev/ttyX,BAUD"
 )
 
 
@@ -70,6 +75,13 @@ def _fail(url: str, why: str, lead: str = "bad connection URL") -> LinkUrlError:
 def parse_url(url: str) -> LinkUrl:
     """Parse and validate a connection URL; raise :class:`LinkUrlError` naming it and the fault."""
     text = url.strip()
+    if text.startswith("/"):  # MAVProxy's DEVICE[,BAUD]
+        device, comma, baud_text = text.rpartition(",")
+        if not comma:
+            device, baud_text = text, str(DEFAULT_BAUD)
+        if not baud_text.isdigit():
+            raise _fail(url, f"baud {baud_text!r} is not a number")
+        return _serial(url, device, int(baud_text))
     scheme_text, sep, rest = text.partition("://")
     if not sep:  # pymavlink's "udpin:HOST:PORT"
         scheme_text, sep, rest = text.partition(":")
@@ -110,7 +122,10 @@ def _parse_serial(url: str, rest: str) -> LinkUrl:
         raise _fail(url, "missing serial device, e.g. serial:///dev/ttyUSB0:57600")
     if not device.startswith("/"):
         raise _fail(url, "serial needs an absolute device path, e.g. serial:///dev/ttyUSB0:57600")
-    baud = int(baud_text)
+    return _serial(url, device, int(baud_text))
+
+
+def _serial(url: str, device: str, baud: int) -> LinkUrl:
     if baud not in BAUD_RATES:
         raise _fail(url, f"baud {baud} not supported; supported: {sorted(BAUD_RATES)}")
     return LinkUrl("serial", device=device, baud=baud)

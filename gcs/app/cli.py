@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from gcs.cli_console import make_console, settings_or_exit
+from gcs.cli_console import link_url_or_exit, make_console, settings_or_exit
 
 console = make_console()
 
@@ -96,6 +96,8 @@ def fly(
     except ValueError as err:
         console.print(f"[red]configuration does not fit {scenario}: {err}[/red]", highlight=False)
         raise typer.Exit(2) from None
+    link_url_or_exit(console, "--url", url)
+    link_url_or_exit(console, "--camera-url", camera_url)
     if url is None and (arm or camera_url):
         raise typer.BadParameter("--arm and --camera-url are for a vehicle at --url")
     if url is not None and not arm:

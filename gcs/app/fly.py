@@ -36,6 +36,7 @@ from gcs.link.api import Vehicle
 from gcs.link.camera_discovery import discover_video_stream
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
+from gcs.link.transport import TransportError
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
@@ -213,7 +214,7 @@ async def fly_once(
             arm=req.arm,
         )
         log = await mission.run()
-    except (MissionError, LinkError, VideoSourceError) as err:
+    except (MissionError, LinkError, TransportError, VideoSourceError) as err:
         error = str(err)
         console.event(error, "ERROR")
         log = None
@@ -232,9 +233,10 @@ async def fly_once(
         "scenario": scenario.label,
         "controller": req.controller,
         "seed": req.seed,
-        "files": files,
+        "files": {name: path for name, path in files.items() if Path(path).exists()},
         # sequence gaps of the vehicle's packets as received (mavloss on the .tlog says the same)
         "link_lost_packets": vehicle.stats.seq_lost if vehicle is not None else None,
+        "slam_refine_singular": slam.refine_singular,  # keyframe refines cut short, not raised
     }
     if source is not None and hasattr(source, "counters"):
         result["video_counters"] = source.counters

@@ -53,7 +53,9 @@ class TransportError(OSError):
 
 
 class UdpTransport(asyncio.DatagramProtocol):
-    """udpin (bound, replies to the chosen peer) or udpout (connected to the vehicle)."""
+    """udpin (bound, replies to the chosen peer), udpout (connected to the vehicle) or udpbcast
+    (sends to a broadcast address until the vehicle answers, then to the vehicle, as
+    pymavlink's ``udpbcast:``)."""
 
     datagram = True
 
@@ -71,6 +73,11 @@ class UdpTransport(asyncio.DatagramProtocol):
         try:
             if url.scheme == "udpin":
                 await loop.create_datagram_endpoint(lambda: proto, local_addr=(url.host, url.port))
+            elif url.scheme == "udpbcast":
+                await loop.create_datagram_endpoint(
+                    lambda: proto, local_addr=("0.0.0.0", 0), allow_broadcast=True
+                )
+                proto.peer = (url.host, url.port)
             else:
                 await loop.create_datagram_endpoint(lambda: proto, remote_addr=(url.host, url.port))
                 proto.peer = (url.host, url.port)
@@ -290,7 +297,7 @@ class SerialTransport:
 
 async def open_transport(url: LinkUrl, on_data: OnData) -> Transport:
     """Open the transport for ``url``; raise :class:`TransportError` naming the URL on failure."""
-    if url.scheme in ("udpin", "udpout"):
+    if url.scheme in ("udpin", "udpout", "udpbcast"):
         return await UdpTransport.open(url, on_data)
     if url.scheme in ("tcpin", "tcpout"):
         return await StreamTransport.open(url, on_data)

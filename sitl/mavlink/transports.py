@@ -4,6 +4,7 @@ polled from the physics loop (the GCS's asyncio ones are in ``gcs/link/transport
 - ``udpout://HOST:PORT``  bind an ephemeral local port, send to HOST:PORT and also answer
   every peer that talks to us (PX4 SITL style; mavsdk ``udpin://0.0.0.0:PORT`` sees us).
 - ``udpin://HOST:PORT``   bind HOST:PORT and answer whoever talks to it (``udp://`` too).
+- ``udpbcast://HOST:PORT`` as udpout, to a broadcast address (SO_BROADCAST).
 - ``tcpin://HOST:PORT``   listen, serve any number of clients.
 - ``tcpout://HOST:PORT``  connect (and reconnect every second while refused).
 - ``serial:///dev/ttyX:BAUD`` a tty in raw mode (a pty works for tests).
@@ -86,6 +87,8 @@ class UdpTransport:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 22)
+        if url.scheme == "udpbcast":
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
         bind = (url.host, url.port) if url.scheme == "udpin" else ("0.0.0.0", 0)
         self._sock.bind(bind)
         self._sock.setblocking(False)
@@ -423,7 +426,7 @@ class SerialTransport:
 def open_transport(url: str | LinkUrl) -> Transport:
     """Open the transport a URL names (raises :class:`LinkUrlError` or ``OSError``)."""
     spec = parse_url(url) if isinstance(url, str) else url
-    if spec.scheme == "udpout":
+    if spec.scheme in ("udpout", "udpbcast"):
         return UdpTransport(spec, default_peer=(spec.host, spec.port))
     if spec.scheme == "udpin":
         return UdpTransport(spec, default_peer=None)
