@@ -47,4 +47,3 @@ def link_url_or_exit(console: Console, option: str, url: str | None) -> None:
             soft_wrap=True,
         )
         raise typer.Exit(2)
-
