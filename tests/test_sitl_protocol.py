@@ -202,7 +202,7 @@ def test_request_message_one_shots(rig: LockstepRig) -> None:
     ap = rig.app.settings.autopilot
     assert home.latitude == round(ap.home_lat_deg * 1e7)
     assert home.altitude == round(ap.home_alt_amsl_m * 1000)
-    ack = rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_GPS_RAW_INT)
+    ack = rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_BATTERY_STATUS)
     assert ack.result == mav.MAV_RESULT_UNSUPPORTED
 
 
@@ -222,7 +222,7 @@ def test_set_message_interval(rig: LockstepRig) -> None:
     assert not any(m.get_type() == "ATTITUDE" for m in rig.run(1.0))
     rig.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, att, 0)
     assert intervals_ms("ATTITUDE", 1.0) == {20}
-    ack = rig.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_GPS_RAW_INT, 1e5)
+    ack = rig.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_BATTERY_STATUS, 1e5)
     assert ack.result == mav.MAV_RESULT_UNSUPPORTED
 
 

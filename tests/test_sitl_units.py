@@ -79,8 +79,8 @@ def test_ids_0_and_255_are_rejected(key: str, value: int) -> None:
 
 
 def test_unknown_stream_and_bad_url_are_rejected_by_the_config() -> None:
-    with pytest.raises(ConfigError, match="cannot stream GPS_RAW_INT"):
-        parse_settings({"autopilot": {"stream_rates_hz": {"GPS_RAW_INT": 5}}})
+    with pytest.raises(ConfigError, match="cannot stream BATTERY_STATUS"):
+        parse_settings({"autopilot": {"stream_rates_hz": {"BATTERY_STATUS": 5}}})
     with pytest.raises(ConfigError, match=re.escape("autopilot.urls")):
         parse_settings({"autopilot": {"urls": ["udpout://127.0.0.1"]}})
 
@@ -187,7 +187,7 @@ def test_scheduler_rates_interval_changes_and_no_burst() -> None:
     assert s.set_interval_us(att, 0, 3.0)  # back to the default
     assert s.interval_us(att) == 20_000
     assert s.due(10.0).count(att) == 1  # a late caller gets one message, not a burst
-    assert not s.set_interval_us(mav.MAVLINK_MSG_ID_GPS_RAW_INT, 1000, 3.0)
+    assert not s.set_interval_us(mav.MAVLINK_MSG_ID_BATTERY_STATUS, 1000, 3.0)
 
 
 # -- setpoints ----------------------------------------------------------------------------------

@@ -40,6 +40,7 @@ STREAMABLE: dict[str, int] = {
     "SYSTEM_TIME": mav.MAVLINK_MSG_ID_SYSTEM_TIME,
     "GLOBAL_POSITION_INT": mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
     "EKF_STATUS_REPORT": 193,  # ardupilotmega dialect: ArduPilot's estimator health
+    "GPS_RAW_INT": mav.MAVLINK_MSG_ID_GPS_RAW_INT,  # the ArduPilot personality's SITL GPS
 }
 """Messages the vehicle can stream, by MAVLink name."""
 

@@ -24,7 +24,15 @@ from pymavlink.dialects.v20 import common as mav
 from core.mavlink.encodings import CopterMode, number_name
 from sitl.mavlink.flight import Behaviour, Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
-from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied, failed
+from sitl.mavlink.personality import (
+    ACCEPTED,
+    Notify,
+    Outcome,
+    Personality,
+    StatusBits,
+    denied,
+    failed,
+)
 
 SUPPORTED = frozenset(
     {
@@ -46,6 +54,8 @@ ARMABLE = frozenset(
         CopterMode.POSHOLD,
     }
 )
+ARMING_CHECK_ALL = 1
+"""ARMING_CHECK's default: bit 0, every check (``libraries/AP_Arming/AP_Arming.cpp``)."""
 GUIDED_FLAG_MODES = frozenset(
     {CopterMode.GUIDED, CopterMode.LOITER, CopterMode.POSHOLD, CopterMode.BRAKE}
 )
@@ -62,7 +72,7 @@ class ArduCopter(Personality):
     unknown_interval: ClassVar[Outcome] = Outcome(mav.MAV_RESULT_DENIED)
     data_stream_groups: ClassVar[dict[int, tuple[str, ...]]] = {
         mav.MAV_DATA_STREAM_RAW_SENSORS: ("SCALED_PRESSURE",),
-        mav.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS",),
+        mav.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "GPS_RAW_INT"),
         mav.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"),
         mav.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE",),
         mav.MAV_DATA_STREAM_EXTRA3: ("DISTANCE_SENSOR", "EKF_STATUS_REPORT"),
@@ -71,6 +81,7 @@ class ArduCopter(Personality):
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)
         self.mode: int = CopterMode.STABILIZE
+        self.arming_check = ARMING_CHECK_ALL
 
     @property
     def mode_name(self) -> str:
@@ -164,9 +175,37 @@ class ArduCopter(Personality):
                 f"Guided: no target for {self.failsafe.guid_timeout_s:g} s, stopping",
             )
 
+    def prearm_checks_enabled(self) -> bool:
+        return self.arming_check != 0
+
+    def sys_status_bits(self) -> StatusBits:
+        """As ``GCS::update_sensor_status_flags`` (libraries/GCS_MAVLink/GCS.cpp): GEOFENCE
+        healthy whenever the fence has not failed (no fence here: not present, never
+        breached; MAVProxy says "fence breach" when the bit is missing), PREARM_CHECK present,
+        enabled when ARMING_CHECK is not 0 and healthy when armed or the checks pass."""
+        prearm = mav.MAV_SYS_STATUS_PREARM_CHECK
+        passing = self.vehicle.armed or self.prearm_refusal() is None
+        return StatusBits(
+            present=prearm,
+            enabled=prearm if self.prearm_checks_enabled() else 0,
+            healthy=mav.MAV_SYS_STATUS_GEOFENCE | (prearm if passing else 0),
+        )
+
+    def _set_arming_check(self, value: float) -> str | None:
+        self.arming_check = int(value)
+        return None
+
     def parameters(self) -> list[Param]:
         fs = self.failsafe
         return [
+            Param(
+                "ARMING_CHECK",
+                lambda: float(self.arming_check),
+                self._set_arming_check,
+                0,
+                2**20 - 1,
+                integer=True,
+            ),
             self.settings_param("GUID_TIMEOUT", fs, "guid_timeout_s", 0.1, 5.0),
             self.settings_param("DISARM_DELAY", fs, "disarm_preflight_s", 0, 127, integer=True),
             *self.limit_params(

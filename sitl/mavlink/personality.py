@@ -40,6 +40,15 @@ class Outcome:
 ACCEPTED = Outcome(mav.MAV_RESULT_ACCEPTED)
 
 
+@dataclass(frozen=True, slots=True)
+class StatusBits:
+    """MAV_SYS_STATUS bits a personality adds to SYS_STATUS beyond the simulated sensors."""
+
+    present: int = 0
+    enabled: int = 0
+    healthy: int = 0
+
+
 def denied(reason: str) -> Outcome:
     return Outcome(mav.MAV_RESULT_DENIED, reason)
 
@@ -156,6 +165,21 @@ class Personality(ABC):
         """The personality's named parameters (firmware names)."""
 
     @abstractmethod
+    def sys_status_bits(self) -> StatusBits:
+        """What this autopilot reports in SYS_STATUS besides the sensors (fence, pre-arm)."""
+
+    def prearm_checks_enabled(self) -> bool:
+        """False when the pre-arm checks are switched off (ArduPilot's ARMING_CHECK 0)."""
+        return True
+
+    def prearm_refusal(self) -> str | None:
+        """Why arming would be refused now (an unhealthy sensor, the mode), or None."""
+        unhealthy = self.settings.autopilot.unhealthy_sensors
+        if unhealthy and self.prearm_checks_enabled():
+            return f"PreArm: {', '.join(unhealthy)} unhealthy"
+        return self.arming_refusal()
+
+    @abstractmethod
     def _on_event(self, now_s: float, event: Event) -> None:
         """React to a finished take-off or a touchdown."""
 
@@ -175,10 +199,7 @@ class Personality(ABC):
             return ACCEPTED
         if not v.on_ground and not force:
             return denied("Arming denied: vehicle is in the air")
-        unhealthy = self.settings.autopilot.unhealthy_sensors
-        refusal = (
-            f"PreArm: {', '.join(unhealthy)} unhealthy" if unhealthy else self.arming_refusal()
-        )
+        refusal = self.prearm_refusal()
         if refusal is not None and not force:
             return denied(refusal)
         v.arm()

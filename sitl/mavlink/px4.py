@@ -9,7 +9,8 @@
   example (one set_velocity_ned, then start) works. Losing setpoints for COM_OF_LOSS_T
   seconds triggers the failsafe: Hold for COM_FAIL_ACT_T seconds, then the COM_OBL_RC_ACT
   action (Land, or keep Hold).
-- Take-off (AUTO_TAKEOFF) climbs to MIS_TAKEOFF_ALT (or NAV_TAKEOFF's param7, AMSL) and then
+- Take-off (AUTO_TAKEOFF) climbs MIS_TAKEOFF_ALT (or to NAV_TAKEOFF's param7, AMSL, never below the
+  current altitude: a lower one is raised to it with a warning, as Navigator does) and then
   switches to Hold (AUTO_LOITER), as PX4 does. Auto-disarm after landing (COM_DISARM_LAND) and
   when no take-off follows arming (COM_DISARM_PRFLT).
 - Without a manual control link the manual modes (MANUAL, STABILIZED, ACRO) are refused;
@@ -32,7 +33,14 @@ from core.mavlink.encodings import (
 )
 from sitl.mavlink.flight import Event, VelocityTarget
 from sitl.mavlink.params import Encoding, Param
-from sitl.mavlink.personality import ACCEPTED, Notify, Outcome, Personality, denied
+from sitl.mavlink.personality import (
+    ACCEPTED,
+    Notify,
+    Outcome,
+    Personality,
+    StatusBits,
+    denied,
+)
 
 Mode = tuple[int, int]
 """(main, sub) as in :mod:`core.mavlink.encodings`; sub is 0 outside AUTO."""
@@ -96,8 +104,9 @@ class Px4(Personality):
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
         return base, custom_mode(self.mode)
 
-    def _enter(self, mode: Mode) -> None:
-        """Switch mode and start its behaviour."""
+    def _enter(self, mode: Mode, takeoff_target_m: float | None = None) -> None:
+        """Switch mode and start its behaviour (take-off: to ``takeoff_target_m`` above home,
+        or MIS_TAKEOFF_ALT above the current altitude)."""
         self.mode = mode
         d = self.director
         if mode == LAND:
@@ -105,7 +114,13 @@ class Px4(Personality):
         elif mode == OFFBOARD:
             d.follow(self.setpoints.latest)
         elif mode == TAKEOFF:
-            d.takeoff(self.takeoff_alt_m)
+            if takeoff_target_m is None:
+                takeoff_target_m = float(self.vehicle.estimate.pos_m[2]) + self.takeoff_alt_m
+                self.notify(
+                    mav.MAV_SEVERITY_INFO,
+                    f"Using default takeoff altitude: {self.takeoff_alt_m:.1f} m",
+                )
+            d.takeoff(takeoff_target_m)
         else:
             d.hold()
 
@@ -135,18 +150,25 @@ class Px4(Personality):
         return decode_custom_mode(custom_mode)
 
     def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
+        """As PX4's Navigator (``src/modules/navigator/takeoff.cpp``,
+        ``Takeoff::set_takeoff_position``): param7 is the target AMSL; a target below the
+        current altitude is raised to it ("Already higher than takeoff altitude", critical:
+        the vehicle stays where it is), none (NaN) means MIS_TAKEOFF_ALT above it ("Using
+        default takeoff altitude"). Commander accepts the command once armed."""
         v = self.vehicle
         if not v.armed:
             return denied("Takeoff denied: disarmed")
         if not v.on_ground:
             return denied("Takeoff denied: already flying")
-        if math.isfinite(altitude_param):
-            altitude = altitude_param - self.settings.autopilot.home_alt_amsl_m
-            if altitude < self.limits.takeoff_acceptance_m:
-                return denied(f"Takeoff denied: {altitude_param:g} m AMSL is below home + 0.1 m")
-            self.takeoff_alt_m = altitude
         self._failsafe_since_s = None
-        self._enter(TAKEOFF)
+        target = None
+        if math.isfinite(altitude_param):
+            target = altitude_param - self.settings.autopilot.home_alt_amsl_m
+            here = float(v.estimate.pos_m[2])
+            if target < here:  # "let's not go down"
+                target = here
+                self.notify(mav.MAV_SEVERITY_CRITICAL, "Already higher than takeoff altitude")
+        self._enter(TAKEOFF, target)
         return ACCEPTED
 
     def land(self, now_s: float) -> Outcome:
@@ -161,6 +183,13 @@ class Px4(Personality):
         if self.mode == OFFBOARD and self._failsafe_since_s is None:
             self.director.follow(target)
         return ACCEPTED
+
+    def sys_status_bits(self) -> StatusBits:
+        """As PX4's SYS_STATUS stream (``src/modules/mavlink/streams/SYS_STATUS.hpp``):
+        PREARM_CHECK in the health word only, set when the current mode can be armed; no
+        GEOFENCE bits (PX4 reports its geofence elsewhere)."""
+        can_arm = self.prearm_refusal() is None
+        return StatusBits(healthy=mav.MAV_SYS_STATUS_PREARM_CHECK if can_arm else 0)
 
     def arming_refusal(self) -> str | None:
         if self.mode == OFFBOARD and not self.setpoints.latest:

@@ -15,6 +15,7 @@ from pymavlink.dialects.v20 import common as mav
 from sitl.mavlink.camera_component import CameraComponent
 from sitl.mavlink.commands import CommandHandler
 from sitl.mavlink.endpoint import Endpoint, Inbound
+from sitl.mavlink.ftp import ftp_reply
 from sitl.mavlink.params import ParamTable, decode_name
 from sitl.mavlink.personality import Personality
 from sitl.mavlink.setpoints import decode_velocity_setpoint
@@ -56,6 +57,7 @@ class Router:
             "TIMESYNC": self._timesync,
             "MISSION_REQUEST_LIST": self._mission_list,
             "REQUEST_DATA_STREAM": self._data_stream,
+            "FILE_TRANSFER_PROTOCOL": self._ftp,
         }
 
     def handle(self, inbound: Inbound) -> None:
@@ -88,6 +90,12 @@ class Router:
             self.endpoint.statustext(mav.MAV_SEVERITY_WARNING, reason)
 
     # -- handlers ---------------------------------------------------------------------------------
+
+    def _ftp(self, inbound: Inbound) -> None:
+        """MAVFTP: this vehicle has no files (``sitl/mavlink/ftp.py``)."""
+        reply = ftp_reply(inbound.msg)
+        if reply is not None:
+            inbound.link.reply(inbound.stream, reply)
 
     def _data_stream(self, inbound: Inbound) -> None:
         """ArduPilot's REQUEST_DATA_STREAM: every message of the group (MAV_DATA_STREAM_ALL:

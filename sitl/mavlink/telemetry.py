@@ -47,6 +47,8 @@ RANGE_MIN_CM, RANGE_MAX_CM = 10, 500
 SEA_LEVEL_PA = 101_325.0
 FLIGHT_SW_VERSION = {"px4": (1, 15, 0), "ardupilot": (4, 5, 0)}
 UINT16_MAX = 65535
+GPS_SATELLITES = 15  # ArduPilot's simulator GPS driver (libraries/AP_GPS/AP_GPS_SITL.cpp)
+GPS_DOP_CENTI = 100  # HDOP/VDOP x 100, the same driver's
 EKF_STATUS_REPORT_ID = apm.MAVLINK_MSG_ID_EKF_STATUS_REPORT
 
 
@@ -102,6 +104,7 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
             mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self.global_position_int,
             EKF_STATUS_REPORT_ID: self.ekf_status_report,
+            mav.MAVLINK_MSG_ID_GPS_RAW_INT: self.gps_raw_int,
         }
         # a view with only ``.vehicle`` (the JSON physics' companion link) publishes everything
         unpublished: frozenset[str] = getattr(personality, "unpublished", frozenset())
@@ -132,12 +135,18 @@ class Telemetry:
         )
 
     def sys_status(self, now_s: float) -> Any:
+        """Sensors present / enabled / healthy, plus the personality's own status bits (e.g.
+        ArduPilot's GEOFENCE health and PREARM_CHECK), load and the endpoint's counters."""
         c = self.counters
         unhealthy = sensor_bits(self.personality.settings.autopilot.unhealthy_sensors, SENSORS)
+        enabled = SENSORS
+        if not self.vehicle.armed:
+            enabled &= ~mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+        extra = self.personality.sys_status_bits()
         return mav.MAVLink_sys_status_message(
-            SENSORS,
-            SENSORS if self.vehicle.armed else SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS,
-            SENSORS & ~unhealthy,
+            SENSORS | extra.present,
+            enabled | extra.enabled,
+            (SENSORS & ~unhealthy) | extra.healthy,
             _u16(round(1000.0 * self._load())),
             UINT16_MAX,  # battery not simulated: voltage unknown
             -1,
@@ -185,6 +194,27 @@ class Telemetry:
             round(ve * 100.0),
             round(vd * 100.0),
             round(math.degrees(yaw) % 360.0 * 100.0),
+        )
+
+    def gps_raw_int(self, now_s: float) -> Any:
+        """The simulated GPS as ArduPilot's ``AP_GPS::send_mavlink_gps_raw`` reports it: a 3D
+        fix at the true position with 15 satellites and HDOP/VDOP 1.0 as ArduPilot's simulator
+        GPS driver (``libraries/AP_GPS/AP_GPS_SITL.cpp``), ground speed [cm/s], course [cdeg]."""
+        truth = self.vehicle.truth
+        geo = world_to_geodetic(truth.pos_m, self.home)
+        vn, ve, _ = world_to_ned(truth.vel_m_s)
+        course = math.degrees(math.atan2(ve, vn)) % 360.0
+        return mav.MAVLink_gps_raw_int_message(
+            round(now_s * 1e6),
+            mav.GPS_FIX_TYPE_3D_FIX,
+            round(geo.lat_deg * 1e7),
+            round(geo.lon_deg * 1e7),
+            round(geo.alt_amsl_m * 1000.0),
+            GPS_DOP_CENTI,
+            GPS_DOP_CENTI,
+            round(math.hypot(vn, ve) * 100.0),
+            round(course * 100.0),
+            GPS_SATELLITES,
         )
 
     def ekf_status_report(self, now_s: float) -> Any:
