@@ -32,7 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         metavar="URL",
         help="link (repeatable; replaces autopilot.urls): udpout://HOST:PORT, udpin://HOST:PORT, "
-        "tcpin://HOST:PORT, tcpout://HOST:PORT, serial:///dev/ttyX:BAUD",
+        "udpbcast://HOST:PORT, tcpin://HOST:PORT, tcpout://HOST:PORT, serial:///dev/ttyX:BAUD "
+        "(or /dev/ttyX,BAUD)",
     )
     p.add_argument("--speed", type=float, metavar="X", help="real-time speed factor")
     p.add_argument("--lockstep", action="store_true", help="no pacing: run as fast as possible")
