@@ -111,6 +111,20 @@ class PreflightSettings(Strict):
 
     stream_window_s: float = Field(2.0, gt=0.0, description="stream rates measured over this")
     min_rate_hz: float = Field(2.0, gt=0.0, description="a stream slower than this is missing")
+    min_stream_rate_fraction: float = Field(
+        0.5,
+        gt=0.0,
+        le=1.0,
+        description="a stream measured below this fraction of the rate asked for was lowered "
+        "(a router, another GCS, a slow link): preflight refuses (stream_rate_action) when the "
+        "control loop uses it, else warns; in flight it is asked for again",
+    )
+    stream_rate_action: Literal["refuse", "warn"] = Field(
+        "refuse", description="what preflight does when a stream the control loop uses is low"
+    )
+    stream_watch_period_s: float = Field(
+        5.0, gt=0.0, description="in flight, rates are measured and re-requested this often"
+    )
     health_timeout_s: float = Field(60.0, gt=0.0, description="wait this long for health")
     origin_wait_s: float = Field(
         15.0, ge=0.0, description="ArduPilot: wait this long for a GPS before setting the origin"

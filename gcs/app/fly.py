@@ -28,6 +28,7 @@ from gcs.app.flight_console import FlightConsole
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
 from gcs.app.mission import FlightLog, Mission, MissionError, Plan
+from gcs.app.stream_rates import changes_as_dicts
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.open_video import open_video
 from gcs.frames.video_source import VideoSourceError
@@ -297,6 +298,7 @@ def flight_scores(
         "p95_capture_latency_ms": _percentile(log.capture_latency_ms, 95.0),
         "slam_track_median_ms": _percentile(log.slam_track_ms, 50.0),
         "slam_lost_frames": log.slam_lost_frames,
+        "stream_changes": changes_as_dicts(log.stream_changes),
         "front_camera_frames": front_frames,
         "steps": len(log.rows),
         "events": [*events, *log.events],

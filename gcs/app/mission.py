@@ -28,6 +28,7 @@ from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, Truth, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.slam_scale import ScaleHeight, scale_height
+from gcs.app.stream_rates import StreamChange, StreamWatch
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.control.planar_hold import STAY, PathPoint
@@ -140,6 +141,7 @@ class FlightLog:
     landed: bool = False
     armed: bool = False
     slam_lost_frames: int = 0
+    stream_changes: list[StreamChange] = field(default_factory=list)  # lowered, asked again
     preflight: dict[str, Any] | None = None
     slam_scale: dict[str, Any] | None = None  # ScaleHeight.as_dict of the SLAM initialisation
     truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled
@@ -402,9 +404,26 @@ class Mission:
         finally:
             self._check_tasks()
         self.log.preflight = report.as_dict()
+        self._watch_streams(report.requested_hz)
         assert report.altitude_source is not None and report.vz_source is not None
         self._altitude_source = report.altitude_source
         self.live.follow_altitude(report.altitude_source, report.vz_source)
+
+    def _watch_streams(self, requested_hz: dict[str, float]) -> None:
+        """From now on, streams lowered by a router or another GCS are asked for again and
+        listed in ``log.stream_changes`` (gcs/app/stream_rates.py)."""
+        p = self.settings.preflight
+        watch = StreamWatch(
+            self.vehicle,
+            requested_hz,
+            p.min_stream_rate_fraction,
+            p.stream_watch_period_s,
+            self._wall,
+            self.clock.now,
+            self._event,
+        )
+        self.log.stream_changes = watch.changes  # the watch appends as it finds them
+        self._tasks.append(asyncio.create_task(watch.run()))
 
     async def _take_off(self) -> None:
         self.phase = "take-off"

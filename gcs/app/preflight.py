@@ -2,7 +2,12 @@
 
 1. Streams: every message the flight needs is asked for at the rate it needs
    (MAV_CMD_SET_MESSAGE_INTERVAL; on ArduPilot REQUEST_DATA_STREAM for what it refuses), then
-   the rates obtained are measured over ``stream_window_s`` of vehicle time.
+   the rates obtained are measured over ``stream_window_s`` of vehicle time (from the
+   messages' timestamps, ``gcs/app/stream_rates.py``). A stream below
+   ``min_stream_rate_fraction`` of its request was lowered (a router such as MAVProxy's
+   ``--streamrate 4``, another GCS, a slow link): refused when the control loop uses it
+   (ATTITUDE, the altitude and vertical-speed sources; ``stream_rate_action: warn`` only
+   warns), warned otherwise.
 2. Altitude: y_r comes from the first source the autopilot publishes at >= ``min_rate_hz``:
    ALTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT.relative_alt, DISTANCE_SENSOR (said so);
    y_i from LOCAL_POSITION_NED / GLOBAL_POSITION_INT, or with ``vertical_speed: vision`` the
@@ -31,7 +36,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import math
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +47,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from core.camera.calibration import CalibrationError
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
+from gcs.app.stream_rates import RateMeter, request_rate, shortfalls
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
 from gcs.link.modes import Autopilot
 from gcs.link.telemetry import ALTITUDE_CONVERTERS, distance_sensor
@@ -99,6 +104,7 @@ class PreflightReport:
     requested_hz: dict[str, float] = field(default_factory=dict)
     request_result: dict[str, str] = field(default_factory=dict)  # ACCEPTED, DENIED, ...
     obtained_hz: dict[str, float] = field(default_factory=dict)
+    low_streams: dict[str, float] = field(default_factory=dict)  # below the fraction asked
     altitude_source: AltitudeSource | None = None
     vz_source: str | None = None
     origin_set: bool = False
@@ -113,6 +119,7 @@ class PreflightReport:
             "requested_hz": self.requested_hz,
             "request_result": self.request_result,
             "obtained_hz": {k: round(v, 2) for k, v in self.obtained_hz.items()},
+            "low_streams": self.low_streams,
             "altitude_source": self.altitude_source,
             "vz_source": self.vz_source,
             "origin_set": self.origin_set,
@@ -191,39 +198,58 @@ class Preflight:
         self.init_altitude_m = init_altitude_m
         self._attitude_q = attitude_q
         self.report = PreflightReport()
-        self._counts: Counter[str] = Counter()
 
     # ---- streams --------------------------------------------------------------------------
     async def request_streams(self) -> None:
-        setup, ap = self.vehicle.setup, self.vehicle.autopilot
-        for name, rate_hz in stream_needs(ap, self.settings).items():
+        for name, rate_hz in stream_needs(self.vehicle.autopilot, self.settings).items():
             self.report.requested_hz[name] = rate_hz
-            try:
-                await setup.set_message_interval(name, rate_hz)
-                result = "ACCEPTED"
-            except CommandError as err:
-                result = err.result or "NO ACK"
-                if ap is Autopilot.ARDUPILOT and setup.request_data_stream(name, rate_hz):
-                    result += " -> REQUEST_DATA_STREAM"
-            self.report.request_result[name] = result
-
-    def _count(self, msg: Any) -> None:
-        self._counts[msg.get_type()] += 1
+            self.report.request_result[name] = await request_rate(self.vehicle, name, rate_hz)
 
     async def measure_rates(self, window_s: float) -> dict[str, float]:
         """Messages per vehicle second of every requested message over ``window_s``."""
-        names = list(self.report.requested_hz)
-        self._counts.clear()
-        for name in names:
-            self.vehicle.raw.add_listener(name, self._count)
+        meter = RateMeter(self.vehicle, self.report.requested_hz)
+        meter.start()
         try:
             await asyncio.sleep(self._wall(window_s))
         finally:
-            for name in names:
-                self.vehicle.raw.remove_listener(name, self._count)
-        rates = {name: self._counts[name] / window_s for name in names}
+            meter.stop()
+        rates = meter.rates(window_s)
         self.report.obtained_hz = rates
         return rates
+
+    def check_rate_fractions(self) -> None:
+        """Refuse (or warn) when a stream the control loop uses arrives below
+        ``min_stream_rate_fraction`` of its request; warn for the others."""
+        p = self.p
+        low = shortfalls(
+            self.report.requested_hz,
+            self.report.obtained_hz,
+            p.min_stream_rate_fraction,
+            p.stream_window_s,
+        )
+        self.report.low_streams = {s.name: round(s.got_hz, 2) for s in low}
+        if not low:
+            return
+        assert self.report.altitude_source is not None  # choose_sources ran
+        used = {"ATTITUDE", ALTITUDE_MESSAGES[self.report.altitude_source]}
+        if p.vertical_speed == "autopilot" and self.report.vz_source is not None:
+            used.add(self.report.vz_source)
+        critical = [s for s in low if s.name in used]
+        why = (
+            f"streams below {p.min_stream_rate_fraction:.0%} of the rate asked for: "
+            + "; ".join(s.text() for s in low)
+            + ". Something on the link lowered them (a router: MAVProxy's --streamrate "
+            "defaults to 4 Hz, use --streamrate=-1; another GCS; a link too slow for them)"
+        )
+        if critical:
+            why += (
+                f". The control loop uses {', '.join(s.name for s in critical)}: its altitude, "
+                "vertical speed and the SLAM attitude hint would be that stale"
+            )
+            if p.stream_rate_action == "refuse":
+                raise PreflightRefused(why + " (preflight.stream_rate_action: warn to fly anyway)")
+        self.report.notes.append(why)
+        self._event(why, "WARN")
 
     def choose_sources(self, rates: dict[str, float]) -> None:
         ok = {name for name, hz in rates.items() if hz >= self.p.min_rate_hz}
@@ -406,6 +432,7 @@ class Preflight:
         await self.check_gcs_failsafe(self.settings.link.own_system)
         await self.wait_healthy(texts)
         self.choose_sources(await self.measure_rates(self.p.stream_window_s))
+        self.check_rate_fractions()
         self._event(
             f"streams: {self._rates_text()}; altitude from {self.report.altitude_source} "
             f"({ALTITUDE_MESSAGES[self.report.altitude_source]}), vertical speed from "  # type: ignore[index]

@@ -42,6 +42,7 @@ VIDEO_JPEG_QUALITY = 95
 """Recorded video frames are JPEG (the image protocol's type), so a replay of a video-source
 flight sees them slightly changed, not bit-identical."""
 
+
 class TlogNotes:
     """Packs GCS records from ``system``/``component`` into ``tlog``, numbering them."""
 
