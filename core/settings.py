@@ -122,8 +122,12 @@ class PreflightSettings(Strict):
     stream_rate_action: Literal["refuse", "warn"] = Field(
         "refuse", description="what preflight does when a stream the control loop uses is low"
     )
-    stream_watch_period_s: float = Field(
-        5.0, gt=0.0, description="in flight, rates are measured and re-requested this often"
+    stream_hold_s: float = Field(
+        20.0,
+        ge=0.0,
+        description="a vehicle at --url: the rates are watched this long after the request "
+        "before arming (MAVProxy re-sends its --streamrate every 15 s); the watch measures "
+        "every stream_window_s, in flight too",
     )
     health_timeout_s: float = Field(60.0, gt=0.0, description="wait this long for health")
     origin_wait_s: float = Field(

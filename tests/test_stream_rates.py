@@ -1,8 +1,8 @@
 """Stream rates verified against the requests: a second ground station on the vehicle's link
 (a raw pymavlink peer doing what MAVProxy's default ``--streamrate 4`` does: REQUEST_DATA_STREAM
 ALL at 4 Hz, again every second) lowers the ArduPilot personality's streams; preflight refuses
-with the measured rates (or warns when told to), and in flight the watch asks again and lists
-the change. The built-in SITL runs in its own process on udpin, as a vehicle would."""
+with the measured rates (or warns when told to), and the watch (from the request on, in
+flight too) asks again for a stream that was good and fell, and lists the change. The built-in SITL runs in its own process on udpin, as a vehicle would."""
 
 from __future__ import annotations
 
@@ -118,6 +118,7 @@ def test_the_watch_asks_again_for_a_lowered_stream_and_lists_it(tmp_path: Path):
                 lambda text, level="INFO": events.append(text),
             )  # fmt: skip
             task = asyncio.create_task(watch.run())
+            await asyncio.sleep(2.5)  # one period at the rate asked: the watch saw it good
             with StreamLowerer(port, LOWERED_HZ, repeat=False):
                 await asyncio.sleep(4.5)  # lowered, seen within a period, asked again
             meter = RateMeter(vehicle, ["ATTITUDE"])

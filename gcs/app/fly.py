@@ -129,6 +129,10 @@ async def fly_once(
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario = fly_scenario(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
+    if req.url is None:  # the built-in SITL on its own link: no router can lower the rates
+        settings = settings.model_copy(
+            update={"preflight": settings.preflight.model_copy(update={"stream_hold_s": 0.0})}
+        )
     flown = settings.model_dump(mode="json", exclude={"link": {"signing_key_hex"}})  # no secret
     (run_dir / SETTINGS_FILE).write_text(  # what `gcs replay` reruns the flight with
         yaml.safe_dump(flown, sort_keys=False), encoding="utf-8"

@@ -28,7 +28,7 @@ from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, Truth, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.slam_scale import ScaleHeight, scale_height
-from gcs.app.stream_rates import StreamChange, StreamWatch
+from gcs.app.stream_rates import StreamChange
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.outer_loop import OuterLoopStep, StepResult, VisionStepRecord
 from gcs.control.planar_hold import STAY, PathPoint
@@ -389,6 +389,7 @@ class Mission:
             self.settings,
             self.pump,
             self._wall,
+            self.clock.now,
             self._event,
             self.plan.init_altitude_m,
             lambda: attitude_quaternion(self.live.attitude) if self.live.attitude else None,
@@ -402,28 +403,14 @@ class Mission:
             self.log.preflight = check.report.as_dict()
             raise MissionError(f"refusing to arm: {err}") from None
         finally:
+            if check.watch is not None:  # it goes on in flight: lowered streams asked again
+                self.log.stream_changes = check.watch.changes
+                self._tasks.append(check.watch_task)  # type: ignore[arg-type]
             self._check_tasks()
         self.log.preflight = report.as_dict()
-        self._watch_streams(report.requested_hz)
         assert report.altitude_source is not None and report.vz_source is not None
         self._altitude_source = report.altitude_source
         self.live.follow_altitude(report.altitude_source, report.vz_source)
-
-    def _watch_streams(self, requested_hz: dict[str, float]) -> None:
-        """From now on, streams lowered by a router or another GCS are asked for again and
-        listed in ``log.stream_changes`` (gcs/app/stream_rates.py)."""
-        p = self.settings.preflight
-        watch = StreamWatch(
-            self.vehicle,
-            requested_hz,
-            p.min_stream_rate_fraction,
-            p.stream_watch_period_s,
-            self._wall,
-            self.clock.now,
-            self._event,
-        )
-        self.log.stream_changes = watch.changes  # the watch appends as it finds them
-        self._tasks.append(asyncio.create_task(watch.run()))
 
     async def _take_off(self) -> None:
         self.phase = "take-off"

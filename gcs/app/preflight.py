@@ -47,7 +47,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from core.camera.calibration import CalibrationError
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
-from gcs.app.stream_rates import RateMeter, request_rate, shortfalls
+from gcs.app.stream_rates import RateMeter, StreamWatch, request_rate, shortfalls
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
 from gcs.link.modes import Autopilot
 from gcs.link.telemetry import ALTITUDE_CONVERTERS, distance_sensor
@@ -91,6 +91,12 @@ def stream_needs(autopilot: Autopilot, settings: Settings) -> dict[str, float]:
     else:
         needs |= {"ALTITUDE": 10.0, "ESTIMATOR_STATUS": 2.0}
     return needs
+
+
+LOWERED_BY = (
+    "Something on the link lowered them (a router: MAVProxy's --streamrate defaults to 4 Hz and "
+    "is re-sent every 15 s, use --streamrate=-1; another GCS; a link too slow for them)"
+)
 
 
 class PreflightRefused(RuntimeError):
@@ -185,11 +191,14 @@ class Preflight:
         settings: Settings,
         pump: FramePump,
         wall: Callable[[float], float],
+        now: Callable[[], float],
         event: Callable[..., None],
         init_altitude_m: float,
         attitude_q: Callable[[], Any],
     ) -> None:
+        """``wall``: vehicle seconds -> wall seconds; ``now``: vehicle time [s]."""
         self.vehicle = vehicle
+        self._now = now
         self.settings = settings
         self.p: PreflightSettings = settings.preflight
         self.pump = pump
@@ -198,12 +207,63 @@ class Preflight:
         self.init_altitude_m = init_altitude_m
         self._attitude_q = attitude_q
         self.report = PreflightReport()
+        self.watch: StreamWatch | None = None  # started with the requests; runs on in flight
+        self.watch_task: asyncio.Task[None] | None = None
+        self._requested_at_s = 0.0
 
     # ---- streams --------------------------------------------------------------------------
     async def request_streams(self) -> None:
         for name, rate_hz in stream_needs(self.vehicle.autopilot, self.settings).items():
             self.report.requested_hz[name] = rate_hz
             self.report.request_result[name] = await request_rate(self.vehicle, name, rate_hz)
+
+    def start_watch(self) -> None:
+        """Watch the requested rates from now on (a router lowers them later, e.g. MAVProxy
+        every 15 s): a lowered stream is asked for again and recorded."""
+        self._requested_at_s = self._now()
+        self.watch = StreamWatch(
+            self.vehicle,
+            self.report.requested_hz,
+            self.p.min_stream_rate_fraction,
+            self.p.stream_window_s,
+            self._wall,
+            self._now,
+            self._event,
+        )
+        self.watch_task = asyncio.create_task(self.watch.run())
+
+    async def hold_rates(self) -> None:
+        """Until ``stream_hold_s`` after the request: refuse (or warn) when the watch found a
+        stream the control loop uses lowered meanwhile."""
+        remaining_s = self.p.stream_hold_s - (self._now() - self._requested_at_s)
+        if remaining_s > 0.0:
+            await asyncio.sleep(self._wall(remaining_s))
+        assert self.watch is not None
+        lowered = [c for c in self.watch.changes if c.name in self._control_streams()]
+        if not lowered:
+            return
+        self.report.low_streams |= {c.name: round(c.got_hz, 2) for c in lowered}
+        why = (
+            f"streams lowered after the request (within {self.p.stream_hold_s:g} s): "
+            + "; ".join(
+                f"{c.name} {c.got_hz:.1f} of {c.asked_hz:g} Hz at t={c.t_s:.1f} s" for c in lowered
+            )
+            + f". {LOWERED_BY}. The control loop uses them: its altitude, vertical speed and "
+            "the SLAM attitude hint would be that stale until asked for again"
+        )
+        if self.p.stream_rate_action == "refuse":
+            raise PreflightRefused(why + " (preflight.stream_rate_action: warn to fly anyway)")
+        self.report.notes.append(why)
+        self._event(why, "WARN")
+
+    def _control_streams(self) -> set[str]:
+        """The streams the control loop uses: ATTITUDE, the altitude and vz sources."""
+        used = {"ATTITUDE"}
+        if self.report.altitude_source is not None:
+            used.add(ALTITUDE_MESSAGES[self.report.altitude_source])
+        if self.p.vertical_speed == "autopilot" and self.report.vz_source is not None:
+            used.add(self.report.vz_source)
+        return used
 
     async def measure_rates(self, window_s: float) -> dict[str, float]:
         """Messages per vehicle second of every requested message over ``window_s``."""
@@ -230,16 +290,11 @@ class Preflight:
         self.report.low_streams = {s.name: round(s.got_hz, 2) for s in low}
         if not low:
             return
-        assert self.report.altitude_source is not None  # choose_sources ran
-        used = {"ATTITUDE", ALTITUDE_MESSAGES[self.report.altitude_source]}
-        if p.vertical_speed == "autopilot" and self.report.vz_source is not None:
-            used.add(self.report.vz_source)
-        critical = [s for s in low if s.name in used]
+        critical = [s for s in low if s.name in self._control_streams()]
         why = (
             f"streams below {p.min_stream_rate_fraction:.0%} of the rate asked for: "
             + "; ".join(s.text() for s in low)
-            + ". Something on the link lowered them (a router: MAVProxy's --streamrate "
-            "defaults to 4 Hz, use --streamrate=-1; another GCS; a link too slow for them)"
+            + f". {LOWERED_BY}"
         )
         if critical:
             why += (
@@ -428,6 +483,7 @@ class Preflight:
 
     async def run(self, slam: MetricMonoSlam, texts: Callable[[], list[str]]) -> PreflightReport:
         await self.request_streams()
+        self.start_watch()
         await self.set_origin_if_needed()
         await self.check_gcs_failsafe(self.settings.link.own_system)
         await self.wait_healthy(texts)
@@ -444,6 +500,7 @@ class Preflight:
         )
         await self.check_frames()
         await self.check_slam(slam)
+        await self.hold_rates()
         self._event(
             f"preflight ok: frames {self.report.frame_rate_hz:.1f} /s, "
             f"{self.report.slam_features} SLAM features, image contrast "

@@ -141,9 +141,11 @@ class StreamChange:
 
 
 class StreamWatch:
-    """In flight, every ``period_s`` of vehicle time: the rates of ``requested_hz`` over the
-    last period; one below ``min_fraction`` of its request is asked for again and recorded in
-    :attr:`changes` (and told through ``event``)."""
+    """Every ``period_s`` of vehicle time, the rates of ``requested_hz`` over the last period:
+    a stream that once arrived at ``min_fraction`` of its request or more and now falls below
+    it was lowered; it is asked for again and recorded in :attr:`changes` (and told through
+    ``event``). A stream that never reached it is the preflight's business (a firmware starts
+    some streams late, e.g. ArduPilot's LOCAL_POSITION_NED once its EKF has an origin)."""
 
     def __init__(
         self,
@@ -165,6 +167,7 @@ class StreamWatch:
         self._now = now
         self._event = event
         self.changes: list[StreamChange] = []
+        self._seen_ok: set[str] = set()
 
     async def run(self) -> None:
         meter = RateMeter(self.vehicle, self.requested_hz)
@@ -175,15 +178,24 @@ class StreamWatch:
             finally:
                 meter.stop()
             rates = meter.rates(self.period_s)
-            for low in shortfalls(self.requested_hz, rates, self.min_fraction, self.period_s):
+            low = shortfalls(self.requested_hz, rates, self.min_fraction, self.period_s)
+            lowered = [s for s in low if s.name in self._seen_ok]
+            self._seen_ok |= set(self.requested_hz) - {s.name for s in low}
+            for low_stream in lowered:
                 request = "NO ACK"
                 with contextlib.suppress(CommandError):
-                    request = await request_rate(self.vehicle, low.name, low.asked_hz)
+                    request = await request_rate(self.vehicle, low_stream.name, low_stream.asked_hz)
                 self.changes.append(
-                    StreamChange(self._now(), low.name, low.got_hz, low.asked_hz, request)
+                    StreamChange(
+                        self._now(),
+                        low_stream.name,
+                        low_stream.got_hz,
+                        low_stream.asked_hz,
+                        request,
+                    )
                 )
                 self._event(
-                    f"stream lowered in flight: {low.text()} (a router or another GCS?); "
+                    f"stream lowered: {low_stream.text()} (a router or another GCS?); "
                     f"asked again: {request}",
                     "WARN",
                 )
