@@ -68,10 +68,14 @@ def fly_through_mavproxy(tmp: Path, *mavproxy_args: str, arm: bool = True) -> di
 def test_mavproxy_default_streamrate_is_refused_at_preflight(tmp_path: Path) -> None:
     result = fly_through_mavproxy(tmp_path)
     error = result.get("error") or ""
-    assert error.startswith("refusing to arm: streams below 50% of the rate asked for"), result
+    # MAVProxy asks for 4 Hz on connect, before the GCS's request, and again every 15 s: the
+    # watch sees the streams fall within preflight.stream_hold_s (the window it falls in
+    # measures between 4 and 25 Hz)
+    assert error.startswith("refusing to arm: streams lowered after the request"), result
     low = result["preflight"]["low_streams"]
-    assert low["ATTITUDE"] < 8.0 and low["LOCAL_POSITION_NED"] < 8.0, low  # MAVProxy's 4 Hz
-    assert "--streamrate=-1" in error
+    assert low["ATTITUDE"] < 25.0 and low["LOCAL_POSITION_NED"] < 15.0, low
+    assert "--streamrate=-1" in error and "ATTITUDE" in error
+    assert not result["events"] or not any(e.endswith(": armed") for e in result["events"])
 
 
 def test_mavproxy_streamrate_minus_one_flies_and_lands(tmp_path: Path) -> None:

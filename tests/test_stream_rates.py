@@ -1,8 +1,9 @@
 """Stream rates verified against the requests: a second ground station on the vehicle's link
 (a raw pymavlink peer doing what MAVProxy's default ``--streamrate 4`` does: REQUEST_DATA_STREAM
 ALL at 4 Hz, again every second) lowers the ArduPilot personality's streams; preflight refuses
-with the measured rates (or warns when told to), and the watch (from the request on, in
-flight too) asks again for a stream that was good and fell, and lists the change. The built-in SITL runs in its own process on udpin, as a vehicle would."""
+with the measured rates (or warns when told to), and the watch (from the request on, in flight
+too) asks again for a stream that was good and fell, and lists the change. The built-in SITL
+runs in its own process on udpin, as a vehicle would."""
 
 from __future__ import annotations
 
