@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 from core.camera.model import CameraModel
+from core.mavlink.urls import parse_url
 from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.app.camera_link import CameraLink
@@ -34,6 +35,7 @@ from gcs.frames.open_video import open_video
 from gcs.frames.video_source import VideoSourceError
 from gcs.link import connect
 from gcs.link.api import Vehicle
+from gcs.link.budget import IMAGE_STREAM_BYTES_PER_S, serial_bytes_per_s
 from gcs.link.camera_discovery import discover_video_stream
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
@@ -198,6 +200,14 @@ async def fly_once(
             )
             console.event(f"camera link on {req.camera_url}")
         video = await resolve_video(vehicle, req, sitl is not None)
+        link_url = parse_url(str(url))
+        if video is None and link_url.scheme == "serial":
+            raise VideoSourceError(
+                f"the MAVLink image stream is refused on the serial link {url}: it needs "
+                f"~{IMAGE_STREAM_BYTES_PER_S / 1e3:.0f} kB/s, a UART at {link_url.baud} baud "
+                f"carries {serial_bytes_per_s(link_url.baud) / 1e3:.1f} kB/s; give --video (a "
+                "local camera: device index or path; RTP from the camera: udp://:PORT)"
+            )
         if video is not None:
             event(f"frames from {video}")
         source = None if video is None else open_video(video, clock.now, rate, grayscale=True)

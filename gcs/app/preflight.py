@@ -45,10 +45,12 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from core.camera.calibration import CalibrationError
+from core.mavlink.urls import parse_url
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
 from gcs.app.stream_rates import RateMeter, StreamWatch, request_rate, shortfalls
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
+from gcs.link.budget import serial_budget
 from gcs.link.modes import Autopilot
 from gcs.link.telemetry import ALTITUDE_CONVERTERS, distance_sensor
 from gcs.slam.slam import MetricMonoSlam
@@ -118,6 +120,7 @@ class PreflightReport:
     slam_features: int | None = None
     image_contrast: float | None = None
     gcs_failsafe: dict[str, int | None] | None = None
+    link_budget: str | None = None  # serial links: what the streams need of the line
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -133,6 +136,7 @@ class PreflightReport:
             "slam_features": self.slam_features,
             "image_contrast": self.image_contrast,
             "gcs_failsafe": self.gcs_failsafe,
+            "link_budget": self.link_budget,
             "notes": self.notes,
         }
 
@@ -216,6 +220,24 @@ class Preflight:
         for name, rate_hz in stream_needs(self.vehicle.autopilot, self.settings).items():
             self.report.requested_hz[name] = rate_hz
             self.report.request_result[name] = await request_rate(self.vehicle, name, rate_hz)
+
+    def check_link_budget(self) -> None:
+        """On a serial link: the requested streams and the setpoints against what the line
+        carries (``gcs/link/budget.py``), said in the log; refused when they do not fit."""
+        conn = getattr(self.vehicle, "connection", None)
+        url = None if conn is None else parse_url(str(conn.url))
+        if url is None or url.scheme != "serial":
+            return
+        budget = serial_budget(
+            url.baud,
+            self.report.requested_hz,
+            self.settings.safety.setpoint_rate_hz,
+            signed=self.settings.link.signing_key_hex is not None,
+        )
+        self.report.link_budget = budget.text()
+        if not budget.fits:
+            raise PreflightRefused(budget.text())
+        self._event(budget.text(), "WARN" if budget.tight else "INFO")
 
     def start_watch(self) -> None:
         """Watch the requested rates from now on (a router lowers them later, e.g. MAVProxy
@@ -483,6 +505,7 @@ class Preflight:
 
     async def run(self, slam: MetricMonoSlam, texts: Callable[[], list[str]]) -> PreflightReport:
         await self.request_streams()
+        self.check_link_budget()
         self.start_watch()
         await self.set_origin_if_needed()
         await self.check_gcs_failsafe(self.settings.link.own_system)
