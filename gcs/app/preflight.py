@@ -48,7 +48,7 @@ from core.camera.calibration import CalibrationError
 from core.mavlink.urls import parse_url
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
-from gcs.app.stream_rates import RateMeter, StreamWatch, request_rate, shortfalls
+from gcs.app.stream_rates import RateMeter, StreamWatch, granted, request_rate, shortfalls
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
 from gcs.link.budget import serial_budget
 from gcs.link.modes import Autopilot
@@ -239,13 +239,18 @@ class Preflight:
             raise PreflightRefused(budget.text())
         self._event(budget.text(), "WARN" if budget.tight else "INFO")
 
+    def granted_hz(self) -> dict[str, float]:
+        """The requested rates the vehicle took (not those it refused: optional messages)."""
+        result = self.report.request_result
+        return {n: hz for n, hz in self.report.requested_hz.items() if granted(result[n])}
+
     def start_watch(self) -> None:
         """Watch the requested rates from now on (a router lowers them later, e.g. MAVProxy
         every 15 s): a lowered stream is asked for again and recorded."""
         self._requested_at_s = self._now()
         self.watch = StreamWatch(
             self.vehicle,
-            self.report.requested_hz,
+            self.granted_hz(),
             self.p.min_stream_rate_fraction,
             self.p.stream_window_s,
             self._wall,
@@ -304,7 +309,7 @@ class Preflight:
         ``min_stream_rate_fraction`` of its request; warn for the others."""
         p = self.p
         low = shortfalls(
-            self.report.requested_hz,
+            self.granted_hz(),
             self.report.obtained_hz,
             p.min_stream_rate_fraction,
             p.stream_window_s,

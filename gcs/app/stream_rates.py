@@ -98,6 +98,12 @@ class Shortfall:
         return f"{self.name} {self.got_hz:.1f} of {self.asked_hz:g} Hz ({self.fraction:.0%})"
 
 
+def granted(request_result: str) -> bool:
+    """A request the vehicle took (ACCEPTED, or refused and sent as a REQUEST_DATA_STREAM):
+    a stream it refused outright is unavailable, not lowered."""
+    return request_result == "ACCEPTED" or request_result.endswith("REQUEST_DATA_STREAM")
+
+
 def shortfalls(
     requested_hz: dict[str, float],
     obtained_hz: dict[str, float],
