@@ -17,6 +17,7 @@ import numpy as np
 
 from core.mavlink.encodings import SLAM_CAMERA_COMPONENT
 from core.settings import Settings
+from gcs.app.stream_rates import StreamChange
 from gcs.control.planar_hold import STAY, PathPoint
 from gcs.record.columns import Columns
 from plugins.base import Reference
@@ -117,6 +118,7 @@ class FlightLog:
     landed: bool = False
     armed: bool = False
     slam_lost_frames: int = 0
+    stream_changes: list[StreamChange] = field(default_factory=list)  # lowered, asked again
     step_errors: dict[str, int] = field(default_factory=dict)  # vision-step error -> times
     preflight: dict[str, Any] | None = None
     slam_scale: dict[str, float | str | None] | None = None  # ScaleHeight.as_dict at SLAM init
@@ -169,6 +171,7 @@ class FlightResult(TypedDict, total=False):
     seed: int
     files: dict[str, str]
     link_lost_packets: int | None
+    slam_refine_singular: int  # keyframe refines cut short on a singular system
     video_counters: dict[str, int]
     error: str | None
     armed: bool
@@ -205,6 +208,7 @@ class FlightResult(TypedDict, total=False):
     slam_track_median_ms: float | None
     slam_lost_frames: int
     step_errors: dict[str, int]
+    stream_changes: list[dict[str, Any]]  # streams a router or GCS lowered, asked again
     front_camera_frames: int | None
     steps: int
     events: list[str]

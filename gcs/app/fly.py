@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from core.camera.model import CameraModel
+from core.mavlink.urls import parse_url
 from core.settings import Settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.app.camera_link import CameraLink
@@ -30,13 +31,16 @@ from gcs.app.flight_data import FlightLog, FlightResult, Plan
 from gcs.app.flight_metrics import trajectory_error
 from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
 from gcs.app.mission import Mission, MissionError
+from gcs.app.stream_rates import changes_as_dicts
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.open_video import open_video
 from gcs.frames.video_source import VideoSourceError
 from gcs.link import connect
 from gcs.link.api import Vehicle
+from gcs.link.budget import IMAGE_STREAM_BYTES_PER_S, serial_bytes_per_s
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
+from gcs.link.transport import TransportError
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
@@ -136,6 +140,10 @@ async def fly_once(
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario = fly_scenario(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
+    if req.url is None:  # the built-in SITL on its own link: no router can lower the rates
+        settings = settings.model_copy(
+            update={"preflight": settings.preflight.model_copy(update={"stream_hold_s": 0.0})}
+        )
     flown = settings.model_dump(mode="json", exclude={"link": {"signing_key_hex"}})  # no secret
     (run_dir / SETTINGS_FILE).write_text(  # what `gcs replay` reruns the flight with
         yaml.safe_dump(flown, sort_keys=False), encoding="utf-8"
@@ -201,6 +209,14 @@ async def fly_once(
             )
             console.event(f"camera link on {req.camera_url}")
         video = await resolve_video(vehicle, req, sitl is not None)
+        link_url = parse_url(str(url))
+        if video is None and link_url.scheme == "serial":
+            raise VideoSourceError(
+                f"the MAVLink image stream is refused on the serial link {url}: it needs "
+                f"~{IMAGE_STREAM_BYTES_PER_S / 1e3:.0f} kB/s, a UART at {link_url.baud} baud "
+                f"carries {serial_bytes_per_s(link_url.baud) / 1e3:.1f} kB/s; give --video (a "
+                "local camera: device index or path; RTP from the camera: udp://:PORT)"
+            )
         if video is not None:
             event(f"frames from {video}")
         source = None if video is None else open_video(video, clock.now, rate, grayscale=True)
@@ -222,7 +238,7 @@ async def fly_once(
             arm=req.arm,
         )
         await mission.run()
-    except (MissionError, LinkError, VideoSourceError) as err:
+    except (MissionError, LinkError, TransportError, VideoSourceError) as err:
         error = str(err)
         console.event(error, "ERROR")
     except Exception as err:  # a fault of the GCS itself: the vehicle has landed, keep the data
@@ -246,6 +262,7 @@ async def fly_once(
         "files": files,
         # sequence gaps of the vehicle's packets as received (mavloss on the .tlog says the same)
         "link_lost_packets": vehicle.stats.seq_lost if vehicle is not None else None,
+        "slam_refine_singular": slam.refine_singular,  # keyframe refines cut short, not raised
     }
     if source is not None and hasattr(source, "counters"):
         result["video_counters"] = source.counters  # an RTP source's
@@ -284,7 +301,8 @@ async def fly_once(
         if error is not None:
             result["error"] = error
         write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)
-    result = json_safe(result)
+    result["files"] = {name: path for name, path in files.items() if Path(path).exists()}
+    result = json_safe(result)  # it names only the files the run wrote (no .rrd under --rerun off)
     (run_dir / "summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
     return result
 
@@ -321,6 +339,7 @@ def flight_scores(
         "slam_track_median_ms": _percentile(log.slam_track_ms, 50.0),
         "slam_lost_frames": log.slam_lost_frames,
         "step_errors": log.step_errors,  # vision-step exceptions (held as vision lost) -> times
+        "stream_changes": changes_as_dicts(log.stream_changes),
         "front_camera_frames": front_frames,
         "steps": len(log.rows),
         "events": [*events, *log.events],

@@ -201,6 +201,7 @@ class Mission:
             self.settings,
             self.pump,
             self._wall,
+            self.clock.now,
             self._event,
             self.plan.init_altitude_m,
             lambda: attitude_quaternion(self.live.attitude) if self.live.attitude else None,
@@ -214,6 +215,9 @@ class Mission:
             self.log.preflight = check.report.as_dict()
             raise MissionError(f"refusing to arm: {err}") from None
         finally:
+            if check.watch is not None:  # it goes on in flight: lowered streams asked again
+                self.log.stream_changes = check.watch.changes
+                self._tasks.append(check.watch_task)  # type: ignore[arg-type]
             self._check_tasks()
         self.log.preflight = report.as_dict()
         assert report.altitude_source is not None and report.vz_source is not None

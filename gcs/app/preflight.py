@@ -2,7 +2,12 @@
 
 1. Streams: every message the flight needs is asked for at the rate it needs
    (MAV_CMD_SET_MESSAGE_INTERVAL; on ArduPilot REQUEST_DATA_STREAM for what it refuses), then
-   the rates obtained are measured over ``stream_window_s`` of vehicle time.
+   the rates obtained are measured over ``stream_window_s`` of vehicle time (from the
+   messages' timestamps, ``gcs/app/stream_rates.py``). A stream below
+   ``min_stream_rate_fraction`` of its request was lowered (a router such as MAVProxy's
+   ``--streamrate 4``, another GCS, a slow link): refused when the control loop uses it
+   (ATTITUDE, the altitude and vertical-speed sources; ``stream_rate_action: warn`` only
+   warns), warned otherwise.
 2. Altitude: y_r comes from the first source the autopilot publishes at >= ``min_rate_hz``:
    ALTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT.relative_alt, DISTANCE_SENSOR (said so);
    y_i from LOCAL_POSITION_NED / GLOBAL_POSITION_INT, or with ``vertical_speed: vision`` the
@@ -31,7 +36,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import math
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,9 +45,12 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from core.camera.calibration import CalibrationError
+from core.mavlink.urls import parse_url
 from core.settings import PreflightSettings, Settings
 from gcs.app.frame_pump import FramePump
+from gcs.app.stream_rates import RateMeter, StreamWatch, granted, request_rate, shortfalls
 from gcs.link.api import ALTITUDE_MESSAGES, AltitudeSource, CommandError, Vehicle
+from gcs.link.budget import serial_budget
 from gcs.link.bus import MessageBus
 from gcs.link.messages import ALTITUDE_CONVERTERS, distance_sensor
 from gcs.link.modes import Autopilot
@@ -89,6 +96,12 @@ def stream_needs(autopilot: Autopilot, settings: Settings) -> dict[str, float]:
     return needs
 
 
+LOWERED_BY = (
+    "Something on the link lowered them (a router: MAVProxy's --streamrate defaults to 4 Hz and "
+    "is re-sent every 15 s, use --streamrate=-1; another GCS; a link too slow for them)"
+)
+
+
 class PreflightRefused(RuntimeError):
     """The vehicle must not be armed; the message says why."""
 
@@ -100,6 +113,7 @@ class PreflightReport:
     requested_hz: dict[str, float] = field(default_factory=dict)
     request_result: dict[str, str] = field(default_factory=dict)  # ACCEPTED, DENIED, ...
     obtained_hz: dict[str, float] = field(default_factory=dict)
+    low_streams: dict[str, float] = field(default_factory=dict)  # below the fraction asked
     altitude_source: AltitudeSource | None = None
     vz_source: str | None = None
     origin_set: bool = False
@@ -107,6 +121,7 @@ class PreflightReport:
     slam_features: int | None = None
     image_contrast: float | None = None
     gcs_failsafe: dict[str, int | None] | None = None
+    link_budget: str | None = None  # serial links: what the streams need of the line
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -114,6 +129,7 @@ class PreflightReport:
             "requested_hz": self.requested_hz,
             "request_result": self.request_result,
             "obtained_hz": {k: round(v, 2) for k, v in self.obtained_hz.items()},
+            "low_streams": self.low_streams,
             "altitude_source": self.altitude_source,
             "vz_source": self.vz_source,
             "origin_set": self.origin_set,
@@ -121,6 +137,7 @@ class PreflightReport:
             "slam_features": self.slam_features,
             "image_contrast": self.image_contrast,
             "gcs_failsafe": self.gcs_failsafe,
+            "link_budget": self.link_budget,
             "notes": self.notes,
         }
 
@@ -179,11 +196,14 @@ class Preflight:
         settings: Settings,
         pump: FramePump,
         wall: Callable[[float], float],
+        now: Callable[[], float],
         event: Callable[..., None],
         init_altitude_m: float,
         attitude_q: Callable[[], np.ndarray | None],
     ) -> None:
+        """``wall``: vehicle seconds -> wall seconds; ``now``: vehicle time [s]."""
         self.vehicle = vehicle
+        self._now = now
         self.settings = settings
         self.p: PreflightSettings = settings.preflight
         self.pump = pump
@@ -192,39 +212,127 @@ class Preflight:
         self.init_altitude_m = init_altitude_m
         self._attitude_q = attitude_q
         self.report = PreflightReport()
-        self._counts: Counter[str] = Counter()
+        self.watch: StreamWatch | None = None  # started with the requests; runs on in flight
+        self.watch_task: asyncio.Task[None] | None = None
+        self._requested_at_s = 0.0
 
     # ---- streams --------------------------------------------------------------------------
     async def request_streams(self) -> None:
-        setup, ap = self.vehicle.setup, self.vehicle.autopilot
-        for name, rate_hz in stream_needs(ap, self.settings).items():
+        for name, rate_hz in stream_needs(self.vehicle.autopilot, self.settings).items():
             self.report.requested_hz[name] = rate_hz
-            try:
-                await setup.set_message_interval(name, rate_hz)
-                result = "ACCEPTED"
-            except CommandError as err:
-                result = err.result or "NO ACK"
-                if ap is Autopilot.ARDUPILOT and setup.request_data_stream(name, rate_hz):
-                    result += " -> REQUEST_DATA_STREAM"
-            self.report.request_result[name] = result
+            self.report.request_result[name] = await request_rate(self.vehicle, name, rate_hz)
 
-    def _count(self, msg: Any) -> None:
-        self._counts[msg.get_type()] += 1
+    def check_link_budget(self) -> None:
+        """On a serial link: the requested streams and the setpoints against what the line
+        carries (``gcs/link/budget.py``), said in the log; refused when they do not fit."""
+        conn = getattr(self.vehicle, "connection", None)
+        url = None if conn is None else parse_url(str(conn.url))
+        if url is None or url.scheme != "serial":
+            return
+        budget = serial_budget(
+            url.baud,
+            self.report.requested_hz,
+            self.settings.safety.setpoint_rate_hz,
+            signed=self.settings.link.signing_key_hex is not None,
+        )
+        self.report.link_budget = budget.text()
+        if not budget.fits:
+            raise PreflightRefused(budget.text())
+        self._event(budget.text(), "WARN" if budget.tight else "INFO")
+
+    def granted_hz(self) -> dict[str, float]:
+        """The requested rates the vehicle took (not those it refused: optional messages)."""
+        result = self.report.request_result
+        return {n: hz for n, hz in self.report.requested_hz.items() if granted(result[n])}
+
+    def start_watch(self) -> None:
+        """Watch the requested rates from now on (a router lowers them later, e.g. MAVProxy
+        every 15 s): a lowered stream is asked for again and recorded."""
+        self._requested_at_s = self._now()
+        self.watch = StreamWatch(
+            self.vehicle,
+            self.granted_hz(),
+            self.p.min_stream_rate_fraction,
+            self.p.stream_window_s,
+            self._wall,
+            self._now,
+            self._event,
+        )
+        self.watch_task = asyncio.create_task(self.watch.run())
+
+    async def hold_rates(self) -> None:
+        """Until ``stream_hold_s`` after the request: refuse (or warn) when the watch found a
+        stream the control loop uses lowered meanwhile."""
+        remaining_s = self.p.stream_hold_s - (self._now() - self._requested_at_s)
+        if remaining_s > 0.0:
+            await asyncio.sleep(self._wall(remaining_s))
+        assert self.watch is not None
+        lowered = [c for c in self.watch.changes if c.name in self._control_streams()]
+        if not lowered:
+            return
+        self.report.low_streams |= {c.name: round(c.got_hz, 2) for c in lowered}
+        why = (
+            f"streams lowered after the request (within {self.p.stream_hold_s:g} s): "
+            + "; ".join(
+                f"{c.name} {c.got_hz:.1f} of {c.asked_hz:g} Hz at t={c.t_s:.1f} s" for c in lowered
+            )
+            + f". {LOWERED_BY}. The control loop uses them: its altitude, vertical speed and "
+            "the SLAM attitude hint would be that stale until asked for again"
+        )
+        if self.p.stream_rate_action == "refuse":
+            raise PreflightRefused(why + " (preflight.stream_rate_action: warn to fly anyway)")
+        self.report.notes.append(why)
+        self._event(why, "WARN")
+
+    def _control_streams(self) -> set[str]:
+        """The streams the control loop uses: ATTITUDE, the altitude and vz sources."""
+        used = {"ATTITUDE"}
+        if self.report.altitude_source is not None:
+            used.add(ALTITUDE_MESSAGES[self.report.altitude_source])
+        if self.p.vertical_speed == "autopilot" and self.report.vz_source is not None:
+            used.add(self.report.vz_source)
+        return used
 
     async def measure_rates(self, window_s: float) -> dict[str, float]:
         """Messages per vehicle second of every requested message over ``window_s``."""
-        names = list(self.report.requested_hz)
-        self._counts.clear()
-        for name in names:
-            self.vehicle.raw.add_listener(name, self._count)
+        meter = RateMeter(self.vehicle, self.report.requested_hz)
+        meter.start()
         try:
             await asyncio.sleep(self._wall(window_s))
         finally:
-            for name in names:
-                self.vehicle.raw.remove_listener(name, self._count)
-        rates = {name: self._counts[name] / window_s for name in names}
+            meter.stop()
+        rates = meter.rates(window_s)
         self.report.obtained_hz = rates
         return rates
+
+    def check_rate_fractions(self) -> None:
+        """Refuse (or warn) when a stream the control loop uses arrives below
+        ``min_stream_rate_fraction`` of its request; warn for the others."""
+        p = self.p
+        low = shortfalls(
+            self.granted_hz(),
+            self.report.obtained_hz,
+            p.min_stream_rate_fraction,
+            p.stream_window_s,
+        )
+        self.report.low_streams = {s.name: round(s.got_hz, 2) for s in low}
+        if not low:
+            return
+        critical = [s for s in low if s.name in self._control_streams()]
+        why = (
+            f"streams below {p.min_stream_rate_fraction:.0%} of the rate asked for: "
+            + "; ".join(s.text() for s in low)
+            + f". {LOWERED_BY}"
+        )
+        if critical:
+            why += (
+                f". The control loop uses {', '.join(s.name for s in critical)}: its altitude, "
+                "vertical speed and the SLAM attitude hint would be that stale"
+            )
+            if p.stream_rate_action == "refuse":
+                raise PreflightRefused(why + " (preflight.stream_rate_action: warn to fly anyway)")
+        self.report.notes.append(why)
+        self._event(why, "WARN")
 
     def choose_sources(self, rates: dict[str, float]) -> None:
         ok = {name for name, hz in rates.items() if hz >= self.p.min_rate_hz}
@@ -403,10 +511,13 @@ class Preflight:
 
     async def run(self, slam: MetricMonoSlam, texts: Callable[[], list[str]]) -> PreflightReport:
         await self.request_streams()
+        self.check_link_budget()
+        self.start_watch()
         await self.set_origin_if_needed()
         await self.check_gcs_failsafe(self.settings.link.own_system)
         await self.wait_healthy(texts)
         self.choose_sources(await self.measure_rates(self.p.stream_window_s))
+        self.check_rate_fractions()
         self._event(
             f"streams: {self._rates_text()}; altitude from {self.report.altitude_source} "
             f"({ALTITUDE_MESSAGES[self.report.altitude_source]}), vertical speed from "  # type: ignore[index]
@@ -418,6 +529,7 @@ class Preflight:
         )
         await self.check_frames()
         await self.check_slam(slam)
+        await self.hold_rates()
         self._event(
             f"preflight ok: frames {self.report.frame_rate_hz:.1f} /s, "
             f"{self.report.slam_features} SLAM features, image contrast "

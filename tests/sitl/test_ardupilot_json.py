@@ -1,5 +1,6 @@
-"""sitl --ardupilot-json without the firmware: a FIRMWARE STAND-IN (tests/support/firmware_standin.py)
-speaks the servo-packet side over real UDP; the companion link is read on a real UDP socket."""
+"""sitl --ardupilot-json without the firmware: a FIRMWARE STAND-IN
+(tests/support/firmware_standin.py) speaks the servo-packet side over real UDP; the companion
+link is read on a real UDP socket."""
 
 from __future__ import annotations
 

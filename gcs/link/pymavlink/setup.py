@@ -18,6 +18,7 @@ from gcs.link.pymavlink.params import get_param
 
 ARDUPILOT_STREAM_GROUPS: dict[str, int] = {
     "SYS_STATUS": mavlink.MAV_DATA_STREAM_EXTENDED_STATUS,
+    "GPS_RAW_INT": mavlink.MAV_DATA_STREAM_EXTENDED_STATUS,
     "GLOBAL_POSITION_INT": mavlink.MAV_DATA_STREAM_POSITION,
     "LOCAL_POSITION_NED": mavlink.MAV_DATA_STREAM_POSITION,
     "ATTITUDE": mavlink.MAV_DATA_STREAM_EXTRA1,
