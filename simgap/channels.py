@@ -288,6 +288,22 @@ def _in_flight(sig: FlightSignals) -> np.ndarray:
     return ~sig.landed
 
 
+def _far_samples(
+    sig: FlightSignals, vehicle: VehicleDescription
+) -> tuple[FloatArray, FloatArray] | None:
+    """(effective command, specific force) of one flight far from the ground, clear of contact."""
+    if sig.cmd is None or sig.specific_force_m_s2 is None:
+        return None
+    far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
+    ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
+    return sig.cmd[far] * ratio0, sig.specific_force_m_s2[far]
+
+
+def _block(signals: list[FlightSignals]) -> int:
+    dt = float(np.median(np.diff(signals[0].t)))
+    return max(1, round(1.0 / dt))  # 1 s of analysis samples
+
+
 def estimate_vehicle_thrust(
     signals: list[FlightSignals], vehicle: VehicleDescription
 ) -> ThrustMapEstimate:
@@ -295,21 +311,57 @@ def estimate_vehicle_thrust(
     if vehicle.max_thrust_n is not None:
         k = vehicle.max_thrust_n
         return ThrustMapEstimate(k, (k, k), vehicle.weight_n / k, 0, FAR_Z_OVER_R, given=True)
-    us, fs = [], []
-    for sig in signals:
-        if sig.cmd is None or sig.specific_force_m_s2 is None:
-            continue
-        far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
-        ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
-        us.append(sig.cmd[far] * ratio0)
-        fs.append(sig.specific_force_m_s2[far])
-    if not us:
+    pairs = [x for x in (_far_samples(s, vehicle) for s in signals) if x is not None]
+    if not pairs:
         raise MissingColumnsError(
             "the dynamics channel needs column thrust_cmd and a height column (truth_z best)"
         )
-    dt = float(np.median(np.diff(signals[0].t)))
-    block = max(1, round(1.0 / dt))  # 1 s of analysis samples
-    return estimate_thrust_map(np.concatenate(us), np.concatenate(fs), vehicle, FAR_Z_OVER_R, block)
+    us = np.concatenate([u for u, _ in pairs])
+    fs = np.concatenate([f for _, f in pairs])
+    return estimate_thrust_map(us, fs, vehicle, FAR_Z_OVER_R, _block(signals))
+
+
+HETEROGENEITY_ALPHA = 0.01
+"""Per-flight thrust maps are used when Cochran's Q rejects equal maps at this level."""
+
+
+def per_flight_thrust(
+    signals: list[FlightSignals], vehicle: VehicleDescription, pooled: ThrustMapEstimate
+) -> ThrustMapEstimate:
+    """The thrust map per flight when the flights' own far-from-ground maps differ.
+
+    Every flight with enough far samples gets its own estimate (with its autocorrelation-
+    widened standard error); Cochran's Q tests that they are equal. A battery discharging
+    from one flight to the next (the hover command rising run by run) rejects it: then each
+    such flight's residual is formed with its own map, so a flight-to-flight thrust offset is
+    not read as an effect of the heights it flies at. Flights without far samples keep the
+    pooled map. A given map (``max_thrust_n``) is never replaced."""
+    if pooled.given:
+        return pooled
+    est: dict[str, tuple[float, float]] = {}
+    block = _block(signals)
+    for sig in signals:
+        pair = _far_samples(sig, vehicle)
+        if pair is None or len(pair[0]) < 2 * block:
+            continue
+        try:
+            m = estimate_thrust_map(pair[0], pair[1], vehicle, FAR_Z_OVER_R, block)
+        except ValueError:
+            continue
+        se = (m.ci95_n[1] - m.ci95_n[0]) / (2 * 1.96)
+        if se > 0:
+            est[sig.log.name] = (m.max_thrust_n, se)
+    if len(est) < 2:
+        return pooled
+    from scipy.stats import chi2
+
+    k = np.array([v for v, _ in est.values()])
+    w = 1.0 / np.array([se for _, se in est.values()]) ** 2
+    mean = float(np.sum(w * k) / np.sum(w))
+    q = float(np.sum(w * (k - mean) ** 2))
+    p = float(chi2.sf(q, len(k) - 1))
+    per = {name: v for name, (v, _) in est.items()} if p < HETEROGENEITY_ALPHA else {}
+    return replace(pooled, per_flight_n=per, heterogeneity_p=p)
 
 
 def dynamics_channel(
@@ -389,7 +441,9 @@ def build_channels(
 ) -> dict[str, Channel]:
     """Every channel this log supports, by name."""
     channels: dict[str, Channel | None] = {
-        "dynamics": dynamics_channel(sig, vehicle, thrust.max_thrust_n) if thrust else None,
+        "dynamics": dynamics_channel(sig, vehicle, thrust.for_log(sig.log.name))
+        if thrust
+        else None,
         "altimeter": sensor_channel(sig, "altimeter", "alt"),
         "vision": sensor_channel(sig, "vision", "z_vision"),
     }

@@ -23,6 +23,14 @@ def diagnose_command(
     logs: Annotated[list[Path] | None, typer.Argument(help="flight logs, split by flight")] = None,
     train: Annotated[list[Path] | None, typer.Option("--train", help="logs to fit on")] = None,
     test: Annotated[list[Path] | None, typer.Option("--test", help="logs to judge on")] = None,
+    reference: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--reference",
+            help="other flights of the same vehicle (e.g. away from the ground): used only to "
+            "separate candidates the train and test logs cannot tell apart",
+        ),
+    ] = None,
     vehicle: Annotated[
         str | None, typer.Option(help="key=value,... e.g. mass_kg=0.5,rotor_radius_m=0.0762")
     ] = None,
@@ -88,7 +96,8 @@ def diagnose_command(
             train_logs, test_logs = load_logs(train, options), load_logs(test, options)
         else:
             train_logs, test_logs = split_by_flight(load_logs(logs or [], options))
-        report = diagnose(train_logs, test_logs, veh, seed)
+        refs = {"reference": load_logs(reference, options)} if reference else None
+        report = diagnose(train_logs, test_logs, veh, seed, refs)
     except (ValueError, LogFormatError, MissingColumnsError) as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
@@ -106,6 +115,8 @@ def diagnose_command(
         f"verdict: [bold]{v['family']}[/bold] ({v['effect']}) on {v['channel'] or '-'}: "
         f"{v['status']}, closure {100 * v['closure_test']:.0f} %"
     )
+    for why in v["reasons"]:
+        console.print(f"  why: {why}", highlight=False)
     console.print(
         f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}, "
         f"{len(w['windows'])} window(s)"

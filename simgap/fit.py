@@ -46,6 +46,13 @@ from scipy.optimize import least_squares
 from plugins.base import FloatArray, ParamSpec
 from simgap.candidates import Candidate, Library
 from simgap.channels import FAR_Z_OVER_R, PRACTICAL_GAP, Channel, subset
+from simgap.evidence import (
+    CONFOUND_R,
+    PairedTest,
+    correction_correlation,
+    paired_test,
+    separate_by,
+)
 from simgap.where import (
     WINDOW_S,
     ChannelWhere,
@@ -132,6 +139,10 @@ class Verdict:
     """Channels with a significant gap that no library effect explains."""
     stochastic: StochasticFit | None = None
     """The random altimeter fault process, when its statistics identify one."""
+    reasons: tuple[str, ...] = ()
+    """Why the verdict is what it is where that is not plain from the ranking: a choice other
+    than the top-weighted family or candidate, confounded candidates and the flights that
+    separated them, a best candidate too weak to be named (with the numbers)."""
 
     @property
     def explained(self) -> bool:
@@ -357,12 +368,18 @@ class Diagnosis:
     none_candidates: Mapping[str, Candidate] = field(default_factory=dict)
 
 
+References = Mapping[str, Mapping[str, Sequence[Channel]]]
+"""Reference flight sets (name -> channel -> channels): flights of the same vehicle in other
+conditions, used only to separate candidates the train and test flights cannot."""
+
+
 def rank_and_decide(
     library: Library,
     train: Mapping[str, Sequence[Channel]],
     test: Mapping[str, Sequence[Channel]],
     where: Mapping[str, ChannelWhere],
     rotor_radius_m: float,
+    references: References | None = None,
 ) -> Diagnosis:
     """Fit every candidate, rank, and decide (see the module docstring)."""
     channels = [c for c in test if c in train and library.for_channel(c)]
@@ -387,8 +404,10 @@ def rank_and_decide(
         ]
     significant = {c for c, w in where.items() if w.significant}
     ranking = _weights(fits, none_fit, none_ic, significant)
-    verdict = _decide(ranking, none_fit, none_cand, train, test, where, far_cuts)
+    ctx = _Context(none_fit, none_cand, train, test, where, far_cuts, references or {})
+    verdict = _decide(ranking, ctx)
     return Diagnosis(ranking, verdict, none_fit, dict(none_cand))
+
 
 
 def _weights(
@@ -423,39 +442,187 @@ def _weights(
     return tuple(sorted(ranked, key=lambda r: (-r.weight, r.delta_ic)))
 
 
-def _decide(
-    ranking: Sequence[Ranked],
-    none_fit: Mapping[str, FitResult],
-    none_cand: Mapping[str, Candidate],
-    train: Mapping[str, Sequence[Channel]],
-    test: Mapping[str, Sequence[Channel]],
-    where: Mapping[str, ChannelWhere],
-    far_cuts: Mapping[str, float | None],
-) -> Verdict:
-    significant = [c for c, w in where.items() if w.significant and c in none_fit]
+@dataclass(frozen=True)
+class _Context:
+    """What the decision needs besides the ranking."""
+
+    none_fit: Mapping[str, FitResult]
+    none_cand: Mapping[str, Candidate]
+    train: Mapping[str, Sequence[Channel]]
+    test: Mapping[str, Sequence[Channel]]
+    where: Mapping[str, ChannelWhere]
+    far_cuts: Mapping[str, float | None]
+    references: References
+
+    def versus(self, a: FitResult, b: FitResult) -> PairedTest:
+        """Paired test of b against a on the test flights (a's window: the slower one)."""
+        window = max(a.window_s, b.window_s)
+        return paired_test(self.test[a.channel], a.residual_after, b.residual_after, window)
+
+    def on_reference(self, a: FitResult, b: FitResult, chs: Sequence[Channel]) -> PairedTest:
+        """Paired test of b against a on reference flights, both as fitted on train."""
+        none = self.none_cand[a.channel]
+        ra = [ch.measured - prediction(a, none, ch) for ch in chs]
+        rb = [ch.measured - prediction(b, none, ch) for ch in chs]
+        return paired_test(chs, ra, rb, max(a.window_s, b.window_s))
+
+    def correlation(self, a: FitResult, b: FitResult) -> float:
+        """Correlation of the two fits' corrections to "none" on the train flights."""
+        none = self.none_cand[a.channel]
+        base = self.none_fit[a.channel]
+        chs = self.train[a.channel]
+        ref = [prediction(base, none, ch) for ch in chs]
+        da = [prediction(a, none, ch) - r for ch, r in zip(chs, ref, strict=True)]
+        db = [prediction(b, none, ch) - r for ch, r in zip(chs, ref, strict=True)]
+        return correction_correlation(chs, da, db, max(a.window_s, b.window_s))
+
+
+def _beats_none(r: Ranked, ctx: _Context) -> bool:
+    """Closes part of the gap on the test flights and predicts them better than "none":
+    by the information criterion, or by a paired test of the test-flight gaps."""
+    if r.fit.closure_test <= 0.0:
+        return False
+    if r.delta_ic < -MIN_DELTA_IC:
+        return True
+    base = ctx.none_fit[r.fit.channel]
+    return ctx.versus(replace(base, window_s=r.fit.window_s), r.fit).b_better
+
+
+def _family_weights(ranking: Sequence[Ranked]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for r in ranking:
+        out[r.fit.family] = out.get(r.fit.family, 0.0) + r.weight
+    return out
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _confounded(
+    pick: Ranked, eligible: Sequence[Ranked], ctx: _Context, reasons: list[str]
+) -> Ranked:
+    """The pick, or its rival when reference flights separate two candidates the train and
+    test flights cannot (reasons say which flights decided, with the numbers)."""
+    rivals = [
+        r for r in eligible if r.fit.family != pick.fit.family and r.fit.channel == pick.fit.channel
+    ]
+    if not rivals:
+        return pick
+    rival = rivals[0]  # the best of the other families
+    test = ctx.versus(pick.fit, rival.fit)
+    if test.a_better or test.b_better:
+        return pick
+    r = ctx.correlation(pick.fit, rival.fit)
+    if r < CONFOUND_R:
+        return pick
+    a, b = pick.fit, rival.fit
+    reasons.append(
+        f"confounded: {a.effect} ({a.family}) and {b.effect} ({b.family}) change the "
+        f"prediction alike on the train flights (correlation {r:.2f}) and the test flights do "
+        f"not separate them (gap {test.gap_a:.3g} vs {test.gap_b:.3g}, paired test p = "
+        f"{test.p:.2g} at n_eff {test.n_eff:.0f}); "
+        f"would separate them: {separate_by(a.family, b.family)}"
+    )
+    for name, chans in ctx.references.items():
+        chs = chans.get(a.channel, ())
+        if not chs:
+            continue
+        ref = ctx.on_reference(a, b, chs)
+        flights = ", ".join(ref.flights)
+        verdict = (
+            f"{b.effect} predicts them better"
+            if ref.b_better
+            else f"{a.effect} predicts them better"
+            if ref.a_better
+            else "they do not separate them either"
+        )
+        reasons.append(
+            f"reference flights {name} ({flights}), as fitted on train: gap with {a.effect} "
+            f"{ref.gap_a:.3g}, with {b.effect} {ref.gap_b:.3g} {chs[0].unit}; paired test "
+            f"p = {ref.p:.2g}: {verdict}"
+        )
+        if ref.b_better:
+            reasons.append(f"decided by {name} ({flights}): {b.effect}, not {a.effect}")
+            return rival
+        if ref.a_better:
+            reasons.append(f"decided by {name} ({flights}): {a.effect}, not {b.effect}")
+            return pick
+    return pick
+
+
+def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
+    """The verdict: the family with the most weight among candidates that beat "none" on the
+    test flights, its best member, confounding resolved by reference flights, then forward
+    selection of further effects (see the module docstring)."""
+    where = ctx.where
+    significant = [c for c, w in where.items() if w.significant and c in ctx.none_fit]
     if not significant:
         return Verdict("none", "none", "", "no_gap", 0.0, ())
-    eligible = [
-        r
-        for r in ranking
-        if r.fit.family != "none" and r.fit.channel in significant and r.delta_ic < -MIN_DELTA_IC
-    ]
+    reasons: list[str] = []
+    candidates = [r for r in ranking if r.fit.family != "none" and r.fit.channel in significant]
+    eligible = [r for r in candidates if _beats_none(r, ctx)]
     strongest = max(significant, key=lambda c: where[c].strength)
+    fam_w = _family_weights(ranking)
+    best = max(candidates, key=lambda r: r.fit.closure_test, default=None)
     if not eligible:
-        return Verdict("none", "none", strongest, "unexplained", 0.0, (), tuple(significant))
-    first = eligible[0]
-    combo = [first.fit]
-    channel = first.fit.channel
-    # same channel: forward selection, stopped by cross-validation across the train flights
-    combo[0] = forward_select(
-        first.fit,
-        ranking,
-        none_cand[channel],
-        train[channel],
-        test[channel],
-        where[channel].tau_samples,
-        far_cuts.get(channel),
+        if best is not None:
+            reasons.append(
+                f"best candidate {best.fit.effect} ({best.fit.family}, {best.fit.channel}) "
+                f"closes {_pct(best.fit.closure_test)} on the test flights, dIC "
+                f"{best.delta_ic:.1f}: it does not predict them better than the nominal model "
+                "(information criterion and paired test), so nothing is named"
+            )
+        return Verdict(
+            "none", "none", strongest, "unexplained", 0.0, (), tuple(significant), None,
+            tuple(reasons),
+        )  # fmt: skip
+    top_family = max(
+        {r.fit.family for r in candidates}, key=lambda f: fam_w.get(f, 0.0), default=""
     )
+    families = {r.fit.family for r in eligible}
+    family = max(families, key=lambda f: fam_w.get(f, 0.0))
+    pick = next(r for r in eligible if r.fit.family == family)
+    if family != top_family:
+        top = next(r for r in candidates if r.fit.family == top_family)
+        reasons.append(
+            f"top-weighted family {top_family} (weight {fam_w[top_family]:.3f}) is not named: "
+            f"its best member {top.fit.effect} closes {_pct(top.fit.closure_test)} on the test "
+            f"flights (dIC {top.delta_ic:.1f}) and does not predict them better than the "
+            "nominal model"
+        )
+    c0 = candidates[0]
+    if family == top_family and c0.fit.family != family:
+        reasons.append(
+            f"{family} is named although {c0.fit.effect} ({c0.fit.family}) has the largest "
+            f"single weight ({c0.weight:.3f} vs {pick.weight:.3f}): the weights of a family "
+            f"add up ({family} {fam_w[family]:.3f}, {c0.fit.family} {fam_w[c0.fit.family]:.3f})"
+        )
+    pick = _confounded(pick, eligible, ctx, reasons)
+    channel = pick.fit.channel
+    main = forward_select(
+        pick.fit,
+        ranking,
+        ctx.none_cand[channel],
+        ctx.train[channel],
+        ctx.test[channel],
+        where[channel].tau_samples,
+        ctx.far_cuts.get(channel),
+    )
+    if main.members[0].key != pick.fit.members[0].key:
+        reasons.append(
+            f"forward selection (blocked cross-validation within the train flights) started "
+            f"from {pick.fit.effect} (test closure {_pct(pick.fit.closure_test)}) and kept "
+            f"{main.effect} (test closure {_pct(main.closure_test)})"
+        )
+    if main.closure_test <= 0.0 < pick.fit.closure_test:
+        reasons.append(
+            f"the combination {main.effect} chosen by cross-validation closes "
+            f"{_pct(main.closure_test)} on the test flights, {pick.fit.effect} alone "
+            f"{_pct(pick.fit.closure_test)}: the single effect is named"
+        )
+        main = pick.fit
+    combo = [main]
     # other significant channels: their own best effect (channels are independent)
     for c in significant:
         if c == channel or len(combo) >= MAX_EFFECTS:
@@ -463,7 +630,6 @@ def _decide(
         own = [r for r in eligible if r.fit.channel == c]
         if own:
             combo.append(own[0].fit)
-    main = combo[0]
     explained = {f.channel for f in combo}
     return Verdict(
         main.family,
@@ -473,17 +639,39 @@ def _decide(
         main.closure_test,
         tuple(combo),
         tuple(c for c in significant if c not in explained),
+        None,
+        tuple(reasons),
     )
 
 
+FOLD_BLOCKS = 4
+"""Blocked cross-validation: each train flight is cut into this many contiguous time blocks."""
+FOLD_MARGIN_S = 1.0
+"""Samples this close to a held-out block are left out of the fit (hv-block: the smoothing
+and the residual's correlation would otherwise leak the held-out samples into the fit)."""
+
+
 def _folds(train: Sequence[Channel]) -> list[tuple[list[Channel], list[Channel]]]:
-    """(fit, judge) splits: leave one train flight out; halves in time for a single flight."""
-    if len(train) >= 2:
-        return [([c for j, c in enumerate(train) if j != i], [train[i]]) for i in range(len(train))]
-    ch = train[0]
-    mid = 0.5 * (float(ch.t[0]) + float(ch.t[-1]))
-    first, second = subset(ch, ch.t < mid), subset(ch, ch.t >= mid)
-    return [([first], [second]), ([second], [first])]
+    """(fit, judge) splits of blocked cross-validation within flights: fold i holds out the
+    i-th of FOLD_BLOCKS contiguous time blocks of every train flight (minus a margin on the
+    fit side), so every fold fits on every flight and two or three flights are enough."""
+    folds = []
+    for i in range(FOLD_BLOCKS):
+        fit_on, judge = [], []
+        for ch in train:
+            t0, t1 = float(ch.t[0]), float(ch.t[-1])
+            lo = t0 + (t1 - t0) * i / FOLD_BLOCKS
+            hi = t0 + (t1 - t0) * (i + 1) / FOLD_BLOCKS
+            held = (ch.t >= lo) & (ch.t < hi) if i < FOLD_BLOCKS - 1 else ch.t >= lo
+            near = (ch.t >= lo - FOLD_MARGIN_S) & (ch.t < hi + FOLD_MARGIN_S)
+            if held.sum() >= 10:
+                judge.append(subset(ch, held))
+            if (~near).sum() >= 10:
+                fit_on.append(subset(ch, ~near))
+        if fit_on and judge:
+            folds.append((fit_on, judge))
+    return folds
+
 
 
 def cv_gap(

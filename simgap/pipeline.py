@@ -21,6 +21,7 @@ from simgap.channels import (
     build_channels,
     estimate_vehicle_thrust,
     flight_signals,
+    per_flight_thrust,
     pooled_rest_height,
 )
 from simgap.closed_loop import closed_loop_channel
@@ -93,8 +94,13 @@ def diagnose(
     test: Sequence[FlightLog],
     vehicle: VehicleDescription,
     seed: int = 0,
+    references: Mapping[str, Sequence[FlightLog]] | None = None,
 ) -> GapReport:
-    """Diagnose the gap between the nominal simulator and the logs."""
+    """Diagnose the gap between the nominal simulator and the logs.
+
+    ``references``: named sets of other flights of the same vehicle (e.g. far from the
+    ground), used only to separate candidates the train and test flights cannot tell apart
+    (:mod:`simgap.evidence`); the report says when they decided."""
     if not train or not test:
         raise ValueError("need at least one train log and one test log")
     rng = np.random.default_rng(seed)
@@ -104,6 +110,14 @@ def diagnose(
     signals = pooled_rest_height(logs, [flight_signals(g, vehicle) for g in logs], vehicle)
     sig_train, sig_test = signals[: len(train)], signals[len(train) :]
     thrust = _thrust_map(sig_train, vehicle, notes)
+    sig_refs = {
+        name: pooled_rest_height(list(g), [flight_signals(x, vehicle) for x in g], vehicle)
+        for name, g in (references or {}).items()
+        if g
+    }
+    if thrust is not None:
+        every = [*signals, *(s for group in sig_refs.values() for s in group)]
+        thrust = per_flight_thrust(every, vehicle, thrust)
     ch_train = _channels(sig_train, vehicle, thrust)
     ch_test = _channels(sig_test, vehicle, thrust)
     if not ch_test or not ch_train:
@@ -122,7 +136,10 @@ def diagnose(
         for name in ch_test
     }
     library = build_library(vehicle, ch_train)
-    diagnosis = rank_and_decide(library, ch_train, ch_test, where, vehicle.rotor_radius_m)
+    ch_refs = {name: _channels(group, vehicle, thrust) for name, group in sig_refs.items()}
+    diagnosis = rank_and_decide(
+        library, ch_train, ch_test, where, vehicle.rotor_radius_m, ch_refs
+    )
     diagnosis = _random_altimeter_fault(diagnosis, library, ch_train, ch_test, where, vehicle, seed)
     bands = tuple(
         _effect_band(f, diagnosis, ch_test[f.channel], where[f.channel], vehicle.rotor_radius_m)
@@ -188,6 +205,9 @@ def _effect_band(
 ) -> EffectBand:
     none = diagnosis.none_candidates[fit.channel]
     base = diagnosis.none_by_channel[fit.channel]
+    # the effect switched off inside its own fit (same thrust scale), not the refitted "none"
+    # (whose scale absorbs part of the effect and would show up as a change everywhere)
+    base = replace(base, params={k: fit.params.get(k, v) for k, v in base.params.items()})
     change = [prediction(fit, none, ch) - prediction(base, none, ch) for ch in test]
     return effect_band(
         test, change, fit.residual_after, where, rotor_radius_m, fit.effect, fit.window_s
@@ -231,7 +251,7 @@ def _channels(
     out: dict[str, list[Channel]] = {}
     for sig in signals:
         channels = build_channels(sig, vehicle, thrust)
-        replay = closed_loop_channel(sig, vehicle, thrust.max_thrust_n if thrust else None)
+        replay = closed_loop_channel(sig, vehicle, thrust.for_log(sig.log.name) if thrust else None)
         if replay is not None:
             channels["closed_loop"] = replay
         for name, ch in channels.items():
@@ -362,6 +382,7 @@ def to_json(report: GapReport) -> dict[str, Any]:
             "closure_test": v.closure_test,
             "combination": [_fit_json(f) for f in v.combination],
             "unexplained_channels": list(v.unexplained_channels),
+            "reasons": list(v.reasons),
             "stochastic": stochastic_json(v.stochastic),
         },
         "effect_bands": [
@@ -408,6 +429,8 @@ def to_json(report: GapReport) -> dict[str, Any]:
             "ci95_n": list(report.thrust.ci95_n),
             "hover_thrust_cmd": report.thrust.hover_thrust_cmd,
             "estimated": not report.thrust.given,
+            "per_flight_n": dict(report.thrust.per_flight_n),
+            "heterogeneity_p": report.thrust.heterogeneity_p,
         },
         "train": list(report.train),
         "test": list(report.test),

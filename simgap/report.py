@@ -106,6 +106,12 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
             f"(95 % {t.ci95_n[0]:.3f}..{t.ci95_n[1]:.3f}), "
             f"hover thrust_cmd = {t.hover_thrust_cmd:.3f} ({how})"
         )
+        if t.per_flight_n:
+            per = ", ".join(f"{k} {v:.2f}" for k, v in t.per_flight_n.items())
+            lines.append(
+                f"  - the flights' own far-from-ground maps differ (Cochran's Q p = "
+                f"{t.heterogeneity_p:.2g}): each flight's residual uses its own T_max [N]: {per}"
+            )
     lines += ["", "## Verdict", ""]
     if v["status"] == "no_gap":
         lines.append("No channel holds a significant gap: the simulator matches these logs.")
@@ -134,6 +140,7 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
                 )
                 lines.append(f"  - share of the closure: {shares}")
         lines += _stochastic_lines(v["stochastic"])
+        lines += [f"- why: {r}" for r in v["reasons"]]
         for b in j["effect_bands"]:
             lines.append(
                 f"- effect band of `{b['effect']}` ({b['channel']}): z/R "

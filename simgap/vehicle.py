@@ -9,7 +9,8 @@ not given.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -155,6 +156,15 @@ class ThrustMapEstimate:
     n_samples: int
     min_z_over_r: float
     given: bool = False
+    per_flight_n: Mapping[str, float] = field(default_factory=dict)
+    """T_max [N] of the flights whose own far-from-ground samples give it, when the flights'
+    maps differ (battery state): see :func:`simgap.channels.per_flight_thrust`."""
+    heterogeneity_p: float | None = None
+    """p-value of Cochran's Q test of equal per-flight thrust maps (None: not tested)."""
+
+    def for_log(self, name: str) -> float:
+        """T_max [N] for one flight: its own when the flights differ, else the common one."""
+        return self.per_flight_n.get(name, self.max_thrust_n)
 
 
 def estimate_thrust_map(

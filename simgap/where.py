@@ -402,13 +402,13 @@ def effect_band(
     effect: str,
     window_s: float,
 ) -> EffectBand:
-    """The effect's band from its change of the prediction on the test channels (gap-window
-    averaged), the noise floor of each z/R bin (2 bootstrap SE, at least the practical gap) and
+    """The effect's band from its change of the prediction on the test channels (as it is: a
+    function of the state, not noise, so not averaged over the gap window, which on a fast
+    descent would smear a near-ground change into the heights passed just before), the
+    noise floor of each z/R bin (2 bootstrap SE, at least the practical gap) and
     the significance of the bin in ``where``; and the bins outside where it worsens the gap."""
     zr = np.concatenate([ch.height_m for ch in channels]) / rotor_radius_m
-    delta = np.concatenate(
-        [gap_series(ch, d, window_s) for ch, d in zip(channels, change, strict=True)]
-    )
+    delta = np.concatenate(list(change))
     before = np.concatenate([gap_series(ch, None, window_s) for ch in channels])
     after_s = np.concatenate(
         [gap_series(ch, a, window_s) for ch, a in zip(channels, after, strict=True)]

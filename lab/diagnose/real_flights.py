@@ -1,0 +1,160 @@
+"""The real-data case of the gap benchmark: the step runs of github:aurelappius/offboard.
+
+A 1.5 kg PX4 quadrotor (rotor radius 0.12 m, arm 0.35 m) under Vicon, logs
+``log/Cheeseman_test/{LOW,HIGH,CHEESEMAN}_0[1-5].csv`` at commit fcaa4cf (header-less, 17
+columns, 50 Hz; angles in degrees; thrust command 0-1). The data has no licence: it is read
+from a directory given at run time (``--real PATH`` or ``GEBRIDGE_OFFBOARD_LOGS``), never
+copied into the repository.
+
+The truths written down before running (from the logs' own readme and the flight plan):
+
+- LOW (1.05 m -> 0.05 m, no compensation): ground-effect thrust, below z/R ~2-3.
+- HIGH (2.1 m -> 1.1 m, z/R >= 9): no ground effect; what is left is a slow thrust drift
+  (the hover command rises during the run).
+- CHEESEMAN (LOW's steps with a Cheeseman-Bennett feed-forward on): a smaller ground-effect
+  gap than LOW.
+
+Each set is diagnosed train 01-02, test 03-05; the other two sets of the same vehicle are its
+reference flights (cross-flight-set evidence, :mod:`simgap.evidence`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from simgap.logs import FlightLog, LoadOptions, load_logs
+from simgap.pipeline import GapReport, after_for, diagnose
+from simgap.vehicle import VehicleDescription
+
+ENV_VAR = "GEBRIDGE_OFFBOARD_LOGS"
+COLUMNS = (
+    "t", "x", "y", "truth_z", "vx", "vy", "truth_vz", "roll", "pitch", "yaw", "wr", "wp", "wy",
+    "roll_cmd", "pitch_cmd", "yaw_cmd", "thrust_cmd",
+)  # fmt: skip
+"""The 17 columns of the step runs, named in the flight-log contract where one exists."""
+VEHICLE = VehicleDescription(mass_kg=1.5, rotor_radius_m=0.12, arm_length_m=0.35, n_rotors=4)
+GE_FAMILY = "ground_effect_thrust"
+NEAR_Z_OVER_R = 3.0
+"""The ground-effect gap of a set is measured below this z/R (R = rotor radius)."""
+
+
+@dataclass(frozen=True)
+class RealSet:
+    """One flight set (LOW, HIGH, CHEESEMAN) and what it should give."""
+
+    name: str
+    truth: str
+
+
+SETS = (
+    RealSet("LOW", "ground_effect_thrust below z/R 3, test closure >= 0.60"),
+    RealSet("HIGH", "no ground-effect verdict (slow thrust drift)"),
+    RealSet("CHEESEMAN", "a smaller ground-effect gap than LOW"),
+)
+
+
+def logs_dir(path: str | Path | None = None) -> Path | None:
+    """The step-run directory: ``path``, else $GEBRIDGE_OFFBOARD_LOGS; None when absent.
+    Either may point at the repository root or at ``log/Cheeseman_test`` itself."""
+    raw = path if path is not None else os.environ.get(ENV_VAR)
+    if not raw:
+        return None
+    for d in (Path(raw), Path(raw) / "log" / "Cheeseman_test"):
+        if (d / "LOW_01.csv").is_file():
+            return d
+    return None
+
+
+def load_set(root: Path, name: str, runs: Sequence[int]) -> list[FlightLog]:
+    """The runs ``name``_0k.csv of one set, in the flight-log contract."""
+    options = LoadOptions(names=COLUMNS, angles="deg")
+    return load_logs([root / f"{name}_{k:02d}.csv" for k in runs], options)
+
+
+@dataclass(frozen=True)
+class SetResult:
+    """The diagnosis of one set and the numbers its truth is judged on."""
+
+    set: RealSet
+    report: GapReport
+    near_gap_before: float
+    """Test-flight dynamics gap (RMS, 0.25 s mean) below NEAR_Z_OVER_R [m/s^2]."""
+    near_mean: float
+    """Mean dynamics residual below NEAR_Z_OVER_R on the test flights [m/s^2]."""
+
+    @property
+    def verdict(self):  # type: ignore[no-untyped-def]
+        return self.report.diagnosis.verdict
+
+    @property
+    def band(self) -> tuple[float, float] | None:
+        for b in self.report.effect_bands:
+            if b.channel == "dynamics":
+                return b.band
+        return None
+
+
+def _near_gap(report: GapReport) -> tuple[float, float]:
+    chs = report.channels_test.get("dynamics", ())
+    if not chs:
+        return 0.0, 0.0
+    from simgap.where import gap_series
+
+    fit = after_for("dynamics", report.diagnosis)
+    window = fit.window_s if fit is not None else 0.25
+    gaps = np.concatenate([gap_series(ch, None, window) for ch in chs])
+    res = np.concatenate([ch.residual for ch in chs])
+    zr = np.concatenate([ch.height_m for ch in chs]) / report.vehicle.rotor_radius_m
+    near = zr < NEAR_Z_OVER_R
+    if not near.any():
+        return 0.0, 0.0
+    return float(np.sqrt(np.mean(gaps[near] ** 2))), float(np.mean(res[near]))
+
+
+def run_set(root: Path, s: RealSet, seed: int = 0) -> SetResult:
+    """Diagnose one set: train 01-02, test 03-05, the other sets as reference flights."""
+    train, test = load_set(root, s.name, (1, 2)), load_set(root, s.name, (3, 4, 5))
+    refs = {o.name: load_set(root, o.name, (1, 2)) for o in SETS if o.name != s.name}
+    report = diagnose(train, test, VEHICLE, seed, references=refs)
+    gap, mean = _near_gap(report)
+    return SetResult(s, report, gap, mean)
+
+
+def judge(results: Sequence[SetResult]) -> list[tuple[str, bool, str]]:
+    """(set, truth met, what was measured) per set."""
+    by = {r.set.name: r for r in results}
+    out = []
+    if "LOW" in by:
+        r = by["LOW"]
+        v = r.verdict
+        hi = r.band[1] if r.band else None
+        ok = (
+            v.family == GE_FAMILY
+            and hi is not None
+            and hi <= NEAR_Z_OVER_R
+            and v.closure_test >= 0.60
+        )
+        out.append(
+            ("LOW", ok, f"{v.family} ({v.effect}), band {r.band}, closure {v.closure_test:.2f}")
+        )
+    if "HIGH" in by:
+        v = by["HIGH"].verdict
+        out.append(("HIGH", v.family != GE_FAMILY, f"{v.family} ({v.effect}) {v.status}"))
+    if "CHEESEMAN" in by and "LOW" in by:
+        c, low = by["CHEESEMAN"], by["LOW"]
+        ok = c.near_gap_before < low.near_gap_before
+        out.append(
+            (
+                "CHEESEMAN",
+                ok,
+                f"GE gap below z/R {NEAR_Z_OVER_R:g}: {c.near_gap_before:.3f} vs LOW "
+                f"{low.near_gap_before:.3f} m/s^2 (mean residual {c.near_mean:+.3f} vs "
+                f"{low.near_mean:+.3f}); verdict {c.verdict.family} ({c.verdict.effect})",
+            )
+        )
+    return out
