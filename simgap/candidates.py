@@ -3,8 +3,9 @@
 Every ground-effect thrust model (``GROUND_EFFECTS``), every effect plugin whose ``family``
 has a forward model here (``EFFECTS``: ceiling, drag, actuator lag, latency, thrust drift,
 altimeter GE bias) and the deterministic altimeter faults (``ALTIMETER_FAULTS``:
-range_surface_jump) become candidates, plus "none". The random ``stochastic_ge`` fault is
-identified by its statistics instead (:mod:`simgap.stochastic`). A candidate predicts
+range_surface_jump) become candidates, plus the vehicle's own non-linear thrust map
+(``thrust_curve``) and "none". The random ``stochastic_ge`` fault is identified by its
+statistics instead (:mod:`simgap.stochastic`). A candidate predicts
 the ``measured`` series of one channel from the channel's inputs and its parameters; the plugin
 computes the effect, the adapter here only says where the effect enters the nominal model.
 
@@ -40,6 +41,7 @@ FAMILIES: tuple[str, ...] = (
     "drag",
     "ceiling_effect",
     "thrust_scale_drift",
+    "thrust_curve",
     "none",
 )
 THRUST_SCALE = ParamSpec(default=1.0, lower=0.7, upper=1.4, unit="-")
@@ -56,7 +58,8 @@ class Candidate:
     """One effect on one channel. ``specs`` are the fitted parameters with their bounds.
 
     predict(channel, params) -> model of ``channel.measured``; kind: "ground_effect",
-    "effect", "fault" or "none" (the registry the plugin came from).
+    "effect", "fault" or "none" (the registry the plugin came from), or "thrust_map" (the
+    vehicle's own thrust curve, no plugin).
     """
 
     effect: str
@@ -239,6 +242,39 @@ def _drift_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> 
     )
 
 
+THRUST_CURVE = ParamSpec(default=0.5, lower=0.0, upper=1.0, unit="-")
+"""Share of the square law in the thrust map: 0 linear in the command, 1 thrust ~ command^2."""
+
+
+def _thrust_curve_candidate(vehicle: VehicleDescription) -> Candidate:
+    """The vehicle's thrust map is not linear in the command (ESCs that command voltage or
+    duty: thrust ~ rpm^2 ~ command^2). Not an unmodelled effect but the map itself, a
+    candidate so that a foreign vehicle's thrust curve is not taken for one:
+
+        T = s T_max u (1 + f (u / u_h - 1)),  u_h = m g / T_max (the hover command),
+
+    equal to the linear map at hover (where the map is calibrated), f in [0, 1]."""
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        c = ch.constants
+        u = ch.inputs["cmd"]
+        u_h = c["mass_kg"] * vehicle.gravity_m_s2 / c["max_thrust_n"]
+        curve = 1.0 + p["curvature"] * (u / u_h - 1.0)
+        return _thrust(ch, p) * curve * nominal_ground_ratio(vehicle, ch.height_m)
+
+    specs = {"thrust_scale": THRUST_SCALE, "curvature": THRUST_CURVE}
+    return Candidate(
+        "thrust_curve",
+        "thrust_curve",
+        "dynamics",
+        specs,
+        predict,
+        "thrust_map",
+        "thrust ~ (1 - f) u + f u^2 / u_h",
+        gap_window_s=DYNAMICS_GAP_WINDOW_S,
+    )
+
+
 # -- sensor adapters ----------------------------------------------------------------------------
 
 
@@ -327,6 +363,7 @@ def build_library(
     skipped: dict[str, str] = {}
     if "dynamics" in channels:
         cands.append(_nominal_dynamics(vehicle))
+        cands.append(_thrust_curve_candidate(vehicle))
         low_m = min(float(np.min(ch.height_m)) for ch in channels["dynamics"])
         for name in GROUND_EFFECTS.names():
             if name == "none":

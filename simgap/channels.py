@@ -263,18 +263,41 @@ def pooled_rest_height(
     ]
 
 
+MOTIONLESS_FRACTION = 0.25
+"""Motionless: the height's range over a window is below this fraction of the flight's own
+hover jitter (the median range over windows of its airborne holds)."""
+
+
+def _window_range(x: FloatArray, n: int) -> FloatArray:
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    return maximum_filter1d(x, n, mode="nearest") - minimum_filter1d(x, n, mode="nearest")
+
+
 def resting_mask(
     height_m: FloatArray, vz_m_s: FloatArray, cmd: FloatArray | None, still: int
 ) -> np.ndarray:
-    """Samples resting on the ground: at the lowest height of the flight (within 1 cm), still
-    (|vz| < 2 cm/s for ``still`` samples around) and, when the log has it, with a thrust
-    command that cannot hold the weight."""
+    """Samples resting on the ground, found from the truth: at the lowest height of the flight
+    (within 1 cm), still (|vz| < 2 cm/s for ``still`` samples around), and either with a
+    thrust command that cannot hold the weight or motionless: for two windows of ``still``
+    samples running, the height moves by less than MOTIONLESS_FRACTION of the flight's own
+    hover jitter (a vehicle on its gear with the thrust still near hover after touchdown;
+    hovering, even close to the floor, keeps moving by the controller's corrections)."""
     low = height_m - float(np.min(height_m)) < LANDED_MARGIN_M
     moving = moving_average((np.abs(vz_m_s) >= 0.02).astype(np.float64), still) > 0.0
     resting = low & ~moving
+    supported = np.zeros(len(height_m), dtype=bool)
     if cmd is not None:
-        resting &= cmd < RESTING_CMD_FRACTION * float(np.median(cmd))
-    return resting
+        supported = cmd < RESTING_CMD_FRACTION * float(np.median(cmd))
+    span = _window_range(height_m, still)
+    airborne = ~low & (np.abs(vz_m_s) < 0.1)
+    if airborne.sum() >= still:
+        jitter = float(np.median(span[airborne]))
+        calm = (span < MOTIONLESS_FRACTION * jitter).astype(np.float64)
+        motionless = _window_range(calm, 2 * still) == 0.0
+        motionless &= calm > 0.0
+        supported |= motionless
+    return resting & supported
 
 
 def nominal_ground_ratio(vehicle: VehicleDescription, height_m: FloatArray) -> FloatArray:

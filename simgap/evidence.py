@@ -55,6 +55,13 @@ class PairedTest:
     def a_better(self) -> bool:
         return self.p_a_better < ALPHA
 
+    def better(self, min_gap: float) -> str:
+        """"a", "b" or "" (neither): significantly better and by at least ``min_gap`` [channel
+        unit] of gap (a difference too small to matter decides nothing)."""
+        if abs(self.gap_a - self.gap_b) < min_gap:
+            return ""
+        return "b" if self.b_better else "a" if self.a_better else ""
+
     @property
     def p(self) -> float:
         """The p-value of the direction the data lean to."""

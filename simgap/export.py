@@ -65,6 +65,11 @@ def _place(
             "name": ALTIMETER_FAULT_OF_FAMILY[m.family],
             "params": params,
         }
+    elif m.kind == "thrust_map":
+        skipped[where] = (
+            f"the vehicle's thrust map is not linear (curvature {params.get('curvature', 0):.2f}):"
+            " a property of its motors and ESCs, set in the vehicle's thrust model, not an effect"
+        )
     elif m.kind == "fault":
         skipped[where] = "a range jump needs the surface geometry (world.boxes): add it by hand"
     elif m.family == "latency" and m.channel != "altimeter":

@@ -510,19 +510,20 @@ def _confounded(
     if not rivals:
         return pick
     rival = rivals[0]  # the best of the other families
-    test = ctx.versus(pick.fit, rival.fit)
-    if test.a_better or test.b_better:
+    a, b = pick.fit, rival.fit
+    min_gap = PRACTICAL_GAP[a.channel]
+    test = ctx.versus(a, b)
+    if test.better(min_gap):
         return pick
-    r = ctx.correlation(pick.fit, rival.fit)
+    r = ctx.correlation(a, b)
     if r < CONFOUND_R:
         return pick
-    a, b = pick.fit, rival.fit
     reasons.append(
         f"confounded: {a.effect} ({a.family}) and {b.effect} ({b.family}) change the "
         f"prediction alike on the train flights (correlation {r:.2f}) and the test flights do "
         f"not separate them (gap {test.gap_a:.3g} vs {test.gap_b:.3g}, paired test p = "
-        f"{test.p:.2g} at n_eff {test.n_eff:.0f}); "
-        f"would separate them: {separate_by(a.family, b.family)}"
+        f"{test.p:.2g} at n_eff {test.n_eff:.0f}); would separate them: "
+        f"{separate_by(a.family, b.family)}"
     )
     for name, chans in ctx.references.items():
         chs = chans.get(a.channel, ())
@@ -530,24 +531,23 @@ def _confounded(
             continue
         ref = ctx.on_reference(a, b, chs)
         flights = ", ".join(ref.flights)
-        verdict = (
-            f"{b.effect} predicts them better"
-            if ref.b_better
-            else f"{a.effect} predicts them better"
-            if ref.a_better
-            else "they do not separate them either"
-        )
+        side = ref.better(min_gap)
+        verdict = {
+            "b": f"{b.effect} predicts them better",
+            "a": f"{a.effect} predicts them better",
+            "": "they do not separate them either",
+        }[side]
         reasons.append(
             f"reference flights {name} ({flights}), as fitted on train: gap with {a.effect} "
             f"{ref.gap_a:.3g}, with {b.effect} {ref.gap_b:.3g} {chs[0].unit}; paired test "
             f"p = {ref.p:.2g}: {verdict}"
         )
-        if ref.b_better:
-            reasons.append(f"decided by {name} ({flights}): {b.effect}, not {a.effect}")
-            return rival
-        if ref.a_better:
-            reasons.append(f"decided by {name} ({flights}): {a.effect}, not {b.effect}")
-            return pick
+        if side:
+            win, lose = (rival, pick) if side == "b" else (pick, rival)
+            reasons.append(
+                f"decided by {name} ({flights}): {win.fit.effect}, not {lose.fit.effect}"
+            )
+            return win
     return pick
 
 
