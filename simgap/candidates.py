@@ -94,7 +94,7 @@ def _accepts(cls: type[Any], name: str) -> bool:
     return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def _plugin_kwargs(
+def plugin_kwargs(
     cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]
 ) -> dict:
     """Constructor arguments: the fitted ones, geometry, and the vehicle's hover thrust."""
@@ -121,7 +121,7 @@ def _ground_effect_candidate(name: str, vehicle: VehicleDescription) -> Candidat
     cls = GROUND_EFFECTS[name]
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         return _thrust(ch, p) * model.thrust_ratio(np.maximum(ch.height_m, 0.0))
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
@@ -150,7 +150,7 @@ def _ceiling_candidate(
     ceiling = ParamSpec(default=top_m + 0.3, lower=top_m + 0.02, upper=top_m + 3.0, unit="m")
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         clearance = np.maximum(p["ceiling_m"] - ch.height_m, 1e-3)
         ratio = nominal_ground_ratio(vehicle, ch.height_m) * model.thrust_ratio(clearance)
         return _thrust(ch, p) * ratio
@@ -163,7 +163,7 @@ def _ceiling_candidate(
 
 def _drag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         vel = np.zeros((len(ch.vz_m_s), 3))
         vel[:, 2] = ch.vz_m_s
         drag = model.force_n(vel)[:, 2] / vehicle.mass_kg
@@ -184,7 +184,7 @@ def lag_coefficient(
     1 - (1 - a)^2), so that it can be applied to whole series at once
     (:func:`simgap.signals.lag_filter`, the same lag on a sampled input).
     """
-    model = cls(**_plugin_kwargs(cls, vehicle, params))
+    model = cls(**plugin_kwargs(cls, vehicle, params))
     model.reset(np.zeros(1))
     a = float(model.step(np.ones(1), dt_s)[0])
     b = float(model.step(np.ones(1), dt_s)[0])
@@ -211,7 +211,7 @@ def _lag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Ca
 
 def _delay_of(cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
     """The plugin's delay [s] (its ``delay_s`` after construction with ``params``)."""
-    return float(cls(**_plugin_kwargs(cls, vehicle, params)).delay_s)
+    return float(cls(**plugin_kwargs(cls, vehicle, params)).delay_s)
 
 
 def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
@@ -232,7 +232,7 @@ def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) ->
 
 def _drift_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) * scale
 
@@ -299,7 +299,7 @@ def _sensor_none(channel: str) -> Candidate:
 
 def _altimeter_bias(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         return ch.nominal + model.bias_m(ch.height_m)
 
     return Candidate(name, cls.family, "altimeter", dict(cls.parameters), predict)

@@ -116,6 +116,22 @@ def _near_gap(report: GapReport) -> tuple[float, float]:
     return float(np.sqrt(np.mean(gaps[near] ** 2))), float(np.mean(res[near]))
 
 
+def ge_ratio(report: GapReport, z_over_r: float) -> float | None:
+    """T_IGE / T_OGE at ``z_over_r`` of the verdict's ground-effect model, as fitted (None when
+    the verdict names none)."""
+    from plugins.ground_effect import GROUND_EFFECTS
+    from simgap.candidates import plugin_kwargs
+
+    for fit in report.diagnosis.verdict.combination:
+        for m in fit.members:
+            if m.kind == "ground_effect":
+                cls = GROUND_EFFECTS[m.effect]
+                model = cls(**plugin_kwargs(cls, report.vehicle, fit.params))
+                z = np.array([z_over_r * report.vehicle.rotor_radius_m])
+                return float(model.thrust_ratio(z)[0])
+    return None
+
+
 def run_set(root: Path, s: RealSet, seed: int = 0) -> SetResult:
     """Diagnose one set: train 01-02, test 03-05, the other sets as reference flights."""
     train, test = load_set(root, s.name, (1, 2)), load_set(root, s.name, (3, 4, 5))
@@ -123,6 +139,10 @@ def run_set(root: Path, s: RealSet, seed: int = 0) -> SetResult:
     report = diagnose(train, test, VEHICLE, seed, references=refs)
     gap, mean = _near_gap(report)
     return SetResult(s, report, gap, mean)
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
 
 
 def judge(results: Sequence[SetResult]) -> list[tuple[str, bool, str]]:
@@ -148,13 +168,19 @@ def judge(results: Sequence[SetResult]) -> list[tuple[str, bool, str]]:
     if "CHEESEMAN" in by and "LOW" in by:
         c, low = by["CHEESEMAN"], by["LOW"]
         ok = c.near_gap_before < low.near_gap_before
+        ratios = "; ".join(
+            f"fitted T_IGE/T_OGE at z/R {zr:g}: {_fmt(ge_ratio(c.report, zr))} vs LOW "
+            f"{_fmt(ge_ratio(low.report, zr))}"
+            for zr in (0.5, 1.0, 2.0)
+        )
         out.append(
             (
                 "CHEESEMAN",
                 ok,
                 f"GE gap below z/R {NEAR_Z_OVER_R:g}: {c.near_gap_before:.3f} vs LOW "
                 f"{low.near_gap_before:.3f} m/s^2 (mean residual {c.near_mean:+.3f} vs "
-                f"{low.near_mean:+.3f}); verdict {c.verdict.family} ({c.verdict.effect})",
+                f"{low.near_mean:+.3f}); verdict {c.verdict.family} ({c.verdict.effect}); "
+                f"{ratios}",
             )
         )
     return out
