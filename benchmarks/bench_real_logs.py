@@ -1,7 +1,8 @@
 """The real-data case of the gap benchmark: LOW / HIGH / CHEESEMAN step runs of a 1.5 kg PX4
 quadrotor (github:aurelappius/offboard at fcaa4cf, no licence: read from a path, never copied).
 
-    python benchmarks/bench_real_logs.py --real /path/to/offboard   # or $GEBRIDGE_OFFBOARD_LOGS
+    python benchmarks/bench_real_logs.py --real OFFBOARD_AT_fcaa4cf:OFFBOARD_AT_HEAD
+    # or GEBRIDGE_OFFBOARD_LOGS=...:... (either checkout alone runs its group)
 
 Each set: train runs 01-02, test runs 03-05, the other two sets as reference flights. Prints
 the verdict, its reasons, the ranking head and whether the written-down truth holds
@@ -12,22 +13,27 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Sequence
+from pathlib import Path
 
-from lab.diagnose.real_flights import ENV_VAR, SETS, judge, logs_dir, run_set
+from lab.diagnose.real_flights import (
+    ENV_VAR,
+    SETS,
+    THESIS_SETS,
+    RealSet,
+    SetResult,
+    judge,
+    judge_thesis,
+    logs_dir,
+    run_set,
+    thesis_dir,
+)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--real", default=None, help=f"offboard checkout (else ${ENV_VAR})")
-    parser.add_argument("--sets", default=",".join(s.name for s in SETS))
-    args = parser.parse_args()
-    root = logs_dir(args.real)
-    if root is None:
-        raise SystemExit(f"no step runs found: give --real PATH or set {ENV_VAR}")
-    wanted = set(args.sets.split(","))
+def _run(root: Path, sets: Sequence[RealSet], wanted: set[str]) -> list[SetResult]:
     results = []
-    for s in SETS:
-        if s.name not in wanted:
+    for s in sets:
+        if wanted and s.name not in wanted:
             continue
         t0 = time.perf_counter()
         r = run_set(root, s)
@@ -45,9 +51,30 @@ def main() -> None:
                 f"{x.delta_ic:7.1f} closure {x.fit.closure_test:5.2f}"
             )
         results.append(r)
-    print("== truths")
-    for name, ok, what in judge(results):
-        print(f"{name:10s} {'MET' if ok else 'NOT MET':8s} {what}")
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--real", default=None, help=f"offboard checkout (else ${ENV_VAR})")
+    parser.add_argument("--sets", default="", help="only these sets (comma separated)")
+    parser.add_argument("--no-thesis", action="store_true", help="skip the thesis group")
+    args = parser.parse_args()
+    root, thesis = logs_dir(args.real), thesis_dir(args.real)
+    if root is None and thesis is None:
+        raise SystemExit(f"no step runs found: give --real PATH[:PATH] or set {ENV_VAR}")
+    wanted = set(args.sets.split(",")) if args.sets else set()
+    if root is not None:
+        results = _run(root, SETS, wanted)
+        print("== truths (step runs, fcaa4cf)")
+        for name, ok, what in judge(results):
+            print(f"{name:10s} {'MET' if ok else 'NOT MET':8s} {what}")
+    if thesis is not None and not args.no_thesis:
+        results = _run(thesis, THESIS_SETS, wanted)
+        print("== truths (thesis step responses, HEAD)")
+        for name, ok2, what in judge_thesis(results):
+            word = "reported" if ok2 is None else "MET" if ok2 else "NOT MET"
+            print(f"{name:16s} {word:8s} {what}")
 
 
 if __name__ == "__main__":

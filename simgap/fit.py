@@ -615,11 +615,15 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
             f"from {pick.fit.effect} (test closure {_pct(pick.fit.closure_test)}) and kept "
             f"{main.effect} (test closure {_pct(main.closure_test)})"
         )
-    if main.closure_test <= 0.0 < pick.fit.closure_test:
+    dropped = pick.fit.members[0].key not in {m.key for m in main.members}
+    if main.closure_test <= 0.0 < pick.fit.closure_test or (
+        dropped and main.closure_test < pick.fit.closure_test
+    ):
         reasons.append(
-            f"the combination {main.effect} chosen by cross-validation closes "
+            f"the selection {main.effect} chosen by cross-validation closes "
             f"{_pct(main.closure_test)} on the test flights, {pick.fit.effect} alone "
-            f"{_pct(pick.fit.closure_test)}: the single effect is named"
+            f"{_pct(pick.fit.closure_test)}: {pick.fit.effect} is named (the train flights' "
+            "cross-validation does not overrule the test flights' evidence)"
         )
         main = pick.fit
     combo = [main]

@@ -15,7 +15,8 @@ The truths written down before running (from the logs' own readme and the flight
   gap than LOW.
 
 Each set is diagnosed train 01-02, test 03-05; the other two sets of the same vehicle are its
-reference flights (cross-flight-set evidence, :mod:`simgap.evidence`).
+reference flights (cross-flight-set evidence, :mod:`simgap.evidence`). The thesis step
+responses at HEAD (:data:`THESIS_SETS`) are a second group, judged the same way.
 """
 
 from __future__ import annotations
@@ -45,29 +46,56 @@ NEAR_Z_OVER_R = 3.0
 
 @dataclass(frozen=True)
 class RealSet:
-    """One flight set (LOW, HIGH, CHEESEMAN) and what it should give."""
+    """One flight set, its runs, its reference sets, and what it should give."""
 
     name: str
     truth: str
+    train: tuple[int, ...] = (1, 2)
+    test: tuple[int, ...] = (3, 4, 5)
+    references: tuple[str, ...] = ()
 
 
 SETS = (
-    RealSet("LOW", "ground_effect_thrust below z/R 3, test closure >= 0.60"),
-    RealSet("HIGH", "no ground-effect verdict (slow thrust drift)"),
-    RealSet("CHEESEMAN", "a smaller ground-effect gap than LOW"),
-)
+    RealSet("LOW", "ground_effect_thrust below z/R 3, test closure >= 0.60", references=(
+        "HIGH", "CHEESEMAN")),
+    RealSet("HIGH", "no ground-effect verdict (slow thrust drift)", references=(
+        "LOW", "CHEESEMAN")),
+    RealSet("CHEESEMAN", "a smaller ground-effect gap than LOW", references=("HIGH", "LOW")),
+)  # fmt: skip
+THESIS_SETS = (
+    RealSet("NO_COMPENSATION", "ground_effect_thrust (weak: the lowest step is z/R 1.6)",
+            test=(3,), references=("HIGH_ALTITUDE",)),
+    RealSet("HIGH_ALTITUDE", "no ground-effect verdict", test=(3,),
+            references=("NO_COMPENSATION",)),
+    *(RealSet(c, "reported: its ground-effect gap against NO_COMPENSATION's", test=(3,),
+              references=("HIGH_ALTITUDE",)) for c in ("CHEESEMAN", "HAYDEN", "SANCHEZ", "APPIUS")),
+)  # fmt: skip
+"""The thesis step responses (HEAD, ``thesis/logs_from_thesis/ModelValidationTrajectories/
+StepReponse``): 1.2 m -> 0.2 m with five ground-effect compensators or none, three runs each."""
+THESIS_SUBDIR = Path("thesis/logs_from_thesis/ModelValidationTrajectories/StepReponse")
+
+
+def _find(raw: str | Path | None, subdirs: Sequence[Path], marker: str) -> Path | None:
+    raw = raw if raw is not None else os.environ.get(ENV_VAR)
+    if not raw:
+        return None
+    for root in str(raw).split(os.pathsep):
+        for d in (Path(root), *(Path(root) / sub for sub in subdirs)):
+            if (d / marker).is_file():
+                return d
+    return None
 
 
 def logs_dir(path: str | Path | None = None) -> Path | None:
-    """The step-run directory: ``path``, else $GEBRIDGE_OFFBOARD_LOGS; None when absent.
-    Either may point at the repository root or at ``log/Cheeseman_test`` itself."""
-    raw = path if path is not None else os.environ.get(ENV_VAR)
-    if not raw:
-        return None
-    for d in (Path(raw), Path(raw) / "log" / "Cheeseman_test"):
-        if (d / "LOW_01.csv").is_file():
-            return d
-    return None
+    """The step-run directory (commit fcaa4cf): ``path``, else $GEBRIDGE_OFFBOARD_LOGS (a
+    list joined by ":" may hold both checkouts); the repository root or
+    ``log/Cheeseman_test`` itself. None when absent."""
+    return _find(path, (Path("log/Cheeseman_test"),), "LOW_01.csv")
+
+
+def thesis_dir(path: str | Path | None = None) -> Path | None:
+    """The thesis step-response directory (HEAD), found like :func:`logs_dir`."""
+    return _find(path, (THESIS_SUBDIR,), "NO_COMPENSATION_01.csv")
 
 
 def load_set(root: Path, name: str, runs: Sequence[int]) -> list[FlightLog]:
@@ -133,9 +161,9 @@ def ge_ratio(report: GapReport, z_over_r: float) -> float | None:
 
 
 def run_set(root: Path, s: RealSet, seed: int = 0) -> SetResult:
-    """Diagnose one set: train 01-02, test 03-05, the other sets as reference flights."""
-    train, test = load_set(root, s.name, (1, 2)), load_set(root, s.name, (3, 4, 5))
-    refs = {o.name: load_set(root, o.name, (1, 2)) for o in SETS if o.name != s.name}
+    """Diagnose one set on its train and test runs, with its reference sets' train runs."""
+    train, test = load_set(root, s.name, s.train), load_set(root, s.name, s.test)
+    refs = {name: load_set(root, name, (1, 2)) for name in s.references}
     report = diagnose(train, test, VEHICLE, seed, references=refs)
     gap, mean = _near_gap(report)
     return SetResult(s, report, gap, mean)
@@ -183,4 +211,27 @@ def judge(results: Sequence[SetResult]) -> list[tuple[str, bool, str]]:
                 f"{ratios}",
             )
         )
+    return out
+
+
+def judge_thesis(results: Sequence[SetResult]) -> list[tuple[str, bool | None, str]]:
+    """(set, truth met or None when only reported, what was measured) per thesis set."""
+    by = {r.set.name: r for r in results}
+    base = by.get("NO_COMPENSATION")
+    out: list[tuple[str, bool | None, str]] = []
+    for r in results:
+        v = r.verdict
+        what = (
+            f"{v.family} ({v.effect}) {v.status}, closure {v.closure_test:.2f}, band {r.band}; "
+            f"GE gap below z/R {NEAR_Z_OVER_R:g} {r.near_gap_before:.3f} m/s^2 (mean "
+            f"{r.near_mean:+.3f}); fitted T_IGE/T_OGE at z/R 1.67: {_fmt(ge_ratio(r.report, 1.67))}"
+        )
+        ok: bool | None = None
+        if r.set.name == "NO_COMPENSATION":
+            ok = v.family == GE_FAMILY
+        elif r.set.name == "HIGH_ALTITUDE":
+            ok = v.family != GE_FAMILY
+        elif base is not None:
+            what += f" (NO_COMPENSATION {base.near_gap_before:.3f})"
+        out.append((r.set.name, ok, what))
     return out
