@@ -24,8 +24,10 @@ from lab.diagnose.real_flights import (
     SetResult,
     judge,
     judge_thesis,
+    judge_withheld,
     logs_dir,
     run_set,
+    run_withheld_latency,
     thesis_dir,
 )
 
@@ -69,6 +71,13 @@ def main() -> None:
         print("== truths (step runs, fcaa4cf)")
         for name, ok, what in judge(results):
             print(f"{name:10s} {'MET' if ok else 'NOT MET':8s} {what}")
+        if not wanted or "LOW+latency" in wanted:
+            two = run_withheld_latency(root)
+            plain = next((r for r in results if r.set.name == "LOW"), None)
+            ok, what = judge_withheld(two, plain)
+            for why in two.verdict.reasons:
+                print(f"  why: {why}")
+            print(f"{'LOW+lat':10s} {'MET' if ok else 'NOT MET':8s} {what}")
     if thesis is not None and not args.no_thesis:
         results = _run(thesis, THESIS_SETS, wanted)
         print("== truths (thesis step responses, HEAD)")

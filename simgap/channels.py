@@ -3,7 +3,8 @@
 - ``dynamics`` [m/s^2]: vertical specific force measured from the true (or best) altitude
   (second difference, then the same Savitzky-Golay low-pass the command gets), minus the
   nominal model's T_max * thrust_cmd * cos(tilt) * ratio_GE0(z) / m at the logged state and
-  command.
+  command. T_max is estimated far from the ground; each flight's own when the flights' maps
+  differ (:func:`per_flight_thrust`: a battery discharging run by run).
 - ``altimeter`` [m]: the autopilot altitude (at its own update instants) minus truth (or
   vision when there is no truth).
 - ``vision`` [m]: the vision altitude (at its update instants) minus truth.

@@ -15,21 +15,34 @@ result explained, partial or unexplained.
   own channel, so IC differences to "none" are comparable across channels. Weights are Akaike
   weights with a prior that is uniform over families (then over the members of a family), so a
   family with many models is not favoured for its size.
-- Several effects on one channel: forward selection from the best single effect. An effect of
-  another family is added while it lowers the cross-validated gap across the train flights
-  (fit on all train flights but one, judge on that one; halves of the flight when there is
-  only one) by at least ``MIN_CV_GAIN`` of the nominal model's cross-validated gap; the test
-  flights take no part in the stopping rule. Then, by the same cross-validation, a member the
-  others make redundant is dropped (the forward rule backwards) and a member is swapped for an
-  effect of another family while that lowers the gap (the first effect was picked alone; next
-  to a second one, another may fit better: a lag, not a delay, once ground effect is in).
-  Each effect's share of the closure is the gain in test closure when it joined.
+- Verdict: only channels whose gap is significant (:mod:`simgap.where`) may be blamed. A
+  candidate may be named when it closes part of the gap on the test flights (closure > 0)
+  and predicts them better than "none": by ``MIN_DELTA_IC``, or by a paired test of the
+  test-flight gaps (:func:`simgap.evidence.paired_test`: Diebold-Mariano within flights, a
+  t-test over flights as replicates). Of those, the family with the most Akaike weight is
+  named (a family's weights add up: its posterior probability), by its best member. When
+  the best candidate of another family changes the prediction alike on the train flights
+  and the test flights do not separate the two (significantly and by at least the practical
+  gap), they are reported as confounded, with what flights would separate them; reference
+  flights (other flight sets of the vehicle, e.g. away from the ground) decide then, each
+  model as fitted on train, and the report says which flights decided. Where the verdict
+  differs from the top-weighted family or candidate, or nothing is named although a
+  candidate closes part of the gap, ``Verdict.reasons`` say why with the numbers.
+- Several effects on one channel: forward selection from the named effect. An effect of
+  another family is added while it lowers the cross-validated gap by at least
+  ``MIN_CV_GAIN`` of the nominal model's cross-validated gap. The cross-validation is blocked
+  within flights (:func:`_folds`: each train flight cut into ``FOLD_BLOCKS`` time blocks,
+  one held out of every flight per fold, with a margin), sound with two or three train
+  flights; the test flights take no part in the stopping rule. Then a member the others make
+  redundant is dropped and a member is swapped for an effect of another family while that
+  lowers the cross-validated gap (next to a second effect, another may fit better: a lag,
+  not a delay, once ground effect is in). A selection that drops the named effect and closes
+  less of the test gap than it alone does not overrule it. Each effect's share of the
+  closure is the gain in test closure when it joined.
 - Scale terms where they belong: a ground-effect model only acts near the ground, so its
   thrust scale is fitted on the train samples far from the ground (with the GE model's own
   small far-field term), then held while the GE parameters are fitted on all samples.
-- Verdict: only channels whose gap is significant (:mod:`simgap.where`) may be blamed; a
-  candidate must beat "none" by ``MIN_DELTA_IC``. Closure >= 0.8 is "explained", >= 0.5
-  "partial", below that "unexplained" (the best leaves most of the gap).
+  Closure >= 0.8 is "explained", >= 0.5 "partial", below that "unexplained".
 """
 
 from __future__ import annotations
@@ -522,7 +535,8 @@ def _confounded(
         f"confounded: {a.effect} ({a.family}) and {b.effect} ({b.family}) change the "
         f"prediction alike on the train flights (correlation {r:.2f}) and the test flights do "
         f"not separate them (gap {test.gap_a:.3g} vs {test.gap_b:.3g}, paired test p = "
-        f"{test.p:.2g} at n_eff {test.n_eff:.0f}); would separate them: "
+        f"{test.p:.2g} at n_eff {test.n_eff:.0f}; a difference must be significant and at "
+        f"least the practical gap {min_gap:g}); would separate them: "
         f"{separate_by(a.family, b.family)}"
     )
     for name, chans in ctx.references.items():

@@ -173,6 +173,53 @@ def _fmt(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
 
+WITHHELD_LATENCY_S = 0.06
+
+
+def with_latency(logs: Sequence[FlightLog], delay_s: float) -> list[FlightLog]:
+    """The logs with the thrust command logged ``delay_s`` early: the vehicle acts on it
+    ``delay_s`` later than the log says (a withheld latency on top of the real flight)."""
+    out = []
+    for g in logs:
+        t = g["t"]
+        out.append(g.with_columns(thrust_cmd=np.interp(t + delay_s, t, g["thrust_cmd"])))
+    return out
+
+
+def run_withheld_latency(root: Path, seed: int = 0) -> SetResult:
+    """LOW with a withheld command latency (:data:`WITHHELD_LATENCY_S`) on every flight, the
+    HIGH reference flights too: two effects at once on a real vehicle, one of them known."""
+    s = RealSet(
+        "LOW+latency",
+        f"ground_effect_thrust and latency (+{1000 * WITHHELD_LATENCY_S:.0f} ms on top of the "
+        "vehicle's own)",
+    )
+    d = WITHHELD_LATENCY_S
+    train = with_latency(load_set(root, "LOW", (1, 2)), d)
+    test = with_latency(load_set(root, "LOW", (3, 4, 5)), d)
+    refs = {"HIGH": with_latency(load_set(root, "HIGH", (1, 2)), d)}
+    report = diagnose(train, test, VEHICLE, seed, references=refs)
+    gap, mean = _near_gap(report)
+    return SetResult(s, report, gap, mean)
+
+
+def judge_withheld(r: SetResult, plain: SetResult | None) -> tuple[bool, str]:
+    """Both effects named; the fitted delay against the plain LOW one (its own latency)."""
+    fams = {m.family for f in r.verdict.combination for m in f.members}
+    delay = next(
+        (v for f in r.verdict.combination for k, v in f.params.items() if k.endswith("delay_s")),
+        None,
+    )
+    ok = {GE_FAMILY, "latency"} <= fams
+    what = f"{r.verdict.effect} {r.verdict.status}, closure {r.verdict.closure_test:.2f}"
+    what += f", fitted delay {_fmt(delay)} s"
+    if plain is not None:
+        own = plain.report.diagnosis.ranking
+        base = next((x.fit.params.get("delay_s") for x in own if x.fit.family == "latency"), None)
+        what += f" (LOW alone, latency candidate: {_fmt(base)} s)"
+    return ok, what
+
+
 def judge(results: Sequence[SetResult]) -> list[tuple[str, bool, str]]:
     """(set, truth met, what was measured) per set."""
     by = {r.set.name: r for r in results}
