@@ -115,10 +115,13 @@ def diagnose_command(
         f"verdict: [bold]{v['family']}[/bold] ({v['effect']}) on {v['channel'] or '-'}: "
         f"{v['status']}, closure {100 * v['closure_test']:.0f} %"
     )
+    for b in data["effect_bands"]:
+        console.print(f"  effect band of {b['effect']}: z/R {b['z_over_R_band'] or '-'}")
     for why in v["reasons"]:
         console.print(f"  why: {why}", highlight=False)
     console.print(
-        f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}, "
+        f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}"
+        f"{' (at hold)' if w['band_at_hold'] else ''}, "
         f"{len(w['windows'])} window(s)"
     )
     table = Table("effect", "family", "channel", "weight", "closure")

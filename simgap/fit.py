@@ -562,6 +562,11 @@ def _confounded(
                 f"decided by {name} ({flights}): {win.fit.effect}, not {lose.fit.effect}"
             )
             return win
+    reasons.append(
+        f"no flights given here separate them: {a.effect} is named for the larger weight "
+        f"({pick.weight:.3f} vs {rival.weight:.3f}, test gap {test.gap_a:.3g} vs "
+        f"{test.gap_b:.3g}); {b.effect} stays a rival (give --reference flights to decide)"
+    )
     return pick
 
 

@@ -362,6 +362,7 @@ def to_json(report: GapReport) -> dict[str, Any]:
     where = {
         "channel": main.channel if main else "",
         "z_over_R_band": list(main.band) if main and main.band else [],
+        "band_at_hold": bool(main.band_at_hold) if main else False,
         "windows": [[w.t0_s, w.t1_s] for w in main.windows] if main else [],
         "windows_detail": [
             {"log": w.log, "t0": w.t0_s, "t1": w.t1_s, "mean": w.mean, "p_value": w.p_value}

@@ -151,7 +151,8 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
     w = j["where"]
     lines += ["", "## Where", ""]
     lines.append(
-        f"Gap held by channel **{w['channel'] or '-'}**, z/R band {w['z_over_R_band'] or '-'}, "
+        f"Gap held by channel **{w['channel'] or '-'}**, z/R band {w['z_over_R_band'] or '-'}"
+        f"{' (of the hold samples, |vz| < 0.1 m/s)' if w['band_at_hold'] else ''}, "
         f"{len(w['windows'])} flagged window(s)."
     )
     lines += [

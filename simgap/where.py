@@ -89,6 +89,10 @@ class ChannelWhere:
     """Integrated autocorrelation time of the residual noise (structure removed) [samples]."""
     strength: float = field(default=0.0)
     """Largest |mean| / SE over the z/R bins (compares channels of different units)."""
+    band_at_hold: bool = False
+    """The band is that of the hold samples (|vz| < HOLD_VZ_M_S): the height law apart from
+    what moving adds (a fast descent passes some heights only while braking; the speed and
+    phase tables show that part). False: no hold bin is flagged, the band is of all samples."""
 
     @property
     def significant(self) -> bool:
@@ -346,6 +350,16 @@ def locate(
     ph_bins = _bin_table(residual, noise, ph_lab, ph_names, block, rng, min_gap)
     t_names = _edges_names(FLIGHT_TIME_EDGES_S, " s")
     t_bins = _bin_table(residual, noise, t_lab, t_names, block, rng, min_gap)
+    hold = ph_lab == 0
+    band = None
+    if hold.sum() >= MIN_BIN_SAMPLES:
+        hold_bins = _bin_table(
+            residual[hold], noise[hold], z_lab[hold], z_names, block, rng, min_gap
+        )
+        band = _band(hold_bins)
+    band_at_hold = band is not None
+    if band is None:
+        band = _band(z_bins)
     tau = integrated_autocorrelation(noise)
     total_s = float(sum(ch.t[-1] - ch.t[0] for ch in channels))
     windows = _windows(channels, total_s, min_gap)
@@ -360,10 +374,11 @@ def locate(
         phase_bins=ph_bins,
         time_bins=t_bins,
         windows=windows,
-        band=_band(z_bins),
+        band=band,
         block_samples=block,
         tau_samples=tau,
         strength=strength,
+        band_at_hold=band_at_hold,
     )
 
 
