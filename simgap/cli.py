@@ -100,6 +100,11 @@ def diagnose_command(
     data = to_json(report)
     if json_ is not None:
         json_.write_text(json.dumps(data, indent=2), encoding="utf-8")
+    for name, chosen in data["columns_from"].items():
+        console.print(f"{name}: truth from {chosen.get('truth', '-')}", highlight=False)
+        for column, src in chosen.items():
+            if column != "truth":
+                console.print(f"  {column} <- {src}", highlight=False)
     v = data["verdict"]
     w = data["where"]
     console.print(

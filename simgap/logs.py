@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from core.flightlog.contract import LogFormatError
+from core.flightlog.dataflash import import_dataflash
 from core.flightlog.importers import import_tlog, import_ulog
 from plugins.base import FloatArray
 
@@ -83,7 +84,9 @@ class FlightLog:
 
     dropped_rows: rows removed while loading, by reason (``nan:<column>``, ``time``,
     ``truncated``); dropped_columns: columns removed because they were mostly NaN; frame: the
-    file's vertical frame and how it was known (empty: z up as given).
+    file's vertical frame and how it was known (empty: z up as given); columns_from: for
+    logs whose columns the importer chose (.bin, .ulg), column -> the source field and what it
+    is, with "truth" (what the true height came from) and "unused" (fields left unchosen).
     """
 
     name: str
@@ -92,6 +95,7 @@ class FlightLog:
     dropped_rows: Mapping[str, int] = field(default_factory=dict)
     dropped_columns: tuple[str, ...] = ()
     frame: str = ""
+    columns_from: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if "t" not in self.columns:
@@ -173,7 +177,9 @@ def read_table(path: Path, options: LoadOptions) -> tuple[pd.DataFrame, int]:
     if suffix in (".parquet", ".pq"):
         return pd.read_parquet(path), 0
     if suffix not in (".csv", ".txt", ".tsv", ""):
-        raise LogFormatError(f"{path}: unknown log format {suffix!r} (csv, parquet, tlog, ulg)")
+        raise LogFormatError(
+            f"{path}: unknown log format {suffix!r} (csv, parquet, tlog, ulg, bin)"
+        )
     text = path.read_text(encoding="utf-8", errors="replace")
     truncated = 0
     if text and not text.endswith("\n"):
@@ -325,16 +331,25 @@ def _strictly_increasing_mask(t: FloatArray) -> np.ndarray:
 
 
 def load_log(path: str | Path, options: LoadOptions | None = None) -> FlightLog:
-    """Load one flight from CSV, Parquet, MAVLink .tlog or PX4 .ulg into the contract."""
+    """Load one flight from CSV, Parquet, MAVLink .tlog, PX4 .ulg or ArduPilot DataFlash .bin
+    into the contract (for .ulg / .bin ``options.column_map`` names source fields,
+    ``alt=RFND.Dist``; the other options are for tables)."""
     p = Path(path)
     options = options or LoadOptions()
     if not p.is_file():
         raise LogFormatError(f"{p}: no such log file")
     suffix = p.suffix.lower()
-    if suffix in (".tlog", ".ulg"):
-        frame = import_tlog(p) if suffix == ".tlog" else import_ulog(p)
+    if suffix in (".tlog", ".ulg", ".bin"):
+        if suffix == ".tlog":
+            frame = import_tlog(p)
+        elif suffix == ".ulg":
+            frame = import_ulog(p, options.column_map)
+        else:
+            frame = import_dataflash(p, options.column_map)
+        chosen = dict(frame.attrs.get("columns_from", {}))
         # importers already deliver SI, z up, seconds and contract names
-        return to_contract(frame, p.stem, LoadOptions(), str(p))
+        log = to_contract(frame, p.stem, LoadOptions(), str(p))
+        return replace(log, columns_from=chosen)
     frame, truncated = read_table(p, options)
     return to_contract(frame, p.stem, options, str(p), truncated)
 

@@ -67,6 +67,8 @@ class GapReport:
     notes: tuple[str, ...] = ()
     effect_bands: tuple[EffectBand, ...] = ()
     """Per blamed effect: where it changes the prediction and the gap is significant."""
+    columns_from: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
+    """Per log whose importer chose its columns (.bin, .ulg): column -> source, and "truth"."""
 
     @property
     def main_where(self) -> ChannelWhere | None:
@@ -100,6 +102,9 @@ def diagnose(
     rng = np.random.default_rng(seed)
     notes: list[str] = [s for g in (*train, *test) if (s := g.dropped_summary())]
     notes += [f"{g.name}: frame {g.frame}" for g in (*train, *test) if g.frame]
+    notes += [
+        f"{g.name}: {c} from {src}" for g in (*train, *test) for c, src in g.columns_from.items()
+    ]
     logs = [*train, *test]
     signals = pooled_rest_height(logs, [flight_signals(g, vehicle) for g in logs], vehicle)
     sig_train, sig_test = signals[: len(train)], signals[len(train) :]
@@ -142,6 +147,7 @@ def diagnose(
         how_much=how_much,
         channels_test={k: tuple(v) for k, v in ch_test.items()},
         notes=tuple(notes),
+        columns_from={g.name: g.columns_from for g in (*train, *test) if g.columns_from},
         effect_bands=bands,
     )
 
@@ -413,4 +419,5 @@ def to_json(report: GapReport) -> dict[str, Any]:
         "test": list(report.test),
         "skipped_plugins": dict(report.library.skipped),
         "notes": list(report.notes),
+        "columns_from": {name: dict(c) for name, c in report.columns_from.items()},
     }

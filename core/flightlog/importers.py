@@ -22,6 +22,7 @@ from core.flightlog.notes import NOTE_COLUMNS
 
 MAX_GRID_RATE_HZ = 200.0
 Series = tuple[list[float], list[float]]
+MOTOR_MEAN = "control[*]"
 
 # message type -> [(contract column, getter)]
 TLOG_FIELDS: Mapping[str, tuple[tuple[str, Callable[[Any], float]], ...]] = {
@@ -120,50 +121,95 @@ def _quat_roll_pitch(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, q3: np.ndar
     return roll, pitch
 
 
-# topic -> [(contract column, field, sign)]
-ULOG_FIELDS: Mapping[str, tuple[tuple[str, str, float], ...]] = {
-    "vehicle_local_position": (
-        ("alt", "z", -1.0),
-        ("vz", "vz", -1.0),
-        ("x", "x", 1.0),
-        ("y", "y", -1.0),
+# contract column -> candidates (topic, field, sign, meaning) in order of preference
+ULOG_CANDIDATES: Mapping[str, tuple[tuple[str, str, float, str], ...]] = {
+    "alt": (("vehicle_local_position", "z", -1.0, "EKF2 local height"),),
+    "vz": (("vehicle_local_position", "vz", -1.0, "EKF2 vertical speed"),),
+    "x": (("vehicle_local_position", "x", 1.0, "EKF2 north"),),
+    "y": (("vehicle_local_position", "y", -1.0, "EKF2 east (-> y left)"),),
+    "az": (("sensor_combined", "accelerometer_m_s2[2]", -1.0, "IMU z specific force (FRD)"),),
+    "z_ref": (("vehicle_local_position_setpoint", "z", -1.0, "position setpoint"),),
+    "vz_cmd": (("vehicle_local_position_setpoint", "vz", -1.0, "velocity setpoint"),),
+    "thrust_cmd": (
+        ("vehicle_thrust_setpoint", "xyz[2]", -1.0, "collective thrust setpoint 0-1"),
+        ("actuator_motors", MOTOR_MEAN, 1.0, "mean of the motor commands 0-1"),
     ),
-    "sensor_combined": (("az", "accelerometer_m_s2[2]", -1.0),),
-    "vehicle_local_position_setpoint": (("z_ref", "z", -1.0), ("vz_cmd", "vz", -1.0)),
-    "vehicle_thrust_setpoint": (("thrust_cmd", "xyz[2]", -1.0),),
-    "vehicle_visual_odometry": (("z_vision", "position[2]", -1.0),),
-    "vehicle_local_position_groundtruth": (("truth_z", "z", -1.0), ("truth_vz", "vz", -1.0)),
+    "z_vision": (("vehicle_visual_odometry", "position[2]", -1.0, "visual odometry (NED)"),),
+    "truth_z": (
+        ("vehicle_local_position_groundtruth", "z", -1.0, "simulator ground truth"),
+        ("vehicle_mocap_odometry", "position[2]", -1.0, "motion capture (NED)"),
+    ),
+    "truth_vz": (
+        ("vehicle_local_position_groundtruth", "vz", -1.0, "simulator ground truth"),
+        ("vehicle_mocap_odometry", "velocity[2]", -1.0, "motion capture (NED)"),
+    ),
 }
+ULOG_ALSO: tuple[tuple[str, str, str], ...] = (
+    ("distance_sensor", "current_distance", "rangefinder distance"),
+)
+"""Named in the provenance when present, not chosen (choose with --map column=topic.field)."""
 
 
-def import_ulog(path: str | Path) -> pd.DataFrame:
-    """A PX4 .ulg as a contract table (topics in ``ULOG_FIELDS`` + vehicle_attitude)."""
+def _ulog_values(data: Mapping[str, np.ndarray], fld: str) -> np.ndarray | None:
+    if fld == MOTOR_MEAN:
+        motors = [data[f"control[{i}]"] for i in range(8) if f"control[{i}]" in data]
+        return np.nanmean(np.vstack(motors), axis=0) if motors else None
+    return data[fld].astype(np.float64) if fld in data else None
+
+
+def import_ulog(path: str | Path, column_map: Mapping[str, str] | None = None) -> pd.DataFrame:
+    """A PX4 .ulg as a contract table (``ULOG_CANDIDATES`` + vehicle_attitude); each column
+    from the first candidate the log holds, ``attrs["columns_from"]`` says which. ``column_map``
+    (contract column -> ``topic.field``, NED fields negated by the user's own sign) overrides."""
     from pyulog import ULog
 
     p = Path(path)
+    candidates = dict(ULOG_CANDIDATES)
+    for column, text in (column_map or {}).items():
+        topic, _, fld = text.partition(".")
+        if not topic or not fld:
+            raise LogFormatError(f"--map source {text!r} must look like topic.field")
+        candidates[column] = ((topic, fld, 1.0, "chosen with --map"),)
+    topics = {c[0] for cands in candidates.values() for c in cands}
+    topics |= {a[0] for a in ULOG_ALSO} | {"vehicle_attitude"}
     try:
-        ulog = ULog(str(p), [*ULOG_FIELDS, "vehicle_attitude"])
+        ulog = ULog(str(p), sorted(topics))
     except Exception as err:  # pyulog raises several kinds for a bad file
         raise LogFormatError(f"{p}: cannot read as a PX4 ULog: {err}") from None
-    series: dict[str, Series] = {}
+    data: dict[str, Mapping[str, np.ndarray]] = {}
     for d in ulog.data_list:
         if d.multi_id != 0 or "timestamp" not in d.data:  # a mangled format (found by fuzzing)
             continue
-        t = d.data["timestamp"].astype(np.float64) * 1e-6
-        if d.name == "vehicle_attitude":
-            if not all(f"q[{i}]" in d.data for i in range(4)):
+        data[d.name] = d.data
+    series: dict[str, Series] = {}
+    columns_from: dict[str, str] = {}
+    for column, cands in candidates.items():
+        for topic, fld, sign, meaning in cands:
+            values = _ulog_values(data[topic], fld) if topic in data else None
+            if values is None:
                 continue
-            q = [d.data[f"q[{i}]"].astype(np.float64) for i in range(4)]
-            roll, pitch = _quat_roll_pitch(*q)
-            series["roll"] = (t.tolist(), roll.tolist())
-            series["pitch"] = (t.tolist(), (-pitch).tolist())
-            continue
-        for column, fld, sign in ULOG_FIELDS.get(d.name, ()):
-            if fld in d.data:
-                series[column] = (t.tolist(), (sign * d.data[fld].astype(np.float64)).tolist())
+            t = data[topic]["timestamp"].astype(np.float64) * 1e-6
+            series[column] = (t.tolist(), (sign * values).tolist())
+            columns_from[column] = f"{topic}.{fld} ({meaning})"
+            break
+    att = data.get("vehicle_attitude")
+    if att is not None and all(f"q[{i}]" in att for i in range(4)):
+        t = att["timestamp"].astype(np.float64) * 1e-6
+        roll, pitch = _quat_roll_pitch(*(att[f"q[{i}]"].astype(np.float64) for i in range(4)))
+        series["roll"] = (t.tolist(), roll.tolist())
+        series["pitch"] = (t.tolist(), (-pitch).tolist())
+        columns_from["roll"] = columns_from["pitch"] = "vehicle_attitude.q (FRD -> FLU)"
+    unused = [f"{tp}.{f} ({m})" for tp, f, m in ULOG_ALSO if tp in data and f in data[tp]]
+    if unused:
+        columns_from["unused"] = ", ".join(unused) + " (choose with --map column=topic.field)"
+    columns_from["truth"] = columns_from.get(
+        "truth_z", "none in the log (no ground truth / mocap): heights from the estimator"
+    )
     if not series:
-        raise LogFormatError(f"{p}: no usable ULog topics ({', '.join(ULOG_FIELDS)})")
-    return resample_hold(series, str(p))
+        raise LogFormatError(f"{p}: no usable ULog topics ({', '.join(sorted(topics))})")
+    frame = resample_hold(series, str(p))
+    frame.attrs["columns_from"] = columns_from
+    return frame
 
 
 def resample_hold(series: Mapping[str, Series], source: str) -> pd.DataFrame:
