@@ -255,21 +255,31 @@ class CaseResult:
 
     @property
     def correct(self) -> bool:
-        """Top-1 family right (single and double: the verdict names a hidden family)."""
-        if self.case.kind == "none":
-            return self.predicted == "none"
-        if self.case.kind.startswith("outside:"):
-            return self.verdict.status in ("unexplained", "partial")
-        return self.predicted in self.case.truth
+        return top1_correct(self.case.kind, self.case.truth, self.verdict)
 
     @property
     def found_all(self) -> bool:
-        found = {f.family for f in self.verdict.combination} | {self.predicted}
-        for f in self.verdict.combination:
-            found |= {m.family for m in f.members}
-        if self.verdict.stochastic is not None and self.verdict.stochastic.recognised:
-            found.add(STOCHASTIC_FAMILY)
-        return set(self.case.truth) <= found
+        return found_all(self.case.truth, self.verdict)
+
+
+def top1_correct(kind: str, truth: Sequence[str], verdict: Verdict) -> bool:
+    """Top-1 family right (single and double: the verdict names a hidden family); clean: none;
+    outside the library: unexplained or partial."""
+    if kind == "none":
+        return verdict.family == "none"
+    if kind.startswith("outside:"):
+        return verdict.status in ("unexplained", "partial")
+    return verdict.family in truth
+
+
+def found_all(truth: Sequence[str], verdict: Verdict) -> bool:
+    """Every hidden family is in the verdict (its combination, members, random fault)."""
+    found = {f.family for f in verdict.combination} | {verdict.family}
+    for f in verdict.combination:
+        found |= {m.family for m in f.members}
+    if verdict.stochastic is not None and verdict.stochastic.recognised:
+        found.add(STOCHASTIC_FAMILY)
+    return set(truth) <= found
 
 
 def _localised(
