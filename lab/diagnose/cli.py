@@ -21,8 +21,18 @@ def gap_bench_command(
         str | None, typer.Option(help="only these case kinds, comma separated (e.g. none)")
     ] = None,
     first: Annotated[int, typer.Option(help="start at this case (run ranges in parallel)")] = 0,
+    generator: Annotated[
+        str,
+        typer.Option(
+            help="project (its own simulator), rotorpy, or ardupilot-sitl (the firmware's own "
+            "physics; needs GEBRIDGE_ARDUCOPTER): independent generators are scored apart"
+        ),
+    ] = "project",
 ) -> None:
     """Blind benchmark: pseudo-real logs with hidden effects, diagnosed without knowing them."""
+    if generator != "project":
+        _generator_bench(generator, cases, seed, kinds, first, json_)
+        return
     from lab.diagnose.gapbench import confusion, run_bench, summary_json
 
     def progress(r) -> None:  # type: ignore[no-untyped-def]
@@ -75,6 +85,48 @@ def gap_bench_command(
     wide.print(metrics)
     if json_ is not None:
         json_.write_text(json.dumps(summary_json(summary), indent=2), encoding="utf-8")
+
+
+def _generator_bench(
+    generator: str, n: int, seed: int, kinds: str | None, first: int, json_: Path | None
+) -> None:
+    """gap-bench on an independent generator's logs (lab.diagnose.generators)."""
+    from lab.diagnose.generators import ardupilot_sitl_cases, rotorpy_cases
+    from lab.diagnose.generators.cases import metrics, result_json, run_cases
+
+    modules = {"rotorpy": rotorpy_cases, "ardupilot-sitl": ardupilot_sitl_cases}
+    if generator not in modules:
+        console.print(f"[red]--generator must be project, {', '.join(modules)}[/red]")
+        raise typer.Exit(2)
+    module = modules[generator]
+    try:
+        selected = tuple(k.strip() for k in kinds.split(",")) if kinds else module.KINDS
+        todo = module.cases(n, seed, selected)[first:]
+        vehicle = module.nominal_vehicle()
+    except ValueError as err:
+        console.print(f"[red]{err}[/red]", highlight=False)
+        raise typer.Exit(2) from None
+
+    def progress(r) -> None:  # type: ignore[no-untyped-def]
+        console.print(
+            f"{generator} case {r.case.index:3d} {r.case.kind:44s} -> {r.verdict.family:26s} "
+            f"{r.verdict.status:11s} closure {100 * r.verdict.closure_test:4.0f} %  "
+            f"{'ok' if r.correct else 'MISS'}{'' if r.found_all else ' (not all found)'}",
+            highlight=False,
+        )
+
+    results = run_cases(todo, module.fly_case, vehicle, progress)
+    table = Table("metric", "value", "target", title=f"gap-bench on {generator}")
+    targets = {"top1_accuracy_single": ">= 0.80", "pairs_found_both": ">= 0.80",
+               "stochastic_recognised": ">= 0.80", "false_alarm_rate_clean": "<= 0.05"}  # fmt: skip
+    for k, v in metrics(results).items():
+        table.add_row(k, "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v)),
+                      targets.get(k, ""))  # fmt: skip
+    console.print(table)
+    if json_ is not None:
+        data = {"generator": generator, "seed": seed, "metrics": metrics(results),
+                "cases": [result_json(r) for r in results]}  # fmt: skip
+        json_.write_text(json.dumps(data, indent=2), encoding="utf-8")
 
 
 def print_rerun(report, test_logs, frag, seed: int) -> None:  # type: ignore[no-untyped-def]

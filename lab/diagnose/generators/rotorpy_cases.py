@@ -6,7 +6,10 @@ height, Cheeseman-Bennett 1 / (1 - (k r / 4 z)^2) or an exponential 1 + a exp(-b
 battery sag (rotor speed scaled by V/V0, the voltage falling with the charge drawn, current
 ~ thrust^1.5), a GE-induced altimeter bias and stochastic GE-induced altimeter episodes
 (Poisson onsets whose rate grows near the floor, raised-cosine bumps). rotorpy's own motor
-time constant (tau_m) and parasitic drag (c_Dz) are raised for the lag and drag cases. The
+time constant (tau_m) is raised for the lag cases; its own aerodynamics (``aero``: rotor
+inflow drag k_z w v_z, parasitic drag c_Dz, raised) is the drag case and is off in the others,
+since the diagnoser's nominal simulator has no drag (with it on, every case holds a vertical
+drag of ~0.9 m/s^2 per m/s on the Hummingbird). The
 vehicle flies on its (faulty) altimeter, as a real one flies on its estimate. The diagnoser is
 told only the airframe (mass, rotor radius, arm, rotors) and rotorpy's nominal motor lag.
 """
@@ -71,7 +74,7 @@ KINDS: tuple[str, ...] = (
 
 def _withheld_for(kind: str, rng: np.random.Generator) -> tuple[Withheld, tuple[str, ...]]:
     """Randomised withheld effect(s) of a case kind and the families to be named."""
-    noise = {
+    noise: dict[str, Any] = {
         "altimeter_noise_m": rng.uniform(0.001, 0.004),
         "vision_noise_m": rng.uniform(0.001, 0.005),
     }
@@ -194,7 +197,11 @@ def _withheld_vehicle(params: dict[str, Any], w: Withheld, battery: Battery | No
         "rotor_speeds": np.full(params["num_rotors"], hover),
     }
     return WithheldMultirotor(
-        params, initial_state=state0, aero=True, enable_ground=True, integrator_kwargs=INTEGRATOR
+        params,
+        initial_state=state0,
+        aero=w.drag_c_dz is not None,
+        enable_ground=True,
+        integrator_kwargs=INTEGRATOR,
     )
 
 
