@@ -48,7 +48,7 @@ def test_firmware_bin_columns_are_chosen_and_truth_is_sim2(firmware_bins: list[P
 def test_gcs_diagnose_on_bin_says_which_columns_and_truth(
     firmware_bins: list[Path], tmp_path: Path
 ) -> None:
-    from gcs.cli import app
+    from lab.cli import app
 
     out = tmp_path / "d.json"
     vehicle = "mass_kg=3.0,rotor_radius_m=0.175,arm_length_m=0.175,n_rotors=4"

@@ -35,7 +35,7 @@ LOG_PARAMS = {
     "LOG_BACKEND_TYPE": 1,  # file
     "LOG_DISARMED": 0,
     "LOG_FILE_DSRMROT": 1,  # a new log per arming
-    "LOG_BITMASK": 176126 | 1 << 1 | 1 << 19,  # default + ATTITUDE_FAST, RAW IMU
+    "LOG_BITMASK": 176126 | 1 << 0,  # Copter default + ATTITUDE_FAST (ATT, RATE per loop)
 }
 BOOT_TIMEOUT_S = 120.0
 """Wall-clock limits (the firmware runs faster than real time but a busy machine slows it)."""
@@ -135,8 +135,7 @@ def fly_session(spec: dict[str, Any]) -> list[str]:
     defaults = [str(p) for p in spec.get("defaults", [])] + [str(params)]
     fw = subprocess.Popen(
         [spec["firmware"], "--model", f"quad:{frame}", "--defaults", ",".join(defaults),
-         "-I0", "-w", "--home", HOME, "--speedup", str(spec["speedup"]),
-         "--sim-address", "127.0.0.1"],
+         "-I0", "-w", "--home", HOME, "--speedup", str(spec["speedup"])],
         cwd=work, stdout=(work / "firmware.log").open("wb"), stderr=subprocess.STDOUT,
     )  # fmt: skip
     try:
