@@ -31,11 +31,12 @@ from simgap.stochastic import FAMILY as STOCHASTIC_FAMILY
 from simgap.vehicle import VehicleDescription
 
 DT_S = 0.01
-"""Controller and integration step (rotorpy's SE3 controller at 100 Hz)."""
+"""Controller step (rotorpy's SE3 controller at 100 Hz)."""
+SUBSTEPS = 2
+"""Fixed-step RK4 substeps per controller step (5 ms: rotorpy's 5 ms motor constant is
+resolved; scipy's solve_ivp per step, rotorpy's own way, costs ~6x more CPU)."""
 LOG_EVERY = 1
 """A log row every LOG_EVERY steps (100 Hz)."""
-INTEGRATOR = {"method": "RK23", "rtol": 1e-4, "atol": 1e-6}
-"""solve_ivp settings per step (rotorpy's default RK45 costs twice as much here)."""
 ROTOR_SPEED_MAX_RAD_S = 800.0
 """Hummingbird rotors capped so that hover needs ~34 % of the maximum thrust."""
 TRANSITION_S = 1.0
@@ -187,6 +188,27 @@ def _withheld_vehicle(params: dict[str, Any], w: Withheld, battery: Battery | No
                 scale = scale * battery.scale()
             return super().compute_body_wrench(body_rates, rotor_speeds * scale, airspeed)
 
+        def step(self, state: dict[str, Any], control: dict[str, Any], t_step: float) -> Any:
+            """rotorpy's Multirotor.step with solve_ivp replaced by fixed-step RK4."""
+            cmd = np.clip(
+                self.get_cmd_motor_speeds(state, control),
+                self.rotor_speed_min,
+                self.rotor_speed_max,
+            )
+            s = Multirotor._pack_state(state)
+            h = t_step / SUBSTEPS
+            for _ in range(SUBSTEPS):
+                k1 = self._s_dot_fn(0.0, s, cmd)
+                k2 = self._s_dot_fn(0.0, s + 0.5 * h * k1, cmd)
+                k3 = self._s_dot_fn(0.0, s + 0.5 * h * k2, cmd)
+                k4 = self._s_dot_fn(0.0, s + h * k3, cmd)
+                s = s + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            new = Multirotor._unpack_state(s)
+            new["q"] = new["q"] / np.linalg.norm(new["q"])
+            if self._enable_ground and self._on_ground(new):
+                new = self._handle_vehicle_on_ground(new)
+            return new
+
     hover = math.sqrt(params["mass"] * 9.81 / (params["num_rotors"] * params["k_eta"]))
     state0 = {
         "x": np.zeros(3),
@@ -201,7 +223,6 @@ def _withheld_vehicle(params: dict[str, Any], w: Withheld, battery: Battery | No
         initial_state=state0,
         aero=w.drag_c_dz is not None,
         enable_ground=True,
-        integrator_kwargs=INTEGRATOR,
     )
 
 
