@@ -153,6 +153,12 @@ def _command_delay_s(airframe: Airframe, vehicle: VehicleDescription) -> float:
     plan = holds_plan(height_grid(airframe, (12.0, 6.0, 9.0, 4.0)), 6.0, 1.0)
     hidden = Hidden(ground_effect=(vehicle.ground_effect, {}))
     log = fly(plan, airframe, hidden, np.random.default_rng(12345), name="calibration")
+    return fit_command_delay_s(log, vehicle)
+
+
+def fit_command_delay_s(log: FlightLog, vehicle: VehicleDescription) -> float:
+    """The delay [s] from the logged thrust command to the thrust, fitted on a clean flight
+    (the latency family on the dynamics channel)."""
     sig = flight_signals(log, vehicle)
     ch = build_channels(sig, vehicle, estimate_vehicle_thrust([sig], vehicle))["dynamics"]
     lib = build_library(vehicle, {"dynamics": [ch]})

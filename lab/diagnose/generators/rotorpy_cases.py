@@ -19,13 +19,15 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from lab.diagnose.generators.cases import GeneratorCase, split_plans
+from lab.diagnose.pseudo_real import fit_command_delay_s
 from simgap.logs import FlightLog
 from simgap.stochastic import FAMILY as STOCHASTIC_FAMILY
 from simgap.vehicle import VehicleDescription
@@ -128,11 +130,14 @@ def quad_params() -> dict[str, Any]:
     return params
 
 
+@lru_cache(maxsize=1)
 def nominal_vehicle() -> VehicleDescription:
-    """What the diagnoser is told: the airframe and rotorpy's nominal motor lag."""
+    """What the diagnoser is told: the airframe, rotorpy's nominal motor lag, and the command
+    timing identified once on a clean 24 s rotorpy flight (as gap-bench does for the project's
+    simulator, :func:`lab.diagnose.pseudo_real.fit_command_delay_s`)."""
     p = quad_params()
     arm = float(np.linalg.norm(p["rotor_pos"]["r1"]))
-    return VehicleDescription(
+    base = VehicleDescription(
         mass_kg=p["mass"],
         rotor_radius_m=p["rotor_radius"],
         arm_length_m=arm,
@@ -140,6 +145,10 @@ def nominal_vehicle() -> VehicleDescription:
         gravity_m_s2=9.81,
         motor_time_constant_s=p["tau_m"],
     )
+    r = p["rotor_radius"]
+    plan = Plan((12.0 * r, 6.0 * r, 9.0 * r, 4.0 * r), 6.0, False)
+    clean = fly(plan, Withheld(), np.random.default_rng(12345), "calibration")
+    return replace(base, command_delay_s=fit_command_delay_s(clean, base))
 
 
 def ge_factor(z_over_r: np.ndarray, model: Mapping[str, Any] | None) -> np.ndarray:
