@@ -103,7 +103,7 @@ def _generator_bench(
         selected = tuple(k.strip() for k in kinds.split(",")) if kinds else module.KINDS
         todo = module.cases(n, seed, selected)[first:]
         vehicle = module.nominal_vehicle()
-    except ValueError as err:
+    except (ValueError, RuntimeError) as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
 

@@ -26,12 +26,14 @@ import sys
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from lab.diagnose.generators.cases import GeneratorCase, split_plans
+from lab.diagnose.pseudo_real import fit_command_delay_s
 from simgap.logs import FlightLog, load_log
 from simgap.stochastic import FAMILY as STOCHASTIC_FAMILY
 from simgap.vehicle import VehicleDescription
@@ -64,16 +66,22 @@ class Withheld:
     baro: dict[str, Any] | None = None
 
 
+@lru_cache(maxsize=1)
 def nominal_vehicle() -> VehicleDescription:
     """What the diagnoser is told: the airframe of SIM_Frame's default quad (rotor radius
-    from its disc area, arm half the diagonal)."""
-    return VehicleDescription(
+    from its disc area, arm half the diagonal) and the command timing identified once on a
+    clean firmware flight (as gap-bench does for the project's simulator)."""
+    base = VehicleDescription(
         mass_kg=MASS_KG,
         rotor_radius_m=ROTOR_RADIUS_M,
         arm_length_m=DIAGONAL_M / 2.0,
         n_rotors=4,
         gravity_m_s2=9.80665,
     )
+    clean = GeneratorCase("ardupilot-sitl", -1, "none", (), Withheld(), 12345)
+    heights = [k * ROTOR_RADIUS_M for k in (12.0, 6.0, 9.0, 4.0)]
+    bins = run_session(clean, [heights], Path(tempfile.mkdtemp(prefix="gapbench-ap-calib-")))
+    return replace(base, command_delay_s=fit_command_delay_s(load_log(bins[0]), base))
 
 
 def _withheld_for(kind: str, rng: np.random.Generator) -> tuple[Withheld, tuple[str, ...]]:
