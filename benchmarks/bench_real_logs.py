@@ -22,10 +22,12 @@ from lab.diagnose.real_flights import (
     THESIS_SETS,
     RealSet,
     SetResult,
+    hovering_file,
     judge,
     judge_thesis,
     judge_withheld,
     logs_dir,
+    run_hovering,
     run_set,
     run_withheld_latency,
     thesis_dir,
@@ -84,6 +86,19 @@ def main() -> None:
         for name, ok2, what in judge_thesis(results):
             word = "reported" if ok2 is None else "MET" if ok2 else "NOT MET"
             print(f"{name:16s} {word:8s} {what}")
+    hover = hovering_file(args.real)
+    if hover is not None and not args.no_thesis and (not wanted or "HOVERING" in wanted):
+        h = run_hovering(hover)
+        v = h.verdict
+        print(f"== HOVERING (truth: {h.set.truth})")
+        print(f"verdict: {v.family} ({v.effect}) {v.status}, test closure {v.closure_test:.2f}")
+        for why in v.reasons:
+            print(f"  why: {why}")
+        for x in h.report.diagnosis.ranking[:6]:
+            print(
+                f"  {x.fit.effect:26s} {x.fit.family:22s} w {x.weight:.3f} dIC "
+                f"{x.delta_ic:7.1f} closure {x.fit.closure_test:5.2f}"
+            )
 
 
 if __name__ == "__main__":

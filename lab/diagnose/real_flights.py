@@ -173,6 +173,47 @@ def _fmt(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
 
+HOVERING_FILE = Path("thesis/logs_from_thesis/DataCollectionTrajectories/HOVERING.csv")
+RPM_REF = 10000.0
+"""rpm scale of the thrust input: thrust ~ rpm^2, so (rpm / RPM_REF)^2 is linear in thrust
+(the diagnoser fits the scale)."""
+HOVERING_SPLIT_S = 83.0
+"""HOVERING is one 170 s flight: its first half is the train flight, its second the test."""
+
+
+def hovering_file(path: str | Path | None = None) -> Path | None:
+    """HOVERING.csv of the thesis logs (HEAD), found like :func:`logs_dir`."""
+    d = _find(path, (HOVERING_FILE.parent,), HOVERING_FILE.name)
+    return None if d is None else d / HOVERING_FILE.name
+
+
+def load_hovering(path: Path) -> tuple[FlightLog, FlightLog]:
+    """HOVERING (25 columns: the 13 state columns, rpm 1-4, voltage 1-4, current 1-4) as two
+    flights split at HOVERING_SPLIT_S, the thrust input the mean (rpm / RPM_REF)^2."""
+    d = np.genfromtxt(path, delimiter=",")
+    d = d[np.all(np.isfinite(d[:, :17]), axis=1)]
+    d = d[np.concatenate(([True], np.diff(d[:, 0]) > 0))]
+    t = d[:, 0]
+    cols = {
+        "t": t, "x": d[:, 1], "y": d[:, 2], "truth_z": d[:, 3], "truth_vz": d[:, 6],
+        "roll": np.radians(d[:, 7]), "pitch": np.radians(d[:, 8]),
+        "thrust_cmd": np.mean((d[:, 13:17] / RPM_REF) ** 2, axis=1),
+    }  # fmt: skip
+    first = t < HOVERING_SPLIT_S
+    a = FlightLog("HOVERING_a", {k: v[first] for k, v in cols.items()}, source=str(path))
+    b = FlightLog("HOVERING_b", {k: v[~first] for k, v in cols.items()}, source=str(path))
+    return a, b
+
+
+def run_hovering(path: Path, seed: int = 0) -> SetResult:
+    """HOVERING: holds at 0.08-1.7 m with rpm as the thrust input (reported, not judged)."""
+    a, b = load_hovering(path)
+    s = RealSet("HOVERING", "reported: ground-effect thrust from the rpm (thrust ~ rpm^2)")
+    report = diagnose([a], [b], VEHICLE, seed)
+    gap, mean = _near_gap(report)
+    return SetResult(s, report, gap, mean)
+
+
 WITHHELD_LATENCY_S = 0.06
 
 
