@@ -512,24 +512,50 @@ def _pct(x: float) -> str:
     return f"{100 * x:.0f} %"
 
 
-def _confounded(
+def _against_rivals(
     pick: Ranked, eligible: Sequence[Ranked], ctx: _Context, reasons: list[str]
 ) -> Ranked:
-    """The pick, or its rival when reference flights separate two candidates the train and
-    test flights cannot (reasons say which flights decided, with the numbers)."""
-    rivals = [
-        r for r in eligible if r.fit.family != pick.fit.family and r.fit.channel == pick.fit.channel
-    ]
-    if not rivals:
-        return pick
-    rival = rivals[0]  # the best of the other families
+    """The pick held against the best candidate of every other family on its channel, in
+    weight order (:func:`_against`)."""
+    seen = {pick.fit.family}
+    for r in eligible:
+        if r.fit.family in seen or r.fit.channel != pick.fit.channel:
+            continue
+        seen.add(r.fit.family)
+        pick = _against(pick, r, ctx, reasons)
+        seen.add(pick.fit.family)
+    return pick
+
+
+def _against(pick: Ranked, rival: Ranked, ctx: _Context, reasons: list[str]) -> Ranked:
+    """The pick, or the rival when the test flights (on a common gap window) or, for two
+    confounded candidates, reference flights say it predicts better (reasons say which
+    flights decided, with the numbers)."""
     a, b = pick.fit, rival.fit
     min_gap = PRACTICAL_GAP[a.channel]
     test = ctx.versus(a, b)
-    if test.better(min_gap):
+    side = test.better(min_gap)
+    if side == "a":
         return pick
+    if side == "b":  # weights compare each on its own window; this is a common one
+        reasons.append(
+            f"{b.effect} ({b.family}) is named, not {a.effect} ({a.family}) of the larger "
+            f"weight: on the test flights' gap at a common {max(a.window_s, b.window_s):g} s "
+            f"window it predicts better ({test.gap_b:.3g} vs {test.gap_a:.3g}, paired test "
+            f"p = {test.p:.2g})"
+        )
+        return rival
     r = ctx.correlation(a, b)
     if r < CONFOUND_R:
+        if b.closure_test > a.closure_test and test.gap_b < test.gap_a:
+            reasons.append(
+                f"{a.effect} ({a.family}, weight {pick.weight:.3f}, test closure "
+                f"{_pct(a.closure_test)} on its {a.window_s:g} s window) is named before "
+                f"{b.effect} ({b.family}, weight {rival.weight:.3f}, closure "
+                f"{_pct(b.closure_test)} on its {b.window_s:g} s window): on a common "
+                f"{max(a.window_s, b.window_s):g} s window the test flights do not separate "
+                f"them (gap {test.gap_a:.3g} vs {test.gap_b:.3g}, p = {test.p:.2g})"
+            )
         return pick
     reasons.append(
         f"confounded: {a.effect} ({a.family}) and {b.effect} ({b.family}) change the "
@@ -617,7 +643,7 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
             f"single weight ({c0.weight:.3f} vs {pick.weight:.3f}): the weights of a family "
             f"add up ({family} {fam_w[family]:.3f}, {c0.fit.family} {fam_w[c0.fit.family]:.3f})"
         )
-    pick = _confounded(pick, eligible, ctx, reasons)
+    pick = _against_rivals(pick, eligible, ctx, reasons)
     channel = pick.fit.channel
     main = forward_select(
         pick.fit,
