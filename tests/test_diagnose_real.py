@@ -24,8 +24,15 @@ def test_real_quad_low_high_cheeseman_meet_their_written_truths() -> None:
     results = [run_set(root, s) for s in SETS]
     verdicts = {name: (ok, what) for name, ok, what in judge(results)}
     assert all(ok for ok, _ in verdicts.values()), verdicts
-    for r in results:  # a named verdict closes part of the gap on its test flights
-        assert r.verdict.family == "none" or r.verdict.closure_test > 0.0
+    for r in results:
+        v = r.verdict
+        # a named verdict closes part of the gap on its test flights; "none" names the best
+        assert (v.family != "none" and v.closure_test > 0.0) or v.reasons
+        weights: dict[str, float] = {}
+        for x in r.report.diagnosis.ranking:
+            weights[x.fit.family] = weights.get(x.fit.family, 0.0) + x.weight
+        top = max((f for f in weights if f != "none"), key=weights.__getitem__)
+        assert v.family == top or v.reasons  # never against the ranking without a reason
 
 
 def _channel(name: str, t: np.ndarray, residual: np.ndarray) -> Channel:
