@@ -384,8 +384,41 @@ def per_flight_thrust(
     mean = float(np.sum(w * k) / np.sum(w))
     q = float(np.sum(w * (k - mean) ** 2))
     p = float(chi2.sf(q, len(k) - 1))
-    per = {name: v for name, (v, _) in est.items()} if p < HETEROGENEITY_ALPHA else {}
+    offsets = p < HETEROGENEITY_ALPHA and _offsets_beat_drift(
+        [s for s in signals if s.log.name in est], vehicle, block
+    )
+    per = {name: v for name, (v, _) in est.items()} if offsets else {}
     return replace(pooled, per_flight_n=per, heterogeneity_p=p)
+
+
+def _offsets_beat_drift(
+    signals: list[FlightSignals], vehicle: VehicleDescription, block: int
+) -> bool:
+    """Do per-flight maps explain the far samples better than one map drifting with the time
+    since each flight's start (information criterion, n_eff = samples / block)? A thrust drift
+    within every flight also makes flights' far samples differ when they sit at different
+    times; that is an effect to diagnose, not a per-flight map."""
+    us, fs, ts, ids = [], [], [], []
+    for i, sig in enumerate(signals):
+        pair = _far_samples(sig, vehicle)
+        assert pair is not None
+        far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
+        us.append(pair[0])
+        fs.append(vehicle.mass_kg * pair[1])
+        ts.append(sig.t[far] - float(sig.log["t"][0]))
+        ids.append(np.full(len(pair[0]), i))
+    u, f, t, g = (np.concatenate(x) for x in (us, fs, ts, ids))
+    offsets = np.zeros((len(u), len(signals)))
+    offsets[np.arange(len(u)), g] = u
+    drift = np.column_stack([u, u * t])
+    n_eff = max(len(u) / max(block, 1), 2.0)
+
+    def ic(design: np.ndarray) -> float:
+        coef, *_ = np.linalg.lstsq(design, f, rcond=None)
+        ss = float(np.sum((f - design @ coef) ** 2))
+        return n_eff * float(np.log(ss / len(u))) + 2.0 * design.shape[1]
+
+    return ic(offsets) < ic(drift)
 
 
 def dynamics_channel(
