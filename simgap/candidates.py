@@ -3,8 +3,9 @@
 Every ground-effect thrust model (``GROUND_EFFECTS``), every effect plugin whose ``family``
 has a forward model here (``EFFECTS``: ceiling, drag, actuator lag, latency, thrust drift,
 altimeter GE bias) and the deterministic altimeter faults (``ALTIMETER_FAULTS``:
-range_surface_jump) become candidates, plus "none". The random ``stochastic_ge`` fault is
-identified by its statistics instead (:mod:`simgap.stochastic`). A candidate predicts
+range_surface_jump) become candidates, plus the vehicle's own non-linear thrust map
+(``thrust_curve``) and "none". The random ``stochastic_ge`` fault is identified by its
+statistics instead (:mod:`simgap.stochastic`). A candidate predicts
 the ``measured`` series of one channel from the channel's inputs and its parameters; the plugin
 computes the effect, the adapter here only says where the effect enters the nominal model.
 
@@ -40,6 +41,7 @@ FAMILIES: tuple[str, ...] = (
     "drag",
     "ceiling_effect",
     "thrust_scale_drift",
+    "thrust_curve",
     "none",
 )
 THRUST_SCALE = ParamSpec(default=1.0, lower=0.7, upper=1.4, unit="-")
@@ -56,7 +58,8 @@ class Candidate:
     """One effect on one channel. ``specs`` are the fitted parameters with their bounds.
 
     predict(channel, params) -> model of ``channel.measured``; kind: "ground_effect",
-    "effect", "fault" or "none" (the registry the plugin came from).
+    "effect", "fault" or "none" (the registry the plugin came from), or "thrust_map" (the
+    vehicle's own thrust curve, no plugin).
     """
 
     effect: str
@@ -91,7 +94,7 @@ def _accepts(cls: type[Any], name: str) -> bool:
     return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def _plugin_kwargs(
+def plugin_kwargs(
     cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]
 ) -> dict:
     """Constructor arguments: the fitted ones, geometry, and the vehicle's hover thrust."""
@@ -118,7 +121,7 @@ def _ground_effect_candidate(name: str, vehicle: VehicleDescription) -> Candidat
     cls = GROUND_EFFECTS[name]
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         return _thrust(ch, p) * model.thrust_ratio(np.maximum(ch.height_m, 0.0))
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
@@ -147,7 +150,7 @@ def _ceiling_candidate(
     ceiling = ParamSpec(default=top_m + 0.3, lower=top_m + 0.02, upper=top_m + 3.0, unit="m")
 
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         clearance = np.maximum(p["ceiling_m"] - ch.height_m, 1e-3)
         ratio = nominal_ground_ratio(vehicle, ch.height_m) * model.thrust_ratio(clearance)
         return _thrust(ch, p) * ratio
@@ -160,7 +163,7 @@ def _ceiling_candidate(
 
 def _drag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         vel = np.zeros((len(ch.vz_m_s), 3))
         vel[:, 2] = ch.vz_m_s
         drag = model.force_n(vel)[:, 2] / vehicle.mass_kg
@@ -181,7 +184,7 @@ def lag_coefficient(
     1 - (1 - a)^2), so that it can be applied to whole series at once
     (:func:`simgap.signals.lag_filter`, the same lag on a sampled input).
     """
-    model = cls(**_plugin_kwargs(cls, vehicle, params))
+    model = cls(**plugin_kwargs(cls, vehicle, params))
     model.reset(np.zeros(1))
     a = float(model.step(np.ones(1), dt_s)[0])
     b = float(model.step(np.ones(1), dt_s)[0])
@@ -208,7 +211,7 @@ def _lag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Ca
 
 def _delay_of(cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
     """The plugin's delay [s] (its ``delay_s`` after construction with ``params``)."""
-    return float(cls(**_plugin_kwargs(cls, vehicle, params)).delay_s)
+    return float(cls(**plugin_kwargs(cls, vehicle, params)).delay_s)
 
 
 def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
@@ -229,13 +232,46 @@ def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) ->
 
 def _drift_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) * scale
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
     return Candidate(
         name, cls.family, "dynamics", specs, predict, gap_window_s=DYNAMICS_GAP_WINDOW_S
+    )
+
+
+THRUST_CURVE = ParamSpec(default=0.5, lower=0.0, upper=1.0, unit="-")
+"""Share of the square law in the thrust map: 0 linear in the command, 1 thrust ~ command^2."""
+
+
+def _thrust_curve_candidate(vehicle: VehicleDescription) -> Candidate:
+    """The vehicle's thrust map is not linear in the command (ESCs that command voltage or
+    duty: thrust ~ rpm^2 ~ command^2). Not an unmodelled effect but the map itself, a
+    candidate so that a foreign vehicle's thrust curve is not taken for one:
+
+        T = s T_max u (1 + f (u / u_h - 1)),  u_h = m g / T_max (the hover command),
+
+    equal to the linear map at hover (where the map is calibrated), f in [0, 1]."""
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        c = ch.constants
+        u = ch.inputs["cmd"]
+        u_h = c["mass_kg"] * vehicle.gravity_m_s2 / c["max_thrust_n"]
+        curve = 1.0 + p["curvature"] * (u / u_h - 1.0)
+        return _thrust(ch, p) * curve * nominal_ground_ratio(vehicle, ch.height_m)
+
+    specs = {"thrust_scale": THRUST_SCALE, "curvature": THRUST_CURVE}
+    return Candidate(
+        "thrust_curve",
+        "thrust_curve",
+        "dynamics",
+        specs,
+        predict,
+        "thrust_map",
+        "thrust ~ (1 - f) u + f u^2 / u_h",
+        gap_window_s=DYNAMICS_GAP_WINDOW_S,
     )
 
 
@@ -263,7 +299,7 @@ def _sensor_none(channel: str) -> Candidate:
 
 def _altimeter_bias(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
-        model = cls(**_plugin_kwargs(cls, vehicle, p))
+        model = cls(**plugin_kwargs(cls, vehicle, p))
         return ch.nominal + model.bias_m(ch.height_m)
 
     return Candidate(name, cls.family, "altimeter", dict(cls.parameters), predict)
@@ -327,6 +363,7 @@ def build_library(
     skipped: dict[str, str] = {}
     if "dynamics" in channels:
         cands.append(_nominal_dynamics(vehicle))
+        cands.append(_thrust_curve_candidate(vehicle))
         low_m = min(float(np.min(ch.height_m)) for ch in channels["dynamics"])
         for name in GROUND_EFFECTS.names():
             if name == "none":

@@ -3,7 +3,8 @@
 - ``dynamics`` [m/s^2]: vertical specific force measured from the true (or best) altitude
   (second difference, then the same Savitzky-Golay low-pass the command gets), minus the
   nominal model's T_max * thrust_cmd * cos(tilt) * ratio_GE0(z) / m at the logged state and
-  command.
+  command. T_max is estimated far from the ground; each flight's own when the flights' maps
+  differ (:func:`per_flight_thrust`: a battery discharging run by run).
 - ``altimeter`` [m]: the autopilot altitude (at its own update instants) minus truth (or
   vision when there is no truth).
 - ``vision`` [m]: the vision altitude (at its update instants) minus truth.
@@ -263,18 +264,41 @@ def pooled_rest_height(
     ]
 
 
+MOTIONLESS_FRACTION = 0.25
+"""Motionless: the height's range over a window is below this fraction of the flight's own
+hover jitter (the median range over windows of its airborne holds)."""
+
+
+def _window_range(x: FloatArray, n: int) -> FloatArray:
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    return maximum_filter1d(x, n, mode="nearest") - minimum_filter1d(x, n, mode="nearest")
+
+
 def resting_mask(
     height_m: FloatArray, vz_m_s: FloatArray, cmd: FloatArray | None, still: int
 ) -> np.ndarray:
-    """Samples resting on the ground: at the lowest height of the flight (within 1 cm), still
-    (|vz| < 2 cm/s for ``still`` samples around) and, when the log has it, with a thrust
-    command that cannot hold the weight."""
+    """Samples resting on the ground, found from the truth: at the lowest height of the flight
+    (within 1 cm), still (|vz| < 2 cm/s for ``still`` samples around), and either with a
+    thrust command that cannot hold the weight or motionless: for two windows of ``still``
+    samples running, the height moves by less than MOTIONLESS_FRACTION of the flight's own
+    hover jitter (a vehicle on its gear with the thrust still near hover after touchdown;
+    hovering, even close to the floor, keeps moving by the controller's corrections)."""
     low = height_m - float(np.min(height_m)) < LANDED_MARGIN_M
     moving = moving_average((np.abs(vz_m_s) >= 0.02).astype(np.float64), still) > 0.0
     resting = low & ~moving
+    supported = np.zeros(len(height_m), dtype=bool)
     if cmd is not None:
-        resting &= cmd < RESTING_CMD_FRACTION * float(np.median(cmd))
-    return resting
+        supported = cmd < RESTING_CMD_FRACTION * float(np.median(cmd))
+    span = _window_range(height_m, still)
+    airborne = ~low & (np.abs(vz_m_s) < 0.1)
+    if airborne.sum() >= still:
+        jitter = float(np.median(span[airborne]))
+        calm = (span < MOTIONLESS_FRACTION * jitter).astype(np.float64)
+        motionless = _window_range(calm, 2 * still) == 0.0
+        motionless &= calm > 0.0
+        supported |= motionless
+    return resting & supported
 
 
 def nominal_ground_ratio(vehicle: VehicleDescription, height_m: FloatArray) -> FloatArray:
@@ -288,6 +312,22 @@ def _in_flight(sig: FlightSignals) -> np.ndarray:
     return ~sig.landed
 
 
+def _far_samples(
+    sig: FlightSignals, vehicle: VehicleDescription
+) -> tuple[FloatArray, FloatArray] | None:
+    """(effective command, specific force) of one flight far from the ground, clear of contact."""
+    if sig.cmd is None or sig.specific_force_m_s2 is None:
+        return None
+    far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
+    ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
+    return sig.cmd[far] * ratio0, sig.specific_force_m_s2[far]
+
+
+def _block(signals: list[FlightSignals]) -> int:
+    dt = float(np.median(np.diff(signals[0].t)))
+    return max(1, round(1.0 / dt))  # 1 s of analysis samples
+
+
 def estimate_vehicle_thrust(
     signals: list[FlightSignals], vehicle: VehicleDescription
 ) -> ThrustMapEstimate:
@@ -295,21 +335,90 @@ def estimate_vehicle_thrust(
     if vehicle.max_thrust_n is not None:
         k = vehicle.max_thrust_n
         return ThrustMapEstimate(k, (k, k), vehicle.weight_n / k, 0, FAR_Z_OVER_R, given=True)
-    us, fs = [], []
-    for sig in signals:
-        if sig.cmd is None or sig.specific_force_m_s2 is None:
-            continue
-        far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
-        ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
-        us.append(sig.cmd[far] * ratio0)
-        fs.append(sig.specific_force_m_s2[far])
-    if not us:
+    pairs = [x for x in (_far_samples(s, vehicle) for s in signals) if x is not None]
+    if not pairs:
         raise MissingColumnsError(
             "the dynamics channel needs column thrust_cmd and a height column (truth_z best)"
         )
-    dt = float(np.median(np.diff(signals[0].t)))
-    block = max(1, round(1.0 / dt))  # 1 s of analysis samples
-    return estimate_thrust_map(np.concatenate(us), np.concatenate(fs), vehicle, FAR_Z_OVER_R, block)
+    us = np.concatenate([u for u, _ in pairs])
+    fs = np.concatenate([f for _, f in pairs])
+    return estimate_thrust_map(us, fs, vehicle, FAR_Z_OVER_R, _block(signals))
+
+
+HETEROGENEITY_ALPHA = 0.01
+"""Per-flight thrust maps are used when Cochran's Q rejects equal maps at this level."""
+
+
+def per_flight_thrust(
+    signals: list[FlightSignals], vehicle: VehicleDescription, pooled: ThrustMapEstimate
+) -> ThrustMapEstimate:
+    """The thrust map per flight when the flights' own far-from-ground maps differ.
+
+    Every flight with enough far samples gets its own estimate (with its autocorrelation-
+    widened standard error); Cochran's Q tests that they are equal. A battery discharging
+    from one flight to the next (the hover command rising run by run) rejects it: then each
+    such flight's residual is formed with its own map, so a flight-to-flight thrust offset is
+    not read as an effect of the heights it flies at. Flights without far samples keep the
+    pooled map. A given map (``max_thrust_n``) is never replaced."""
+    if pooled.given:
+        return pooled
+    est: dict[str, tuple[float, float]] = {}
+    block = _block(signals)
+    for sig in signals:
+        pair = _far_samples(sig, vehicle)
+        if pair is None or len(pair[0]) < 2 * block:
+            continue
+        try:
+            m = estimate_thrust_map(pair[0], pair[1], vehicle, FAR_Z_OVER_R, block)
+        except ValueError:
+            continue
+        se = (m.ci95_n[1] - m.ci95_n[0]) / (2 * 1.96)
+        if se > 0:
+            est[sig.log.name] = (m.max_thrust_n, se)
+    if len(est) < 2:
+        return pooled
+    from scipy.stats import chi2
+
+    k = np.array([v for v, _ in est.values()])
+    w = 1.0 / np.array([se for _, se in est.values()]) ** 2
+    mean = float(np.sum(w * k) / np.sum(w))
+    q = float(np.sum(w * (k - mean) ** 2))
+    p = float(chi2.sf(q, len(k) - 1))
+    offsets = p < HETEROGENEITY_ALPHA and _offsets_beat_drift(
+        [s for s in signals if s.log.name in est], vehicle, block
+    )
+    per = {name: v for name, (v, _) in est.items()} if offsets else {}
+    return replace(pooled, per_flight_n=per, heterogeneity_p=p)
+
+
+def _offsets_beat_drift(
+    signals: list[FlightSignals], vehicle: VehicleDescription, block: int
+) -> bool:
+    """Do per-flight maps explain the far samples better than one map drifting with the time
+    since each flight's start (information criterion, n_eff = samples / block)? A thrust drift
+    within every flight also makes flights' far samples differ when they sit at different
+    times; that is an effect to diagnose, not a per-flight map."""
+    us, fs, ts, ids = [], [], [], []
+    for i, sig in enumerate(signals):
+        pair = _far_samples(sig, vehicle)
+        assert pair is not None
+        far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
+        us.append(pair[0])
+        fs.append(vehicle.mass_kg * pair[1])
+        ts.append(sig.t[far] - float(sig.log["t"][0]))
+        ids.append(np.full(len(pair[0]), i))
+    u, f, t, g = (np.concatenate(x) for x in (us, fs, ts, ids))
+    offsets = np.zeros((len(u), len(signals)))
+    offsets[np.arange(len(u)), g] = u
+    drift = np.column_stack([u, u * t])
+    n_eff = max(len(u) / max(block, 1), 2.0)
+
+    def ic(design: np.ndarray) -> float:
+        coef, *_ = np.linalg.lstsq(design, f, rcond=None)
+        ss = float(np.sum((f - design @ coef) ** 2))
+        return n_eff * float(np.log(ss / len(u))) + 2.0 * design.shape[1]
+
+    return ic(offsets) < ic(drift)
 
 
 def dynamics_channel(
@@ -389,7 +498,9 @@ def build_channels(
 ) -> dict[str, Channel]:
     """Every channel this log supports, by name."""
     channels: dict[str, Channel | None] = {
-        "dynamics": dynamics_channel(sig, vehicle, thrust.max_thrust_n) if thrust else None,
+        "dynamics": dynamics_channel(sig, vehicle, thrust.for_log(sig.log.name))
+        if thrust
+        else None,
         "altimeter": sensor_channel(sig, "altimeter", "alt"),
         "vision": sensor_channel(sig, "vision", "z_vision"),
     }

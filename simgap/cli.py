@@ -23,6 +23,14 @@ def diagnose_command(
     logs: Annotated[list[Path] | None, typer.Argument(help="flight logs, split by flight")] = None,
     train: Annotated[list[Path] | None, typer.Option("--train", help="logs to fit on")] = None,
     test: Annotated[list[Path] | None, typer.Option("--test", help="logs to judge on")] = None,
+    reference: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--reference",
+            help="other flights of the same vehicle (e.g. away from the ground): used only to "
+            "separate candidates the train and test logs cannot tell apart",
+        ),
+    ] = None,
     vehicle: Annotated[
         str | None, typer.Option(help="key=value,... e.g. mass_kg=0.5,rotor_radius_m=0.0762")
     ] = None,
@@ -88,7 +96,8 @@ def diagnose_command(
             train_logs, test_logs = load_logs(train, options), load_logs(test, options)
         else:
             train_logs, test_logs = split_by_flight(load_logs(logs or [], options))
-        report = diagnose(train_logs, test_logs, veh, seed)
+        refs = {"reference": load_logs(reference, options)} if reference else None
+        report = diagnose(train_logs, test_logs, veh, seed, refs)
     except (ValueError, LogFormatError, MissingColumnsError) as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
@@ -100,14 +109,24 @@ def diagnose_command(
     data = to_json(report)
     if json_ is not None:
         json_.write_text(json.dumps(data, indent=2), encoding="utf-8")
+    for name, chosen in data["columns_from"].items():
+        console.print(f"{name}: truth from {chosen.get('truth', '-')}", highlight=False)
+        for column, src in chosen.items():
+            if column != "truth":
+                console.print(f"  {column} <- {src}", highlight=False)
     v = data["verdict"]
     w = data["where"]
     console.print(
         f"verdict: [bold]{v['family']}[/bold] ({v['effect']}) on {v['channel'] or '-'}: "
         f"{v['status']}, closure {100 * v['closure_test']:.0f} %"
     )
+    for b in data["effect_bands"]:
+        console.print(f"  effect band of {b['effect']}: z/R {b['z_over_R_band'] or '-'}")
+    for why in v["reasons"]:
+        console.print(f"  why: {why}", highlight=False)
     console.print(
-        f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}, "
+        f"where: {w['channel'] or '-'}, z/R band {w['z_over_R_band'] or '-'}"
+        f"{' (at hold)' if w['band_at_hold'] else ''}, "
         f"{len(w['windows'])} window(s)"
     )
     table = Table("effect", "family", "channel", "weight", "closure")
