@@ -10,6 +10,9 @@ ftc1_kf and inner_model the product's), then prints one table:
   means (the thesis's ratio pd / x - 1 in brackets), with seeds better than PD;
 - detection against the SITL's fault truth (ALT_DELTA, |delta| >= 0.05 m), pooled over all
   flights of the row: per sample and per episode (definitions in ``gcs.record.run_metrics``);
+- command quality (``gcs.record.command_quality``, over the RMSE window): total variation of
+  the sent v_z per second (seed mean, and its ratio to PD's), time at the guard's clamp
+  (seed mean) and the command's RMS above the inner loop's bandwidth (seed mean);
 - SLAM: ATE (m and % of the path), altitude RMSE, median time of one ``track`` call and the
   frame rate it allows; frame-to-setpoint latency: median of the per-flight medians, and the
   largest per-flight 95th percentile.
@@ -113,6 +116,9 @@ def summarize(flights: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
                 tot.get("hit_fault_episodes", 0), tot.get("fault_episodes", 0)
             ),
             "fault_episodes": tot.get("fault_episodes", 0),
+            "cmd_tv_m_s2": _mean_sd([f.get("cmd_tv_m_s2") for f in fs])[0],
+            "cmd_clamp_s": _mean_sd([f.get("cmd_clamp_s") for f in fs])[0],
+            "cmd_hf_rms_m_s": _mean_sd([f.get("cmd_hf_rms_m_s") for f in fs])[0],
             "slam_ate_m": float(np.mean(ate)) if ate.size else math.nan,
             "slam_ate_pct": float(np.mean(ate_pct)) if ate_pct.size else math.nan,
             "slam_z_rmse_m": float(np.mean(_finite([f.get("slam_z_rmse") for f in fs])))
@@ -131,6 +137,7 @@ def summarize(flights: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     for name, r in rows.items():
         if base is None or name == "pd":
             continue
+        r["cmd_tv_vs_pd"] = _ratio(r["cmd_tv_m_s2"], base["cmd_tv_m_s2"])
         for key in ("rmse", "rmse_settled"):
             r[f"{key}_reduction_pct"] = 100.0 * (1.0 - r[key] / base[key])
             r[f"{key}_thesis_ratio_pct"] = 100.0 * (base[key] / r[key] - 1.0)
@@ -153,6 +160,7 @@ def render(rows: dict[str, dict[str, Any]], settled_after_s: float) -> str:
         f"{'row':8s} {'n':>3s} {'RMSE +3s [m]':>16s} {'vs pd':>16s} {'better':>6s} "
         f"{f'RMSE +{settled_after_s:g}s [m]':>16s} {'vs pd':>16s} {'better':>6s} "
         f"{'P':>5s} {'R':>5s} {'epP':>5s} {'epR':>5s} {'eps':>4s} "
+        f"{'TV':>6s} {'xPD':>5s} {'clamp s':>7s} {'hf m/s':>7s} "
         f"{'ATE m':>7s} {'ATE %':>6s} {'z m':>7s} {'track ms':>8s} {'fps':>5s} "
         f"{'lat med':>7s} {'lat p95':>7s}"
     )
@@ -179,6 +187,8 @@ def render(rows: dict[str, dict[str, Any]], settled_after_s: float) -> str:
             f"{f(r['precision'], '.2f'):>5s} {f(r['recall'], '.2f'):>5s} "
             f"{f(r['episode_precision'], '.2f'):>5s} {f(r['episode_recall'], '.2f'):>5s} "
             f"{r['fault_episodes']:4d} "
+            f"{f(r['cmd_tv_m_s2'], '.3f'):>6s} {f(r.get('cmd_tv_vs_pd', 1.0), '.2f'):>5s} "
+            f"{f(r['cmd_clamp_s'], '.2f'):>7s} {f(r['cmd_hf_rms_m_s'], '.4f'):>7s} "
             f"{f(r['slam_ate_m'], '.4f'):>7s} {f(r['slam_ate_pct'], '.2f'):>6s} "
             f"{f(r['slam_z_rmse_m'], '.4f'):>7s} {f(r['slam_track_ms'], '.1f'):>8s} "
             f"{f(fps, '.0f'):>5s} {f(r['latency_median_ms'], '.1f'):>7s} "
@@ -187,7 +197,9 @@ def render(rows: dict[str, dict[str, Any]], settled_after_s: float) -> str:
     lines.append(
         "vs pd: reduction 1 - x/pd of the seed means (thesis ratio pd/x - 1); P/R: per-sample "
         "precision/recall, epP/epR per episode, pooled over the row's flights; eps: fault "
-        "episodes (|delta| >= 0.05 m); track ms: median SLAM track call; latency: frame "
+        "episodes (|delta| >= 0.05 m); TV: sent v_z total variation [m/s per s], xPD its "
+        "ratio to pd's; clamp s: time at the guard's v_z clamp; hf: v_z RMS above the inner "
+        "loop's bandwidth; track ms: median SLAM track call; latency: frame "
         "complete -> setpoint sent [ms]"
     )
     return "\n".join(lines)
@@ -233,7 +245,8 @@ def main() -> None:
             flights.append(rec)
             print(
                 f"[{time.monotonic() - t0:6.0f} s] {c:8s} seed {seed:3d}: rmse {rec.get('rmse')} "
-                f"settled {rec['rmse_settled']:.4f} landed {rec.get('landed')} "
+                f"settled {rec['rmse_settled']:.4f} TV {rec.get('cmd_tv_m_s2')} "
+                f"landed {rec.get('landed')} "
                 f"P {rec.get('precision')} R {rec.get('recall')} {rec.get('error') or ''}",
                 flush=True,
             )

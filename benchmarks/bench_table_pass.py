@@ -36,16 +36,21 @@ from gcs.app.fly_scenarios import FLY_TABLE_X0_M
 from gcs.ge_vision.table_cases import CASES
 from lab.ge_vision.table_pass import run_table_pass
 
-KEYS = ("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction", "slam_ate_table_fraction")
+KEYS = (
+    *("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction", "slam_ate_table_fraction"),
+    "cmd_after_edge_tv_m_s2",
+)
 TARGETS = {"climb_m": 0.15, "exit_dip_m": 0.1, "slam_ate_table_fraction": 0.02}
 """Issue 15's targets per flight: climb < 0.15 m, exit dip < 0.1 m, SLAM ATE over and past the
 table <= 2 % of that path."""
+MARGIN_TARGETS = {"climb_m": 0.10, "exit_dip_m": 0.08}
+"""Issue 23's (with margin): climb < 0.10 m, exit dip < 0.08 m."""
 
 
-def verdict(flight: dict[str, Any]) -> str:
-    """'pass' or 'FAIL (...)' naming the missed targets of one flight."""
+def verdict(flight: dict[str, Any], targets: dict[str, float] = TARGETS) -> str:
+    """'pass' or 'FAIL (...)' naming the missed ``targets`` of one flight."""
     missed = []
-    for key, limit in TARGETS.items():
+    for key, limit in targets.items():
         v = flight.get(key)
         ok = v is not None and math.isfinite(v) and (v <= limit if "ate" in key else v < limit)
         if not ok:
@@ -118,14 +123,16 @@ def main() -> None:
                     f"exit dip {fmt(r, 'exit_dip_m')} SLAM ATE {fmt(r, 'slam_ate_table_m')} m = "
                     f"{100 * (r.get('slam_ate_table_fraction') or math.nan):.1f} % of "
                     f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}; "
-                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s: "
-                    f"{verdict(r)} {r.get('error') or ''}",
+                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s; v_z TV after the "
+                    f"edge {fmt(r, 'cmd_after_edge_tv_m_s2')} m/s per s: {verdict(r)}, "
+                    f"margin {verdict(r, MARGIN_TARGETS)} {r.get('error') or ''}",
                     flush=True,
                 )
     head = (
         f"{'case':4s} {'law':16s} {'n':>2s} {'RMSE [m]':>15s} {'peak [m]':>15s} "
         f"{'climb [m]':>15s} {'exit dip [m]':>15s} {'ATE %':>5s} {'gated':>5s} {'landed':>6s} "
-        f"{'pass':>4s} {'lat ms':>6s} | {'in-process RMSE / peak / climb / dip':>36s}"
+        f"{'pass':>4s} {'mrgn':>4s} {'TV aft':>6s} {'lat ms':>6s} | "
+        f"{'in-process RMSE / peak / climb / dip':>36s}"
     )
     print("\n" + head + "\n" + "-" * len(head))
     rows = []
@@ -137,6 +144,7 @@ def main() -> None:
             lat = mean_sd([f.get("median_latency_ms") for f in fs])[0]
             landed = sum(bool(f.get("landed")) for f in fs)
             passed = sum(verdict(f) == "pass" for f in fs)
+            margin = sum(verdict(f, MARGIN_TARGETS) == "pass" for f in fs)
             rows.append(
                 {
                     "case": case,
@@ -145,6 +153,7 @@ def main() -> None:
                     "in_process": ref,
                     "landed": landed,
                     "passed": passed,
+                    "passed_margin": margin,
                 }
             )
 
@@ -158,7 +167,8 @@ def main() -> None:
                 f"{ms('exit_dip_m', '.3f'):>15s} "
                 f"{100 * stats['slam_ate_table_fraction'][0]:5.1f} "
                 f"{stats['gate_fraction'][0]:5.2f} {landed:>3d}/{len(fs):<2d} "
-                f"{passed:>2d}/{len(fs):<1d} {lat:6.1f} | "
+                f"{passed:>2d}/{len(fs):<1d} {margin:>2d}/{len(fs):<1d} "
+                f"{stats['cmd_after_edge_tv_m_s2'][0]:6.3f} {lat:6.1f} | "
                 f"{ref['rmse']:10.3f} {ref['max_error']:7.3f} {ref['climb_m']:7.3f} "
                 f"{ref['exit_dip_m']:7.3f}"
             )
@@ -167,7 +177,9 @@ def main() -> None:
         "flight height; exit dip: flight height minus the lowest z after the table; ATE %: "
         "SLAM's ATE from the table's near edge to the end of the hold over that true path; "
         "gated: share of table rows with the gate on; pass: flights meeting climb < 0.15 m, "
-        "exit dip < 0.1 m and ATE <= 2 %; lat: median frame-to-setpoint latency"
+        "exit dip < 0.1 m and ATE <= 2 %; mrgn: climb < 0.10 m and exit dip < 0.08 m "
+        "(issue 23); TV aft: sent v_z total variation after the far edge [m/s per s]; lat: "
+        "median frame-to-setpoint latency"
     )
     if a.json is not None:
         a.json.write_text(json.dumps({"rows": rows, "flights": flights}, indent=2, default=str))

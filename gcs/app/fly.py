@@ -36,6 +36,7 @@ from gcs.link.api import Vehicle
 from gcs.link.camera_discovery import discover_video_stream
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
+from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
@@ -47,7 +48,7 @@ SETTINGS_FILE = "gcs-config.yaml"  # the settings of the flight, beside its reco
 SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
 SUMMARY_KEYS = (
     *("rmse", "rmse_against", "rmse_vs_slam", "max_error", "climb_m", "precision", "recall"),
-    *("slam_ate", "landed"),
+    *("slam_ate", "landed", "cmd_tv_m_s2", "cmd_clamp_s", "cmd_hf_rms_m_s"),
 )
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
 
@@ -256,7 +257,7 @@ async def fly_once(
         if on_log is not None:
             on_log(log)
         front_frames = mission.front.frames if mission.front is not None else None
-        result.update(flight_scores(scenario, log, plan, front_frames, events))
+        result.update(flight_scores(scenario, log, plan, front_frames, events, settings))
         result["preflight"] = log.preflight
         write_flight_report(Path(files["report"]), f"gcs fly: {result['scenario']}", result, log)
     result = {k: jsonable(v) for k, v in result.items()}
@@ -276,12 +277,15 @@ def flight_scores(
     plan: Plan,
     front_frames: int | None = None,
     events: Sequence[str] = (),
+    settings: Settings | None = None,
 ) -> dict[str, Any]:
-    """The scenario's scores, SLAM trajectory error, latency and counts of one flight;
+    """The scenario's scores, the command's quality (with ``settings``: the guard's clamp and
+    the inner loop's gains), SLAM trajectory error, latency and counts of one flight;
     ``events`` (frame source, calibration) come before the mission's own."""
     traj = trajectory_error(*log.positions())
     return {
         **scenario.scores(log, plan),
+        **({} if settings is None else command_scores(scenario, log, plan, settings)),
         "slam_ate": traj.ate_m,
         "slam_ate_against": log.truth_source if math.isfinite(traj.ate_m) else None,
         "slam_ate_fraction": traj.ate_fraction,
@@ -299,6 +303,21 @@ def flight_scores(
         "steps": len(log.rows),
         "events": [*events, *log.events],
     }
+
+
+def command_scores(
+    scenario: FlyScenario, log: FlightLog, plan: Plan, settings: Settings
+) -> dict[str, float]:
+    """:mod:`gcs.record.command_quality` of the sent v_z in each of the scenario's windows (the
+    law's ``vz_cmd`` through the guard's clamp, as the guard sends it while flying)."""
+    clamp = settings.safety.max_vz_m_s
+    t, vz = log.rows.column("t"), np.clip(log.rows.column("vz_cmd"), -clamp, clamp)
+    bandwidth = inner_loop_bandwidth_hz(settings.inner_loop.kp_vz, settings.inner_loop.ki_vz)
+    out: dict[str, float] = {"cmd_bandwidth_hz": bandwidth}
+    for prefix, mask in scenario.command_windows(log, plan).items():
+        q = command_quality(t[mask], vz[mask], clamp, bandwidth)
+        out |= q.as_dict(prefix)
+    return out
 
 
 def write_flight_report(path: Path, title: str, result: dict[str, Any], log: FlightLog) -> None:

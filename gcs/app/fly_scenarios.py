@@ -48,6 +48,10 @@ class FlyScenario(Protocol):
 
     def scores(self, log: FlightLog, plan: Plan) -> dict[str, Any]: ...
 
+    def command_windows(self, log: FlightLog, plan: Plan) -> dict[str, np.ndarray]:
+        """Row masks over which the command's quality is scored, by score-name prefix."""
+        ...
+
 
 class BebopHover:
     """Thesis Table 5.5 on the SITL (or a real vehicle): the rows of the scenario's table, each
@@ -94,6 +98,12 @@ class BebopHover:
             "episode_recall": s["episode_recall"],
             "fault_episodes": s.get("fault_episodes", 0),  # absent when too short to score
         }
+
+    def command_windows(self, log: FlightLog, plan: Plan) -> dict[str, np.ndarray]:
+        """The RMSE's window: from ``rmse_after_step_s`` after the step."""
+        assert isinstance(plan, FlightPlan)
+        step = log.step_time_s if log.step_time_s is not None else math.inf
+        return {"cmd_": log.rows.column("t") >= step + plan.rmse_after_step_s}
 
 
 @dataclass(frozen=True, slots=True)
@@ -229,6 +239,16 @@ class TablePass:
             "slam_ate_table_fraction": traj.ate_fraction,
             "slam_path_table_m": traj.path_length_m,
             "rmse_against": log.truth_source,
+        }
+
+    def command_windows(self, log: FlightLog, plan: Plan) -> dict[str, np.ndarray]:
+        """The whole vision phase, over the table, and after its far edge (the range sensor's
+        jump back: where a bang-bang compensation chatters)."""
+        x, table = log.rows.column("truth_x"), self.case.table
+        return {
+            "cmd_": np.isfinite(log.rows.column("t")),
+            "cmd_table_": (x >= table.x0_m) & (x <= table.x1_m),
+            "cmd_after_edge_": x > table.x1_m,
         }
 
 

@@ -124,7 +124,7 @@ def replay(req: ReplayRequest) -> dict[str, Any]:
             "frames_recorded_as_jpeg": run.recorded_video_frames,
         },
     }
-    result.update(flight_scores(scenario, run.log, plan))
+    result.update(flight_scores(scenario, run.log, plan, settings=settings))
     title = f"gcs replay of {req.tlog.name}: {scenario.label}"
     if not same_law:
         run.log.events.append(
