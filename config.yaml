@@ -137,6 +137,7 @@ clock:
   mode: realtime              # realtime | lockstep
   speed_factor: 1.0
   physics_dt_s: 0.001
+  gcs_latency_s: null         # e.g. 0.015: the SITL waits for gcs fly's FRAME_ACK (tests on busy machines)
 
 link:
   url: udpin://0.0.0.0:14540

@@ -18,7 +18,10 @@ attitude only at initialisation (pure vision afterwards).
 
     /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
         [--no-refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
-        [--n-features 600] [--n-levels 6]
+        [--n-features 600] [--n-levels 6] [--size 640x480] [--rate 30]
+
+``--size`` / ``--rate``: the camera's resolution and frame rate (default: config.yaml's camera,
+320x240 at 15 Hz); the flights keep their duration, so 30 Hz is twice the frames.
 """
 
 from __future__ import annotations
@@ -45,9 +48,13 @@ TARGET_FPS = 60.0
 
 
 def run_one(
-    flight: Flight, seed: int, settings: SlamSettings, hint: bool, truth_attitude: bool
+    flight: Flight,
+    seed: int,
+    settings: SlamSettings,
+    hint: bool,
+    truth_attitude: bool,
+    camera_settings: CameraSettings,
 ) -> dict[str, float]:
-    camera_settings = CameraSettings()
     frames = list(render_flight(flight, camera_settings, seed, JPEG_QUALITY))
     camera = CameraModel.from_settings(camera_settings)
     if truth_attitude:
@@ -84,6 +91,14 @@ def run_one(
     }
 
 
+def image_size(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT`` -> (width, height) [px]."""
+    w, sep, h = text.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 640x480; got {text!r}")
+    return int(w), int(h)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
@@ -104,7 +119,14 @@ def main() -> None:
     parser.add_argument("--flights", nargs="+", default=["hover-descent-hold", "table-pass"])
     parser.add_argument("--n-features", type=int, default=None, help="ORB features per frame")
     parser.add_argument("--n-levels", type=int, default=None, help="ORB pyramid levels")
+    parser.add_argument("--size", type=image_size, default=None, help="WIDTHxHEIGHT [px]")
+    parser.add_argument("--rate", type=float, default=None, help="frame rate [Hz]")
     args = parser.parse_args()
+    camera = CameraSettings()
+    if args.size is not None:
+        camera = camera.model_copy(update={"width_px": args.size[0], "height_px": args.size[1]})
+    if args.rate is not None:
+        camera = camera.model_copy(update={"rate_hz": args.rate})
     cv2.setNumThreads(1)
     settings = SlamSettings(refine=args.refine, keyframe_translation_m=args.keyframe_translation_m)
     if args.n_features is not None:
@@ -119,14 +141,15 @@ def main() -> None:
         f"{'z flt max':>10}{'z rmse':>8}{'tracked':>8}{'reloc':>6}{'ms/fr':>7}{'p95':>6}"
         f"{'fps':>6}{'ORB ms':>7}"
     )
+    print(f"camera {camera.width_px}x{camera.height_px} at {camera.rate_hz:g} Hz")
     print(header)
     print("-" * len(header))
     rows: list[dict[str, float]] = []
     for name in args.flights:
         make = makers[name]
         for seed in range(args.seeds):
-            flight = make(np.random.default_rng(seed))
-            r = run_one(flight, seed, settings, not args.no_hint, args.truth_attitude)
+            flight = make(np.random.default_rng(seed), rate_hz=camera.rate_hz)
+            r = run_one(flight, seed, settings, not args.no_hint, args.truth_attitude, camera)
             rows.append(r)
             print(
                 f"{name:<19}{seed:>5}{100 * r['ate_raw_m']:>7.2f}cm"

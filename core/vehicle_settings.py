@@ -257,3 +257,12 @@ class ClockSettings(Strict):
     mode: Literal["realtime", "lockstep"] = "realtime"
     speed_factor: float = Field(1.0, gt=0.0, le=100.0)
     physics_dt_s: float = Field(0.001, gt=0.0, le=0.01)
+    gcs_latency_s: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0,
+        description="real time, built-in SITL and ground station only: the simulation waits "
+        "this long (simulation time) after each downward camera frame for the ground station's "
+        "FRAME_ACK of it, so a loaded machine slows the simulation down instead of delaying "
+        "the commands (sitl.pacing); None: off, as with a real vehicle",
+    )

@@ -109,10 +109,15 @@ def _fault_tolerant_rows(
     )
 
 
+SMOOTH_S = 0.3
+"""Injection lag [s] of the ``inner_model_smooth`` row (``plugins.controllers.inner_model``)."""
+
+
 def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, ControllerSpec]:
     """The product rows: ``pd_kf`` (PD, scored with the kalman detector), ``ftc1_kf`` (FTC 1
-    with ``PRODUCT_KA``) and ``inner_model`` (the inner-loop fault cancellation, beyond the
-    thesis), all with ``PRODUCT_DETECTOR``."""
+    with ``PRODUCT_KA``), ``inner_model`` (the inner-loop fault cancellation, beyond the
+    thesis) and ``inner_model_smooth`` (the same with its injection lagged by ``SMOOTH_S``),
+    all with ``PRODUCT_DETECTOR``."""
     pd = {"kp1": kp1, "kd1": kd1, "max_vz_m_s": max_vz}
     ftc1 = {**pd, "ka_pos": PRODUCT_KA, "ka_neg": PRODUCT_KA, "asymmetry": "fault"}
     return {
@@ -126,6 +131,13 @@ def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, Controller
             "inner_model",
             _frozen(pd),
             "inner-model cancellation (kalman)",
+            "kalman",
+            PRODUCT_DETECTOR,
+        ),
+        "inner_model_smooth": ControllerSpec(
+            "inner_model",
+            _frozen({**pd, "smooth_s": SMOOTH_S}),
+            f"inner-model cancellation, smoothed {SMOOTH_S:g} s (kalman)",
             "kalman",
             PRODUCT_DETECTOR,
         ),

@@ -9,7 +9,9 @@ One thread, one control period (``1 / inner_loop.rate_hz`` of simulation time) p
 4. camera frames when due (``camera.rate_hz``, and ``front_camera`` from component 101 when
    enabled; simulation time), telemetry streams when due,
 5. real time: wait for the period's wall deadline while serving input; a command storm is
-   served only in the time physics does not need, so physics keeps its rate.
+   served only in the time physics does not need, so physics keeps its rate; with
+   ``clock.gcs_latency_s``, also wait for the ground station's answer to the newest camera
+   frame (:mod:`sitl.pacing`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from sitl.mavlink.sim_params import simulator_params
 from sitl.mavlink.streams import STREAMABLE, default_rates
 from sitl.mavlink.telemetry import Telemetry
 from sitl.mavlink.transports import Transport, open_transport
+from sitl.pacing import GcsPacer
 from sitl.vehicle import SimVehicle, make_vehicle
 
 log = logging.getLogger("sitl")
@@ -132,6 +135,10 @@ class SitlApp:
             if self.camera is None or self.camera.rtp is None
             else CameraComponent(self.endpoint, SLAM_CAMERA_COMPONENT, video_stream(s.camera))
         )
+        latency = s.clock.gcs_latency_s
+        self.pacer = (
+            GcsPacer(latency) if latency is not None and s.clock.mode == "realtime" else None
+        )
         self.router = Router(
             self.endpoint,
             self.personality,
@@ -139,6 +146,7 @@ class SitlApp:
             self.params,
             self.now_s,
             self.camera_component,
+            self.pacer.ack if self.pacer is not None else None,
         )
         self.front_camera = (
             CameraFeed(s.front_camera, s.world, front_seed) if s.front_camera.enabled else None
@@ -203,6 +211,8 @@ class SitlApp:
         ):
             frame = feed.poll(now, self.vehicle.truth) if feed is not None else None
             if frame is not None:
+                if feed is self.camera and self.pacer is not None:
+                    self.pacer.frame_sent(frame.seq, frame.t_s)
                 for msg in frame.messages:
                     self.endpoint.broadcast(msg, component)
         if self.camera_component is not None:
@@ -246,10 +256,32 @@ class SitlApp:
         self.stats.reset()
         while not self._stop.is_set() and self.now_s() < end:
             self.serve_input(MIN_MESSAGES_PER_TICK, time.monotonic() + MIN_INPUT_BUDGET_S)
+            if self.pacer is not None and self.pacer.must_wait(self.now_s()):
+                self._wait_for_gcs(self.pacer)
             self.tick()
             if not self.clock.behind(self.now_s()):
                 self._wait_serving(self.clock.deadline(self.now_s()))
             self._log_stats()
+
+    def _wait_for_gcs(self, pacer: GcsPacer) -> None:
+        """Serve input until the ground station acknowledges the newest frame (or the pacer's
+        timeout), then restart the real-time clock from here: no burst to catch up."""
+        pacer.waits += 1
+        deadline = time.monotonic() + pacer.timeout_wall_s
+        while pacer.must_wait(self.now_s()):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                pacer.gave_up()
+                wait_s = pacer.timeout_wall_s
+                log.info("t=%.2f no FRAME_ACK in %.1f s: pacing off", self.now_s(), wait_s)
+                break
+            fds = self.endpoint.fds()
+            if fds:
+                select.select(fds, [], [], remaining)
+            else:
+                time.sleep(min(remaining, 0.001))
+            self.serve_input(LOCKSTEP_MAX_MESSAGES, math.inf)
+        self.clock.start(self.now_s())
 
     def _wait_serving(self, deadline_wall_s: float) -> None:
         while True:
@@ -270,11 +302,14 @@ class SitlApp:
             return
         self._next_stats_s = now + STATS_EVERY_S
         log.info(
-            "t=%.1f physics %.0f Hz, cpu %.0f%%, clock re-anchored %d times, mode %s, %s",
+            "t=%.1f physics %.0f Hz, cpu %.0f%%, clock re-anchored %d times, waited for the "
+            "GCS %d times (%d timeouts), mode %s, %s",
             self.now_s(),
             self.stats.physics_rate_hz(),
             100.0 * self.stats.cpu_fraction(),
             getattr(self.clock, "reanchors", 0),
+            self.pacer.waits if self.pacer is not None else 0,
+            self.pacer.timeouts if self.pacer is not None else 0,
             self.personality.mode_name,
             self.endpoint.counters.summary(),
         )

@@ -22,6 +22,9 @@ SLAM_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA
 autopilot component instead."""
 FRONT_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA2
 """The second, forward camera's component (optical-flow GE detector, thesis 5.3)."""
+FRAME_ACK = "FRAME_ACK"
+"""Simulator only: NAMED_VALUE_INT from the ground station, value = the seq of the downward
+camera frame its newest setpoint answered (``clock.gcs_latency_s``, ``sitl.pacing``)."""
 
 STREAMABLE: dict[str, int] = {
     "HEARTBEAT": mav.MAVLINK_MSG_ID_HEARTBEAT,

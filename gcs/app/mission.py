@@ -23,6 +23,7 @@ from core.camera.calibration import CalibrationError
 from core.mavlink.encodings import SLAM_CAMERA_COMPONENT
 from core.settings import Settings
 from gcs.app.flight_console import FlightConsole, StatusSample
+from gcs.app.frame_ack import FrameAck
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, Truth, attitude_quaternion
@@ -262,6 +263,8 @@ class Mission:
         self.frames = frames
         self.notes = notes
         self.guard = SafetyGuard(settings.safety)
+        paced = settings.clock.gcs_latency_s is not None  # the built-in SITL waits for acks
+        self.frame_ack = FrameAck(vehicle) if paced else None
         self.console = console or FlightConsole(None, echo=False)
         self.arm = arm
         self.phase = "connect"
@@ -487,6 +490,8 @@ class Mission:
             await self.vehicle.offboard.set_velocity(guarded.command)
             if rf is not None:  # recording after the send: it never delays the command
                 sent_wall_s = time.monotonic()
+                if self.frame_ack is not None:
+                    self.frame_ack.send(rf.frame)
                 latency_ms = (sent_wall_s - rf.received_wall_s) * 1e3
                 self.log.latency_ms.append(latency_ms)
                 self.log.frame_t_s.append(rf.frame.t_s)

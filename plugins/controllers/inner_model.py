@@ -26,6 +26,14 @@ fault is flagged, and the best one is used (``DelayedModelBank``). Without it a 
 turns the cancellation into positive feedback (twin: RMSE 0.12 vs PD 0.037). When even the best
 model misses y_i by more than ``trust_rms_m_s`` RMS, nothing is injected (the law is the PD).
 
+Smoothness (``smooth_s`` = tau > 0): c = (D - injected) / tau instead of / dt, i.e. the injected
+displacement follows D through a first-order lag tau, the same as minimising, at each step,
+(injected' - c)^2 with the smoothness weight tau on the deficit: the deficit is not lost, only
+spread. D carries the inertial speed y_i's noise straight into c (c ~ v_model - y_i each
+step); the lag low-passes it at 1 / (2 pi tau) Hz, below the inner loop's ~1.7 Hz bandwidth,
+at the cost of answering a fault's change tau later (the ground effect changes over seconds).
+tau = 0 is the original law.
+
 Stability: with an exact model d_v does not depend on v_ref, so the observer adds no loop;
 the loop is the PD on the (delay-compensated) height through G, stable for kp1 / (1 + kd1)
 > 0 (thesis Proposition 1) as long as kp1 stays well below the inner loop's bandwidth (~9
@@ -156,7 +164,8 @@ class InnerModelFTC:
 
     Defaults: the Table 5.5 PD gains' defaults of eq. (5.22) (kp1 = 1, kd1 = 0.1; set them per
     scenario), the inner loop of config.yaml (kp2 = ki2 = 10 at 100 Hz), anchor 1 s.
-    ``gated``: inject only while ``detection.fault`` (the estimate runs always).
+    ``gated``: inject only while ``detection.fault`` (the estimate runs always); ``smooth_s``:
+    the injection's lag [s] (0: all of the deficit at each step).
     """
 
     def __init__(
@@ -175,6 +184,7 @@ class InnerModelFTC:
         delay_step_s: float = 0.05,
         delay_memory_s: float = 5.0,
         trust_rms_m_s: float = 0.1,
+        smooth_s: float = 0.0,
     ) -> None:
         self.kp1 = check_gain("kp1", kp1)
         self.kd1 = check_gain("kd1", kd1)
@@ -191,6 +201,7 @@ class InnerModelFTC:
         self.max_comp_m_s = min(check_gain("max_comp_m_s", max_comp_m_s), self.max_vz_m_s)
         self.predict_vision = bool(predict_vision)
         self.gated = bool(gated)
+        self.smooth_s = check_gain("smooth_s", smooth_s, upper=10.0)
         self.reset()
 
     def reset(self) -> None:
@@ -220,7 +231,7 @@ class InnerModelFTC:
         c = 0.0
         trusted = self.bank.rms_error_m_s <= self.trust_rms_m_s
         if dt > 0.0 and trusted and (detection.fault or not self.gated):
-            want = (effect - self._injected_m) / dt
+            want = (effect - self._injected_m) / max(dt, self.smooth_s)
             c = max(-self.max_comp_m_s, min(self.max_comp_m_s, want))
         self._injected_m += c * dt
         if not trusted or (self.gated and not detection.fault):

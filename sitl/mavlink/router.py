@@ -12,6 +12,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import FRAME_ACK
 from sitl.mavlink.camera_component import CameraComponent
 from sitl.mavlink.commands import CommandHandler
 from sitl.mavlink.endpoint import Endpoint, Inbound
@@ -36,8 +37,11 @@ class Router:
         params: ParamTable,
         now: Callable[[], float],
         camera: CameraComponent | None = None,
+        on_frame_ack: Callable[[int], None] | None = None,
     ) -> None:
-        """``camera``: the camera component that answers commands addressed to it."""
+        """``camera``: the camera component that answers commands addressed to it;
+        ``on_frame_ack``: gets the frame seq of the ground station's ``FRAME_ACK``
+        (:mod:`sitl.pacing`; None: the message is ignored)."""
         self.endpoint = endpoint
         self.camera = camera
         self.personality = personality
@@ -45,6 +49,7 @@ class Router:
         self.params = params
         self.now = now
         self._explained: dict[str, float] = {}
+        self.on_frame_ack = on_frame_ack
         self._handlers: dict[str, Callable[[Inbound], None]] = {
             "COMMAND_LONG": commands.handle,
             "COMMAND_INT": commands.handle,
@@ -56,6 +61,7 @@ class Router:
             "TIMESYNC": self._timesync,
             "MISSION_REQUEST_LIST": self._mission_list,
             "REQUEST_DATA_STREAM": self._data_stream,
+            "NAMED_VALUE_INT": self._named_int,
         }
 
     def handle(self, inbound: Inbound) -> None:
@@ -107,6 +113,15 @@ class Router:
         for names in chosen:
             for name in names:
                 inbound.link.schedule.set_interval_us(STREAMABLE[name], interval_us, self.now())
+
+    def _named_int(self, inbound: Inbound) -> None:
+        """The ground station's ``FRAME_ACK`` (simulator only); other names are unhandled."""
+        msg = inbound.msg
+        name = msg.name.decode() if isinstance(msg.name, bytes) else msg.name
+        if name.rstrip("\x00") == FRAME_ACK and self.on_frame_ack is not None:
+            self.on_frame_ack(int(msg.value))
+        else:
+            self.endpoint.counters.unhandled += 1
 
     def _setpoint(self, inbound: Inbound) -> None:
         now = self.now()

@@ -1,0 +1,67 @@
+"""``inner_model`` with ``smooth_s``: the injection follows the fault's estimated displacement
+through a first-order lag, so the command is about as smooth as PD's and still far more
+accurate (issue 23). In-process lock-step runs: deterministic, no real-time threshold."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
+from gcs.scenarios import SMOOTH_S, bebop_hover
+from lab.sim.runner import run_scenario
+from plugins.base import AltitudeMeasurements, Detection, Reference
+from plugins.controllers import CONTROLLERS
+
+CLAMP_M_S = 0.5  # the safety guard's default v_z clamp
+
+
+def test_a_lag_spreads_the_deficit_instead_of_dropping_it() -> None:
+    """A jump of the detector's estimate: without the lag the whole displacement goes out in
+    one step; with it c decays as exp(-t / tau) and the injected total still reaches it."""
+    ref, dt = Reference(0.5), 0.05
+
+    def run(smooth_s: float) -> list[float]:
+        # anchor_s = dt: the estimate D takes the detector's delta at once
+        law = CONTROLLERS.create("inner_model", anchor_s=dt, smooth_s=smooth_s)
+        out = []  # at the reference and still: the PD adds nothing, the command is c
+        for k in range(80):
+            meas = AltitudeMeasurements(
+                t_s=k * dt, y_r_m=0.5, y_i_m_s=0.0, y_v_m=0.5, t_v_s=k * dt
+            )
+            delta = 0.1 if k >= 10 else 0.0
+            out.append(law.update(meas, ref, Detection(True, 1.0, (delta, 0.0), delta, 0.0)))
+        return out
+
+    sharp, smooth = np.array(run(0.0)), np.array(run(0.5))
+    assert np.sum(sharp) * dt == pytest.approx(np.sum(smooth) * dt, abs=0.01)
+    assert smooth.max() < 0.3 * sharp.max()
+    assert np.sum(np.abs(np.diff(smooth))) < 0.3 * np.sum(np.abs(np.diff(sharp)))
+
+
+def test_smooth_row_keeps_most_of_the_accuracy_with_a_pd_like_command() -> None:
+    """Reduced z model, bebop-hover, seeds 0-3 (measured: RMSE PD 0.0288, FTC 1 0.0244,
+    inner_model 0.0159, smooth 0.0186 m; v_z total variation 0.304 / 0.342 / 0.701 / 0.219
+    m/s per s)."""
+    spec = bebop_hover()
+    bandwidth = inner_loop_bandwidth_hz(10.0, 10.0)
+    rmse: dict[str, float] = {}
+    tv: dict[str, float] = {}
+    clamp: dict[str, float] = {}
+    for c in ("pd", "ftc1", "inner_model", "inner_model_smooth"):
+        runs = [run_scenario(spec, c, seed=s) for s in range(4)]
+        rmse[c] = float(np.mean([r.metrics.rmse_m for r in runs]))
+        qs = []
+        for r in runs:
+            t = r.series["t"]
+            w = t >= spec.rmse_from_s
+            vz = np.clip(r.series["vz_cmd"][w], -CLAMP_M_S, CLAMP_M_S)
+            qs.append(command_quality(t[w], vz, CLAMP_M_S, bandwidth))
+        tv[c] = float(np.mean([q.tv_m_s2 for q in qs]))
+        clamp[c] = float(np.sum([q.clamp_s for q in qs]))
+    assert spec.controllers["inner_model_smooth"].params["smooth_s"] == SMOOTH_S
+    assert rmse["inner_model_smooth"] < 0.75 * rmse["pd"], rmse
+    assert rmse["inner_model_smooth"] < 0.9 * rmse["ftc1"], rmse
+    assert tv["inner_model_smooth"] < tv["pd"], tv
+    assert tv["inner_model_smooth"] < 0.5 * tv["inner_model"], tv
+    assert clamp["inner_model_smooth"] == 0.0, clamp
