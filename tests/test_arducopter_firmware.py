@@ -12,6 +12,7 @@ import pytest
 
 FIRMWARE = os.environ.get("GEBRIDGE_ARDUCOPTER")
 pytestmark = [
+    pytest.mark.e2e,
     pytest.mark.slow,
     pytest.mark.skipif(
         not FIRMWARE, reason="GEBRIDGE_ARDUCOPTER unset: path of a built arducopter SITL binary"

@@ -16,6 +16,8 @@ from pathlib import Path
 import pytest
 from autopilot_probe import CLIMB_M_S, CLIMB_S, ENV_FIRMWARE, TAKEOFF_M, run
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 GUID_TIMEOUT_S = 3.0
 
 

@@ -197,6 +197,7 @@ def test_a_description_of_another_size_is_refused(tmp_path: Path, lens_file: Pat
         slam.initialise(np.zeros((480, 640), np.uint8), 0.0, 1.0, np.array([1.0, 0, 0, 0]))
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_slam_altitude_with_a_distorted_lens_needs_its_calibration(lens_file: Path) -> None:
     """Same flight, same seed: rendered through the ideal pinhole (reference), through the

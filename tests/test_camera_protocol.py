@@ -75,6 +75,7 @@ def test_no_camera_component_without_an_rtp_stream() -> None:
         rig.close()
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_gcs_discovers_the_builtin_sitl_stream(tmp_path: Path) -> None:
     port = free_port()

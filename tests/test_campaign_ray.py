@@ -14,6 +14,8 @@ from lab.campaign.runner import run_campaign
 from lab.campaign.spec import parse_campaign
 from lab.campaign.worker import TIMING_COLUMNS, execute
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SPEC = {
     "name": "ray-vs-local", "scenarios": ["hover-ge"], "controllers": ["pd", "ftc1"],
     "seeds": {"start": 7, "count": 2},

@@ -56,6 +56,7 @@ def test_local_pool_gives_the_serial_results_and_all_metrics(tmp_path):
     assert by[0.3] > by[0.1]
 
 
+@pytest.mark.e2e
 def test_killed_driver_loses_no_finished_run_and_rerun_resumes(tmp_path):
     spec = small("crash", 15)
     spec["out"] = str(tmp_path / "crash")

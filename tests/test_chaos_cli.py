@@ -9,11 +9,14 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from gcs.app.builtin_sitl import free_udp_port
 
 GCS = [sys.executable, "-c", "from lab.cli import app; app()"]
 
 
+@pytest.mark.e2e
 def test_chaos_command_forwards_with_loss_and_reports_counts():
     listen = free_udp_port()
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

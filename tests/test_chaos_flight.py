@@ -9,9 +9,13 @@ import asyncio
 import re
 from pathlib import Path
 
+import pytest
+
 from core.settings import load_settings
 from lab.reliability.cases import SMOKE
 from lab.reliability.flight import fly_case
+
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
 LOG_STEP_S = 0.01
 """Resolution of the SITL log's simulation times and of its wall clock fit."""

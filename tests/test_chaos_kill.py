@@ -12,11 +12,15 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from gcs.diagnose.logs import load_log
 from gcs.record.importers import import_tlog
 from lab.reliability.evidence import read_sitl_log
+
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
 ROWS_BEFORE_KILL = 20
 TLOG_FLUSH_S = 0.5  # gcs.link.tlog.TlogWriter's flush period

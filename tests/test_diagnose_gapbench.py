@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from lab.diagnose.gapbench import (
     KIND_ORDER,
@@ -13,6 +14,8 @@ from lab.diagnose.gapbench import (
     summary_json,
 )
 from lab.diagnose.pseudo_real import BEBOP, Hidden, fly, holds_plan
+
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
 
 def test_same_seed_gives_bit_identical_logs() -> None:

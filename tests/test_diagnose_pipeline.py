@@ -172,6 +172,7 @@ def test_export_fragment_loads_as_a_config(ge_report: GapReport, tmp_path: Path)
     )
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_simulator_rerun_with_the_found_effect_closes_the_trajectory_gap(
     ge_logs, ge_report: GapReport

@@ -58,6 +58,7 @@ def pd_command(rows: pd.DataFrame, kp1: float, kd1: float) -> np.ndarray:
     return np.clip(kp1 * (z_ref - y_v) - kd1 * rate, -MAX_VZ, MAX_VZ)
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_a_flight_with_the_config_file_uses_its_gain_and_threshold(tmp_path: Path) -> None:
     settings = config_file(

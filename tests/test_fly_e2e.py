@@ -24,6 +24,8 @@ from gcs.record.tlog_notes import NOTE_NAMES
 from gcs.scenarios import EPISODE_THRESHOLD_M
 from gcs.viz.rrd_contents import entity_archetypes
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SEED = 3
 HOLD_S = 20.0
 SPEED = 2.0

@@ -14,7 +14,7 @@ from core.camera.calibration import EXAMPLE_LENS_FILE
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 
 def fly(run_dir: Path, lens_file: str | None) -> dict:

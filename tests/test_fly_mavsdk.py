@@ -12,6 +12,8 @@ import pytest
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 
 @pytest.mark.slow
 def test_gcs_fly_runs_on_the_mavsdk_backend(tmp_path: Path) -> None:

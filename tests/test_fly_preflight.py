@@ -21,6 +21,8 @@ from test_sitl_rig import free_port
 from core.settings import Settings, load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 
 def start_vehicle(tmp: Path, settings: Settings, port: int, *extra: str) -> subprocess.Popen:
     config = tmp / "vehicle.yaml"

@@ -28,11 +28,22 @@ from gcs.link import connect
 from gcs.replay.run import ReplayRequest, replay
 from lab.cli import app
 
+GCS_LATENCY_S = 0.015
+"""The frame -> setpoint latency a quiet machine gives (median 9.7-10 ms, issue 23)."""
 
+
+@pytest.mark.e2e
 def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> None:
+    # Real time, the jump answered within a few vision frames; paced (sitl.pacing): the SITL
+    # waits for the answer to each frame past 15 ms, so a busy machine slows the flight down
+    # instead of lengthening the frame -> setpoint latency the climb and the dip depend on.
     settings = load_settings(
-        overrides={"rerun.mode": "off", "link.heartbeat_timeout_s": 30.0}
-    )  # real time: the jump is answered within a few vision frames
+        overrides={
+            "rerun.mode": "off",
+            "link.heartbeat_timeout_s": 30.0,
+            "clock.gcs_latency_s": GCS_LATENCY_S,
+        }
+    )
     req = FlyRequest("ftc-residual", 0, scenario="table-pass", case="6.3")
     r = asyncio.run(fly_once(settings, req, tmp_path / "ftc"))
     assert r.get("error") is None, r.get("error")
@@ -52,6 +63,7 @@ def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> N
     assert rep["setpoints_compared"] > 300 and rep["reproduces_recording"] is True, rep
 
 
+@pytest.mark.e2e
 def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Path) -> None:
     settings = TablePass("5.3").vehicle_settings(load_settings(), "ftc-cnn")
     assert settings.front_camera.enabled and settings.world.boxes

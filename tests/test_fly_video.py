@@ -16,7 +16,7 @@ pytest.importorskip("av", reason="the RTP video path needs the 'video' extra")
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 
 def fly(tmp: Path, video: str) -> dict:

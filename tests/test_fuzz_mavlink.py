@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import pytest
 from fuzz_settings import FUZZ
 from hypothesis import given
 from hypothesis import strategies as st
@@ -24,6 +25,8 @@ from lab.reliability.fuzz_targets import (
     pack,
     sitl_receive,
 )
+
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
 SITL_COMMANDS = (400, 22, 21, 176, 512, 520, 511, 510, 178, 179)
 """ARM, TAKEOFF, LAND, DO_SET_MODE, REQUEST_MESSAGE, CAPABILITIES, SET/GET_MESSAGE_INTERVAL,

@@ -1,6 +1,7 @@
 """SITL flights past a table, their GE labels, and the flow data set (thesis 5.3.1)."""
 
 import numpy as np
+import pytest
 
 from lab.ge_vision.dataset import (
     SPLITS,
@@ -44,6 +45,7 @@ def test_specs_split_by_flight_and_cover_the_thesis_grid():
     assert flight_specs(0) == specs and flight_specs(1) != specs
 
 
+@pytest.mark.e2e
 def test_dataset_balanced_seeded_and_split_by_flight():
     specs = [ge_flight(0.2, 0.2, 11, "train"), normal_flight("cw", 0, 12, "train"),
              ge_flight(0.3, 0.2, 13, "test"), normal_flight("left", 0, 14, "test")]  # fmt: skip

@@ -19,6 +19,8 @@ from core.settings import LinkSettings
 from gcs.link import connect
 from gcs.link.api import LandedState, Vehicle, VelocitySetpoint
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SPEED = 2.0
 CLIMB_M_S = 0.3
 CLIMB_REAL_S = 1.0  # = 2 s simulated -> 0.6 m

@@ -19,6 +19,8 @@ from mavsdk.plugins.telemetry import FlightMode
 from test_sitl_mavsdk import first, start_sitl, stop_sitl
 from test_sitl_rig import free_port
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SPEED = 4.0
 CLIMB_M_S = 0.5
 CLIMB_S = 3.0

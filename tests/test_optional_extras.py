@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

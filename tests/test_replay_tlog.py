@@ -31,7 +31,7 @@ from gcs.record.tlog_notes import NOTES_COMPONENT
 from gcs.replay.run import ReplayRequest, replay
 from lab.cli import app
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 SEED = 3
 CONTROLLER = "pd"

@@ -16,6 +16,8 @@ from gcs.link import connect
 from gcs.link.api import CommandTimeout
 from gcs.link.connection import NoHeartbeatError
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 KEY_HEX = "c3" * 32
 START_S = 30.0  # the SITL process imports for a few seconds before it speaks
 

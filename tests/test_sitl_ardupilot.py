@@ -14,6 +14,8 @@ from pymavlink import mavutil
 from test_sitl_mavsdk import start_sitl, stop_sitl
 from test_sitl_rig import free_port
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SPEED = 4.0
 GUID_TIMEOUT_S = 3.0  # the default of autopilot.failsafe.guid_timeout_s (ArduPilot's default)
 VX_M_S = 0.5

@@ -21,6 +21,8 @@ from mavsdk.plugins.offboard import VelocityNedYaw
 from mavsdk.plugins.telemetry import FlightMode, LandedState
 from test_sitl_rig import free_port
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SPEED = 5.0
 """Speed factor: mavsdk's own timeouts (command retries, 20 Hz setpoints) are wall time and
 cope with 5x; 10 s of offboard flight then takes 2 s."""

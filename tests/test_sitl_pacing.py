@@ -50,6 +50,7 @@ def _triggers(peer: Peer, until_wall_s: float) -> list[tuple[float, int, float]]
     return out
 
 
+@pytest.mark.e2e  # a real-time SITL on real sockets, ~10 s
 def test_a_slow_ground_station_slows_the_simulation_and_a_silent_one_does_not() -> None:
     settings = load_settings(overrides={"clock.gcs_latency_s": 0.02})
     peer = Peer()
