@@ -19,6 +19,11 @@ ftc1_kf and inner_model the product's), then prints one table:
 
 Usage: python benchmarks/bench_fly.py [--seeds 10] [--controllers pd,ftc1,inner_model]
        [--speed 2] [--hold 30] [--out runs/bench_fly] [--json bench_fly.json]
+       [--gcs-latency-ms 15]
+
+``--gcs-latency-ms``: pace the SITL by the ground station (``clock.gcs_latency_s``,
+``sitl.pacing``): on a busy machine the flights slow down instead of flying with the extra
+latency (the latency columns are then wall time, not what the vehicle saw).
 """
 
 from __future__ import annotations
@@ -225,13 +230,16 @@ def main() -> None:
     ap.add_argument("--settled-after", type=float, default=8.0, help="[s] after the step")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_fly"))
     ap.add_argument("--json", type=Path, default=Path("bench_fly.json"))
+    ap.add_argument("--gcs-latency-ms", type=float, default=None, help="pace the SITL")
     args = ap.parse_args()
+    latency_s = None if args.gcs_latency_ms is None else args.gcs_latency_ms / 1e3
     settings = load_settings(
         overrides={
             "clock.speed_factor": args.speed,
             "scenario.duration_s": args.hold,
             "rerun.mode": "off",
             "link.heartbeat_timeout_s": 30.0,  # the SITL starts slowly on a loaded machine
+            "clock.gcs_latency_s": latency_s,
         }
     )
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
@@ -253,6 +261,7 @@ def main() -> None:
             record = {
                 "settings": {
                     "speed_factor": args.speed,
+                    "gcs_latency_s": latency_s,
                     "hold_s": args.hold,
                     "rmse_after_step_s": FlightPlan().rmse_after_step_s,
                     "settled_after_step_s": args.settled_after,
