@@ -40,9 +40,9 @@ def test_a_lag_spreads_the_deficit_instead_of_dropping_it() -> None:
 
 
 def test_smooth_row_keeps_most_of_the_accuracy_with_a_pd_like_command() -> None:
-    """Reduced z model, bebop-hover, seeds 0-3 (measured: RMSE PD 0.0288, FTC 1 0.0244,
-    inner_model 0.0159, smooth 0.0186 m; v_z total variation 0.304 / 0.342 / 0.701 / 0.219
-    m/s per s)."""
+    """Reduced z model, bebop-hover, seeds 0-3 (``benchmarks/bench_smoothness.py --seeds 4``:
+    RMSE PD 0.0288, FTC 1 0.0244, inner_model 0.0159, smooth 0.0176 m; v_z total variation
+    0.304 / 0.342 / 0.701 / 0.286 m/s per s)."""
     spec = bebop_hover()
     bandwidth = inner_loop_bandwidth_hz(10.0, 10.0)
     rmse: dict[str, float] = {}
@@ -60,8 +60,8 @@ def test_smooth_row_keeps_most_of_the_accuracy_with_a_pd_like_command() -> None:
         tv[c] = float(np.mean([q.tv_m_s2 for q in qs]))
         clamp[c] = float(np.sum([q.clamp_s for q in qs]))
     assert spec.controllers["inner_model_smooth"].params["smooth_s"] == SMOOTH_S
-    assert rmse["inner_model_smooth"] < 0.75 * rmse["pd"], rmse
-    assert rmse["inner_model_smooth"] < 0.9 * rmse["ftc1"], rmse
+    assert rmse["inner_model_smooth"] < 0.7 * rmse["pd"], rmse
+    assert rmse["inner_model_smooth"] < 0.8 * rmse["ftc1"], rmse
     assert tv["inner_model_smooth"] < tv["pd"], tv
     assert tv["inner_model_smooth"] < 0.5 * tv["inner_model"], tv
     assert clamp["inner_model_smooth"] == 0.0, clamp
