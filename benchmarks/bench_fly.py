@@ -92,6 +92,12 @@ def _mean_sd(values: list[Any]) -> tuple[float, float]:
     return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else 0.0
 
 
+def _stat(fn: Any, values: list[Any]) -> float:
+    """``fn`` of the finite values, NaN when there are none (every flight failed)."""
+    arr = _finite(values)
+    return float(fn(arr)) if arr.size else math.nan
+
+
 def summarize(flights: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Per controller row: RMSE statistics, pooled detection scores, SLAM and latency."""
     rows: dict[str, dict[str, Any]] = {}
@@ -126,16 +132,10 @@ def summarize(flights: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
             "cmd_hf_rms_m_s": _mean_sd([f.get("cmd_hf_rms_m_s") for f in fs])[0],
             "slam_ate_m": float(np.mean(ate)) if ate.size else math.nan,
             "slam_ate_pct": float(np.mean(ate_pct)) if ate_pct.size else math.nan,
-            "slam_z_rmse_m": float(np.mean(_finite([f.get("slam_z_rmse") for f in fs])))
-            if fs
-            else math.nan,
+            "slam_z_rmse_m": _stat(np.mean, [f.get("slam_z_rmse") for f in fs]),
             "slam_track_ms": float(np.median(track_ms)) if track_ms.size else math.nan,
-            "latency_median_ms": float(np.median(_finite([f.get("median_latency_ms") for f in fs])))
-            if fs
-            else math.nan,
-            "latency_p95_ms": float(np.max(_finite([f.get("p95_latency_ms") for f in fs])))
-            if fs
-            else math.nan,
+            "latency_median_ms": _stat(np.median, [f.get("median_latency_ms") for f in fs]),
+            "latency_p95_ms": _stat(np.max, [f.get("p95_latency_ms") for f in fs]),
         }
     base = rows.get("pd")
     by_seed = {(f["controller"], f["seed"]): f for f in flights}
