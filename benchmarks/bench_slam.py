@@ -19,9 +19,12 @@ attitude only at initialisation (pure vision afterwards).
     /work/venv/bin/python benchmarks/bench_slam.py [--seeds 3] [--truth-attitude] [--no-hint]
         [--no-refine] [--keyframe-translation-m 0.15] [--flights hover-descent-hold table-pass]
         [--n-features 600] [--n-levels 6] [--size 640x480] [--rate 30]
+        [--track-width 320]
 
 ``--size`` / ``--rate``: the camera's resolution and frame rate (default: config.yaml's camera,
 320x240 at 15 Hz); the flights keep their duration, so 30 Hz is twice the frames.
+``--track-width``: track at the pyramid level no wider than this (``slam.track_width_px``;
+"ms/fr" then includes the ``cv2.pyrDown``, "ORB ms" stays ORB on the full frames).
 """
 
 from __future__ import annotations
@@ -121,6 +124,12 @@ def main() -> None:
     parser.add_argument("--n-levels", type=int, default=None, help="ORB pyramid levels")
     parser.add_argument("--size", type=image_size, default=None, help="WIDTHxHEIGHT [px]")
     parser.add_argument("--rate", type=float, default=None, help="frame rate [Hz]")
+    parser.add_argument(
+        "--track-width",
+        type=int,
+        default=None,
+        help="slam.track_width_px: track at the pyramid level no wider than this [px]",
+    )
     args = parser.parse_args()
     camera = CameraSettings()
     if args.size is not None:
@@ -131,6 +140,8 @@ def main() -> None:
     settings = SlamSettings(refine=args.refine, keyframe_translation_m=args.keyframe_translation_m)
     if args.n_features is not None:
         settings.n_features = args.n_features
+    if args.track_width is not None:
+        settings.track_width_px = args.track_width
     if args.n_levels is not None:
         settings.n_levels = args.n_levels
     if args.tilt_prior_deg is not None:
@@ -141,7 +152,11 @@ def main() -> None:
         f"{'z flt max':>10}{'z rmse':>8}{'tracked':>8}{'reloc':>6}{'ms/fr':>7}{'p95':>6}"
         f"{'fps':>6}{'ORB ms':>7}"
     )
-    print(f"camera {camera.width_px}x{camera.height_px} at {camera.rate_hz:g} Hz")
+    level = MetricMonoSlam(CameraModel.from_settings(camera), settings).level
+    print(
+        f"camera {camera.width_px}x{camera.height_px} at {camera.rate_hz:g} Hz, "
+        f"tracked at pyramid level {level}"
+    )
     print(header)
     print("-" * len(header))
     rows: list[dict[str, float]] = []

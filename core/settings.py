@@ -54,6 +54,13 @@ class SlamSettings(Strict):
     """Metric monocular SLAM (ORB + ground-plane initialisation, thesis 2.6.1)."""
 
     n_features: int = Field(300, ge=50, le=5000)
+    track_width_px: int | None = Field(
+        None,
+        ge=64,
+        description="track at a pyramid level: frames wider than this are halved (cv2.pyrDown) "
+        "until they are not, and the SLAM's camera with them (e.g. 320 for a 640x480 camera: "
+        "ORB at full VGA size costs twice the time and tracks worse); None: full size",
+    )
     camera_file: str | None = Field(
         None,
         description="the SLAM's camera: an OpenCV or ROS camera_info YAML (frames must have its "

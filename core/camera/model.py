@@ -28,7 +28,7 @@ Extrinsics map world points to the camera: ``X_cam = R_cw @ X_world + t_cw``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -158,6 +158,30 @@ class CameraModel:
             roll_deg=camera.roll_deg,
             yaw_deg=camera.yaw_deg,
         )
+
+    def pyramid_level(self, level: int) -> CameraModel:
+        """The camera of its images halved ``level`` times by ``cv2.pyrDown`` (size
+        ((w + 1) // 2, (h + 1) // 2) each time; pixel centres x' = (x + 0.5) / 2 - 0.5, so the
+        focal length halves and the principal point moves alike; distortion acts on normalised
+        coordinates and stays). Level 0 is this camera."""
+        if level < 0:
+            raise ValueError(f"pyramid level must be >= 0, got {level}")
+        w, h = self.width_px, self.height_px
+        for _ in range(level):
+            w, h = (w + 1) // 2, (h + 1) // 2
+        lens = self.lens
+        if lens is not None and level > 0:
+            s = 0.5**level
+            lens = replace(
+                lens,
+                width_px=w,
+                height_px=h,
+                fx_px=lens.fx_px * s,
+                fy_px=lens.fy_px * s,
+                cx_px=(lens.cx_px + 0.5) * s - 0.5,
+                cy_px=(lens.cy_px + 0.5) * s - 0.5,
+            )
+        return replace(self, width_px=w, height_px=h, lens=lens)
 
     @property
     def focal_px(self) -> float:

@@ -151,7 +151,7 @@ async def fly_once(
     plan = scenario.plan(settings)
     outer = scenario.outer_loop(settings, req.controller, req.seed)
     slam = flight_slam(settings)
-    camera = slam.camera
+    camera = slam.frame_camera  # the frames' (the SLAM may track at a pyramid level)
     scene = Scene.from_settings(settings, camera)
     view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name, scene)
     error: str | None = None

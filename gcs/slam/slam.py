@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Literal
 
+import cv2
 import numpy as np
 
 from core.camera.model import CameraModel, Extrinsics, quat_to_rotation
@@ -44,6 +45,7 @@ MIN_DEPTH_FRACTION = 0.3
 """New points must lie at least this share of the keyframe's median scene depth in front of the
 camera: at a table edge a nearly lost view's pose error can put a whole triangulation a few cm in
 front of the lens, which the next frames then track with the camera frozen in place."""
+MAX_PYRAMID_LEVELS = 4  # a frame up to 16x the tracking size is reduced, larger is an error
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
@@ -68,7 +70,17 @@ class MetricMonoSlam:
     """Metric monocular SLAM on one camera (see the module docstring for frames)."""
 
     def __init__(self, camera: CameraModel, settings: SlamSettings) -> None:
-        self.camera = camera
+        """``camera``: the frames' camera; with ``settings.track_width_px`` the SLAM tracks at
+        the pyramid level no wider than that (``self.camera``, ``self.level``), reducing each
+        frame with ``cv2.pyrDown`` (keypoints shown on the frame stay in frame pixels)."""
+        self.frame_camera = camera
+        self.level = 0
+        while (
+            settings.track_width_px is not None
+            and camera.pyramid_level(self.level).width_px > settings.track_width_px
+        ):
+            self.level += 1
+        self.camera = camera.pyramid_level(self.level)
         self.settings = settings
         self.map = SlamMap()
         self._orb = OrbExtractor(
@@ -176,11 +188,16 @@ class MetricMonoSlam:
             self._maybe_add_keyframe(*pending)
 
     def _features(self, image: np.ndarray) -> Features:
-        """ORB features of a frame of the camera's size, at ideal (undistorted) pixels; the
-        detected image positions stay in ``keypoints_px`` for display."""
+        """ORB features of a frame of the camera's size (or a power of two larger: reduced to
+        it, the pyramid level), at ideal (undistorted) pixels; the detected image positions
+        stay in ``keypoints_px`` for display, in the frame's pixels."""
+        level = 0
+        while image.shape[1] > self.camera.width_px and level < MAX_PYRAMID_LEVELS:
+            image = cv2.pyrDown(image)
+            level += 1
         self.camera.check_image(image)
         features = self._orb.extract(image)
-        self._detected_px = features.uv_px
+        self._detected_px = (features.uv_px + 0.5) * 2**level - 0.5
         if not self.camera.distorted:
             return features
         return replace(features, uv_px=self.camera.undistort_px(features.uv_px))
