@@ -45,7 +45,9 @@ from gcs.viz.rerun_view import FlightView
 from gcs.viz.scene import Scene
 
 SETTINGS_FILE = "gcs-config.yaml"  # the settings of the flight, beside its records
-SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
+SITL_STARTUP_S = 90.0
+"""Heartbeat wait for the built-in SITL [s]: a cold start takes 3-10 s on a quiet machine,
+over 30 s at load average 14 on two cores (issue 23)."""
 SUMMARY_KEYS = (
     *("rmse", "rmse_against", "rmse_vs_slam", "max_error", "climb_m", "precision", "recall"),
     *("slam_ate", "landed", "cmd_tv_m_s2", "cmd_clamp_s", "cmd_hf_rms_m_s"),
