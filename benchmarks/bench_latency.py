@@ -9,7 +9,10 @@ every flight landed. The machine's load average is printed with it: on a shared 
 "quiet" row is not quiet, re-run there when it is.
 
 Usage: python benchmarks/bench_latency.py [--repeats 2] [--controller inner_model] [--hold 10]
-       [--speed 1] [--out runs/bench_latency]
+       [--speed 1] [--out runs/bench_latency] [--size 640x480 --rate 30 --track-width 320]
+
+``--size`` / ``--rate``: the downward camera's resolution and frame rate (config.yaml: 320x240
+at 15 Hz); ``--track-width``: ``slam.track_width_px`` (track at a pyramid level).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_slam import image_size
 
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
@@ -66,13 +70,24 @@ def main() -> None:
     ap.add_argument("--hold", type=float, default=10.0, help="hold at 0.48 m [s]")
     ap.add_argument("--speed", type=float, default=1.0, help="SITL speed factor")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_latency"))
+    ap.add_argument("--size", type=image_size, default=None, help="WIDTHxHEIGHT [px]")
+    ap.add_argument("--rate", type=float, default=None, help="camera frame rate [Hz]")
+    ap.add_argument("--track-width", type=int, default=None, help="slam.track_width_px")
     a = ap.parse_args()
+    camera: dict[str, Any] = {}
+    if a.size is not None:
+        camera = {"camera.width_px": a.size[0], "camera.height_px": a.size[1]}
+    if a.rate is not None:
+        camera["camera.rate_hz"] = a.rate
+    if a.track_width is not None:
+        camera["slam.track_width_px"] = a.track_width
     settings = load_settings(
         overrides={
             "clock.speed_factor": a.speed,
             "scenario.duration_s": a.hold,
             "rerun.mode": "off",
             "link.heartbeat_timeout_s": 30.0,
+            **camera,
         }
     )
     rows: dict[str, dict[str, float]] = {}
