@@ -263,8 +263,12 @@ class Mission:
         self.frames = frames
         self.notes = notes
         self.guard = SafetyGuard(settings.safety)
-        paced = settings.clock.gcs_latency_s is not None  # the built-in SITL waits for acks
-        self.frame_ack = FrameAck(vehicle) if paced else None
+        latency = settings.clock.gcs_latency_s  # the built-in SITL waits for acks
+        self.frame_ack = (
+            None
+            if latency is None
+            else FrameAck(vehicle, clock, latency, 1.0 / settings.camera.rate_hz)
+        )
         self.console = console or FlightConsole(None, echo=False)
         self.arm = arm
         self.phase = "connect"
@@ -465,6 +469,8 @@ class Mission:
         self.phase = "settle"
         while True:
             rf = await self.pump.next(self._wall(period_s))
+            if rf is not None and self.frame_ack is not None:
+                self.frame_ack.received(rf.frame)
             now = self.clock.now()
             if rf is not None:
                 t = rf.frame.t_s
