@@ -14,7 +14,10 @@ that late too). Prints the seed means (+- sd) per case and law.
 
 Usage: python benchmarks/bench_table_pass.py [--cases 5.3 6.3] [--laws uncorrected pd
        ftc-residual ftc-cnn] [--seeds 2] [--speed 1] [--out runs/bench_table_pass]
-       [--json table_pass.json]
+       [--json table_pass.json] [--gcs-latency-ms 15]
+
+``--gcs-latency-ms``: pace the SITL by the ground station (``clock.gcs_latency_s``,
+``sitl.pacing``; the latency column is then wall time, not what the vehicle saw).
 """
 
 from __future__ import annotations
@@ -100,12 +103,14 @@ def main() -> None:
     p.add_argument("--speed", type=float, default=1.0, help="SITL speed factor")
     p.add_argument("--out", type=Path, default=Path("runs/bench_table_pass"))
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--gcs-latency-ms", type=float, default=None, help="pace the SITL")
     a = p.parse_args()
     settings = load_settings(
         overrides={
             "clock.speed_factor": a.speed,
             "rerun.mode": "off",
             "link.heartbeat_timeout_s": 30.0,
+            "clock.gcs_latency_s": None if a.gcs_latency_ms is None else a.gcs_latency_ms / 1e3,
         }
     )
     flights: list[dict[str, Any]] = []
