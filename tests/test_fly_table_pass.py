@@ -36,7 +36,9 @@ GCS_LATENCY_S = 0.015
 def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> None:
     # Real time, the jump answered within a few vision frames; paced (sitl.pacing): the SITL
     # waits for the answer to each frame past 15 ms, so a busy machine slows the flight down
-    # instead of lengthening the frame -> setpoint latency the climb and the dip depend on.
+    # instead of lengthening the frame -> setpoint latency the climb and the dip depend on
+    # (load average 13-14: climb 0.12 m, dip 0.09 m paced; unpaced at load 11 it climbed
+    # 0.57 m; docs/busy-machine-tests.md).
     settings = load_settings(
         overrides={
             "rerun.mode": "off",
