@@ -341,9 +341,13 @@ class Preflight:
     async def check_frames(self) -> None:
         cam = self.settings.camera
         window_s = self.p.frame_window_s
-        before = self.pump.received
+        before, t0 = self.pump.received, self._vehicle_time_s()
         await asyncio.sleep(self._wall(window_s))
-        rate = (self.pump.received - before) / window_s
+        t1 = self._vehicle_time_s()
+        # frames per second of the vehicle's clock: a simulation slowed by a busy machine
+        # (or paced, sitl.pacing) sends fewer per wall second but not per vehicle second
+        elapsed_s = t1 - t0 if t0 is not None and t1 is not None and t1 > t0 else window_s
+        rate = (self.pump.received - before) / elapsed_s
         self.report.frame_rate_hz = rate
         need = self.p.min_frame_rate_fraction * cam.rate_hz
         if rate < need:
@@ -352,6 +356,11 @@ class Preflight:
                 f"(expected {cam.rate_hz:g}, need >= {need:.1f}; "
                 f"frame counters: {self.pump.reassembler.counters.as_dict()})"
             )
+
+    def _vehicle_time_s(self) -> float | None:
+        """The newest ATTITUDE's time_boot_ms [s] (None before one arrived)."""
+        msg = self.vehicle.raw.latest("ATTITUDE")
+        return None if msg is None else msg.time_boot_ms / 1e3
 
     def _ground_altitude_m(self) -> float | None:
         source = self.report.altitude_source
