@@ -140,6 +140,9 @@ async def fly_once(
     rate = settings.clock.speed_factor if builtin else 1.0
     if builtin:
         settings = with_sitl_video(settings, req.video)
+    elif settings.clock.gcs_latency_s is not None:  # FRAME_ACK is for the built-in SITL only
+        clock_settings = settings.clock.model_copy(update={"gcs_latency_s": None})
+        settings = settings.model_copy(update={"clock": clock_settings})
     files = {
         name: str(run_dir / f"flight.{ext}")
         for name, ext in (("tlog", "tlog"), ("csv", "csv"), ("rrd", "rrd"))
