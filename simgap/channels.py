@@ -409,7 +409,7 @@ def _offsets_beat_drift(
         ids.append(np.full(len(pair[0]), i))
     u, f, t, g = (np.concatenate(x) for x in (us, fs, ts, ids))
     offsets = np.zeros((len(u), len(signals)))
-    offsets[np.arange(len(u)), g] = u
+    offsets[np.arange(len(u)), g.astype(np.intp)] = u
     drift = np.column_stack([u, u * t])
     n_eff = max(len(u) / max(block, 1), 2.0)
 

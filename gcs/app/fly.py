@@ -41,6 +41,7 @@ from gcs.link.budget import IMAGE_STREAM_BYTES_PER_S, serial_bytes_per_s
 from gcs.link.connection import LinkError
 from gcs.link.tlog import TlogWriter
 from gcs.link.transport import TransportError
+from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
@@ -49,10 +50,12 @@ from gcs.viz.rerun_view import FlightView
 from gcs.viz.scene import Scene
 
 SETTINGS_FILE = "gcs-config.yaml"  # the settings of the flight, beside its records
-SITL_STARTUP_S = 30.0  # heartbeat wait for the built-in SITL (a cold start takes 3-10 s)
+SITL_STARTUP_S = 90.0
+"""Heartbeat wait for the built-in SITL [s]: a cold start takes 3-10 s on a quiet machine,
+over 30 s at load average 14 on two cores (issue 23)."""
 SUMMARY_KEYS = (
     *("rmse", "rmse_against", "rmse_vs_slam", "max_error", "climb_m", "precision", "recall"),
-    *("slam_ate", "landed"),
+    *("slam_ate", "landed", "cmd_tv_m_s2", "cmd_clamp_s", "cmd_hf_rms_m_s"),
 )
 Metrics = Mapping[str, float | int | bool | str]
 REPORT_COLUMNS = ("z_ref", "alt", "z_vision", "truth_z", "delta_true", "fault_flag", "vz_cmd")
@@ -154,6 +157,9 @@ async def fly_once(
     rate = settings.clock.speed_factor if builtin else 1.0
     if builtin:
         settings = with_sitl_video(settings, req.video)
+    elif settings.clock.gcs_latency_s is not None:  # FRAME_ACK is for the built-in SITL only
+        clock_settings = settings.clock.model_copy(update={"gcs_latency_s": None})
+        settings = settings.model_copy(update={"clock": clock_settings})
     files = {
         name: str(run_dir / f"flight.{ext}")
         for name, ext in (("tlog", "tlog"), ("csv", "csv"), ("rrd", "rrd"))
@@ -167,7 +173,7 @@ async def fly_once(
     plan = scenario.plan(settings)
     outer = scenario.outer_loop(settings, req.controller, req.seed)
     slam = flight_slam(settings)
-    camera = slam.camera
+    camera = slam.frame_camera  # the frames' (the SLAM may track at a pyramid level)
     scene = Scene.from_settings(settings, camera)
     view = FlightView(settings.rerun, Path(files["rrd"]), run_dir.name, scene)
     error: str | None = None
@@ -296,7 +302,7 @@ async def fly_once(
         if on_log is not None and error is None:
             on_log(log)
         front_frames = mission.front.frames if mission.front is not None else None
-        result.update(flight_scores(scenario, log, plan, front_frames, events))
+        result.update(flight_scores(scenario, log, plan, front_frames, events, settings))
         result["preflight"] = log.preflight
         if error is not None:
             result["error"] = error
@@ -319,12 +325,19 @@ def flight_scores(
     plan: Plan,
     front_frames: int | None = None,
     events: Sequence[str] = (),
+    settings: Settings | None = None,
 ) -> FlightResult:
-    """The scenario's scores, SLAM trajectory error, latency and counts of one flight;
+    """The scenario's scores, the command's quality (with ``settings``: the guard's clamp and
+    the inner loop's gains), SLAM trajectory error, latency and counts of one flight;
     ``events`` (frame source, calibration) come before the mission's own."""
     traj = trajectory_error(*log.positions())
     return {
         **scenario.scores(log, plan),
+        # cmd_* figures, one set per scored window (their keys depend on the scenario)
+        **cast(
+            FlightResult,
+            {} if settings is None else command_scores(scenario, log, plan, settings),
+        ),
         "slam_ate": traj.ate_m,
         "slam_ate_against": log.truth_source if math.isfinite(traj.ate_m) else None,
         "slam_ate_fraction": traj.ate_fraction,
@@ -344,6 +357,21 @@ def flight_scores(
         "steps": len(log.rows),
         "events": [*events, *log.events],
     }
+
+
+def command_scores(
+    scenario: FlyScenario, log: FlightLog, plan: Plan, settings: Settings
+) -> dict[str, float]:
+    """:mod:`gcs.record.command_quality` of the sent v_z in each of the scenario's windows (the
+    law's ``vz_cmd`` through the guard's clamp, as the guard sends it while flying)."""
+    clamp = settings.safety.max_vz_m_s
+    t, vz = log.rows.column("t"), np.clip(log.rows.column("vz_cmd"), -clamp, clamp)
+    bandwidth = inner_loop_bandwidth_hz(settings.inner_loop.kp_vz, settings.inner_loop.ki_vz)
+    out: dict[str, float] = {"cmd_bandwidth_hz": bandwidth}
+    for prefix, mask in scenario.command_windows(log, plan).items():
+        q = command_quality(t[mask], vz[mask], clamp, bandwidth)
+        out |= q.as_dict(prefix)
+    return out
 
 
 def write_flight_report(

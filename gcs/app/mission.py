@@ -19,6 +19,7 @@ from core.camera.calibration import CalibrationError
 from core.settings import Settings
 from gcs.app.flight_console import FlightConsole, StatusSample
 from gcs.app.flight_data import FlightLog, FrameInputs, Plan, slam_camera_components
+from gcs.app.frame_ack import FrameAck
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState, attitude_quaternion
@@ -74,6 +75,12 @@ class Mission:
         self.view = view
         self.frames = frames
         self.notes = notes
+        latency = settings.clock.gcs_latency_s  # the built-in SITL waits for acks
+        self.frame_ack = (
+            None
+            if latency is None
+            else FrameAck(vehicle, clock, latency, 1.0 / settings.camera.rate_hz)
+        )
         self.console = console or FlightConsole(None, echo=False)
         self.arm = arm
         self.phase = "connect"
@@ -278,6 +285,8 @@ class Mission:
         self.phase = "settle"
         while True:
             rf = await self.pump.next(self._wall(period_s))
+            if rf is not None and self.frame_ack is not None:
+                self.frame_ack.received(rf.frame)
             now = self.clock.now()
             outcome = None
             if rf is None:
@@ -299,6 +308,8 @@ class Mission:
             await self.vehicle.offboard.set_velocity(guarded.command)
             if rf is not None and outcome is not None:  # recording after the send
                 sent_wall_s = time.monotonic()
+                if self.frame_ack is not None:
+                    self.frame_ack.send(rf.frame)
                 latency_ms = (sent_wall_s - rf.received_wall_s) * 1e3
                 self.log.latency_ms.append(latency_ms)
                 self.log.frame_t_s.append(rf.frame.t_s)

@@ -17,6 +17,8 @@ import pytest
 
 from tests.e2e.autopilot_probe import CLIMB_M_S, CLIMB_S, ENV_FIRMWARE, TAKEOFF_M, run
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 GUID_TIMEOUT_S = 3.0
 
 

@@ -76,6 +76,7 @@ def test_no_camera_component_without_an_rtp_stream() -> None:
         rig.close()
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
 def test_gcs_discovers_the_builtin_sitl_stream(tmp_path: Path, backend: str) -> None:

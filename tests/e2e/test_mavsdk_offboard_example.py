@@ -20,6 +20,8 @@ from mavsdk.plugins.telemetry import FlightMode
 from tests.support.ports import free_port
 from tests.support.sitl_process import first, start_sitl, stop_sitl
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 SPEED = 4.0
 CLIMB_M_S = 0.5
 CLIMB_S = 3.0

@@ -12,6 +12,8 @@ import pytest
 
 from tests.support.paths import PROJECT_ROOT
 
+pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
+
 ROOT = PROJECT_ROOT
 
 
