@@ -20,7 +20,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.settings import load_settings
-from sitl.ardupilot_json.app import build_server, home_of
+from sitl.ardupilot_json.app import build_server
+from sitl.firmware.home import home_of
 from tests.firmware_standin import FirmwareStandIn
 
 RATE_HZ = 1200

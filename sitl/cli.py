@@ -135,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
     """``sitl --ardupilot-json``: the physics of a real ArduPilot SITL firmware."""
-    from sitl.ardupilot_json.app import build_server, home_of, parse_home
+    from sitl.ardupilot_json.app import build_server
+    from sitl.firmware.home import home_of, parse_home
 
     log = logging.getLogger("sitl")
     try:

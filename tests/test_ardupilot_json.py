@@ -15,8 +15,8 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 
 from core.settings import load_settings
-from sitl.ardupilot_json.app import build_server, home_of, parse_home
-from sitl.ardupilot_json.motors import QUAD_X_ROTOR_OF_SERVO, PwmThrustCurve, rotor_commands_n
+from sitl.ardupilot_json.app import build_server
+from sitl.ardupilot_json.motors import PwmThrustCurve, thrust_fractions
 from sitl.ardupilot_json.server import JsonPhysicsServer
 from sitl.ardupilot_json.servo_packet import (
     MAGIC_16,
@@ -25,6 +25,8 @@ from sitl.ardupilot_json.servo_packet import (
     encode_servo_packet,
     parse_servo_packet,
 )
+from sitl.firmware.home import home_of, parse_home
+from sitl.firmware.quad_x import ROTOR_OF_MOTOR
 from tests.firmware_standin import FirmwareStandIn
 
 RATE_HZ = 1200
@@ -75,11 +77,11 @@ def test_quad_x_servo_order_reaches_the_matching_rotor() -> None:
     curve = PwmThrustCurve()
     # Servo 1 = front-right (project rotor 3), 2 = rear-left (1), 3 = front-left (0),
     # 4 = rear-right (2); only the driven rotor gets thrust.
-    for servo, rotor in enumerate(QUAD_X_ROTOR_OF_SERVO):
+    for servo, rotor in enumerate(ROTOR_OF_MOTOR):
         pwm = [1000] * 4
         pwm[servo] = 2000
-        cmd = rotor_commands_n(pwm, curve, 3.0)
-        assert cmd[rotor] == pytest.approx(3.0) and sum(cmd) == pytest.approx(3.0)
+        cmd = thrust_fractions(pwm, curve)
+        assert cmd[rotor] == pytest.approx(1.0) and sum(cmd) == pytest.approx(1.0)
     assert curve.thrust_fraction(1100) == 0.0  # armed spin below MOT_SPIN_MIN: no thrust
     assert curve.thrust_fraction(hover_pwm(curve, 0.4)) == pytest.approx(0.4, abs=0.002)
 

@@ -1,10 +1,6 @@
-"""ArduCopter quad-X servo outputs -> the project's rotor thrust commands.
+"""ArduCopter quad-X servo outputs -> thrust fractions of the project's rotors.
 
-Motor order and spin (``AP_MotorsMatrix::setup_quad_matrix``, MOTOR_FRAME_TYPE_X): servo 1 =
-motor 1 front-right (45 deg, CCW), servo 2 = motor 2 rear-left (-135 deg, CCW), servo 3 =
-motor 3 front-left (-45 deg, CW), servo 4 = motor 4 rear-right (135 deg, CW). The project's
-rotors (:mod:`sitl.rotors`) are front-left (CW), rear-left (CCW), rear-right (CW), front-right
-(CCW), so the spin directions agree rotor by rotor.
+Motor order and spin: :mod:`sitl.firmware.quad_x` (servo 1..4 = motor 1..4).
 
 ESC and propeller model: ``a = (pwm_norm - spin_min) / (spin_max - spin_min)`` clipped to
 [0, 1] with ``pwm_norm = (pwm - pwm_min) / (pwm_max - pwm_min)``, and thrust
@@ -19,8 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-QUAD_X_ROTOR_OF_SERVO = (3, 1, 0, 2)
-"""Project rotor index driven by servo outputs 1..4 of ArduCopter's quad X."""
+from sitl.firmware.quad_x import rotor_order
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,13 +43,8 @@ class PwmThrustCurve:
         return (1.0 - self.expo) * a + self.expo * a * a
 
 
-def rotor_commands_n(
-    pwm_us: Sequence[int], curve: PwmThrustCurve, max_thrust_n: float
-) -> list[float]:
-    """Thrust command [N] of each project rotor from the first four servo outputs."""
+def thrust_fractions(pwm_us: Sequence[int], curve: PwmThrustCurve) -> list[float]:
+    """Thrust fraction of each project rotor from the first four servo outputs [us]."""
     if len(pwm_us) < 4:
         raise ValueError(f"a quad needs 4 servo outputs, got {len(pwm_us)}")
-    out = [0.0, 0.0, 0.0, 0.0]
-    for servo, rotor in enumerate(QUAD_X_ROTOR_OF_SERVO):
-        out[rotor] = max_thrust_n * curve.thrust_fraction(pwm_us[servo])
-    return out
+    return rotor_order([curve.thrust_fraction(p) for p in pwm_us[:4]])

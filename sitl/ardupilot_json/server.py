@@ -11,12 +11,12 @@ import logging
 import socket
 import threading
 import time
-from dataclasses import dataclass
 
 from sitl.ardupilot_json.baro_glitch import BaroGlitch
-from sitl.ardupilot_json.companion import CompanionLink
 from sitl.ardupilot_json.lockstep import FrameSequencer
 from sitl.ardupilot_json.servo_packet import ServoPacketError, parse_servo_packet
+from sitl.firmware.companion import CompanionLink
+from sitl.firmware.rate import RateMeter, RateReport
 from sitl.vehicle import SimVehicle
 
 log = logging.getLogger("sitl")
@@ -26,14 +26,6 @@ COMPANION_PERIOD_S = 0.01
 """Simulation time between companion-link services (camera schedule, truth streams)."""
 RECV_TIMEOUT_S = 0.2
 STATS_EVERY_S = 10.0
-
-
-@dataclass(slots=True)
-class RateReport:
-    """Frames answered per wall second and the same as a multiple of real time."""
-
-    frames_per_s: float
-    realtime_factor: float
 
 
 class JsonPhysicsServer:
@@ -58,9 +50,7 @@ class JsonPhysicsServer:
         self._t_offset_s = 0.0
         self._vehicle: SimVehicle | None = None
         self._next_companion_s = 0.0
-        self._wall0 = time.monotonic()
-        self._frames0 = 0
-        self._first_frame_wall_s: float | None = None
+        self.meter = RateMeter()
 
     def now_s(self) -> float:
         """Simulation time since the first frame [s], continuing across firmware restarts."""
@@ -79,8 +69,7 @@ class JsonPhysicsServer:
             self.sequencer.stats.bad_packets += 1
             log.debug("dropped datagram from %s: %s", peer, err)
             return True
-        if self._first_frame_wall_s is None:
-            self._first_frame_wall_s = time.monotonic()
+        self.meter.first_frame()
         old = self.sequencer.physics.vehicle
         reply = self.sequencer.handle(packet)
         self.sock.sendto(reply, peer)
@@ -100,22 +89,11 @@ class JsonPhysicsServer:
 
     def rate(self) -> RateReport:
         """Frames per wall second since the last call (or start) and the real-time factor."""
-        now = time.monotonic()
-        frames = self.sequencer.stats.frames
-        wall = max(now - self._wall0, 1e-9)
-        fps = (frames - self._frames0) / wall
-        self._wall0, self._frames0 = now, frames
-        rate_hz = self.sequencer.physics.frame_rate_hz
-        return RateReport(fps, fps / rate_hz if rate_hz else 0.0)
+        return self.meter.rate(self.sequencer.stats.frames, self.sequencer.physics.frame_rate_hz)
 
     def overall_rate(self) -> RateReport:
         """Frames per wall second from the first frame until now, and the real-time factor."""
-        if self._first_frame_wall_s is None:
-            return RateReport(0.0, 0.0)
-        wall = max(time.monotonic() - self._first_frame_wall_s, 1e-9)
-        fps = self.sequencer.stats.frames / wall
-        rate_hz = self.sequencer.physics.frame_rate_hz
-        return RateReport(fps, fps / rate_hz if rate_hz else 0.0)
+        return self.meter.overall(self.sequencer.stats.frames, self.sequencer.physics.frame_rate_hz)
 
     def stop(self) -> None:
         self._stop.set()
