@@ -7,6 +7,7 @@ Examples::
     sitl --speed 5 --seed 3 --url udpout://127.0.0.1:14600
     sitl --ardupilot-json --seed 1 --camera-url udpout://127.0.0.1:14561   # physics of real
                                            # ArduCopter SITL (arducopter --model JSON:127.0.0.1)
+    sitl --px4-sim --seed 1 --speed 3      # physics of real PX4 SITL (simulator_mavlink, TCP 4560)
 """
 
 from __future__ import annotations
@@ -60,10 +61,27 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument(
         "--fault-target",
         choices=["rangefinder", "baro"],
-        default="rangefinder",
-        help="where the altimeter fault goes: rng_1, or SIM_BARO_GLITCH via --baro-url",
+        help="where the altimeter fault goes: the rangefinder, or the barometer (ArduPilot: "
+        "SIM_BARO_GLITCH via --baro-url; PX4: HIL_SENSOR pressure). Default: ArduPilot "
+        "rangefinder, PX4 baro",
     )
     j.add_argument("--baro-url", default="tcpout://127.0.0.1:5762", metavar="URL")
+    x = p.add_argument_group(
+        "PX4 simulator (the firmware is the autopilot: px4 with simulator_mavlink; also takes "
+        "--camera-url, --home, --fault-target and --speed: 0 = as fast as PX4 answers)"
+    )
+    x.add_argument("--px4-sim", action="store_true", help="serve PX4's simulator interface")
+    x.add_argument(
+        "--px4-port", type=int, default=4560, metavar="PORT", help="TCP port (4560 + instance)"
+    )
+    x.add_argument(
+        "--mag",
+        metavar="DECL,INCL,GAUSS",
+        help="earth field at --home (default: PX4's WMM table at the embedded home)",
+    )
+    x.add_argument(
+        "--thr-mdl-fac", type=float, default=0.0, metavar="F", help="PX4 THR_MDL_FAC of the motors"
+    )
     p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     return p
 
@@ -74,7 +92,7 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
     pairs = {
         "autopilot.personality": args.personality,
         "autopilot.urls": args.url,
-        "clock.speed_factor": args.speed,
+        "clock.speed_factor": None if args.px4_sim else args.speed,  # PX4: the server paces
         "seed": args.seed,
         "autopilot.system_id": args.sysid,
         "autopilot.component_id": args.compid,
@@ -98,8 +116,13 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"sitl: {err}", file=sys.stderr)
         return 2
+    if args.ardupilot_json and args.px4_sim:
+        print("sitl: --ardupilot-json and --px4-sim exclude each other", file=sys.stderr)
+        return 2
     if args.ardupilot_json:
         return run_ardupilot_json(settings, args)
+    if args.px4_sim:
+        return run_px4_sim(settings, args)
     from sitl.app import SitlApp  # after validation: importing the simulator takes a while
 
     try:
@@ -147,7 +170,7 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
             ("127.0.0.1", args.json_port),
             None if args.camera_url == "none" else args.camera_url,
             home,
-            args.fault_target,
+            args.fault_target or "rangefinder",
             args.baro_url,
         )
     except (ValueError, OSError) as err:
@@ -159,7 +182,7 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
         "JSON physics ready on udp %s:%d, seed %d, fault on %s, companion: %s",
         *server.address,
         settings.seed,
-        args.fault_target,
+        args.fault_target or "rangefinder",
         server.companion.describe() if server.companion is not None else "none",
     )
     try:
@@ -181,5 +204,64 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
             server.sequencer.physics.hover_throttle,
             n,
         )
+        server.close()
+    return 0
+
+
+def run_px4_sim(settings: Any, args: argparse.Namespace) -> int:
+    """``sitl --px4-sim``: the physics of a real PX4 SITL firmware (simulator_mavlink)."""
+    from sitl.firmware.home import home_of, parse_home
+    from sitl.firmware.physics import FaultTarget
+    from sitl.px4_sim.app import build_server
+    from sitl.px4_sim.magnetic import DEFAULT_HOME_FIELD, parse_field
+
+    log = logging.getLogger("sitl")
+    target: FaultTarget = args.fault_target or "baro"
+    try:
+        home = parse_home(args.home) if args.home else home_of(settings)
+        server = build_server(
+            settings,
+            settings.seed,
+            ("127.0.0.1", args.px4_port),
+            None if args.camera_url == "none" else args.camera_url,
+            home,
+            target,
+            1.0 if args.speed is None else args.speed,
+            parse_field(args.mag) if args.mag else DEFAULT_HOME_FIELD,
+            args.thr_mdl_fac,
+        )
+    except (ValueError, OSError) as err:
+        print(f"sitl: {err}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: server.stop())
+    signal.signal(signal.SIGINT, lambda *_: server.stop())
+    log.info(
+        "PX4 simulator ready on tcp %s:%d, seed %d, speed %g, fault on %s, companion: %s",
+        *server.address,
+        settings.seed,
+        server.speed,
+        target,
+        server.companion.describe() if server.companion is not None else "none",
+    )
+    try:
+        server.run(args.duration)
+    finally:
+        r = server.overall_rate()
+        log.info(
+            "PX4 simulator stopped at t=%.1f s: %s, %.0f frames/s (%.3fx real time)",
+            server.now_s(),
+            server.stepper.stats.summary(),
+            r.frames_per_s,
+            r.realtime_factor,
+        )
+        if server.stepper.physics.vehicle is not None:
+            cmd, effective, n = server.stepper.physics.hover_thrust
+            log.info(
+                "hover thrust: command %.4f of max, x GE %.4f (weight %.4f), %d frames",
+                cmd,
+                effective,
+                server.stepper.physics.hover_throttle,
+                n,
+            )
         server.close()
     return 0
