@@ -16,10 +16,16 @@ import argparse
 import logging
 import signal
 import sys
-from typing import Any
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
 
+from core.mavlink.frames import GeoPoint
 from core.mavlink.urls import LinkUrlError
 from core.settings import ConfigError, load_settings
+
+if TYPE_CHECKING:
+    from sitl.firmware.launch import Firmware, FirmwareProcess
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -81,6 +87,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     x.add_argument(
         "--thr-mdl-fac", type=float, default=0.0, metavar="F", help="PX4 THR_MDL_FAC of the motors"
+    )
+    f = p.add_argument_group(
+        "firmware child (with --ardupilot-json or --px4-sim: start the real firmware too, and "
+        "stop it on exit)"
+    )
+    f.add_argument(
+        "--start-firmware",
+        action="store_true",
+        help="start the firmware (binary from GEBRIDGE_ARDUCOPTER / GEBRIDGE_PX4)",
+    )
+    f.add_argument("--firmware-binary", metavar="PATH", help="instead of the environment")
+    f.add_argument(
+        "--firmware-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="parameter over sitl/data's file (repeatable)",
+    )
+    f.add_argument(
+        "--run-dir", default="runs/firmware", metavar="DIR", help="firmware scratch and log"
     )
     p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     return p
@@ -178,6 +204,10 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
         return 2
     signal.signal(signal.SIGTERM, lambda *_: server.stop())
     signal.signal(signal.SIGINT, lambda *_: server.stop())
+    firmware = _start_firmware("arducopter", args, home, server.stop, args.speed or 1.0)
+    if firmware is False:
+        server.close()
+        return 2
     log.info(
         "JSON physics ready on udp %s:%d, seed %d, fault on %s, companion: %s",
         *server.address,
@@ -205,6 +235,8 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
             n,
         )
         server.close()
+        if firmware is not None:
+            firmware.stop()
     return 0
 
 
@@ -235,6 +267,10 @@ def run_px4_sim(settings: Any, args: argparse.Namespace) -> int:
         return 2
     signal.signal(signal.SIGTERM, lambda *_: server.stop())
     signal.signal(signal.SIGINT, lambda *_: server.stop())
+    firmware = _start_firmware("px4", args, home, server.stop)
+    if firmware is False:
+        server.close()
+        return 2
     log.info(
         "PX4 simulator ready on tcp %s:%d, seed %d, speed %g, fault on %s, companion: %s",
         *server.address,
@@ -264,4 +300,36 @@ def run_px4_sim(settings: Any, args: argparse.Namespace) -> int:
                 n,
             )
         server.close()
+        if firmware is not None:
+            firmware.stop()
     return 0
+
+
+def _start_firmware(
+    firmware: Firmware,
+    args: argparse.Namespace,
+    home: GeoPoint,
+    stop_server: Callable[[], None],
+    speedup: float = 1.0,
+) -> FirmwareProcess | Literal[False] | None:
+    """The firmware child with ``--start-firmware`` (None without it; False after printing why
+    it cannot start). Its exit stops the server."""
+    from sitl.firmware.launch import (
+        FirmwareNotFound,
+        FirmwareProcess,
+        firmware_binary,
+        parse_overrides,
+        watch,
+    )
+
+    if not args.start_firmware:
+        return None
+    try:
+        binary = firmware_binary(firmware, args.firmware_binary)
+        overrides = parse_overrides(args.firmware_param)
+        process = FirmwareProcess(firmware, binary, Path(args.run_dir), home, overrides, speedup)
+    except (FirmwareNotFound, ValueError, OSError) as err:
+        print(f"sitl: {err}", file=sys.stderr)
+        return False
+    watch(process, stop_server, logging.getLogger("sitl"))
+    return process

@@ -5,12 +5,16 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.table import Table
 
 from gcs.cli_console import make_console, settings_or_exit
+
+if TYPE_CHECKING:
+    from core.settings import Settings
+    from gcs.app.fly import FlyRequest
 
 console = make_console()
 
@@ -58,6 +62,18 @@ def fly(
     speed: Annotated[float | None, typer.Option(help="built-in SITL speed factor")] = None,
     rerun: Annotated[str | None, typer.Option(help="off | file | spawn | connect")] = None,
     json_file: Annotated[Path | None, typer.Option("--json", help="write the runs as JSON")] = None,
+    firmware: Annotated[
+        str | None,
+        typer.Option(
+            help="arducopter | px4: start real SITL firmware (GEBRIDGE_ARDUCOPTER / "
+            "GEBRIDGE_PX4) on the project's physics for each flight, fly it, stop both"
+        ),
+    ] = None,
+    firmware_param: Annotated[
+        list[str] | None,
+        typer.Option(help="NAME=VALUE: a firmware parameter over sitl/data's file (repeatable)"),
+    ] = None,
+    backend: Annotated[str | None, typer.Option(help="pymavlink | mavsdk (link.backend)")] = None,
 ) -> None:
     """Fly a scenario: bebop-hover (Table 5.5 set-up; PD then the inner-model law, both scored
     with the Kalman detector, unless --controller is given: pd, ftc1, ftc2 are the thesis rows) or
@@ -83,7 +99,19 @@ def fly(
             f"choose from: {', '.join(chosen.controllers())}"
         )
 
+    if firmware is not None:
+        from gcs.app.firmware_sitl import CAMERA_LISTEN, FIRMWARES, LINKS
+
+        if firmware not in FIRMWARES:
+            raise typer.BadParameter(f"--firmware {firmware!r}: choose from {', '.join(FIRMWARES)}")
+        if url is not None:
+            raise typer.BadParameter("--firmware starts its own vehicle: drop --url")
+        url, arm = LINKS[firmware].url, True
+        camera_url = camera_url or CAMERA_LISTEN
+        config = config or LINKS[firmware].gcs_config
     overrides: dict[str, object] = {}
+    if backend is not None:
+        overrides["link.backend"] = backend
     if speed is not None:
         overrides["clock.speed_factor"] = speed
     if rerun is not None:
@@ -114,7 +142,10 @@ def fly(
         for c in controllers
     ]
     try:
-        runs = fly_all(settings, requests)
+        if firmware is not None:
+            runs = fly_on_firmware(settings, requests, firmware, speed, tuple(firmware_param or ()))
+        else:
+            runs = fly_all(settings, requests)
     except CalibrationError as err:  # a camera file that cannot be used: before any flight
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
@@ -157,3 +188,31 @@ def fly(
         console.print(f"wrote {json_file}")
     if any(r.get("error") for r in runs):
         raise typer.Exit(1)
+
+
+def fly_on_firmware(
+    settings: Settings,
+    requests: list[FlyRequest],
+    firmware: str,
+    speed: float | None,
+    params: tuple[str, ...],
+) -> list[dict[str, Any]]:
+    """Each request on its own fresh physics + firmware (same seed, same faults), stopped
+    when the flight ends, however it ends."""
+    from gcs.app.firmware_sitl import FirmwareSitl, FirmwareStartError
+    from gcs.app.fly import fly_all, run_dir_for
+
+    runs: list[dict[str, Any]] = []
+    for req in requests:
+        run_dir = run_dir_for(settings, req)
+        sitl = FirmwareSitl(firmware, req.seed, run_dir, speed, params)  # type: ignore[arg-type]
+        try:
+            sitl.wait_ready()
+            console.print(f"{firmware} up ({sitl.log_path}); flying {req.controller}")
+            runs += fly_all(settings, [req])
+        except FirmwareStartError as err:
+            console.print(f"[red]{err}[/red]", highlight=False)
+            raise typer.Exit(2) from None
+        finally:
+            sitl.stop()
+    return runs
