@@ -15,6 +15,12 @@ re-executes itself there), in its own scratch folder:
 4. afterwards MOT_THST_HOVER (learned in flight) is read over the firmware's SERIAL1
    (tcp:5762) and compared with the physics' hover thrust fraction (0.40).
 
+PX4 flights (``--vehicles px4``, needs ``GEBRIDGE_PX4``) are the one command
+``gcs fly --firmware px4 --controller C --seed N --speed X --json ...`` (physics
+``sitl --px4-sim`` + PX4 with sitl/data/px4-bebop.params, the GE fault on the barometer, gcs
+settings sitl/data/px4-bebop.gcs.yaml); with ``--failure-study`` PD also flies with PX4's
+baro ground-effect dead-zone off (EKF2_GND_EFF_DZ 0; the GEC column: 1 = PX4's default 4 m).
+
 The built-in flights are ``gcs fly --controller C --seed N`` with the built-in SITL
 (``--builtin-personality``, default ardupilot).
 
@@ -31,7 +37,8 @@ Needs the firmware: ``GEBRIDGE_ARDUCOPTER=/path/to/arducopter`` (README "fly rea
 firmware"); without it the script says so and exits 0 without flying.
 
 Usage: python benchmarks/bench_firmware.py --seeds 5 --controllers pd,ftc1 --json fw.json
-       [--failure-study] [--out runs/bench_firmware] [--timeout 240]
+       [--vehicles arducopter,px4,builtin] [--failure-study] [--px4-speed 3]
+       [--out runs/bench_firmware] [--timeout 240]
 """
 
 from __future__ import annotations
@@ -57,6 +64,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "sitl" / "data" / "arducopter-bebop.parm"
 GCS_CONFIG = ROOT / "sitl" / "data" / "arducopter-bebop.gcs.yaml"  # gcs fly on the firmware
 ENV_FIRMWARE = "GEBRIDGE_ARDUCOPTER"
+ENV_PX4 = "GEBRIDGE_PX4"
+PX4_DZ_OFF = "EKF2_GND_EFF_DZ=0"
 ENV_INSIDE = "GEBRIDGE_NETNS"
 FIRMWARE_URL = "tcp:127.0.0.1:5760"
 PARAM_URL = "tcp:127.0.0.1:5762"
@@ -266,6 +275,44 @@ def fly_firmware(
     )  # fmt: skip
 
 
+def fly_px4(
+    controller: str, seed: int, out: Path, timeout_s: float, dz_on: int, speed: float
+) -> dict[str, Any]:
+    """One flight on PX4 through ``gcs fly --firmware px4``; the record includes the hover
+    thrust PX4 commanded and the physics' lock-step rate (from the physics log of the run)."""
+    out.mkdir(parents=True, exist_ok=True)
+    run_json = out / "fly.json"
+    extra = ["--firmware", "px4", "--speed", f"{speed:g}"]
+    if not dz_on:
+        extra += ["--firmware-param", PX4_DZ_OFF]
+    with (out / "gcs.log").open("wb") as log:
+        gcs = subprocess.Popen(
+            gcs_command(controller, seed, run_json, *extra),
+            cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        try:
+            gcs.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            pass
+        finally:
+            stop(gcs, 15.0)
+    fly = fly_json(run_json)
+    tlog = (fly.get("files") or {}).get("tlog")
+    physics_log = (ROOT / tlog).parent / "physics-firmware.log" if tlog else None
+    text = physics_log.read_text(errors="replace") if physics_log and physics_log.is_file() else ""
+    m = STOP_LINE.search(text)
+    h = HOVER_LINE.search(text)
+    return record(
+        "px4", controller, seed, fly,
+        gnd_effect_comp=dz_on,
+        hover_command=float(h.group(1)) if h else None,
+        hover_command_x_ge=float(h.group(2)) if h else None,
+        lockstep_frames_per_s=float(m.group(1)) if m else None,
+        lockstep_realtime_factor=float(m.group(2)) if m else None,
+        speed=speed,
+    )  # fmt: skip
+
+
 def fly_builtin(
     controller: str, seed: int, out: Path, timeout_s: float, personality: str
 ) -> dict[str, Any]:
@@ -351,7 +398,10 @@ def main() -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--controllers", default="pd,ftc1")
     ap.add_argument("--failure-study", action="store_true", help="PD with GND_EFFECT_COMP 0 too")
-    ap.add_argument("--vehicles", default="arducopter,builtin", help="which to fly")
+    ap.add_argument(
+        "--vehicles", default="arducopter,builtin", help="which to fly: arducopter,px4,builtin"
+    )
+    ap.add_argument("--px4-speed", type=float, default=1.0, help="PX4 flights' speed factor")
     ap.add_argument("--builtin-personality", choices=["px4", "ardupilot"], default="ardupilot")
     ap.add_argument("--timeout", type=float, default=240.0, help="per flight [s]")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_firmware"))
@@ -361,13 +411,18 @@ def main() -> int:
     )
     args = ap.parse_args()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # children stopped in finally
-    firmware = os.environ.get(ENV_FIRMWARE)
-    if not firmware:
-        print(f"bench_firmware: skipped: set {ENV_FIRMWARE} to a built arducopter SITL binary")
-        return 0
-    if not Path(firmware).is_file() or not os.access(firmware, os.X_OK):
-        print(f"bench_firmware: {ENV_FIRMWARE}={firmware} is not an executable file")
-        return 2
+    vehicles = args.vehicles.split(",")
+    firmware = os.environ.get(ENV_FIRMWARE, "")
+    for name, env in (("arducopter", ENV_FIRMWARE), ("px4", ENV_PX4)):
+        if name not in vehicles:
+            continue
+        path = os.environ.get(env)
+        if not path:
+            print(f"bench_firmware: skipped: set {env} to a built {name} SITL binary")
+            return 0
+        if not Path(path).is_file() or not os.access(path, os.X_OK):
+            print(f"bench_firmware: {env}={path} is not an executable file")
+            return 2
     if os.environ.get(ENV_INSIDE) != "1":
         reexec_in_namespace()
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
@@ -375,12 +430,12 @@ def main() -> int:
     runs: list[dict[str, Any]] = []
     t0 = time.monotonic()
     for seed in range(args.first_seed, args.first_seed + args.seeds):
-        vehicles = args.vehicles.split(",")
         jobs: list[tuple[str, str, int]] = []
-        if "arducopter" in vehicles:
-            jobs += [("arducopter", c, 1) for c in controllers]
-            if args.failure_study:
-                jobs.append(("arducopter", "pd", 0))
+        for fw in ("arducopter", "px4"):
+            if fw in vehicles:
+                jobs += [(fw, c, 1) for c in controllers]
+                if args.failure_study:
+                    jobs.append((fw, "pd", 0))
         if "builtin" in vehicles:
             jobs += [("builtin", c, -1) for c in controllers]
         for vehicle, c, gec in jobs:
@@ -390,6 +445,8 @@ def main() -> int:
                 rec = fly_firmware(
                     Path(firmware), c, seed, where, args.timeout, gec, args.gcs_config
                 )
+            elif vehicle == "px4":
+                rec = fly_px4(c, seed, where, args.timeout, gec, args.px4_speed)
             else:
                 rec = fly_builtin(c, seed, where, args.timeout, args.builtin_personality)
             runs.append(rec)
