@@ -89,8 +89,8 @@ def main() -> int:
                 raise RuntimeError("firmware did not start: " + log_path.read_text()[-800:])
             time.sleep(0.2)
         result["boot_wall_s"] = round(time.monotonic() - wall0, 1)
-        truth = mavutil.mavlink_connection("udpin://0.0.0.0:14561")
-        p = Probe("udpin://0.0.0.0:14540")
+        truth = mavutil.mavlink_connection("udpin:0.0.0.0:14561")
+        p = Probe("udpin:0.0.0.0:14540")
         hb = p.conn.wait_heartbeat(timeout=30)
         if hb is None:
             raise RuntimeError("no heartbeat from PX4 on 14540")
