@@ -197,20 +197,19 @@ def test_lockstep_over_tcp_one_frame_per_controls_and_restart(served: Px4SimServ
     try:
         times = [px4.frame()[0].time_usec for _ in range(5)]  # before any controls: paced
         assert np.diff(times).tolist() == [4000] * 4 and times[0] >= 4000
-        frames_before = served.stepper.stats.frames
         seen = []
         for _ in range(50):
             seen += px4.step([HOVER + 0.1] * 4)
         # Lock-step: one new frame per controls message; none sent ahead while PX4 is silent
         # (the frames sent ahead before the first controls are caught up first).
+        # The frames sent ahead before the first controls are answered late (stale: applied,
+        # no step), so in the end every frame sent is one the stand-in read: 5 + 50.
         time.sleep(0.2)
         assert served.stepper.time_usec == px4.last_sensor_us
-        assert served.stepper.stats.frames - frames_before <= 50
+        assert served.stepper.stats.frames == 5 + 50
+        assert served.stepper.stats.stale_controls < 50
         sensors = [m.time_usec for m in seen if m.get_type() == "HIL_SENSOR"]
         assert np.diff(sensors).tolist() == [4000] * 49
-        # Sent ahead before the first controls = stale answers caught up without stepping.
-        ahead = served.stepper.stats.stale_controls
-        assert served.stepper.stats.frames - frames_before == 50 - ahead
         assert served.stepper.physics.require().body.pz > 0.05  # thrust above hover lifted it
         kinds = {m.get_type() for m in seen}
         assert {"HIL_SENSOR", "DISTANCE_SENSOR", "HIL_GPS"} <= kinds
