@@ -54,3 +54,37 @@ def test_firmware_and_physics_end_together(tmp_path: Path, how: str) -> None:
     assert "PX4 connected" in log and "lock-step from" in log
     if how == "kill-firmware":
         assert "firmware exited" in log
+
+
+GCS_SCRIPT = r"""
+ip link set lo up
+FW=$1/fake-px4
+printf '#!/bin/sh\nexec %s %s "$@"\n' "$PY" "$STANDIN" > $FW && chmod +x $FW
+cd $1 && GEBRIDGE_PX4=$FW $PY -c "from lab.cli import app; app(prog_name='gcs')" fly \
+    --firmware px4 --controller pd --rerun off
+echo "gcs rc=$?"
+sleep 0.5
+if pgrep -f "^$PY $STANDIN" > /dev/null; then echo "firmware alive"; else echo "firmware gone"; fi
+if pgrep -f "m [s]itl --px4-sim" > /dev/null; then echo "physics alive"; else echo "physics gone"; fi
+"""
+
+
+def test_gcs_fly_firmware_stops_physics_and_firmware_when_the_flight_fails(
+    tmp_path: Path,
+) -> None:
+    """The stand-in never talks MAVLink on 14540: the flight fails its first check, and
+    nothing it started outlives it."""
+    env = {
+        **os.environ,
+        "PY": sys.executable,
+        "STANDIN": str(ROOT / "tests" / "px4_standin_process.py"),
+    }
+    done = subprocess.run(
+        ["unshare", "-n", "bash", "-c", GCS_SCRIPT, "bash", str(tmp_path)],
+        capture_output=True, text=True, timeout=180, cwd=ROOT, env=env,
+    )  # fmt: skip
+    out = done.stdout + done.stderr
+    assert "gcs rc=1" in out and "no HEARTBEAT" in out, out
+    assert "firmware gone" in out and "physics gone" in out, out
+    logs = list(tmp_path.glob("runs/*/physics-firmware.log"))
+    assert logs and "FIRMWARE READY" in logs[0].read_text()

@@ -159,10 +159,10 @@ class FirmwareProcess:
         speedup: float = 1.0,
     ) -> None:
         self.firmware = firmware
-        self.workdir = run_dir / f"{firmware}-work"
+        self.workdir = (run_dir / f"{firmware}-work").resolve()
         shutil.rmtree(self.workdir, ignore_errors=True)
         self.workdir.mkdir(parents=True)
-        self.log_path = run_dir / f"{firmware}.log"
+        self.log_path = (run_dir / f"{firmware}.log").resolve()
         cmd, env = firmware_command(firmware, binary, self.workdir, home, overrides or [], speedup)
         self._log: IO[bytes] = self.log_path.open("wb")
         self.process = subprocess.Popen(
