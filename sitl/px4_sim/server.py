@@ -29,6 +29,7 @@ log = logging.getLogger("sitl")
 
 DEFAULT_PORT = 4560
 WAIT_TIMEOUT_S = 1.0
+SEND_TIMEOUT_S = 5.0
 ACCEPT_TIMEOUT_S = 0.2
 COMPANION_PERIOD_S = 0.01
 STATS_EVERY_S = 10.0
@@ -63,7 +64,6 @@ class Px4SimServer:
         self._t_offset_s = 0.0
         self._next_companion_s = 0.0
         self._encoder = mav.MAVLink(None, SIMULATOR_SYSID, SIMULATOR_COMPID)
-        self._encoder.robust_parsing = True
 
     def now_s(self) -> float:
         """Simulation time since the first frame [s], continuing across PX4 restarts."""
@@ -119,9 +119,7 @@ class Px4SimServer:
                 time.sleep(max(0.0, clock.deadline(t) - time.monotonic()))
             self.meter.first_frame()
             messages = self.stepper.advance()
-            try:
-                conn.sendall(b"".join(m.pack(self._encoder) for m in messages))
-            except (BlockingIOError, BrokenPipeError, ConnectionResetError):
+            if not self._send(conn, b"".join(m.pack(self._encoder) for m in messages)):
                 return
             self._companion()
             if time.monotonic() >= next_stats:
@@ -131,6 +129,19 @@ class Px4SimServer:
                     "t=%.1f %.0f frames/s (%.2fx real time), %s",
                     self.now_s(), r.frames_per_s, r.realtime_factor, self.stepper.stats.summary(),
                 )  # fmt: skip
+
+    @staticmethod
+    def _send(conn: socket.socket, data: bytes) -> bool:
+        """Write a whole frame (blocking up to :data:`SEND_TIMEOUT_S`: a frame is never cut);
+        False when PX4 is gone or stopped reading."""
+        conn.settimeout(SEND_TIMEOUT_S)
+        try:
+            conn.sendall(data)
+        except OSError:  # reset, broken pipe, timeout
+            return False
+        finally:
+            conn.setblocking(False)
+        return True
 
     def _read(self, conn: socket.socket, parser: Any) -> bool | None:
         """Handle every message waiting: True if the answer to the latest sensors was among
