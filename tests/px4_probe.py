@@ -34,8 +34,10 @@ HOVER_LINE = re.compile(r"hover thrust: command ([0-9.na]+) of max, x GE ([0-9.n
 class Probe:
     """pymavlink on PX4's offboard link with the setpoint stream kept alive."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, truth_url: str) -> None:
         self.conn = mavutil.mavlink_connection(url, source_system=246, source_component=190)
+        self.truth = mavutil.mavlink_connection(truth_url)
+        self.sim_state: Any = None
         self.boot_ms = 0
         self.vz_ned = 0.0
         self.last: dict[str, Any] = {}
@@ -49,6 +51,11 @@ class Probe:
             if hasattr(m, "time_boot_ms"):
                 self.boot_ms = max(self.boot_ms, int(m.time_boot_ms))
             m = self.conn.recv_match(blocking=False)
+        t = self.truth.recv_match(blocking=False)
+        while t is not None:  # drained every time: the latest truth, not a buffered one
+            if t.get_type() == "SIM_STATE":
+                self.sim_state = t
+            t = self.truth.recv_match(blocking=False)
         if self.boot_ms >= self._next_setpoint_ms:
             self._next_setpoint_ms = self.boot_ms + 50
             self.conn.mav.set_position_target_local_ned_send(
@@ -89,8 +96,7 @@ def main() -> int:
                 raise RuntimeError("firmware did not start: " + log_path.read_text()[-800:])
             time.sleep(0.2)
         result["boot_wall_s"] = round(time.monotonic() - wall0, 1)
-        truth = mavutil.mavlink_connection("udpin:0.0.0.0:14561")
-        p = Probe("udpin:0.0.0.0:14540")
+        p = Probe("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14561")
         hb = p.conn.wait_heartbeat(timeout=30)
         if hb is None:
             raise RuntimeError("no heartbeat from PX4 on 14540")
@@ -113,7 +119,7 @@ def main() -> int:
         p.until(lambda: False, 8.0)
         lp = p.last.get("LOCAL_POSITION_NED")
         result["hover_z_ned_m"] = None if lp is None else round(lp.z, 3)
-        sim = truth.recv_match(type="SIM_STATE", blocking=True, timeout=2)
+        sim = p.sim_state
         result["truth_alt_m"] = None if sim is None else round(sim.alt - 488.0, 3)
         p.command(mavutil.mavlink.MAV_CMD_NAV_LAND)
         result["landed"] = p.until(lambda: not (p.last["HEARTBEAT"].base_mode & 128), 30)
