@@ -6,7 +6,9 @@ simulator's truth on the companion link), the thrust the physics received in hov
 fraction of the maximum, the lock-step counters and the real-time factor.
 
 ``PROBE_SPEED`` (default 1) paces the simulation at that multiple of real time; the probe's
-own waits are in simulation seconds (the vehicle's ``time_boot_ms``)."""
+own waits are in simulation seconds (the vehicle's ``time_boot_ms``). ``PROBE_VEHICLE=builtin``
+flies the same script against the built-in PX4 personality instead (no firmware needed: a
+check of the probe itself)."""
 
 from __future__ import annotations
 
@@ -81,17 +83,19 @@ def main() -> int:
     speed = float(os.environ.get("PROBE_SPEED", "1"))
     scratch = Path(tempfile.mkdtemp(prefix="px4-probe-"))
     log_path = scratch / "physics.log"
-    physics = subprocess.Popen(
-        [sys.executable, "-m", "sitl", "--px4-sim", "--start-firmware", "--seed", "1",
-         "--no-camera", "--camera-url", "udpout://127.0.0.1:14561", "--speed", f"{speed:g}",
-         "--run-dir", str(scratch)],
-        cwd=ROOT, stdout=log_path.open("wb"), stderr=subprocess.STDOUT,
-    )  # fmt: skip
+    builtin = os.environ.get("PROBE_VEHICLE") == "builtin"
+    cmd = [sys.executable, "-m", "sitl", "--seed", "1", "--no-camera", "--speed", f"{speed:g}"]
+    if builtin:
+        cmd += ["--personality", "px4", "--url", "udpout://127.0.0.1:14540"]
+    else:
+        cmd += ["--px4-sim", "--start-firmware", "--camera-url", "udpout://127.0.0.1:14561",
+                "--run-dir", str(scratch)]  # fmt: skip
+    physics = subprocess.Popen(cmd, cwd=ROOT, stdout=log_path.open("wb"), stderr=subprocess.STDOUT)
     result: dict[str, Any] = {"scratch": str(scratch)}
     wall0 = time.monotonic()
     try:
         deadline = time.monotonic() + 120
-        while "FIRMWARE READY" not in log_path.read_text(errors="replace"):
+        while not builtin and "FIRMWARE READY" not in log_path.read_text(errors="replace"):
             if physics.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError("firmware did not start: " + log_path.read_text()[-800:])
             time.sleep(0.2)
@@ -119,7 +123,7 @@ def main() -> int:
         p.until(lambda: False, 8.0)
         lp = p.last.get("LOCAL_POSITION_NED")
         result["hover_z_ned_m"] = None if lp is None else round(lp.z, 3)
-        sim = p.sim_state
+        sim = p.sim_state or p.last.get("SIM_STATE")  # the built-in sends it on its link
         result["truth_alt_m"] = None if sim is None else round(sim.alt - 488.0, 3)
         p.command(mavutil.mavlink.MAV_CMD_NAV_LAND)
         result["landed"] = p.until(lambda: not (p.last["HEARTBEAT"].base_mode & 128), 30)
