@@ -222,3 +222,40 @@ def test_lockstep_over_tcp_one_frame_per_controls_and_restart(served: Px4SimServ
         assert served.connections == 2 and served.stepper.stats.resets == 1
     finally:
         again.close()
+
+
+def hold_on_baro(target: str, frames: int = 1500) -> list[tuple[float, float]]:
+    """A stand-in altitude loop closed through the PX4 interface: equal motor controls from
+    a PD on HIL_SENSOR's pressure altitude (the vehicle stays level); (t, true height) rows."""
+    fault = {
+        "altimeter.fault.name": "scheduled",
+        "altimeter.fault.params": {"windows_s": [[3.0, 6.0]], "low_m": 0.15, "high_m": 0.15},
+        "altimeter.noise_m": 0.0,
+        "vehicle.baro_noise_pa": 0.0,
+        "ground_effect.name": "none",
+    }
+    st = stepper(fault, target)
+    ref, u, alt0, prev = 0.5, 0.0, None, None
+    rows = []
+    for _ in range(frames):
+        st.handle(controls([u] * 4, time_usec=st.time_usec))
+        for m in st.advance():
+            if m.get_type() == "HIL_SENSOR" and m.fields_updated & 0x1A00:
+                alt0 = m.pressure_alt if alt0 is None else alt0
+                z = m.pressure_alt - alt0 + 0.05
+                vz = 0.0 if prev is None else (z - prev) / (MAG_BARO_EVERY * 0.004)
+                prev = z
+                u = min(max(HOVER + 0.3 * (ref - z) - 0.15 * vz, 0.0), 1.0)
+        rows.append((st.physics.require().t_s, st.physics.require().body.pz))
+    return rows
+
+
+def test_a_loop_closed_on_the_barometer_follows_the_baro_fault_only() -> None:
+    """The thesis's failure through PX4's interface: a +0.15 m altimeter fault on the barometer
+    moves a baro-holding vehicle 0.15 m down; on the rangefinder it does not touch it."""
+    for target, drop in (("baro", 0.15), ("rangefinder", 0.0)):
+        rows = hold_on_baro(target)
+        before = np.mean([z for t, z in rows if 2.0 < t < 3.0])
+        during = np.mean([z for t, z in rows if 5.0 < t < 6.0])
+        assert before == pytest.approx(0.5, abs=0.02), target
+        assert before - during == pytest.approx(drop, abs=0.02), target
