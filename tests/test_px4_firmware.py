@@ -38,3 +38,35 @@ def test_px4_flies_offboard_velocity_hovers_with_matching_thrust_and_lands() -> 
     # agree: in hover it commands weight / (4 T_max) = 0.40 out of ground effect (a little
     # less in it, at 0.5-0.7 m the GE ratio is a few per cent).
     assert result["physics_hover_thrust"] == pytest.approx(0.40, abs=0.04)
+
+
+def tlog_counts(path: str) -> dict[str, int]:
+    """Message counts of a .tlog, and how many HEARTBEATs said autopilot 12 (PX4)."""
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(path)
+    counts: dict[str, int] = {"px4_heartbeat": 0}
+    while (m := log.recv_match()) is not None:
+        kind = m.get_type()
+        counts[kind] = counts.get(kind, 0) + 1
+        if kind == "HEARTBEAT" and m.autopilot == 12:
+            counts["px4_heartbeat"] += 1
+    return counts
+
+
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_gcs_fly_firmware_px4_flies_offboard_and_lands(tmp_path: Path, backend: str) -> None:
+    root = Path(__file__).resolve().parents[1]
+    run_json = tmp_path / "fly.json"
+    gcs = [sys.executable, "-c", "from lab.cli import app; app(prog_name='gcs')", "fly",
+           "--firmware", "px4", "--controller", "pd", "--seed", "1", "--rerun", "off",
+           "--backend", backend, "--json", str(run_json)]  # fmt: skip
+    subprocess.run(
+        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", *gcs],
+        capture_output=True, text=True, timeout=600, cwd=root,
+    )  # fmt: skip
+    run = json.loads(run_json.read_text())["runs"][0]
+    assert run.get("error") is None and run["landed"], run.get("error")
+    counts = tlog_counts(str(root / run["files"]["tlog"]))
+    assert counts["px4_heartbeat"] > 20
+    assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100  # OFFBOARD velocity setpoints
