@@ -41,16 +41,18 @@ def test_px4_flies_offboard_velocity_hovers_with_matching_thrust_and_lands() -> 
 
 
 def tlog_counts(path: str) -> dict[str, int]:
-    """Message counts of a .tlog, and how many HEARTBEATs said autopilot 12 (PX4)."""
+    """Message counts of a .tlog, how many HEARTBEATs said autopilot 12 (PX4) and how many
+    of those OFFBOARD (custom main mode 6)."""
     from pymavlink import mavutil
 
     log = mavutil.mavlink_connection(path)
-    counts: dict[str, int] = {"px4_heartbeat": 0}
+    counts: dict[str, int] = {"px4_heartbeat": 0, "offboard_heartbeat": 0}
     while (m := log.recv_match()) is not None:
         kind = m.get_type()
         counts[kind] = counts.get(kind, 0) + 1
         if kind == "HEARTBEAT" and m.autopilot == 12:
             counts["px4_heartbeat"] += 1
+            counts["offboard_heartbeat"] += (m.custom_mode >> 16) & 0xFF == 6  # main mode
     return counts
 
 
@@ -69,4 +71,6 @@ def test_gcs_fly_firmware_px4_flies_offboard_and_lands(tmp_path: Path, backend: 
     assert run.get("error") is None and run["landed"], run.get("error")
     counts = tlog_counts(str(root / run["files"]["tlog"]))
     assert counts["px4_heartbeat"] > 20
-    assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100  # OFFBOARD velocity setpoints
+    assert counts["offboard_heartbeat"] > 10  # the hold flew in OFFBOARD
+    if backend == "pymavlink":  # its tlog also records what it sends (mavsdk's: received only)
+        assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100
