@@ -1,0 +1,76 @@
+"""Real PX4 SITL firmware on the project's physics (needs GEBRIDGE_PX4)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+FIRMWARE = os.environ.get("GEBRIDGE_PX4")
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not FIRMWARE, reason="GEBRIDGE_PX4 unset: path of a built px4 SITL binary"),
+]
+
+
+def probe(speed: float) -> dict:
+    script = Path(__file__).with_name("px4_probe.py")
+    done = subprocess.run(
+        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash",
+         sys.executable, str(script)],
+        capture_output=True, text=True, timeout=400, cwd=script.parents[2],
+        env={**os.environ, "PROBE_SPEED": str(speed)},
+    )  # fmt: skip
+    return dict(json.loads(done.stdout.strip().splitlines()[-1]))
+
+
+def test_px4_flies_offboard_velocity_hovers_with_matching_thrust_and_lands() -> None:
+    result = probe(1.0)
+    assert "error" not in result, result
+    assert result["autopilot"] == 12  # MAV_AUTOPILOT_PX4
+    assert result["armed"] and result["offboard"] and result["landed"], result
+    assert result["truth_alt_m"] == pytest.approx(0.65, abs=0.25)
+    # PX4's thrust is the physical thrust fraction when THR_MDL_FAC and the propeller model
+    # agree: in hover it commands weight / (4 T_max) = 0.40 out of ground effect (a little
+    # less in it, at 0.5-0.7 m the GE ratio is a few per cent).
+    assert result["physics_hover_thrust"] == pytest.approx(0.40, abs=0.04)
+
+
+def tlog_counts(path: str) -> dict[str, int]:
+    """Message counts of a .tlog, how many HEARTBEATs said autopilot 12 (PX4) and how many
+    of those OFFBOARD (custom main mode 6)."""
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(path)
+    counts: dict[str, int] = {"px4_heartbeat": 0, "offboard_heartbeat": 0}
+    while (m := log.recv_match()) is not None:
+        kind = m.get_type()
+        counts[kind] = counts.get(kind, 0) + 1
+        if kind == "HEARTBEAT" and m.autopilot == 12:
+            counts["px4_heartbeat"] += 1
+            counts["offboard_heartbeat"] += (m.custom_mode >> 16) & 0xFF == 6  # main mode
+    return counts
+
+
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_gcs_fly_firmware_px4_flies_offboard_and_lands(tmp_path: Path, backend: str) -> None:
+    root = Path(__file__).resolve().parents[2]
+    run_json = tmp_path / "fly.json"
+    gcs = [sys.executable, "-c", "from lab.cli import app; app(prog_name='gcs')", "fly",
+           "--firmware", "px4", "--controller", "pd", "--seed", "1", "--rerun", "off",
+           "--backend", backend, "--json", str(run_json)]  # fmt: skip
+    subprocess.run(
+        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", *gcs],
+        capture_output=True, text=True, timeout=600, cwd=root,
+    )  # fmt: skip
+    run = json.loads(run_json.read_text())["runs"][0]
+    assert run.get("error") is None and run["landed"], run.get("error")
+    counts = tlog_counts(str(root / run["files"]["tlog"]))
+    assert counts["px4_heartbeat"] > 20
+    assert counts["offboard_heartbeat"] > 10  # the hold flew in OFFBOARD
+    if backend == "pymavlink":  # its tlog also records what it sends (mavsdk's: received only)
+        assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100
