@@ -34,6 +34,8 @@ nav:
       - A real drone: real-drone.md
       - Against a real autopilot: real-autopilot.md
       - Real ArduPilot firmware: arducopter-firmware.md
+      - Real PX4 firmware: px4-firmware.md
+      - Routers, serial lines, radios: links.md
       - Replay: replay.md
       - Diagnoser on real logs: diagnose-real-logs.md
       - Diagnoser, worked example: diagnose-example.md
@@ -41,13 +43,17 @@ nav:
       - Thesis tables: results-thesis-tables.md
       - Table 5.4 readings: table-5-4.md
       - Control laws: results-control.md
+      - Command quality and the smooth law: control-smoothness.md
       - Table pass: results-table-pass.md
       - SLAM: results-slam.md
+      - SLAM at real camera sizes: slam-real-sizes.md
       - Simulator: results-simulator.md
       - Diagnoser: results-diagnoser.md
       - Gap-bench cases: diagnose-gapbench.md
+      - Diagnoser on real flights: diagnoser-real-flights.md
       - Tuning: results-tuning.md
       - Reliability: reliability.md
+      - Tests on a busy machine: busy-machine-tests.md
       - GE from optical flow: ge-vision-search.md
   - Design:
       - Architecture: architecture.md
