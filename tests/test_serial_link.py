@@ -54,6 +54,7 @@ def start_vehicle(
     config = tmp / "vehicle.yaml"
     config.write_text(yaml.safe_dump(vehicle), encoding="utf-8")
     args = [sys.executable, "-m", "sitl", "--config", str(config), "--seed", "1", "--url", url]
+    args += ["--personality", "ardupilot"]  # GUID_TIMEOUT 3 s: a loaded GCS's stall is no failsafe
     return subprocess.Popen(
         [*args, "--log-level", "WARNING"], stdout=(tmp / "sitl.log").open("wb"),
         stderr=subprocess.STDOUT,
@@ -86,8 +87,9 @@ def test_a_flight_at_921600_baud_lands_as_over_udp(tmp_path: Path) -> None:
         moved = list(wire.moved)
     port = free_port()
     udp = fly(tmp_path / "udp", f"udpout://127.0.0.1:{port}", f"udpin://127.0.0.1:{port}")
-    print("serial", serial["rmse"], serial["median_latency_ms"], serial["steps"],
-          "udp", udp["rmse"], udp["median_latency_ms"], udp["steps"], "bytes", moved)  # fmt: skip
+    for name, r in (("serial", serial), ("udp", udp)):
+        print(name, r.get("rmse"), r.get("median_latency_ms"), r.get("steps"), r["events"][-3:])
+    print("bytes a->b, b->a", moved)
     for r in (serial, udp):
         assert r.get("error") is None, r.get("error")
         assert r["landed"] is True, r["events"]
