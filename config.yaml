@@ -189,6 +189,12 @@ safety:                       # applied after the controller plugin; cannot be b
 preflight:                    # gcs fly checks these before it arms (vehicle seconds)
   stream_window_s: 2.0        # stream rates measured over this window
   min_rate_hz: 2.0            # a stream slower than this counts as missing
+  min_stream_rate_fraction: 0.5  # below this fraction of the rate asked for, a stream was lowered
+                                 # (router, other GCS, slow link): refused if the control loop
+                                 # uses it (stream_rate_action), else warned; asked again in flight
+  stream_rate_action: refuse     # refuse | warn
+  stream_hold_s: 20.0            # vehicle at --url: rates watched this long before arming
+                                 # (MAVProxy re-sends its --streamrate every 15 s)
   health_timeout_s: 60.0      # SYS_STATUS / EKF_STATUS_REPORT / ESTIMATOR_STATUS health
   origin_wait_s: 15.0         # ArduPilot: wait this long for a GPS before SET_GPS_GLOBAL_ORIGIN
   min_battery_percent: 20.0
