@@ -131,7 +131,7 @@ async def fly_once(
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario = fly_scenario(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
-    if req.url is None:  # the built-in SITL on its own link: no router can lower the rates
+    if req.url is None or req.sitl_urls:  # the built-in SITL: no router asks for rates
         settings = settings.model_copy(
             update={"preflight": settings.preflight.model_copy(update={"stream_hold_s": 0.0})}
         )
