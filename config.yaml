@@ -193,8 +193,9 @@ preflight:                    # gcs fly checks these before it arms (vehicle sec
                                  # (router, other GCS, slow link): refused if the control loop
                                  # uses it (stream_rate_action), else warned; asked again in flight
   stream_rate_action: refuse     # refuse | warn
-  stream_hold_s: 20.0            # vehicle at --url: rates watched this long before arming
-                                 # (MAVProxy re-sends its --streamrate every 15 s)
+  stream_hold_s: 24.0            # vehicle at --url: rates watched this long before arming
+                                 # (MAVProxy re-sends its --streamrate every 15 s;
+                                 # a fall is seen within 2 windows)
   health_timeout_s: 60.0      # SYS_STATUS / EKF_STATUS_REPORT / ESTIMATOR_STATUS health
   origin_wait_s: 15.0         # ArduPilot: wait this long for a GPS before SET_GPS_GLOBAL_ORIGIN
   min_battery_percent: 20.0

@@ -123,7 +123,7 @@ class PreflightSettings(Strict):
         "refuse", description="what preflight does when a stream the control loop uses is low"
     )
     stream_hold_s: float = Field(
-        20.0,
+        24.0,
         ge=0.0,
         description="a vehicle at --url: the rates are watched this long after the request "
         "before arming (MAVProxy re-sends its --streamrate every 15 s); the watch measures "

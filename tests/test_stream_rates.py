@@ -121,7 +121,7 @@ def test_the_watch_asks_again_for_a_lowered_stream_and_lists_it(tmp_path: Path):
             task = asyncio.create_task(watch.run())
             await asyncio.sleep(2.5)  # one period at the rate asked: the watch saw it good
             with StreamLowerer(port, LOWERED_HZ, repeat=False):
-                await asyncio.sleep(4.5)  # lowered, seen within a period, asked again
+                await asyncio.sleep(7.0)  # lowered, low for 2 windows, asked again
             meter = RateMeter(vehicle, ["ATTITUDE"])
             meter.start()
             await asyncio.sleep(2.0)

@@ -25,6 +25,11 @@ from gcs.link.modes import Autopilot
 MIN_EXPECTED_MESSAGES = 4
 """A stream is judged only when its request means at least this many messages in the window
 (HOME_POSITION at 0.5 Hz over 2 s is 1 +- 1 message: no evidence either way)."""
+WATCH_MIN_EXPECTED_MESSAGES = 10
+"""The watch judges only streams of 10+ messages per window (5 Hz over 2 s: the control
+loop's), so that a loaded machine's stall does not look like a router."""
+LOW_WINDOWS = 2
+"""Consecutive windows a stream must be low before the watch calls it lowered."""
 
 
 def vehicle_time_s(msg: Any) -> float | None:
@@ -149,9 +154,10 @@ class StreamChange:
 class StreamWatch:
     """Every ``period_s`` of vehicle time, the rates of ``requested_hz`` over the last period:
     a stream that once arrived at ``min_fraction`` of its request or more and now falls below
-    it was lowered; it is asked for again and recorded in :attr:`changes` (and told through
-    ``event``). A stream that never reached it is the preflight's business (a firmware starts
-    some streams late, e.g. ArduPilot's LOCAL_POSITION_NED once its EKF has an origin)."""
+    it for :data:`LOW_WINDOWS` windows was lowered; it is asked for again and recorded in
+    :attr:`changes` (and told through ``event``). A stream that never reached it is the
+    preflight's business (a firmware starts some streams late, e.g. ArduPilot's
+    LOCAL_POSITION_NED once its EKF has an origin)."""
 
     def __init__(
         self,
@@ -165,7 +171,7 @@ class StreamWatch:
     ) -> None:
         self.vehicle = vehicle
         self.requested_hz = {
-            n: hz for n, hz in requested_hz.items() if hz * period_s >= MIN_EXPECTED_MESSAGES
+            n: hz for n, hz in requested_hz.items() if hz * period_s >= WATCH_MIN_EXPECTED_MESSAGES
         }
         self.min_fraction = min_fraction
         self.period_s = period_s
@@ -174,6 +180,7 @@ class StreamWatch:
         self._event = event
         self.changes: list[StreamChange] = []
         self._seen_ok: set[str] = set()
+        self._low_windows: dict[str, int] = {}
 
     async def run(self) -> None:
         meter = RateMeter(self.vehicle, self.requested_hz)
@@ -185,8 +192,12 @@ class StreamWatch:
                 meter.stop()
             rates = meter.rates(self.period_s)
             low = shortfalls(self.requested_hz, rates, self.min_fraction, self.period_s)
-            lowered = [s for s in low if s.name in self._seen_ok]
-            self._seen_ok |= set(self.requested_hz) - {s.name for s in low}
+            low_names = {s.name for s in low}
+            self._low_windows = {
+                n: self._low_windows.get(n, 0) + 1 for n in low_names if n in self._seen_ok
+            }
+            lowered = [s for s in low if self._low_windows.get(s.name) == LOW_WINDOWS]
+            self._seen_ok |= set(self.requested_hz) - low_names
             for low_stream in lowered:
                 request = "NO ACK"
                 with contextlib.suppress(CommandError):
