@@ -9,18 +9,20 @@ import re
 from pathlib import Path
 
 import pytest
-from mavproxy_rig import (
+from pymavlink import mavutil
+
+from lab.links.mavproxy import (
+    HAVE_MAVPROXY,
+    MISSING,
     free_tcp_port,
-    needs_mavproxy,
     start_mavproxy,
     start_sitl,
     stop,
     wait_for_tcp,
     wait_for_text,
 )
-from pymavlink import mavutil
 
-pytestmark = [needs_mavproxy, pytest.mark.slow]
+pytestmark = [pytest.mark.skipif(not HAVE_MAVPROXY, reason=MISSING), pytest.mark.slow]
 
 PARAMS_WITHIN_S = 4.0  # from the vehicle's first message in MAVProxy's .tlog
 

@@ -13,20 +13,21 @@ from typing import Any
 
 import pytest
 import yaml
-from mavproxy_rig import (
+from test_sitl_rig import free_port
+
+from core.settings import load_settings
+from gcs.app.fly import FlyRequest, fly_once
+from lab.links.mavproxy import (
+    HAVE_MAVPROXY,
+    MISSING,
     free_tcp_port,
-    needs_mavproxy,
     start_mavproxy,
     start_sitl,
     stop,
     wait_for_tcp,
 )
-from test_sitl_rig import free_port
 
-from core.settings import load_settings
-from gcs.app.fly import FlyRequest, fly_once
-
-pytestmark = [needs_mavproxy, pytest.mark.slow]
+pytestmark = [pytest.mark.skipif(not HAVE_MAVPROXY, reason=MISSING), pytest.mark.slow]
 
 
 def fly_through_mavproxy(tmp: Path, *mavproxy_args: str, arm: bool = True) -> dict[str, Any]:

@@ -1,6 +1,6 @@
 """The companion-computer set-up: ``gcs fly`` on a serial line to the autopilot (the built-in
 SITL in its own process on the other end), the camera as RTP from the camera (not through the
-autopilot's link). The line is a pty pair paced to the baud rate (``tests/uart_wire.py``): a
+autopilot's link). The line is a pty pair paced to the baud rate (``lab/links/uart_wire.py``): a
 full flight at 921600 baud lands with the RMSE of the same flight over UDP; at 57600 the
 preflight states the telemetry budget and what fits. The MAVLink image stream is refused on a
 serial link with the reason. Real time, loopback only."""
@@ -16,10 +16,10 @@ from typing import Any
 import pytest
 import yaml
 from test_sitl_rig import free_port
-from uart_wire import UartWire
 
 from core.settings import Settings, load_settings
 from gcs.app.fly import FlyRequest, fly_once
+from lab.links.uart_wire import UartWire
 
 pytestmark = pytest.mark.slow
 TELEMETRY_ONLY = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0}  # the vehicle's own defaults at 57600

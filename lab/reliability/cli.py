@@ -1,4 +1,5 @@
-"""``gcs reliability matrix`` and ``gcs reliability soak``: chaos flights on the built-in SITL."""
+"""``gcs reliability matrix`` and ``soak`` (chaos flights on the built-in SITL) and ``links``
+(the same flight over UDP, a router and a serial line)."""
 
 from __future__ import annotations
 
@@ -67,6 +68,36 @@ def soak_command(
     settings = _settings(config, speed, None)
     report = asyncio.run(soak(settings, out, seed, minutes * 60.0, every))
     console.print_json(json.dumps({k: report[k] for k in ("summary", "logs")}, default=str))
+
+
+@reliability_app.command("links")
+def links_command(
+    out: Annotated[Path, typer.Option(help="results directory")] = Path("runs/links"),
+    hold: Annotated[float, typer.Option(help="hold at the low reference [s]")] = 16.0,
+    seed: Annotated[int, typer.Option(help="seed")] = 1,
+    link: Annotated[
+        list[str] | None, typer.Option(help="direct | router | serial (repeatable; default all)")
+    ] = None,
+    config: Annotated[Path | None, typer.Option(help="configuration file")] = None,
+) -> None:
+    """The same flight over UDP, through MAVProxy and over a 921600-baud line, in real time;
+    writes results.md / results.json (docs/links.md)."""
+    from lab.reliability.links import LINKS, markdown, run_links
+
+    chosen = link or list(LINKS)
+    unknown = sorted(set(chosen) - set(LINKS))
+    if unknown:
+        console.print(f"[red]unknown link(s) {unknown}; choose from {', '.join(LINKS)}[/red]")
+        raise typer.Exit(2)
+    overrides: dict[str, Any] = {
+        "rerun.mode": "off",
+        "scenario.duration_s": hold,
+        "link.heartbeat_timeout_s": 30.0,
+        "preflight.stream_hold_s": 0.0,  # the router is told --streamrate=-1
+    }
+    settings = settings_or_exit(console, config, overrides)
+    records = run_links(settings, out, seed, chosen)
+    console.print(markdown(records), markup=False, highlight=False)
 
 
 def register(app: typer.Typer) -> None:

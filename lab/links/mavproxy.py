@@ -1,6 +1,6 @@
 """MAVProxy (GPL-3, the optional ``mavproxy`` extra) as a separate process beside the built-in
-SITL on loopback: what a user's third-party ground station or router sees. Tests using it
-skip when ``mavproxy.py`` is not installed."""
+SITL on loopback: what a user's third-party ground station or router sees. Nothing imports
+MAVProxy; tests using it skip when ``mavproxy.py`` is not installed (``needs_mavproxy``)."""
 
 from __future__ import annotations
 
@@ -13,12 +13,9 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).with_name("mavproxy.py"))
-needs_mavproxy = pytest.mark.skipif(
-    not os.path.exists(MAVPROXY), reason="MAVProxy not installed (pip install -e '.[mavproxy]')"
-)
+HAVE_MAVPROXY = os.path.exists(MAVPROXY)
+MISSING = "MAVProxy not installed (pip install -e '.[mavproxy]')"
 
 
 def free_tcp_port() -> int:

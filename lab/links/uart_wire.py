@@ -76,7 +76,7 @@ class UartWire:
 
     @property
     def moved(self) -> list[int]:
-        return list(self._moved)
+        return [int(self._moved[0]), int(self._moved[1])]
 
     def __enter__(self) -> UartWire:
         return self
