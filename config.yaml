@@ -137,7 +137,6 @@ clock:
   mode: realtime              # realtime | lockstep
   speed_factor: 1.0
   physics_dt_s: 0.001
-  gcs_latency_s: null         # e.g. 0.015: the SITL waits for gcs fly's FRAME_ACK (tests on busy machines)
 
 link:
   url: udpin://0.0.0.0:14540
@@ -152,7 +151,6 @@ link:
 
 slam:
   n_features: 300             # 300 x 4 levels: 0.73x the track time of 600 x 6, same ATE (bench_slam_budget)
-  track_width_px: null        # e.g. 320 for a 640x480 camera: track at that pyramid level (docs/slam-real-sizes.md)
   camera_file: null           # the SLAM's camera (OpenCV/ROS YAML | pinhole); null: camera section
   init_altitude_m: 1.0
   scale_source: range_sensor  # range_sensor (downward DISTANCE_SENSOR, else y_r) | altitude (y_r)
@@ -191,10 +189,13 @@ safety:                       # applied after the controller plugin; cannot be b
 preflight:                    # gcs fly checks these before it arms (vehicle seconds)
   stream_window_s: 2.0        # stream rates measured over this window
   min_rate_hz: 2.0            # a stream slower than this counts as missing
-  min_stream_rate_fraction: 0.5  # below this fraction of the rate asked for a stream was lowered
-  stream_rate_action: refuse     # refuse | warn, when a stream the control loop uses was lowered
-  stream_hold_s: 20.0            # a vehicle at --url: rates watched this long before arming
-                                 # (MAVProxy re-sends its --streamrate every 15 s)
+  min_stream_rate_fraction: 0.5  # below this fraction of the rate asked for, a stream was lowered
+                                 # (router, other GCS, slow link): refused if the control loop
+                                 # uses it (stream_rate_action), else warned; asked again in flight
+  stream_rate_action: refuse     # refuse | warn
+  stream_hold_s: 24.0            # vehicle at --url: rates watched this long before arming
+                                 # (MAVProxy re-sends its --streamrate every 15 s;
+                                 # a fall is seen within 2 windows)
   health_timeout_s: 60.0      # SYS_STATUS / EKF_STATUS_REPORT / ESTIMATOR_STATUS health
   origin_wait_s: 15.0         # ArduPilot: wait this long for a GPS before SET_GPS_GLOBAL_ORIGIN
   min_battery_percent: 20.0

@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from tests.support.mavproxy_rig import (
+from lab.links.mavproxy import (
+    HAVE_MAVPROXY,
+    MISSING,
     free_tcp_port,
-    needs_mavproxy,
     start_mavproxy,
     start_sitl,
     stop,
@@ -21,7 +22,7 @@ from tests.support.mavproxy_rig import (
     wait_for_text,
 )
 
-pytestmark = [needs_mavproxy, pytest.mark.slow]
+pytestmark = [pytest.mark.skipif(not HAVE_MAVPROXY, reason=MISSING), pytest.mark.slow]
 
 PARAMS_WITHIN_S = 4.0  # from the vehicle's first message in MAVProxy's .tlog
 

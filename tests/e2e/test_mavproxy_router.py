@@ -16,9 +16,10 @@ import yaml
 
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from tests.support.mavproxy_rig import (
+from lab.links.mavproxy import (
+    HAVE_MAVPROXY,
+    MISSING,
     free_tcp_port,
-    needs_mavproxy,
     start_mavproxy,
     start_sitl,
     stop,
@@ -26,7 +27,7 @@ from tests.support.mavproxy_rig import (
 )
 from tests.support.ports import free_port
 
-pytestmark = [needs_mavproxy, pytest.mark.slow]
+pytestmark = [pytest.mark.skipif(not HAVE_MAVPROXY, reason=MISSING), pytest.mark.slow]
 
 
 def fly_through_mavproxy(tmp: Path, *mavproxy_args: str, arm: bool = True) -> dict[str, Any]:
