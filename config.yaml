@@ -137,6 +137,7 @@ clock:
   mode: realtime              # realtime | lockstep
   speed_factor: 1.0
   physics_dt_s: 0.001
+  gcs_latency_s: null         # e.g. 0.015: the SITL waits for gcs fly's FRAME_ACK (tests on busy machines)
 
 link:
   url: udpin://0.0.0.0:14540
@@ -151,6 +152,7 @@ link:
 
 slam:
   n_features: 300             # 300 x 4 levels: 0.73x the track time of 600 x 6, same ATE (bench_slam_budget)
+  track_width_px: null        # e.g. 320 for a 640x480 camera: track at that pyramid level (docs/slam-real-sizes.md)
   camera_file: null           # the SLAM's camera (OpenCV/ROS YAML | pinhole); null: camera section
   init_altitude_m: 1.0
   scale_source: range_sensor  # range_sensor (downward DISTANCE_SENSOR, else y_r) | altitude (y_r)
