@@ -109,7 +109,7 @@ def _fault_tolerant_rows(
     )
 
 
-SMOOTH_S = 0.2
+SMOOTH_S = 0.35
 """Injection lag [s] of the ``inner_model_smooth`` row (``plugins.controllers.inner_model``)."""
 
 

@@ -41,8 +41,9 @@ def test_a_lag_spreads_the_deficit_instead_of_dropping_it() -> None:
 
 def test_smooth_row_keeps_most_of_the_accuracy_with_a_pd_like_command() -> None:
     """Reduced z model, bebop-hover, seeds 0-3 (``benchmarks/bench_smoothness.py --seeds 4``:
-    RMSE PD 0.0288, FTC 1 0.0244, inner_model 0.0159, smooth 0.0176 m; v_z total variation
-    0.304 / 0.342 / 0.701 / 0.286 m/s per s)."""
+    RMSE PD 0.0288, FTC 1 0.0244, inner_model 0.0159, smooth (0.35 s) 0.0194 m; v_z total
+    variation 0.304 / 0.342 / 0.701 / 0.201 m/s per s). The lag is chosen on the SITL, where
+    inner_model leads PD by more (docs/control-smoothness.md)."""
     spec = bebop_hover()
     bandwidth = inner_loop_bandwidth_hz(10.0, 10.0)
     rmse: dict[str, float] = {}
@@ -60,8 +61,8 @@ def test_smooth_row_keeps_most_of_the_accuracy_with_a_pd_like_command() -> None:
         tv[c] = float(np.mean([q.tv_m_s2 for q in qs]))
         clamp[c] = float(np.sum([q.clamp_s for q in qs]))
     assert spec.controllers["inner_model_smooth"].params["smooth_s"] == SMOOTH_S
-    assert rmse["inner_model_smooth"] < 0.7 * rmse["pd"], rmse
-    assert rmse["inner_model_smooth"] < 0.8 * rmse["ftc1"], rmse
-    assert tv["inner_model_smooth"] < tv["pd"], tv
-    assert tv["inner_model_smooth"] < 0.5 * tv["inner_model"], tv
+    assert rmse["inner_model_smooth"] < 0.75 * rmse["pd"], rmse  # 0.67
+    assert rmse["inner_model_smooth"] < 0.85 * rmse["ftc1"], rmse  # 0.80
+    assert tv["inner_model_smooth"] < 0.8 * tv["pd"], tv  # 0.66
+    assert tv["inner_model_smooth"] < 0.4 * tv["inner_model"], tv  # 0.29
     assert clamp["inner_model_smooth"] == 0.0, clamp
