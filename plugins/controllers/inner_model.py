@@ -26,13 +26,12 @@ fault is flagged, and the best one is used (``DelayedModelBank``). Without it a 
 turns the cancellation into positive feedback (twin: RMSE 0.12 vs PD 0.037). When even the best
 model misses y_i by more than ``trust_rms_m_s`` RMS, nothing is injected (the law is the PD).
 
-Smoothness (``smooth_s`` = tau > 0): c = (D - injected) / tau instead of / dt, i.e. the injected
-displacement follows D through a first-order lag tau, the same as minimising, at each step,
-(injected' - c)^2 with the smoothness weight tau on the deficit: the deficit is not lost, only
-spread. D carries the inertial speed y_i's noise straight into c (c ~ v_model - y_i each
-step); the lag low-passes it at 1 / (2 pi tau) Hz, below the inner loop's ~1.7 Hz bandwidth,
-at the cost of answering a fault's change tau later (the ground effect changes over seconds).
-tau = 0 is the original law.
+Smoothness (``smooth_s`` = tau > 0): c = (D - injected) / tau instead of / dt: each step
+closes the deficit over tau rather than over one step, so the injected displacement follows D
+through a first-order lag and the deficit is spread, not lost. D carries the inertial speed
+y_i's noise straight into c (c ~ v_model - y_i each step); the lag low-passes it at
+1 / (2 pi tau), at the cost of a cancellation error of about tau dD/dt while the fault changes
+(the ground effect changes over seconds). tau = 0 is the original law.
 
 Stability: with an exact model d_v does not depend on v_ref, so the observer adds no loop;
 the loop is the PD on the (delay-compensated) height through G, stable for kp1 / (1 + kd1)
