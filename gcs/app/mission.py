@@ -400,7 +400,7 @@ class Mission:
         )
         try:
             report = await check.run(
-                MetricMonoSlam(self.slam.camera, self.settings.slam),
+                MetricMonoSlam(self.slam.frame_camera, self.settings.slam),
                 lambda: list(self.live.status_texts),
             )
         except PreflightRefused as err:

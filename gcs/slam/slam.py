@@ -45,7 +45,6 @@ MIN_DEPTH_FRACTION = 0.3
 """New points must lie at least this share of the keyframe's median scene depth in front of the
 camera: at a table edge a nearly lost view's pose error can put a whole triangulation a few cm in
 front of the lens, which the next frames then track with the camera frozen in place."""
-MAX_PYRAMID_LEVELS = 4  # a frame up to 16x the tracking size is reduced, larger is an error
 VELOCITY_SMOOTHING = 0.3  # first-order filter gain on frame-to-frame velocity (pose jitter)
 
 
@@ -188,14 +187,14 @@ class MetricMonoSlam:
             self._maybe_add_keyframe(*pending)
 
     def _features(self, image: np.ndarray) -> Features:
-        """ORB features of a frame of the camera's size (or a power of two larger: reduced to
-        it, the pyramid level), at ideal (undistorted) pixels; the detected image positions
-        stay in ``keypoints_px`` for display, in the frame's pixels."""
-        level = 0
-        while image.shape[1] > self.camera.width_px and level < MAX_PYRAMID_LEVELS:
+        """ORB features of a frame of the camera's size (the frame camera's, reduced to the
+        tracking level), at ideal (undistorted) pixels; the detected image positions stay in
+        ``keypoints_px`` for display, in the frame's pixels."""
+        frame_size = (self.frame_camera.height_px, self.frame_camera.width_px)
+        level = self.level if self.level and image.shape[:2] == frame_size else 0
+        for _ in range(level):
             image = cv2.pyrDown(image)
-            level += 1
-        self.camera.check_image(image)
+        self.camera.check_image(image)  # any other size is refused with a clear error
         features = self._orb.extract(image)
         self._detected_px = (features.uv_px + 0.5) * 2**level - 0.5
         if not self.camera.distorted:
