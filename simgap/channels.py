@@ -314,13 +314,15 @@ def _in_flight(sig: FlightSignals) -> np.ndarray:
 
 def _far_samples(
     sig: FlightSignals, vehicle: VehicleDescription
-) -> tuple[FloatArray, FloatArray] | None:
-    """(effective command, specific force) of one flight far from the ground, clear of contact."""
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """(effective command, specific force [m/s^2], time since the log's start [s]) of one
+    flight far from the ground, clear of contact."""
     if sig.cmd is None or sig.specific_force_m_s2 is None:
         return None
     far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
     ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
-    return sig.cmd[far] * ratio0, sig.specific_force_m_s2[far]
+    since = sig.t[far] - float(sig.log["t"][0])
+    return sig.cmd[far] * ratio0, sig.specific_force_m_s2[far], since
 
 
 def _block(signals: list[FlightSignals]) -> int:
@@ -340,8 +342,8 @@ def estimate_vehicle_thrust(
         raise MissingColumnsError(
             "the dynamics channel needs column thrust_cmd and a height column (truth_z best)"
         )
-    us = np.concatenate([u for u, _ in pairs])
-    fs = np.concatenate([f for _, f in pairs])
+    us = np.concatenate([p[0] for p in pairs])
+    fs = np.concatenate([p[1] for p in pairs])
     return estimate_thrust_map(us, fs, vehicle, FAR_Z_OVER_R, _block(signals))
 
 
@@ -400,14 +402,14 @@ def _offsets_beat_drift(
     times; that is an effect to diagnose, not a per-flight map."""
     us, fs, ts, ids = [], [], [], []
     for i, sig in enumerate(signals):
-        pair = _far_samples(sig, vehicle)
-        assert pair is not None
-        far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
-        us.append(pair[0])
-        fs.append(vehicle.mass_kg * pair[1])
-        ts.append(sig.t[far] - float(sig.log["t"][0]))
-        ids.append(np.full(len(pair[0]), i))
-    u, f, t, g = (np.concatenate(x) for x in (us, fs, ts, ids))
+        far = _far_samples(sig, vehicle)
+        assert far is not None
+        us.append(far[0])
+        fs.append(vehicle.mass_kg * far[1])
+        ts.append(far[2])
+        ids.append(np.full(len(far[0]), i, dtype=np.intp))
+    u, f, t = (np.concatenate(x) for x in (us, fs, ts))
+    g = np.concatenate(ids)
     offsets = np.zeros((len(u), len(signals)))
     offsets[np.arange(len(u)), g] = u
     drift = np.column_stack([u, u * t])
