@@ -200,8 +200,10 @@ def fly_on_firmware(
 ) -> list[dict[str, Any]]:
     """Each request on its own fresh physics + firmware (same seed, same faults), stopped
     when the flight ends, however it ends."""
+    import asyncio
+
     from gcs.app.firmware_sitl import FirmwareSitl, FirmwareStartError
-    from gcs.app.fly import fly_all, run_dir_for
+    from gcs.app.fly import fly_once, run_dir_for
 
     runs: list[dict[str, Any]] = []
     for req in requests:
@@ -210,7 +212,7 @@ def fly_on_firmware(
         try:
             sitl.wait_ready()
             console.print(f"{firmware} up ({sitl.log_path}); flying {req.controller}")
-            runs += fly_all(settings, [req])
+            runs.append(asyncio.run(fly_once(settings, req, run_dir)))  # records beside its log
         except FirmwareStartError as err:
             console.print(f"[red]{err}[/red]", highlight=False)
             raise typer.Exit(2) from None
