@@ -138,7 +138,6 @@ def fly(
             case=case,
             arm=url is None or arm,
             camera_url=camera_url,
-            vehicle_rate=speed if firmware is not None else None,
         )
         for c in controllers
     ]

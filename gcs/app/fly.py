@@ -64,7 +64,6 @@ class FlyRequest:
     arm: bool = True  # False: preflight only (a vehicle at --url is armed on --arm only)
     camera_url: str | None = None  # the camera component on its own MAVLink link
     echo: bool = True  # print the live status line and STATUSTEXTs
-    vehicle_rate: float | None = None  # vehicle time per wall second if known (firmware speed)
 
 
 MAVLINK_IMAGES = "mavlink"
@@ -135,7 +134,7 @@ async def fly_once(
     sitl: BuiltinSitl | None = None  # started in the try below: always stopped
     url = req.url
     builtin = url is None or bool(req.sitl_urls)
-    rate = req.vehicle_rate or (settings.clock.speed_factor if builtin else 1.0)
+    rate = settings.clock.speed_factor if builtin else 1.0
     if builtin:
         settings = with_sitl_video(settings, req.video)
     files = {
