@@ -65,7 +65,8 @@ cd $1 && GEBRIDGE_PX4=$FW $PY -c "from lab.cli import app; app(prog_name='gcs')"
 echo "gcs rc=$?"
 sleep 0.5
 if pgrep -f "^$PY $STANDIN" > /dev/null; then echo "firmware alive"; else echo "firmware gone"; fi
-if pgrep -f "m [s]itl --px4-sim" > /dev/null; then echo "physics alive"; else echo "physics gone"; fi
+if pgrep -f "m [s]itl --px4-sim" > /dev/null; then echo "physics alive"
+else echo "physics gone"; fi
 """
 
 
