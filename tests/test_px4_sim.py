@@ -60,7 +60,8 @@ def test_hil_sensor_at_rest_reads_gravity_field_and_pressure_in_px4_units() -> N
     assert sensor.zacc == pytest.approx(-9.81, abs=0.3)  # FRD: specific force points up = -z
     assert (sensor.xgyro, sensor.ygyro, sensor.zgyro) == pytest.approx((0, 0, 0), abs=0.01)
     n, e, d = DEFAULT_HOME_FIELD.ned_gauss()
-    assert (sensor.xmag, sensor.ymag, sensor.zmag) == pytest.approx((n, e, d), abs=1e-6)
+    assert (sensor.xmag, sensor.ymag, sensor.zmag) == pytest.approx((n, e, d), abs=0.005)
+    assert sensor.xmag != n  # noisy: PX4 flags a magnetometer that never changes as stale
     assert math.hypot(n, e, d) == pytest.approx(0.4824)
     alt = 488.0 + 0.05  # home AMSL + rest height
     isa_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588

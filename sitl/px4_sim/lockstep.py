@@ -40,8 +40,12 @@ from sitl.px4_sim.sensors import (
 
 FRAME_RATE_HZ = 250
 MAG_BARO_EVERY = 5
+MAG_NOISE_GAUSS = 0.001
+"""White noise of each magnetometer axis: PX4's sensor validator flags a value that never
+changes as STALE ("MAG #0 failed: STALE!" on real PX4 with a noiseless field at rest)."""
 RANGE_EVERY = 5
 GPS_EVERY = 25
+MAG_SEED_TAG = 0x4D4147  # the magnetometer noise's own stream of the seed
 
 
 @dataclass(slots=True)
@@ -81,6 +85,7 @@ class Px4Stepper:
         self.substeps = substeps
         self.period_us = 1_000_000 // frame_rate_hz
         self.stats = LockstepStats()
+        self._mag_rng = np.random.default_rng([physics.seed, MAG_SEED_TAG])
         self.frame = 0
         self.latest: ActuatorControls | None = None
         self._fractions: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
@@ -100,6 +105,7 @@ class Px4Stepper:
         if self.physics.vehicle is not None:
             self.stats.resets += 1
         self.physics.reset(self.frame_rate_hz, self.substeps)
+        self._mag_rng = np.random.default_rng([self.physics.seed, MAG_SEED_TAG])
         self.frame = 0
         self.latest = None
         self._fractions = (0.0, 0.0, 0.0, 0.0)
@@ -137,9 +143,11 @@ class Px4Stepper:
         mag = pressure = None
         alt_amsl = self.home.alt_amsl_m + self.physics.baro_altitude_m()
         if k % MAG_BARO_EVERY == 0:
-            mag = mag_body_frd((b.qw, b.qx, b.qy, b.qz), self.field)
-            noise = imu.pressure_pa - isa_pressure_pa(b.pz)  # the IMU barometer's noise draw
-            pressure = baro_pressure_pa(alt_amsl, noise)
+            mx, my, mz = mag_body_frd((b.qw, b.qx, b.qy, b.qz), self.field)
+            nx, ny, nz = self._mag_rng.normal(0.0, MAG_NOISE_GAUSS, 3).tolist()
+            mag = (mx + nx, my + ny, mz + nz)
+            baro_noise = imu.pressure_pa - isa_pressure_pa(b.pz)  # the IMU barometer's draw
+            pressure = baro_pressure_pa(alt_amsl, baro_noise)
         out = [hil_sensor(t_us, imu, mag, pressure, alt_amsl)]
         if k % RANGE_EVERY == 0:
             out.append(distance_sensor(t_us // 1000, self.physics.range_m()))
