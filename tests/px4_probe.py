@@ -117,8 +117,10 @@ def main() -> int:
         result["offboard"] = p.until(
             lambda: (p.last["HEARTBEAT"].custom_mode >> 16) & 0xFF == OFFBOARD, 10
         )
-        p.vz_ned = -0.5
-        p.until(lambda: False, 1.2)
+        p.vz_ned = -0.5  # until 0.6 m true: PX4 first ramps its take-off (MPC_TKO_RAMP_T 3 s)
+        result["climb_s"] = p.until(
+            lambda: p.sim_state is not None and p.sim_state.alt - 488.0 > 0.6, 10.0
+        )
         p.vz_ned = 0.0
         p.until(lambda: False, 8.0)
         lp = p.last.get("LOCAL_POSITION_NED")
