@@ -85,6 +85,8 @@ def main() -> int:
     log_path = scratch / "physics.log"
     builtin = os.environ.get("PROBE_VEHICLE") == "builtin"
     cmd = [sys.executable, "-m", "sitl", "--seed", "1", "--no-camera", "--speed", f"{speed:g}"]
+    if os.environ.get("PROBE_CONFIG"):  # e.g. no altimeter fault
+        cmd += ["--config", os.environ["PROBE_CONFIG"]]
     if builtin:
         cmd += ["--personality", "px4", "--url", "udpout://127.0.0.1:14540"]
     else:
