@@ -85,6 +85,8 @@ def main() -> int:
     log_path = scratch / "physics.log"
     builtin = os.environ.get("PROBE_VEHICLE") == "builtin"
     cmd = [sys.executable, "-m", "sitl", "--seed", "1", "--no-camera", "--speed", f"{speed:g}"]
+    if os.environ.get("PROBE_CONFIG"):  # e.g. no altimeter fault
+        cmd += ["--config", os.environ["PROBE_CONFIG"]]
     if builtin:
         cmd += ["--personality", "px4", "--url", "udpout://127.0.0.1:14540"]
     else:
@@ -117,8 +119,10 @@ def main() -> int:
         result["offboard"] = p.until(
             lambda: (p.last["HEARTBEAT"].custom_mode >> 16) & 0xFF == OFFBOARD, 10
         )
-        p.vz_ned = -0.5
-        p.until(lambda: False, 1.2)
+        p.vz_ned = -0.5  # until 0.6 m true: PX4 first ramps its take-off (MPC_TKO_RAMP_T 3 s)
+        result["climb_s"] = p.until(
+            lambda: p.sim_state is not None and p.sim_state.alt - 488.0 > 0.6, 10.0
+        )
         p.vz_ned = 0.0
         p.until(lambda: False, 8.0)
         lp = p.last.get("LOCAL_POSITION_NED")
