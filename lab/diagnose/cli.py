@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 from rich.table import Table
+
+if TYPE_CHECKING:
+    from lab.diagnose.generators.cases import GeneratorResult
 
 console = Console()
 
@@ -92,7 +95,7 @@ def _generator_bench(
 ) -> None:
     """gap-bench on an independent generator's logs (lab.diagnose.generators)."""
     from lab.diagnose.generators import ardupilot_sitl_cases, rotorpy_cases
-    from lab.diagnose.generators.cases import metrics, result_json, run_cases
+    from lab.diagnose.generators.cases import metrics, run_cases
 
     modules = {"rotorpy": rotorpy_cases, "ardupilot-sitl": ardupilot_sitl_cases}
     if generator not in modules:
@@ -107,6 +110,8 @@ def _generator_bench(
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
 
+    done: list[GeneratorResult] = []
+
     def progress(r) -> None:  # type: ignore[no-untyped-def]
         console.print(
             f"{generator} case {r.case.index:3d} {r.case.kind:44s} -> {r.verdict.family:26s} "
@@ -114,6 +119,9 @@ def _generator_bench(
             f"{'ok' if r.correct else 'MISS'}{'' if r.found_all else ' (not all found)'}",
             highlight=False,
         )
+        done.append(r)
+        if json_ is not None:  # after every case: a long run interrupted keeps its cases
+            _write_generator_json(json_, generator, seed, done)
 
     results = run_cases(todo, module.fly_case, vehicle, progress)
     table = Table("metric", "value", "target", title=f"gap-bench on {generator}")
@@ -123,10 +131,16 @@ def _generator_bench(
         table.add_row(k, "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v)),
                       targets.get(k, ""))  # fmt: skip
     console.print(table)
-    if json_ is not None:
-        data = {"generator": generator, "seed": seed, "metrics": metrics(results),
-                "cases": [result_json(r) for r in results]}  # fmt: skip
-        json_.write_text(json.dumps(data, indent=2), encoding="utf-8")
+
+
+def _write_generator_json(
+    path: Path, generator: str, seed: int, results: list[GeneratorResult]
+) -> None:
+    from lab.diagnose.generators.cases import metrics, result_json
+
+    data = {"generator": generator, "seed": seed, "metrics": metrics(results),
+            "cases": [result_json(r) for r in results]}  # fmt: skip
+    path.write_text(json.dumps(data, indent=2), encoding="utf-8")
 
 
 def print_rerun(report, test_logs, frag, seed: int) -> None:  # type: ignore[no-untyped-def]

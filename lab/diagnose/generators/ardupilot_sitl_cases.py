@@ -44,7 +44,9 @@ DISC_AREA_M2 = 0.385
 """SIM_Frame.h default_model: 3 kg, 0.35 m diagonal, 0.385 m^2 total disc area."""
 ROTOR_RADIUS_M = math.sqrt(DISC_AREA_M2 / 4.0 / math.pi)
 HOLD_S = 6.0
-SPEEDUP = 4
+SPEEDUP = 8
+"""Firmware time per wall time at most (a busy machine gives less; the mission keeps
+firmware time)."""
 KINDS: tuple[str, ...] = (
     "none",
     "drag",
