@@ -8,7 +8,9 @@ Run: ``unshare -n bash -c 'ip link set lo up && exec "$@"' bash python -m
 lab.diagnose.generators.ardupilot_session SPEC.json`` (``ardupilot_sitl_cases`` does it).
 SPEC: firmware, workdir, frame (SIM_Frame model overrides), params (firmware parameters),
 flights [[heights_m...], ...], hold_s, speedup, seed, baro (script-driven SIM_BARO_GLITCH:
-{"mode": "ge_bias"|"episodes", ...}, optional), rotor_radius_m.
+{"mode": "ge_bias"|"episodes", ...}, optional), rotor_radius_m; json_config (optional): fly on
+the PROJECT's physics instead (``sitl --ardupilot-json --config FILE``, the firmware with
+``--model JSON:127.0.0.1``), the frame then unused.
 """
 
 from __future__ import annotations
@@ -133,8 +135,18 @@ def fly_session(spec: dict[str, Any]) -> list[str]:
     merged = {**LOG_PARAMS, **spec["params"]}
     params.write_text("".join(f"{k} {v}\n" for k, v in merged.items()), encoding="utf-8")
     defaults = [str(p) for p in spec.get("defaults", [])] + [str(params)]
+    physics = None
+    model = f"quad:{frame}"
+    if spec.get("json_config"):
+        physics = subprocess.Popen(
+            [sys.executable, "-m", "sitl", "--ardupilot-json", "--config", spec["json_config"],
+             "--seed", str(spec["seed"]), "--no-camera", "--camera-url", "none", "--home", HOME],
+            cwd=Path(__file__).resolve().parents[3], stdout=(work / "physics.log").open("wb"),
+            stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        model = "JSON:127.0.0.1"
     fw = subprocess.Popen(
-        [spec["firmware"], "--model", f"quad:{frame}", "--defaults", ",".join(defaults),
+        [spec["firmware"], "--model", model, "--defaults", ",".join(defaults),
          "-I0", "-w", "--home", HOME, "--speedup", str(spec["speedup"])],
         cwd=work, stdout=(work / "firmware.log").open("wb"), stderr=subprocess.STDOUT,
     )  # fmt: skip
@@ -188,8 +200,10 @@ def fly_session(spec: dict[str, Any]) -> list[str]:
                 baro.last = 0.0
         conn.close()
     finally:
-        fw.terminate()
-        fw.wait(10)
+        for proc in (fw, physics):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(10)
     logs = sorted((work / "logs").glob("0*.BIN"))
     return [str(p) for p in logs[-len(spec["flights"]) :]]
 

@@ -147,21 +147,28 @@ def default_params(firmware: Path) -> list[Path]:
 
 
 def run_session(
-    case: GeneratorCase, flights: Sequence[Sequence[float]], workdir: Path
+    case: GeneratorCase,
+    flights: Sequence[Sequence[float]],
+    workdir: Path,
+    defaults: Sequence[Path] | None = None,
+    json_config: Path | None = None,
+    speedup: int = SPEEDUP,
 ) -> list[Path]:
     """Fly the flights in one firmware session inside a loopback-only namespace; the .bin
-    of each flight, in order."""
+    of each flight, in order. ``json_config``: on the project's physics with that config
+    (``defaults`` then the project's parameter file) instead of ArduPilot's own."""
     firmware = firmware_path()
     w: Withheld = case.withheld
     spec = {
         "firmware": str(firmware),
-        "defaults": [str(p) for p in default_params(firmware)],
+        "defaults": [str(p) for p in (default_params(firmware) if defaults is None else defaults)],
+        "json_config": str(json_config) if json_config else None,
         "workdir": str(workdir),
         "frame": w.frame,
         "params": {"SIM_BARO_RND": 0.0, "SIM_WIND_SPD": 0.0, **w.params},
         "flights": [list(h) for h in flights],
         "hold_s": HOLD_S,
-        "speedup": SPEEDUP,
+        "speedup": speedup,
         "seed": case.seed,
         "baro": w.baro,
         "rotor_radius_m": ROTOR_RADIUS_M,
