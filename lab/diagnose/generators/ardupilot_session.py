@@ -136,7 +136,9 @@ def fly_session(spec: dict[str, Any]) -> list[str]:
     params.write_text("".join(f"{k} {v}\n" for k, v in merged.items()), encoding="utf-8")
     defaults = [str(p) for p in spec.get("defaults", [])] + [str(params)]
     physics = None
-    model = f"quad:{frame}"
+    # SIM_Frame loads a frame file by a path relative to the working directory (an absolute
+    # one fails to load); no overrides: the built-in default model
+    model = f"quad:{frame.name}" if spec["frame"] else "quad"
     if spec.get("json_config"):
         physics = subprocess.Popen(
             [sys.executable, "-m", "sitl", "--ardupilot-json", "--config", spec["json_config"],
