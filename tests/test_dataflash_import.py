@@ -25,7 +25,8 @@ RFND = ("QBfBBb", "TimeUS,Instance,Dist,Stat,Orient,Quality", "s#m--%", "F-0---"
 
 
 def descent_bin(path: Path, with_truth: bool = True) -> Path:
-    """2 s at 50 Hz descending at 0.25 m/s from 1 m; the EKF reads 2 cm high, core 1 is off."""
+    """2 s at 50 Hz descending at 0.25 m/s from 1 m; the EKF's datum is 2 cm off the truth's,
+    core 1 reads twice the height."""
     w = DataFlashWriter()
     for name, spec in (("CTUN", CTUN), ("XKF1", XKF1), ("IMU", IMU), ("ATT", ATT),
                        ("RFND", RFND), ("SIM2", SIM2)):  # fmt: skip
@@ -34,8 +35,8 @@ def descent_bin(path: Path, with_truth: bool = True) -> Path:
         t_us, z = int(k * 20_000), 1.0 - 0.005 * k
         w.write("CTUN", [t_us, 0.4, 0, 0.41, 0.4, 1.0, z, z, 0, z, 0, -25, -25])
         for core in (0, 1):
-            w.write("XKF1", [t_us, core, 1, -2, 0, 0.1, 0.2, 0.25, 0, 0.3, 0.4, -z - 0.02 - core,
-                             0, 0, 0, 0])  # fmt: skip
+            w.write("XKF1", [t_us, core, 1, -2, 0, 0.1, 0.2, 0.25, 0, 0.3, 0.4,
+                             -(1 + core) * z - 0.02, 0, 0, 0, 0])  # fmt: skip
         w.write("IMU", [t_us, 0, 0, 0, 0, 0.0, 0.0, -9.8, 0, 0, 25, 1, 1, 400, 400])
         w.write("ATT", [t_us, 0, 1.0, 0, -2.0, 0, 90, 0])
         w.write("RFND", [t_us, 0, z + 0.05, 4, 25, 100])
@@ -49,7 +50,8 @@ def test_columns_are_chosen_converted_and_named(tmp_path: Path) -> None:
     i = log.n // 2
     truth = 1.0 - 0.005 * np.interp(log["t"][i], np.arange(100) * 0.02, np.arange(100))
     assert log["truth_z"][i] == pytest.approx(truth, abs=0.006)
-    assert log["alt"][i] - log["truth_z"][i] == pytest.approx(0.02, abs=1e-3)  # core 0 only
+    # core 0, its datum moved onto the truth's (offset measured over the first second)
+    assert log["alt"][i] - log["truth_z"][i] == pytest.approx(0.0, abs=1e-3)
     assert log["vz"][i] == pytest.approx(-0.25, abs=1e-6)  # NED VD -> z up
     assert log["vz_cmd"][i] == pytest.approx(-0.25, abs=1e-6)  # cm/s (FMTU) -> m/s
     assert log["truth_vz"][i] == pytest.approx(-0.25, abs=1e-6)
@@ -59,6 +61,7 @@ def test_columns_are_chosen_converted_and_named(tmp_path: Path) -> None:
     assert log["thrust_cmd"][i] == pytest.approx(0.41, abs=1e-6)
     chosen = log.columns_from
     assert chosen["alt"].startswith("XKF1[0].PD") and "CTUN.Alt" in chosen["alt"]
+    assert "-0.020 m to the truth's datum" in chosen["alt"]
     assert chosen["truth"].startswith("SIM2.PD")
     assert "RFND[0].Dist" in chosen["unused"]
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from core.flightlog.contract import LogFormatError
@@ -138,6 +139,32 @@ def _scale(msg: Any, src: Source) -> float:
     return SI_SCALE.get(unit, 1.0)
 
 
+REST_ALIGN_S = 1.0
+"""The first second of the log (it starts at arming, on the ground) sets the datum offset."""
+DATUM_COLUMNS = ("alt", "z_ref")
+"""Heights in the EKF's datum (its origin: where the vehicle sat at boot)."""
+
+
+def _align_datum(series: dict[str, Series], columns_from: dict[str, str]) -> None:
+    """Put the EKF-datum heights on the truth's datum (SIM2: above home, i.e. the ground):
+    the offset is the median of truth - alt over the first ``REST_ALIGN_S`` of the log, as
+    ``gcs fly`` removes its altitude's datum offset. Said in ``columns_from``."""
+    if "truth_z" not in series or "alt" not in series:
+        return
+    tt, zt = (np.asarray(v) for v in series["truth_z"])
+    ta, za = (np.asarray(v) for v in series["alt"])
+    t0 = max(tt[0], ta[0])
+    window = ta <= t0 + REST_ALIGN_S
+    if not window.any():
+        return
+    offset = float(np.median(np.interp(ta[window], tt, zt) - za[window]))
+    for column in DATUM_COLUMNS:
+        if column in series:
+            ts, vs = series[column]
+            series[column] = (ts, [v + offset for v in vs])
+            columns_from[column] += f"; {offset:+.3f} m to the truth's datum (at rest, first 1 s)"
+
+
 def import_dataflash(path: str | Path, column_map: Mapping[str, str] | None = None) -> pd.DataFrame:
     """A DataFlash .bin as a contract table; ``attrs["columns_from"]`` says what each column
     is. ``column_map`` (contract column -> ``MSG.Field``) overrides the automatic choice."""
@@ -194,6 +221,7 @@ def import_dataflash(path: str | Path, column_map: Mapping[str, str] | None = No
         columns_from[column] = f"{pick.label} ({pick.meaning})" + (
             f"; also in the log: {', '.join(left)}" if left else ""
         )
+    _align_datum(series, columns_from)
     unused = [s.label for s in ALSO_AVAILABLE if _key(s) in raw and s.label not in picked]
     if unused:
         columns_from["unused"] = ", ".join(unused) + " (choose with --map column=MSG.Field)"
