@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from lab.diagnose.generators.ardupilot_sitl_cases import Withheld, run_session
+from lab.diagnose.generators.ardupilot_sitl_cases import HOLD_S, Withheld, run_session
 from lab.diagnose.generators.cases import GeneratorCase
 from simgap.logs import load_log
 
@@ -38,7 +38,8 @@ def test_firmware_bin_columns_are_chosen_and_truth_is_sim2(firmware_bins: list[P
     assert chosen["alt"].startswith("XKF1[0].PD")
     assert chosen["thrust_cmd"].split()[0] in ("RATE.AOut", "CTUN.ThO")
     airborne = log["truth_z"] > 0.3
-    assert airborne.mean() > 0.3  # it flew
+    dt = float(np.median(np.diff(log["t"])))
+    assert airborne.sum() * dt > 2 * HOLD_S  # it flew both holds
     # the EKF height follows the true height (no withheld altimeter effect here)
     assert float(np.median(np.abs(log["alt"] - log["truth_z"])[airborne])) < 0.15
     hover = airborne & (np.abs(log["truth_vz"]) < 0.05)
