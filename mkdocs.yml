@@ -51,6 +51,7 @@ nav:
       - Diagnoser: results-diagnoser.md
       - Gap-bench cases: diagnose-gapbench.md
       - Diagnoser on real flights: diagnoser-real-flights.md
+      - Diagnoser on independent simulators: diagnoser-generators.md
       - Tuning: results-tuning.md
       - Reliability: reliability.md
       - Tests on a busy machine: busy-machine-tests.md
