@@ -9,41 +9,44 @@ in force, the inner-loop models) follows the vehicle's, not the wall clock's."""
 
 from __future__ import annotations
 
-from typing import Any
+from pymavlink.dialects.v20 import common as mavlink2
 
 from core.mavlink.encodings import FRAME_ACK
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.frame import Frame
+from gcs.link.api import Vehicle
 
 TICK_S = 0.01
 """The SITL's control period: frame times lie on its ticks (``inner_loop.rate_hz`` 100 Hz)."""
 
 
 class FrameAck:
-    """Sends NAMED_VALUE_INT ``FRAME_ACK`` = frame seq on the vehicle's pymavlink connection
+    """Sends NAMED_VALUE_INT ``FRAME_ACK`` = frame seq through the vehicle's ``raw_sender``
     (a backend without one, e.g. mavsdk, sends nothing and the SITL is not paced), and limits
     ``clock`` to what the paced vehicle can have reached. Times [s] of the vehicle."""
 
     def __init__(
-        self, vehicle: Any, clock: VehicleClock, latency_s: float, frame_period_s: float
+        self, vehicle: Vehicle, clock: VehicleClock, latency_s: float, frame_period_s: float
     ) -> None:
-        self._conn = getattr(vehicle, "connection", None)
+        self._send = vehicle.raw_sender
         self.clock = clock
         self.latency_s = latency_s
         self.frame_period_s = frame_period_s
 
     def received(self, frame: Frame) -> None:
         """A frame to answer: the vehicle waits at its time + L at the latest."""
-        if self._conn is not None:
+        if self._send is not None:
             self.clock.limit(frame.t_s + self.latency_s)
 
     def send(self, frame: Frame) -> None:
         """After the setpoint that answers ``frame``, on the same link (so it arrives after);
         the vehicle then runs on to the next frame's time + L at the latest."""
-        if self._conn is None:
+        if self._send is None:
             return
         t_ms = round(frame.t_s * 1e3) & 0xFFFFFFFF
-        self._conn.send(
-            self._conn.mav.named_value_int_encode(t_ms, FRAME_ACK.encode(), frame.seq & 0x7FFFFFFF)
+        self._send(
+            mavlink2.MAVLink_named_value_int_message(
+                t_ms, FRAME_ACK.encode(), frame.seq & 0x7FFFFFFF
+            )
         )
         self.clock.limit(frame.t_s + self.frame_period_s + TICK_S + self.latency_s)

@@ -225,9 +225,8 @@ class Preflight:
     def check_link_budget(self) -> None:
         """On a serial link: the requested streams and the setpoints against what the line
         carries (``gcs/link/budget.py``), said in the log; refused when they do not fit."""
-        conn = getattr(self.vehicle, "connection", None)
-        url = None if conn is None else parse_url(str(conn.url))
-        if url is None or url.scheme != "serial":
+        url = parse_url(self.vehicle.url)
+        if url.scheme != "serial":
             return
         budget = serial_budget(
             url.baud,

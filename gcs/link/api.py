@@ -8,10 +8,10 @@ since boot) when the message has one.
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Literal, Protocol, Self
+from typing import Any, Literal, Protocol, Self
 
 from gcs.link.bus import MessageBus
 from gcs.link.camera_discovery import VideoStreamInfo
@@ -257,4 +257,7 @@ class Vehicle(Protocol):
     def raw(self) -> MessageBus: ...  # received pymavlink messages from the target (bus.py)
     @property
     def stats(self) -> LinkStats: ...
+    @property
+    def raw_sender(self) -> Callable[[Any], object] | None: ...  # sends a pymavlink message to
+    # the target on this link (simulator-only notes such as FRAME_ACK); None: the backend can't
     async def close(self) -> None: ...

@@ -235,6 +235,11 @@ class MavsdkVehicle:
     def stats(self) -> LinkStats:
         return self._stats
 
+    @property
+    def raw_sender(self) -> None:
+        """MAVSDK sends no message of ours besides its services'."""
+        return None
+
     async def close(self) -> None:
         await self.offboard.halt()
         self._direct.unsubscribe_message(self._raw_handle)

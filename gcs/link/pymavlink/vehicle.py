@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from types import TracebackType
+from typing import Any
 
 from core.settings import LinkSettings
 from gcs.link.bus import MessageBus
@@ -99,6 +100,11 @@ class PymavlinkVehicle:
     @property
     def stats(self) -> LinkStats:
         return self.connection.stats
+
+    @property
+    def raw_sender(self) -> Callable[[Any], object]:
+        """Sends a pymavlink message to the target on this link."""
+        return self.connection.send
 
     async def close(self) -> None:
         """Stop offboard streaming (without a mode change) and close the link."""
