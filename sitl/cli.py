@@ -188,7 +188,6 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
     from sitl.ardupilot_json.app import build_server
     from sitl.firmware.home import home_of, parse_home
 
-    log = logging.getLogger("sitl")
     try:
         home = parse_home(args.home) if args.home else home_of(settings)
         server = build_server(
@@ -203,42 +202,14 @@ def run_ardupilot_json(settings: Any, args: argparse.Namespace) -> int:
     except (ValueError, OSError) as err:
         print(f"sitl: {err}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: server.stop())
-    signal.signal(signal.SIGINT, lambda *_: server.stop())
-    firmware = _start_firmware("arducopter", args, home, server.stop, args.speed or 1.0)
-    if firmware is False:
-        server.close()
-        return 2
-    log.info(
-        "JSON physics ready on udp %s:%d, seed %d, fault on %s, companion: %s",
-        *server.address,
-        settings.seed,
-        args.fault_target or "rangefinder",
-        server.companion.describe() if server.companion is not None else "none",
+    host, port = server.address
+    ready = (
+        f"JSON physics ready on udp {host}:{port}, seed {settings.seed}, fault on "
+        f"{args.fault_target or 'rangefinder'}, companion: {_companion(server)}"
     )
-    try:
-        server.run(args.duration)
-    finally:
-        r = server.overall_rate()
-        log.info(
-            "JSON physics stopped at t=%.1f s: %s, %.0f frames/s (%.3fx real time)",
-            server.now_s(),
-            server.sequencer.stats.summary(),
-            r.frames_per_s,
-            r.realtime_factor,
-        )
-        cmd, effective, n = server.sequencer.physics.hover_thrust
-        log.info(
-            "hover thrust: command %.4f of max, x GE %.4f (weight %.4f), %d frames",
-            cmd,
-            effective,
-            server.sequencer.physics.hover_throttle,
-            n,
-        )
-        server.close()
-        if firmware is not None:
-            firmware.stop()
-    return 0
+    return _serve_firmware_physics(
+        server, "JSON physics", server.sequencer, ready, "arducopter", args, home, args.speed or 1.0
+    )
 
 
 def run_px4_sim(settings: Any, args: argparse.Namespace) -> int:
@@ -248,7 +219,6 @@ def run_px4_sim(settings: Any, args: argparse.Namespace) -> int:
     from sitl.px4_sim.app import build_server
     from sitl.px4_sim.magnetic import DEFAULT_HOME_FIELD, parse_field
 
-    log = logging.getLogger("sitl")
     target: FaultTarget = args.fault_target or "baro"
     try:
         home = parse_home(args.home) if args.home else home_of(settings)
@@ -266,38 +236,61 @@ def run_px4_sim(settings: Any, args: argparse.Namespace) -> int:
     except (ValueError, OSError) as err:
         print(f"sitl: {err}", file=sys.stderr)
         return 2
+    host, port = server.address
+    ready = (
+        f"PX4 simulator ready on tcp {host}:{port}, seed {settings.seed}, speed {server.speed:g}, "
+        f"fault on {target}, companion: {_companion(server)}"
+    )
+    return _serve_firmware_physics(
+        server, "PX4 simulator", server.stepper, ready, "px4", args, home
+    )
+
+
+def _companion(server: Any) -> str:
+    return server.companion.describe() if server.companion is not None else "none"
+
+
+def _serve_firmware_physics(
+    server: Any,
+    label: str,
+    stepping: Any,
+    ready: str,
+    firmware_kind: Firmware,
+    args: argparse.Namespace,
+    home: GeoPoint,
+    speedup: float = 1.0,
+) -> int:
+    """Run a firmware's physics ``server`` (its frames stepped by ``stepping``, which holds the
+    ``stats`` and the ``physics``) until the firmware, a signal or ``--duration`` ends it, with
+    the firmware child of ``--start-firmware``; log how it ran and the hover thrust."""
+    log = logging.getLogger("sitl")
     signal.signal(signal.SIGTERM, lambda *_: server.stop())
     signal.signal(signal.SIGINT, lambda *_: server.stop())
-    firmware = _start_firmware("px4", args, home, server.stop)
+    firmware = _start_firmware(firmware_kind, args, home, server.stop, speedup)
     if firmware is False:
         server.close()
         return 2
-    log.info(
-        "PX4 simulator ready on tcp %s:%d, seed %d, speed %g, fault on %s, companion: %s",
-        *server.address,
-        settings.seed,
-        server.speed,
-        target,
-        server.companion.describe() if server.companion is not None else "none",
-    )
+    log.info(ready)
     try:
         server.run(args.duration)
     finally:
         r = server.overall_rate()
         log.info(
-            "PX4 simulator stopped at t=%.1f s: %s, %.0f frames/s (%.3fx real time)",
+            "%s stopped at t=%.1f s: %s, %.0f frames/s (%.3fx real time)",
+            label,
             server.now_s(),
-            server.stepper.stats.summary(),
+            stepping.stats.summary(),
             r.frames_per_s,
             r.realtime_factor,
         )
-        if server.stepper.physics.vehicle is not None:
-            cmd, effective, n = server.stepper.physics.hover_thrust
+        physics = stepping.physics
+        if physics.vehicle is not None:
+            cmd, effective, n = physics.hover_thrust
             log.info(
                 "hover thrust: command %.4f of max, x GE %.4f (weight %.4f), %d frames",
                 cmd,
                 effective,
-                server.stepper.physics.hover_throttle,
+                physics.hover_throttle,
                 n,
             )
         server.close()
