@@ -2,11 +2,13 @@
 # SI units, world frame z up (converted to MAVLink NED only at the link boundary).
 seed: 0
 
-vehicle:                      # Parrot Bebop 2
+vehicle:                      # the airframe (also what the diagnoser and the scenarios take)
+  name: bebop-2               # Parrot Bebop 2
   dynamics: rigid_body        # rigid_body (6-DOF) | reduced_z (thesis eq. 5.8/5.9)
   mass_kg: 0.5
   arm_length_m: 0.12
   rotor_radius_m: 0.0762
+  n_rotors: 4                 # the SITL flies an X quad
   inertia_kg_m2: [0.0022, 0.0022, 0.004]
   thrust_to_weight: 2.5
   torque_to_thrust_m: 0.016

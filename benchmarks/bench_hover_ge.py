@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from gcs.scenarios import ScenarioSpec, bebop_hover, hover_ge, multi_controller
+from gcs.scenarios import Scenario, bebop_hover, hover_ge, multi_controller
 from lab.sim.runner import build_vehicle, run_scenario
 
 
@@ -26,7 +26,7 @@ def best_of(fn, repeats: int) -> float:
     return min(times)
 
 
-def vehicle_only(spec: ScenarioSpec) -> None:
+def vehicle_only(spec: Scenario) -> None:
     v = build_vehicle(spec, np.random.default_rng(0))
     for _ in range(round(spec.duration_s / spec.inner_period_s)):
         v.sense()

@@ -25,13 +25,13 @@ from types import MappingProxyType
 import numpy as np
 
 from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
-from gcs.scenarios import ControllerSpec, ScenarioSpec, bebop_hover
+from gcs.scenarios import ControllerSpec, Scenario, bebop_hover
 from lab.sim.runner import run_scenario
 
 CLAMP_M_S = 0.5  # safety.max_vz_m_s (config.yaml)
 
 
-def with_lags(spec: ScenarioSpec, lags_s: list[float]) -> tuple[ScenarioSpec, list[str]]:
+def with_lags(spec: Scenario, lags_s: list[float]) -> tuple[Scenario, list[str]]:
     """``spec`` plus an ``inner_model`` row per injection lag; the new rows' names."""
     base = spec.controllers["inner_model"]
     rows = dict(spec.controllers)
@@ -46,7 +46,7 @@ def with_lags(spec: ScenarioSpec, lags_s: list[float]) -> tuple[ScenarioSpec, li
     return dataclasses.replace(spec, controllers=MappingProxyType(rows)), names
 
 
-def score_row(spec: ScenarioSpec, row: str, seeds: range, bandwidth_hz: float) -> dict[str, float]:
+def score_row(spec: Scenario, row: str, seeds: range, bandwidth_hz: float) -> dict[str, float]:
     """Seed means of RMSE [m], TV [m/s per s], clamp time [s] and HF RMS [m/s] of one row."""
     out = []
     for seed in seeds:

@@ -35,7 +35,7 @@ from pymavlink import mavutil
 
 from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.app.fly_scenarios import FLY_TABLE_X0_M
+from gcs.app.scenario_flights import FLY_TABLE_X0_M
 from gcs.ge_vision.table_cases import CASES
 from lab.ge_vision.table_pass import run_table_pass
 

@@ -11,6 +11,7 @@ from core.mavlink.encodings import check_streamable, sensor_bits
 from core.mavlink.frames import GeoPoint
 from core.mavlink.signing import parse_key
 from core.mavlink.urls import parse_url
+from plugins.base import RotorGeometry
 from plugins.registry import Registry
 
 
@@ -36,12 +37,19 @@ class PluginChoice(Strict):
 
 
 class VehicleSettings(Strict):
-    """Airframe. Defaults: Parrot Bebop 2 (0.5 kg, 6-inch props, r = 0.0762 m)."""
+    """The airframe: the one description of the vehicle, used by the SITL, the lock-step
+    scenarios (:class:`gcs.scenarios.Scenario`) and the diagnoser
+    (:class:`simgap.vehicle.VehicleDescription`). SI units. Defaults: Parrot Bebop 2 (0.5 kg,
+    6-inch props, r = 0.0762 m). Immutable: change it with ``model_copy(update=...)``."""
 
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field("bebop-2", min_length=1, description="what the airframe is, in reports")
     dynamics: Literal["rigid_body", "reduced_z"] = "rigid_body"
     mass_kg: float = Field(0.5, gt=0.0, le=50.0)
     arm_length_m: float = Field(0.12, gt=0.0, le=2.0)
     rotor_radius_m: float = Field(0.0762, gt=0.0, le=1.0)
+    n_rotors: int = Field(4, ge=1, le=12, description="the SITL flies an X quad: 4")
     inertia_kg_m2: tuple[float, float, float] = (2.2e-3, 2.2e-3, 4.0e-3)
     thrust_to_weight: float = Field(2.5, gt=1.0, le=10.0)
     torque_to_thrust_m: float = Field(0.016, ge=0.0, le=0.2)
@@ -53,6 +61,21 @@ class VehicleSettings(Strict):
     imu_accel_noise_m_s2: float = Field(0.05, ge=0.0, le=10.0)
     imu_gyro_noise_rad_s: float = Field(0.002, ge=0.0, le=1.0)
     baro_noise_pa: float = Field(1.0, ge=0.0, le=1000.0)
+
+    @property
+    def geometry(self) -> RotorGeometry:
+        """Rotor radius, arm and rotor count, as the ground-effect and effect plugins take them."""
+        return RotorGeometry(self.rotor_radius_m, self.arm_length_m, self.n_rotors)
+
+    @property
+    def weight_n(self) -> float:
+        """m g [N]."""
+        return self.mass_kg * self.gravity_m_s2
+
+    @property
+    def max_thrust_n(self) -> float:
+        """Collective thrust at full command: thrust_to_weight x m g [N]."""
+        return self.thrust_to_weight * self.mass_kg * self.gravity_m_s2
 
 
 class BoxSettings(Strict):

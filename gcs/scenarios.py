@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal
 
+from core.vehicle_settings import VehicleSettings
 from plugins.base import Detector, OuterLoop
 from plugins.controllers import CONTROLLERS
 from plugins.detectors import DETECTORS
@@ -144,9 +145,16 @@ def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, Controller
     }
 
 
+THESIS_AIRFRAME = VehicleSettings(dynamics="reduced_z")
+"""The scenarios' vehicle: the Bebop 2 airframe on the thesis's reduced z-axis model."""
+
+
 @dataclass(frozen=True)
-class ScenarioSpec:
-    """Everything a hover-near-the-ground run needs. SI units, z up, times in seconds.
+class Scenario:
+    """A thesis experiment: everything a hover-near-the-ground run needs. SI units, z up,
+    times in seconds. The vehicle is ``airframe`` (the one vehicle description of the project,
+    :class:`core.vehicle_settings.VehicleSettings`): its mass, gravity, rotors, arm and
+    thrust-to-weight ratio; ``airframe.dynamics`` picks the model (below).
 
     Sampling (thesis 5.2.3): physics ``physics_dt_s``, inner loop (altimeter sample +
     velocity PI) ``inner_period_s``; the outer loop runs at the first inner step at or after
@@ -162,7 +170,7 @@ class ScenarioSpec:
     ``start_altitude_m``. The outer loop takes over at ``outer_start_s``.
 
     ``thrust_limited``: False is the thesis's unbounded double integrator (eq. 5.8); True
-    clips thrust to [0, thrust_to_weight * m g] in the inner PI (with anti-windup).
+    clips thrust to [0, airframe.max_thrust_n] in the inner PI (with anti-windup).
 
     Parts of the author's Simulink model (``sitl.reduced_z``; off by default, the Table 5.4
     readings of ``lab.sim.table_5_4`` switch them on): ``vref_filter_s``, ``actuator_lag_s``,
@@ -173,8 +181,8 @@ class ScenarioSpec:
     ``command_delay_s``: the vehicle obeys each velocity command this long after it was
     computed (the link and a loaded autopilot; 0 in the thesis's set-ups).
 
-    ``vehicle``: "reduced_z" (thesis eq. 5.8 with GE thrust) or "rigid_body" (the 6-DOF SITL
-    vehicle, :mod:`lab.sim.rigid_twin`). The reference is ``start_altitude_m`` before
+    ``airframe.dynamics``: "reduced_z" (thesis eq. 5.8 with GE thrust) or "rigid_body" (the
+    6-DOF SITL vehicle, :mod:`lab.sim.rigid_twin`). The reference is ``start_altitude_m`` before
     ``step_at_s`` and ``reference_m`` from then on (0: the low reference from the start).
 
     Table: ``controllers`` are the rows (key -> plugin and parameters), ``baseline`` the row
@@ -185,15 +193,10 @@ class ScenarioSpec:
     """
 
     name: str
-    vehicle: Literal["reduced_z", "rigid_body"] = "reduced_z"
+    airframe: VehicleSettings = THESIS_AIRFRAME
     duration_s: float = 30.0
     start_altitude_m: float = 1.0
     reference_m: float = 0.5
-    mass_kg: float = 0.5
-    gravity_m_s2: float = 9.81
-    rotor_radius_m: float = 0.0762
-    arm_length_m: float = 0.12
-    thrust_to_weight: float = 2.5
     thrust_limited: bool = False
     ground_effect: str = "thesis"
     ground_effect_params: Mapping[str, Any] = field(default_factory=dict)
@@ -271,7 +274,7 @@ AUTHOR_LOOPS: Mapping[str, Any] = MappingProxyType(
         "inertial_period_s": 0.2,
     }
 )
-"""ScenarioSpec fields of the loops and holds of the thesis author's Simulink model of Table
+"""Scenario fields of the loops and holds of the thesis author's Simulink model of Table
 5.4 (``qr_vert_ctrl.slx`` and ``vars.mat`` in github.com/AMatusV/mrotor-sfaults-control; see
 ``lab.sim.table_5_4``): v_ref low-pass 0.05 s, zero initial thrust and integral, inner PI
 output +-g/2 without anti-windup, y_i held every 0.2 s like y_r."""
@@ -301,7 +304,7 @@ def _hover_ge_rows() -> Mapping[str, ControllerSpec]:
     )
 
 
-def hover_ge(fault: str = "scheduled") -> ScenarioSpec:
+def hover_ge(fault: str = "scheduled") -> Scenario:
     """Thesis 5.2.3 / Table 5.4: reference 0.5 m from 1 m at rest, 0.5 kg, kp1 = 1, kd1 = 0.1,
     kp2 = ki2 = 10, W = diag(2, 0.5), J_th = 0.2, ka+ = 0.3, ka- = 0.1, ke = 1.7, ks = 0.01,
     30 s, faults U[0.01, 0.2] m at 5-6, 15-17, 25-28 s, loops 0.01 / 0.05 s, altitude shared
@@ -312,7 +315,7 @@ def hover_ge(fault: str = "scheduled") -> ScenarioSpec:
     ``fault`` = "stochastic_ge" swaps in the stochastic GE fault model (default parameters,
     scored with ``EPISODE_THRESHOLD_M``).
     """
-    base = ScenarioSpec(name="hover-ge", controllers=_hover_ge_rows(), **AUTHOR_LOOPS)
+    base = Scenario(name="hover-ge", controllers=_hover_ge_rows(), **AUTHOR_LOOPS)
     if fault == "scheduled":
         return dataclasses.replace(
             base, fault_params=_frozen({"sample_period_s": AUTHOR_FAULT_PERIOD_S})
@@ -322,7 +325,7 @@ def hover_ge(fault: str = "scheduled") -> ScenarioSpec:
     )
 
 
-def multi_controller() -> ScenarioSpec:
+def multi_controller() -> Scenario:
     """Thesis 5.1.3 / Table 5.3: a Bebop 2 (0.475 kg) takes off, then the outer loop (30 Hz)
     brings it from 1 m to 0.4 m on MoCap feedback (true altitude at 100 Hz + 1 mm noise;
     vertical speed from the state estimator, 1 cm/s noise). Classical PD_{0.5, 0.02} (eq.
@@ -332,12 +335,12 @@ def multi_controller() -> ScenarioSpec:
     starts (the 0.6 m step of PD_{0.5} has then decayed to ~1 %) to the end.
     """
     gains = {"kp1": 0.5, "kd1": 0.02, "max_vz_m_s": 1.0}
-    return ScenarioSpec(
+    return Scenario(
         name="multi-controller",
         duration_s=45.0,
         start_altitude_m=1.0,
         reference_m=0.4,
-        mass_kg=0.475,
+        airframe=THESIS_AIRFRAME.model_copy(update={"mass_kg": 0.475}),
         thrust_limited=True,
         fault="stochastic_ge",
         altimeter_noise_m=0.002,
@@ -363,7 +366,7 @@ def multi_controller() -> ScenarioSpec:
     )
 
 
-def bebop_hover() -> ScenarioSpec:
+def bebop_hover() -> Scenario:
     """Thesis 5.2.3 / Table 5.5 settings on the simulated Bebop 2: reference 0.48 m from 1 m,
     kp1 = 0.6, kd1 = 0.2, W = diag(1, 0.5), J_th = 0.2, ka+ = 0.5, ka- = 0.2, ke = 1.25,
     ks = 0.01; stochastic GE faults; vision at a variable ~15 Hz (period 1/15 s +- 20 ms)
@@ -374,7 +377,7 @@ def bebop_hover() -> ScenarioSpec:
     product's (``_product_rows``). ``lab.sim.rigid_twin.fly_twin`` flies it like ``gcs fly``
     (which flies the same over MAVLink) on the 6-DOF vehicle.
     """
-    return ScenarioSpec(
+    return Scenario(
         name="bebop-hover",
         reference_m=0.48,
         thrust_limited=True,
@@ -399,7 +402,7 @@ def bebop_hover() -> ScenarioSpec:
     )
 
 
-SCENARIOS: Mapping[str, Callable[[], ScenarioSpec]] = MappingProxyType(
+SCENARIOS: Mapping[str, Callable[[], Scenario]] = MappingProxyType(
     {"hover-ge": hover_ge, "multi-controller": multi_controller, "bebop-hover": bebop_hover}
 )
 
@@ -409,7 +412,7 @@ def _merged(name: str, base_name: str, base: Mapping[str, Any], new: Mapping[str
     return _frozen({**base, **new} if name == base_name else new)
 
 
-def _with_plugin_params(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
+def _with_plugin_params(base: Scenario, settings: Settings) -> Scenario:
     """``base`` with the ``controller`` and ``detector`` sections' params merged into the rows
     and detectors that use the same plugins (the scenario keeps everything else)."""
     ctrl, det = settings.controller, settings.detector
@@ -434,7 +437,7 @@ def _with_plugin_params(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
     )
 
 
-def from_settings(settings: Settings, name: str | None = None) -> ScenarioSpec:
+def from_settings(settings: Settings, name: str | None = None) -> Scenario:
     """The built-in scenario ``name`` (default: ``settings.scenario.name``) with the values of
     ``settings`` on top of its own defaults.
 
@@ -453,7 +456,7 @@ def from_settings(settings: Settings, name: str | None = None) -> ScenarioSpec:
     return with_settings(SCENARIOS[key](), settings)
 
 
-def with_settings(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
+def with_settings(base: Scenario, settings: Settings) -> Scenario:
     """``base`` (a built-in scenario or a variant, e.g. ``hover_ge("stochastic_ge")``, named
     ``<scenario>[/<variant>]``) with ``settings`` on top, as :func:`from_settings` says."""
     if settings.scenario.name != base.name.split("/")[0]:
@@ -474,11 +477,7 @@ def with_settings(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
         vision_jitter_s=sc.vision_jitter_s,
         vision_delay_s=sc.vision_delay_s,
         vision_noise_m=sc.vision_noise_m,
-        mass_kg=veh.mass_kg,
-        gravity_m_s2=veh.gravity_m_s2,
-        rotor_radius_m=veh.rotor_radius_m,
-        arm_length_m=veh.arm_length_m,
-        thrust_to_weight=veh.thrust_to_weight,
+        airframe=veh.model_copy(update={"dynamics": base.airframe.dynamics}),
         ground_effect=settings.ground_effect.name,
         ground_effect_params=_merged(
             settings.ground_effect.name, base.ground_effect, base.ground_effect_params,
@@ -501,7 +500,7 @@ def with_settings(base: ScenarioSpec, settings: Settings) -> ScenarioSpec:
     )  # fmt: skip
 
 
-def make_controller(spec: ScenarioSpec, key: str) -> OuterLoop:
+def make_controller(spec: Scenario, key: str) -> OuterLoop:
     """The controller of row ``key`` of ``spec`` (a ValueError lists the rows)."""
     if key not in spec.controllers:
         raise ValueError(
@@ -511,7 +510,7 @@ def make_controller(spec: ScenarioSpec, key: str) -> OuterLoop:
     return CONTROLLERS.create(row.plugin, **row.params)
 
 
-def detector_choice(spec: ScenarioSpec, key: str | None = None) -> tuple[str, dict[str, Any]]:
+def detector_choice(spec: Scenario, key: str | None = None) -> tuple[str, dict[str, Any]]:
     """(plugin, params) of the detector of row ``key`` (its own, else the scenario's)."""
     row = spec.controllers.get(key) if key is not None else None
     if row is not None and row.detector is not None:
@@ -519,7 +518,7 @@ def detector_choice(spec: ScenarioSpec, key: str | None = None) -> tuple[str, di
     return spec.detector, dict(spec.detector_params)
 
 
-def make_detector(spec: ScenarioSpec, key: str | None = None) -> Detector:
+def make_detector(spec: Scenario, key: str | None = None) -> Detector:
     """The detector of row ``key`` (see ``detector_choice``)."""
     name, params = detector_choice(spec, key)
     return DETECTORS.create(name, **params)

@@ -100,10 +100,10 @@ def plugin_kwargs(
     """Constructor arguments: the fitted ones, geometry, and the vehicle's hover thrust."""
     kwargs: dict[str, Any] = {k: float(v) for k, v in params.items() if k in cls.parameters}
     if _accepts(cls, "geometry"):
-        kwargs["geometry"] = vehicle.geometry
+        kwargs["geometry"] = vehicle.airframe.geometry
     sig = inspect.signature(cls.__init__).parameters
     if "hover_thrust_n" in sig:
-        kwargs["hover_thrust_n"] = vehicle.weight_n / vehicle.n_rotors
+        kwargs["hover_thrust_n"] = vehicle.airframe.weight_n / vehicle.airframe.n_rotors
     return kwargs
 
 
@@ -166,7 +166,7 @@ def _drag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> C
         model = cls(**plugin_kwargs(cls, vehicle, p))
         vel = np.zeros((len(ch.vz_m_s), 3))
         vel[:, 2] = ch.vz_m_s
-        drag = model.force_n(vel)[:, 2] / vehicle.mass_kg
+        drag = model.force_n(vel)[:, 2] / vehicle.airframe.mass_kg
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) + drag
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
@@ -258,7 +258,7 @@ def _thrust_curve_candidate(vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         c = ch.constants
         u = ch.inputs["cmd"]
-        u_h = c["mass_kg"] * vehicle.gravity_m_s2 / c["max_thrust_n"]
+        u_h = c["mass_kg"] * vehicle.airframe.gravity_m_s2 / c["max_thrust_n"]
         curve = 1.0 + p["curvature"] * (u / u_h - 1.0)
         return _thrust(ch, p) * curve * nominal_ground_ratio(vehicle, ch.height_m)
 
@@ -365,13 +365,14 @@ def build_library(
         cands.append(_nominal_dynamics(vehicle))
         cands.append(_thrust_curve_candidate(vehicle))
         low_m = min(float(np.min(ch.height_m)) for ch in channels["dynamics"])
+        radius_m = vehicle.airframe.rotor_radius_m
         for name in GROUND_EFFECTS.names():
             if name == "none":
                 continue
-            if low_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m:
+            if low_m >= FAR_Z_OVER_R * radius_m:
                 skipped[f"ground_effect:{name}"] = (
                     f"no train flight comes below z/r {FAR_Z_OVER_R:g} (lowest "
-                    f"{low_m / vehicle.rotor_radius_m:.1f}): ground effect is negligible there"
+                    f"{low_m / radius_m:.1f}): ground effect is negligible there"
                 )
             else:
                 cands.append(_ground_effect_candidate(name, vehicle))

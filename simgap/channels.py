@@ -197,7 +197,7 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     if source == "truth_z" or not log.has("az"):
         accel_source = f"{source} (2nd difference, Savitzky-Golay smoothed)"
         f_full = smooth(np.gradient(np.gradient(height_full, dt), dt), dt, window)
-        f_full = f_full + vehicle.gravity_m_s2
+        f_full = f_full + vehicle.airframe.gravity_m_s2
     else:
         accel_source = "az (IMU specific force, smoothed)"
         window = max(SMOOTHING_WINDOW_S["az"], MIN_SMOOTHING_STEPS * dt)
@@ -210,7 +210,7 @@ def flight_signals(log: FlightLog, vehicle: VehicleDescription) -> FlightSignals
     cmd = None
     if log.has("thrust_cmd"):
         delayed = np.interp(t_full - vehicle.command_delay_s, t_full, log["thrust_cmd"])
-        lagged = first_order_lag(delayed, dt, vehicle.motor_time_constant_s)
+        lagged = first_order_lag(delayed, dt, vehicle.airframe.motor_time_constant_s)
         # the same smoothing as the measured side, so a fast command is not read as lag
         cmd = smooth(lagged * cos_full, dt, window)[::step]
     sl = slice(None, None, step)
@@ -303,7 +303,7 @@ def resting_mask(
 
 def nominal_ground_ratio(vehicle: VehicleDescription, height_m: FloatArray) -> FloatArray:
     """T_IGE / T_OGE of the GE model the simulator already has (1 for "none")."""
-    model = GROUND_EFFECTS.create(vehicle.ground_effect, geometry=vehicle.geometry)
+    model = GROUND_EFFECTS.create(vehicle.ground_effect, geometry=vehicle.airframe.geometry)
     return model.thrust_ratio(np.maximum(height_m, 0.0))
 
 
@@ -319,7 +319,7 @@ def _far_samples(
     flight far from the ground, clear of contact."""
     if sig.cmd is None or sig.specific_force_m_s2 is None:
         return None
-    far = (sig.height_m >= FAR_Z_OVER_R * vehicle.rotor_radius_m) & ~sig.landed
+    far = (sig.height_m >= FAR_Z_OVER_R * vehicle.airframe.rotor_radius_m) & ~sig.landed
     ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
     since = sig.t[far] - float(sig.log["t"][0])
     return sig.cmd[far] * ratio0, sig.specific_force_m_s2[far], since
@@ -336,7 +336,8 @@ def estimate_vehicle_thrust(
     """The thrust map from data far from the ground (or the given one, marked as given)."""
     if vehicle.max_thrust_n is not None:
         k = vehicle.max_thrust_n
-        return ThrustMapEstimate(k, (k, k), vehicle.weight_n / k, 0, FAR_Z_OVER_R, given=True)
+        hover_cmd = vehicle.airframe.weight_n / k
+        return ThrustMapEstimate(k, (k, k), hover_cmd, 0, FAR_Z_OVER_R, given=True)
     pairs = [x for x in (_far_samples(s, vehicle) for s in signals) if x is not None]
     if not pairs:
         raise MissingColumnsError(
@@ -405,7 +406,7 @@ def _offsets_beat_drift(
         far = _far_samples(sig, vehicle)
         assert far is not None
         us.append(far[0])
-        fs.append(vehicle.mass_kg * far[1])
+        fs.append(vehicle.airframe.mass_kg * far[1])
         ts.append(far[2])
         ids.append(np.full(len(far[0]), i, dtype=np.intp))
     u, f, t = (np.concatenate(x) for x in (us, fs, ts))
@@ -432,7 +433,7 @@ def dynamics_channel(
     keep = _in_flight(sig)
     height = sig.height_m[keep]
     cmd = sig.cmd[keep]
-    nominal = max_thrust_n * cmd * nominal_ground_ratio(vehicle, height) / vehicle.mass_kg
+    nominal = max_thrust_n * cmd * nominal_ground_ratio(vehicle, height) / vehicle.airframe.mass_kg
     return Channel(
         name="dynamics",
         log=sig.log.name,
@@ -446,7 +447,7 @@ def dynamics_channel(
         inputs={"cmd": cmd, "t_full": sig.t, "cmd_full": sig.cmd},
         constants={
             "max_thrust_n": max_thrust_n,
-            "mass_kg": vehicle.mass_kg,
+            "mass_kg": vehicle.airframe.mass_kg,
             "t0_s": float(sig.log["t"][0]),
             "cmd_band_ratio": sig.cmd_band_ratio,
         },

@@ -36,7 +36,7 @@ def closed_loop_channel(
     log = sig.log
     if not log.has("vz_cmd") or sig.height_source == "alt":
         return None
-    g, m = vehicle.gravity_m_s2, vehicle.mass_kg
+    g, m = vehicle.airframe.gravity_m_s2, vehicle.airframe.mass_kg
     t = sig.t
     vz_cmd = np.interp(t, log["t"], log["vz_cmd"])
     cmd = sig.cmd
@@ -46,7 +46,7 @@ def closed_loop_channel(
     horizon = max(1, round(HORIZON_S / float(np.median(np.diff(t)))))
     pi = VerticalVelocityPI(kp=KP_VZ, ki=KI_VZ)
     ge = nominal_ground_ratio(vehicle, np.linspace(0.0, 4.0, 4001))
-    tau = vehicle.motor_time_constant_s
+    tau = vehicle.airframe.motor_time_constant_s
     alpha = 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
     z = vz = f = 0.0
     for i in range(len(t)):

@@ -136,22 +136,21 @@ def diagnose(
         notes.append(
             f"channel {name} exists only in the {'train' if name in ch_train else 'test'} logs"
         )
+    radius_m = vehicle.airframe.rotor_radius_m
     where = {
-        name: locate([*ch_train.get(name, ()), *ch_test[name]], vehicle.rotor_radius_m, rng)
+        name: locate([*ch_train.get(name, ()), *ch_test[name]], radius_m, rng)
         for name in ch_test
     }
     library = build_library(vehicle, ch_train)
     ch_refs = {name: _channels(group, vehicle, thrust) for name, group in sig_refs.items()}
-    diagnosis = rank_and_decide(
-        library, ch_train, ch_test, where, vehicle.rotor_radius_m, ch_refs
-    )
+    diagnosis = rank_and_decide(library, ch_train, ch_test, where, radius_m, ch_refs)
     diagnosis = _random_altimeter_fault(diagnosis, library, ch_train, ch_test, where, vehicle, seed)
     bands = tuple(
-        _effect_band(f, diagnosis, ch_test[f.channel], where[f.channel], vehicle.rotor_radius_m)
+        _effect_band(f, diagnosis, ch_test[f.channel], where[f.channel], radius_m)
         for f in diagnosis.verdict.combination
     )
     how_much = {
-        c: _band_gaps(ch_test[c], after_for(c, diagnosis), vehicle.rotor_radius_m) for c in ch_test
+        c: _band_gaps(ch_test[c], after_for(c, diagnosis), radius_m) for c in ch_test
     }
     return GapReport(
         vehicle=vehicle,
@@ -194,7 +193,7 @@ def _random_altimeter_fault(
     def residuals(chs: Sequence[Channel]) -> list[np.ndarray]:
         return [ch.measured - prediction(det, none, ch) if det else ch.residual for ch in chs]
 
-    fit = identify(tr, te, residuals(tr), residuals(te), vehicle.rotor_radius_m, seed)
+    fit = identify(tr, te, residuals(tr), residuals(te), vehicle.airframe.rotor_radius_m, seed)
     if fit is None:
         return diagnosis
     v = diagnosis.verdict

@@ -33,7 +33,7 @@ def write_recording(report: GapReport, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream("gebridge-diagnose")
     rec.save(path)
-    radius = report.vehicle.rotor_radius_m
+    radius = report.vehicle.airframe.rotor_radius_m
     for channel, flights in report.channels_test.items():
         fit = after_for(channel, report.diagnosis)
         for i, ch in enumerate(flights):

@@ -85,14 +85,15 @@ def markdown(report: GapReport, plots: dict[str, str] | None = None) -> str:
     """The report text (plots referenced by file name)."""
     j = to_json(report)
     v = j["verdict"]
-    veh = report.vehicle
+    veh, frame = report.vehicle, report.vehicle.airframe
     lines = ["# Sim-to-real gap diagnosis", ""]
     lines += [
         f"- train logs: {', '.join(report.train)}",
         f"- test logs: {', '.join(report.test)}",
-        f"- vehicle: {veh.mass_kg:g} kg, rotor radius r = {veh.rotor_radius_m:g} m, arm "
-        f"{veh.arm_length_m:g} m, {veh.n_rotors} rotors; simulator GE model "
-        f"`{veh.ground_effect}`, motor lag {veh.motor_time_constant_s:g} s (z/R below uses R = r)",
+        f"- vehicle: {frame.mass_kg:g} kg, rotor radius r = {frame.rotor_radius_m:g} m, arm "
+        f"{frame.arm_length_m:g} m, {frame.n_rotors} rotors; simulator GE model "
+        f"`{veh.ground_effect}`, motor lag {frame.motor_time_constant_s:g} s "
+        "(z/R below uses R = r)",
     ]
     if report.thrust is not None:
         t = report.thrust
@@ -216,7 +217,7 @@ def plot_heatmap(report: GapReport, path: Path) -> None:
     fig, axes = plt.subplots(1, len(names), figsize=(4.5 * len(names), 3.4), squeeze=False)
     zr_edges = np.array([e for e in Z_OVER_R_EDGES if math.isfinite(e)] + [32.0])
     vz_edges = np.clip(np.array(VZ_EDGES_M_S), -1.0, 1.0)
-    r = report.vehicle.rotor_radius_m
+    r = report.vehicle.airframe.rotor_radius_m
     for ax, name in zip(axes[0], names, strict=True):
         chs = report.channels_test[name]
         zr = np.concatenate([c.height_m for c in chs]) / r

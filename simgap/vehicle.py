@@ -10,90 +10,98 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+from pydantic import ValidationError
 
-from plugins.base import FloatArray, RotorGeometry
+from core.vehicle_settings import VehicleSettings
+from plugins.base import FloatArray
+
+NOMINAL_AIRFRAME = VehicleSettings(name="logged vehicle", motor_time_constant_s=0.0)
+"""The airframe of a logged vehicle until it is described: a Bebop 2's size and no motor lag
+(the diagnoser finds a lag the logs show)."""
+
+DESCRIPTION_KEYS = ("max_thrust_n", "ground_effect", "command_delay_s", "rest_height_m")
+"""The keys of a description beyond the airframe's (``VehicleSettings``) fields."""
 
 
 @dataclass(frozen=True, slots=True)
 class VehicleDescription:
-    """Airframe of the logged vehicle and the nominal simulator model it is compared with.
+    """The logged vehicle and the nominal simulator model it is compared with.
 
-    max_thrust_n: collective thrust at thrust_cmd = 1 [N] (None: estimate it);
-    ground_effect: the GE thrust model the simulator already has (registry name, "none" if it
-    has none); motor_time_constant_s: the actuator lag the simulator already has [s];
-    command_delay_s: the simulator's own delay from a logged thrust command to the rotors [s];
-    rest_height_m: logged height when sitting on the floor (None: taken from the logs' resting
-    segments, if any).
+    airframe: the project's one vehicle description (:class:`core.vehicle_settings.VehicleSettings`;
+    of it the diagnoser uses mass, gravity, rotor radius, arm, rotor count and the motor lag
+    the simulator already has); max_thrust_n: collective thrust at thrust_cmd = 1 [N] (None:
+    estimate it; the airframe's thrust_to_weight is not used); ground_effect: the GE thrust
+    model the simulator already has (registry name, "none" if it has none); command_delay_s:
+    the simulator's own delay from a logged thrust command to the rotors [s]; rest_height_m:
+    logged height when sitting on the floor (None: taken from the logs' resting segments, if
+    any).
     """
 
-    mass_kg: float = 0.5
-    rotor_radius_m: float = 0.0762
-    arm_length_m: float = 0.12
-    n_rotors: int = 4
-    gravity_m_s2: float = 9.81
+    airframe: VehicleSettings = NOMINAL_AIRFRAME
     max_thrust_n: float | None = None
     ground_effect: str = "none"
-    motor_time_constant_s: float = 0.0
     command_delay_s: float = 0.0
     rest_height_m: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"vehicle {name} must be > 0, got {getattr(self, name)}")
-        if self.n_rotors < 1:
-            raise ValueError(f"vehicle n_rotors must be >= 1, got {self.n_rotors}")
         if self.max_thrust_n is not None and not self.max_thrust_n > 0.0:
             raise ValueError(f"vehicle max_thrust_n must be > 0, got {self.max_thrust_n}")
         if self.rest_height_m is not None and self.rest_height_m < 0.0:
             raise ValueError("vehicle rest_height_m must be >= 0")
         if self.command_delay_s < 0.0:
             raise ValueError("vehicle command_delay_s must be >= 0")
-        if self.motor_time_constant_s < 0.0:
-            raise ValueError("vehicle motor_time_constant_s must be >= 0")
 
-    @property
-    def geometry(self) -> RotorGeometry:
-        return RotorGeometry(self.rotor_radius_m, self.arm_length_m, self.n_rotors)
-
-    @property
-    def weight_n(self) -> float:
-        return self.mass_kg * self.gravity_m_s2
+    @classmethod
+    def of(cls, **keys: Any) -> VehicleDescription:
+        """The nominal description with airframe fields and ``DESCRIPTION_KEYS`` set by name."""
+        return vehicle_from_mapping(keys, "VehicleDescription.of")
 
 
-VEHICLE_KEYS = tuple(f.name for f in fields(VehicleDescription))
+VEHICLE_KEYS = (*(k for k in VehicleSettings.model_fields if k != "name"), *DESCRIPTION_KEYS)
 
 
-def vehicle_from_mapping(data: dict[str, Any], source: str = "--vehicle") -> VehicleDescription:
-    """Build from a mapping; unknown keys and bad values raise ValueError naming the key."""
+def _none_or_float(key: str, raw: Any) -> float | None:
+    if raw is None or (isinstance(raw, str) and raw.lower() == "none"):
+        return None
+    return float(raw)
+
+
+def vehicle_from_mapping(
+    data: Mapping[str, Any], source: str = "--vehicle", base: VehicleDescription | None = None
+) -> VehicleDescription:
+    """``base`` (default: the nominal description) with the keys of ``data``: airframe fields
+    and ``DESCRIPTION_KEYS``; unknown keys and bad values raise ValueError naming the key."""
     unknown = sorted(set(data) - set(VEHICLE_KEYS))
     if unknown:
         raise ValueError(f"{source}: unknown vehicle key(s) {unknown}; allowed: {VEHICLE_KEYS}")
-    kinds = {f.name: f.type for f in fields(VehicleDescription)}
+    base = base or VehicleDescription()
+    own = {k: v for k, v in data.items() if k in DESCRIPTION_KEYS}
+    frame = {k: v for k, v in data.items() if k not in DESCRIPTION_KEYS}
+    try:
+        airframe = VehicleSettings.model_validate(base.airframe.model_dump() | frame)
+    except ValidationError as err:
+        first = err.errors()[0]
+        key = ".".join(map(str, first["loc"])) or "vehicle"
+        raise ValueError(f"{source}: vehicle {key}={data.get(key)!r}: {first['msg']}") from None
     values: dict[str, Any] = {}
-    for key, raw in data.items():
-        kind = str(kinds[key])
+    for key, raw in own.items():
         try:
             if key == "ground_effect":
                 values[key] = str(raw)
-            elif key == "n_rotors":
-                values[key] = int(raw)
-            elif raw is None or (isinstance(raw, str) and raw.lower() == "none"):
-                if "None" not in kind:
-                    raise ValueError("None is not allowed")
-                values[key] = None
-            else:
+            elif key == "command_delay_s":
                 values[key] = float(raw)
+            else:
+                values[key] = _none_or_float(key, raw)
         except ValueError as err:
             raise ValueError(f"{source}: vehicle {key}={raw!r}: {err}") from None
     try:
-        return VehicleDescription(**values)
+        return replace(base, airframe=airframe, **values)
     except ValueError as err:
         raise ValueError(f"{source}: {err}") from None
 
@@ -112,8 +120,7 @@ def parse_vehicle(
             if not sep or not key:
                 raise ValueError(f"--vehicle item {item!r} must look like key=value")
             pairs[key] = value
-        override = vehicle_from_mapping(pairs)
-        vehicle = replace(vehicle, **{k: getattr(override, k) for k in pairs})
+        vehicle = vehicle_from_mapping(pairs, base=vehicle)
     return vehicle
 
 
@@ -130,11 +137,12 @@ def load_vehicle_file(path: str | Path) -> VehicleDescription:
         section = data["vehicle"]
         mapped = {
             k: section[k]
-            for k in ("mass_kg", "rotor_radius_m", "arm_length_m", "gravity_m_s2")
+            for k in (
+                "mass_kg", "rotor_radius_m", "arm_length_m", "n_rotors", "gravity_m_s2",
+                "motor_time_constant_s",
+            )
             if k in section
-        }
-        if "motor_time_constant_s" in section:
-            mapped["motor_time_constant_s"] = section["motor_time_constant_s"]
+        }  # fmt: skip
         ge = data.get("ground_effect")
         if isinstance(ge, dict) and "name" in ge:
             mapped["ground_effect"] = ge["name"]
@@ -181,7 +189,7 @@ def estimate_thrust_map(
     samples used to widen the interval for autocorrelation.
     """
     u = np.asarray(effective_cmd, dtype=np.float64)
-    f = vehicle.mass_kg * np.asarray(specific_force_m_s2, dtype=np.float64)
+    f = vehicle.airframe.mass_kg * np.asarray(specific_force_m_s2, dtype=np.float64)
     if len(u) < 10 or float(np.sum(u * u)) <= 0.0:
         raise ValueError(
             f"thrust map: too few samples far from the ground (z/R >= {min_z_over_r:g}) with a "
@@ -194,7 +202,7 @@ def estimate_thrust_map(
     return ThrustMapEstimate(
         max_thrust_n=k,
         ci95_n=(k - 1.96 * se, k + 1.96 * se),
-        hover_thrust_cmd=vehicle.weight_n / k,
+        hover_thrust_cmd=vehicle.airframe.weight_n / k,
         n_samples=len(u),
         min_z_over_r=min_z_over_r,
     )

@@ -30,12 +30,13 @@ class RotorSet:
     """
 
     def __init__(self, vehicle: VehicleSettings) -> None:
+        if vehicle.n_rotors != 4:
+            raise ValueError(f"vehicle.n_rotors: the SITL flies an X quad, not {vehicle.n_rotors}")
         self.arm_offset_m = vehicle.arm_length_m / math.sqrt(2.0)
         self.k_q_m = vehicle.torque_to_thrust_m
         self.time_constant_s = vehicle.motor_time_constant_s
-        weight_n = vehicle.mass_kg * vehicle.gravity_m_s2
-        self.max_thrust_n = vehicle.thrust_to_weight * weight_n / 4.0
-        self.hover_thrust_n = weight_n / 4.0
+        self.max_thrust_n = vehicle.thrust_to_weight * vehicle.weight_n / 4.0
+        self.hover_thrust_n = vehicle.weight_n / 4.0
         self.positions_body_m = tuple(
             (sx * self.arm_offset_m, sy * self.arm_offset_m)
             for sx, sy in zip(ROTOR_X_SIGNS, ROTOR_Y_SIGNS, strict=True)

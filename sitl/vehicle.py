@@ -94,7 +94,7 @@ class SimVehicle:
         self.world = World(settings.world)
         self.body = RigidBody(v.mass_kg, tuple(v.inertia_kg_m2), v.gravity_m_s2)
         self.rotors = RotorSet(v)
-        geometry = RotorGeometry(rotor_radius_m=v.rotor_radius_m, arm_length_m=v.arm_length_m)
+        geometry = v.geometry
         self.ground_effect = GROUND_EFFECTS.create(
             settings.ground_effect.name, geometry=geometry, **settings.ground_effect.params
         )
@@ -426,7 +426,7 @@ def make_vehicle(settings: Any, seed: int) -> SimVehicle | ReducedZVehicle:
     if settings.vehicle.dynamics == "rigid_body":
         return SimVehicle.from_settings(settings, seed)
     v, inner = settings.vehicle, settings.inner_loop
-    geometry = RotorGeometry(rotor_radius_m=v.rotor_radius_m, arm_length_m=v.arm_length_m)
+    geometry = v.geometry
     fault = ALTIMETER_FAULTS.create(
         settings.altimeter.fault.name, **settings.altimeter.fault.params
     )
@@ -441,7 +441,7 @@ def make_vehicle(settings: Any, seed: int) -> SimVehicle | ReducedZVehicle:
         z0_m=settings.scenario.start_altitude_m,
         mass_kg=v.mass_kg,
         gravity_m_s2=v.gravity_m_s2,
-        max_thrust_n=v.thrust_to_weight * v.mass_kg * v.gravity_m_s2,
+        max_thrust_n=v.max_thrust_n,
         inner_period_s=1.0 / inner.rate_hz,
         physics_dt_s=settings.clock.physics_dt_s,
     )

@@ -83,10 +83,10 @@ def fly(
     controller only unless --controller names more."""
     from core.camera.calibration import CalibrationError
     from gcs.app.fly import FlyRequest, fly_all  # heavy (OpenCV, rerun): only when flying
-    from gcs.app.fly_scenarios import fly_scenario
+    from gcs.app.scenario_flights import scenario_flight
 
     try:
-        chosen = fly_scenario(scenario, case)
+        chosen = scenario_flight(scenario, case)
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     default = ["pd_kf", "inner_model"] if scenario == "bebop-hover" else ["pd", "ftc-residual"]

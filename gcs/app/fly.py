@@ -1,4 +1,4 @@
-"""``gcs fly``: fly a scenario of :mod:`gcs.app.fly_scenarios` (bebop-hover by default, or
+"""``gcs fly``: fly a scenario of :mod:`gcs.app.scenario_flights` (bebop-hover by default, or
 table-pass) on the built-in SITL or a vehicle, and report.
 
 Each run writes into ``<record.directory>/<timestamp>-<controller>-s<seed>/``: the MAVLink
@@ -29,8 +29,8 @@ from gcs.app.camera_link import CameraLink
 from gcs.app.flight_console import FlightConsole
 from gcs.app.flight_data import FlightLog, FlightResult, Plan
 from gcs.app.flight_metrics import trajectory_error
-from gcs.app.fly_scenarios import FlyScenario, fly_scenario, front_gate
 from gcs.app.mission import Mission, MissionError
+from gcs.app.scenario_flights import ScenarioFlight, front_gate, scenario_flight
 from gcs.app.stream_rates import changes_as_dicts
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.open_video import open_video
@@ -141,7 +141,7 @@ async def fly_once(
     """Fly one mission and write its records; returns the run's JSON entry. ``on_log``
     gets the mission's log of a completed flight (benchmarks: per-frame timings)."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    scenario = fly_scenario(req.scenario, req.case)
+    scenario = scenario_flight(req.scenario, req.case)
     settings = scenario.vehicle_settings(settings, req.controller)
     if req.url is None or req.sitl_urls:  # the built-in SITL: no router asks for rates
         settings = settings.model_copy(
@@ -320,7 +320,7 @@ def flight_slam(settings: Settings) -> MetricMonoSlam:
 
 
 def flight_scores(
-    scenario: FlyScenario,
+    scenario: ScenarioFlight,
     log: FlightLog,
     plan: Plan,
     front_frames: int | None = None,
@@ -360,7 +360,7 @@ def flight_scores(
 
 
 def command_scores(
-    scenario: FlyScenario, log: FlightLog, plan: Plan, settings: Settings
+    scenario: ScenarioFlight, log: FlightLog, plan: Plan, settings: Settings
 ) -> dict[str, float]:
     """:mod:`gcs.record.command_quality` of the sent v_z in each of the scenario's windows (the
     law's ``vz_cmd`` through the guard's clamp, as the guard sends it while flying)."""

@@ -10,7 +10,7 @@ from typing import Any
 
 from core.settings import load_settings
 from gcs.app.fly import SETTINGS_FILE, flight_scores, jsonable, write_flight_report
-from gcs.app.fly_scenarios import fly_scenario, front_gate
+from gcs.app.scenario_flights import front_gate, scenario_flight
 from gcs.record.flight_log import FlightLogWriter
 from gcs.replay.replay import FlightReplay, ReplayError, ReplayIds
 from gcs.replay.truth import MOCAP_MESSAGES, TruthTrack, mocap_from_tlog, truth_from_csv
@@ -66,7 +66,7 @@ def replay(req: ReplayRequest) -> dict[str, Any]:
         config = req.tlog.parent / SETTINGS_FILE
     settings = load_settings(config)
     name, _, case = str(recorded.get("scenario", "bebop-hover")).partition("/")
-    scenario = fly_scenario(name, case or "6.3")
+    scenario = scenario_flight(name, case or "6.3")
     controller = req.controller or recorded.get("controller")
     if controller is None:
         raise ReplayError(f"no summary.json beside {req.tlog}: name the law with --controller")

@@ -1,10 +1,11 @@
 """Dotted-path overrides of a scenario: ``fault_params.magnitude_m``, ``vision_delay_s``,
-``controllers.ftc1.params.ka_pos``, ``detector_params.w.1``.
+``controllers.ftc1.params.ka_pos``, ``detector_params.w.1``, ``airframe.mass_kg``.
 
-A path walks the frozen ``ScenarioSpec`` dataclass (fields), its mappings (keys; a new key may
-be added at the end of a path, e.g. a plugin parameter the scenario leaves at its default) and
-tuples (integer indices), and returns a new spec with the value replaced. An unknown field, a
-missing intermediate key, a bad index or a value of the wrong type raises ``OverrideError``
+A path walks the frozen ``Scenario`` dataclass (fields), its airframe (fields, validated), its
+mappings (keys; a new key may be added at the end of a path, e.g. a plugin parameter the
+scenario leaves at its default) and tuples (integer indices), and returns a new spec with the
+value replaced. An unknown field, a missing intermediate key, a bad index or a value of the
+wrong type raises ``OverrideError``
 naming the path and what is allowed. Plugin parameter names are checked when the plugin is
 built (``lab.campaign.expand.validate``).
 """
@@ -17,7 +18,9 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
-from gcs.scenarios import SCENARIOS, ScenarioSpec
+from pydantic import BaseModel, ValidationError
+
+from gcs.scenarios import SCENARIOS, Scenario
 
 
 class OverrideError(ValueError):
@@ -59,6 +62,16 @@ def _set(obj: Any, parts: list[str], value: Any, done: str) -> Any:
         old = getattr(obj, head)
         new = _set(old, rest, value, here) if rest else _check_type(here, old, value)
         return dataclasses.replace(obj, **{head: new})
+    if isinstance(obj, BaseModel):
+        names = list(type(obj).model_fields)
+        if head not in names:
+            raise OverrideError(f"{here}: unknown field; allowed: {', '.join(names)}")
+        old = getattr(obj, head)
+        new = _set(old, rest, value, here) if rest else _check_type(here, old, value)
+        try:
+            return type(obj).model_validate(obj.model_dump() | {head: new})
+        except ValidationError as err:
+            raise OverrideError(f"{here}: {err.errors()[0]['msg']}") from None
     if isinstance(obj, Mapping):
         if rest and head not in obj:
             raise OverrideError(f"{here}: no such key; have: {', '.join(map(str, obj)) or '-'}")
@@ -85,7 +98,7 @@ PLUGIN_PARAMS = {
 plugin's parameters (the new one starts from its defaults; later overrides add to them)."""
 
 
-def apply_override(spec: ScenarioSpec, path: str, value: Any) -> ScenarioSpec:
+def apply_override(spec: Scenario, path: str, value: Any) -> Scenario:
     """``spec`` with the value at dotted ``path`` replaced (see the module)."""
     parts = path.split(".")
     if not all(parts):
@@ -99,11 +112,11 @@ def apply_override(spec: ScenarioSpec, path: str, value: Any) -> ScenarioSpec:
         return _set(spec, parts, value, "")
     except OverrideError:
         raise
-    except ValueError as err:  # ScenarioSpec.__post_init__ on the replaced spec
+    except ValueError as err:  # Scenario.__post_init__ on the replaced spec
         raise OverrideError(f"{path}={value!r}: {err}") from None
 
 
-def build_spec(scenario: str, overrides: Mapping[str, Any]) -> ScenarioSpec:
+def build_spec(scenario: str, overrides: Mapping[str, Any]) -> Scenario:
     """The built-in ``scenario`` with ``overrides`` applied in order."""
     if scenario not in SCENARIOS:
         raise OverrideError(f"unknown scenario {scenario!r}; choose one of: {', '.join(SCENARIOS)}")

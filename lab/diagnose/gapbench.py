@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from core.vehicle_settings import VehicleSettings
 from lab.diagnose.pseudo_real import (
     BEBOP,
     MID,
-    Airframe,
     FlightPlan,
     Hidden,
     fly,
@@ -75,7 +75,7 @@ class BenchCase:
     """single family name, "none", "double" / "double:<a>+<b>" (pairs), or "outside:<plugin>"."""
     truth: tuple[str, ...]
     hidden: Hidden
-    airframe: Airframe
+    airframe: VehicleSettings
     noise: dict[str, float]
     seed: int
     ceiling: bool = False
@@ -91,7 +91,7 @@ def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
 
 
 def _hidden_for(
-    kind: str, rng: np.random.Generator, airframe: Airframe
+    kind: str, rng: np.random.Generator, airframe: VehicleSettings
 ) -> tuple[Hidden, tuple[str, ...]]:
     """Randomised hidden effect(s) of a case kind and the families the diagnoser should name."""
     mass_scale = airframe.mass_kg / BEBOP.mass_kg
@@ -291,7 +291,7 @@ def _localised(
     band = main.band if main else None
     channel = main.channel if main else ""
     truth = set(case.truth) | ({case.kind} if case.kind.startswith("outside:") else set())
-    r = report.vehicle.rotor_radius_m
+    r = report.vehicle.airframe.rotor_radius_m
     chans = next(iter(report.channels_test.values()))
     heights = np.concatenate([ch.height_m for ch in chans])
     if truth & NEAR_GROUND:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from core.settings import Settings
-from core.vehicle_settings import BoxSettings, PluginChoice
+from core.vehicle_settings import BoxSettings, PluginChoice, VehicleSettings
 from lab.sim.vision import VisionAltitude
 from plugins.base import NO_DETECTION, AltitudeMeasurements, Reference
 from plugins.controllers import CONTROLLERS
@@ -37,19 +37,12 @@ SETTLE_S = 1.0
 """Simulated before logging starts, so the loops have settled on the first logged sample."""
 
 
-@dataclass(frozen=True, slots=True)
-class Airframe:
-    """A vehicle size of the bench: mass [kg], rotor radius r [m], arm [m], inertia [kg m^2]."""
-
-    name: str
-    mass_kg: float
-    rotor_radius_m: float
-    arm_length_m: float
-    inertia_kg_m2: tuple[float, float, float]
-
-
-BEBOP = Airframe("bebop-0.5kg", 0.5, 0.0762, 0.12, (0.0022, 0.0022, 0.004))
-MID = Airframe("quad-1.5kg", 1.5, 0.127, 0.2, (0.015, 0.015, 0.028))
+BEBOP = VehicleSettings(name="bebop-0.5kg")
+MID = VehicleSettings(
+    name="quad-1.5kg", mass_kg=1.5, rotor_radius_m=0.127, arm_length_m=0.2,
+    inertia_kg_m2=(0.015, 0.015, 0.028),
+)  # fmt: skip
+"""The bench's two vehicle sizes (the project's airframe description)."""
 
 
 @dataclass(frozen=True)
@@ -107,16 +100,11 @@ def table_pass_plan(z_m: float, x_end_m: float, duration_s: float) -> FlightPlan
     )
 
 
-def make_settings(airframe: Airframe, hidden: Hidden, noise: Mapping[str, float]) -> Settings:
+def make_settings(
+    airframe: VehicleSettings, hidden: Hidden, noise: Mapping[str, float]
+) -> Settings:
     """Project settings for one pseudo-real vehicle (default settings + hidden effects)."""
-    s = Settings()
-    v = s.vehicle
-    v.mass_kg, v.rotor_radius_m, v.arm_length_m = (
-        airframe.mass_kg,
-        airframe.rotor_radius_m,
-        airframe.arm_length_m,
-    )
-    v.inertia_kg_m2 = airframe.inertia_kg_m2
+    s = Settings(vehicle=airframe)
     s.camera.enabled = False
     s.altimeter.noise_m = float(noise.get("altimeter_m", s.altimeter.noise_m))
     ge = hidden.ground_effect or ("none", {})
@@ -132,23 +120,15 @@ def make_settings(airframe: Airframe, hidden: Hidden, noise: Mapping[str, float]
 
 
 @lru_cache(maxsize=8)
-def nominal_vehicle(airframe: Airframe, ground_effect: str = "none") -> VehicleDescription:
-    """What the user of the simulator knows of it: the airframe, its GE model, its motor lag,
-    and its command timing (identified once on a clean simulated flight: the delay from the
-    logged thrust command to the rotors, which the attitude-rate mixing adds)."""
-    s = Settings()
-    base = VehicleDescription(
-        mass_kg=airframe.mass_kg,
-        rotor_radius_m=airframe.rotor_radius_m,
-        arm_length_m=airframe.arm_length_m,
-        gravity_m_s2=s.vehicle.gravity_m_s2,
-        ground_effect=ground_effect,
-        motor_time_constant_s=s.vehicle.motor_time_constant_s,
-    )
+def nominal_vehicle(airframe: VehicleSettings, ground_effect: str = "none") -> VehicleDescription:
+    """What the user of the simulator knows of it: the airframe (with its motor lag), its GE
+    model, and its command timing (identified once on a clean simulated flight: the delay from
+    the logged thrust command to the rotors, which the attitude-rate mixing adds)."""
+    base = VehicleDescription(airframe=airframe, ground_effect=ground_effect)
     return replace(base, command_delay_s=_command_delay_s(airframe, base))
 
 
-def _command_delay_s(airframe: Airframe, vehicle: VehicleDescription) -> float:
+def _command_delay_s(airframe: VehicleSettings, vehicle: VehicleDescription) -> float:
     """Fit the command latency of the dynamics channel on a clean 24 s flight of the sim."""
     plan = holds_plan(height_grid(airframe, (12.0, 6.0, 9.0, 4.0)), 6.0, 1.0)
     hidden = Hidden(ground_effect=(vehicle.ground_effect, {}))
@@ -170,7 +150,7 @@ def fit_command_delay_s(log: FlightLog, vehicle: VehicleDescription) -> float:
 
 def fly(
     plan: FlightPlan,
-    airframe: Airframe,
+    airframe: VehicleSettings,
     hidden: Hidden,
     rng: np.random.Generator,
     noise: Mapping[str, float] | None = None,
@@ -196,9 +176,7 @@ def fly(
     steps_per_log = round(1.0 / (LOG_RATE_HZ * vehicle.dt_s))
     logs_per_outer = round(OUTER_PERIOD_S * LOG_RATE_HZ)
     n = int(plan.duration_s * LOG_RATE_HZ)
-    max_thrust = (
-        settings.vehicle.thrust_to_weight * settings.vehicle.mass_kg * settings.vehicle.gravity_m_s2
-    )
+    max_thrust = settings.vehicle.max_thrust_n
     cols = {c: np.empty(n) for c in (
         "t", "z_ref", "vz_cmd", "thrust_cmd", "alt", "vz", "z_vision", "az", "roll", "pitch",
         "x", "y", "truth_z", "truth_vz",
@@ -258,7 +236,7 @@ def rest_height_m() -> float:
     return float(Settings().vehicle.rest_height_m)
 
 
-def height_grid(airframe: Airframe, z_over_r: Sequence[float]) -> list[float]:
+def height_grid(airframe: VehicleSettings, z_over_r: Sequence[float]) -> list[float]:
     """Heights [m] for z/r values (r rotor radius), never below 2 cm above the resting height."""
     floor = rest_height_m() + 0.02
     return [max(floor, k * airframe.rotor_radius_m) for k in z_over_r]

@@ -38,7 +38,7 @@ COLUMNS = (
     "roll_cmd", "pitch_cmd", "yaw_cmd", "thrust_cmd",
 )  # fmt: skip
 """The 17 columns of the step runs, named in the flight-log contract where one exists."""
-VEHICLE = VehicleDescription(mass_kg=1.5, rotor_radius_m=0.12, arm_length_m=0.35, n_rotors=4)
+VEHICLE = VehicleDescription.of(mass_kg=1.5, rotor_radius_m=0.12, arm_length_m=0.35, n_rotors=4)
 GE_FAMILY = "ground_effect_thrust"
 NEAR_Z_OVER_R = 3.0
 """The ground-effect gap of a set is measured below this z/R (R = rotor radius)."""
@@ -137,7 +137,7 @@ def _near_gap(report: GapReport) -> tuple[float, float]:
     window = fit.window_s if fit is not None else 0.25
     gaps = np.concatenate([gap_series(ch, None, window) for ch in chs])
     res = np.concatenate([ch.residual for ch in chs])
-    zr = np.concatenate([ch.height_m for ch in chs]) / report.vehicle.rotor_radius_m
+    zr = np.concatenate([ch.height_m for ch in chs]) / report.vehicle.airframe.rotor_radius_m
     near = zr < NEAR_Z_OVER_R
     if not near.any():
         return 0.0, 0.0
@@ -155,7 +155,7 @@ def ge_ratio(report: GapReport, z_over_r: float) -> float | None:
             if m.kind == "ground_effect":
                 cls = GROUND_EFFECTS[m.effect]
                 model = cls(**plugin_kwargs(cls, report.vehicle, fit.params))
-                z = np.array([z_over_r * report.vehicle.rotor_radius_m])
+                z = np.array([z_over_r * report.vehicle.airframe.rotor_radius_m])
                 return float(model.thrust_ratio(z)[0])
     return None
 

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 from scipy.stats import wasserstein_distance
 
-from lab.diagnose.pseudo_real import BEBOP, Airframe, Hidden, fly
+from core.vehicle_settings import VehicleSettings
+from lab.diagnose.pseudo_real import BEBOP, Hidden, fly
 from simgap.logs import FlightLog
 from simgap.vehicle import VehicleDescription
 from simgap.where import Z_OVER_R_EDGES
@@ -61,14 +62,17 @@ def replay_plan(log: FlightLog) -> LogReplay:
     return LogReplay(log.name, float(t[-1]), float(height[0]), t, log["z_ref"], x - float(x[0]))
 
 
-def airframe_of(vehicle: VehicleDescription) -> Airframe:
-    """The simulator airframe of a vehicle description (inertia scaled from the Bebop 2 by
-    mass x arm^2)."""
-    k = (vehicle.mass_kg * vehicle.arm_length_m**2) / (BEBOP.mass_kg * BEBOP.arm_length_m**2)
-    inertia = tuple(float(i * k) for i in BEBOP.inertia_kg_m2)
-    return Airframe(
-        f"{vehicle.mass_kg:g}kg", vehicle.mass_kg, vehicle.rotor_radius_m,
-        vehicle.arm_length_m, inertia,  # type: ignore[arg-type]
+def airframe_of(vehicle: VehicleDescription) -> VehicleSettings:
+    """The simulator airframe of a vehicle description: the Bebop 2 with the vehicle's mass,
+    rotor radius and arm, inertia scaled by mass x arm^2."""
+    a = vehicle.airframe
+    k = (a.mass_kg * a.arm_length_m**2) / (BEBOP.mass_kg * BEBOP.arm_length_m**2)
+    ix, iy, iz = (float(i * k) for i in BEBOP.inertia_kg_m2)
+    return BEBOP.model_copy(
+        update={
+            "name": f"{a.mass_kg:g}kg", "mass_kg": a.mass_kg, "rotor_radius_m": a.rotor_radius_m,
+            "arm_length_m": a.arm_length_m, "inertia_kg_m2": (ix, iy, iz),
+        }
     )  # fmt: skip
 
 
@@ -150,7 +154,7 @@ def rerun(
             zs = np.interp(t, sim["t"], sim["truth_z"])
             sims[key][0].append(zs)
             sims[key][1].append(zs - np.interp(t, sim["t"], sim["z_ref"]))
-    zr = np.concatenate(real_z) / vehicle.rotor_radius_m
+    zr = np.concatenate(real_z) / vehicle.airframe.rotor_radius_m
     zreal, ereal = np.concatenate(real_z), np.concatenate(real_e)
     zb, eb = (np.concatenate(x) for x in sims["before"])
     za, ea = (np.concatenate(x) for x in sims["after"])

@@ -59,12 +59,13 @@ def main(out_dir: str) -> None:
     for log in thesis_logs():
         write_log(log, out / f"{log.name}.csv")
     v = vehicle_for_example()
+    a = v.airframe
     data = {
-        "mass_kg": v.mass_kg,
-        "rotor_radius_m": v.rotor_radius_m,
-        "arm_length_m": v.arm_length_m,
+        "mass_kg": a.mass_kg,
+        "rotor_radius_m": a.rotor_radius_m,
+        "arm_length_m": a.arm_length_m,
         "ground_effect": v.ground_effect,
-        "motor_time_constant_s": v.motor_time_constant_s,
+        "motor_time_constant_s": a.motor_time_constant_s,
         "command_delay_s": round(v.command_delay_s, 5),
     }
     (out / "vehicle.yaml").write_text(yaml.safe_dump(data), encoding="utf-8")

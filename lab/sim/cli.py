@@ -11,7 +11,7 @@ import typer
 
 from core.settings import ConfigError
 from gcs.cli_console import make_console, settings_or_exit
-from gcs.scenarios import ScenarioSpec, from_settings, hover_ge, with_settings
+from gcs.scenarios import Scenario, from_settings, hover_ge, with_settings
 
 sim_app = typer.Typer(no_args_is_help=True, help="In-process lock-step simulations (no network).")
 console = make_console()
@@ -28,7 +28,7 @@ ConfigOption = Annotated[
 ]
 
 
-def _rows(spec: ScenarioSpec, controllers: str | None) -> list[str]:
+def _rows(spec: Scenario, controllers: str | None) -> list[str]:
     """The rows to run: the baseline first, then the asked ones (all by default)."""
     names = list(spec.controllers) if controllers is None else [
         c.strip() for c in controllers.split(",") if c.strip()
@@ -42,7 +42,7 @@ def _rows(spec: ScenarioSpec, controllers: str | None) -> list[str]:
 
 
 def _section(
-    spec: ScenarioSpec, rows: list[str], n_seeds: int, title: str, log_dir: Path | None
+    spec: Scenario, rows: list[str], n_seeds: int, title: str, log_dir: Path | None
 ) -> dict[str, Any]:
     from lab.sim.report import render_table, run_campaign, summarize, thesis_record  # heavy
 

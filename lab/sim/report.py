@@ -10,7 +10,7 @@ import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
-from gcs.scenarios import Improvement, ScenarioSpec
+from gcs.scenarios import Improvement, Scenario
 from lab.sim.runner import RunResult, run_scenario
 
 STAT_HEADERS = {
@@ -23,7 +23,7 @@ STAT_HEADERS = {
 
 
 def run_campaign(
-    spec: ScenarioSpec, controllers: Sequence[str], seeds: Sequence[int]
+    spec: Scenario, controllers: Sequence[str], seeds: Sequence[int]
 ) -> dict[str, list[RunResult]]:
     """Every controller row on every seed (same seed -> same random draws for every row)."""
     return {c: [run_scenario(spec, c, seed=s) for s in seeds] for c in controllers}
@@ -49,7 +49,7 @@ def _stats(values: Sequence[float]) -> dict[str, float]:
     }
 
 
-def summarize(results: dict[str, list[RunResult]], spec: ScenarioSpec) -> dict[str, Any]:
+def summarize(results: dict[str, list[RunResult]], spec: Scenario) -> dict[str, Any]:
     """Per row: the seed means of every statistic (``<stat>_stats``: mean/std/min/max over
     seeds), precision and recall per sample and per episode (means over the seeds where
     they are defined, see ``gcs.record.run_metrics``); against ``spec.baseline``:
@@ -89,7 +89,7 @@ def summarize(results: dict[str, list[RunResult]], spec: ScenarioSpec) -> dict[s
     return out
 
 
-def thesis_improvements(spec: ScenarioSpec) -> dict[str, float]:
+def thesis_improvements(spec: Scenario) -> dict[str, float]:
     """The thesis's own RMSE improvements over the baseline, from its table (e.g. 24.41 % and
     38.06 % for Table 5.4, 39 % for Table 5.3)."""
     base = spec.thesis.get(spec.baseline, {}).get("rmse")
@@ -100,7 +100,7 @@ def thesis_improvements(spec: ScenarioSpec) -> dict[str, float]:
     }
 
 
-def thesis_record(spec: ScenarioSpec) -> dict[str, Any]:
+def thesis_record(spec: Scenario) -> dict[str, Any]:
     """The thesis's numbers for ``spec``: its table, its improvements and their definition."""
     return {
         "source": spec.thesis_source,
@@ -118,7 +118,7 @@ def _fmt(x: float | None, spec: str) -> str:
     return "—" if x is None or not math.isfinite(x) else format(x, spec)
 
 
-def render_table(summary: dict[str, Any], spec: ScenarioSpec, title: str, n_seeds: int) -> Table:
+def render_table(summary: dict[str, Any], spec: Scenario, title: str, n_seeds: int) -> Table:
     """Measured statistics (``spec.stats``, seed mean ± sd) of each row with the thesis's
     numbers on the line below, the RMSE improvement over the baseline in the thesis's
     definition, seeds better than the baseline, detection precision and recall."""

@@ -16,7 +16,7 @@ import numpy as np
 
 from core.settings import Settings, load_settings
 from gcs.app.flight_data import FlightPlan  # the fly mission's plan is the one source of timing
-from gcs.scenarios import ScenarioSpec
+from gcs.scenarios import Scenario
 from sitl.altimeter import Altimeter
 from sitl.vehicle import SimVehicle
 
@@ -27,17 +27,12 @@ TAKEOFF_VZ_M_S = 0.5
 """The autopilot's take-off speed [m/s] (``autopilot.takeoff_speed_m_s``, PX4 MPC_TKO_SPEED)."""
 
 
-def twin_settings(spec: ScenarioSpec) -> Settings:
-    """The default configuration with the vehicle, ground effect, altimeter (and its fault),
-    inner loop and physics step of ``spec``; camera off, no other effects."""
+def twin_settings(spec: Scenario) -> Settings:
+    """The default configuration with the airframe (6-DOF), ground effect, altimeter (and its
+    fault), inner loop and physics step of ``spec``; camera off, no other effects."""
     return load_settings(
         overrides={
-            "vehicle.dynamics": "rigid_body",
-            "vehicle.mass_kg": spec.mass_kg,
-            "vehicle.gravity_m_s2": spec.gravity_m_s2,
-            "vehicle.rotor_radius_m": spec.rotor_radius_m,
-            "vehicle.arm_length_m": spec.arm_length_m,
-            "vehicle.thrust_to_weight": spec.thrust_to_weight,
+            "vehicle": spec.airframe.model_dump() | {"dynamics": "rigid_body"},
             "ground_effect.name": spec.ground_effect,
             "ground_effect.params": dict(spec.ground_effect_params),
             "effects": [],
@@ -70,8 +65,7 @@ class RigidBodyTwin:
         self.sim = SimVehicle(settings, rng)
         self.sim.arm()
         self._steps_per_tick = round(1.0 / (settings.inner_loop.rate_hz * self.sim.dt_s))
-        v = settings.vehicle
-        self._max_thrust_n = v.thrust_to_weight * v.mass_kg * v.gravity_m_s2
+        self._max_thrust_n = settings.vehicle.max_thrust_n
 
     @property
     def altimeter(self) -> Altimeter:
@@ -105,8 +99,8 @@ class RigidBodyTwin:
 
 
 def fly_twin(
-    spec: ScenarioSpec, hold_s: float | None = None, rmse_after_step_s: float | None = None
-) -> ScenarioSpec:
+    spec: Scenario, hold_s: float | None = None, rmse_after_step_s: float | None = None
+) -> Scenario:
     """``spec`` on the 6-DOF vehicle with the ``gcs fly`` mission timing (see the module);
     ``hold_s`` and ``rmse_after_step_s`` default to the fly plan's."""
     plan = FlightPlan()
@@ -116,7 +110,7 @@ def fly_twin(
     return dataclasses.replace(
         spec,
         name=f"{spec.name}/rigid_body",
-        vehicle="rigid_body",
+        airframe=spec.airframe.model_copy(update={"dynamics": "rigid_body"}),
         takeoff_vz_m_s=TAKEOFF_VZ_M_S,
         outer_start_s=TAKEOFF_S,
         step_at_s=step_at,

@@ -3,7 +3,7 @@ outer loop.
 
 One tick per inner-loop period at time t: vision observes z(t); the altimeter samples
 (inner reading, maybe a publication); before ``outer_start_s`` the autopilot's take-off sets
-the velocity command; at the outer-loop instants (see ``ScenarioSpec``) the detector and, once
+the velocity command; at the outer-loop instants (see ``Scenario``) the detector and, once
 active, the outer law run on the latest published y_r, the latest vision sample and y_i(t);
 then the inner PI acts on the reading and the physics integrates to t + inner_period_s. The
 flight log has one row per outer-loop instant. No network, no wall clock. The 6-DOF vehicle
@@ -24,10 +24,10 @@ import pandas as pd
 from core.vehicle_settings import AltimeterSettings
 from core.vertical_pi import VerticalVelocityPI
 from gcs.record.run_metrics import RunMetrics, score
-from gcs.scenarios import ScenarioSpec, detector_choice, make_controller, make_detector
+from gcs.scenarios import Scenario, detector_choice, make_controller, make_detector
 from lab.sim.rigid_twin import RigidBodyTwin, twin_settings
 from lab.sim.vision import VisionAltitude
-from plugins.base import AltitudeMeasurements, Detector, OuterLoop, Reference, RotorGeometry
+from plugins.base import AltitudeMeasurements, Detector, OuterLoop, Reference
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.ground_effect import GROUND_EFFECTS
 from sitl.altimeter import Altimeter
@@ -67,24 +67,26 @@ class RunResult:
         return path
 
 
-def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehicle | RigidBodyTwin:
+def build_vehicle(spec: Scenario, rng: np.random.Generator) -> ReducedZVehicle | RigidBodyTwin:
     """The vehicle of ``spec`` with its altimeter, fault and inner loop: the reduced z-axis
-    model, or the 6-DOF SITL vehicle (``spec.vehicle`` = "rigid_body")."""
-    if spec.vehicle == "rigid_body":
+    model, or the 6-DOF SITL vehicle (``spec.airframe.dynamics`` = "rigid_body")."""
+    airframe = spec.airframe
+    if airframe.dynamics == "rigid_body":
         return RigidBodyTwin(twin_settings(spec), rng)
-    geometry = RotorGeometry(rotor_radius_m=spec.rotor_radius_m, arm_length_m=spec.arm_length_m)
-    ge = GROUND_EFFECTS.create(spec.ground_effect, geometry=geometry, **spec.ground_effect_params)
+    ge = GROUND_EFFECTS.create(
+        spec.ground_effect, geometry=airframe.geometry, **spec.ground_effect_params
+    )
     fault = ALTIMETER_FAULTS.create(spec.fault, **spec.fault_params)
     altimeter = Altimeter(
         AltimeterSettings(period_s=spec.altimeter_period_s, noise_m=spec.altimeter_noise_m),
         fault,
-        spec.rotor_radius_m,
+        airframe.rotor_radius_m,
         rng,
     )
-    g = spec.gravity_m_s2
+    g = airframe.gravity_m_s2
     lo, hi = (-math.inf, math.inf)
     if spec.thrust_limited:
-        lo, hi = -g, (spec.thrust_to_weight - 1.0) * g
+        lo, hi = -g, (airframe.thrust_to_weight - 1.0) * g
     cap = spec.inner_accel_limit_m_s2
     inner = VerticalVelocityPI(
         spec.kp2, spec.ki2, spec.inner_max_vz_m_s, max(lo, -cap), min(hi, cap),
@@ -95,9 +97,9 @@ def build_vehicle(spec: ScenarioSpec, rng: np.random.Generator) -> ReducedZVehic
         inner=inner,
         ground_effect=ge,
         z0_m=0.0 if spec.takeoff_vz_m_s > 0.0 else spec.start_altitude_m,
-        mass_kg=spec.mass_kg,
+        mass_kg=airframe.mass_kg,
         gravity_m_s2=g,
-        max_thrust_n=spec.thrust_to_weight * spec.mass_kg * g,
+        max_thrust_n=airframe.max_thrust_n,
         inner_period_s=spec.inner_period_s,
         physics_dt_s=spec.physics_dt_s,
         vref_filter_s=spec.vref_filter_s,
@@ -111,7 +113,7 @@ TAKEOFF_GAIN_1_S = 1.0
 """Proportional gain [1/s] of the autopilot's take-off climb on its own altimeter."""
 
 
-def takeoff_command(spec: ScenarioSpec, y_r_m: float) -> float:
+def takeoff_command(spec: Scenario, y_r_m: float) -> float:
     """The autopilot's take-off: climb towards ``start_altitude_m`` on the reading y_r, at up
     to ``takeoff_vz_m_s`` [m/s]; 0 (hold) for a scenario that starts airborne."""
     if spec.takeoff_vz_m_s == 0.0:
@@ -121,7 +123,7 @@ def takeoff_command(spec: ScenarioSpec, y_r_m: float) -> float:
 
 
 def run_scenario(
-    spec: ScenarioSpec,
+    spec: Scenario,
     controller: OuterLoop | str,
     detector: Detector | None = None,
     seed: int = 0,

@@ -40,7 +40,7 @@ from typing import Any
 from rich.markup import escape
 from rich.table import Table
 
-from gcs.scenarios import AUTHOR_FAULT_PERIOD_S, AUTHOR_PLANT_EXTRAS, ScenarioSpec
+from gcs.scenarios import AUTHOR_FAULT_PERIOD_S, AUTHOR_PLANT_EXTRAS, Scenario
 from lab.sim.report import run_campaign, summarize, thesis_improvements
 
 PLAIN_MODEL: Mapping[str, Any] = MappingProxyType(
@@ -57,13 +57,13 @@ PLAIN_MODEL: Mapping[str, Any] = MappingProxyType(
 """The text's plant only: the double integrator (5.9) with (5.36), trimmed, y_i continuous."""
 
 
-def _with_fault_period(spec: ScenarioSpec, period_s: float) -> ScenarioSpec:
+def _with_fault_period(spec: Scenario, period_s: float) -> Scenario:
     return dataclasses.replace(
         spec, fault_params=MappingProxyType({**spec.fault_params, "sample_period_s": period_s})
     )
 
 
-def _ftc1_keyed(spec: ScenarioSpec, asymmetry: str) -> ScenarioSpec:
+def _ftc1_keyed(spec: Scenario, asymmetry: str) -> Scenario:
     """``spec`` with its ftc1 row keyed on ``asymmetry`` ("rate" or "fault")."""
     row = spec.controllers["ftc1"]
     rows = {
@@ -75,13 +75,13 @@ def _ftc1_keyed(spec: ScenarioSpec, asymmetry: str) -> ScenarioSpec:
     return dataclasses.replace(spec, controllers=MappingProxyType(rows))
 
 
-def _text_only(spec: ScenarioSpec) -> ScenarioSpec:
+def _text_only(spec: Scenario) -> Scenario:
     """The previous default: the text's plant, fault redrawn every 0.1 s, sign-keyed FTC 1."""
     plain = dataclasses.replace(spec, **PLAIN_MODEL)
     return _ftc1_keyed(_with_fault_period(plain, 0.1), "fault")
 
 
-Reading = Callable[[ScenarioSpec], ScenarioSpec]
+Reading = Callable[[Scenario], Scenario]
 
 
 def _variant(**changes: Any) -> Reading:
@@ -144,7 +144,7 @@ ROWS = ("pd", "ftc1", "ftc2")
 
 
 def interpretation_table(
-    base: ScenarioSpec, seeds: Sequence[int], readings: Sequence[str] | None = None
+    base: Scenario, seeds: Sequence[int], readings: Sequence[str] | None = None
 ) -> list[dict[str, Any]]:
     """Per reading: PD / FTC 1 / FTC 2 mean RMSE over ``seeds``, the improvements (thesis
     definition, RMSE_PD / RMSE - 1), seeds better than PD, and the distance to the thesis

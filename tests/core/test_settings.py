@@ -60,7 +60,7 @@ def test_root_file_documents_every_setting() -> None:
     ("override", "expected"),
     [
         ({"vehicle": {"mass_kgg": 1.0}}, "vehicle.mass_kgg: unknown key"),
-        ({"vehicle": {"mass_kgg": 1.0}}, "allowed keys here: dynamics, mass_kg"),
+        ({"vehicle": {"mass_kgg": 1.0}}, "allowed keys here: name, dynamics, mass_kg"),
         (
             {"camera": {"pitch_deg": 10.0}},
             "camera.pitch_deg: Input should be less than or equal to 0",

@@ -17,7 +17,7 @@ import pytest
 
 from core.settings import Settings, load_settings
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.app.fly_scenarios import BebopHover, TablePass
+from gcs.app.scenario_flights import BebopHover, TablePass
 from gcs.control.outer_loop import AltimeterSample
 from gcs.slam.slam import SlamPose
 from plugins.base import Reference

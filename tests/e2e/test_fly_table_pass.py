@@ -18,10 +18,10 @@ from core.camera.model import CameraModel
 from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.fly import FlyRequest, fly_once
-from gcs.app.fly_scenarios import TablePass
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState
+from gcs.app.scenario_flights import TablePass
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.table_pass_laws import make_law
 from gcs.link import connect

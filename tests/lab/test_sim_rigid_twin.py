@@ -22,7 +22,7 @@ def twin_runs():
 
 def test_twin_flies_the_fly_plan_on_the_6dof_vehicle(twin_runs):
     spec, runs = twin_runs
-    assert spec.vehicle == "rigid_body" and spec.step_at_s == TAKEOFF_S + 4.0
+    assert spec.airframe.dynamics == "rigid_body" and spec.step_at_s == TAKEOFF_S + 4.0
     assert spec.rmse_from_s == spec.step_at_s + FlightPlan().rmse_after_step_s
     s = runs["pd"].series
     t, z, ref = s["t"], s["truth_z"], s["z_ref"]

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from core.settings import ConfigError, default_config_text, load_settings
 from gcs.scenarios import (
     SCENARIOS,
-    ScenarioSpec,
+    Scenario,
     bebop_hover,
     from_settings,
     hover_ge,
@@ -117,7 +117,7 @@ def test_default_config_builds_the_table_5_5_spec():
     spec, ref = from_settings(load_settings()), bebop_hover()
     for f in (
         "name", "reference_m", "start_altitude_m", "vision_delay_s", "vision_jitter_s",
-        "vision_noise_m", "mass_kg", "rotor_radius_m", "altimeter_period_s", "fault", "kp2",
+        "vision_noise_m", "airframe", "altimeter_period_s", "fault", "kp2",
         "detector", "outer_period_s",
     ):  # fmt: skip
         assert getattr(spec, f) == getattr(ref, f), f
@@ -163,13 +163,13 @@ def test_config_values_reach_the_spec_and_controller_params_merge():
         from_settings(s, "nope")
 
 
-def test_scenario_spec_rejects_inconsistent_values():
+def test_scenario_rejects_inconsistent_values():
     with pytest.raises(ValueError, match="baseline"):
-        ScenarioSpec(name="x", baseline="nope")
+        Scenario(name="x", baseline="nope")
     with pytest.raises(ValueError, match="statistic"):
-        ScenarioSpec(name="x", stats=("rmse", "median"))
+        Scenario(name="x", stats=("rmse", "median"))
     with pytest.raises(ValueError, match="outer_period_s"):
-        ScenarioSpec(name="x", outer_period_s=0.005)
+        Scenario(name="x", outer_period_s=0.005)
 
 
 def test_gcs_sim_multi_controller_prints_table_5_3_and_writes_json(tmp_path):

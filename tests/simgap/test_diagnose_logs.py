@@ -102,10 +102,10 @@ def test_parquet_and_unique_names(tmp_path: Path) -> None:
 
 def test_vehicle_key_values_and_errors() -> None:
     v = parse_vehicle("mass_kg=1.5,rotor_radius_m=0.127,max_thrust_n=36")
-    assert (v.mass_kg, v.rotor_radius_m, v.max_thrust_n) == (1.5, 0.127, 36.0)
+    assert (v.airframe.mass_kg, v.airframe.rotor_radius_m, v.max_thrust_n) == (1.5, 0.127, 36.0)
     with pytest.raises(ValueError, match="unknown vehicle key"):
         parse_vehicle("mass=1.5")
-    with pytest.raises(ValueError, match="must be > 0"):
+    with pytest.raises(ValueError, match="mass_kg='-1': Input should be greater than 0"):
         parse_vehicle("mass_kg=-1")
 
 

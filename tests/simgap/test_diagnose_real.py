@@ -14,7 +14,7 @@ from simgap.pipeline import diagnose
 from simgap.vehicle import VehicleDescription
 
 G = 9.80665
-VEHICLE = VehicleDescription(mass_kg=1.5, rotor_radius_m=0.12, arm_length_m=0.35, n_rotors=4)
+VEHICLE = VehicleDescription.of(mass_kg=1.5, rotor_radius_m=0.12, arm_length_m=0.35, n_rotors=4)
 
 
 @pytest.mark.skipif(logs_dir() is None, reason="set GEBRIDGE_OFFBOARD_LOGS to the offboard logs")
@@ -64,8 +64,8 @@ def _log(name: str, t: np.ndarray, z: np.ndarray, cmd: np.ndarray) -> FlightLog:
 def _command_for(z: np.ndarray, t: np.ndarray, t_max: float, curvature: float) -> np.ndarray:
     """The command that gives the trajectory's acceleration with a curved thrust map."""
     acc = np.gradient(np.gradient(z, t), t)
-    thrust = VEHICLE.mass_kg * (acc + G)
-    u_h = VEHICLE.mass_kg * G / t_max
+    thrust = VEHICLE.airframe.mass_kg * (acc + G)
+    u_h = VEHICLE.airframe.mass_kg * G / t_max
     # T = t_max u (1 + f (u / u_h - 1)): solve the quadratic for u
     a, b = t_max * curvature / u_h, t_max * (1.0 - curvature)
     return (-b + np.sqrt(b * b + 4.0 * a * thrust)) / (2.0 * a)

@@ -72,7 +72,10 @@ def _dynamics(vehicle: VehicleDescription, truth: dict[str, float], seed: int) -
         ch = Channel(
             "dynamics", f"d{i}", t, np.zeros_like(z), np.zeros_like(z), z, np.gradient(z, DT_S),
             inputs={"cmd": cmd, "t_full": t, "cmd_full": cmd},
-            constants={"max_thrust_n": vehicle.weight_n / 0.4, "mass_kg": vehicle.mass_kg},
+            constants={
+                "max_thrust_n": vehicle.airframe.weight_n / 0.4,
+                "mass_kg": vehicle.airframe.mass_kg,
+            },
         )  # fmt: skip
         lib = build_library(vehicle, {"dynamics": [ch]})
         ge = next(c for c in lib.for_channel("dynamics") if c.effect == "thesis")
@@ -90,7 +93,7 @@ def _dynamics(vehicle: VehicleDescription, truth: dict[str, float], seed: int) -
 def _lag_and_ground_effect() -> tuple[list[Channel], list[Channel], dict[str, Any], Any]:
     """Train and test dynamics flights of a 0.5 kg vehicle with a 0.06 s actuator lag and ground
     effect (radius scale 4), where their residual is significant, and the ranked decision."""
-    vehicle = VehicleDescription(mass_kg=0.5, rotor_radius_m=R_M, arm_length_m=0.12)
+    vehicle = VehicleDescription.of(mass_kg=0.5, rotor_radius_m=R_M, arm_length_m=0.12)
     truth = {"radius_scale": 4.0, "tau_s": 0.06}
     train, test = _dynamics(vehicle, truth, 1), _dynamics(vehicle, truth, 2)
     lib = build_library(vehicle, {"dynamics": train})

@@ -22,7 +22,7 @@ from simgap.vehicle import VehicleDescription
 
 ROOT = Path(__file__).resolve().parents[3]
 PARAMS = ROOT / "sitl" / "data" / "arducopter-bebop.parm"
-BEBOP = VehicleDescription(mass_kg=0.5, rotor_radius_m=0.0762, arm_length_m=0.12, n_rotors=4)
+BEBOP = VehicleDescription.of(mass_kg=0.5, rotor_radius_m=0.0762, arm_length_m=0.12, n_rotors=4)
 """The nominal vehicle of the diagnosis: the embedded config's airframe, no GE."""
 REST_HEIGHT_M = 0.05
 
@@ -37,7 +37,7 @@ def main(argv: list[str]) -> int:
         "altimeter: {fault: {name: none, params: {}}}\n",
         encoding="utf-8",
     )
-    train, test = split_plans(BEBOP.rotor_radius_m, REST_HEIGHT_M, hold_s=6.0)
+    train, test = split_plans(BEBOP.airframe.rotor_radius_m, REST_HEIGHT_M, hold_s=6.0)
     case = GeneratorCase("ardupilot-json", 0, "ground_effect_thrust", ("ground_effect_thrust",),
                          Withheld(), seed=1)  # fmt: skip
     bins = run_session(

@@ -73,7 +73,7 @@ def nominal_vehicle() -> VehicleDescription:
     """What the diagnoser is told: the airframe of SIM_Frame's default quad (rotor radius
     from its disc area, arm half the diagonal) and the command timing identified once on a
     clean firmware flight (as gap-bench does for the project's simulator)."""
-    base = VehicleDescription(
+    base = VehicleDescription.of(
         mass_kg=MASS_KG,
         rotor_radius_m=ROTOR_RADIUS_M,
         arm_length_m=DIAGONAL_M / 2.0,

@@ -137,7 +137,7 @@ def nominal_vehicle() -> VehicleDescription:
     simulator, :func:`lab.diagnose.pseudo_real.fit_command_delay_s`)."""
     p = quad_params()
     arm = float(np.linalg.norm(p["rotor_pos"]["r1"]))
-    base = VehicleDescription(
+    base = VehicleDescription.of(
         mass_kg=p["mass"],
         rotor_radius_m=p["rotor_radius"],
         arm_length_m=arm,

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from core.settings import load_settings
 from gcs.app.flight_data import FlightLog
 from gcs.app.fly import flight_slam
-from gcs.app.fly_scenarios import fly_scenario
+from gcs.app.scenario_flights import scenario_flight
 from gcs.app.slam_scale import ScaleHeight
 from gcs.app.vision_step import Telemetry, VisionStep
 from gcs.control.outer_loop import AltimeterSample
@@ -66,7 +66,7 @@ KINDS = st.sampled_from(("good", "repeat", *range(len(DEGENERATE))))
 
 
 def _step(renderer: Renderer) -> VisionStep:
-    scenario = fly_scenario("bebop-hover")
+    scenario = scenario_flight("bebop-hover")
     settings = scenario.vehicle_settings(SETTINGS, "pd")
     outer = scenario.outer_loop(settings, "pd", 0)
     log = FlightLog()

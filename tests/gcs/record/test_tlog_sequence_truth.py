@@ -158,7 +158,7 @@ def test_video_frames_are_recorded_for_replay(tmp_path: Path) -> None:
     """A video source's frames are not in the .tlog by themselves: the notes record them as
     the image protocol (JPEG), and the replay takes them as frames."""
     from core.settings import load_settings
-    from gcs.app.fly_scenarios import fly_scenario
+    from gcs.app.scenario_flights import scenario_flight
     from gcs.record.flight_log import FlightLogWriter
     from gcs.replay.replay import FlightReplay, ReplayIds
 
@@ -169,7 +169,7 @@ def test_video_frames_are_recorded_for_replay(tmp_path: Path) -> None:
         notes.frame_image(12.5, 7, image)
         notes.frame_taken(12.5, None, None, None)
     settings = load_settings(overrides={"link.own_system": 246})
-    scenario = fly_scenario("bebop-hover")
+    scenario = scenario_flight("bebop-hover")
     with FlightLogWriter(tmp_path / "r.csv") as csv:
         replay = FlightReplay(
             settings,

@@ -9,7 +9,7 @@ from rerun.chunk import RrdReader
 
 from core.camera.model import CameraModel
 from core.settings import RerunSettings, load_settings
-from gcs.app.fly_scenarios import TablePass
+from gcs.app.scenario_flights import TablePass
 from gcs.frames.frame import Frame
 from gcs.slam.map import SlamMap
 from gcs.viz.layout import IMAGE, SIGNALS

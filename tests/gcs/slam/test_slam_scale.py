@@ -11,7 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from core.settings import load_settings
-from gcs.app.fly_scenarios import BebopHover
+from gcs.app.scenario_flights import BebopHover
 from gcs.app.slam_scale import RANGE_SOURCE, scale_height
 from gcs.control.outer_loop import AltimeterSample
 from gcs.link.api import Attitude

@@ -1,4 +1,5 @@
-"""What ``gcs fly`` can fly: the vehicle set-up, flight plan, outer loop and scores of a scenario.
+"""A scenario as ``gcs fly`` flies it (:class:`ScenarioFlight`): its vehicle set-up, flight plan
+(:class:`~gcs.app.flight_data.Plan`), outer loop and scores. Two scenarios fly:
 
 - ``bebop-hover`` (thesis Table 5.5): step down to 0.48 m and hold while the ground effect
   corrupts the altimeter; controllers pd / ftc1 / ftc2 / multi (+ _kf rows).
@@ -33,8 +34,8 @@ FLY_TABLE_X0_M = 1.3
 the SLAM initialisation up to 1.5 m (its forward edge sees about 0.7 x height ahead)."""
 
 
-class FlyScenario(Protocol):
-    """One ``gcs fly`` scenario; ``label`` names it in reports (with its case)."""
+class ScenarioFlight(Protocol):
+    """One scenario as ``gcs fly`` flies it; ``label`` names it in reports (with its case)."""
 
     label: str
 
@@ -253,7 +254,7 @@ class TablePass:
         }
 
 
-def fly_scenario(name: str, case: str = "6.3") -> FlyScenario:
+def scenario_flight(name: str, case: str = "6.3") -> ScenarioFlight:
     """The scenario ``name`` (``case``: the table-pass case, 5.3 or 6.3)."""
     if name == "bebop-hover":
         return BebopHover()
