@@ -21,6 +21,7 @@ from gcs.app.scenario_flights import BebopHover, TablePass
 from gcs.control.outer_loop import AltimeterSample
 from gcs.slam.slam import SlamPose
 from plugins.base import Reference
+from tests.support.flight_settings import flight_overrides
 from tests.support.paths import PROJECT_ROOT
 
 KP1, KD1, J_TH, MAX_VZ = 2.0, 0.2, 0.001, 0.5
@@ -62,15 +63,7 @@ def pd_command(rows: pd.DataFrame, kp1: float, kd1: float) -> np.ndarray:
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_a_flight_with_the_config_file_uses_its_gain_and_threshold(tmp_path: Path) -> None:
-    settings = config_file(
-        tmp_path,
-        **{
-            "clock.speed_factor": 2.0,
-            "scenario.duration_s": 6.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,  # SITL start-up on a loaded 2-core machine
-        },
-    )
+    settings = config_file(tmp_path, **flight_overrides({"scenario.duration_s": 6.0}))
     result = asyncio.run(fly_once(settings, FlyRequest("pd", 3), tmp_path / "run"))
     assert result.get("error") is None, result.get("error")
     rows = pd.read_csv(result["files"]["csv"])

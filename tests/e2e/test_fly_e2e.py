@@ -18,28 +18,20 @@ from pymavlink import mavutil
 
 from core.flightlog.contract import FLIGHT_LOG_COLUMNS
 from core.flightlog.notes import NOTE_NAMES
-from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.record.run_metrics import episode_scores
 from gcs.scenarios import EPISODE_THRESHOLD_M
 from gcs.viz.rrd_contents import entity_archetypes
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
 SEED = 3
 HOLD_S = 20.0
-SPEED = 2.0
 
 
 def fly(tmp: Path, controller: str, rerun_mode: str) -> dict:
-    settings = load_settings(
-        overrides={
-            "clock.speed_factor": SPEED,
-            "scenario.duration_s": HOLD_S,
-            "rerun.mode": rerun_mode,
-            "link.heartbeat_timeout_s": 30.0,  # SITL start-up on a loaded 2-core machine
-        }
-    )
+    settings = flight_settings({"scenario.duration_s": HOLD_S, "rerun.mode": rerun_mode})
     return asyncio.run(fly_once(settings, FlyRequest(controller, SEED), tmp / controller))
 
 

@@ -11,20 +11,15 @@ from pathlib import Path
 import pytest
 
 from core.camera.calibration import EXAMPLE_LENS_FILE
-from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
+from tests.support.flight_settings import flight_settings
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 
 def fly(run_dir: Path, lens_file: str | None) -> dict:
-    settings = load_settings(
-        overrides={
-            "scenario.duration_s": 10.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-            "camera.calibration_file": lens_file,
-        }
+    settings = flight_settings(
+        {"scenario.duration_s": 10.0, "camera.calibration_file": lens_file}
     )
     return asyncio.run(fly_once(settings, FlyRequest("pd", 1), run_dir))
 

@@ -9,23 +9,16 @@ from pathlib import Path
 
 import pytest
 
-from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
 
 @pytest.mark.slow
 def test_gcs_fly_runs_on_the_mavsdk_backend(tmp_path: Path) -> None:
-    settings = load_settings(
-        overrides={
-            "link.backend": "mavsdk",
-            "clock.speed_factor": 2.0,
-            "scenario.duration_s": 6.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-        }
-    )
+    # mavsdk sends no FRAME_ACK (no raw sender): not paced, so not beyond 2x
+    settings = flight_settings({"link.backend": "mavsdk", "scenario.duration_s": 6.0}, speed=2.0)
     r = asyncio.run(fly_once(settings, FlyRequest("pd", 3, echo=False), tmp_path / "run"))
     assert r.get("error") is None, r.get("error")
     assert r["landed"] is True

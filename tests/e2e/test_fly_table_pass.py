@@ -27,25 +27,17 @@ from gcs.control.table_pass_laws import make_law
 from gcs.link import connect
 from gcs.replay.run import ReplayRequest, replay
 from lab.cli import app
-
-GCS_LATENCY_S = 0.015
-"""The frame -> setpoint latency a quiet machine gives (median 9.7-10 ms, issue 23)."""
+from tests.support.flight_settings import flight_settings
 
 
 @pytest.mark.e2e
 def test_residual_gated_compensation_prevents_the_6_3_climb(tmp_path: Path) -> None:
-    # Real time, the jump answered within a few vision frames; paced (sitl.pacing): the SITL
-    # waits for the answer to each frame past 15 ms, so a busy machine slows the flight down
-    # instead of lengthening the frame -> setpoint latency the climb and the dip depend on
-    # (load average 13-14: climb 0.12 m, dip 0.09 m paced; unpaced at load 11 it climbed
-    # 0.57 m; docs/busy-machine-tests.md).
-    settings = load_settings(
-        overrides={
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-            "clock.gcs_latency_s": GCS_LATENCY_S,
-        }
-    )
+    # The jump answered within a few vision frames; paced (sitl.pacing): the SITL waits for
+    # the answer to each frame past 15 ms, so a busy machine slows the flight down instead of
+    # lengthening the frame -> setpoint latency the climb and the dip depend on (load average
+    # 13-14: climb 0.12 m, dip 0.09 m paced; unpaced at load 11 it climbed 0.57 m;
+    # docs/busy-machine-tests.md).
+    settings = flight_settings()
     req = FlyRequest("ftc-residual", 0, scenario="table-pass", case="6.3")
     r = asyncio.run(fly_once(settings, req, tmp_path / "ftc"))
     assert r.get("error") is None, r.get("error")

@@ -30,6 +30,7 @@ from gcs.app.fly import FlyRequest, fly_once
 from gcs.record.tlog_notes import NOTES_COMPONENT
 from gcs.replay.run import ReplayRequest, replay
 from lab.cli import app
+from tests.support.flight_settings import flight_settings
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -41,14 +42,7 @@ SAME_COLUMNS = ("t", "z_ref", "vz_cmd", "alt", "vz", "z_vision", "x", "y", "faul
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    settings = load_settings(
-        overrides={
-            "clock.speed_factor": 2.0,
-            "scenario.duration_s": 12.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-        }
-    )
+    settings = flight_settings({"scenario.duration_s": 12.0})
     run_dir = tmp_path_factory.mktemp("fly") / "run"
     result = asyncio.run(fly_once(settings, FlyRequest(CONTROLLER, SEED), run_dir))
     assert result.get("error") is None, result.get("error")

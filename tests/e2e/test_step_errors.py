@@ -33,6 +33,7 @@ from gcs.control.table_pass_laws import make_law
 from gcs.link import connect
 from gcs.replay.run import ReplayRequest, replay
 from plugins.controllers.pd import PD
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.slow
 
@@ -71,13 +72,7 @@ def _patched(mp: pytest.MonkeyPatch) -> None:
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    settings = load_settings(
-        overrides={
-            "scenario.duration_s": HOLD_S,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-        }
-    )
+    settings = flight_settings({"scenario.duration_s": HOLD_S})
     run_dir = tmp_path_factory.mktemp("errors") / "run"
     with pytest.MonkeyPatch.context() as mp:
         _patched(mp)

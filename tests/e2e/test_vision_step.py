@@ -16,12 +16,12 @@ from pathlib import Path
 
 import pytest
 
-from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.vision_step import StepOutcome, Telemetry, VisionStep
 from gcs.control.safety import GuardAction
 from gcs.frames.frame import Frame
 from gcs.replay.run import ReplayRequest, replay
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.slow
 
@@ -48,13 +48,7 @@ def nudged() -> Iterator[None]:
 
 @pytest.fixture(scope="module")
 def nudged_flight(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    settings = load_settings(
-        overrides={
-            "scenario.duration_s": 8.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-        }
-    )
+    settings = flight_settings({"scenario.duration_s": 8.0})
     run_dir = tmp_path_factory.mktemp("nudged") / "run"
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(VisionStep, "step", _nudged_step)
