@@ -26,16 +26,44 @@ GUIDED = 4
 LAND = 9
 
 
+
+
+SLOWEST_RATE = 0.1
+"""Every wait is in the firmware's time, which runs with the physics (slower than the wall
+clock on a loaded machine); it gives up in wall time only below this fraction of real time."""
+
+
+def boot_s(conn: Any) -> float:
+    """The firmware's time since boot [s], from its newest ATTITUDE (0 before one)."""
+    m = conn.messages.get("ATTITUDE")
+    return m.time_boot_ms / 1e3 if m is not None else 0.0
+
+
+def _until(conn: Any, duration_s: float) -> Callable[[], bool]:
+    """True while less than ``duration_s`` of the firmware's time has passed (and the wall
+    clock allows it at ``SLOWEST_RATE``)."""
+    end_s, wall_end = boot_s(conn) + duration_s, time.monotonic() + duration_s / SLOWEST_RATE
+    return lambda: boot_s(conn) < end_s and time.monotonic() < wall_end
+
+
+def run_for(conn: Any, duration_s: float) -> None:
+    """Read everything for ``duration_s`` of the firmware's time (later reads are fresh)."""
+    going = _until(conn, duration_s)
+    while going():
+        conn.recv_match(blocking=True, timeout=0.1)
+
+
 def wait(
     conn: Any, kind: str, timeout_s: float, cond: Callable[[Any], bool] = lambda m: True
 ) -> Any:
-    """The first ``kind`` message meeting ``cond`` within ``timeout_s``, else TimeoutError."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        m = conn.recv_match(type=kind, blocking=True, timeout=0.5)
-        if m is not None and cond(m):
+    """The first ``kind`` message meeting ``cond`` within ``timeout_s`` of the firmware's time,
+    else TimeoutError."""
+    going = _until(conn, timeout_s)
+    while going():
+        m = conn.recv_match(blocking=True, timeout=0.5)
+        if m is not None and m.get_type() == kind and cond(m):
             return m
-    raise TimeoutError(f"no {kind} within {timeout_s} s")
+    raise TimeoutError(f"no {kind} within {timeout_s} s of firmware time")
 
 
 def main() -> int:
@@ -57,23 +85,24 @@ def main() -> int:
         conn = mavutil.mavlink_connection("tcp:127.0.0.1:5760", source_system=255)
         conn.wait_heartbeat(timeout=30)
         conn.mav.request_data_stream_send(1, 1, mavutil.mavlink.MAV_DATA_STREAM_ALL, 10, 1)
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 90:  # EKF + GPS ready: arming succeeds
+        wait(conn, "ATTITUDE", 30)  # the firmware's clock
+        t0, going = boot_s(conn), _until(conn, 90.0)
+        while going():  # EKF + GPS ready: arming succeeds
             conn.set_mode(GUIDED)
             conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
-            ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=2)
-            if ack is not None and ack.command == 400 and ack.result == 0:
-                break
-            time.sleep(1.0)
+            try:  # the arm command's own answer (set_mode's comes first)
+                if wait(conn, "COMMAND_ACK", 3.0, lambda m: m.command == 400).result == 0:
+                    break
+            except TimeoutError:
+                continue
+            run_for(conn, 1.0)
         else:
             raise TimeoutError("firmware never armed")
-        out["arm_after_s"] = round(time.monotonic() - t0, 1)
+        out["arm_after_s"] = round(boot_s(conn) - t0, 1)  # firmware time
         conn.mav.command_long_send(1, 1, 22, 0, 0, 0, 0, 0, 0, 0, 0.5)
         ack = wait(conn, "COMMAND_ACK", 5, lambda m: m.command == 22)
         out["takeoff_result"] = ack.result
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline:  # read as we go: later reads must be fresh
-            conn.recv_match(blocking=True, timeout=0.1)
+        run_for(conn, 10.0)  # climb and settle
         z = [wait(conn, "LOCAL_POSITION_NED", 5).z for _ in range(20)]
         out["hover_z_ned_m"] = sum(z) / len(z)
         throttle = [wait(conn, "VFR_HUD", 5).throttle for _ in range(20)]

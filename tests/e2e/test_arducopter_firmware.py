@@ -25,7 +25,7 @@ def test_firmware_takes_off_hovers_with_matching_thrust_and_lands() -> None:
     script = 'ip link set lo up && exec "$@"'
     done = subprocess.run(
         ["unshare", "-n", "bash", "-c", script, "bash", sys.executable, str(probe)],
-        capture_output=True, text=True, timeout=240, cwd=probe.parents[2],
+        capture_output=True, text=True, timeout=1200, cwd=probe.parents[2],
     )  # fmt: skip
     result = json.loads(done.stdout.strip().splitlines()[-1])
     assert "error" not in result, result
