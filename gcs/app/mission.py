@@ -162,14 +162,11 @@ class Mission:
         t0 = self.log.init_time_s
         return t0 is not None and self.plan.forward_flight(t_s - t0)
 
-    def _settled_near(self, target_m: float, tol_fraction: float = 0.15) -> bool:
-        """Altitude within ``tol_fraction`` of ``target_m`` and vertical speed ~0."""
+    def _settled_near(self, target_m: float, tol_m: float) -> bool:
+        """Altitude within ``tol_m`` of ``target_m`` [m] and vertical speed ~0."""
         a, vz = self.live.altitude, self.live.vz_m_s
         return (
-            a is not None
-            and vz is not None
-            and abs(a.y_r_m - target_m) < tol_fraction * target_m
-            and abs(vz) < 0.05
+            a is not None and vz is not None and abs(a.y_r_m - target_m) < tol_m and abs(vz) < 0.05
         )
 
     # ---- phases ---------------------------------------------------------------------------
@@ -237,10 +234,16 @@ class Mission:
         self.log.armed = True  # from here on the mission always ends with a landing
         await self.vehicle.action.arm()
         self._event("armed")
-        await self.vehicle.action.takeoff(self.plan.init_altitude_m)
+        # The autopilot climbs to the take-off altitude above its altitude at arming (PX4:
+        # home + MIS_TAKEOFF_ALT, navigator/takeoff.cpp; ArduPilot: above home), which near the
+        # floor may read high or low by the ground-effect fault: the goal is relative to it.
+        assert self.live.altitude is not None  # waited for above
+        climb_m = self.plan.init_altitude_m
+        goal_m = self.live.altitude.y_r_m + climb_m
+        await self.vehicle.action.takeoff(climb_m)
         await self._wait_for(
-            f"take-off to {self.plan.init_altitude_m} m",
-            lambda: self._settled_near(self.plan.init_altitude_m),
+            f"take-off to {climb_m} m (altitude {goal_m:.2f} m)",
+            lambda: self._settled_near(goal_m, 0.15 * climb_m),
             self.plan.takeoff_timeout_s,
         )
         await self.vehicle.offboard.start(HOLD)

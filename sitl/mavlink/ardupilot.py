@@ -121,7 +121,10 @@ class ArduCopter(Personality):
 
     def takeoff(self, now_s: float, altitude_param: float) -> Outcome:
         """Refusals are MAV_RESULT_FAILED as ArduCopter's ``handle_MAV_CMD_NAV_TAKEOFF`` answers
-        a failed ``do_user_takeoff`` (the firmware sends no reason; this simulator does)."""
+        a failed ``do_user_takeoff`` (the firmware sends no reason; this simulator does). param7
+        is above home (``ModeGuided::do_user_takeoff_start``, ArduCopter/mode_guided.cpp), and
+        home is where the vehicle armed (``AP_Arming_Copter::arm``: set_home_to_current_location):
+        on the ground, its altitude now."""
         v = self.vehicle
         if self.mode != CopterMode.GUIDED:
             return failed("Takeoff denied: not in GUIDED mode")
@@ -131,7 +134,7 @@ class ArduCopter(Personality):
             return failed("Takeoff denied: already flying")
         if not math.isfinite(altitude_param) or altitude_param < self.limits.takeoff_acceptance_m:
             return failed("Takeoff denied: altitude (param7) must be above 0.1 m")
-        self.director.takeoff(altitude_param)
+        self.director.takeoff(float(v.estimate.pos_m[2]) + altitude_param)
         return ACCEPTED
 
     def land(self, now_s: float) -> Outcome:
