@@ -12,6 +12,7 @@ import pytest
 
 FIRMWARE = os.environ.get("GEBRIDGE_PX4")
 pytestmark = [
+    pytest.mark.e2e,
     pytest.mark.slow,
     pytest.mark.skipif(not FIRMWARE, reason="GEBRIDGE_PX4 unset: path of a built px4 SITL binary"),
 ]
@@ -56,21 +57,34 @@ def tlog_counts(path: str) -> dict[str, int]:
     return counts
 
 
+MAX_RMSE_M = 0.12
+"""Ceiling on a flight's height RMSE [m] against the truth: the hold's step is 0.5 m and the
+fault up to ~0.2 m, so a vehicle that does not follow the reference is far above it; measured
+on PX4 2026-12-25, seed 1: PD 0.059-0.062, inner_model 0.067 (docs/px4-firmware.md)."""
+
+
 @pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
-def test_gcs_fly_firmware_px4_flies_offboard_and_lands(tmp_path: Path, backend: str) -> None:
+def test_gcs_fly_firmware_px4_flies_pd_and_inner_model_offboard_and_lands(
+    tmp_path: Path, backend: str
+) -> None:
     root = Path(__file__).resolve().parents[2]
     run_json = tmp_path / "fly.json"
     gcs = [sys.executable, "-c", "from lab.cli import app; app(prog_name='gcs')", "fly",
-           "--firmware", "px4", "--controller", "pd", "--seed", "1", "--rerun", "off",
-           "--backend", backend, "--json", str(run_json)]  # fmt: skip
-    subprocess.run(
+           "--firmware", "px4", "--controller", "pd", "--controller", "inner_model",
+           "--seed", "1", "--rerun", "off", "--backend", backend,
+           "--json", str(run_json)]  # fmt: skip
+    done = subprocess.run(
         ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", *gcs],
-        capture_output=True, text=True, timeout=600, cwd=root,
+        capture_output=True, text=True, timeout=900, cwd=root,
     )  # fmt: skip
-    run = json.loads(run_json.read_text())["runs"][0]
-    assert run.get("error") is None and run["landed"], run.get("error")
-    counts = tlog_counts(str(root / run["files"]["tlog"]))
-    assert counts["px4_heartbeat"] > 20
-    assert counts["offboard_heartbeat"] > 10  # the hold flew in OFFBOARD
-    if backend == "pymavlink":  # its tlog also records what it sends (mavsdk's: received only)
-        assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100
+    assert run_json.is_file(), done.stdout[-2000:] + done.stderr[-2000:]
+    runs = json.loads(run_json.read_text())["runs"]
+    assert [r["controller"] for r in runs] == ["pd", "inner_model"]
+    for run in runs:
+        assert run.get("error") is None and run["landed"], (run["controller"], run.get("error"))
+        assert run["rmse"] < MAX_RMSE_M, (run["controller"], run["rmse"])
+        counts = tlog_counts(str(root / run["files"]["tlog"]))
+        assert counts["px4_heartbeat"] > 20
+        assert counts["offboard_heartbeat"] > 10  # the hold flew in OFFBOARD
+        if backend == "pymavlink":  # its tlog also records what it sends (mavsdk's: received)
+            assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100
