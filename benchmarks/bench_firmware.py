@@ -19,7 +19,8 @@ PX4 flights (``--vehicles px4``, needs ``GEBRIDGE_PX4``) are the one command
 ``gcs fly --firmware px4 --controller C --seed N --speed X --json ...`` (physics
 ``sitl --px4-sim`` + PX4 with sitl/data/px4-bebop.params, the GE fault on the barometer, gcs
 settings sitl/data/px4-bebop.gcs.yaml); with ``--failure-study`` PD also flies with PX4's
-baro ground-effect dead-zone off (EKF2_GND_EFF_DZ 0; the GEC column: 1 = PX4's default 4 m).
+baro ground-effect dead-zone off (EKF2_GND_EFF_DZ 0; the GEC column: 1 = PX4's default 4 m);
+``--failure-controllers pd,inner_model`` names which controllers fly that row (default pd).
 
 The built-in flights are ``gcs fly --controller C --seed N`` with the built-in SITL
 (``--builtin-personality``, default ardupilot).
@@ -37,7 +38,8 @@ Needs the firmware: ``GEBRIDGE_ARDUCOPTER=/path/to/arducopter`` (docs/arducopter
 without it the script says so and exits 0 without flying.
 
 Usage: python benchmarks/bench_firmware.py --seeds 5 --controllers pd,ftc1 --json fw.json
-       [--vehicles arducopter,px4,builtin] [--failure-study] [--px4-speed 3]
+       [--vehicles arducopter,px4,builtin] [--failure-study [--failure-controllers pd,ftc1]]
+       [--px4-speed 3]
        [--out runs/bench_firmware] [--timeout 240]
 """
 
@@ -389,7 +391,32 @@ def render(runs: list[dict[str, Any]]) -> str:
             f"{_f(float(np.mean(slopes)) if slopes else math.nan, '+.2f')}, landed "
             f"{sum(r['landed'] for r in rs)}/{len(rs)}"
         )
+    lines += seed_wins(runs)
     return "\n".join(lines)
+
+
+def seed_wins(
+    runs: list[dict[str, Any]], law: str = "inner_model", against: tuple[str, ...] = ("pd", "ftc1")
+) -> list[str]:
+    """Per vehicle and GEC: on how many seeds ``law``'s RMSE is below each of ``against``'s
+    (seeds where both flew and scored)."""
+    rmse = {
+        (r["vehicle"], r.get("gnd_effect_comp"), r["controller"], r["seed"]): r["rmse"]
+        for r in runs
+        if r["rmse"] is not None
+    }
+    out = []
+    for vehicle, gec in sorted({(v, g) for v, g, c, _ in rmse if c == law}, key=str):
+        for other in against:
+            seeds = [
+                s for v, g, c, s in rmse
+                if (v, g, c) == (vehicle, gec, law) and (vehicle, gec, other, s) in rmse
+            ]  # fmt: skip
+            if seeds:
+                wins = sum(rmse[vehicle, gec, law, s] < rmse[vehicle, gec, other, s] for s in seeds)
+                tag = f"{vehicle} GEC={_f(gec, 'd')}"
+                out.append(f"{tag}: {law} below {other} on {wins}/{len(seeds)} seeds")
+    return out
 
 
 def main() -> int:
@@ -397,7 +424,14 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--controllers", default="pd,ftc1")
-    ap.add_argument("--failure-study", action="store_true", help="PD with GND_EFFECT_COMP 0 too")
+    ap.add_argument(
+        "--failure-study", action="store_true",
+        help="also fly with the firmware's GE compensation off (ArduCopter GND_EFFECT_COMP 0, "
+        "PX4 EKF2_GND_EFF_DZ 0)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--failure-controllers", default="pd", help="the controllers --failure-study flies"
+    )
     ap.add_argument(
         "--vehicles", default="arducopter,builtin", help="which to fly: arducopter,px4,builtin"
     )
@@ -426,6 +460,7 @@ def main() -> int:
     if os.environ.get(ENV_INSIDE) != "1":
         reexec_in_namespace()
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    failure_controllers = [c.strip() for c in args.failure_controllers.split(",") if c.strip()]
     out = args.out.resolve()
     runs: list[dict[str, Any]] = []
     t0 = time.monotonic()
@@ -435,7 +470,7 @@ def main() -> int:
             if fw in vehicles:
                 jobs += [(fw, c, 1) for c in controllers]
                 if args.failure_study:
-                    jobs.append((fw, "pd", 0))
+                    jobs += [(fw, c, 0) for c in failure_controllers]
         if "builtin" in vehicles:
             jobs += [("builtin", c, -1) for c in controllers]
         for vehicle, c, gec in jobs:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import math
+import struct
 import time
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -146,19 +147,28 @@ class MavsdkVehicle:
             return
         fields = json_fields(m)
         try:
-            msg = cls(**{name: wire_value(fields[name]) for name in cls.fieldnames})
+            msg = cls(
+                **{
+                    name: wire_value(fields[name], kind)
+                    for name, kind in zip(cls.fieldnames, cls.fieldtypes, strict=True)
+                }
+            )
         except (KeyError, TypeError, ValueError):
             self._stats.malformed += 1
             return
-        self._stats.accepted += 1
         sender = (m.system_id, m.component_id)
         # MavlinkDirect does not give the sequence number: each sender's re-encoded packets
         # are numbered consecutively (so the .tlog shows no false loss, and no real one)
         seq = self._repack_seq.get(sender, 0)
-        self._repack_seq[sender] = (seq + 1) % 256
         self._repack.srcSystem, self._repack.srcComponent = sender
         self._repack.seq = seq
-        packet = bytes(msg.pack(self._repack))  # also sets the header fields of msg
+        try:
+            packet = bytes(msg.pack(self._repack))  # also sets the header fields of msg
+        except struct.error:  # a value the field cannot hold: counted, never raised in the loop
+            self._stats.malformed += 1
+            return
+        self._repack_seq[sender] = (seq + 1) % 256
+        self._stats.accepted += 1
         msg._timestamp, msg.rx_time_s = unix_time_s, self._clock()
         for tap in self._taps:
             tap(packet, unix_time_s)
