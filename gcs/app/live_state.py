@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 from collections import deque
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
@@ -132,6 +133,12 @@ class LiveState:
         self.attitude = att
 
     def _on_range(self, rng: DistanceSensor) -> None:
+        """The newest range, stamped in vehicle time: a backend that gives no vehicle
+        timestamp (mavsdk's Telemetry plugin) gets the vehicle clock's now, as the altitude
+        does, so the two compare (the SLAM scale's skew check, gcs.app.slam_scale)."""
+        self._seen(rng.vehicle_time_s)
+        if rng.vehicle_time_s is None:
+            rng = dataclasses.replace(rng, vehicle_time_s=self.clock.now())
         self.range = rng
 
     def _on_landed(self, state: LandedState) -> None:
