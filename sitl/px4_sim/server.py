@@ -60,15 +60,17 @@ class Px4SimServer:
         self.address = self.listener.getsockname()
         self.meter = RateMeter()
         self.connections = 0
+        self.connected = False  # True while a PX4 connection is being served
         self._stop = threading.Event()
         self._t_offset_s = 0.0
+        self._counted_s = 0.0  # of the current vehicle's time, already in _t_offset_s
         self._next_companion_s = 0.0
         self._encoder = mav.MAVLink(None, SIMULATOR_SYSID, SIMULATOR_COMPID)
 
     def now_s(self) -> float:
         """Simulation time since the first frame [s], continuing across PX4 restarts."""
         v = self.stepper.physics.vehicle
-        return self._t_offset_s + (v.t_s if v is not None else 0.0)
+        return self._t_offset_s + (v.t_s - self._counted_s if v is not None else 0.0)
 
     def stop(self) -> None:
         self._stop.set()
@@ -82,12 +84,15 @@ class Px4SimServer:
                 continue
             self.connections += 1
             log.info("PX4 connected from %s:%d", *peer)
+            self.connected = True
             try:
                 self._serve(conn, duration_s)
             finally:
                 conn.close()
                 v = self.stepper.physics.vehicle
-                self._t_offset_s += v.t_s if v is not None else 0.0
+                self._t_offset_s = self.now_s()  # counted once: the vehicle stays until reset
+                self._counted_s = v.t_s if v is not None else 0.0
+                self.connected = False
             log.info("PX4 connection closed at t=%.1f s", self.now_s())
 
     def _done(self, duration_s: float | None) -> bool:
@@ -99,6 +104,7 @@ class Px4SimServer:
         parser = mav.MAVLink(None)
         parser.robust_parsing = True
         self.stepper.reset()
+        self._counted_s = 0.0
         boot_clock: Clock = RealTimeClock(max(self.speed, 1.0))
         run_clock: Clock = RealTimeClock(self.speed) if self.speed > 0.0 else LockstepClock()
         boot_clock.start(0.0)
