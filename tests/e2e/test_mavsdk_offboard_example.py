@@ -27,14 +27,15 @@ CLIMB_M_S = 0.5
 CLIMB_S = 3.0
 
 
-async def sim_sleep(sim_s: float) -> None:
-    await asyncio.sleep(sim_s / SPEED)
+async def example(url: str, speed: float = SPEED) -> dict[str, Any]:
+    """The example on the vehicle at ``url``, which runs at ``speed`` x real time."""
 
+    async def sim_sleep(sim_s: float) -> None:
+        await asyncio.sleep(sim_s / speed)
 
-async def example(port: int) -> dict[str, Any]:
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(config) as sdk:
-        await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
+        await sdk.add_any_connection(url)
         system = await sdk.first_autopilot(15.0)
         assert system is not None, "mavsdk did not discover the SITL"
         action, offboard, tel = ActionAsync(system), OffboardAsync(system), TelemetryAsync(system)
@@ -58,7 +59,7 @@ def test_mavsdk_offboard_example_flies_the_px4_personality() -> None:
     port = free_port()
     proc = start_sitl(["--url", f"udpout://127.0.0.1:{port}", "--speed", str(SPEED)])
     try:
-        result = asyncio.run(asyncio.wait_for(example(port), 90.0))
+        result = asyncio.run(asyncio.wait_for(example(f"udpin://0.0.0.0:{port}"), 90.0))
     finally:
         log = stop_sitl(proc)
     assert proc.returncode == 0, log

@@ -88,3 +88,26 @@ def test_gcs_fly_firmware_px4_flies_pd_and_inner_model_offboard_and_lands(
         assert counts["offboard_heartbeat"] > 10  # the hold flew in OFFBOARD
         if backend == "pymavlink":  # its tlog also records what it sends (mavsdk's: received)
             assert counts.get("SET_POSITION_TARGET_LOCAL_NED", 0) > 100
+
+
+def test_mavsdk_examples_run_against_real_px4() -> None:
+    from core.settings import load_settings
+
+    script = Path(__file__).with_name("px4_mavsdk_examples.py")
+    done = subprocess.run(
+        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash",
+         sys.executable, str(script)],
+        capture_output=True, text=True, timeout=600, cwd=script.parents[2],
+    )  # fmt: skip
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert "error" not in result, result
+    tel, tko, off = result["telemetry"], result["takeoff_and_land"], result["offboard_velocity"]
+    home = load_settings().autopilot
+    assert tel["health_all_ok"] is True and tel["in_air"] is False, tel
+    assert abs(tel["lat_deg"] - home.home_lat_deg) < 1e-4, tel
+    assert abs(tel["lon_deg"] - home.home_lon_deg) < 1e-4, tel
+    assert 0.0 < tel["battery_remaining"] <= 100.0, tel
+    # PX4's Takeoff mode climbs to MIS_TAKEOFF_ALT (1 m in sitl/data/px4-bebop.params)
+    assert tko.get("disarmed") and 0.7 < tko["altitude_after_10_s_m"] < 1.3, tko
+    assert off.get("mode") == "OFFBOARD", off
+    assert 0.6 < off["climbed_m"] < 0.5 * 3.0 + 0.3, off  # 0.5 m/s for 3 s, minus the spin-up
