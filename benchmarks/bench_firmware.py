@@ -389,7 +389,7 @@ def render(runs: list[dict[str, Any]]) -> str:
             f"mean {vehicle} {controller} GEC={_f(gec, 'd')}: RMSE "
             f"{_f(float(np.mean(rmse)) if rmse else math.nan, '.4f')} over {len(rmse)}, slope "
             f"{_f(float(np.mean(slopes)) if slopes else math.nan, '+.2f')}, landed "
-            f"{sum(r['landed'] for r in rs)}/{len(rs)}"
+            f"{sum(r['landed'] for r in rs)}/{len(rs)}, failed {sum(bool(r['error']) for r in rs)}"
         )
     lines += seed_wins(runs)
     return "\n".join(lines)
