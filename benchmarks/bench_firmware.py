@@ -41,6 +41,7 @@ Usage: python benchmarks/bench_firmware.py --seeds 5 --controllers pd,ftc1 --jso
        [--vehicles arducopter,px4,builtin] [--failure-study [--failure-controllers pd,ftc1]]
        [--px4-speed 3]
        [--out runs/bench_firmware] [--timeout 240]
+       python benchmarks/bench_firmware.py --from-json a.json b.json   (the runs of both, one table)
 """
 
 from __future__ import annotations
@@ -443,7 +444,14 @@ def main() -> int:
     ap.add_argument(
         "--gcs-config", type=Path, default=GCS_CONFIG, help="gcs fly settings on the firmware"
     )
+    ap.add_argument(
+        "--from-json", type=Path, nargs="+", metavar="FILE",
+        help="fly nothing: print the table of the runs in these --json files together",
+    )  # fmt: skip
     args = ap.parse_args()
+    if args.from_json:
+        print(render([r for f in args.from_json for r in json.loads(f.read_text())["runs"]]))
+        return 0
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # children stopped in finally
     vehicles = args.vehicles.split(",")
     firmware = os.environ.get(ENV_FIRMWARE, "")
