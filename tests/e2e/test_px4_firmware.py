@@ -60,7 +60,7 @@ def tlog_counts(path: str) -> dict[str, int]:
 MAX_RMSE_M = 0.12
 """Ceiling on a flight's height RMSE [m] against the truth: the hold's step is 0.5 m and the
 fault up to ~0.2 m, so a vehicle that does not follow the reference is far above it; measured
-on PX4 2026-12-25, seed 1: PD 0.059-0.062, inner_model 0.067 (docs/px4-firmware.md)."""
+on PX4 2026-12-25, seed 1: PD 0.052-0.062, inner_model 0.048-0.067 (docs/px4-firmware.md)."""
 
 
 @pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
