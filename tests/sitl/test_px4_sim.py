@@ -216,15 +216,16 @@ def test_lockstep_over_tcp_one_frame_per_controls_and_restart(served: Px4SimServ
         assert {"HIL_SENSOR", "DISTANCE_SENSOR", "HIL_GPS"} <= kinds
     finally:
         px4.close()
-    first_s = served.stepper.stats.frames * 0.004
     deadline = time.monotonic() + 5.0
     while served.connected and time.monotonic() < deadline:
         time.sleep(0.01)  # until the server saw the close
+    first_s = served.stepper.stats.frames * 0.004  # every frame it stepped, timeouts included
     assert served.now_s() == pytest.approx(first_s)  # the closed connection's time, once
     again = Px4StandIn(served.address)  # PX4 restarted: a fresh vehicle and clock
     try:
         assert again.frame()[0].time_usec == 4000
-        assert served.now_s() == pytest.approx(first_s + 0.004)  # simulation time continues
+        # simulation time continues from the first connection's (paced frames go on meanwhile)
+        assert first_s + 0.004 <= served.now_s() < first_s + 1.0
         assert served.stepper.physics.require().body.pz == pytest.approx(0.05)
         assert served.connections == 2 and served.stepper.stats.resets == 1
     finally:
