@@ -116,6 +116,7 @@ class FlightLog:
     step_time_s: float | None = None
     init_time_s: float | None = None
     landed: bool = False
+    landed_by: str | None = None  # "gcs" (its land command) or "vehicle" (its own failsafe)
     armed: bool = False
     slam_lost_frames: int = 0
     stream_changes: list[StreamChange] = field(default_factory=list)  # lowered, asked again
@@ -201,6 +202,7 @@ class FlightResult(TypedDict, total=False):
     slam_z_rmse: float | None
     slam_scale: dict[str, float | str | None] | None
     landed: bool | None
+    landed_by: str | None  # "gcs": its land command; "vehicle": the vehicle's own landing
     median_latency_ms: float | None
     p95_latency_ms: float | None
     median_capture_latency_ms: float | None

@@ -345,6 +345,7 @@ def flight_scores(
         "slam_z_rmse": traj.z_rmse_m,
         "slam_scale": log.slam_scale,
         "landed": log.landed,
+        "landed_by": log.landed_by,
         "median_latency_ms": log.median_latency_ms,
         "p95_latency_ms": _percentile(log.latency_ms, 95.0),
         "median_capture_latency_ms": _percentile(log.capture_latency_ms, 50.0),

@@ -28,6 +28,7 @@ from gcs.link.api import (
     LandedState,
     StatusText,
     Vehicle,
+    VehicleStatus,
     VerticalSpeed,
 )
 from gcs.link.sim_truth import SimState
@@ -74,6 +75,8 @@ class LiveState:
         self.attitude: Attitude | None = None
         self.range: DistanceSensor | None = None  # the newest downward DISTANCE_SENSOR
         self.landed: LandedState | None = None
+        self.armed: bool | None = None  # the newest HEARTBEAT's armed flag
+        self.disarmed_after_armed = False  # a HEARTBEAT said disarmed after one said armed
         self.truth: Truth | None = None
         self.delta_true_m: float | None = None
         self.status_texts: deque[str] = deque(maxlen=50)
@@ -87,6 +90,7 @@ class LiveState:
             asyncio.create_task(self._follow(tel.attitude(), self._on_attitude)),
             asyncio.create_task(self._follow(tel.distance_sensor(), self._on_range)),
             asyncio.create_task(self._follow(tel.landed_state(), self._on_landed)),
+            asyncio.create_task(self._follow(tel.status(), self._on_status)),
             asyncio.create_task(self._follow(tel.status_text(), self._on_text)),
             asyncio.create_task(self._follow(self.vehicle.truth.sim_state(), self._on_sim_state)),
             asyncio.create_task(self._follow(self.vehicle.truth.alt_delta(), self._on_alt_delta)),
@@ -136,6 +140,16 @@ class LiveState:
 
     def _on_landed(self, state: LandedState) -> None:
         self.landed = state
+
+    def _on_status(self, status: VehicleStatus) -> None:
+        self.disarmed_after_armed = (self.armed or self.disarmed_after_armed) and not status.armed
+        self.armed = status.armed
+
+    @property
+    def on_the_ground(self) -> bool:
+        """The vehicle says it is on the ground: EXTENDED_SYS_STATE ON_GROUND, or disarmed
+        after it had been seen armed (a vehicle disarms only on the ground or in a crash)."""
+        return self.landed is LandedState.ON_GROUND or self.disarmed_after_armed
 
     def _on_text(self, text: StatusText) -> None:
         self.status_texts.append(text.text)

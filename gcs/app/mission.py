@@ -11,6 +11,7 @@ the SITL); the flight plan is relative to the SLAM initialisation.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
 import time
 from collections.abc import AsyncIterator, Callable
@@ -32,7 +33,7 @@ from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.safety import GuardAction, GuardedCommand
 from gcs.control.table_pass_laws import VisionGate
 from gcs.frames.frame import Frame
-from gcs.link.api import HOLD, CommandTimeout, LandedState, Vehicle
+from gcs.link.api import HOLD, CommandTimeout, Vehicle
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
 from gcs.slam.slam import MetricMonoSlam
@@ -405,7 +406,8 @@ class Mission:
         """Stop offboard and land; waits for the landed state (never raises). A land command
         that is not acknowledged (the link is down) is sent again until ``land_timeout_s``:
         giving up after one command's retries would leave the vehicle hovering in GUIDED /
-        OFFBOARD with nobody commanding it (found by a 10 s link loss on ArduCopter)."""
+        OFFBOARD with nobody commanding it (found by a 10 s link loss on ArduCopter). A land
+        that fails leaves the vehicle to its own failsafe, watched in telemetry."""
         self.phase = "landing"
         deadline = time.monotonic() + self._wall(self.plan.land_timeout_s)
         try:
@@ -414,20 +416,31 @@ class Mission:
                     await self.vehicle.action.land()
                     break
                 except CommandTimeout as err:
-                    if self.live.landed is LandedState.ON_GROUND or time.monotonic() > deadline:
+                    if self.live.on_the_ground or time.monotonic() > deadline:
                         raise
                     self._event(f"land command not acknowledged, sending again ({err})", "WARN")
             self._event("landing")
             await self._wait_for(
-                "landed state",
-                lambda: self.live.landed is LandedState.ON_GROUND,
-                self.plan.land_timeout_s,
+                "landed state", lambda: self.live.on_the_ground, self.plan.land_timeout_s
             )
-            self.log.landed = True
+            self.log.landed, self.log.landed_by = True, "gcs"
             self._event("landed")
         except Exception as err:  # a failed landing is reported, never hides the flight data
-            if self.live.landed is LandedState.ON_GROUND:  # e.g. its own failsafe landed it
-                self.log.landed = True
-                self._event(f"on the ground (land command: {err})", "WARN")
-            else:
-                self._event(f"landing not confirmed: {err}", "ERROR")
+            await self._watch_own_landing(err)
+
+    async def _watch_own_landing(self, err: Exception) -> None:
+        """After a failed land: stop the setpoint stream (the vehicle's offboard-loss
+        failsafe takes over) and watch its telemetry for ``land_timeout_s``: the summary
+        says what the vehicle did (on the ground: EXTENDED_SYS_STATE ON_GROUND or disarmed)."""
+        self._event(f"landing failed ({err}); watching for the vehicle's own landing", "WARN")
+        with contextlib.suppress(Exception):
+            await self.vehicle.offboard.halt()
+        deadline = time.monotonic() + self._wall(self.plan.land_timeout_s)
+        while not self.live.on_the_ground and time.monotonic() < deadline:
+            self._status()
+            await asyncio.sleep(self._wall(0.05))
+        if self.live.on_the_ground:
+            self.log.landed, self.log.landed_by = True, "vehicle"
+            self._event(f"on the ground, landed by the vehicle itself ({err})", "WARN")
+        else:
+            self._event(f"landing not confirmed: {err}", "ERROR")
