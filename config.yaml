@@ -148,6 +148,8 @@ link:
   own_component: 190
   heartbeat_timeout_s: 5.0
   signing_key_hex: null
+  signing_key_file: null      # MAVLink 2 signing key in a file (64 hex digits), never logged or recorded
+  signing_setup: false        # true: give the vehicle the key at connect (SETUP_SIGNING, disarmed only)
   camera_components: [100, 101]   # components of the vehicle's system whose image stream is taken
 
 slam:

@@ -44,10 +44,28 @@ class LinkSettings(Strict):
     own_component: int = Field(190, ge=1, le=255)
     heartbeat_timeout_s: float = Field(5.0, gt=0.0)
     signing_key_hex: str | None = None
+    signing_key_file: str | None = Field(
+        None,
+        description="file holding the MAVLink 2 signing key (64 hex digits; read at connect, "
+        "never logged or recorded); instead of signing_key_hex",
+    )
+    signing_setup: bool = Field(
+        False,
+        description="at connect, give the vehicle the key (SETUP_SIGNING, disarmed only), "
+        "then expect its packets signed with it; False: the vehicle must have it already",
+    )
     camera_components: list[int] = Field(
         default_factory=lambda: [SLAM_CAMERA_COMPONENT, FRONT_CAMERA_COMPONENT],
         description="components of the target system whose image-protocol messages are taken",
     )
+
+    @model_validator(mode="after")
+    def _one_key(self) -> LinkSettings:
+        if self.signing_key_hex is not None and self.signing_key_file is not None:
+            raise ValueError("give signing_key_hex or signing_key_file, not both")
+        if self.signing_setup and self.signing_key_hex is None and self.signing_key_file is None:
+            raise ValueError("signing_setup needs a key (signing_key_file)")
+        return self
 
 
 class SlamSettings(Strict):

@@ -130,18 +130,26 @@ class MavlinkConnection:
             tap(packet, unix_time_s)
 
     # ---- sending ----------------------------------------------------------------------------
-    def send(self, msg: Any) -> bool:
+    def send(self, msg: Any, *, record: bool = True) -> bool:
         """Pack (sequence number, signature) and send ``msg``; False if there is no peer yet.
         The sequence number advances only with a packet really sent (and tapped), so the
-        vehicle and the .tlog see consecutive numbers."""
+        vehicle and the .tlog see consecutive numbers. ``record`` False: not tapped (a
+        message carrying a secret, SETUP_SIGNING, never reaches the .tlog)."""
         packet = bytes(msg.pack(self.mav))
         if not self.transport.send(packet):
             self.stats.send_dropped += 1
             return False
         self.mav.seq = (self.mav.seq + 1) % 256
         self.stats.sent += 1
-        self._tee(packet, time.time())
+        if record:
+            self._tee(packet, time.time())
         return True
+
+    def start_signing(self, key: bytes) -> None:
+        """Sign from now on and accept only packets signed with ``key``; the target's next
+        (signed) HEARTBEAT is waited for anew by :meth:`wait_heartbeat`."""
+        enable_signing(self.mav, key)
+        self._target_heartbeat.clear()
 
     # ---- receiving --------------------------------------------------------------------------
     def _reset_parser(self) -> None:
@@ -232,7 +240,7 @@ class MavlinkConnection:
             seen.append(f"heartbeats from {who} only")
         for count, what in (
             (st.malformed, "malformed"),
-            (st.bad_signature, "with a bad signature"),
+            (st.bad_signature, "with a bad signature" + self._signature_detail()),
             (st.foreign_address, "from another address than the vehicle's"),
         ):
             if count:
@@ -241,6 +249,17 @@ class MavlinkConnection:
             f"no HEARTBEAT from system {self.target_system} component {self.target_component} "
             f"on {self.url} within {timeout_s:.1f} s; " + "; ".join(seen)
         )
+
+    def _signature_detail(self) -> str:
+        """Why packets failed the signature check: signed with another key, or unsigned."""
+        other = self.mav.signing.badsig_count  # pymavlink: signed, signature not ours
+        unsigned = max(0, self.stats.bad_signature - other)
+        why = []
+        if other:
+            why.append(f"{other} signed with another key than ours")
+        if unsigned:
+            why.append(f"{unsigned} unsigned")
+        return f" ({', '.join(why)})" if why else ""
 
     # ---- lifecycle --------------------------------------------------------------------------
     async def close(self) -> None:

@@ -191,7 +191,7 @@ class MavsdkVehicle:
                 setpoint_rate_hz,
             )
         s = settings or LinkSettings()
-        if s.signing_key_hex:
+        if s.signing_key_hex or s.signing_key_file:
             raise LinkError(
                 "MAVLink signing is not available with the mavsdk backend; "
                 "use link.backend: pymavlink"

@@ -23,8 +23,9 @@ from gcs.link.pymavlink.action import PymavlinkAction
 from gcs.link.pymavlink.cameras import pymavlink_cameras
 from gcs.link.pymavlink.offboard import PymavlinkOffboard
 from gcs.link.pymavlink.setup import PymavlinkSetup
+from gcs.link.pymavlink.signing_setup import establish_signing
 from gcs.link.pymavlink.telemetry import PymavlinkTelemetry
-from gcs.link.signing import parse_key
+from gcs.link.signing import link_signing_key
 from gcs.link.sim_truth import SimTruth
 
 
@@ -67,17 +68,20 @@ class PymavlinkVehicle:
 
         Raises :class:`NoHeartbeatError` (what was seen instead) after
         ``settings.heartbeat_timeout_s``, LinkError for an autopilot that is neither PX4 nor
-        ArduPilot, LinkUrlError/TransportError/SigningKeyError for bad settings.
+        ArduPilot, LinkUrlError/TransportError/SigningKeyError for bad settings, and
+        SigningRefused when the vehicle does not sign with ``signing_key_file``'s key
+        (``signing_setup``: given to it first, see ``signing_setup.py``).
         """
         s = settings or LinkSettings()
-        key = parse_key(s.signing_key_hex) if s.signing_key_hex else None
+        key = link_signing_key(s)
+        handshake = key is not None and s.signing_key_file is not None
         conn = await MavlinkConnection.open(
             url or s.url,
             target_system=s.target_system,
             target_component=s.target_component,
             own_system=s.own_system,
             own_component=s.own_component,
-            signing_key=key,
+            signing_key=None if handshake else key,
             relock_after_s=s.heartbeat_timeout_s,
             clock=clock,
             camera_components=s.camera_components,
@@ -86,6 +90,10 @@ class PymavlinkVehicle:
             conn.add_tap(tap)
         try:
             hb = await conn.wait_heartbeat(s.heartbeat_timeout_s)
+            if handshake:
+                assert key is not None and s.signing_key_file is not None
+                source = f"link.signing_key_file {s.signing_key_file!r}"
+                await establish_signing(conn, key, s.signing_setup, s.heartbeat_timeout_s, source)
             try:
                 autopilot = autopilot_of(hb.autopilot)
             except ValueError as err:
