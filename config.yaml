@@ -170,6 +170,8 @@ slam:
   keyframe_inlier_ratio: 0.6
   min_parallax_deg: 1.0
   refine_window: 5
+  max_keyframes: 50           # keyframe budget: the most redundant one is forgotten beyond it (flat memory)
+  max_keyframes: 50           # keyframe budget: the most redundant one is forgotten beyond it (flat memory)
   tilt_prior_deg: 0.5
 
 detector:

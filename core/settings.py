@@ -109,6 +109,13 @@ class SlamSettings(Strict):
         "decides which points pass, and the ones that pass are biased near",
     )
     refine_window: int = Field(5, ge=2)
+    max_keyframes: int = Field(
+        50,
+        ge=12,
+        description="the map's keyframe budget: beyond it the keyframe closest to another one "
+        "(never the first, nor the newest refine/partner window) is forgotten and dead points "
+        "dropped, so a long hover's memory stays flat",
+    )
     tilt_prior_deg: float = Field(0.5, ge=0.0, description="IMU roll/pitch 1-sigma; 0 = off")
 
 

@@ -1,7 +1,8 @@
 """The SLAM's map: metric 3-D points with ORB descriptors, and the keyframes that observed them.
 
-World frame z up, metres. Point ids are stable indices into the arrays (culled points stay as
-dead rows, so keyframe observations never dangle).
+World frame z up, metres. Point ids are indices into the arrays, stable between
+:meth:`SlamMap.forget_keyframe` calls (culled points stay as dead rows until then, so keyframe
+observations never dangle); forgetting a keyframe renumbers keyframes and points.
 """
 
 from __future__ import annotations
@@ -110,6 +111,35 @@ class SlamMap:
         for kf_id in np.unique(kf_ids):
             kf = self.keyframes[kf_id]
             kf.point_ids[np.isin(kf.point_ids, point_ids[kf_ids == kf_id])] = -1
+
+    def forget_keyframe(self, protect_newest: int) -> None:
+        """Forget the most redundant keyframe: the one nearest (camera centres) to another
+        keyframe, never the first (the refine's gauge) nor the newest ``protect_newest``; then
+        kill the points no keyframe observes any more and drop every dead point, renumbering
+        keyframe ids (their list positions) and point ids (every keyframe's ``point_ids``)."""
+        kfs = self.keyframes
+        candidates = np.arange(1, len(kfs) - protect_newest)
+        if not len(candidates):
+            return
+        centres = np.array([kf.pose.centre_m for kf in kfs])
+        gaps = np.linalg.norm(centres[candidates, None, :] - centres[None, :, :], axis=2)
+        gaps[np.arange(len(candidates)), candidates] = np.inf  # not itself
+        del kfs[int(candidates[np.argmin(gaps.min(axis=1))])]
+        for i, kf in enumerate(kfs):
+            kf.kf_id = i
+        self.alive &= self.n_observations() > 0
+        self._drop_dead_points()
+
+    def _drop_dead_points(self) -> None:
+        keep = self.alive
+        new_id = np.cumsum(keep) - 1
+        for kf in self.keyframes:
+            seen = kf.point_ids >= 0
+            kf.point_ids[seen] = np.where(keep[kf.point_ids[seen]], new_id[kf.point_ids[seen]], -1)
+        self.points_m, self.desc = self.points_m[keep], self.desc[keep]
+        self.level0_distance_m = self.level0_distance_m[keep]
+        self.n_visible, self.n_found = self.n_visible[keep], self.n_found[keep]
+        self.alive = self.alive[keep]
 
     def n_observations(self) -> np.ndarray:
         """Keyframes observing each point (P,)."""

@@ -304,6 +304,8 @@ class MetricMonoSlam:
             if refine_window(self.camera, self.map, s.refine_window).singular:
                 self.refine_singular += 1
             self._pose = kf.pose
+        if len(self.map.keyframes) > s.max_keyframes:  # a long hover: keep the memory flat
+            self.map.forget_keyframe(protect_newest=max(s.refine_window, PARTNER_WINDOW))
         self._frames_since_keyframe = 0
 
     def _median_depth_m(self, pose: Extrinsics, point_ids: np.ndarray) -> float:
