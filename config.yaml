@@ -171,7 +171,6 @@ slam:
   min_parallax_deg: 1.0
   refine_window: 5
   max_keyframes: 50           # keyframe budget: the most redundant one is forgotten beyond it (flat memory)
-  max_keyframes: 50           # keyframe budget: the most redundant one is forgotten beyond it (flat memory)
   tilt_prior_deg: 0.5
 
 detector:
@@ -231,3 +230,4 @@ rerun:
 
 record:
   directory: runs
+  images: tlog                # tlog (image packets in the .tlog) | side_file (JPEGs in flight.mjpeg, ~half the bytes)

@@ -212,7 +212,13 @@ class RerunSettings(Strict):
 
 
 class RecordSettings(Strict):
+    """Where runs go, and where their camera frames are recorded: ``tlog`` = the image
+    stream's packets inside the .tlog (as received, ~2x the JPEG bytes); ``side_file`` = the
+    processed frames' JPEGs in ``flight.mjpeg`` beside it, the .tlog pointing to each
+    (gcs.record.frame_file); ``gcs replay`` is exact either way."""
+
     directory: str = "runs"
+    images: Literal["tlog", "side_file"] = "tlog"
 
 
 FRONT_CAMERA_DEFAULTS = CameraSettings(

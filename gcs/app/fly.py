@@ -38,11 +38,12 @@ from gcs.frames.video_source import VideoSourceError
 from gcs.link import connect
 from gcs.link.api import Vehicle
 from gcs.link.budget import IMAGE_STREAM_BYTES_PER_S, serial_bytes_per_s
-from gcs.link.connection import LinkError
+from gcs.link.connection import LinkError, PacketTap
 from gcs.link.tlog import TlogWriter
 from gcs.link.transport import TransportError
 from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
 from gcs.record.flight_log import FlightLogWriter
+from gcs.record.frame_file import FRAME_FILE, FrameFileWriter, without_image_chunks
 from gcs.record.report import FlightSeries, write_report
 from gcs.record.tlog_notes import TlogNotes
 from gcs.slam.slam import MetricMonoSlam
@@ -168,6 +169,12 @@ async def fly_once(
     files["log"] = str(run_dir / "gcs.log")
     console = FlightConsole(Path(files["log"]), echo=req.echo)
     tlog = TlogWriter(files["tlog"])
+    tap: PacketTap = tlog.write
+    frame_file: FrameFileWriter | None = None
+    if settings.record.images == "side_file":  # frames beside the .tlog, not inside it
+        files["frames"] = str(run_dir / FRAME_FILE)
+        frame_file = FrameFileWriter(Path(files["frames"]))
+        tap = without_image_chunks(tlog.write)
     csv = FlightLogWriter(files["csv"])
     clock = VehicleClock(rate)
     plan = scenario.plan(settings)
@@ -204,15 +211,13 @@ async def fly_once(
         vehicle = await connect(
             link,
             url,
-            tap=tlog.write,
+            tap=tap,
             setpoint_rate_hz=settings.safety.setpoint_rate_hz * rate,
         )
         console.event(f"connected to {url} ({vehicle.autopilot.name})")
         vehicle.truth.origin = settings.autopilot.home  # not HOME_POSITION: moves at arming
         if req.camera_url is not None:
-            camera_link = await CameraLink.open(
-                req.camera_url, settings.link, vehicle.raw, tlog.write
-            )
+            camera_link = await CameraLink.open(req.camera_url, settings.link, vehicle.raw, tap)
             console.event(f"camera link on {req.camera_url}")
         video = await resolve_video(vehicle, req, sitl is not None)
         link_url = parse_url(str(url))
@@ -227,7 +232,7 @@ async def fly_once(
             event(f"frames from {video}")
         source = None if video is None else open_video(video, clock.now, rate, grayscale=True)
         frames = None if source is None else source.frames()
-        notes = TlogNotes(tlog, settings.link.own_system)
+        notes = TlogNotes(tlog, settings.link.own_system, frame_file=frame_file)
         mission = Mission(
             vehicle,
             settings,
@@ -258,6 +263,8 @@ async def fly_once(
         console.close()
         csv.close()
         tlog.close()
+        if frame_file is not None:
+            frame_file.close()
         view.close()
         if sitl is not None:
             await sitl.stop()

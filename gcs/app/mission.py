@@ -381,12 +381,12 @@ class Mission:
 
     def _frame_note(self, frame: Frame, inputs: FrameInputs) -> None:
         """The .tlog record (for replay) of which frame was processed with which inputs,
-        written after the frame's setpoint; frames of a video source are recorded too (the
-        MAVLink image stream is in the .tlog already)."""
+        written after the frame's setpoint; its pixels too where the .tlog does not have
+        them (a video source's frame, or every frame into the side file)."""
         if self.notes is None:
             return
-        if self.frames is not None:
-            self.notes.frame_image(frame.t_s, frame.seq, frame.image)
+        jpeg = frame.jpeg if self.frames is None else None  # a video frame: encode it
+        self.notes.frame(frame.t_s, frame.seq, frame.image, jpeg)
         i = inputs
         self.notes.frame_taken(
             frame.t_s,

@@ -16,6 +16,10 @@ component (pymavlink's ``mavloss``) see neither them nor the link's sent packets
   inputs.
 - A frame of a video source (not in the .tlog otherwise) as image-protocol messages
   (:func:`frame_image`, JPEG quality :data:`VIDEO_JPEG_QUALITY`), before its ``FRAME_IN``.
+- With ``record.images: side_file`` instead, every processed frame's JPEG goes to the side
+  file (``gcs.record.frame_file``) and a ``DEBUG_FLOAT_ARRAY`` :data:`FRAME_JPEG_NOTE` points
+  to it, before its ``FRAME_IN``: time_usec = t, array_id = the frame number (mod 65536), data
+  = offset // 65536, offset % 65536, length [bytes] (exact in float32).
 """
 
 from __future__ import annotations
@@ -29,12 +33,15 @@ from pymavlink.dialects.v20 import common as mavlink2
 from core.camera.image_protocol import frame_messages, jpeg_encode
 from core.flightlog.notes import NOTE_NAMES
 from gcs.link.tlog import TlogWriter
+from gcs.record.frame_file import FrameFileWriter
 
 NOTES_COMPONENT = mavlink2.MAV_COMP_ID_LOG
 """The component id of the recorded-only notes (155, "logging component")."""
 
 FRAME_NOTE = "FRAME_IN"
 """DEBUG_FLOAT_ARRAY name of the per-frame input record."""
+FRAME_JPEG_NOTE = "FRAME_JPG"
+"""DEBUG_FLOAT_ARRAY name of the pointer to a frame in the side file."""
 FRAME_FIELDS = ("altitude_t", "vz_t", "attitude_t", "guard_now", "link_rx_t", "range_t")
 """The record's data, each minus the frame's time [s]."""
 DEBUG_ARRAY_LENGTH = 58  # DEBUG_FLOAT_ARRAY.data
@@ -46,8 +53,15 @@ flight sees them slightly changed, not bit-identical."""
 class TlogNotes:
     """Packs GCS records from ``system``/``component`` into ``tlog``, numbering them."""
 
-    def __init__(self, tlog: TlogWriter, system: int, component: int = NOTES_COMPONENT) -> None:
+    def __init__(
+        self,
+        tlog: TlogWriter,
+        system: int,
+        component: int = NOTES_COMPONENT,
+        frame_file: FrameFileWriter | None = None,
+    ) -> None:
         self._tlog = tlog
+        self.frame_file = frame_file  # record.images: side_file
         self._mav = mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
 
     def _record(self, msg: mavlink2.MAVLink_message) -> None:
@@ -71,6 +85,27 @@ class TlogNotes:
         jpeg = jpeg_encode(image, VIDEO_JPEG_QUALITY)
         for msg in frame_messages(jpeg, width, height, VIDEO_JPEG_QUALITY, t_s, seq):
             self._record(msg)
+
+    def frame(self, t_s: float, seq: int, image: np.ndarray, jpeg: bytes | None) -> None:
+        """Record a processed frame's pixels: into the side file when there is one (``jpeg``
+        as received, else ``image`` encoded), else a video source's frame (``jpeg`` None)
+        into the .tlog; a MAVLink frame is in the .tlog already."""
+        if self.frame_file is not None:
+            data = jpeg if jpeg is not None else jpeg_encode(image, VIDEO_JPEG_QUALITY)
+            self.frame_jpeg(t_s, seq, *self.frame_file.write(data))
+        elif jpeg is None:
+            self.frame_image(t_s, seq, image)
+
+    def frame_jpeg(self, t_s: float, seq: int, offset: int, length: int) -> None:
+        """Record that frame ``seq`` exposed at ``t_s`` [s] is ``length`` bytes of JPEG at
+        ``offset`` of the side file."""
+        data = [float(offset // 65536), float(offset % 65536), float(length)]
+        data += [0.0] * (DEBUG_ARRAY_LENGTH - len(data))
+        self._record(
+            self._mav.debug_float_array_encode(
+                max(0, round(t_s * 1e6)), FRAME_JPEG_NOTE.encode(), seq & 0xFFFF, data
+            )
+        )
 
     def frame_taken(
         self,

@@ -37,7 +37,8 @@ from gcs.link.connection import IMAGE_MESSAGES
 from gcs.link.messages import landed_state, setpoint_of_target
 from gcs.link.sim_truth import alt_delta, sim_state
 from gcs.record.flight_log import FlightLogWriter
-from gcs.record.tlog_notes import FRAME_FIELDS, FRAME_NOTE, NOTES_COMPONENT
+from gcs.record.frame_file import FrameFileReader
+from gcs.record.tlog_notes import FRAME_FIELDS, FRAME_JPEG_NOTE, FRAME_NOTE, NOTES_COMPONENT
 from gcs.replay.telemetry_history import TelemetryHistory
 from gcs.replay.truth import TruthTrack
 
@@ -111,6 +112,8 @@ class FlightReplay:
     unmatched_inputs: int = 0  # FRAME_IN notes naming a sample or frame not in the .tlog
     notes: int = 0
     recorded_video_frames: int = 0  # frames of a video source, recorded as JPEG by the GCS
+    frame_file: FrameFileReader | None = None  # record.images: side_file (flight.mjpeg)
+    side_file_frames: int = 0  # frames read from it through FRAME_JPG notes
 
     def __post_init__(self) -> None:
         self.slam = flight_slam(self.settings)
@@ -139,6 +142,8 @@ class FlightReplay:
             if kind == "DEBUG_FLOAT_ARRAY" and _name(msg.name) == FRAME_NOTE:
                 self.notes += 1
                 self._on_frame_note(msg)
+            elif kind == "DEBUG_FLOAT_ARRAY" and _name(msg.name) == FRAME_JPEG_NOTE:
+                self._on_frame_jpeg(msg)
         elif sender == self.ids.gcs_link:
             if kind == "SET_POSITION_TARGET_LOCAL_NED":
                 self._sent = setpoint_of_target(msg)
@@ -155,6 +160,18 @@ class FlightReplay:
             self._delta_m = delta_m
         elif kind == "EXTENDED_SYS_STATE" and self.log.init_time_s is not None:
             self.log.landed = landed_state(msg) is LandedState.ON_GROUND
+
+    def _on_frame_jpeg(self, note: Any) -> None:
+        """A frame in the side file: read it from where the note points."""
+        if self.frame_file is None:
+            self.unmatched_inputs += 1
+            return
+        offset = int(note.data[0]) * 65536 + int(note.data[1])
+        t_s = int(note.time_usec) * 1e-6
+        self.frames.append(
+            self.frame_file.frame(t_s, int(note.array_id), offset, int(note.data[2]))
+        )
+        self.side_file_frames += 1
 
     # ---- one frame ------------------------------------------------------------------------
     def _frame(self, t_us: int) -> Frame | None:

@@ -12,6 +12,7 @@ from core.settings import load_settings
 from gcs.app.fly import SETTINGS_FILE, flight_scores, jsonable, write_flight_report
 from gcs.app.fly_scenarios import fly_scenario, front_gate
 from gcs.record.flight_log import FlightLogWriter
+from gcs.record.frame_file import FRAME_FILE, FrameFileError, FrameFileReader
 from gcs.replay.replay import FlightReplay, ReplayError, ReplayIds
 from gcs.replay.truth import MOCAP_MESSAGES, TruthTrack, mocap_from_tlog, truth_from_csv
 
@@ -89,14 +90,19 @@ def replay(req: ReplayRequest) -> dict[str, Any]:
     plan = scenario.plan(settings)
     with FlightLogWriter(files["csv"]) as csv:
         run = FlightReplay(settings, plan, outer, ids, csv, truth, REPRODUCE_TOLERANCE)
+        run.frame_file = FrameFileReader(req.tlog.parent / FRAME_FILE)
         try:
             conn = mavutil.mavlink_connection(str(req.tlog), dialect="ardupilotmega")
         except Exception as err:  # pymavlink raises bare Exceptions for unreadable files
             raise ReplayError(f"{req.tlog}: cannot open as a MAVLink log: {err}") from None
-        while (msg := conn.recv_match()) is not None:
-            if msg.get_type() != "BAD_DATA":
-                run.feed(msg)
-        conn.close()
+        try:
+            while (msg := conn.recv_match()) is not None:
+                if msg.get_type() != "BAD_DATA":
+                    run.feed(msg)
+        except FrameFileError as err:  # the .tlog points into a missing or cut side file
+            raise ReplayError(str(err)) from None
+        finally:
+            conn.close()
     if run.notes == 0:
         raise ReplayError(
             f"{req.tlog}: no FRAME_IN notes (recorded by an older gcs fly, or not by gcs fly): "
@@ -113,6 +119,7 @@ def replay(req: ReplayRequest) -> dict[str, Any]:
         "files": files,
         "replay": {
             "frames_processed": run.notes,
+            "frames_from_side_file": run.side_file_frames,
             "unmatched_inputs": run.unmatched_inputs,
             "setpoints_compared": m.compared,
             "setpoints_differing": m.differing,
