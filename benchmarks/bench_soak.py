@@ -2,11 +2,12 @@
 minute (0.7 s blackout, black and frozen camera seconds, 2 % loss and 20±10 ms on the control
 link), sampling memory, CPU, asyncio tasks, live objects and proxy queues over time.
 
-    python benchmarks/bench_soak.py --minutes 30 --speed 2 --out runs/soak
+    python benchmarks/bench_soak.py --minutes 30 --speed 2 --out runs/soak [--images side_file]
 
 Prints the figures over time and, as ratios against the first sample after warm-up (the
 baseline of the same run), the end/baseline resident memory of the GCS and of the SITL, and
-the fitted memory slopes [MB/h]. Also reads the .tlog and flight CSV back.
+the fitted memory slopes [MB/h], and how fast the recording grows per simulated minute (.tlog,
+side file, CSV). Also reads the .tlog and flight CSV back.
 """
 
 from __future__ import annotations
@@ -27,8 +28,11 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=3)
     p.add_argument("--every", type=float, default=10.0, help="sampling period [wall s]")
     p.add_argument("--out", type=Path, default=Path("runs/soak"))
+    p.add_argument("--images", choices=("tlog", "side_file"), default="tlog",
+                   help="record.images: frames inside the .tlog or in flight.mjpeg")  # fmt: skip
     a = p.parse_args()
-    settings = load_settings(overrides={"clock.speed_factor": a.speed, "rerun.mode": "off"})
+    overrides = {"clock.speed_factor": a.speed, "rerun.mode": "off", "record.images": a.images}
+    settings = load_settings(overrides=overrides)
     report = asyncio.run(soak(settings, a.out, a.seed, a.minutes * 60.0, a.every))
     samples = report["samples"]
     print(f"{'wall [s]':>8} {'sim [s]':>8} {'GCS MB':>7} {'SITL MB':>7} {'GCS cpu':>7} "
@@ -53,6 +57,11 @@ def main() -> None:
             f"slope {summary[proc]['rss_slope_mb_per_h']:+.1f} MB/h, "
             f"mean CPU {100 * summary[proc]['cpu_mean']:.0f} % of a core"
         )
+    print(
+        "recording per simulated minute (after warm-up): "
+        f".tlog {summary['tlog_mb_per_sim_min']:.2f} MB, side file "
+        f"{summary['frames_mb_per_sim_min']:.2f} MB, CSV {summary['csv_mb_per_sim_min']:.2f} MB"
+    )
     rec = report["record"]
     print(
         f"flight: completed={rec['completed']} crashed={rec['crashed']} "

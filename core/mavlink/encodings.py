@@ -6,6 +6,8 @@
   (``Copter::Mode::Number`` in ArduCopter/mode.h).
 - SET_POSITION_TARGET_*.type_mask: a set bit means "ignore this field"; velocity-only targets
   are 3527, with yaw 2503, with yaw rate 1479.
+- A raw packet's message id sits in its header: byte 5 (MAVLink 1, magic 0xFE), bytes 7-9
+  little-endian (MAVLink 2, magic 0xFD): :func:`packet_message_id`.
 
 What each side does with the numbers (mode names, which modes exist, their rules) stays there.
 """
@@ -170,3 +172,13 @@ def sensor_bits(names: Iterable[str], present: int = -1) -> int:
             raise ValueError(f"unknown sensor {name!r}; known: {', '.join(known)}")
         bits |= value
     return bits
+
+
+def packet_message_id(packet: bytes) -> int | None:
+    """The MAVLink message id of the frame ``packet`` starts with, from its header (None if it
+    does not start with a MAVLink 1 or 2 frame header)."""
+    if len(packet) >= 10 and packet[0] == 0xFD:
+        return packet[7] | packet[8] << 8 | packet[9] << 16
+    if len(packet) >= 6 and packet[0] == 0xFE:
+        return packet[5]
+    return None

@@ -18,32 +18,23 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from core.mavlink.encodings import packet_message_id
 from gcs.frames.frame import Frame
 from gcs.link.connection import PacketTap
 
 FRAME_FILE = "flight.mjpeg"
 IMAGE_CHUNK_IDS = frozenset({130, 131})  # DATA_TRANSMISSION_HANDSHAKE, ENCAPSULATED_DATA
-MAVLINK1_MAGIC, MAVLINK2_MAGIC = 0xFE, 0xFD
 
 
 class FrameFileError(ValueError):
     """A frame note that does not point at a JPEG of the side file."""
 
 
-def message_id(packet: bytes) -> int | None:
-    """The message id of a raw MAVLink 1 or 2 packet (None: not one)."""
-    if len(packet) >= 10 and packet[0] == MAVLINK2_MAGIC:
-        return packet[7] | packet[8] << 8 | packet[9] << 16
-    if len(packet) >= 6 and packet[0] == MAVLINK1_MAGIC:
-        return packet[5]
-    return None
-
-
 def without_image_chunks(tap: PacketTap) -> PacketTap:
     """``tap`` for every packet but the image stream's handshakes and chunks."""
 
     def filtered(packet: bytes, unix_time_s: float) -> None:
-        if message_id(packet) not in IMAGE_CHUNK_IDS:
+        if packet_message_id(packet) not in IMAGE_CHUNK_IDS:
             tap(packet, unix_time_s)
 
     return filtered

@@ -14,7 +14,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from lab.chaos.spec import ChaosSpec, in_any, message_id
+from core.mavlink.encodings import packet_message_id as message_id
+from lab.chaos.spec import ChaosSpec, in_any
 
 DRAWS_PER_DATAGRAM = 8
 

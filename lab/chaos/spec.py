@@ -147,13 +147,3 @@ def parse_address(text: str, option: str) -> tuple[str, int]:
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ChaosSpecError(f"--{option}: {text!r} must be HOST:PORT, e.g. 127.0.0.1:14540")
     return host, int(port)
-
-
-def message_id(datagram: bytes) -> int | None:
-    """The MAVLink message id of a datagram's first frame, from its header (None if the
-    datagram does not start with a MAVLink 1 or 2 frame header)."""
-    if len(datagram) >= 10 and datagram[0] == 0xFD:
-        return datagram[7] | datagram[8] << 8 | datagram[9] << 16
-    if len(datagram) >= 6 and datagram[0] == 0xFE:
-        return datagram[5]
-    return None

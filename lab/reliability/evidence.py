@@ -13,9 +13,10 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import packet_message_id as message_id
 from gcs.frames.reassembler import FrameReassembler
+from gcs.record.tlog_notes import FRAME_JPEG_NOTE
 from lab.chaos.proxy import TO_VEHICLE
-from lab.chaos.spec import message_id
 
 SETPOINT_ID = mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
 _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\d.]+) (.*)$")
@@ -80,7 +81,8 @@ class TlogEvidence:
 
 
 def read_tlog(path: Path) -> TlogEvidence:
-    """Reassemble the frames recorded in a .tlog and read the ground-truth descent."""
+    """Reassemble the frames recorded in a .tlog (or count its pointers to the side file's:
+    ``record.images: side_file``, the processed frames) and read the ground-truth descent."""
     from pymavlink import mavutil
 
     if not path.is_file() or path.stat().st_size == 0:
@@ -92,7 +94,7 @@ def read_tlog(path: Path) -> TlogEvidence:
     home_alt_m: float | None = None
     last_alt_m: float | None = None
     types = ["CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"]
-    types += ["SIM_STATE", "HOME_POSITION"]
+    types += ["SIM_STATE", "HOME_POSITION", "DEBUG_FLOAT_ARRAY"]
     try:
         while (msg := conn.recv_match(type=types)) is not None:
             packets += 1
@@ -104,6 +106,8 @@ def read_tlog(path: Path) -> TlogEvidence:
                     descent = max(descent, float(msg.vd))
             elif kind == "HOME_POSITION":
                 home_alt_m = msg.altitude * 1e-3
+            elif kind == "DEBUG_FLOAT_ARRAY":
+                completed += str(msg.name).rstrip("\x00") == FRAME_JPEG_NOTE  # side file
             elif frames.feed(msg) is not None:
                 completed += 1
     finally:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from core.settings import Settings
+from gcs.record.frame_file import FRAME_FILE
 from lab.chaos.camera import IMAGE_IDS, CameraFaultSpec
 from lab.chaos.proxy import ChaosProxy
 from lab.chaos.spec import ChaosSpec, Window
@@ -61,6 +62,7 @@ class SoakSample:
     proxy_in_flight: int
     tlog_bytes: int
     csv_bytes: int
+    frames_bytes: int  # the side file (record.images: side_file)
 
 
 @dataclass
@@ -89,6 +91,7 @@ class Sampling:
                     proxy_in_flight=sum(proxy.in_flight().values()),
                     tlog_bytes=_size(self.run_dir / "flight.tlog"),
                     csv_bytes=_size(self.run_dir / "flight.csv"),
+                    frames_bytes=_size(self.run_dir / FRAME_FILE),
                 )
             )
             await asyncio.sleep(self.every_s)
@@ -151,6 +154,10 @@ def summarise(samples: list[SoakSample]) -> dict[str, Any]:
             "rss_slope_mb_per_h": slope_per_h([ts[i] for i in ok], [rss[i] for i in ok]),
             "cpu_mean": float(np.nanmean(cpu)) if cpu else math.nan,
         }
+    sim = [s.proxy_s for s in samples]
+    for key in ("tlog_bytes", "frames_bytes", "csv_bytes"):  # recording growth after warm-up
+        per_h = slope_per_h(sim, [getattr(s, key) / 1e6 for s in samples])
+        out[key.replace("_bytes", "_mb_per_sim_min")] = per_h / 60.0
     for key in ("asyncio_tasks", "gc_objects", "proxy_in_flight"):
         values = [getattr(s, key) for s in samples]
         out[key] = {"first": values[0], "last": values[-1], "max": max(values)} if values else {}

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import packet_message_id as message_id
 from core.vehicle_settings import CameraSettings, WorldSettings
 from gcs.app.frame_pump import FramePump
 from gcs.frames.frame import Frame
@@ -21,7 +22,6 @@ from lab.chaos.spec import (
     ChaosSpec,
     ChaosSpecError,
     Window,
-    message_id,
     parse_address,
     parse_delay,
     parse_window,
