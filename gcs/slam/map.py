@@ -47,6 +47,7 @@ class SlamMap:
         self.n_visible = np.zeros(0, dtype=np.int64)
         self.n_found = np.zeros(0, dtype=np.int64)
         self.keyframes: list[Keyframe] = []
+        self.keyframes_added = 0  # ever, forgotten ones included (the map changed when it grows)
 
     def __len__(self) -> int:
         return int(self.alive.sum())
@@ -75,6 +76,7 @@ class SlamMap:
             len(self.keyframes), t_s, pose, features, point_ids.copy(), int((point_ids >= 0).sum())
         )
         self.keyframes.append(kf)
+        self.keyframes_added += 1
         matched = np.flatnonzero(point_ids >= 0)
         ids = point_ids[matched]
         # The newest view's descriptor follows the scale change of a descending camera.

@@ -70,7 +70,7 @@ class FlightView:
             self.rec.connect_grpc()
         self.rec.send_blueprint(blueprint(scene))
         self._trails = {"slam": Trail(), "truth": Trail()}
-        self._map_logged: tuple[int, float] = (0, -np.inf)  # (keyframes, time) of the last map
+        self._map_logged: tuple[int, float] = (0, -np.inf)  # (keyframes added, time) last map
         self._last_t_s = 0.0
         self._pending: dict[str, list[tuple[float, float]]] = defaultdict(list)
         self._signals_sent_s = -np.inf
@@ -201,9 +201,9 @@ class FlightView:
         if not self.enabled:
             return
         keyframes, logged_s = self._map_logged
-        if len(slam_map.keyframes) == keyframes or t_s - logged_s < MAP_PERIOD_S:
+        if slam_map.keyframes_added == keyframes or t_s - logged_s < MAP_PERIOD_S:
             return
-        self._map_logged = (len(slam_map.keyframes), t_s)
+        self._map_logged = (slam_map.keyframes_added, t_s)
         self._at(t_s)
         points = slam_map.points_m[slam_map.alive].astype(np.float32)
         self.rec.log("world/map", rr.Points3D(points, colors=[MAP_RGB], radii=0.004))

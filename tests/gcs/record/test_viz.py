@@ -34,6 +34,7 @@ def a_map(n_keyframes: int, n_points: int) -> SlamMap:
     m.alive = np.ones(n_points, bool)
     m.alive[0] = False  # a culled point is not drawn
     m.keyframes = [None] * n_keyframes  # type: ignore[list-item]
+    m.keyframes_added = n_keyframes
     return m
 
 
