@@ -75,6 +75,7 @@ def links_command(
     out: Annotated[Path, typer.Option(help="results directory")] = Path("runs/links"),
     hold: Annotated[float, typer.Option(help="hold at the low reference [s]")] = 16.0,
     seed: Annotated[int, typer.Option(help="seed")] = 1,
+    seeds: Annotated[int, typer.Option(help="fly seeds seed .. seed+seeds-1 on every link")] = 1,
     link: Annotated[
         list[str] | None, typer.Option(help="direct | router | serial (repeatable; default all)")
     ] = None,
@@ -96,7 +97,7 @@ def links_command(
         "preflight.stream_hold_s": 0.0,  # the router is told --streamrate=-1
     }
     settings = settings_or_exit(console, config, overrides)
-    records = run_links(settings, out, seed, chosen)
+    records = run_links(settings, out, seed, chosen, seeds)
     console.print(markdown(records), markup=False, highlight=False)
 
 

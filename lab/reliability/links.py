@@ -10,7 +10,9 @@ autopilot's link, docs/links.md). Links:
 - ``serial``: a 921600-baud line (two pty pairs joined at the UART's pace, ``uart_wire``).
 
 Each row: packets lost (sequence gaps of the vehicle's packets), setpoint latency p50 / p95
-(frame complete -> setpoint sent), RMSE of the hold, and whether it landed.
+(frame complete -> setpoint sent), RMSE of the hold, and whether it landed. With several seeds
+every link flies each of them (interleaved, so machine load hits all links alike) and a last
+table gives each link's mean RMSE over the flights that completed their hold, against direct.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from lab.links.uart_wire import UartWire
 
 LINKS = ("direct", "router", "serial")
 SERIAL_BAUD = 921600
-COLUMNS = ("link", "packets lost", "latency p50 / p95 [ms]", "RMSE [m]", "landed", "note")
+COLUMNS = ("link", "seed", "packets lost", "latency p50 / p95 [ms]", "RMSE [m]", "landed", "note")
 
 
 def _free_port(kind: int = socket.SOCK_DGRAM) -> int:
@@ -95,6 +97,12 @@ def fly_link(settings: Settings, link: str, out: Path, seed: int) -> dict[str, A
     return {"link": link, **result}
 
 
+def completed_hold(r: dict[str, Any]) -> bool:
+    """Flew its whole hold (not landed early by the guard) and landed."""
+    events = r.get("events") or []
+    return bool(r.get("landed")) and not any("safety guard lands" in e for e in events)
+
+
 def row(r: dict[str, Any]) -> list[str]:
     def num(key: str, spec: str) -> str:
         value = r.get(key)
@@ -105,6 +113,7 @@ def row(r: dict[str, Any]) -> list[str]:
     note = r.get("skipped") or r.get("error") or guard
     return [
         r["link"],
+        str(r.get("seed", "")),
         num("link_lost_packets", "d"),
         f"{num('median_latency_ms', '.1f')} / {num('p95_latency_ms', '.1f')}",
         num("rmse", ".4f"),
@@ -113,21 +122,40 @@ def row(r: dict[str, Any]) -> list[str]:
     ]
 
 
-def markdown(records: list[dict[str, Any]]) -> str:
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(row(r)) + " |" for r in records]
+def mean_rmse_table(records: list[dict[str, Any]]) -> str:
+    """Per link: flights that completed their hold, their mean RMSE, and its ratio to
+    direct's (the same seeds)."""
+    means: dict[str, tuple[int, float]] = {}
+    for link in dict.fromkeys(r["link"] for r in records):
+        done = [r["rmse"] for r in records if r["link"] == link and completed_hold(r)]
+        done = [v for v in done if v is not None]
+        means[link] = (len(done), sum(done) / len(done) if done else float("nan"))
+    base = means.get("direct", (0, float("nan")))[1]
+    lines = ["| link | flights completed | mean RMSE [m] | vs direct |", "|---|---|---|---|"]
+    for link, (n, mean) in means.items():
+        lines.append(f"| {link} | {n} | {mean:.4f} | {mean / base - 1.0:+.1%} |")
     return "\n".join(lines) + "\n"
 
 
-def run_links(settings: Settings, out: Path, seed: int, links: list[str]) -> list[dict[str, Any]]:
-    """Fly ``links`` one after the other; results.md / results.json in ``out``."""
+def markdown(records: list[dict[str, Any]]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(row(r)) + " |" for r in records]
+    return "\n".join(lines) + "\n\n" + mean_rmse_table(records)
+
+
+def run_links(
+    settings: Settings, out: Path, seed: int, links: list[str], seeds: int = 1
+) -> list[dict[str, Any]]:
+    """Fly ``links`` for seeds ``seed`` .. ``seed + seeds - 1`` (links interleaved per seed);
+    results.md / results.json in ``out``."""
     records = []
-    for link in links:
-        if link == "router" and not HAVE_MAVPROXY:
-            records.append({"link": link, "skipped": MISSING})
-            continue
-        records.append(fly_link(settings, link, out, seed))
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "results.md").write_text(markdown(records), encoding="utf-8")
+    for s in range(seed, seed + seeds):
+        for link in links:
+            if link == "router" and not HAVE_MAVPROXY:
+                records.append({"link": link, "seed": s, "skipped": MISSING})
+                continue
+            records.append(fly_link(settings, link, out / f"seed{s}", s))
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "results.md").write_text(markdown(records), encoding="utf-8")
     (out / "results.json").write_text(json.dumps(records, indent=2, default=str), "utf-8")
     return records
