@@ -1,9 +1,10 @@
-"""``gcs fly`` through MAVProxy 1.8.75 as the router between the vehicle and the ground
-station (``mavproxy.py --master=tcp:... --out=udp:...``), the set-up of issue 25, in real time
-on loopback; the camera comes straight from the vehicle as RTP (docs/links.md: images do not go
-through the router). MAVProxy's default ``--streamrate 4`` cuts the streams to 4 Hz: preflight
-refuses with the measured rates; with ``--streamrate=-1`` it flies and lands. Skipped without
-MAVProxy (the optional GPL-3 ``mavproxy`` extra)."""
+"""``gcs fly`` through MAVProxy 1.8.75 as the router between the vehicle (ArduPilot and PX4
+personalities) and the ground station (``mavproxy.py --master=tcp:... --out=udp:...``), the
+set-up of issue 25, in real time on loopback; the camera comes straight from the vehicle as RTP
+(docs/links.md: images do not go through the router). MAVProxy's default ``--streamrate 4``
+cuts ArduPilot's streams to 4 Hz: preflight refuses with the measured rates; with
+``--streamrate=-1`` it flies and lands. Skipped without MAVProxy (the optional GPL-3
+``mavproxy`` extra)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,9 @@ from tests.support.ports import free_port
 pytestmark = [pytest.mark.skipif(not HAVE_MAVPROXY, reason=MISSING), pytest.mark.slow]
 
 
-def fly_through_mavproxy(tmp: Path, *mavproxy_args: str, arm: bool = True) -> dict[str, Any]:
+def fly_through_mavproxy(
+    tmp: Path, *mavproxy_args: str, arm: bool = True, personality: str = "ardupilot"
+) -> dict[str, Any]:
     settings = load_settings(
         overrides={
             "rerun.mode": "off",
@@ -47,7 +50,7 @@ def fly_through_mavproxy(tmp: Path, *mavproxy_args: str, arm: bool = True) -> di
     config = tmp / "vehicle.yaml"
     config.write_text(yaml.safe_dump(vehicle), encoding="utf-8")
     sitl = start_sitl(
-        "ardupilot", [f"tcpin://127.0.0.1:{master}"], tmp / "sitl.log",
+        personality, [f"tcpin://127.0.0.1:{master}"], tmp / "sitl.log",
         "--config", str(config), "--seed", "1",
     )  # fmt: skip
     router = None
@@ -86,4 +89,16 @@ def test_mavproxy_streamrate_minus_one_flies_and_lands(tmp_path: Path) -> None:
     assert result["preflight"]["low_streams"] == {}
     assert result["preflight"]["obtained_hz"]["ATTITUDE"] > 40.0
     print("through MAVProxy: rmse", result["rmse"], "latency", result["median_latency_ms"],
+          "lost", result["link_lost_packets"], "changes", result["stream_changes"])  # fmt: skip
+
+
+def test_mavproxy_streamrate_minus_one_flies_and_lands_px4(tmp_path: Path) -> None:
+    """The PX4 personality through the router: PX4 streams what it streams (MAVProxy's
+    REQUEST_DATA_STREAM is ArduPilot's), the bridge's SET_MESSAGE_INTERVAL passes through."""
+    result = fly_through_mavproxy(tmp_path, "--streamrate=-1", personality="px4")
+    assert result.get("error") is None, result.get("error")
+    assert result["landed"] is True, result["events"]
+    assert result["preflight"]["low_streams"] == {}
+    assert result["preflight"]["obtained_hz"]["ATTITUDE"] > 40.0
+    print("PX4 through MAVProxy: rmse", result["rmse"], "latency", result["median_latency_ms"],
           "lost", result["link_lost_packets"], "changes", result["stream_changes"])  # fmt: skip
