@@ -213,7 +213,8 @@ class RerunSettings(Strict):
 
 class RecordSettings(Strict):
     """Where runs go, and where their camera frames are recorded: ``tlog`` = the image
-    stream's packets inside the .tlog (as received, ~2x the JPEG bytes); ``side_file`` = the
+    stream's packets inside the .tlog (as received, with parity and framing: ~1.7x the JPEG
+    bytes); ``side_file`` = the
     processed frames' JPEGs in ``flight.mjpeg`` beside it, the .tlog pointing to each
     (gcs.record.frame_file); ``gcs replay`` is exact either way."""
 

@@ -7,8 +7,9 @@ video source's frame JPEG-encoded as in the .tlog mode), readable by any MJPEG t
 (``ffmpeg -f mjpeg -i flight.mjpeg``). The .tlog points to each frame with a note
 (:meth:`gcs.record.tlog_notes.TlogNotes.frame_jpeg`: its time, number, offset and length)
 and carries no DATA_TRANSMISSION_HANDSHAKE / ENCAPSULATED_DATA of the camera: without the
-FEC parity, the repeated headers and the 24 bytes of framing per 253-byte chunk the frames
-take about half the bytes (docs/reliability.md). CAMERA_TRIGGER stays in the .tlog.
+FEC parity, the repeated headers and the 27 bytes of framing per 253-byte chunk the whole
+recording takes 0.63x the bytes at the default camera (10.1 instead of 16.1 MB per simulated
+minute, docs/reliability.md). CAMERA_TRIGGER stays in the .tlog.
 """
 
 from __future__ import annotations
