@@ -5,6 +5,7 @@ GCS's .tlog (frames that arrived complete, ground-truth descent speed)."""
 from __future__ import annotations
 
 import math
+from array import array
 import re
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -24,9 +25,10 @@ _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\
 
 @dataclass
 class SetpointGaps:
-    """A proxy observer: delivery times [proxy s] of velocity setpoints to the vehicle."""
+    """A proxy observer: delivery times [proxy s] of velocity setpoints to the vehicle
+    (8 bytes each: a soak's instrument must not grow the memory it measures)."""
 
-    times_s: list[float] = field(default_factory=list)
+    times_s: array[float] = field(default_factory=lambda: array("d"))
 
     def __call__(self, direction: str, datagram: bytes, t_s: float) -> None:
         if direction == TO_VEHICLE and message_id(datagram) == SETPOINT_ID:

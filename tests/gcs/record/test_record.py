@@ -120,3 +120,16 @@ def test_vision_step_record_feeds_the_csv_row_report_row_and_signals() -> None:
     untruthful = dataclasses.replace(rec, truth_pos_m=None, truth_vz_m_s=None)
     assert untruthful.flight_log_row()["truth_z"] is None
     assert untruthful.report_row()["truth_y"] is None
+
+
+def test_columns_beyond_the_memory_budget_go_to_a_file_and_read_back_whole() -> None:
+    cols = Columns(("t", "z"), spill_rows=100)
+    for i in range(1050):
+        cols.append({"t": i * 0.1, "z": None if i % 3 == 0 else float(i)})
+    assert len(cols) == 1050
+    assert cols.nbytes == 50 * 2 * 8  # only the rows since the last block stay in memory
+    t, z = cols.column("t"), cols.column("z")
+    np.testing.assert_array_equal(t, np.arange(1050) * 0.1)
+    assert np.isnan(z[::3]).all() and (z[1::3] == np.arange(1, 1050, 3)).all()
+    cols.append({"t": 105.0, "z": 1.0})
+    assert cols.column("t")[-1] == 105.0 and len(cols.column("z")) == 1051
