@@ -5,8 +5,8 @@ GCS's .tlog (frames that arrived complete, ground-truth descent speed)."""
 from __future__ import annotations
 
 import math
-from array import array
 import re
+from array import array
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
