@@ -20,6 +20,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import math
 import socket
 import subprocess
 import sys
@@ -27,6 +28,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from core.settings import Settings
@@ -123,17 +125,19 @@ def row(r: dict[str, Any]) -> list[str]:
 
 
 def mean_rmse_table(records: list[dict[str, Any]]) -> str:
-    """Per link: flights that completed their hold, their mean RMSE, and its ratio to
-    direct's (the same seeds)."""
-    means: dict[str, tuple[int, float]] = {}
-    for link in dict.fromkeys(r["link"] for r in records):
-        done = [r["rmse"] for r in records if r["link"] == link and completed_hold(r)]
-        done = [v for v in done if v is not None]
-        means[link] = (len(done), sum(done) / len(done) if done else float("nan"))
-    base = means.get("direct", (0, float("nan")))[1]
-    lines = ["| link | flights completed | mean RMSE [m] | vs direct |", "|---|---|---|---|"]
-    for link, (n, mean) in means.items():
-        lines.append(f"| {link} | {n} | {mean:.4f} | {mean / base - 1.0:+.1%} |")
+    """Per link: its mean RMSE over the seeds every link flew through its hold (paired, so
+    a seed one link lost to load does not weigh on the others), and the ratio to direct's."""
+    flown = [r for r in records if "skipped" not in r]
+    links = list(dict.fromkeys(r["link"] for r in flown))
+    done = {(r["link"], r["seed"]): r["rmse"] for r in flown if completed_hold(r)}
+    seeds = [s for s in dict.fromkeys(r["seed"] for r in flown)
+             if all(done.get((link, s)) is not None for link in links)]  # fmt: skip
+    means = {link: float(np.mean([done[(link, s)] for s in seeds])) if seeds else math.nan
+             for link in links}  # fmt: skip
+    base = means.get("direct", math.nan)
+    lines = [f"Seeds every link completed: {', '.join(map(str, seeds)) or 'none'}", ""]
+    lines += ["| link | mean RMSE [m] | vs direct |", "|---|---|---|"]
+    lines += [f"| {link} | {m:.4f} | {m / base - 1.0:+.1%} |" for link, m in means.items()]
     return "\n".join(lines) + "\n"
 
 
