@@ -230,4 +230,4 @@ rerun:
 
 record:
   directory: runs
-  images: tlog                # tlog (image packets in the .tlog) | side_file (JPEGs in flight.mjpeg: 0.63x the bytes)
+  images: tlog                # tlog (image packets in the .tlog) | side_file (JPEGs in flight.mjpeg: 0.64x the bytes)

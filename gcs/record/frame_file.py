@@ -8,7 +8,7 @@ video source's frame JPEG-encoded as in the .tlog mode), readable by any MJPEG t
 (:meth:`gcs.record.tlog_notes.TlogNotes.frame_jpeg`: its time, number, offset and length)
 and carries no DATA_TRANSMISSION_HANDSHAKE / ENCAPSULATED_DATA of the camera: without the
 FEC parity, the repeated headers and the 27 bytes of framing per 253-byte chunk the whole
-recording takes 0.63x the bytes at the default camera (10.1 instead of 16.1 MB per simulated
+recording takes 0.64x the bytes at the default camera (10.3 instead of 16.1 MB per simulated
 minute, docs/reliability.md). CAMERA_TRIGGER stays in the .tlog.
 """
 
