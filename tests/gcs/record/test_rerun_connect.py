@@ -5,7 +5,9 @@ loopback; the test reopens what it saved."""
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -53,6 +55,7 @@ def test_a_flight_view_streams_to_a_remote_rerun_server(tmp_path: Path) -> None:
     server = subprocess.Popen(
         [RERUN, "--port", str(port), "--save", str(saved)],
         stdout=(tmp_path / "rerun.log").open("wb"), stderr=subprocess.STDOUT,
+        start_new_session=True,  # the rerun script runs the viewer binary as its child
     )  # fmt: skip
     try:
         assert _listening(port, 20), (tmp_path / "rerun.log").read_text()[-1000:]
@@ -67,7 +70,7 @@ def test_a_flight_view_streams_to_a_remote_rerun_server(tmp_path: Path) -> None:
         view.close()
         found = _received(saved, 20)
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)  # the script and the binary it started
         server.wait(10)
     assert "TextLog" in found.get("/events", set()), found
     assert any("Scalars" in kinds for kinds in found.values()), found
