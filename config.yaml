@@ -150,6 +150,8 @@ link:
   own_component: 190
   heartbeat_timeout_s: 5.0
   signing_key_hex: null
+  signing_key_file: null      # MAVLink 2 signing key in a file (64 hex digits), never logged or recorded
+  signing_setup: false        # true: give the vehicle the key at connect (SETUP_SIGNING, disarmed only)
   camera_components: [100, 101]   # components of the vehicle's system whose image stream is taken
 
 slam:
@@ -170,6 +172,7 @@ slam:
   keyframe_inlier_ratio: 0.6
   min_parallax_deg: 1.0
   refine_window: 5
+  max_keyframes: 50           # keyframe budget: the most redundant one is forgotten beyond it (flat memory)
   tilt_prior_deg: 0.5
 
 detector:
@@ -229,3 +232,4 @@ rerun:
 
 record:
   directory: runs
+  images: tlog                # tlog (image packets in the .tlog) | side_file (JPEGs in flight.mjpeg: 0.64x the bytes)

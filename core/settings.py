@@ -44,10 +44,28 @@ class LinkSettings(Strict):
     own_component: int = Field(190, ge=1, le=255)
     heartbeat_timeout_s: float = Field(5.0, gt=0.0)
     signing_key_hex: str | None = None
+    signing_key_file: str | None = Field(
+        None,
+        description="file holding the MAVLink 2 signing key (64 hex digits; read at connect, "
+        "never logged or recorded); instead of signing_key_hex",
+    )
+    signing_setup: bool = Field(
+        False,
+        description="at connect, give the vehicle the key (SETUP_SIGNING, disarmed only), "
+        "then expect its packets signed with it; False: the vehicle must have it already",
+    )
     camera_components: list[int] = Field(
         default_factory=lambda: [SLAM_CAMERA_COMPONENT, FRONT_CAMERA_COMPONENT],
         description="components of the target system whose image-protocol messages are taken",
     )
+
+    @model_validator(mode="after")
+    def _one_key(self) -> LinkSettings:
+        if self.signing_key_hex is not None and self.signing_key_file is not None:
+            raise ValueError("give signing_key_hex or signing_key_file, not both")
+        if self.signing_setup and self.signing_key_hex is None and self.signing_key_file is None:
+            raise ValueError("signing_setup needs a key (signing_key_file)")
+        return self
 
 
 class SlamSettings(Strict):
@@ -91,6 +109,13 @@ class SlamSettings(Strict):
         "decides which points pass, and the ones that pass are biased near",
     )
     refine_window: int = Field(5, ge=2)
+    max_keyframes: int = Field(
+        50,
+        ge=12,
+        description="the map's keyframe budget: beyond it the keyframe closest to another one "
+        "(never the first, nor the newest refine/partner window) is forgotten and dead points "
+        "dropped, so a long hover's memory stays flat",
+    )
     tilt_prior_deg: float = Field(0.5, ge=0.0, description="IMU roll/pitch 1-sigma; 0 = off")
 
 
@@ -187,7 +212,14 @@ class RerunSettings(Strict):
 
 
 class RecordSettings(Strict):
+    """Where runs go, and where their camera frames are recorded: ``tlog`` = the image
+    stream's packets inside the .tlog (as received, with parity and framing: ~1.7x the JPEG
+    bytes); ``side_file`` = the
+    processed frames' JPEGs in ``flight.mjpeg`` beside it, the .tlog pointing to each
+    (gcs.record.frame_file); ``gcs replay`` is exact either way."""
+
     directory: str = "runs"
+    images: Literal["tlog", "side_file"] = "tlog"
 
 
 FRONT_CAMERA_DEFAULTS = CameraSettings(

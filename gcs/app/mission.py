@@ -11,6 +11,7 @@ the SITL); the flight plan is relative to the SLAM initialisation.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
 import time
 from collections.abc import AsyncIterator, Callable
@@ -22,6 +23,7 @@ from gcs.app.flight_data import FlightLog, FrameInputs, Plan, slam_camera_compon
 from gcs.app.frame_ack import FrameAck
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
+from gcs.app.heap_trim import trim_heap_periodically
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.slam_scale import ScaleHeight, scale_height
@@ -32,7 +34,7 @@ from gcs.control.outer_loop import OuterLoopStep
 from gcs.control.safety import GuardAction, GuardedCommand
 from gcs.control.table_pass_laws import VisionGate
 from gcs.frames.frame import Frame
-from gcs.link.api import HOLD, CommandTimeout, LandedState, Vehicle
+from gcs.link.api import HOLD, CommandTimeout, Vehicle
 from gcs.record.flight_log import FlightLogWriter
 from gcs.record.tlog_notes import TlogNotes
 from gcs.slam.slam import MetricMonoSlam
@@ -178,6 +180,7 @@ class Mission:
             else self.pump.from_source(self.frames)
         )
         self._tasks.append(asyncio.create_task(feed))
+        self._tasks.append(asyncio.create_task(trim_heap_periodically()))  # flat memory
         if self.front is not None:
             self._tasks.append(asyncio.create_task(self.front.run(self._wall(1.0))))
         try:
@@ -383,12 +386,12 @@ class Mission:
 
     def _frame_note(self, frame: Frame, inputs: FrameInputs) -> None:
         """The .tlog record (for replay) of which frame was processed with which inputs,
-        written after the frame's setpoint; frames of a video source are recorded too (the
-        MAVLink image stream is in the .tlog already)."""
+        written after the frame's setpoint; its pixels too where the .tlog does not have
+        them (a video source's frame, or every frame into the side file)."""
         if self.notes is None:
             return
-        if self.frames is not None:
-            self.notes.frame_image(frame.t_s, frame.seq, frame.image)
+        jpeg = frame.jpeg if self.frames is None else None  # a video frame: encode it
+        self.notes.frame(frame.t_s, frame.seq, frame.image, jpeg)
         i = inputs
         self.notes.frame_taken(
             frame.t_s,
@@ -408,7 +411,8 @@ class Mission:
         """Stop offboard and land; waits for the landed state (never raises). A land command
         that is not acknowledged (the link is down) is sent again until ``land_timeout_s``:
         giving up after one command's retries would leave the vehicle hovering in GUIDED /
-        OFFBOARD with nobody commanding it (found by a 10 s link loss on ArduCopter)."""
+        OFFBOARD with nobody commanding it (found by a 10 s link loss on ArduCopter). A land
+        that fails leaves the vehicle to its own failsafe, watched in telemetry."""
         self.phase = "landing"
         deadline = time.monotonic() + self._wall(self.plan.land_timeout_s)
         try:
@@ -417,20 +421,31 @@ class Mission:
                     await self.vehicle.action.land()
                     break
                 except CommandTimeout as err:
-                    if self.live.landed is LandedState.ON_GROUND or time.monotonic() > deadline:
+                    if self.live.on_the_ground or time.monotonic() > deadline:
                         raise
                     self._event(f"land command not acknowledged, sending again ({err})", "WARN")
             self._event("landing")
             await self._wait_for(
-                "landed state",
-                lambda: self.live.landed is LandedState.ON_GROUND,
-                self.plan.land_timeout_s,
+                "landed state", lambda: self.live.on_the_ground, self.plan.land_timeout_s
             )
-            self.log.landed = True
+            self.log.landed, self.log.landed_by = True, "gcs"
             self._event("landed")
         except Exception as err:  # a failed landing is reported, never hides the flight data
-            if self.live.landed is LandedState.ON_GROUND:  # e.g. its own failsafe landed it
-                self.log.landed = True
-                self._event(f"on the ground (land command: {err})", "WARN")
-            else:
-                self._event(f"landing not confirmed: {err}", "ERROR")
+            await self._watch_own_landing(err)
+
+    async def _watch_own_landing(self, err: Exception) -> None:
+        """After a failed land: stop the setpoint stream (the vehicle's offboard-loss
+        failsafe takes over) and watch its telemetry for ``land_timeout_s``: the summary
+        says what the vehicle did (on the ground: EXTENDED_SYS_STATE ON_GROUND or disarmed)."""
+        self._event(f"landing failed ({err}); watching for the vehicle's own landing", "WARN")
+        with contextlib.suppress(Exception):
+            await self.vehicle.offboard.halt()
+        deadline = time.monotonic() + self._wall(self.plan.land_timeout_s)
+        while not self.live.on_the_ground and time.monotonic() < deadline:
+            self._status()
+            await asyncio.sleep(self._wall(0.05))
+        if self.live.on_the_ground:
+            self.log.landed, self.log.landed_by = True, "vehicle"
+            self._event(f"on the ground, landed by the vehicle itself ({err})", "WARN")
+        else:
+            self._event(f"landing not confirmed: {err}", "ERROR")

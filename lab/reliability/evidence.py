@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import re
+from array import array
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -13,9 +14,10 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
+from core.mavlink.encodings import packet_message_id as message_id
 from gcs.frames.reassembler import FrameReassembler
+from gcs.record.tlog_notes import FRAME_JPEG_NOTE
 from lab.chaos.proxy import TO_VEHICLE
-from lab.chaos.spec import message_id
 
 SETPOINT_ID = mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
 _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\d.]+) (.*)$")
@@ -23,9 +25,10 @@ _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\
 
 @dataclass
 class SetpointGaps:
-    """A proxy observer: delivery times [proxy s] of velocity setpoints to the vehicle."""
+    """A proxy observer: delivery times [proxy s] of velocity setpoints to the vehicle
+    (8 bytes each: a soak's instrument must not grow the memory it measures)."""
 
-    times_s: list[float] = field(default_factory=list)
+    times_s: array[float] = field(default_factory=lambda: array("d"))
 
     def __call__(self, direction: str, datagram: bytes, t_s: float) -> None:
         if direction == TO_VEHICLE and message_id(datagram) == SETPOINT_ID:
@@ -80,7 +83,8 @@ class TlogEvidence:
 
 
 def read_tlog(path: Path) -> TlogEvidence:
-    """Reassemble the frames recorded in a .tlog and read the ground-truth descent."""
+    """Reassemble the frames recorded in a .tlog (or count its pointers to the side file's:
+    ``record.images: side_file``, the processed frames) and read the ground-truth descent."""
     from pymavlink import mavutil
 
     if not path.is_file() or path.stat().st_size == 0:
@@ -92,7 +96,7 @@ def read_tlog(path: Path) -> TlogEvidence:
     home_alt_m: float | None = None
     last_alt_m: float | None = None
     types = ["CAMERA_TRIGGER", "DATA_TRANSMISSION_HANDSHAKE", "ENCAPSULATED_DATA"]
-    types += ["SIM_STATE", "HOME_POSITION"]
+    types += ["SIM_STATE", "HOME_POSITION", "DEBUG_FLOAT_ARRAY"]
     try:
         while (msg := conn.recv_match(type=types)) is not None:
             packets += 1
@@ -104,6 +108,8 @@ def read_tlog(path: Path) -> TlogEvidence:
                     descent = max(descent, float(msg.vd))
             elif kind == "HOME_POSITION":
                 home_alt_m = msg.altitude * 1e-3
+            elif kind == "DEBUG_FLOAT_ARRAY":
+                completed += str(msg.name).rstrip("\x00") == FRAME_JPEG_NOTE  # side file
             elif frames.feed(msg) is not None:
                 completed += 1
     finally:
