@@ -26,6 +26,7 @@ from mavsdk.asyncio import Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
+from mavsdk.asyncio.system import System
 from mavsdk.autopilot import Autopilot as MavsdkAutopilot
 from mavsdk.logging import LogLevel, log_subscribe
 from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
@@ -66,6 +67,23 @@ def _route_mavsdk_log(level: LogLevel, message: str, file: str | None, line: int
     _LOG.log(_LOG_LEVELS.get(level, logging.INFO), "%s (%s:%d)", message, file, line)
     return True
 
+
+
+AUTOPILOT_KIND_WAIT_S = 2.5
+"""How long [s] to look for the autopilot's kind: over two 1 Hz heartbeat periods."""
+
+
+async def _autopilot_kind(system: System) -> MavsdkAutopilot:
+    """The system's autopilot kind. mavsdk takes it from the newest heartbeat of any of its
+    components, so a camera's (MAV_AUTOPILOT_INVALID) makes it GENERIC until the autopilot's
+    next one: look again until PX4 or ArduPilot shows, for ``AUTOPILOT_KIND_WAIT_S``."""
+    loop = asyncio.get_running_loop()
+    end_s = loop.time() + AUTOPILOT_KIND_WAIT_S
+    kind = await system.autopilot_type()
+    while kind not in (MavsdkAutopilot.PX4, MavsdkAutopilot.ARDUPILOT) and loop.time() < end_s:
+        await asyncio.sleep(0.05)
+        kind = await system.autopilot_type()
+    return kind
 
 class MavsdkVehicle:
     """A connected PX4 vehicle over mavsdk."""
@@ -226,7 +244,7 @@ class MavsdkVehicle:
                     f"within {s.heartbeat_timeout_s:.1f} s (mavsdk); "
                     f"saw heartbeats from system {sysid} only"
                 )
-            kind = await system.autopilot_type()
+            kind = await _autopilot_kind(system)
             if kind != MavsdkAutopilot.PX4:
                 raise LinkError(
                     f"{url}: the mavsdk backend flies PX4 only, the vehicle is "
