@@ -3,8 +3,8 @@
 A long flight's resident memory crept up ~0.28 MB per simulated minute with no Python
 container growing (docs/reliability.md, the soak): freed native allocations (OpenCV's ORB,
 JPEG decoding, numpy temporaries) kept by glibc's allocator. ``malloc_trim(0)`` every
-:data:`TRIM_PERIOD_S` returns them: the soak's memory was then flat within 0.5 MB after
-warm-up. A no-op where the C library has no ``malloc_trim`` (not glibc).
+:data:`TRIM_PERIOD_S` returns them: in the 12-minute soak the fitted growth fell to 0.16-0.17
+MB per simulated minute. A no-op where the C library has no ``malloc_trim`` (not glibc).
 """
 
 from __future__ import annotations
