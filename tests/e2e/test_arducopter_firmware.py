@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests.support.isolated import last_json, run_isolated
 
 FIRMWARE = os.environ.get("GEBRIDGE_ARDUCOPTER")
 pytestmark = [
@@ -22,12 +22,7 @@ pytestmark = [
 
 def test_firmware_takes_off_hovers_with_matching_thrust_and_lands() -> None:
     probe = Path(__file__).with_name("arducopter_probe.py")
-    script = 'ip link set lo up && exec "$@"'
-    done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", script, "bash", sys.executable, str(probe)],
-        capture_output=True, text=True, timeout=1200, cwd=probe.parents[2],
-    )  # fmt: skip
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result = last_json(run_isolated([sys.executable, str(probe)], 1200))
     assert "error" not in result, result
     assert result["hover_z_ned_m"] == pytest.approx(-0.5, abs=0.15)
     # The firmware's linearised throttle is the physical thrust fraction when the motor model

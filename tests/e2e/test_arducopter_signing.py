@@ -8,14 +8,14 @@ the unsigned client talks to SERIAL1 (tcp:5762)."""
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
+
+from tests.support.isolated import last_json, run_isolated
 
 FIRMWARE = os.environ.get("GEBRIDGE_ARDUCOPTER")
 pytestmark = [
@@ -31,13 +31,9 @@ ARM, SET_MODE, REQUEST_MESSAGE, ACCEPTED = 400, 176, 512, 0
 @pytest.fixture(scope="module")
 def probe() -> dict[str, Any]:
     script = Path(__file__).with_name("arducopter_signing_probe.py")
-    done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash",
-         sys.executable, str(script)],
-        capture_output=True, text=True, timeout=900, cwd=script.parents[2],
-    )  # fmt: skip
+    done = run_isolated([sys.executable, str(script)], 900)
     assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return last_json(done)
 
 
 def test_the_bridge_sets_up_signing_flies_signed_and_lands(probe: dict[str, Any]) -> None:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests.support.isolated import last_json, run_isolated
 
 FIRMWARE = os.environ.get("GEBRIDGE_PX4")
 pytestmark = [
@@ -20,13 +21,7 @@ pytestmark = [
 
 def probe(speed: float) -> dict:
     script = Path(__file__).with_name("px4_probe.py")
-    done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash",
-         sys.executable, str(script)],
-        capture_output=True, text=True, timeout=400, cwd=script.parents[2],
-        env={**os.environ, "PROBE_SPEED": str(speed)},
-    )  # fmt: skip
-    return dict(json.loads(done.stdout.strip().splitlines()[-1]))
+    return last_json(run_isolated([sys.executable, str(script)], 400, {"PROBE_SPEED": str(speed)}))
 
 
 def test_px4_flies_offboard_velocity_hovers_with_matching_thrust_and_lands() -> None:
@@ -73,10 +68,7 @@ def test_gcs_fly_firmware_px4_flies_pd_and_inner_model_offboard_and_lands(
            "--firmware", "px4", "--controller", "pd", "--controller", "inner_model",
            "--seed", "1", "--rerun", "off", "--backend", backend,
            "--json", str(run_json)]  # fmt: skip
-    done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", *gcs],
-        capture_output=True, text=True, timeout=900, cwd=root,
-    )  # fmt: skip
+    done = run_isolated(gcs, 900)
     assert run_json.is_file(), done.stdout[-2000:] + done.stderr[-2000:]
     runs = json.loads(run_json.read_text())["runs"]
     assert [r["controller"] for r in runs] == ["pd", "inner_model"]
@@ -94,12 +86,7 @@ def test_mavsdk_examples_run_against_real_px4() -> None:
     from core.settings import load_settings
 
     script = Path(__file__).with_name("px4_mavsdk_examples.py")
-    done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash",
-         sys.executable, str(script)],
-        capture_output=True, text=True, timeout=600, cwd=script.parents[2],
-    )  # fmt: skip
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result = last_json(run_isolated([sys.executable, str(script)], 600))
     assert "error" not in result, result
     tel, tko, off = result["telemetry"], result["takeoff_and_land"], result["offboard_velocity"]
     home = load_settings().autopilot
