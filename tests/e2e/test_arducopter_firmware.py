@@ -2,22 +2,14 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
 import pytest
 
-from tests.support.isolated import last_json, run_isolated
+from tests.support.isolated import ARDUCOPTER_MARKS, last_json, run_isolated
 
-FIRMWARE = os.environ.get("GEBRIDGE_ARDUCOPTER")
-pytestmark = [
-    pytest.mark.e2e,
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        not FIRMWARE, reason="GEBRIDGE_ARDUCOPTER unset: path of a built arducopter SITL binary"
-    ),
-]
+pytestmark = ARDUCOPTER_MARKS
 
 
 def test_firmware_takes_off_hovers_with_matching_thrust_and_lands() -> None:

@@ -8,23 +8,15 @@ the unsigned client talks to SERIAL1 (tcp:5762)."""
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from tests.support.isolated import last_json, run_isolated
+from tests.support.isolated import ARDUCOPTER_MARKS, last_json, run_isolated
 
-FIRMWARE = os.environ.get("GEBRIDGE_ARDUCOPTER")
-pytestmark = [
-    pytest.mark.e2e,
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        not FIRMWARE, reason="GEBRIDGE_ARDUCOPTER unset: path of a built arducopter SITL binary"
-    ),
-]
+pytestmark = ARDUCOPTER_MARKS
 ARM, SET_MODE, REQUEST_MESSAGE, ACCEPTED = 400, 176, 512, 0
 
 

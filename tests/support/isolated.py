@@ -9,7 +9,19 @@ import subprocess
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import pytest
+
 from tests.support.paths import PROJECT_ROOT
+
+ARDUCOPTER_MARKS = [
+    pytest.mark.e2e,
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not os.environ.get("GEBRIDGE_ARDUCOPTER"),
+        reason="GEBRIDGE_ARDUCOPTER unset: path of a built arducopter SITL binary",
+    ),
+]
+"""The marks of a test module that flies real ArduCopter: skipped without its binary."""
 
 LOOPBACK_UP = 'ip link set lo up && exec "$@"'
 
