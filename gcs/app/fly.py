@@ -289,7 +289,8 @@ async def fly_once(
                 "precision": math.nan,
                 "recall": math.nan,
                 "slam_ate": math.nan,
-                "landed": False,
+                "armed": False,
+                "landed": None,  # it never flew: neither landed nor lost
                 "error": error,
                 "events": events + (mission.log.events if mission is not None else []),
                 "preflight": mission.log.preflight if mission is not None else None,

@@ -79,5 +79,5 @@ def test_a_wrong_key_is_refused_before_arming_with_the_reason(probe: dict[str, A
     assert "did not take the key given with SETUP_SIGNING" in w["b_setup"]["refused"]
     assert w["a_expected"] == {"connected": True, "bad_signature": 0}  # the right key works
     fly = w["gcs_fly"]
-    assert fly["rc"] != 0 and fly["armed"] is None and fly["landed"] is False, fly
+    assert fly["rc"] != 0 and fly["armed"] is False and fly["landed"] is None, fly
     assert "MAVLink signing refused" in fly["error"], fly

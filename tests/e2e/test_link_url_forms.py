@@ -108,7 +108,8 @@ def test_udpbcast_sends_to_the_address_then_to_whoever_answers() -> None:
 
 def test_summary_names_only_files_that_exist(tmp_path: Path) -> None:
     """No vehicle answers (rerun off): the run fails at connect, its summary.json still
-    written, naming the .tlog, CSV and gcs.log but no flight.rrd and no report.md."""
+    written, naming the .tlog, CSV and gcs.log but no flight.rrd and no report.md; it never
+    armed, so it neither landed nor was lost (``landed`` null)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -120,3 +121,4 @@ def test_summary_names_only_files_that_exist(tmp_path: Path) -> None:
     assert written["files"] and all(os.path.exists(p) for p in written["files"].values())
     assert "rrd" not in written["files"] and "report" not in written["files"]
     assert {"tlog", "csv", "log"} <= set(written["files"])
+    assert written["armed"] is False and written["landed"] is None, written
