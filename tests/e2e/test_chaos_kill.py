@@ -1,6 +1,8 @@
 """Data safety: SIGKILL of the GCS process in mid-flight leaves a readable flight CSV and .tlog
 up to the kill, and the SITL lands the vehicle by its own offboard-loss failsafe. Real
-processes on loopback UDP (the SITL at real time so that the GCS needs no speed factor)."""
+processes on loopback UDP, both with the paced test flights' settings
+(tests.support.flight_settings: sped up; the SITL stops waiting for the killed ground
+station's frame answers after 2 s)."""
 
 from __future__ import annotations
 
@@ -15,10 +17,10 @@ from pathlib import Path
 import pytest
 
 from core.flightlog.importers import import_tlog
-from core.settings import load_settings
 from gcs.app.builtin_sitl import BuiltinSitl, free_udp_port
 from lab.reliability.evidence import read_sitl_log
 from simgap.logs import load_log
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
 
@@ -29,8 +31,8 @@ GCS_SCRIPT = """
 import asyncio, sys
 from pathlib import Path
 from gcs.app.fly import FlyRequest, fly_once
-from core.settings import load_settings
-s = load_settings(overrides={"scenario.duration_s": 60.0, "rerun.mode": "off"})
+from tests.support.flight_settings import flight_settings
+s = flight_settings({"scenario.duration_s": 60.0})
 asyncio.run(fly_once(s, FlyRequest("ftc1", 3, url=sys.argv[1]), Path(sys.argv[2])))
 """
 
@@ -47,7 +49,7 @@ def _wait(condition, timeout_s: float, what: str) -> None:
 
 
 def test_sigkill_of_the_gcs_leaves_readable_logs_and_the_sitl_lands(tmp_path: Path):
-    settings = load_settings(overrides={"rerun.mode": "off"})
+    settings = flight_settings({"scenario.duration_s": 60.0})
     port = free_udp_port()
     sitl_dir, gcs_dir = tmp_path / "sitl", tmp_path / "gcs"
 
@@ -61,6 +63,7 @@ def test_sigkill_of_the_gcs_leaves_readable_logs_and_the_sitl_lands(tmp_path: Pa
         [sys.executable, "-c", GCS_SCRIPT, f"udpin://127.0.0.1:{port}", str(gcs_dir)],
         stdout=gcs_err,
         stderr=subprocess.STDOUT,
+        cwd=Path(__file__).resolve().parents[2],  # the repository: tests.support imports
     )
     try:
         csv = gcs_dir / "flight.csv"

@@ -17,8 +17,9 @@ import pytest
 import yaml
 from pymavlink import mavutil
 
-from core.settings import Settings, load_settings
+from core.settings import Settings
 from gcs.app.fly import FlyRequest, fly_once
+from tests.support.flight_settings import flight_settings
 from tests.support.ports import free_port
 
 pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subset
@@ -48,14 +49,7 @@ def start_vehicle(tmp: Path, settings: Settings, port: int, *extra: str) -> subp
 
 
 def fly_external(tmp: Path, vehicle: dict | None = None, *extra: str, arm: bool = True) -> dict:
-    settings = load_settings(
-        overrides={
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-            "preflight.health_timeout_s": 3.0,
-            **(vehicle or {}),
-        }
-    )
+    settings = flight_settings({"preflight.health_timeout_s": 3.0, **(vehicle or {})})
     port = free_port()
     proc = start_vehicle(tmp, settings, port, *extra)
     try:

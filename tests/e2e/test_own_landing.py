@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.link.api import CommandDenied
 from gcs.link.pymavlink.action import PymavlinkAction
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.slow
 MAV_LANDED_STATE_ON_GROUND = 1
@@ -43,13 +43,7 @@ def _tlog_end_state(path: Path) -> tuple[int | None, bool | None]:
 
 
 def test_a_refused_land_reports_the_vehicles_own_landing(tmp_path: Path) -> None:
-    settings = load_settings(
-        overrides={
-            "scenario.duration_s": 6.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-        }
-    )
+    settings = flight_settings({"scenario.duration_s": 6.0})
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(PymavlinkAction, "land", _refused_land)
         asyncio.run(fly_once(settings, FlyRequest("pd", 2, echo=False), tmp_path / "run"))

@@ -14,12 +14,12 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from core.settings import load_settings
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.record.frame_file import FRAME_FILE
 from gcs.record.tlog_notes import FRAME_JPEG_NOTE
 from gcs.replay.replay import ReplayError
 from gcs.replay.run import ReplayRequest, replay
+from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.slow
 
@@ -37,14 +37,7 @@ def _kinds(tlog: Path) -> Counter[str]:
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    settings = load_settings(
-        overrides={
-            "scenario.duration_s": 6.0,
-            "rerun.mode": "off",
-            "link.heartbeat_timeout_s": 30.0,
-            "record.images": "side_file",
-        }
-    )
+    settings = flight_settings({"scenario.duration_s": 6.0, "record.images": "side_file"})
     run_dir = tmp_path_factory.mktemp("side") / "run"
     asyncio.run(fly_once(settings, FlyRequest("pd", 5, echo=False), run_dir))
     return json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))

@@ -54,6 +54,7 @@ class TestPeer:
         self.custom_mode = 0
         self.params: dict[str, float] = {}
         self.received: Counter[str] = Counter()
+        self.newest: dict[str, Any] = {}  # the newest message of each type
         self.setpoints: list[tuple[float, Any]] = []
         self.commands: list[Any] = []
         self._lock = threading.Lock()
@@ -97,6 +98,7 @@ class TestPeer:
                 time.sleep(0.001)
                 continue
             self.received[msg.get_type()] += 1
+            self.newest[msg.get_type()] = msg
             self._handle(msg)
 
     def _handle(self, msg: Any) -> None:

@@ -1,4 +1,5 @@
-"""MavlinkDirect's JSON messages: their fields, and a JSON value as pymavlink takes it."""
+"""MavlinkDirect's JSON messages: their fields, a JSON value as pymavlink takes it, and a
+pymavlink message as MavlinkDirect sends it."""
 
 from __future__ import annotations
 
@@ -28,3 +29,22 @@ def wire_value(value: Any, field_type: str = "") -> Any:
     if value is None and field_type in FLOAT_TYPES:
         return math.nan
     return value
+
+
+def json_value(value: Any) -> Any:
+    """A pymavlink field value -> MavlinkDirect's JSON: bytes (char arrays) as text, NaN as
+    ``null`` (the inverse of :func:`wire_value`)."""
+    if isinstance(value, bytes):
+        return value.rstrip(b"\0").decode("latin-1")
+    if isinstance(value, list):
+        return [json_value(v) for v in value]
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def direct_message(msg: Any, target: tuple[int, int]) -> MavlinkMessage:
+    """A pymavlink message as MavlinkDirect sends it to ``target`` (system, component)."""
+    fields = {name: json_value(getattr(msg, name)) for name in msg.fieldnames}
+    return MavlinkMessage(msg.get_type(), 0, 0, target[0], target[1], json.dumps(fields))
+

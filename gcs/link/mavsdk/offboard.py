@@ -10,11 +10,16 @@ from collections.abc import Callable
 
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.plugins.offboard import OffboardError as MavsdkOffboardError
-from mavsdk.plugins.offboard import VelocityBodyYawspeed, VelocityNedYaw
+from mavsdk.plugins.offboard import OffboardResult, VelocityBodyYawspeed, VelocityNedYaw
 
 from core.mavlink.frames import flip, yaw_world_to_ned
 from gcs.link.api import HOLD, OffboardError, VelocitySetpoint
 from gcs.link.offboard_rules import OffboardService
+
+RESEND_S = 0.1
+"""Period of setting the first setpoint again during the warm-up [s, wall]."""
+START_ATTEMPTS = 2
+"""Starts tried when mavsdk had stopped resending just before (NO_SETPOINT_SET)."""
 
 
 class MavsdkOffboard(OffboardService):
@@ -57,14 +62,28 @@ class MavsdkOffboard(OffboardService):
         if self.is_active:
             return
         self._hold_yaw_rad, self.left_mode = self._yaw_rad(), None
-        await self._send(initial)  # mavsdk resends it at 20 Hz from now on
-        await asyncio.sleep(self._warmup_s)  # PX4 wants setpoints flowing before OFFBOARD
-        try:
-            await self._o.start()
-        except MavsdkOffboardError as err:
-            text = self._last_text()
-            said = f" (vehicle said: {text!r})" if text else ""
-            raise OffboardError(f"offboard start refused: {err.result.name}{said}") from None
+        # PX4 wants setpoints flowing before OFFBOARD, and mavsdk resends the newest one at
+        # 20 Hz - until a heartbeat shows another mode more than 3 s after its last start
+        # (mavsdk offboard_impl.cpp, process_heartbeat): then it stops, and start() says
+        # NO_SETPOINT_SET. So the setpoint is set again all through the warm-up, and once
+        # more for a start that met such a heartbeat.
+        loop = asyncio.get_running_loop()
+        warm_until = loop.time() + self._warmup_s
+        while loop.time() < warm_until:
+            await self._send(initial)
+            await asyncio.sleep(RESEND_S)
+        for attempt in range(START_ATTEMPTS):
+            await self._send(initial)
+            try:
+                await self._o.start()
+                break
+            except MavsdkOffboardError as err:
+                no_setpoint = err.result == OffboardResult.NO_SETPOINT_SET
+                if no_setpoint and attempt + 1 < START_ATTEMPTS:
+                    continue
+                text = self._last_text()
+                said = f" (vehicle said: {text!r})" if text else ""
+                raise OffboardError(f"offboard start refused: {err.result.name}{said}") from None
         self._renew()
         self._task = asyncio.get_running_loop().create_task(self._watch(), name="offboard-watch")
 

@@ -43,7 +43,7 @@ from gcs.link.connection import LinkError, LinkStats, NoHeartbeatError, PacketTa
 from gcs.link.images import ImageMessages
 from gcs.link.mavsdk.action import MavsdkAction
 from gcs.link.mavsdk.cameras import mavsdk_cameras
-from gcs.link.mavsdk.direct import json_fields, wire_value
+from gcs.link.mavsdk.direct import direct_message, json_fields, wire_value
 from gcs.link.mavsdk.offboard import MavsdkOffboard
 from gcs.link.mavsdk.setup import MavsdkSetup
 from gcs.link.mavsdk.telemetry import MavsdkTelemetry, Subscriptions, neutral_mode
@@ -99,7 +99,7 @@ class MavsdkVehicle:
     ) -> None:
         self.url = url
         self.autopilot = Autopilot.PX4
-        self._sdk, self._clock = sdk, clock
+        self._sdk, self._clock, self._target = sdk, clock, target
         self._loop = asyncio.get_running_loop()
         subs = Subscriptions(self._loop)
         self._telemetry_plugin = Telemetry(system._system)
@@ -264,9 +264,13 @@ class MavsdkVehicle:
         return self._stats
 
     @property
-    def raw_sender(self) -> None:
-        """MAVSDK sends no message of ours besides its services'."""
-        return None
+    def raw_sender(self) -> Callable[[Any], object]:
+        """Sends a pymavlink message to the target through MavlinkDirect (simulator-only
+        notes such as FRAME_ACK, which paces the built-in SITL)."""
+        return self._send_raw
+
+    def _send_raw(self, msg: Any) -> None:
+        self._direct.send_message(direct_message(msg, self._target))
 
     async def close(self) -> None:
         await self.offboard.halt()

@@ -42,6 +42,12 @@ def test_arm_mode_offboard_and_raw_bus(tmp_path) -> None:  # type: ignore[no-unt
                 chunk = await asyncio.wait_for(chunks.get(), 2.0)
                 assert chunk.seqnr == 9 and bytes(chunk.data) == payload
                 assert (await asyncio.wait_for(texts.get(), 2.0)).text == "camera ready"
+                # a simulator note (FRAME_ACK) goes out through MavlinkDirect
+                v.raw_sender(mav.MAVLink_named_value_int_message(1234, b"FRAME_ACK", 42))
+                for _ in range(40):
+                    if "NAMED_VALUE_INT" in peer.newest:
+                        break
+                    await asyncio.sleep(0.05)
                 await v.action.arm()
                 await v.action.set_mode("hold")
                 await v.offboard.start()
@@ -55,6 +61,8 @@ def test_arm_mode_offboard_and_raw_bus(tmp_path) -> None:  # type: ignore[no-unt
     with TestPeer(f"udpout:127.0.0.1:{port}") as peer:
         asyncio.run(main())
     assert peer.armed
+    note = peer.newest["NAMED_VALUE_INT"]
+    assert (note.time_boot_ms, note.name, note.value) == (1234, "FRAME_ACK", 42)
     set_modes = [c for c in peer.commands if c.command == mav.MAV_CMD_DO_SET_MODE]
     assert (set_modes[0].param2, set_modes[0].param3) == (4.0, 3.0)  # hold = AUTO.LOITER
     last = peer.setpoints[-1][1]
