@@ -17,8 +17,9 @@ pytestmark = pytest.mark.e2e  # a flight or a whole pipeline: not the fast subse
 
 @pytest.mark.slow
 def test_gcs_fly_runs_on_the_mavsdk_backend(tmp_path: Path) -> None:
-    # paced like the pymavlink flights: FRAME_ACK goes out through MavlinkDirect
-    settings = flight_settings({"link.backend": "mavsdk", "scenario.duration_s": 6.0})
+    # paced like the pymavlink flights (FRAME_ACK goes out through MavlinkDirect), at 2x: every
+    # message crosses MavlinkDirect's JSON, and mavsdk drops callbacks that fall behind
+    settings = flight_settings({"link.backend": "mavsdk", "scenario.duration_s": 6.0}, speed=2.0)
     r = asyncio.run(fly_once(settings, FlyRequest("pd", 3, echo=False), tmp_path / "run"))
     assert r.get("error") is None, r.get("error")
     assert r["landed"] is True
