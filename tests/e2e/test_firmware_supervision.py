@@ -1,6 +1,8 @@
 """The physics process starts and stops its firmware, whichever ends first, tried with a PX4
 STAND-IN process (tests/support/px4_standin_process.py: connects like PX4, answers idle controls) in
-place of the binary, inside a loopback-only network namespace (port 4560 is then free)."""
+place of the binary, inside a loopback-only network namespace (port 4560 is then free) and a
+PID namespace of its own (``pgrep`` sees only what the test started, not another test's or
+another user's SITL)."""
 
 from __future__ import annotations
 
@@ -14,6 +16,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare -n")
+ISOLATED = ["unshare", "-n", "-p", "-f", "--mount-proc", "bash", "-c"]
+"""Loopback-only network, own PIDs (``-f``: bash is the namespace's first process)."""
 
 SCRIPT = r"""
 set -e
@@ -43,7 +47,7 @@ def test_firmware_and_physics_end_together(tmp_path: Path, how: str) -> None:
         "STANDIN": str(ROOT / "tests" / "support" / "px4_standin_process.py"),
     }
     done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", SCRIPT, "bash", str(tmp_path), how],
+        [*ISOLATED, SCRIPT, "bash", str(tmp_path), how],
         capture_output=True, text=True, timeout=120, cwd=ROOT, env=env,
     )  # fmt: skip
     out = done.stdout + done.stderr + (tmp_path / "sitl.log").read_text(errors="replace")
@@ -81,7 +85,7 @@ def test_gcs_fly_firmware_stops_physics_and_firmware_when_the_flight_fails(
         "STANDIN": str(ROOT / "tests" / "support" / "px4_standin_process.py"),
     }
     done = subprocess.run(
-        ["unshare", "-n", "bash", "-c", GCS_SCRIPT, "bash", str(tmp_path)],
+        [*ISOLATED, GCS_SCRIPT, "bash", str(tmp_path)],
         capture_output=True, text=True, timeout=180, cwd=ROOT, env=env,
     )  # fmt: skip
     out = done.stdout + done.stderr
