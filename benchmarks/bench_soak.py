@@ -3,6 +3,7 @@ minute (0.7 s blackout, black and frozen camera seconds, 2 % loss and 20±10 ms 
 link), sampling memory, CPU, asyncio tasks, live objects and proxy queues over time.
 
     python benchmarks/bench_soak.py --minutes 30 --speed 2 --out runs/soak [--images side_file]
+        [--gcs-latency-ms 15]
 
 Prints the figures over time and, as ratios against the first sample after warm-up (the
 baseline of the same run), the end/baseline resident memory of the GCS and of the SITL, and
@@ -30,8 +31,14 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=Path("runs/soak"))
     p.add_argument("--images", choices=("tlog", "side_file"), default="tlog",
                    help="record.images: frames inside the .tlog or in flight.mjpeg")  # fmt: skip
+    p.add_argument("--gcs-latency-ms", type=float, default=None,
+                   help="pace the SITL: it waits this long (simulation) for each frame's "
+                   "answer: a loaded machine slows the soak instead of starving its setpoints",
+                   )  # fmt: skip
     a = p.parse_args()
     overrides = {"clock.speed_factor": a.speed, "rerun.mode": "off", "record.images": a.images}
+    if a.gcs_latency_ms is not None:
+        overrides["clock.gcs_latency_s"] = a.gcs_latency_ms / 1000.0
     settings = load_settings(overrides=overrides)
     report = asyncio.run(soak(settings, a.out, a.seed, a.minutes * 60.0, a.every))
     samples = report["samples"]
