@@ -77,6 +77,7 @@ class ArduCopter(Personality):
         mav.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE",),
         mav.MAV_DATA_STREAM_EXTRA3: ("DISTANCE_SENSOR", "EKF_STATUS_REPORT"),
     }
+    takes_setup_signing: ClassVar[bool] = True
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         super().__init__(settings, vehicle, notify)

@@ -74,6 +74,7 @@ class Link:
         self.schedule = schedule
         self._counters = counters
         self._signing_key = signing_key
+        self._min_ticks = 0
         self._sysid = sysid
         self._encoder = self._new_encoder(compid)
         self._component_encoders: dict[int, mav.MAVLink] = {compid: self._encoder}
@@ -83,7 +84,20 @@ class Link:
         encoder = mav.MAVLink(None, srcSystem=self._sysid, srcComponent=compid)
         if self._signing_key is not None:
             enable_signing(encoder, self._signing_key)
+            encoder.signing.timestamp = max(encoder.signing.timestamp, self._min_ticks)
         return encoder
+
+    def set_signing_key(self, key: bytes | None, min_ticks: int = 0) -> None:
+        """Sign with ``key`` from the next packet on and accept only packets signed with it
+        (None: no signing); the signing timestamp starts at ``min_ticks`` at least. Each
+        component keeps its sequence numbers."""
+        self._signing_key, self._min_ticks = key, min_ticks
+        for compid, old in list(self._component_encoders.items()):
+            encoder = self._new_encoder(compid)
+            encoder.seq = old.seq
+            self._component_encoders[compid] = encoder
+        self._encoder = self._component_encoders[self._encoder.srcComponent]
+        self._parsers.clear()  # new parsers, with the key
 
     def _parser(self, stream: object) -> mav.MAVLink:
         parser = self._parsers.get(stream)
@@ -197,6 +211,11 @@ class Endpoint:
     def flush(self) -> None:
         for link in self.links:
             link.transport.flush()
+
+    def set_signing_key(self, key: bytes | None, min_ticks: int = 0) -> None:
+        """:meth:`Link.set_signing_key` on every link at once."""
+        for link in self.links:
+            link.set_signing_key(key, min_ticks)
 
     def statustext(self, severity: int, text: str) -> None:
         """STATUSTEXT on every link; texts over 50 characters go in chunks (MAVLink 2 id/seq)."""

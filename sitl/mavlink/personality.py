@@ -98,6 +98,8 @@ class Personality(ABC):
     """The answer to SET_MESSAGE_INTERVAL / REQUEST_MESSAGE for a message it cannot send."""
     data_stream_groups: ClassVar[dict[int, tuple[str, ...]]] = {}
     """REQUEST_DATA_STREAM group -> messages (ArduPilot only; PX4 ignores the message)."""
+    takes_setup_signing: ClassVar[bool] = False
+    """Whether SETUP_SIGNING sets the vehicle's key (``sitl.mavlink.router``)."""
 
     def __init__(self, settings: Any, vehicle: Any, notify: Notify) -> None:
         self.settings = settings

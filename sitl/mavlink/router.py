@@ -23,6 +23,8 @@ from sitl.mavlink.setpoints import decode_velocity_setpoint
 from sitl.mavlink.streams import STREAMABLE
 
 EXPLAIN_EVERY_S = 5.0
+KEY_REPLAY_TICKS = 60 * 100 * 1000
+"""A new key's signing timestamp starts this far past the one given [10 us]: 1 minute."""
 IGNORED_QUIETLY = frozenset({"HEARTBEAT", "SYSTEM_TIME", "PING", "RADIO_STATUS"})
 """Messages any GCS sends that need no answer from a vehicle."""
 
@@ -64,6 +66,7 @@ class Router:
             "REQUEST_DATA_STREAM": self._data_stream,
             "FILE_TRANSFER_PROTOCOL": self._ftp,
             "NAMED_VALUE_INT": self._named_int,
+            "SETUP_SIGNING": self._setup_signing,
         }
 
     def handle(self, inbound: Inbound) -> None:
@@ -121,6 +124,28 @@ class Router:
         for names in chosen:
             for name in names:
                 inbound.link.schedule.set_interval_us(STREAMABLE[name], interval_us, self.now())
+
+    def _setup_signing(self, inbound: Inbound) -> None:
+        """ArduPilot's ``handle_setup_signing`` (libraries/GCS_MAVLink/GCS_Signing.cpp): refused
+        while armed, with its STATUSTEXT; else the key is taken on every link at once, its
+        timestamp 1 minute past the one given (``load_signing_key``: no replay window), and
+        an all-zero key with timestamp 0 turns signing off. Not imitated: channel 0 (USB)
+        taking unsigned packets and RADIO_STATUS passing unsigned (``accept_unsigned_callback``):
+        here every link signs. PX4's personality does not take the message (counted)."""
+        if not self.personality.takes_setup_signing:
+            self.endpoint.counters.unhandled += 1
+            return
+        if self.personality.vehicle.armed:
+            self.endpoint.statustext(
+                mav.MAV_SEVERITY_WARNING, "ERROR: Won't setup signing when armed"
+            )
+            return
+        msg = inbound.msg
+        key = bytes(msg.secret_key)
+        off = msg.initial_timestamp == 0 and not any(key)
+        self.endpoint.set_signing_key(
+            None if off else key, msg.initial_timestamp + KEY_REPLAY_TICKS
+        )
 
     def _named_int(self, inbound: Inbound) -> None:
         """The ground station's ``FRAME_ACK`` (simulator only); other names are unhandled."""
