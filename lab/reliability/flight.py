@@ -87,6 +87,7 @@ class FlightRecord:
     landed: bool = False
     landed_safely: bool = False
     touchdown_descent_m_s: float | None = None
+    p95_latency_ms: float | None = None  # frame -> setpoint of the GCS's loop [ms, wall]
     wall_s: float = 0.0
     proxy: dict[str, dict[str, int]] = field(default_factory=dict)
     camera: dict[str, int] = field(default_factory=dict)
@@ -176,6 +177,7 @@ def _fill(
     speed = settings.clock.speed_factor
     record.error = record.error or result.get("error")
     record.rmse_m = result.get("rmse")
+    record.p95_latency_ms = result.get("p95_latency_ms")
     record.events = list(result.get("events") or [])
     events = _parse_events(record.events)
     record.guard_actions = [text for _, text in events if text.startswith("safety guard")]

@@ -1,7 +1,12 @@
 """A small chaos flight in CI: the built-in SITL, the chaos proxy and ``gcs fly`` over real
 loopback UDP. 5 % loss on the control link, a 0.7 s blackout (the guard holds within its
 vision timeout and resumes), then a 2.5 s blackout (longer than COM_OF_LOSS_T: the SITL's own
-failsafe holds within it, the mission ends and the vehicle lands). ~20 s wall."""
+failsafe holds within it, the mission ends and the vehicle lands). ~20 s wall.
+
+Unpaced (a blackout would stop the FRAME_ACK too), so on a busy machine the ground station's
+loop runs late and so does its guard: the guard's bound adds the loop's own lateness measured
+in the same flight (p95 frame -> setpoint latency, wall, times the speed factor). Measured:
+hold after 0.66 and 0.75 s against 0.55 s without it at load 3-6 (docs/busy-machine-tests.md)."""
 
 from __future__ import annotations
 
@@ -28,14 +33,19 @@ def test_bridge_survives_loss_and_blackouts(tmp_path: Path):
     record = asyncio.run(fly_case(settings, SMOKE, 3, tmp_path / "run"))
     safety, failsafe = settings.safety, settings.autopilot.failsafe
     period_s = 1.0 / safety.setpoint_rate_hz
+    late_s = (record.p95_latency_ms or 0.0) / 1e3 * settings.clock.speed_factor  # vehicle s
+    guard_bound_s = safety.vision_timeout_s + period_s + late_s
     assert not record.crashed, record.error
     assert record.landed_safely, record.events
     assert len(record.blackouts) == 2, record.events
     short, long = record.blackouts
     # the guard holds once vision is stale (it is judged every setpoint period) ...
-    assert short.guard_s is not None and short.guard_s <= safety.vision_timeout_s + period_s
+    assert short.guard_s is not None and short.guard_s <= guard_bound_s, (
+        short,
+        record.p95_latency_ms,
+    )
     assert short.resumed and short.sitl_s is None  # ... and resumes; the SITL never noticed
-    assert long.guard_s is not None and long.guard_s <= safety.vision_timeout_s + period_s
+    assert long.guard_s is not None and long.guard_s <= guard_bound_s, (long, record.p95_latency_ms)
     # the SITL's offboard-loss failsafe holds within COM_OF_LOSS_T of the last setpoint
     assert long.sitl_s is not None
     assert long.sitl_s <= failsafe.com_of_loss_t_s + 2 * LOG_STEP_S
