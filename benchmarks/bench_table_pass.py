@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from pymavlink import mavutil
 
 from core.settings import load_settings
@@ -42,6 +43,7 @@ from lab.ge_vision.table_pass import run_table_pass
 KEYS = (
     *("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction", "slam_ate_table_fraction"),
     "cmd_after_edge_tv_m_s2",
+    "after_edge_reversal_tv_m_s2",
 )
 TARGETS = {"climb_m": 0.15, "exit_dip_m": 0.1, "slam_ate_table_fraction": 0.02}
 """Issue 15's targets per flight: climb < 0.15 m, exit dip < 0.1 m, SLAM ATE over and past the
@@ -71,6 +73,25 @@ def mean_sd(values: list[float | None]) -> tuple[float, float]:
 def fmt(flight: dict[str, Any], key: str, spec: str = ".3f") -> str:
     v = flight.get(key)
     return "-" if v is None or not math.isfinite(v) else f"{v:{spec}}"
+
+
+def reversal_tv_m_s2(t_s: np.ndarray, vz_m_s: np.ndarray) -> float:
+    """Total variation of ``vz_m_s`` [m/s] over ``t_s`` [s] beyond one rise to its largest
+    magnitude and one fall to its last value, per second [m/s per s]: what is left when the
+    release at the far edge (0 -> +1 m/s -> 0, monotone on each side) is taken out, i.e. the
+    command's reversals (nan for fewer than 2 rows)."""
+    if len(t_s) < 2 or not t_s[-1] > t_s[0]:
+        return math.nan
+    peak = vz_m_s[int(np.argmax(np.abs(vz_m_s)))]
+    monotone = abs(peak - vz_m_s[0]) + abs(vz_m_s[-1] - peak)
+    return float(np.sum(np.abs(np.diff(vz_m_s))) - monotone) / float(t_s[-1] - t_s[0])
+
+
+def after_edge_reversals(csv: Path, x1_m: float) -> float:
+    """:func:`reversal_tv_m_s2` of the sent v_z of the flight log ``csv`` past x = ``x1_m``."""
+    df = pd.read_csv(csv)
+    after = df[df["x"] > x1_m]
+    return reversal_tv_m_s2(after["t"].to_numpy(float), after["vz_cmd"].to_numpy(float))
 
 
 def handling_lag_s(tlog: Path) -> float:
@@ -122,6 +143,11 @@ def main() -> None:
                 r["case"], r["in_process"] = case, in_process(case, law, seed)
                 tlog = r.get("files", {}).get("tlog")
                 r["handling_lag_s"] = handling_lag_s(Path(tlog)) if tlog else None
+                csv = r.get("files", {}).get("csv")
+                x1 = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M).table.x1_m
+                r["after_edge_reversal_tv_m_s2"] = (
+                    after_edge_reversals(Path(csv), x1) if csv else None
+                )
                 flights.append(r)
                 print(
                     f"{case} {law:16s} s{seed}: RMSE {fmt(r, 'rmse')} climb {fmt(r, 'climb_m')} "
@@ -129,14 +155,15 @@ def main() -> None:
                     f"{100 * (r.get('slam_ate_table_fraction') or math.nan):.1f} % of "
                     f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}; "
                     f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s; v_z TV after the "
-                    f"edge {fmt(r, 'cmd_after_edge_tv_m_s2')} m/s per s: {verdict(r)}, "
+                    f"edge {fmt(r, 'cmd_after_edge_tv_m_s2')} (reversals "
+                    f"{fmt(r, 'after_edge_reversal_tv_m_s2')}) m/s per s: {verdict(r)}, "
                     f"margin {verdict(r, MARGIN_TARGETS)} {r.get('error') or ''}",
                     flush=True,
                 )
     head = (
         f"{'case':4s} {'law':16s} {'n':>2s} {'RMSE [m]':>15s} {'peak [m]':>15s} "
         f"{'climb [m]':>15s} {'exit dip [m]':>15s} {'ATE %':>5s} {'gated':>5s} {'landed':>6s} "
-        f"{'pass':>4s} {'mrgn':>4s} {'TV aft':>6s} {'lat ms':>6s} | "
+        f"{'pass':>4s} {'mrgn':>4s} {'TV aft':>6s} {'rev':>5s} {'lat ms':>6s} | "
         f"{'in-process RMSE / peak / climb / dip':>36s}"
     )
     print("\n" + head + "\n" + "-" * len(head))
@@ -173,7 +200,8 @@ def main() -> None:
                 f"{100 * stats['slam_ate_table_fraction'][0]:5.1f} "
                 f"{stats['gate_fraction'][0]:5.2f} {landed:>3d}/{len(fs):<2d} "
                 f"{passed:>2d}/{len(fs):<1d} {margin:>2d}/{len(fs):<1d} "
-                f"{stats['cmd_after_edge_tv_m_s2'][0]:6.3f} {lat:6.1f} | "
+                f"{stats['cmd_after_edge_tv_m_s2'][0]:6.3f} "
+                f"{stats['after_edge_reversal_tv_m_s2'][0]:5.3f} {lat:6.1f} | "
                 f"{ref['rmse']:10.3f} {ref['max_error']:7.3f} {ref['climb_m']:7.3f} "
                 f"{ref['exit_dip_m']:7.3f}"
             )
@@ -183,7 +211,8 @@ def main() -> None:
         "SLAM's ATE from the table's near edge to the end of the hold over that true path; "
         "gated: share of table rows with the gate on; pass: flights meeting climb < 0.15 m, "
         "exit dip < 0.1 m and ATE <= 2 %; mrgn: climb < 0.10 m and exit dip < 0.08 m "
-        "(issue 23); TV aft: sent v_z total variation after the far edge [m/s per s]; lat: "
+        "(issue 23); TV aft: sent v_z total variation after the far edge [m/s per s], rev: "
+        "the part of it beyond one rise and fall (the release), i.e. reversals; lat: "
         "median frame-to-setpoint latency"
     )
     if a.json is not None:

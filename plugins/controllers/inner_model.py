@@ -33,6 +33,16 @@ y_i's noise straight into c (c ~ v_model - y_i each step); the lag low-passes it
 1 / (2 pi tau), at the cost of a cancellation error of about tau dD/dt while the fault changes
 (the ground effect changes over seconds). tau = 0 is the original law.
 
+On the SITL the lag alone bought little (issue 23): its flights' c carried the vehicle's real
+1-4 Hz motion (the fault's turbulence tones, 0.2-2 Hz, and the altimeter noise the autopilot's
+PI obeys, through G), not y_i noise (y_i - true vz: 5 mm/s RMS), so c kept reversing by a few
+cm/s every step. ``smooth_band_m_s`` = b > 0 is a play (backlash) on c: c moves only as far as
+it must to stay within +-b of the lagged c, so reversals smaller than 2 b are not sent while a
+sustained change is followed with an offset of at most b; the deficit is carried as before
+(what is not injected now stays in D - injected), so nothing of D is lost. The total
+variation counts every reversal (an L1 measure), which the play removes and a low-pass only
+shrinks.
+
 Stability: with an exact model d_v does not depend on v_ref, so the observer adds no loop;
 the loop is the PD on the (delay-compensated) height through G, stable for kp1 / (1 + kd1)
 > 0 (thesis Proposition 1) as long as kp1 stays well below the inner loop's bandwidth (~9
@@ -164,7 +174,8 @@ class InnerModelFTC:
     Defaults: the Table 5.5 PD gains' defaults of eq. (5.22) (kp1 = 1, kd1 = 0.1; set them per
     scenario), the inner loop of config.yaml (kp2 = ki2 = 10 at 100 Hz), anchor 1 s.
     ``gated``: inject only while ``detection.fault`` (the estimate runs always); ``smooth_s``:
-    the injection's lag [s] (0: all of the deficit at each step).
+    the injection's lag [s] (0: all of the deficit at each step); ``smooth_band_m_s``: the
+    play on c [m/s] (0: none).
     """
 
     def __init__(
@@ -184,6 +195,7 @@ class InnerModelFTC:
         delay_memory_s: float = 5.0,
         trust_rms_m_s: float = 0.1,
         smooth_s: float = 0.0,
+        smooth_band_m_s: float = 0.0,
     ) -> None:
         self.kp1 = check_gain("kp1", kp1)
         self.kd1 = check_gain("kd1", kd1)
@@ -201,6 +213,7 @@ class InnerModelFTC:
         self.predict_vision = bool(predict_vision)
         self.gated = bool(gated)
         self.smooth_s = check_gain("smooth_s", smooth_s, upper=10.0)
+        self.smooth_band_m_s = check_gain("smooth_band_m_s", smooth_band_m_s, upper=1.0)
         self.reset()
 
     def reset(self) -> None:
@@ -209,6 +222,8 @@ class InnerModelFTC:
         self.effect_m = 0.0
         """D = G delta, the fault's displacement of the vehicle so far [m]."""
         self._injected_m = 0.0
+        self._c_m_s = 0.0
+        """The injection c last sent [m/s] (the play's position)."""
 
     def _estimate(self, meas: AltitudeMeasurements, detection: Detection, dt: float) -> float:
         """D [m] at ``meas.t_s``, ``dt`` [s] after the previous step."""
@@ -231,7 +246,11 @@ class InnerModelFTC:
         trusted = self.bank.rms_error_m_s <= self.trust_rms_m_s
         if dt > 0.0 and trusted and (detection.fault or not self.gated):
             want = (effect - self._injected_m) / max(dt, self.smooth_s)
+            band = self.smooth_band_m_s
+            want = min(max(self._c_m_s, want - band), want + band)
             c = max(-self.max_comp_m_s, min(self.max_comp_m_s, want))
+        if dt > 0.0:
+            self._c_m_s = c
         self._injected_m += c * dt
         if not trusted or (self.gated and not detection.fault):
             self._injected_m = effect

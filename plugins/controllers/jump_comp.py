@@ -20,6 +20,10 @@ from plugins.controllers.inner_model import CommandHistory, InnerLoopModel
 from plugins.controllers.pd import PD, check_gain
 
 
+TICK_SMOOTHING = 0.2
+"""Weight of the newest outer-tick spacing in its running mean (``JumpCompensation``)."""
+
+
 class JumpCompensation:
     """Cancels what the inner loop does with a step of the altimeter bias r1 [m].
 
@@ -80,6 +84,7 @@ class JumpCompensation:
         self._t_r_s: float | None = None
         self._now_s = 0.0
         self._sample_interval_s = 0.0
+        self._tick_s = 0.0  # the outer ticks' spacing, smoothed [s]
         self._push_m_s = 0.0
         self._early: tuple[float, float, float] | None = None  # (t_s, goal, expected goal)
 
@@ -172,7 +177,14 @@ class JumpCompensation:
         age = max(age, early_age)
         self.shaped_m += (goal - self.applied_m) * (1.0 - math.exp(-age / lag))
         self.applied_m = goal
-        want = (self.shaped_m - self.injected_m) / horizon
+        # aim at where the lag will be when this command ends, one (smoothed) tick from now:
+        # the frame spacing jitters (0.06 / 0.07 s at 15 Hz on a 100 Hz clock), and closing
+        # each tick's deficit over that tick's own spacing made the command saw-tooth
+        a = TICK_SMOOTHING if self._tick_s > 0.0 else 1.0
+        self._tick_s += a * (horizon - self._tick_s)
+        tick = self._tick_s
+        ahead = goal + (self.shaped_m - goal) * math.exp(-tick / lag)
+        want = (ahead - self.injected_m) / tick
         self.rate_m_s = max(-self.max_rate_m_s, min(self.max_rate_m_s, want))
         return self.rate_m_s
 

@@ -69,13 +69,32 @@ def test_jump_compensation_follows_the_inner_loops_lag():
     fly_comp(comp, [0.0, 0.0])  # t = 0, 0.05: baseline
     rates = [comp.update(-1.0, True, t, t) for t in np.arange(0.1, 3.0, 0.05)]
     t_jump = 0.075  # half the 0.05 s sample interval before the sample at 0.1 s
-    assert rates[0] == pytest.approx(-(1 - np.exp(-(0.1 - t_jump))) / 0.05)  # due by now
-    assert rates[1] == pytest.approx(-0.8)  # 1 m / tau ~ 0.95 m/s wanted, 0.8 m/s allowed
+    # due by the end of this tick (0.15 s): 1.44 m/s wanted, 0.8 m/s allowed; then 1 m / tau
+    assert rates[0] == rates[1] == pytest.approx(-0.8)
     assert comp.injected_m == pytest.approx(-(1 - np.exp(-(2.95 - t_jump))), abs=0.01)
     assert all(abs(r) <= 0.8 + 1e-12 for r in rates)
     held = comp.injected_m
     comp.update(-1.0, False, 3.0, 2.95)  # gate off, no new sample: the goal is held
     assert comp.goal_m == pytest.approx(-1.0) and comp.injected_m < held
+
+
+def test_each_command_aims_at_the_lag_one_smoothed_tick_ahead():
+    """The command closes the deficit to where the lag will be when it ends, one tick (the
+    ticks' running mean spacing) from now; ticks of jittered spacing (0.06 / 0.07 s, as 15 Hz
+    frames on a 100 Hz clock) give a smooth decay, not a saw-tooth."""
+    comp = JumpCompensation(max_rate_m_s=5.0, inner_lag_s=1.0)
+    fly_comp(comp, [0.0, 0.0])  # t = 0, 0.05: baseline
+    t_jump = 0.075
+    rate = comp.update(-1.0, True, 0.1, 0.1)
+    assert rate == pytest.approx(-(1 - np.exp(-(0.15 - t_jump))) / 0.05)
+    comp = settled_at(-1.0)
+    t, rates = 8.1, []
+    for k in range(60):
+        rates.append(comp.update(0.0, False, t, t))  # the release at the far edge
+        t += (0.07, 0.07, 0.06)[k % 3]
+    steps = np.diff(rates[3:])
+    assert np.all(steps < 0.0)  # the release decays monotonically: no saw-tooth
+    assert comp.injected_m == pytest.approx(-np.exp(-(t - 8.1 - 0.05)), abs=0.02)
 
 
 def test_jump_compensation_is_released_when_r1_returns_with_the_gate_off():
