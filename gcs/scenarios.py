@@ -112,12 +112,16 @@ def _fault_tolerant_rows(
 
 SMOOTH_S = 0.35
 """Injection lag [s] of the ``inner_model_smooth`` row (``plugins.controllers.inner_model``)."""
+SMOOTH_BAND_M_S = 0.01
+"""Play on the injection [m/s] of the ``inner_model_smooth`` row (reversals of c below twice
+this are not sent; ``docs/control-smoothness.md``)."""
 
 
 def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, ControllerSpec]:
     """The product rows: ``pd_kf`` (PD, scored with the kalman detector), ``ftc1_kf`` (FTC 1
     with ``PRODUCT_KA``), ``inner_model`` (the inner-loop fault cancellation, beyond the
-    thesis) and ``inner_model_smooth`` (the same with its injection lagged by ``SMOOTH_S``),
+    thesis) and ``inner_model_smooth`` (the same with its injection lagged by ``SMOOTH_S`` and
+    a play of ``SMOOTH_BAND_M_S`` on it),
     all with ``PRODUCT_DETECTOR``."""
     pd = {"kp1": kp1, "kd1": kd1, "max_vz_m_s": max_vz}
     ftc1 = {**pd, "ka_pos": PRODUCT_KA, "ka_neg": PRODUCT_KA, "asymmetry": "fault"}
@@ -137,8 +141,9 @@ def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, Controller
         ),
         "inner_model_smooth": ControllerSpec(
             "inner_model",
-            _frozen({**pd, "smooth_s": SMOOTH_S}),
-            f"inner-model cancellation, smoothed {SMOOTH_S:g} s (kalman)",
+            _frozen({**pd, "smooth_s": SMOOTH_S, "smooth_band_m_s": SMOOTH_BAND_M_S}),
+            f"inner-model cancellation, smoothed {SMOOTH_S:g} s, play "
+            f"{SMOOTH_BAND_M_S:g} m/s (kalman)",
             "kalman",
             PRODUCT_DETECTOR,
         ),

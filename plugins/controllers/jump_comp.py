@@ -19,7 +19,6 @@ from plugins.controllers import CONTROLLERS
 from plugins.controllers.inner_model import CommandHistory, InnerLoopModel
 from plugins.controllers.pd import PD, check_gain
 
-
 TICK_SMOOTHING = 0.2
 """Weight of the newest outer-tick spacing in its running mean (``JumpCompensation``)."""
 
