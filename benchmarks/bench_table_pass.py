@@ -14,10 +14,12 @@ that late too). Prints the seed means (+- sd) per case and law.
 
 Usage: python benchmarks/bench_table_pass.py [--cases 5.3 6.3] [--laws uncorrected pd
        ftc-residual ftc-cnn] [--seeds 2] [--speed 1] [--out runs/bench_table_pass]
-       [--json table_pass.json] [--gcs-latency-ms 15]
+       [--json table_pass.json] [--gcs-latency-ms 15] [--camera-rate-hz 30]
 
 ``--gcs-latency-ms``: pace the SITL by the ground station (``clock.gcs_latency_s``,
 ``sitl.pacing``; the latency column is then wall time, not what the vehicle saw).
+``--camera-rate-hz``: the cameras' frame rate (``camera.rate_hz``, 15 Hz by default): the outer
+loop steps on each downward frame, so it is also the rate at which a jump can be acted on.
 """
 
 from __future__ import annotations
@@ -125,13 +127,16 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=Path("runs/bench_table_pass"))
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--gcs-latency-ms", type=float, default=None, help="pace the SITL")
+    p.add_argument("--camera-rate-hz", type=float, default=None, help="camera.rate_hz")
     a = p.parse_args()
+    camera = {} if a.camera_rate_hz is None else {"camera.rate_hz": a.camera_rate_hz}
     settings = load_settings(
         overrides={
             "clock.speed_factor": a.speed,
             "rerun.mode": "off",
             "link.heartbeat_timeout_s": 30.0,
             "clock.gcs_latency_s": None if a.gcs_latency_ms is None else a.gcs_latency_ms / 1e3,
+            **camera,
         }
     )
     flights: list[dict[str, Any]] = []
