@@ -46,6 +46,7 @@ KEYS = (
     *("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction", "slam_ate_table_fraction"),
     "cmd_after_edge_tv_m_s2",
     "after_edge_reversal_tv_m_s2",
+    "first_react_vz_m_s",
 )
 TARGETS = {"climb_m": 0.15, "exit_dip_m": 0.1, "slam_ate_table_fraction": 0.02}
 """Issue 15's targets per flight: climb < 0.15 m, exit dip < 0.1 m, SLAM ATE over and past the
@@ -94,6 +95,19 @@ def after_edge_reversals(csv: Path, x1_m: float) -> float:
     df = pd.read_csv(csv)
     after = df[df["x"] > x1_m]
     return reversal_tv_m_s2(after["t"].to_numpy(float), after["vz_cmd"].to_numpy(float))
+
+
+REACT_M_S = 0.3
+"""A step whose v_z command exceeds this [m/s] in magnitude reacts to the near edge's jump."""
+
+
+def first_reaction_vz(csv: Path, x0_m: float) -> float:
+    """y_i [m/s] of the flight log ``csv`` at the first step within 0.4 m past the table's near
+    edge ``x0_m`` whose command reacts (|v_z cmd| > REACT_M_S): how fast the vehicle was
+    already climbing when the outer loop first acted on the jump (nan if none did)."""
+    df = pd.read_csv(csv)
+    near = df[(df["x"] > x0_m - 0.2) & (df["x"] < x0_m + 0.4) & (df["vz_cmd"].abs() > REACT_M_S)]
+    return float(near["vz"].iloc[0]) if len(near) else math.nan
 
 
 def handling_lag_s(tlog: Path) -> float:
@@ -149,17 +163,18 @@ def main() -> None:
                 tlog = r.get("files", {}).get("tlog")
                 r["handling_lag_s"] = handling_lag_s(Path(tlog)) if tlog else None
                 csv = r.get("files", {}).get("csv")
-                x1 = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M).table.x1_m
-                r["after_edge_reversal_tv_m_s2"] = (
-                    after_edge_reversals(Path(csv), x1) if csv else None
-                )
+                table = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M).table
+                if csv:
+                    r["after_edge_reversal_tv_m_s2"] = after_edge_reversals(Path(csv), table.x1_m)
+                    r["first_react_vz_m_s"] = first_reaction_vz(Path(csv), table.x0_m)
                 flights.append(r)
                 print(
                     f"{case} {law:16s} s{seed}: RMSE {fmt(r, 'rmse')} climb {fmt(r, 'climb_m')} "
                     f"exit dip {fmt(r, 'exit_dip_m')} SLAM ATE {fmt(r, 'slam_ate_table_m')} m = "
                     f"{100 * (r.get('slam_ate_table_fraction') or math.nan):.1f} % of "
                     f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}; "
-                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s; v_z TV after the "
+                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s; y_i at the first "
+                    f"reacting step {fmt(r, 'first_react_vz_m_s')} m/s; v_z TV after the "
                     f"edge {fmt(r, 'cmd_after_edge_tv_m_s2')} (reversals "
                     f"{fmt(r, 'after_edge_reversal_tv_m_s2')}) m/s per s: {verdict(r)}, "
                     f"margin {verdict(r, MARGIN_TARGETS)} {r.get('error') or ''}",
