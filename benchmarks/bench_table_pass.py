@@ -14,10 +14,12 @@ that late too). Prints the seed means (+- sd) per case and law.
 
 Usage: python benchmarks/bench_table_pass.py [--cases 5.3 6.3] [--laws uncorrected pd
        ftc-residual ftc-cnn] [--seeds 2] [--speed 1] [--out runs/bench_table_pass]
-       [--json table_pass.json] [--gcs-latency-ms 15]
+       [--json table_pass.json] [--gcs-latency-ms 15] [--camera-rate-hz 30]
 
 ``--gcs-latency-ms``: pace the SITL by the ground station (``clock.gcs_latency_s``,
 ``sitl.pacing``; the latency column is then wall time, not what the vehicle saw).
+``--camera-rate-hz``: the cameras' frame rate (``camera.rate_hz``, 15 Hz by default): the outer
+loop steps on each downward frame, so it is also the rate at which a jump can be acted on.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from pymavlink import mavutil
 
 from core.settings import load_settings
@@ -42,6 +45,8 @@ from lab.ge_vision.table_pass import run_table_pass
 KEYS = (
     *("rmse", "max_error", "climb_m", "exit_dip_m", "gate_fraction", "slam_ate_table_fraction"),
     "cmd_after_edge_tv_m_s2",
+    "after_edge_reversal_tv_m_s2",
+    "first_react_vz_m_s",
 )
 TARGETS = {"climb_m": 0.15, "exit_dip_m": 0.1, "slam_ate_table_fraction": 0.02}
 """Issue 15's targets per flight: climb < 0.15 m, exit dip < 0.1 m, SLAM ATE over and past the
@@ -71,6 +76,38 @@ def mean_sd(values: list[float | None]) -> tuple[float, float]:
 def fmt(flight: dict[str, Any], key: str, spec: str = ".3f") -> str:
     v = flight.get(key)
     return "-" if v is None or not math.isfinite(v) else f"{v:{spec}}"
+
+
+def reversal_tv_m_s2(t_s: np.ndarray, vz_m_s: np.ndarray) -> float:
+    """Total variation of ``vz_m_s`` [m/s] over ``t_s`` [s] beyond one rise to its largest
+    magnitude and one fall to its last value, per second [m/s per s]: what is left when the
+    release at the far edge (0 -> +1 m/s -> 0, monotone on each side) is taken out, i.e. the
+    command's reversals (nan for fewer than 2 rows)."""
+    if len(t_s) < 2 or not t_s[-1] > t_s[0]:
+        return math.nan
+    peak = vz_m_s[int(np.argmax(np.abs(vz_m_s)))]
+    monotone = abs(peak - vz_m_s[0]) + abs(vz_m_s[-1] - peak)
+    return float(np.sum(np.abs(np.diff(vz_m_s))) - monotone) / float(t_s[-1] - t_s[0])
+
+
+def after_edge_reversals(csv: Path, x1_m: float) -> float:
+    """:func:`reversal_tv_m_s2` of the sent v_z of the flight log ``csv`` past x = ``x1_m``."""
+    df = pd.read_csv(csv)
+    after = df[df["x"] > x1_m]
+    return reversal_tv_m_s2(after["t"].to_numpy(float), after["vz_cmd"].to_numpy(float))
+
+
+REACT_M_S = 0.3
+"""A step whose v_z command exceeds this [m/s] in magnitude reacts to the near edge's jump."""
+
+
+def first_reaction_vz(csv: Path, x0_m: float) -> float:
+    """y_i [m/s] of the flight log ``csv`` at the first step within 0.4 m past the table's near
+    edge ``x0_m`` whose command reacts (|v_z cmd| > REACT_M_S): how fast the vehicle was
+    already climbing when the outer loop first acted on the jump (nan if none did)."""
+    df = pd.read_csv(csv)
+    near = df[(df["x"] > x0_m - 0.2) & (df["x"] < x0_m + 0.4) & (df["vz_cmd"].abs() > REACT_M_S)]
+    return float(near["vz"].iloc[0]) if len(near) else math.nan
 
 
 def handling_lag_s(tlog: Path) -> float:
@@ -104,13 +141,16 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=Path("runs/bench_table_pass"))
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--gcs-latency-ms", type=float, default=None, help="pace the SITL")
+    p.add_argument("--camera-rate-hz", type=float, default=None, help="camera.rate_hz")
     a = p.parse_args()
+    camera = {} if a.camera_rate_hz is None else {"camera.rate_hz": a.camera_rate_hz}
     settings = load_settings(
         overrides={
             "clock.speed_factor": a.speed,
             "rerun.mode": "off",
             "link.heartbeat_timeout_s": 30.0,
             "clock.gcs_latency_s": None if a.gcs_latency_ms is None else a.gcs_latency_ms / 1e3,
+            **camera,
         }
     )
     flights: list[dict[str, Any]] = []
@@ -122,21 +162,28 @@ def main() -> None:
                 r["case"], r["in_process"] = case, in_process(case, law, seed)
                 tlog = r.get("files", {}).get("tlog")
                 r["handling_lag_s"] = handling_lag_s(Path(tlog)) if tlog else None
+                csv = r.get("files", {}).get("csv")
+                table = dataclasses.replace(CASES[case], table_x0_m=FLY_TABLE_X0_M).table
+                if csv:
+                    r["after_edge_reversal_tv_m_s2"] = after_edge_reversals(Path(csv), table.x1_m)
+                    r["first_react_vz_m_s"] = first_reaction_vz(Path(csv), table.x0_m)
                 flights.append(r)
                 print(
                     f"{case} {law:16s} s{seed}: RMSE {fmt(r, 'rmse')} climb {fmt(r, 'climb_m')} "
                     f"exit dip {fmt(r, 'exit_dip_m')} SLAM ATE {fmt(r, 'slam_ate_table_m')} m = "
                     f"{100 * (r.get('slam_ate_table_fraction') or math.nan):.1f} % of "
                     f"{fmt(r, 'slam_path_table_m', '.2f')} m; landed {r.get('landed')}; "
-                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s; v_z TV after the "
-                    f"edge {fmt(r, 'cmd_after_edge_tv_m_s2')} m/s per s: {verdict(r)}, "
+                    f"handling lag max {fmt(r, 'handling_lag_s', '.2f')} s; y_i at the first "
+                    f"reacting step {fmt(r, 'first_react_vz_m_s')} m/s; v_z TV after the "
+                    f"edge {fmt(r, 'cmd_after_edge_tv_m_s2')} (reversals "
+                    f"{fmt(r, 'after_edge_reversal_tv_m_s2')}) m/s per s: {verdict(r)}, "
                     f"margin {verdict(r, MARGIN_TARGETS)} {r.get('error') or ''}",
                     flush=True,
                 )
     head = (
         f"{'case':4s} {'law':16s} {'n':>2s} {'RMSE [m]':>15s} {'peak [m]':>15s} "
         f"{'climb [m]':>15s} {'exit dip [m]':>15s} {'ATE %':>5s} {'gated':>5s} {'landed':>6s} "
-        f"{'pass':>4s} {'mrgn':>4s} {'TV aft':>6s} {'lat ms':>6s} | "
+        f"{'pass':>4s} {'mrgn':>4s} {'TV aft':>6s} {'rev':>5s} {'lat ms':>6s} | "
         f"{'in-process RMSE / peak / climb / dip':>36s}"
     )
     print("\n" + head + "\n" + "-" * len(head))
@@ -173,7 +220,8 @@ def main() -> None:
                 f"{100 * stats['slam_ate_table_fraction'][0]:5.1f} "
                 f"{stats['gate_fraction'][0]:5.2f} {landed:>3d}/{len(fs):<2d} "
                 f"{passed:>2d}/{len(fs):<1d} {margin:>2d}/{len(fs):<1d} "
-                f"{stats['cmd_after_edge_tv_m_s2'][0]:6.3f} {lat:6.1f} | "
+                f"{stats['cmd_after_edge_tv_m_s2'][0]:6.3f} "
+                f"{stats['after_edge_reversal_tv_m_s2'][0]:5.3f} {lat:6.1f} | "
                 f"{ref['rmse']:10.3f} {ref['max_error']:7.3f} {ref['climb_m']:7.3f} "
                 f"{ref['exit_dip_m']:7.3f}"
             )
@@ -183,7 +231,8 @@ def main() -> None:
         "SLAM's ATE from the table's near edge to the end of the hold over that true path; "
         "gated: share of table rows with the gate on; pass: flights meeting climb < 0.15 m, "
         "exit dip < 0.1 m and ATE <= 2 %; mrgn: climb < 0.10 m and exit dip < 0.08 m "
-        "(issue 23); TV aft: sent v_z total variation after the far edge [m/s per s]; lat: "
+        "(issue 23); TV aft: sent v_z total variation after the far edge [m/s per s], rev: "
+        "the part of it beyond one rise and fall (the release), i.e. reversals; lat: "
         "median frame-to-setpoint latency"
     )
     if a.json is not None:
