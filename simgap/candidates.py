@@ -379,7 +379,10 @@ def build_library(
     top_m = max((float(np.max(ch.height_m)) for ch in channels.get("dynamics", ())), default=0.0)
     # a channel that does not say (built by hand) is taken as resolved
     dyn = channels.get("dynamics", ())
-    band = max((ch.constants.get("cmd_band_ratio", 0.0) for ch in dyn), default=0.0)
+    # how the command is logged is a property of the logging setup, shared by the flights:
+    # the median flight decides (one flight's noisy hover does not, nor hides an aliased log)
+    ratios = [ch.constants.get("cmd_band_ratio", 0.0) for ch in dyn]
+    band = float(np.median(ratios)) if ratios else 0.0
     fast_ok = band < ALIASED_BAND_RATIO
     for ch_name in SENSOR_CHANNELS:
         if ch_name in channels:
@@ -391,7 +394,7 @@ def build_library(
         if fast and "dynamics" in channels and not fast_ok:
             skipped[f"effect:{name}@dynamics"] = (
                 f"thrust_cmd is not band-limited at the log rate (power near Nyquist {band:.2g} x "
-                "that at 1/8-1/4 of it: it changes as fast as it is logged, so its faster content "
+                "that at 1/8-1/4 of it, median flight: it changes as fast as it is logged, so its faster content "
                 "is folded in); a lag or a delay of the command cannot be told from that"
             )
         if family in EFFECT_ADAPTERS:

@@ -39,6 +39,8 @@ LOG_PARAMS = {
     "LOG_FILE_DSRMROT": 1,  # a new log per arming
     "LOG_BITMASK": 176126 | 1 << 0,  # Copter default + ATTITUDE_FAST (ATT, RATE per loop)
 }
+SIM_STATE_INTERVAL_US = 20_000
+"""SIM_STATE at 50 Hz of firmware time."""
 BOOT_TIMEOUT_S = 120.0
 """Wall-clock limits (the firmware runs faster than real time but a busy machine slows it)."""
 
@@ -158,6 +160,13 @@ def fly_session(spec: dict[str, Any]) -> list[str]:
         s = Session(conn)
         s.wait(lambda m: m.get_type() == "HEARTBEAT", 60, "heartbeat")
         conn.mav.request_data_stream_send(1, 1, mavutil.mavlink.MAV_DATA_STREAM_ALL, 20, 1)
+        # ArduCopter streams no SIM_STATE (no stream list of ArduCopter/GCS_MAVLink_Copter.cpp
+        # holds it): ask for it, the true height the barometer glitch follows
+        conn.mav.command_long_send(
+            1, 1, mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+            mavutil.mavlink.MAVLINK_MSG_ID_SIM_STATE, SIM_STATE_INTERVAL_US, 0, 0, 0, 0, 0,
+        )  # fmt: skip
+        s.wait(lambda m: m.get_type() == "SIM_STATE", 60, "SIM_STATE (true height)")
         baro = (
             BaroScript(spec["baro"], spec["rotor_radius_m"], spec["seed"])
             if spec.get("baro")

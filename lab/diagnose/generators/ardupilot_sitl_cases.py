@@ -57,6 +57,13 @@ KINDS: tuple[str, ...] = (
     "double:drag+thrust_scale_drift",
     "double:altimeter_ground_effect+actuator_lag",
 )
+BASELINE_FRAME: dict[str, float] = {"mdrag_coef": 0.0}
+"""SIM_Frame overrides of every case: ArduPilot's rotor momentum drag off (SIM_Motor.cpp
+applies it on the z axis too, "a 'hack' to compensate for incorrect modelling of the variation
+of thrust with inflow velocity": with the default 0.2 every clean flight holds a vertical
+drag of ~0.25 m/s^2 per m/s that the diagnoser's nominal model lacks and rightly finds), as
+rotorpy's aerodynamics are off outside its drag cases. The drag cases add the body drag
+(``refSpd``)."""
 
 
 @dataclass(frozen=True)
@@ -164,7 +171,7 @@ def run_session(
         "defaults": [str(p) for p in (default_params(firmware) if defaults is None else defaults)],
         "json_config": str(json_config) if json_config else None,
         "workdir": str(workdir),
-        "frame": w.frame,
+        "frame": w.frame if json_config else {**BASELINE_FRAME, **w.frame},
         "params": {"SIM_BARO_RND": 0.0, "SIM_WIND_SPD": 0.0, **w.params},
         "flights": [list(h) for h in flights],
         "hold_s": HOLD_S,
