@@ -394,8 +394,9 @@ def build_library(
         if fast and "dynamics" in channels and not fast_ok:
             skipped[f"effect:{name}@dynamics"] = (
                 f"thrust_cmd is not band-limited at the log rate (power near Nyquist {band:.2g} x "
-                "that at 1/8-1/4 of it, median flight: it changes as fast as it is logged, so its faster content "
-                "is folded in); a lag or a delay of the command cannot be told from that"
+                "that at 1/8-1/4 of it, median flight: it changes as fast as it is logged, so its "
+                "faster content is folded in); a lag or a delay of the command cannot be told "
+                "from that"
             )
         if family in EFFECT_ADAPTERS:
             if "dynamics" in channels and (fast_ok or not fast):

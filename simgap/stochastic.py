@@ -11,7 +11,8 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
 - **Fit** (maximum likelihood on the train flights): onsets are a Poisson process of rate
   ``rate_hz * p(z)`` over the time free of an episode, and peak sizes ``U(0.2, 1) * magnitude_m
   * p(z)`` (Gaussian approximation), with the plugin's proximity ``p(z) = clip((zone - z/4r) /
-  (zone - full), 0, 1)``; zone and full on a grid, rate and magnitude in closed form.
+  (zone - full), 0, 1)``; zone and full on a grid, rate and magnitude in closed form (the
+  magnitude by least squares of the peak sizes on p).
   Durations, ramp, sign and turbulence from their sample statistics.
 - **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
   (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
@@ -254,7 +255,9 @@ def _log_likelihood(
     ll = float(np.sum(np.log(p_on))) + n * math.log(rate) - n
     p_pk = np.maximum(p_of(np.array([e.z_peak_m for e in episodes])), 1e-3)
     size = np.abs(np.array([e.peak_m for e in episodes]))
-    magnitude = float(np.mean(size / p_pk)) / UNIFORM_MEAN
+    # least squares of size = UNIFORM_MEAN * magnitude * p: an episode that peaks where p is
+    # small weighs little (a mean of size / p lets one such episode set the magnitude)
+    magnitude = float(np.sum(size * p_pk) / np.sum(p_pk**2)) / UNIFORM_MEAN
     sd = UNIFORM_STD * magnitude * p_pk + noise_m
     ll += float(np.sum(-np.log(sd) - 0.5 * ((size - UNIFORM_MEAN * magnitude * p_pk) / sd) ** 2))
     return ll, rate, magnitude

@@ -31,10 +31,17 @@ def gap_bench_command(
             "physics; needs GEBRIDGE_ARDUCOPTER): independent generators are scored apart"
         ),
     ] = "project",
+    logs: Annotated[
+        Path | None,
+        typer.Option(
+            help="independent generators: keep each case's flown logs here and read them back "
+            "on the next run of the same case (diagnoser changes re-scored without re-flying)"
+        ),
+    ] = None,
 ) -> None:
     """Blind benchmark: pseudo-real logs with hidden effects, diagnosed without knowing them."""
     if generator != "project":
-        _generator_bench(generator, cases, seed, kinds, first, json_)
+        _generator_bench(generator, cases, seed, kinds, first, json_, logs)
         return
     from lab.diagnose.gapbench import confusion, run_bench, summary_json
 
@@ -91,11 +98,17 @@ def gap_bench_command(
 
 
 def _generator_bench(
-    generator: str, n: int, seed: int, kinds: str | None, first: int, json_: Path | None
+    generator: str,
+    n: int,
+    seed: int,
+    kinds: str | None,
+    first: int,
+    json_: Path | None,
+    logs: Path | None = None,
 ) -> None:
     """gap-bench on an independent generator's logs (lab.diagnose.generators)."""
     from lab.diagnose.generators import ardupilot_sitl_cases, rotorpy_cases
-    from lab.diagnose.generators.cases import metrics, run_cases
+    from lab.diagnose.generators.cases import metrics, nominal, run_cases
 
     modules = {"rotorpy": rotorpy_cases, "ardupilot-sitl": ardupilot_sitl_cases}
     if generator not in modules:
@@ -105,7 +118,7 @@ def _generator_bench(
     try:
         selected = tuple(k.strip() for k in kinds.split(",")) if kinds else module.KINDS
         todo = module.cases(n, seed, selected)[first:]
-        vehicle = module.nominal_vehicle()
+        vehicle = nominal(generator, module.nominal_vehicle, logs)
     except (ValueError, RuntimeError) as err:
         console.print(f"[red]{err}[/red]", highlight=False)
         raise typer.Exit(2) from None
@@ -123,7 +136,7 @@ def _generator_bench(
         if json_ is not None:  # after every case: a long run interrupted keeps its cases
             _write_generator_json(json_, generator, seed, done)
 
-    results = run_cases(todo, module.fly_case, vehicle, progress)
+    results = run_cases(todo, module.fly_case, vehicle, progress, logs)
     table = Table("metric", "value", "target", title=f"gap-bench on {generator}")
     targets = {"top1_accuracy_single": ">= 0.80", "pairs_found_both": ">= 0.80",
                "stochastic_recognised": ">= 0.80", "false_alarm_rate_clean": "<= 0.05"}  # fmt: skip

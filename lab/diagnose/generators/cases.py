@@ -3,9 +3,11 @@ the project's gap-bench, split by condition), and the scoring (gap-bench's own r
 
 from __future__ import annotations
 
+import pickle
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -68,16 +70,55 @@ class GeneratorResult:
         return found_all(self.case.truth, self.verdict)
 
 
+Flights = tuple[list[FlightLog], list[FlightLog]]
+
+
+def flown(
+    case: GeneratorCase, fly_case: Callable[[GeneratorCase], Flights], store: Path | None
+) -> Flights:
+    """The case's train and test logs: flown, or read back from ``store`` where an earlier
+    run of the same case (generator, seed, index, kind, withheld effect) left them."""
+    if store is None:
+        return fly_case(case)
+    path = store / f"{case.generator}-seed{case.seed}-case{case.index:03d}.pkl"
+    if path.is_file():
+        kept, flights = pickle.loads(path.read_bytes())
+        if kept == case:
+            return flights
+    flights = fly_case(case)
+    store.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(pickle.dumps((case, flights)))
+    return flights
+
+
+def nominal(
+    generator: str, identify: Callable[[], VehicleDescription], store: Path | None
+) -> VehicleDescription:
+    """The generator's nominal vehicle (``identify``: from its clean calibration flight), kept
+    in ``store`` like the flights."""
+    if store is None:
+        return identify()
+    path = store / f"{generator}-vehicle.pkl"
+    if path.is_file():
+        return pickle.loads(path.read_bytes())
+    vehicle = identify()
+    store.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(pickle.dumps(vehicle))
+    return vehicle
+
+
 def run_cases(
     cases: Sequence[GeneratorCase],
-    fly_case: Callable[[GeneratorCase], tuple[list[FlightLog], list[FlightLog]]],
+    fly_case: Callable[[GeneratorCase], Flights],
     vehicle: VehicleDescription,
     progress: Callable[[GeneratorResult], None] | None = None,
+    store: Path | None = None,
 ) -> list[GeneratorResult]:
-    """Fly each case with its generator, diagnose it blind (logs + nominal vehicle), score."""
+    """Fly each case with its generator (or read it from ``store``, see :func:`flown`),
+    diagnose it blind (logs + nominal vehicle), score."""
     results = []
     for case in cases:
-        train, test = fly_case(case)
+        train, test = flown(case, fly_case, store)
         t0 = time.perf_counter()
         report: GapReport = diagnose(train, test, vehicle, seed=case.seed)
         main = report.main_where
