@@ -41,6 +41,8 @@ LOG_PARAMS = {
 }
 SIM_STATE_INTERVAL_US = 20_000
 """SIM_STATE at 50 Hz of firmware time."""
+SETTLE_S = 12.0
+"""Firmware time at rest, disarmed and without a glitch, between two flights."""
 BOOT_TIMEOUT_S = 120.0
 """Wall-clock limits (the firmware runs faster than real time but a busy machine slows it)."""
 
@@ -205,10 +207,12 @@ def fly_session(spec: dict[str, Any]) -> list[str]:
                 s.sleep_sim(spec["hold_s"], hold)
             conn.set_mode(LAND)
             s.wait(lambda m: ticked_disarm(m, tick), 240, "disarm after landing")
-            s.sleep_sim(2.0)
             if baro is not None:
                 s.set_param("SIM_BARO_GLITCH", 0.0)
                 baro.last = 0.0
+            # the EKF's height settles back from the glitch before the next flight's log
+            # starts (its first second at rest is the heights' datum)
+            s.sleep_sim(SETTLE_S)
         conn.close()
     finally:
         for proc in (fw, physics):
