@@ -19,7 +19,8 @@ result explained, partial or unexplained.
   candidate may be named when it closes part of the gap on the test flights (closure > 0)
   and predicts them better than "none": by ``MIN_DELTA_IC``, or by a paired test of the
   test-flight gaps (:func:`simgap.evidence.paired_test`: Diebold-Mariano within flights, a
-  t-test over flights as replicates). Of those, the family with the most Akaike weight is
+  t-test over flights as replicates) that is significant and lowers the gap by at least the
+  channel's practical gap. Of those, the family with the most Akaike weight is
   named (a family's weights add up: its posterior probability), by its best member. When
   the best candidate of another family changes the prediction alike on the train flights
   and the test flights do not separate the two (significantly and by at least the practical
@@ -492,13 +493,17 @@ class _Context:
 
 def _beats_none(r: Ranked, ctx: _Context) -> bool:
     """Closes part of the gap on the test flights and predicts them better than "none":
-    by the information criterion, or by a paired test of the test-flight gaps."""
+    by the information criterion (whose floor is the practical gap), or by a paired test of
+    the test-flight gaps that is significant and lowers the gap by at least the practical gap
+    (a difference the many samples of a long log make significant but too small to matter
+    is no evidence of an effect: on clean flights it named an effect closing 1 %)."""
     if r.fit.closure_test <= 0.0:
         return False
     if r.delta_ic < -MIN_DELTA_IC:
         return True
     base = ctx.none_fit[r.fit.channel]
-    return ctx.versus(replace(base, window_s=r.fit.window_s), r.fit).b_better
+    test = ctx.versus(replace(base, window_s=r.fit.window_s), r.fit)
+    return test.better(PRACTICAL_GAP[r.fit.channel]) == "b"
 
 
 def _family_weights(ranking: Sequence[Ranked]) -> dict[str, float]:
