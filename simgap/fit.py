@@ -19,8 +19,8 @@ result explained, partial or unexplained.
   candidate may be named when it closes part of the gap on the test flights (closure > 0)
   and predicts them better than "none": by ``MIN_DELTA_IC``, or by a paired test of the
   test-flight gaps (:func:`simgap.evidence.paired_test`: Diebold-Mariano within flights, a
-  t-test over flights as replicates) that is significant and lowers the gap by at least the
-  channel's practical gap. Of those, the family with the most Akaike weight is
+  t-test over flights as replicates) that is significant while the candidate closes at least
+  ``MIN_CV_GAIN`` of the test gap. Of those, the family with the most Akaike weight is
   named (a family's weights add up: its posterior probability), by its best member. When
   the best candidate of another family changes the prediction alike on the train flights
   and the test flights do not separate the two (significantly and by at least the practical
@@ -494,16 +494,18 @@ class _Context:
 def _beats_none(r: Ranked, ctx: _Context) -> bool:
     """Closes part of the gap on the test flights and predicts them better than "none":
     by the information criterion (whose floor is the practical gap), or by a paired test of
-    the test-flight gaps that is significant and lowers the gap by at least the practical gap
-    (a difference the many samples of a long log make significant but too small to matter
-    is no evidence of an effect: on clean flights it named an effect closing 1 %)."""
+    the test-flight gaps that is significant while the candidate closes at least
+    ``MIN_CV_GAIN`` of the test gap (the share forward selection asks of an added effect: a
+    difference the many samples of a long log make significant but that closes 1 % is no
+    evidence of an effect; on a clean flight it named one)."""
     if r.fit.closure_test <= 0.0:
         return False
     if r.delta_ic < -MIN_DELTA_IC:
         return True
+    if r.fit.closure_test < MIN_CV_GAIN:
+        return False
     base = ctx.none_fit[r.fit.channel]
-    test = ctx.versus(replace(base, window_s=r.fit.window_s), r.fit)
-    return test.better(PRACTICAL_GAP[r.fit.channel]) == "b"
+    return ctx.versus(replace(base, window_s=r.fit.window_s), r.fit).b_better
 
 
 def _family_weights(ranking: Sequence[Ranked]) -> dict[str, float]:
@@ -621,7 +623,8 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
                 f"best candidate {best.fit.effect} ({best.fit.family}, {best.fit.channel}) "
                 f"closes {_pct(best.fit.closure_test)} on the test flights, dIC "
                 f"{best.delta_ic:.1f}: it does not predict them better than the nominal model "
-                "(information criterion and paired test), so nothing is named"
+                f"(information criterion, or a paired test with a closure of at least "
+                f"{_pct(MIN_CV_GAIN)}), so nothing is named"
             )
         return Verdict(
             "none", "none", strongest, "unexplained", 0.0, (), tuple(significant), None,
