@@ -57,6 +57,12 @@ KINDS: tuple[str, ...] = (
     "double:drag+thrust_scale_drift",
     "double:altimeter_ground_effect+actuator_lag",
 )
+SLEW_MAX_PER_S = (0.4, 0.8)
+BATTERY_AH = (3.0, 4.0)
+"""Ranges of the withheld motor slew limit [1/s] and battery capacity [Ah] (29.3 A at hover,
+SIM_Frame.h: a session of four flights draws ~1.4 Ah). At 1.5-3 /s and 5-8 Ah the limit
+never bound on these flights' commands and the sag left a dynamics gap of 0.034-0.040 m/s^2,
+below the practical gap (0.05): nothing to diagnose."""
 BASELINE_FRAME: dict[str, float] = {"mdrag_coef": 0.0}
 """SIM_Frame overrides of every case: ArduPilot's rotor momentum drag off (SIM_Motor.cpp
 applies it on the z axis too, "a 'hack' to compensate for incorrect modelling of the variation
@@ -102,9 +108,9 @@ def _withheld_for(kind: str, rng: np.random.Generator) -> tuple[Withheld, tuple[
         if name == "drag":
             frame["refSpd"] = float(rng.uniform(2.5, 4.0))
         elif name == "actuator_lag":
-            frame["slew_max"] = float(rng.uniform(1.5, 3.0))
+            frame["slew_max"] = float(rng.uniform(*SLEW_MAX_PER_S))
         elif name == "thrust_scale_drift":
-            params["SIM_BATT_CAP_AH"] = float(rng.uniform(5.0, 8.0))
+            params["SIM_BATT_CAP_AH"] = float(rng.uniform(*BATTERY_AH))
             params["MOT_BAT_VOLT_MAX"] = 0.0
         elif name == "altimeter_ground_effect":
             amp = float(rng.uniform(0.1, 0.3) * rng.choice((-1.0, 1.0)))
