@@ -72,6 +72,8 @@ sample by sample): the floor (median) and the limit a true model stays below (me
 ZONE_GRID = np.linspace(1.0, 10.0, 37)
 FULL_FRACTIONS = np.linspace(0.0, 0.9, 10)
 """full_z_over_r = fraction * zone (kept below the plugin's bound of 4)."""
+DURATION_QUANTILES = (0.1, 0.9)
+"""The plugin's duration range U(min, max) from these quantiles of the episodes' durations."""
 UNIFORM_MEAN, UNIFORM_STD = 0.6, 0.8 / math.sqrt(12.0)
 """Mean and standard deviation of U(0.2, 1), the plugin's episode size factor."""
 
@@ -153,19 +155,30 @@ class StochasticFit:
         return bool(self.lr_p_value < LR_ALPHA)
 
     @property
+    def too_short_to_close(self) -> bool:
+        """The fitted process's own draws differ from one another by more than the real
+        residual differs from noise alone (W_floor >= W_before): the test flights are too
+        short for any random model to close the gap in distribution, the true one included."""
+        return self.w_floor_m >= self.w_before_m
+
+    @property
     def recognised(self) -> bool:
-        """Enough episodes on the train flights, and on the test flights the process brings the
-        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
-        The onsets must not be ``time_scheduled`` (aligned in flight time beyond what the
-        fitted random process gives on the same height trajectories). (Whether it grows near
-        the ground is ``height_dependent``: flights that stay inside the fault zone cannot
-        show it. ``w_null_limit_m`` is reported, not required: a few
-        dozen episodes leave the distance of even the true process to the real flights
-        above the spread of its own draws.)"""
+        """Enough episodes on the train flights, not ``time_scheduled`` (onsets aligned in
+        flight time beyond what the fitted random process gives on the same height
+        trajectories), and on the test flights either the process brings the simulated
+        residual distribution closer to the real one by RECOGNISED_CLOSURE, or, where the
+        flights are ``too_short_to_close``, the episodes grow near the ground
+        (``height_dependent``) and the real residual lies within the spread of the process's
+        own draws (W_after <= ``w_null_limit_m``). (Height dependence is not asked of the
+        first way: flights that stay inside the fault zone cannot show it.)"""
+        if self.episodes_train < MIN_EPISODES or self.time_scheduled:
+            return False
+        if self.closure >= RECOGNISED_CLOSURE:
+            return True
         return bool(
-            self.episodes_train >= MIN_EPISODES
-            and self.closure >= RECOGNISED_CLOSURE
-            and not self.time_scheduled
+            self.too_short_to_close
+            and self.height_dependent
+            and self.w_after_m <= self.w_null_limit_m
         )
 
     @property
@@ -290,10 +303,11 @@ def fit_process(
     )
     ll, rate, mag, zone, full = best
     specs = StochasticGroundEffectFault.parameters
-    durations = np.array([e.duration_s for e in episodes])
-    spread = (durations.max() - durations.min()) / max(len(durations) - 1, 1)
-    lo_d = float(np.clip(durations.min() - spread, specs["min_duration_s"].lower, 10.0))
-    hi_d = float(np.clip(durations.max() + spread, lo_d, specs["max_duration_s"].upper))
+    # the middle 80 % of the durations: one long run (episodes merged while the vehicle sat
+    # on the floor) does not set the range every drawn episode spans
+    lo_q, hi_q = np.quantile([e.duration_s for e in episodes], DURATION_QUANTILES)
+    lo_d = float(np.clip(lo_q, specs["min_duration_s"].lower, 10.0))
+    hi_d = float(np.clip(hi_q, lo_d, specs["max_duration_s"].upper))
     rise = max(e.rise_s for e in episodes)
     params = {
         "rate_hz": float(np.clip(rate, 0.0, specs["rate_hz"].upper)),
