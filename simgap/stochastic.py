@@ -155,30 +155,22 @@ class StochasticFit:
         return bool(self.lr_p_value < LR_ALPHA)
 
     @property
-    def too_short_to_close(self) -> bool:
-        """The fitted process's own draws differ from one another by more than the real
-        residual differs from noise alone (W_floor >= W_before): the test flights are too
-        short for any random model to close the gap in distribution, the true one included."""
-        return self.w_floor_m >= self.w_before_m
-
-    @property
     def recognised(self) -> bool:
-        """Enough episodes on the train flights, not ``time_scheduled`` (onsets aligned in
-        flight time beyond what the fitted random process gives on the same height
-        trajectories), and on the test flights either the process brings the simulated
-        residual distribution closer to the real one by RECOGNISED_CLOSURE, or, where the
-        flights are ``too_short_to_close``, the episodes grow near the ground
-        (``height_dependent``) and the real residual lies within the spread of the process's
-        own draws (W_after <= ``w_null_limit_m``). (Height dependence is not asked of the
-        first way: flights that stay inside the fault zone cannot show it.)"""
-        if self.episodes_train < MIN_EPISODES or self.time_scheduled:
-            return False
-        if self.closure >= RECOGNISED_CLOSURE:
-            return True
+        """Enough episodes on the train flights, and on the test flights the process brings the
+        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
+        The onsets must not be ``time_scheduled`` (aligned in flight time beyond what the
+        fitted random process gives on the same height trajectories). (Whether it grows near
+        the ground is ``height_dependent``: flights that stay inside the fault zone cannot
+        show it. ``w_null_limit_m`` is reported, not required: a few
+        dozen episodes leave the distance of even the true process to the real flights
+        above the spread of its own draws. Nor is it enough where the flights are too short
+        for any random model to close the gap (W_floor >= W_before): on ArduPilot's EKF
+        heights, whose excursions at take-off and touchdown grow near the ground, that
+        recognised a fault in 4 of 8 flights sets without one.)"""
         return bool(
-            self.too_short_to_close
-            and self.height_dependent
-            and self.w_after_m <= self.w_null_limit_m
+            self.episodes_train >= MIN_EPISODES
+            and self.closure >= RECOGNISED_CLOSURE
+            and not self.time_scheduled
         )
 
     @property
