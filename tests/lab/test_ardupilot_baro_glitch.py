@@ -39,7 +39,7 @@ def test_glitch_is_larger_near_the_floor(tmp_path: Path) -> None:
     airborne = t > t[np.argmax(z > 0.3)]
     low = airborne & (z > 0.3) & (z < 0.6)
     high = airborne & (z > 1.8)
-    assert low.sum() > 50 and high.sum() > 50
+    assert low.sum() > 15 and high.sum() > 15  # BARO is logged at ~10 Hz, 6 s holds
     # the vehicle flies on the glitched baro, so it holds ~0.45 m (z/r ~2.6) against ~2 m
     # (z/r ~11): A exp(-(z/r)/3) is ~0.13 m against ~0.01 m (a glitch that ignored the height,
     # as before SIM_STATE was asked for, gives no difference)
