@@ -60,8 +60,8 @@ KINDS: tuple[str, ...] = (
 SLEW_MAX_PER_S = (0.55, 0.85)
 BATTERY_AH = (3.0, 4.0)
 """Ranges of the withheld motor slew limit [1/s] and battery capacity [Ah] (29.3 A at hover,
-SIM_Frame.h: a session of four flights draws ~1.4 Ah). At 1.5-3 /s and 5-8 Ah the limit
-never bound on these flights' commands and the sag left a dynamics gap of 0.034-0.040 m/s^2,
+SIM_Frame.h: a session of four flights draws ~1.4 Ah). At 1.5-3 /s no candidate closed any
+of the lag cases' test gap, and at 5-8 Ah the sag left a dynamics gap of 0.034-0.040 m/s^2,
 below the practical gap (0.05): nothing to diagnose. At 0.42 /s the vehicle did not land
 (no disarm within 240 s)."""
 BASELINE_FRAME: dict[str, float] = {"mdrag_coef": 0.0}
