@@ -11,7 +11,8 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
 - **Fit** (maximum likelihood on the train flights): onsets are a Poisson process of rate
   ``rate_hz * p(z)`` over the time free of an episode, and peak sizes ``U(0.2, 1) * magnitude_m
   * p(z)`` (Gaussian approximation), with the plugin's proximity ``p(z) = clip((zone - z/4r) /
-  (zone - full), 0, 1)``; zone and full on a grid, rate and magnitude in closed form.
+  (zone - full), 0, 1)``; zone and full on a grid, rate and magnitude in closed form (the
+  magnitude by least squares of the peak sizes on p).
   Durations, ramp, sign and turbulence from their sample statistics.
 - **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
   (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
@@ -71,6 +72,8 @@ sample by sample): the floor (median) and the limit a true model stays below (me
 ZONE_GRID = np.linspace(1.0, 10.0, 37)
 FULL_FRACTIONS = np.linspace(0.0, 0.9, 10)
 """full_z_over_r = fraction * zone (kept below the plugin's bound of 4)."""
+DURATION_QUANTILES = (0.1, 0.9)
+"""The plugin's duration range U(min, max) from these quantiles of the episodes' durations."""
 UNIFORM_MEAN, UNIFORM_STD = 0.6, 0.8 / math.sqrt(12.0)
 """Mean and standard deviation of U(0.2, 1), the plugin's episode size factor."""
 
@@ -160,7 +163,10 @@ class StochasticFit:
         the ground is ``height_dependent``: flights that stay inside the fault zone cannot
         show it. ``w_null_limit_m`` is reported, not required: a few
         dozen episodes leave the distance of even the true process to the real flights
-        above the spread of its own draws.)"""
+        above the spread of its own draws. Nor is it enough where the flights are too short
+        for any random model to close the gap (W_floor >= W_before): on ArduPilot's EKF
+        heights, whose excursions at take-off and touchdown grow near the ground, that
+        recognised a fault in 4 of 8 flights sets without one.)"""
         return bool(
             self.episodes_train >= MIN_EPISODES
             and self.closure >= RECOGNISED_CLOSURE
@@ -254,7 +260,9 @@ def _log_likelihood(
     ll = float(np.sum(np.log(p_on))) + n * math.log(rate) - n
     p_pk = np.maximum(p_of(np.array([e.z_peak_m for e in episodes])), 1e-3)
     size = np.abs(np.array([e.peak_m for e in episodes]))
-    magnitude = float(np.mean(size / p_pk)) / UNIFORM_MEAN
+    # least squares of size = UNIFORM_MEAN * magnitude * p: an episode that peaks where p is
+    # small weighs little (a mean of size / p lets one such episode set the magnitude)
+    magnitude = float(np.sum(size * p_pk) / np.sum(p_pk**2)) / UNIFORM_MEAN
     sd = UNIFORM_STD * magnitude * p_pk + noise_m
     ll += float(np.sum(-np.log(sd) - 0.5 * ((size - UNIFORM_MEAN * magnitude * p_pk) / sd) ** 2))
     return ll, rate, magnitude
@@ -287,10 +295,11 @@ def fit_process(
     )
     ll, rate, mag, zone, full = best
     specs = StochasticGroundEffectFault.parameters
-    durations = np.array([e.duration_s for e in episodes])
-    spread = (durations.max() - durations.min()) / max(len(durations) - 1, 1)
-    lo_d = float(np.clip(durations.min() - spread, specs["min_duration_s"].lower, 10.0))
-    hi_d = float(np.clip(durations.max() + spread, lo_d, specs["max_duration_s"].upper))
+    # the middle 80 % of the durations: one long run (episodes merged while the vehicle sat
+    # on the floor) does not set the range every drawn episode spans
+    lo_q, hi_q = np.quantile([e.duration_s for e in episodes], DURATION_QUANTILES)
+    lo_d = float(np.clip(lo_q, specs["min_duration_s"].lower, 10.0))
+    hi_d = float(np.clip(hi_q, lo_d, specs["max_duration_s"].upper))
     rise = max(e.rise_s for e in episodes)
     params = {
         "rate_hz": float(np.clip(rate, 0.0, specs["rate_hz"].upper)),
