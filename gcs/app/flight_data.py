@@ -164,8 +164,9 @@ class FrameInputs:
 class FlightResult(TypedDict, total=False):
     """summary.json of one ``gcs fly`` run: what flew, its files, and its scores (NaN as
     None; none when it did not fly: then ``armed`` is False, ``landed`` None and ``error``
-    says why, if an error stopped it (none for a preflight-only run)). Heights and errors [m], latencies and times [ms]; absent keys do not
-    apply to the scenario (bebop-hover: detection; table-pass: the table's)."""
+    says why, if an error stopped it (none for a preflight-only run)). Heights and errors
+    [m], latencies and times [ms]; absent keys do not apply to the scenario (bebop-hover:
+    detection; table-pass: the table's)."""
 
     scenario: str
     controller: str
