@@ -76,7 +76,11 @@ class AltimeterContext:
 
     height_m: true height of the sensor above the surface directly below it;
     altitude_m: true height above the floor (the quantity the altimeter should report);
-    surface_m: height of the surface below the sensor above the floor (0 on the floor).
+    surface_m: height of the surface below the sensor above the floor (0 on the floor);
+    thrust_over_weight: the thrust the rotors produce (ground effect included) over the
+    vehicle's weight [-]: 1 in hover, 0 with the rotors stopped. The GE pressure faults need
+    rotor wash and scale with it (:attr:`rotor_wash`); callers without rotor thrust (the
+    reduced z-axis model, which always flies) leave it at 1.
     """
 
     t_s: float
@@ -85,6 +89,20 @@ class AltimeterContext:
     surface_m: float
     vz_m_s: float
     rotor_radius_m: float
+    thrust_over_weight: float = 1.0
+
+    @property
+    def rotor_wash(self) -> float:
+        """Strength of the rotor wash under the vehicle relative to hover [-], >= 0.
+
+        The GE altimeter fault is the pressurised air and turbulence of the rotors' downwash
+        meeting the ground under the vehicle (thesis ch. 1 fig. 1-1 and 5.2.3: "the
+        high-pressure zone below the drone affects the barometer", the upwash on the body
+        near the ground). By momentum theory the pressure in the wash is the disc loading
+        T / A, so it scales linearly with the thrust: 1 in hover, 0 on a parked, disarmed
+        vehicle.
+        """
+        return max(self.thrust_over_weight, 0.0)
 
 
 @runtime_checkable

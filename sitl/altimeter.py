@@ -3,7 +3,7 @@
 API used by both vehicles (reduced z-axis and 6-DOF)::
 
     alt = Altimeter(settings.altimeter, fault, rotor_radius_m, rng)
-    y_r = alt.sample(t_s, altitude_m, surface_m, vz_m_s)   # every inner-loop step
+    y_r = alt.sample(t_s, altitude_m, surface_m, vz_m_s, thrust_over_weight)  # every inner step
     alt.published        # (t_s, y_r) of the latest reading shared with the outside, or None
     alt.truth.arrays()   # {"t_s", "delta_m", "published"}: the true fault of every sample
 """
@@ -84,9 +84,15 @@ class Altimeter:
         self._next_publish_s: float | None = None
 
     def sample(
-        self, t_s: float, altitude_m: float, surface_m: float = 0.0, vz_m_s: float = 0.0
+        self,
+        t_s: float,
+        altitude_m: float,
+        surface_m: float = 0.0,
+        vz_m_s: float = 0.0,
+        thrust_over_weight: float = 1.0,
     ) -> float:
-        """The reading y_r [m] at ``t_s``; records the true delta and maybe publishes."""
+        """The reading y_r [m] at ``t_s``; records the true delta and maybe publishes.
+        ``thrust_over_weight``: the rotors' thrust over the weight (the GE faults' rotor wash)."""
         ctx = AltimeterContext(
             t_s=t_s,
             altitude_m=altitude_m,
@@ -94,6 +100,7 @@ class Altimeter:
             surface_m=surface_m,
             vz_m_s=vz_m_s,
             rotor_radius_m=self.rotor_radius_m,
+            thrust_over_weight=thrust_over_weight,
         )
         delta = float(self.fault.delta(ctx))
         noise = float(self._noise_rng.normal(0.0, self.noise_m)) if self.noise_m > 0.0 else 0.0

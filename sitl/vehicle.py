@@ -20,6 +20,8 @@ Public API (the MAVLink endpoint builds on exactly this)::
     vehicle.hover_at(pos_m)          # start armed and hovering at pos_m (scenarios, tests)
     vehicle.measure_imu()            # sample the IMU at the current state (external autopilot)
     vehicle.ground_effect_ratios     # per-rotor thrust ratio of the last physics step
+    vehicle.thrust_over_weight       # rotor thrust (GE included) / weight: the altimeter
+                                     #   fault's rotor wash (0 parked, 1 in hover)
 
 Timing: physics every ``clock.physics_dt_s`` (RK4; rotor thrust lag solved exactly over a
 step); IMU, attitude and rate loops every ``inner_loop.attitude_rate_hz``; altimeter reading,
@@ -34,6 +36,9 @@ world force (refreshed every physics step), ``ceiling_effect`` scales each rotor
 hub's clearance to ``world.ceiling_m``, ``thrust_scale_drift`` scales every rotor's thrust with
 time, ``actuator_lag`` lags the rotor commands (on top of the motor lag) and ``latency``
 delays the altimeter reading the autopilot uses. Other families are rejected with an error.
+Rotor wash: the altimeter fault gets the rotors' thrust over the weight through a first-order
+lag of ``WASH_LAG_S`` (``AltimeterContext.thrust_over_weight``): no GE pressure fault on a
+parked or disarmed vehicle, the full fault in hover (``hover_at`` starts with the wash on).
 Ground contact: the centre of mass cannot sink below ``vehicle.rest_height_m`` above the
 surface below; while pressed onto it the vehicle rests level with zero velocity, and the
 velocity loops idle until a climb is commanded (see :mod:`sitl.velocity_control`). Box sides
@@ -64,6 +69,13 @@ from sitl.velocity_control import VelocityController
 from sitl.world import World
 
 NO_FORCE = (0.0, 0.0, 0.0)
+WASH_LAG_S = 0.5
+"""Time constant [s] of the rotor wash under the vehicle behind the thrust (first order): the
+wake takes several transit times (hub to floor at the induced velocity, ~0.06 s for the Bebop 2
+at 0.3 m) to build the pressurised cushion, so the GE altimeter fault follows the mean thrust,
+not the attitude loop's thrust jitter (std 0.21 of the weight at 100 Hz in the rigid-body
+hold; multiplied in unfiltered it made the altimeter noisy: bebop-hover rigid_body PD RMSE
+0.032 -> 0.152 m; 0.1-2 s all give 0.032-0.033 m)."""
 
 
 def steps_per_period(rate_hz: float, dt_s: float, key: str) -> int:
@@ -115,6 +127,7 @@ class SimVehicle:
         self.effects = VehicleEffects(settings.effects, geometry, self.world.ceiling_m)
         self._decay_half, self._decay_full = self.rotors.decays(self.dt_s)
         self._ratios = [1.0, 1.0, 1.0, 1.0]
+        self._wash = 0.0  # thrust / weight through the wash lag: the altimeter fault's scale
         self._ext_force_n = NO_FORCE
         self._k = 0
         self._target = (0.0, 0.0, 0.0)
@@ -182,6 +195,7 @@ class SimVehicle:
         r = self.rotors
         for i in range(4):
             r.thrust_n[i] = r.command_n[i] = r.hover_thrust_n / mean_ratio
+        self._wash = 1.0
 
     # -- simulation ---------------------------------------------------------------------------
 
@@ -260,8 +274,7 @@ class SimVehicle:
         if self.on_ground:
             return NO_FORCE
         b = self.body
-        f = sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
-        fm, im = f / self._mass_kg, 1.0 / self._mass_kg
+        fm, im = self._thrust_n() / self._mass_kg, 1.0 / self._mass_kg
         ex, ey, ez = self._ext_force_n
         return (
             2.0 * fm * (b.qx * b.qz + b.qw * b.qy) + ex * im,
@@ -287,7 +300,9 @@ class SimVehicle:
         b = self.body
         t = self.t_s
         surface = self.world.surface_m(b.px, b.py)
-        y_r = self.altimeter.sample(t, b.pz, surface, b.vz)
+        period = self._inner_div * self.dt_s
+        self._wash += (self.thrust_over_weight - self._wash) * -math.expm1(-period / WASH_LAG_S)
+        y_r = self.altimeter.sample(t, b.pz, surface, b.vz, self._wash)
         if self.effects.latency:
             y_r = self.effects.delay(t, y_r)
         self.range_m = (b.pz - surface) / max(b.tilt_cos(), 1e-3)
@@ -346,6 +361,15 @@ class SimVehicle:
     def ground_effect_ratios(self) -> tuple[float, ...]:
         """Per-rotor T_IGE/T_OGE applied over the last physics step."""
         return tuple(self._ratios)
+
+    @property
+    def thrust_over_weight(self) -> float:
+        """Thrust the rotors produce now, ground effect included, over the weight [-]."""
+        return self._thrust_n() / (self._mass_kg * self._g)
+
+    def _thrust_n(self) -> float:
+        """Total rotor thrust [N] now, each rotor scaled by its ground-effect ratio."""
+        return sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
 
 
 class VehicleEffects:

@@ -55,7 +55,8 @@ class AltimeterGeBias:
 
 @ALTIMETER_FAULTS.register("ge_bias")
 class GeBiasFault:
-    """The same bias as an altimeter fault plugin: delta = -a exp(-z / (b R)) at ctx.height_m."""
+    """The same bias as an altimeter fault plugin: delta = -a exp(-z / (b R)) w at ctx.height_m,
+    w = ``ctx.rotor_wash`` (thrust / weight: no wash, no GE pressure bias)."""
 
     parameters: ClassVar[dict[str, ParamSpec]] = PARAMETERS
 
@@ -68,7 +69,6 @@ class GeBiasFault:
         """Nothing to reset (deterministic)."""
 
     def delta(self, ctx: AltimeterContext) -> float:
-        """Fault [m] at the sensor height above the surface below."""
-        return float(
-            ge_bias_m(ctx.height_m, ctx.rotor_radius_m, self.amplitude_m, self.decay_z_over_r)
-        )
+        """Fault [m] at the sensor height above the surface below, scaled by the rotor wash."""
+        bias = ge_bias_m(ctx.height_m, ctx.rotor_radius_m, self.amplitude_m, self.decay_z_over_r)
+        return float(bias) * ctx.rotor_wash

@@ -55,9 +55,11 @@ class StochasticGroundEffectFault:
     - An episode lasts U(min_duration_s, max_duration_s), rises over U(0.2, max_ramp_up_s)
       (a gradual fault), falls over U(0.1, 0.5) s, and has a random sign (upward with
       probability ``p_upward``) and size U(0.2, 1) * ``magnitude_m``.
-    - delta = amplitude * envelope(t) * p(z(t)): it grows while the vehicle gets lower.
+    - delta = amplitude * envelope(t) * p(z(t)) * w(t): it grows while the vehicle gets
+      lower; w = ``ctx.rotor_wash`` (thrust / weight): the pressure fault needs the rotors'
+      downwash, so a parked or disarmed vehicle has none and it fades in with the thrust.
     - A small turbulence term (six random tones in 0.2-2 Hz, standard deviation
-      ``turbulence_m``, fixed at reset) scaled by p is always on near the ground.
+      ``turbulence_m``, fixed at reset) scaled by p * w is always on near the ground.
 
     Defaults give 0.05-0.25 m at 0.3 m and 0.04-0.2 m at 0.48 m, about one episode every
     15-20 s when hovering at 0.3-0.5 m, nothing above 1.22 m.
@@ -124,7 +126,7 @@ class StochasticGroundEffectFault:
         self._advance(t, p)
         self._t_s = t
         value = self.episode.amplitude_m * self.episode.envelope(t) if self.episode else 0.0
-        return p * (value + self._turbulence(t))
+        return p * ctx.rotor_wash * (value + self._turbulence(t))
 
     def _advance(self, t: float, p: float) -> None:
         """End the episode if due, else integrate the start hazard since the last free time."""
