@@ -204,6 +204,8 @@ def main() -> int:
         cmd = ["unshare", "-n", "bash", "-c", script, "bash", sys.executable, *sys.argv]
         os.execvpe("unshare", cmd, env)
     scratch = Path(tempfile.mkdtemp(prefix=f"px4-conformance-{args.vehicle}-"))
+    # SIGTERM unwinds through the finally below, which stops the vehicle (and its firmware)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     proc = start_vehicle(args.vehicle, scratch)
     try:
         result = probe(args.vehicle)

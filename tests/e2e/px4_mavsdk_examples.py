@@ -8,7 +8,8 @@ its own Mavsdk instance as the examples have:
 - takeoff and land (``examples/takeoff_and_land.py``): wait for health, arm, ``takeoff()``
   (PX4's Takeoff mode to MIS_TAKEOFF_ALT), 10 s, ``land()``, until disarmed;
 - offboard velocity (``examples/offboard_velocity_ned.py``): the routine of
-  ``tests/e2e/test_mavsdk_offboard_example.py``.
+  ``tests/e2e/test_mavsdk_offboard_example.py``, its climb timed from the end of PX4's
+  take-off ramp (MPC_TKO_RAMP_T).
 
 The altimeter fault is off (``altimeter.fault.name: none``): the examples check the API, not the
 ground effect (with the fault on the barometer PX4's take-off can fail on the floor, see
@@ -39,6 +40,10 @@ from tests.support.sitl_process import first  # noqa: E402
 
 URL = "udpin://0.0.0.0:14540"
 NO_FAULT = "altimeter:\n  fault:\n    name: none\n"
+PX4_TAKEOFF_RAMP_S = 3.0
+"""MPC_TKO_RAMP_T [s], PX4's default (src/modules/mc_pos_control/multicopter_takeoff_land_params
+.yaml; sitl/data/px4-bebop.params keeps it): the offboard climb starts after it
+(src/modules/mc_pos_control/Takeoff/Takeoff.cpp)."""
 
 
 @contextlib.asynccontextmanager
@@ -86,7 +91,7 @@ async def run_all() -> dict[str, Any]:
     for name, routine, timeout_s in (
         ("telemetry", telemetry_example, 120.0),
         ("takeoff_and_land", takeoff_and_land_example, 120.0),
-        ("offboard_velocity", lambda: offboard_example(URL, 1.0), 120.0),
+        ("offboard_velocity", lambda: offboard_example(URL, 1.0, PX4_TAKEOFF_RAMP_S), 120.0),
     ):
         try:
             out[name] = await asyncio.wait_for(routine(), timeout_s)

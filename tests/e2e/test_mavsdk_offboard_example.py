@@ -27,8 +27,11 @@ CLIMB_M_S = 0.5
 CLIMB_S = 3.0
 
 
-async def example(url: str, speed: float = SPEED) -> dict[str, Any]:
-    """The example on the vehicle at ``url``, which runs at ``speed`` x real time."""
+async def example(url: str, speed: float = SPEED, takeoff_ramp_s: float = 0.0) -> dict[str, Any]:
+    """The example on the vehicle at ``url``, which runs at ``speed`` x real time. It climbs
+    for CLIMB_S after the vehicle's take-off ramp of ``takeoff_ramp_s`` [s] (real PX4: its
+    upward velocity limit rises from -g / MPC_Z_VEL_P_ACC over MPC_TKO_RAMP_T, so it crosses
+    0 only 2.5 s into the default 3 s; the built-in personality has no ramp)."""
 
     async def sim_sleep(sim_s: float) -> None:
         await asyncio.sleep(sim_s / speed)
@@ -44,7 +47,7 @@ async def example(url: str, speed: float = SPEED) -> dict[str, Any]:
         await offboard.start()  # at once: no warm-up stream
         mode = await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 5.0)
         await offboard.set_velocity_ned(VelocityNedYaw(0.0, 0.0, -CLIMB_M_S, 0.0))
-        await sim_sleep(CLIMB_S)
+        await sim_sleep(takeoff_ramp_s + CLIMB_S)
         climbed_m = -(await tel.position_velocity_ned()).position.down_m
         await offboard.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0))
         await sim_sleep(1.0)

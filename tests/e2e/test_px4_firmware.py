@@ -97,4 +97,5 @@ def test_mavsdk_examples_run_against_real_px4() -> None:
     # PX4's Takeoff mode climbs to MIS_TAKEOFF_ALT (1 m in sitl/data/px4-bebop.params)
     assert tko.get("disarmed") and 0.7 < tko["altitude_after_10_s_m"] < 1.3, tko
     assert off.get("mode") == "OFFBOARD", off
-    assert 0.6 < off["climbed_m"] < 0.5 * 3.0 + 0.3, off  # 0.5 m/s for 3 s, minus the spin-up
+    # 0.5 m/s for 3 s after PX4's 3 s take-off ramp, minus the spin-up
+    assert 0.6 < off["climbed_m"] < 0.5 * 3.0 + 0.3, off
