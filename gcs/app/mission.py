@@ -26,7 +26,7 @@ from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.heap_trim import trim_heap_periodically
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
-from gcs.app.slam_scale import ScaleHeight, scale_height
+from gcs.app.slam_scale import ScaleHeight, range_height, scale_height
 from gcs.app.step_recorder import StepRecorder
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.app.vision_step import StepError, Telemetry, VisionStep
@@ -171,6 +171,27 @@ class Mission:
             a is not None and vz is not None and abs(a.y_r_m - target_m) < tol_m and abs(vz) < 0.05
         )
 
+    def _range_now_m(self) -> float | None:
+        """The tilt-corrected downward range [m], None when there is none or it is unusable."""
+        a, rng, att = self.live.altitude, self.live.range, self.live.attitude
+        if a is None or rng is None or att is None:
+            return None
+        return range_height(rng, att, a.t_s)[0]
+
+    def _range_agrees(self, armed_at_m: float, floor_range_m: float, tol_m: float) -> bool:
+        """The altitude's climb since it read ``armed_at_m`` [m] on the ground matches the
+        range's since it read ``floor_range_m`` within ``tol_m`` [m]; True without a usable
+        range (nothing to check).
+
+        PX4's EKF2 can coast far above the vehicle after a take-off on a faulted barometer
+        (its ground-effect dead zone hides the readings below its estimate for 10 s after the
+        take-off ramp, EKF2_GND_EFF_DZ) and then return to the barometer at once; the SLAM map
+        scaled and its y_r datum taken during that window would be wrong."""
+        height, a = self._range_now_m(), self.live.altitude
+        if height is None or a is None:
+            return True
+        return abs((height - floor_range_m) - (a.y_r_m - armed_at_m)) < tol_m
+
     # ---- phases ---------------------------------------------------------------------------
     async def run(self) -> FlightLog:
         self.live.start()
@@ -243,10 +264,14 @@ class Mission:
         assert self.live.altitude is not None  # waited for above
         climb_m = self.plan.init_altitude_m
         goal_m = self.live.altitude.y_r_m + climb_m
+        armed_at_m, tol_m = goal_m - climb_m, 0.15 * climb_m
+        floor_m = self._range_now_m() or 0.0  # the builtin's 5 cm on the floor is below its min
         await self.vehicle.action.takeoff(climb_m)
         await self._wait_for(
-            f"take-off to {climb_m} m (altitude {goal_m:.2f} m)",
-            lambda: self._settled_near(goal_m, 0.15 * climb_m),
+            f"take-off to {climb_m} m (altitude {goal_m:.2f} m, the range agreeing)",
+            lambda: (
+                self._settled_near(goal_m, tol_m) and self._range_agrees(armed_at_m, floor_m, tol_m)
+            ),
             self.plan.takeoff_timeout_s,
         )
         await self.vehicle.offboard.start(HOLD)
