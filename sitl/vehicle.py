@@ -128,6 +128,8 @@ class SimVehicle:
         self._decay_half, self._decay_full = self.rotors.decays(self.dt_s)
         self._ratios = [1.0, 1.0, 1.0, 1.0]
         self._wash = 0.0  # thrust / weight through the wash lag: the altimeter fault's scale
+        self._impact_dv = [0.0, 0.0, 0.0]  # touchdown velocity changes since the IMU sample
+        self._imu_t_s = 0.0
         self._ext_force_n = NO_FORCE
         self._k = 0
         self._target = (0.0, 0.0, 0.0)
@@ -262,6 +264,9 @@ class SimVehicle:
         if b.vz > 0.0:  # lifting off from exactly the surface
             self.on_ground = False
             return
+        if not self.on_ground:  # touchdown: the floor takes the body's speed away
+            dv = self._impact_dv
+            dv[0], dv[1], dv[2] = dv[0] - b.vx, dv[1] - b.vy, dv[2] - b.vz
         self.on_ground = True
         b.vx = b.vy = b.vz = 0.0
         b.wx = b.wy = b.wz = 0.0
@@ -284,8 +289,7 @@ class SimVehicle:
 
     def _attitude_tick(self) -> None:
         b = self.body
-        ax, ay, az = self._acceleration()
-        self._imu.measure(self.t_s, b, ax, ay, az)
+        self._measure_imu()
         if not self.armed:
             return
         thrust, tx, ty, tz = self.attitude.update(
@@ -325,7 +329,20 @@ class SimVehicle:
     def measure_imu(self) -> None:
         """Sample the IMU now, at the state the last step ended in (for an external autopilot
         that drives ``rotors.command_n`` itself and reads the IMU after every step)."""
-        self._imu.measure(self.t_s, self.body, *self._acceleration())
+        self._measure_imu()
+
+    def _measure_imu(self) -> None:
+        """IMU sample of the current acceleration plus the mean of the touchdown impulses since
+        the last sample (the floor stopping the body is a force the accelerometer feels; without
+        it an integrated IMU gained the impact speed at every bounce)."""
+        t, dv = self.t_s, self._impact_dv
+        span = t - self._imu_t_s
+        ax, ay, az = self._acceleration()
+        if span > 0.0 and any(dv):
+            ax, ay, az = ax + dv[0] / span, ay + dv[1] / span, az + dv[2] / span
+        dv[:] = [0.0, 0.0, 0.0]
+        self._imu_t_s = t
+        self._imu.measure(t, self.body, ax, ay, az)
 
     # -- snapshots ------------------------------------------------------------------------------
 
