@@ -20,6 +20,8 @@ Public API (the MAVLink endpoint builds on exactly this)::
     vehicle.hover_at(pos_m)          # start armed and hovering at pos_m (scenarios, tests)
     vehicle.measure_imu()            # sample the IMU at the current state (external autopilot)
     vehicle.ground_effect_ratios     # per-rotor thrust ratio of the last physics step
+    vehicle.thrust_over_weight       # rotor thrust (GE included) / weight: the altimeter
+                                     #   fault's rotor wash (0 parked, 1 in hover)
 
 Timing: physics every ``clock.physics_dt_s`` (RK4; rotor thrust lag solved exactly over a
 step); IMU, attitude and rate loops every ``inner_loop.attitude_rate_hz``; altimeter reading,
@@ -34,6 +36,9 @@ world force (refreshed every physics step), ``ceiling_effect`` scales each rotor
 hub's clearance to ``world.ceiling_m``, ``thrust_scale_drift`` scales every rotor's thrust with
 time, ``actuator_lag`` lags the rotor commands (on top of the motor lag) and ``latency``
 delays the altimeter reading the autopilot uses. Other families are rejected with an error.
+Rotor wash: the altimeter fault gets the rotors' thrust over the weight through a first-order
+lag of ``WASH_LAG_S`` (``AltimeterContext.thrust_over_weight``): no GE pressure fault on a
+parked or disarmed vehicle, the full fault in hover (``hover_at`` starts with the wash on).
 Ground contact: the centre of mass cannot sink below ``vehicle.rest_height_m`` above the
 surface below; while pressed onto it the vehicle rests level with zero velocity, and the
 velocity loops idle until a climb is commanded (see :mod:`sitl.velocity_control`). Box sides
@@ -64,6 +69,13 @@ from sitl.velocity_control import VelocityController
 from sitl.world import World
 
 NO_FORCE = (0.0, 0.0, 0.0)
+WASH_LAG_S = 0.5
+"""Time constant [s] of the rotor wash under the vehicle behind the thrust (first order): the
+wake takes several transit times (hub to floor at the induced velocity, ~0.06 s for the Bebop 2
+at 0.3 m) to build the pressurised cushion, so the GE altimeter fault follows the mean thrust,
+not the attitude loop's thrust jitter (std 0.21 of the weight at 100 Hz in the rigid-body
+hold; multiplied in unfiltered it made the altimeter noisy: bebop-hover rigid_body PD RMSE
+0.032 -> 0.152 m; 0.1-2 s all give 0.032-0.033 m)."""
 
 
 def steps_per_period(rate_hz: float, dt_s: float, key: str) -> int:
@@ -115,6 +127,9 @@ class SimVehicle:
         self.effects = VehicleEffects(settings.effects, geometry, self.world.ceiling_m)
         self._decay_half, self._decay_full = self.rotors.decays(self.dt_s)
         self._ratios = [1.0, 1.0, 1.0, 1.0]
+        self._wash = 0.0  # thrust / weight through the wash lag: the altimeter fault's scale
+        self._impact_dv = [0.0, 0.0, 0.0]  # touchdown velocity changes since the IMU sample
+        self._imu_t_s = 0.0
         self._ext_force_n = NO_FORCE
         self._k = 0
         self._target = (0.0, 0.0, 0.0)
@@ -182,6 +197,7 @@ class SimVehicle:
         r = self.rotors
         for i in range(4):
             r.thrust_n[i] = r.command_n[i] = r.hover_thrust_n / mean_ratio
+        self._wash = 1.0
 
     # -- simulation ---------------------------------------------------------------------------
 
@@ -248,6 +264,9 @@ class SimVehicle:
         if b.vz > 0.0:  # lifting off from exactly the surface
             self.on_ground = False
             return
+        if not self.on_ground:  # touchdown: the floor takes the body's speed away
+            dv = self._impact_dv
+            dv[0], dv[1], dv[2] = dv[0] - b.vx, dv[1] - b.vy, dv[2] - b.vz
         self.on_ground = True
         b.vx = b.vy = b.vz = 0.0
         b.wx = b.wy = b.wz = 0.0
@@ -260,8 +279,7 @@ class SimVehicle:
         if self.on_ground:
             return NO_FORCE
         b = self.body
-        f = sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
-        fm, im = f / self._mass_kg, 1.0 / self._mass_kg
+        fm, im = self._thrust_n() / self._mass_kg, 1.0 / self._mass_kg
         ex, ey, ez = self._ext_force_n
         return (
             2.0 * fm * (b.qx * b.qz + b.qw * b.qy) + ex * im,
@@ -271,8 +289,7 @@ class SimVehicle:
 
     def _attitude_tick(self) -> None:
         b = self.body
-        ax, ay, az = self._acceleration()
-        self._imu.measure(self.t_s, b, ax, ay, az)
+        self._measure_imu()
         if not self.armed:
             return
         thrust, tx, ty, tz = self.attitude.update(
@@ -287,7 +304,9 @@ class SimVehicle:
         b = self.body
         t = self.t_s
         surface = self.world.surface_m(b.px, b.py)
-        y_r = self.altimeter.sample(t, b.pz, surface, b.vz)
+        period = self._inner_div * self.dt_s
+        self._wash += (self.thrust_over_weight - self._wash) * -math.expm1(-period / WASH_LAG_S)
+        y_r = self.altimeter.sample(t, b.pz, surface, b.vz, self._wash)
         if self.effects.latency:
             y_r = self.effects.delay(t, y_r)
         self.range_m = (b.pz - surface) / max(b.tilt_cos(), 1e-3)
@@ -310,7 +329,20 @@ class SimVehicle:
     def measure_imu(self) -> None:
         """Sample the IMU now, at the state the last step ended in (for an external autopilot
         that drives ``rotors.command_n`` itself and reads the IMU after every step)."""
-        self._imu.measure(self.t_s, self.body, *self._acceleration())
+        self._measure_imu()
+
+    def _measure_imu(self) -> None:
+        """IMU sample of the current acceleration plus the mean of the touchdown impulses since
+        the last sample (the floor stopping the body is a force the accelerometer feels; without
+        it an integrated IMU gained the impact speed at every bounce)."""
+        t, dv = self.t_s, self._impact_dv
+        span = t - self._imu_t_s
+        ax, ay, az = self._acceleration()
+        if span > 0.0 and any(dv):
+            ax, ay, az = ax + dv[0] / span, ay + dv[1] / span, az + dv[2] / span
+        dv[:] = [0.0, 0.0, 0.0]
+        self._imu_t_s = t
+        self._imu.measure(t, self.body, ax, ay, az)
 
     # -- snapshots ------------------------------------------------------------------------------
 
@@ -346,6 +378,15 @@ class SimVehicle:
     def ground_effect_ratios(self) -> tuple[float, ...]:
         """Per-rotor T_IGE/T_OGE applied over the last physics step."""
         return tuple(self._ratios)
+
+    @property
+    def thrust_over_weight(self) -> float:
+        """Thrust the rotors produce now, ground effect included, over the weight [-]."""
+        return self._thrust_n() / (self._mass_kg * self._g)
+
+    def _thrust_n(self) -> float:
+        """Total rotor thrust [N] now, each rotor scaled by its ground-effect ratio."""
+        return sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
 
 
 class VehicleEffects:
