@@ -300,7 +300,7 @@ def _sensor_none(channel: str) -> Candidate:
 def _altimeter_bias(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**plugin_kwargs(cls, vehicle, p))
-        return ch.nominal + model.bias_m(ch.height_m)
+        return ch.nominal + model.bias_m(ch.height_m, ch.inputs.get("thrust_over_weight", 1.0))
 
     return Candidate(name, cls.family, "altimeter", dict(cls.parameters), predict)
 

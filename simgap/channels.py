@@ -96,7 +96,7 @@ class Channel:
         return float(np.median(np.diff(self.t))) if len(self.t) > 1 else 0.0
 
 
-SAMPLE_ALIGNED_INPUTS = frozenset({"cmd", "x", "y"})
+SAMPLE_ALIGNED_INPUTS = frozenset({"cmd", "x", "y", "thrust_over_weight"})
 """Channel inputs with one value per channel sample (the others, e.g. the sensor channels'
 full-rate reference ``t_full`` / ``ref_full``, are looked up by time)."""
 
@@ -455,6 +455,18 @@ def dynamics_channel(
     )
 
 
+def thrust_over_hover(sig: FlightSignals) -> FloatArray | None:
+    """The thrust command over its median in flight (off the ground) [-], on the analysis
+    grid: the rotor wash an altimeter fault model needs (0 with the motors stopped, ~1 in
+    hover); None without a thrust command or a sample in flight."""
+    if sig.cmd is None or not np.any(~sig.landed):
+        return None
+    hover = float(np.median(sig.cmd[~sig.landed]))
+    if not hover > 0.0:
+        return None
+    return np.clip(sig.cmd / hover, 0.0, None)
+
+
 def sensor_channel(sig: FlightSignals, name: str, column: str) -> Channel | None:
     """``column`` minus the reference height at the sensor's own update instants.
 
@@ -480,6 +492,9 @@ def sensor_channel(sig: FlightSignals, name: str, column: str) -> Channel | None
         m[::step] = True
     vz = np.interp(t[m], sig.t, sig.vz_m_s)
     inputs = {"t_full": t, "ref_full": ref}
+    wash = thrust_over_hover(sig)
+    if wash is not None:
+        inputs["thrust_over_weight"] = np.interp(t[m], sig.t, wash)
     for extra in ("x", "y"):
         if log.has(extra):
             inputs[extra] = log[extra][m]

@@ -319,15 +319,18 @@ def simulate_residual(
     ch: Channel, params: Mapping[str, float] | None, noise_m: float, seed: int, r_m: float
 ) -> FloatArray:
     """The altimeter residual the simulator gives on this channel's height trajectory: the
-    fault plugin (None: no fault) plus white noise of ``noise_m``."""
+    fault plugin (None: no fault) plus white noise of ``noise_m``; the fault sees the logged
+    rotor wash (``thrust_over_weight`` input, else hover all along)."""
     rng = np.random.default_rng(seed)
     out = rng.normal(0.0, noise_m, len(ch.t))
     if params is None:
         return out
     fault = ALTIMETER_FAULTS.create(PLUGIN, **params)
     fault.reset(np.random.default_rng(seed + 1))
+    wash = ch.inputs.get("thrust_over_weight", np.ones(len(ch.t)))
     for i, (t, z, vz) in enumerate(zip(ch.t, ch.height_m, ch.vz_m_s, strict=True)):
-        out[i] += fault.delta(AltimeterContext(float(t), float(z), float(z), 0.0, float(vz), r_m))
+        ctx = AltimeterContext(float(t), float(z), float(z), 0.0, float(vz), r_m, float(wash[i]))
+        out[i] += fault.delta(ctx)
     return out
 
 

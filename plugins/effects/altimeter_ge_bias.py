@@ -48,9 +48,12 @@ class AltimeterGeBias:
         self.decay_z_over_r = values["decay_z_over_r"]
         self.rotor_radius_m = geometry.rotor_radius_m
 
-    def bias_m(self, height_m: ArrayLike) -> FloatArray:
-        """Altimeter bias [m] (reported - true) at heights above the surface below [m]."""
-        return ge_bias_m(height_m, self.rotor_radius_m, self.amplitude_m, self.decay_z_over_r)
+    def bias_m(self, height_m: ArrayLike, rotor_wash: ArrayLike = 1.0) -> FloatArray:
+        """Altimeter bias [m] (reported - true) at heights above the surface below [m], scaled
+        by the rotor wash (thrust / weight [-], :attr:`AltimeterContext.rotor_wash`: no wash,
+        no bias)."""
+        bias = ge_bias_m(height_m, self.rotor_radius_m, self.amplitude_m, self.decay_z_over_r)
+        return bias * np.maximum(np.asarray(rotor_wash, dtype=np.float64), 0.0)
 
 
 @ALTIMETER_FAULTS.register("ge_bias")

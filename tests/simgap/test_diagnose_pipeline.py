@@ -229,7 +229,12 @@ def _same_verdict(report: GapReport, reference: GapReport) -> None:
     assert (v.family, v.channel, v.status) == (v0.family, v0.channel, v0.status)
     assert abs(v.closure_test - v0.closure_test) < 0.05
     assert report.main_where is not None and reference.main_where is not None
-    assert report.main_where.band == reference.main_where.band
+    # the band's upper end is where the effect stops; its lower end can move by the floor bin
+    # (z/R 0-1 mixes the parked vehicle, no rotor wash and so no GE altimeter fault, with the
+    # take-off: 50 Hz gave (0, 12) against (2, 12) at 200 Hz on the same flights)
+    band, band0 = report.main_where.band, reference.main_where.band
+    assert band is not None and band0 is not None and band[1] == band0[1], (band, band0)
+    assert abs(band[0] - band0[0]) <= 2.0, (band, band0)
     assert any("detected from az" in n for n in report.notes)
 
 

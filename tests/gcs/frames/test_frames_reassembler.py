@@ -260,4 +260,6 @@ def test_reassembler_survives_random_messages(msgs: list) -> None:
     settled = (
         c.completed + c.dropped_incomplete + c.dropped_late + c.bad_handshake + c.decode_errors
     )
-    assert settled <= handshake_count <= settled + 1
+    # every handshake settles its frame, is a copy of the pending one (repeated_headers, which
+    # also counts trigger copies) or is the one still pending
+    assert settled <= handshake_count <= settled + c.repeated_headers + 1
