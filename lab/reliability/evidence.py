@@ -63,11 +63,19 @@ def read_sitl_log(path: Path) -> list[SitlEvent]:
 
 
 def sim_time_of(events: list[SitlEvent], unix_s: float, speed: float) -> float | None:
-    """The SITL's simulation time at wall time ``unix_s`` (fitted on its log lines)."""
+    """The SITL's simulation time at wall time ``unix_s``: interpolated between its log lines
+    around it, beyond the first or last line extrapolated at ``speed``. (A loaded SITL falls
+    behind its speed factor and re-anchors its clock, so no single offset fits a whole log.)"""
     if not events:
         return None
-    offset = float(np.median([e.sim_s - speed * e.unix_s for e in events]))
-    return offset + speed * unix_s
+    pairs = sorted((e.unix_s, e.sim_s) for e in events)
+    wall = np.array([u for u, _ in pairs])
+    sim = np.array([t for _, t in pairs])
+    if unix_s <= wall[0]:
+        return float(sim[0] + speed * (unix_s - wall[0]))
+    if unix_s >= wall[-1]:
+        return float(sim[-1] + speed * (unix_s - wall[-1]))
+    return float(np.interp(unix_s, wall, sim))
 
 
 NEAR_GROUND_M = 0.3
