@@ -8,7 +8,8 @@ link), sampling memory, CPU, asyncio tasks, live objects and proxy queues over t
 Prints the figures over time and, as ratios against the first sample after warm-up (the
 baseline of the same run), the end/baseline resident memory of the GCS and of the SITL, and
 the fitted memory slopes [MB/h], and how fast the recording grows per simulated minute (.tlog,
-side file, CSV). Also reads the .tlog and flight CSV back.
+side file, CSV). Also reads the .tlog and flight CSV back. Writes soak.json at the end and each
+sample as it is taken to soak-samples.jsonl (a soak stopped early keeps those).
 """
 
 from __future__ import annotations

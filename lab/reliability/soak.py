@@ -67,8 +67,12 @@ class SoakSample:
 
 @dataclass
 class Sampling:
+    """Samples every ``every_s`` [s, wall]; each is also appended at once to ``lines`` (JSON
+    lines), so a soak stopped before its end keeps what it measured."""
+
     run_dir: Path
     every_s: float
+    lines: Path | None = None
     samples: list[SoakSample] = field(default_factory=list)
 
     async def run(self, proxy: ChaosProxy) -> None:
@@ -94,6 +98,9 @@ class Sampling:
                     frames_bytes=_size(self.run_dir / FRAME_FILE),
                 )
             )
+            if self.lines is not None:
+                with self.lines.open("a", encoding="utf-8") as f:
+                    f.write(json.dumps(self.samples[-1].__dict__) + "\n")
             await asyncio.sleep(self.every_s)
 
 
@@ -171,7 +178,8 @@ async def soak(
     settings = settings.model_copy(deep=True)
     settings.scenario.duration_s = duration_s
     run_dir = out_dir / "flight"
-    sampling = Sampling(run_dir, sample_every_s)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sampling = Sampling(run_dir, sample_every_s, out_dir / "soak-samples.jsonl")
     record = await fly_case(settings, soak_case(duration_s), seed, run_dir, monitor=sampling.run)
     report = {
         "record": record.as_dict(),
