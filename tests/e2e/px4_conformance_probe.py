@@ -29,6 +29,9 @@ from typing import Any
 from pymavlink import mavutil
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+from tests.support.sitl_process import end_process  # noqa: E402
+
 ENV_INSIDE = "GEBRIDGE_NETNS"
 OFFBOARD_MAIN = 6
 VELOCITY_ONLY = 0x0DC7
@@ -210,11 +213,7 @@ def main() -> int:
     try:
         result = probe(args.vehicle)
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        end_process(proc)
     result["log"] = str(scratch / "vehicle.log")
     text = json.dumps(result, indent=1)
     if args.json:

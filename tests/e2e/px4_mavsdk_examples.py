@@ -20,7 +20,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-import signal
 import subprocess
 import sys
 import tempfile
@@ -36,7 +35,7 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 from tests.e2e.test_mavsdk_offboard_example import example as offboard_example  # noqa: E402
-from tests.support.sitl_process import first  # noqa: E402
+from tests.support.sitl_process import end_process, first  # noqa: E402
 
 URL = "udpin://0.0.0.0:14540"
 NO_FAULT = "altimeter:\n  fault:\n    name: none\n"
@@ -124,11 +123,7 @@ def main() -> int:
     except Exception as err:
         result["error"] = f"{type(err).__name__}: {err}"
     finally:
-        physics.send_signal(signal.SIGTERM)
-        try:
-            physics.wait(15)
-        except subprocess.TimeoutExpired:
-            physics.kill()
+        end_process(physics)
     print(json.dumps(result))
     return 0
 

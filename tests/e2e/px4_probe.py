@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -27,6 +26,9 @@ from typing import Any
 from pymavlink import mavutil
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+from tests.support.sitl_process import end_process  # noqa: E402
+
 OFFBOARD = 6  # PX4 custom main mode
 VELOCITY_ONLY = 0x0DC7  # SET_POSITION_TARGET_LOCAL_NED type_mask: vx, vy, vz only
 STOP_LINE = re.compile(r"stopped at t=([0-9.]+) s: (.*), ([0-9]+) frames/s \(([0-9.]+)x real")
@@ -135,11 +137,7 @@ def main() -> int:
     except Exception as err:  # reported as JSON: the test shows it
         result["error"] = f"{type(err).__name__}: {err}"
     finally:
-        physics.send_signal(signal.SIGTERM)
-        try:
-            physics.wait(15)
-        except subprocess.TimeoutExpired:
-            physics.kill()
+        end_process(physics)
     text = log_path.read_text(errors="replace")
     stop = STOP_LINE.search(text)
     hover = HOVER_LINE.search(text)

@@ -27,6 +27,15 @@ def stop_sitl(proc: subprocess.Popen[bytes]) -> str:
     return out.decode(errors="replace")
 
 
+def end_process(proc: subprocess.Popen[Any], timeout_s: float = 15.0) -> None:
+    """SIGTERM, then SIGKILL if ``proc`` has not ended within ``timeout_s`` [s]."""
+    proc.terminate()
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
 async def first(stream: AsyncIterator[Any], cond: Callable[[Any], bool], timeout_s: float) -> Any:
     async def scan() -> Any:
         async for item in stream:
