@@ -22,7 +22,8 @@ from gcs.link.bus import DropOldestQueue
 
 @dataclass(frozen=True, slots=True)
 class ReceivedFrame:
-    """A frame and the wall time [s, monotonic] at which it was complete (for latency)."""
+    """A frame and the wall time [s, monotonic] at which it was complete (for latency): the
+    arrival of its last packet at the host, not when the ground station got round to reading it."""
 
     frame: Frame
     received_wall_s: float
@@ -48,7 +49,7 @@ class FramePump:
         """Complete frames replaced by a newer one before the control loop took them."""
         return self.latest.dropped
 
-    def _deliver(self, frame: Frame) -> None:
+    def _deliver(self, frame: Frame, received_wall_s: float) -> None:
         self.received += 1
         previous, self._previous = self._previous, frame.image
         if previous is not None and np.array_equal(previous, frame.image):
@@ -56,14 +57,16 @@ class FramePump:
             self.frozen_run += 1
             return
         self.frozen_run = 0
-        self.latest.put_nowait(ReceivedFrame(frame, time.monotonic()))
+        self.latest.put_nowait(ReceivedFrame(frame, received_wall_s))
 
     def _on_image_message(self, msg: Any) -> None:
         if self.components is not None and msg.get_srcComponent() not in self.components:
             return
-        frame = self.reassembler.feed(msg, time.monotonic())
+        rx_s = getattr(msg, "rx_time_s", None)  # the link's arrival stamp
+        rx_s = time.monotonic() if rx_s is None else rx_s
+        frame = self.reassembler.feed(msg, rx_s)
         if frame is not None:
-            self._deliver(frame)
+            self._deliver(frame, rx_s)
 
     async def from_mavlink(self, vehicle: Vehicle) -> None:
         """Reassemble frames from the vehicle's image-protocol messages, synchronously on the
@@ -77,7 +80,7 @@ class FramePump:
     async def from_source(self, frames: AsyncIterator[Frame]) -> None:
         """Forward the frames of a video source (stamped by the source)."""
         async for frame in frames:
-            self._deliver(frame)
+            self._deliver(frame, time.monotonic())
 
     async def next(self, timeout_s: float) -> ReceivedFrame | None:
         """The newest frame, waiting at most ``timeout_s``; None if none came."""

@@ -119,28 +119,30 @@ class LiveState:
         async for item in stream:
             handler(item)
 
-    def _seen(self, vehicle_time_s: float | None) -> None:
-        self.clock.observe(vehicle_time_s)
-        self.last_rx_vehicle_s = self.clock.now()
+    def _seen(self, vehicle_time_s: float | None, received_s: float) -> None:
+        """A sample stamped ``vehicle_time_s`` arrived at ``received_s`` (link clock)."""
+        self.clock.observe(vehicle_time_s, received_s)
+        arrived = self.clock.at(received_s)  # its arrival, not its reading (a late loop)
+        self.last_rx_vehicle_s = max(self.last_rx_vehicle_s or arrived, arrived)
 
     def _on_altitude(self, a: Altitude) -> None:
-        self._seen(a.vehicle_time_s)
+        self._seen(a.vehicle_time_s, a.t_s)
         t = a.vehicle_time_s if a.vehicle_time_s is not None else self.clock.now()
         self.altitude = AltimeterSample(t, a.altitude_m)
 
     def _on_vz(self, v: VerticalSpeed) -> None:
-        self._seen(v.vehicle_time_s)
+        self._seen(v.vehicle_time_s, v.t_s)
         self.vz_m_s, self.vz_time_s = v.vz_m_s, v.vehicle_time_s
 
     def _on_attitude(self, att: Attitude) -> None:
-        self._seen(att.vehicle_time_s)
+        self._seen(att.vehicle_time_s, att.t_s)
         self.attitude = att
 
     def _on_range(self, rng: DistanceSensor) -> None:
         """The newest range, stamped in vehicle time: a backend that gives no vehicle
         timestamp (mavsdk's Telemetry plugin) gets the vehicle clock's now, as the altitude
         does, so the two compare (the SLAM scale's skew check, gcs.app.slam_scale)."""
-        self._seen(rng.vehicle_time_s)
+        self._seen(rng.vehicle_time_s, rng.t_s)
         if rng.vehicle_time_s is None:
             rng = dataclasses.replace(rng, vehicle_time_s=self.clock.now())
         self.range = rng

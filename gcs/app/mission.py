@@ -324,7 +324,7 @@ class Mission:
                 guarded = self.vision.without_frame(now, self.live.last_rx_vehicle_s)
             else:
                 t = rf.frame.t_s
-                self.clock.observe(t)
+                self.clock.observe(t, rf.received_wall_s)
                 if self.vision.finished(t):
                     self._event("hold complete")
                     return

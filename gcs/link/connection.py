@@ -157,15 +157,18 @@ class MavlinkConnection:
         self.mav.buf_index = 0
         self.mav.expected_length = mavlink.HEADER_LEN_V1 + 2
 
-    def _on_data(self, data: bytes, source: object) -> None:
+    def _on_data(self, data: bytes, source: object, waited_s: float = 0.0) -> None:
+        """A received chunk that waited ``waited_s`` [s] in the kernel: its messages are
+        stamped with its arrival on :attr:`clock`, not with the (later) time it was read."""
         st = self.stats
+        rx_s = self.clock() - waited_s
         st.bytes_received += len(data)
         datagram = self.transport.datagram
         if (
             datagram
             and self._peer is not None
             and source != self._peer
-            and self.clock() - self._peer_rx_s < self._relock_after_s
+            and rx_s - self._peer_rx_s < self._relock_after_s
         ):
             st.foreign_address += 1  # not the vehicle's address (the vehicle spoke recently)
             return
@@ -179,9 +182,9 @@ class MavlinkConnection:
             st.malformed += 1  # a truncated packet at the end of the datagram
             self._reset_parser()
         for msg in msgs:
-            self._on_message(msg, source)
+            self._on_message(msg, source, rx_s)
 
-    def _on_message(self, msg: Any, source: object) -> None:
+    def _on_message(self, msg: Any, source: object, rx_s: float) -> None:
         st = self.stats
         msg_type = msg.get_type()
         if msg_type == "BAD_DATA":
@@ -215,9 +218,9 @@ class MavlinkConnection:
             self.transport.set_peer(source)
             if self._heartbeat_task is not None:
                 self.send(gcs_heartbeat(self.mav))  # greet the vehicle at once
-        self._peer_rx_s = self.clock()
+        self._peer_rx_s = rx_s
         st.accepted += 1
-        msg.rx_time_s = self._peer_rx_s
+        msg.rx_time_s = rx_s
         if msg_type == "HEARTBEAT":
             self._target_heartbeat.set()
         self.bus.publish(msg)

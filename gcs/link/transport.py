@@ -1,8 +1,10 @@
 """Byte transports for the MAVLink link, all on the asyncio event loop (no threads, no polling).
 
-Each transport hands every received chunk to ``on_data(data, source)``; ``source`` names the
-sender (a UDP ``(host, port)``, or the transport's URL for streams). ``datagram`` is True when
-a chunk is one whole datagram (the parser then drops a truncated packet at its end).
+Each transport hands every received chunk to ``on_data(data, source, waited_s)``; ``source``
+names the sender (a UDP ``(host, port)``, or the transport's URL for streams); ``waited_s`` is
+how long the chunk waited in the kernel before it was read (UDP: the kernel's arrival stamp,
+``gcs.link.receive_stamp``; streams: 0). ``datagram`` is True when a chunk is one whole
+datagram (the parser then drops a truncated packet at its end).
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ from collections.abc import Callable
 from typing import Protocol
 
 from core.mavlink.urls import BAUD_RATES, LinkUrl
+from gcs.link import receive_stamp
 
-OnData = Callable[[bytes, object], None]
+OnData = Callable[[bytes, object, float], None]
 
 
 class Transport(Protocol):
@@ -62,6 +65,7 @@ class UdpTransport(asyncio.DatagramProtocol):
     def __init__(self, on_data: OnData) -> None:
         self._on_data = on_data
         self._transport: asyncio.DatagramTransport | None = None
+        self._stamped_fd: int | None = None  # a socket whose arrival stamps we read
         self.peer: tuple[str, int] | None = None
         self.send_errors = 0
         self._lost = asyncio.Event()  # set by connection_lost, once asyncio closed the socket
@@ -95,9 +99,14 @@ class UdpTransport(asyncio.DatagramProtocol):
         sock = transport.get_extra_info("socket")
         if sock is not None:  # room for the image stream while the loop is busy (SLAM)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
+            if receive_stamp.enable(sock.fileno()):
+                self._stamped_fd = sock.fileno()
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
-        self._on_data(data, addr[:2])
+        # asyncio read this datagram just now: the socket's stamp is its arrival
+        fd = self._stamped_fd
+        waited = receive_stamp.waited_s(fd) if fd is not None else 0.0
+        self._on_data(data, addr[:2], waited)
 
     def error_received(self, exc: Exception) -> None:
         self.send_errors += 1  # e.g. ICMP port unreachable while the vehicle is not up yet
@@ -178,7 +187,7 @@ class StreamTransport:
         source = str(self._url)
         try:
             while data := await reader.read(65536):
-                self._on_data(data, source)
+                self._on_data(data, source, 0.0)
         except ConnectionError:
             pass
         finally:
@@ -251,7 +260,7 @@ class SerialTransport:
         if not data:  # hang-up
             self.close()
             return
-        self._on_data(data, str(self._url))
+        self._on_data(data, str(self._url), 0.0)
 
     def _writable(self) -> None:
         self._flush()

@@ -1,12 +1,15 @@
 """A small chaos flight in CI: the built-in SITL, the chaos proxy and ``gcs fly`` over real
 loopback UDP. 5 % loss on the control link, a 0.7 s blackout (the guard holds within its
 vision timeout and resumes), then a 2.5 s blackout (longer than COM_OF_LOSS_T: the SITL's own
-failsafe holds within it, the mission ends and the vehicle lands). ~20 s wall.
+failsafe holds within it, the mission ends and the vehicle lands). ~40 s wall.
 
 Unpaced (a blackout would stop the FRAME_ACK too), so on a busy machine the ground station's
 loop runs late and so does its guard: the guard's bound adds the loop's own lateness measured
-in the same flight (p95 frame -> setpoint latency, wall, times the speed factor). Measured:
-hold after 0.66 and 0.75 s against 0.55 s without it at load 3-6 (docs/busy-machine-tests.md)."""
+in the same flight (p95 frame -> setpoint latency from the last packet's arrival, wall, times
+the speed factor). Real time at 1x, not 2x: at 2x with one core busy the ground station fell
+behind the stream (p95 latency up to 0.94 s) and, its clock now knowing how old its data is,
+held or landed for stale vision rather than for the blackout; at 1x it keeps up
+(docs/busy-machine-tests.md)."""
 
 from __future__ import annotations
 
@@ -28,7 +31,7 @@ LOG_STEP_S = 0.01
 
 def test_bridge_survives_loss_and_blackouts(tmp_path: Path):
     settings = load_settings(
-        overrides={"clock.speed_factor": 2.0, "scenario.duration_s": 16.0, "rerun.mode": "off"}
+        overrides={"clock.speed_factor": 1.0, "scenario.duration_s": 16.0, "rerun.mode": "off"}
     )
     record = asyncio.run(fly_case(settings, SMOKE, 3, tmp_path / "run"))
     safety, failsafe = settings.safety, settings.autopilot.failsafe
