@@ -1,6 +1,8 @@
 """Soak benchmark: a long ``gcs fly`` hold through the chaos proxy with a fault episode every
-minute (0.7 s blackout, black and frozen camera seconds, 2 % loss and 20±10 ms on the control
-link), sampling memory, CPU, asyncio tasks, live objects and proxy queues over time.
+minute of the proxy's clock (wall x speed: a paced simulation runs slower and meets more of
+them per simulated minute; 0.7 s blackout, black and frozen camera seconds, 2 % loss and
+20±10 ms on the control link), sampling memory, CPU, asyncio tasks, live objects and proxy
+queues over time.
 
     python benchmarks/bench_soak.py --minutes 30 --speed 2 --out runs/soak [--images side_file]
         [--gcs-latency-ms 15]
@@ -43,13 +45,14 @@ def main() -> None:
     settings = load_settings(overrides=overrides)
     report = asyncio.run(soak(settings, a.out, a.seed, a.minutes * 60.0, a.every))
     samples = report["samples"]
-    print(f"{'wall [s]':>8} {'sim [s]':>8} {'GCS MB':>7} {'SITL MB':>7} {'GCS cpu':>7} "
-          f"{'SITL cpu':>8} {'tasks':>5} {'objects':>8} {'queued':>6}")  # fmt: skip
+    print(f"{'wall [s]':>8} {'proxy [s]':>9} {'sim [s]':>8} {'GCS MB':>7} {'SITL MB':>7} "
+          f"{'GCS cpu':>7} {'SITL cpu':>8} {'tasks':>5} {'objects':>8} {'queued':>6}")  # fmt: skip
     for s in samples:
         rss, cpu = s["rss_mb"], s["cpu"]
         print(
-            f"{s['wall_s']:8.0f} {s['proxy_s']:8.0f} {rss.get('gcs', math.nan):7.1f} "
-            f"{rss.get('sitl', math.nan):7.1f} {cpu.get('gcs', math.nan):7.2f} "
+            f"{s['wall_s']:8.0f} {s['proxy_s']:9.0f} {s['sim_s']:8.0f} "
+            f"{rss.get('gcs', math.nan):7.1f} {rss.get('sitl', math.nan):7.1f} "
+            f"{cpu.get('gcs', math.nan):7.2f} "
             f"{cpu.get('sitl', math.nan):8.2f} {s['asyncio_tasks']:5d} {s['gc_objects']:8d} "
             f"{s['proxy_in_flight']:6d}"
         )

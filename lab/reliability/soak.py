@@ -10,6 +10,7 @@ fifth of the run (start-up allocations excluded) and reported, not asserted here
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import gc
 import json
 import math
@@ -54,7 +55,8 @@ def soak_case(duration_s: float, period_s: float = 60.0) -> ChaosCase:
 @dataclass
 class SoakSample:
     wall_s: float
-    proxy_s: float
+    proxy_s: float  # the proxy's clock: wall time x the speed factor
+    sim_s: float  # the flight's simulation time (its CSV's newest row; NaN before the first)
     rss_mb: dict[str, float]
     cpu: dict[str, float]
     asyncio_tasks: int
@@ -88,6 +90,7 @@ class Sampling:
                 SoakSample(
                     wall_s=time.monotonic() - t0,
                     proxy_s=proxy.now_s(),
+                    sim_s=_newest_t_s(self.run_dir / "flight.csv"),
                     rss_mb={k: v.rss_mb for k, v in got.items()},
                     cpu={k: v.cpu_fraction for k, v in got.items()},
                     asyncio_tasks=len(asyncio.all_tasks()),
@@ -109,6 +112,21 @@ def _is_sitl(pid: int) -> bool:
         return b"\0-m\0sitl\0" in Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
         return False
+
+
+def _newest_t_s(csv: Path, tail_bytes: int = 512) -> float:
+    """The first column (t, simulation s) of the newest complete row of the flight CSV. A paced
+    simulation runs slower than the proxy's clock, so growth per simulated minute needs it."""
+    try:
+        with csv.open("rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - tail_bytes))
+            lines = f.read().split(b"\n")
+    except OSError:
+        return math.nan
+    for line in reversed(lines[1:-1]):  # the last piece may be a row still being written
+        with contextlib.suppress(ValueError):
+            return float(line.split(b",", 1)[0])
+    return math.nan
 
 
 def _size(path: Path) -> int:
@@ -161,9 +179,10 @@ def summarise(samples: list[SoakSample]) -> dict[str, Any]:
             "rss_slope_mb_per_h": slope_per_h([ts[i] for i in ok], [rss[i] for i in ok]),
             "cpu_mean": float(np.nanmean(cpu)) if cpu else math.nan,
         }
-    sim = [s.proxy_s for s in samples]
+    timed = [s for s in samples if math.isfinite(s.sim_s)]
+    sim = [s.sim_s for s in timed]
     for key in ("tlog_bytes", "frames_bytes", "csv_bytes"):  # recording growth after warm-up
-        per_h = slope_per_h(sim, [getattr(s, key) / 1e6 for s in samples])
+        per_h = slope_per_h(sim, [getattr(s, key) / 1e6 for s in timed])
         out[key.replace("_bytes", "_mb_per_sim_min")] = per_h / 60.0
     for key in ("asyncio_tasks", "gc_objects", "proxy_in_flight"):
         values = [getattr(s, key) for s in samples]
