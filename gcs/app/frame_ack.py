@@ -32,6 +32,7 @@ class FrameAck:
         self.clock = clock
         self.latency_s = latency_s
         self.frame_period_s = frame_period_s
+        self._last: mavlink2.MAVLink_named_value_int_message | None = None
 
     def received(self, frame: Frame) -> None:
         """A frame to answer: the vehicle waits at its time + L at the latest."""
@@ -44,9 +45,16 @@ class FrameAck:
         if self._send is None:
             return
         t_ms = round(frame.t_s * 1e3) & 0xFFFFFFFF
-        self._send(
-            mavlink2.MAVLink_named_value_int_message(
-                t_ms, FRAME_ACK.encode(), frame.seq & 0x7FFFFFFF
-            )
+        self._last = mavlink2.MAVLink_named_value_int_message(
+            t_ms, FRAME_ACK.encode(), frame.seq & 0x7FFFFFFF
         )
+        self._send(self._last)
         self.clock.limit(frame.t_s + self.frame_period_s + TICK_S + self.latency_s)
+
+    def repeat(self) -> None:
+        """Send the newest ack again (no frame came for a setpoint period): on a lossy link a
+        lost ack otherwise stops the paced vehicle until its 2 s wall timeout, as it waits
+        for the ack while the ground station waits for the next frame (a soak at 2 % loss:
+        533 such stalls in 27 269 frames)."""
+        if self._send is not None and self._last is not None:
+            self._send(self._last)
