@@ -86,7 +86,7 @@ def test_udpbcast_sends_to_the_address_then_to_whoever_answers() -> None:
         got: list[object] = []
         t = await open_transport(
             parse_url(f"udpbcast:127.0.0.1:{first.getsockname()[1]}"),
-            lambda _, source: got.append(source),
+            lambda _, source, _waited: got.append(source),
         )
         loop = asyncio.get_running_loop()
         assert t.send(b"hello")
