@@ -10,15 +10,14 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from tests.support.builtin_vehicle import builtin_vehicle
 from tests.support.ports import free_port
 from tests.support.sitl_rig import LockstepRig
 
 pytest.importorskip("av", reason="the SITL's RTP sender needs the 'video' extra")
 
 from core.settings import load_settings
-from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.frames.rtp_h264 import H264Depacketizer
-from gcs.link import connect
 
 CAMERA = mav.MAV_COMP_ID_CAMERA
 
@@ -91,16 +90,9 @@ def test_gcs_discovers_the_builtin_sitl_stream(tmp_path: Path, backend: str) -> 
     )
 
     async def main() -> tuple:
-        sitl = await BuiltinSitl.start(settings, 1, tmp_path)
-        vehicle = None
-        try:
-            vehicle = await connect(settings.link, sitl.gcs_url)
+        async with builtin_vehicle(settings, tmp_path) as vehicle:
             info = await vehicle.cameras.video_stream()
             return info, vehicle.cameras.announced()
-        finally:
-            if vehicle is not None:
-                await vehicle.close()
-            await sitl.stop()
 
     info, cameras = asyncio.run(main())
     assert cameras == [CAMERA]

@@ -16,7 +16,6 @@ from typer.testing import CliRunner
 
 from core.camera.model import CameraModel
 from core.settings import load_settings
-from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
@@ -24,9 +23,9 @@ from gcs.app.live_state import LiveState
 from gcs.app.scenario_flights import TablePass
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.table_pass_laws import make_law
-from gcs.link import connect
 from gcs.replay.run import ReplayRequest, replay
 from lab.cli import app
+from tests.support.builtin_vehicle import builtin_vehicle
 from tests.support.flight_settings import flight_settings
 
 
@@ -65,10 +64,7 @@ def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Pa
     errors: list[Exception] = []  # the gate's exceptions (none expected)
 
     async def run() -> tuple[int, float, set[tuple[int, int]]]:
-        sitl = await BuiltinSitl.start(settings, 1, tmp_path)
-        link = settings.link.model_copy(update={"heartbeat_timeout_s": 30.0})
-        vehicle = await connect(link, sitl.gcs_url)
-        try:
+        async with builtin_vehicle(settings, tmp_path) as vehicle:
             _, gate = make_law("ftc-cnn", CameraModel.from_settings(settings.front_camera))
             live = LiveState(vehicle, VehicleClock(1.0))
             live.start()
@@ -87,9 +83,6 @@ def test_forward_camera_frames_reach_the_gate_and_not_the_slam_pump(tmp_path: Pa
                 task.cancel()
             await live.stop()
             return front.frames, gate.cnn_probability, sizes
-        finally:
-            await vehicle.close()
-            await sitl.stop()
 
     frames, probability, slam_sizes = asyncio.run(run())
     assert frames >= 20  # 20 Hz forward stream for the ~3 s above

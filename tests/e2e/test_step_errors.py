@@ -23,16 +23,15 @@ import pytest
 import gcs.slam.slam as slam_module
 from core.camera.model import CameraModel
 from core.settings import load_settings
-from gcs.app.builtin_sitl import BuiltinSitl
 from gcs.app.fly import FlyRequest, fly_once
 from gcs.app.front_camera import FrontCameraFeed
 from gcs.app.live_state import LiveState
 from gcs.app.scenario_flights import TablePass
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.control.table_pass_laws import make_law
-from gcs.link import connect
 from gcs.replay.run import ReplayRequest, replay
 from plugins.controllers.pd import PD
+from tests.support.builtin_vehicle import builtin_vehicle
 from tests.support.flight_settings import flight_settings
 
 pytestmark = pytest.mark.slow
@@ -126,10 +125,7 @@ def test_a_failing_forward_camera_gate_is_reported_and_fed_on(tmp_path: Path) ->
     errors: list[Exception] = []
 
     async def run() -> int:
-        sitl = await BuiltinSitl.start(settings, 1, tmp_path)
-        link = settings.link.model_copy(update={"heartbeat_timeout_s": 30.0})
-        vehicle = await connect(link, sitl.gcs_url)
-        try:
+        async with builtin_vehicle(settings, tmp_path) as vehicle:
             _, gate = make_law("ftc-cnn", CameraModel.from_settings(settings.front_camera))
             real, calls = gate.on_frame, [0]
 
@@ -149,9 +145,6 @@ def test_a_failing_forward_camera_gate_is_reported_and_fed_on(tmp_path: Path) ->
             await live.stop()
             assert not task.done() or task.cancelled()  # it never ended by itself
             return front.frames
-        finally:
-            await vehicle.close()
-            await sitl.stop()
 
     frames = asyncio.run(run())
     assert frames >= 10 and len(errors) >= 10, (frames, len(errors))
