@@ -304,10 +304,10 @@ def test_frame_pump_does_not_deliver_a_frozen_camera():
     pump = FramePump()
     image = np.random.default_rng(0).integers(0, 255, (24, 32), dtype=np.uint8)
     for i in range(5):
-        pump._deliver(Frame(t_s=0.1 * i, seq=i, image=image.copy()))
+        pump._deliver(Frame(t_s=0.1 * i, seq=i, image=image.copy()), 0.1 * i)
     assert pump.received == 5 and pump.frozen == 4 and pump.frozen_run == 4
     assert pump.latest.qsize() == 1 and pump.latest.get_nowait().frame.seq == 0
-    pump._deliver(Frame(t_s=1.0, seq=9, image=image + 1))
+    pump._deliver(Frame(t_s=1.0, seq=9, image=image + 1), 1.0)
     assert pump.frozen_run == 0 and pump.latest.get_nowait().frame.seq == 9
 
 
