@@ -115,14 +115,19 @@ SMOOTH_S = 0.35
 SMOOTH_BAND_M_S = 0.01
 """Play on the injection [m/s] of the ``inner_model_smooth`` row (reversals of c below twice
 this are not sent; ``docs/control-smoothness.md``)."""
+L1_SMOOTH_S = 0.15
+"""Injection lag [s] of the ``inner_model_l1`` row (``plugins.controllers.inner_model_l1``)."""
+L1_BAND_M_S = 0.04
+"""L1 cost per m/s of command change of the ``inner_model_l1`` row: the play on its whole
+command [m/s] (``docs/control-smoothness.md``)."""
 
 
 def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, ControllerSpec]:
     """The product rows: ``pd_kf`` (PD, scored with the kalman detector), ``ftc1_kf`` (FTC 1
     with ``PRODUCT_KA``), ``inner_model`` (the inner-loop fault cancellation, beyond the
-    thesis) and ``inner_model_smooth`` (the same with its injection lagged by ``SMOOTH_S`` and
-    a play of ``SMOOTH_BAND_M_S`` on it),
-    all with ``PRODUCT_DETECTOR``."""
+    thesis), ``inner_model_smooth`` (the same with its injection lagged by ``SMOOTH_S`` and
+    a play of ``SMOOTH_BAND_M_S`` on it) and ``inner_model_l1`` (lag ``L1_SMOOTH_S``, an L1
+    cost ``L1_BAND_M_S`` on every change of the whole command), all with ``PRODUCT_DETECTOR``."""
     pd = {"kp1": kp1, "kd1": kd1, "max_vz_m_s": max_vz}
     ftc1 = {**pd, "ka_pos": PRODUCT_KA, "ka_neg": PRODUCT_KA, "asymmetry": "fault"}
     return {
@@ -144,6 +149,14 @@ def _product_rows(kp1: float, kd1: float, max_vz: float) -> dict[str, Controller
             _frozen({**pd, "smooth_s": SMOOTH_S, "smooth_band_m_s": SMOOTH_BAND_M_S}),
             f"inner-model cancellation, smoothed {SMOOTH_S:g} s, play "
             f"{SMOOTH_BAND_M_S:g} m/s (kalman)",
+            "kalman",
+            PRODUCT_DETECTOR,
+        ),
+        "inner_model_l1": ControllerSpec(
+            "inner_model_l1",
+            _frozen({**pd, "smooth_s": L1_SMOOTH_S, "command_band_m_s": L1_BAND_M_S}),
+            f"inner-model cancellation, lag {L1_SMOOTH_S:g} s, L1 command cost "
+            f"{L1_BAND_M_S:g} m/s (kalman)",
             "kalman",
             PRODUCT_DETECTOR,
         ),

@@ -242,23 +242,32 @@ class InnerModelFTC:
             dt = max(0.0, meas.t_s - self._t_s)
         self._t_s = meas.t_s
         effect = self._estimate(meas, detection, dt)
-        c = 0.0
         trusted = self.bank.rms_error_m_s <= self.trust_rms_m_s
-        if dt > 0.0 and trusted and (detection.fault or not self.gated):
-            want = (effect - self._injected_m) / max(dt, self.smooth_s)
-            band = self.smooth_band_m_s
-            want = min(max(self._c_m_s, want - band), want + band)
-            c = max(-self.max_comp_m_s, min(self.max_comp_m_s, want))
+        injecting = dt > 0.0 and trusted and (detection.fault or not self.gated)
+        want = (effect - self._injected_m) / max(dt, self.smooth_s) if injecting else 0.0
+        c, w = self._command(want, self._pd(meas, ref), injecting)
         if dt > 0.0:
             self._c_m_s = c
         self._injected_m += c * dt
         if not trusted or (self.gated and not detection.fault):
             self._injected_m = effect
+        self.commands.append(meas.t_s, w)
+        return w
+
+    def _pd(self, meas: AltitudeMeasurements, ref: Reference) -> float:
+        """The PD part of eq. (5.22) on the (optionally age-corrected) vision height [m/s]."""
         t_v = meas.t_s if meas.t_v_s is None else meas.t_v_s
         age = max(0.0, meas.t_s - t_v) if self.predict_vision else 0.0
         z_now = meas.y_v_m + meas.y_i_m_s * age
-        pd = self.kp1 * (ref.z_m - z_now) + self.kd1 * (ref.vz_m_s - meas.y_i_m_s) + ref.vz_m_s
+        return self.kp1 * (ref.z_m - z_now) + self.kd1 * (ref.vz_m_s - meas.y_i_m_s) + ref.vz_m_s
+
+    def _command(self, want: float, pd: float, injecting: bool) -> tuple[float, float]:
+        """(c, v_ref) [m/s] from the injection the deficit asks for and the PD part: c through
+        the play and clipped to +-max_comp_m_s, the PD gets what is left of +-max_vz_m_s."""
+        c = 0.0
+        if injecting:
+            band = self.smooth_band_m_s
+            want = min(max(self._c_m_s, want - band), want + band)
+            c = max(-self.max_comp_m_s, min(self.max_comp_m_s, want))
         limit = self.max_vz_m_s
-        w = c + max(-limit - c, min(limit - c, pd))
-        self.commands.append(meas.t_s, w)
-        return w
+        return c, c + max(-limit - c, min(limit - c, pd))

@@ -1,0 +1,54 @@
+"""``inner_model_l1``: the inner-model law with an L1 cost on every change of the command.
+
+Issue 23: the total variation (TV) of the v_z command, sum |v[k+1] - v[k]|, is an L1 measure
+of its steps. ``inner_model`` (``plugins.controllers.inner_model``) asks at each outer step
+for w* = c + PD, c injecting the fault's estimated displacement D through the inner-loop
+model; on the SITL w* reverses by a few cm/s every step with the vehicle's real 1-4 Hz
+motion, which both c and the PD follow. This law sends the w that minimises, at each step,
+
+    (w - w*)^2 / 2 + b |w - w_prev|         [b = ``command_band_m_s``, m/s]
+
+a one-step receding-horizon problem: the quadratic keeps the command at the law's, the L1
+term prices a change by its size. Its closed form is a play (backlash) on the whole command,
+w = w_prev + soft(w* - w_prev, b): w moves only by what exceeds b, so changes of w* smaller
+than b are not sent and a reversal costs 2 b before it moves the command. What the play holds
+back is charged to the injection (c = w - PD), so the deficit D - injected carries it and
+it goes out later through c's lag (``smooth_s``); nothing of D is lost, and the PD part stays
+what the height error asks for (a held-back PD request reappears while the error lasts). The
+injection's lag can then be short: large, fast changes of D (the fault's ramp-downs, 0.1-0.5
+s) go out nearly at once, small reversals not at all.
+
+Parameters as ``inner_model``'s plus ``command_band_m_s`` = b >= 0 (0: the ``inner_model``
+law). The command stays within +-``max_vz_m_s``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from plugins.controllers import CONTROLLERS
+from plugins.controllers.inner_model import InnerModelFTC
+from plugins.controllers.pd import check_gain
+
+
+@CONTROLLERS.register("inner_model_l1")
+class InnerModelL1(InnerModelFTC):
+    """``inner_model`` whose command moves only by what a change is worth beyond its L1 cost
+    ``command_band_m_s`` [m/s] (see the module)."""
+
+    def __init__(self, command_band_m_s: float = 0.02, **params: Any) -> None:
+        self.command_band_m_s = check_gain("command_band_m_s", command_band_m_s, upper=1.0)
+        super().__init__(**params)
+
+    def reset(self) -> None:
+        super().reset()
+        self._w_m_s = 0.0
+        """The command last sent [m/s] (the play's position)."""
+
+    def _command(self, want: float, pd: float, injecting: bool) -> tuple[float, float]:
+        c_star, w_star = super()._command(want, pd, injecting)
+        band, limit = self.command_band_m_s, self.max_vz_m_s
+        w = min(max(self._w_m_s, w_star - band), w_star + band)
+        w = max(-limit, min(limit, w))
+        self._w_m_s = w
+        return (w - (w_star - c_star) if injecting else 0.0), w
