@@ -117,7 +117,7 @@ SMOOTH_BAND_M_S = 0.01
 this are not sent; ``docs/control-smoothness.md``)."""
 L1_SMOOTH_S = 0.15
 """Injection lag [s] of the ``inner_model_l1`` row (``plugins.controllers.inner_model_l1``)."""
-L1_BAND_M_S = 0.04
+L1_BAND_M_S = 0.07
 """L1 cost per m/s of command change of the ``inner_model_l1`` row: the play on its whole
 command [m/s] (``docs/control-smoothness.md``)."""
 

@@ -244,7 +244,7 @@ class InnerModelFTC:
         effect = self._estimate(meas, detection, dt)
         trusted = self.bank.rms_error_m_s <= self.trust_rms_m_s
         injecting = dt > 0.0 and trusted and (detection.fault or not self.gated)
-        want = (effect - self._injected_m) / max(dt, self.smooth_s) if injecting else 0.0
+        want = self._injection_rate(effect - self._injected_m, dt) if injecting else 0.0
         c, w = self._command(want, self._pd(meas, ref), injecting)
         if dt > 0.0:
             self._c_m_s = c
@@ -253,6 +253,10 @@ class InnerModelFTC:
             self._injected_m = effect
         self.commands.append(meas.t_s, w)
         return w
+
+    def _injection_rate(self, deficit_m: float, dt: float) -> float:
+        """The injection [m/s] that closes ``deficit_m`` = D - injected over ``smooth_s``."""
+        return deficit_m / max(dt, self.smooth_s)
 
     def _pd(self, meas: AltitudeMeasurements, ref: Reference) -> float:
         """The PD part of eq. (5.22) on the (optionally age-corrected) vision height [m/s]."""
