@@ -12,7 +12,8 @@ the RMSE window (from 3 s after the step):
 - y_i against the true vertical speed (is it y_i noise?) and the band powers of the model
   mismatch and of d/dt of the true fault (is it the vehicle's real motion?);
 - an open-loop replay of the recorded D through other injections (lag, two-stage lag, rate
-  limit, play): TV of (recorded PD part + c) and RMS of the deficit D - injected.
+  limit, play, ``inner_model_l1``'s play on the whole command): TV of (recorded PD part + c)
+  and RMS of the deficit D - injected.
 
 Usage: python benchmarks/bench_inner_model_parts.py [--row inner_model_smooth] [--seed 1]
        [--params '{}'] [--gcs-latency-ms 15] [--out runs/inner_model_parts]
@@ -93,13 +94,16 @@ def band_powers(x: np.ndarray, fs: float) -> str:
 
 def replay(
     t: np.ndarray, d: np.ndarray, lag_s: float, stages: int = 1, rate: float = 0.0,
-    band: float = 0.0, max_comp: float = 0.8,
+    band: float = 0.0, max_comp: float = 0.8, pd_part: np.ndarray | None = None,
+    command_band: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """c and the deficit D - injected of an injection following the recorded D: ``stages``
     first-order lags of lag_s / stages, then a rate limit ``rate`` [m/s^2] and a play ``band``
-    [m/s] on c (0: none), clipped to +-max_comp."""
+    [m/s] on c (0: none), clipped to +-max_comp; with ``command_band`` > 0 also
+    ``inner_model_l1``'s play on the whole command c + ``pd_part`` (the held-back part
+    charged to c, so carried in the deficit)."""
     goals = np.full(stages - 1, d[0])
-    injected, c_prev = d[0], 0.0
+    injected, c_prev, w_prev = d[0], 0.0, 0.0
     cs, deficit = np.zeros(len(t)), np.zeros(len(t))
     tau = lag_s / stages
     for k in range(1, len(t)):
@@ -113,6 +117,9 @@ def replay(
             c = min(max(c, c_prev - rate * h), c_prev + rate * h)
         c = min(max(c_prev, c - band), c + band)
         c = max(-max_comp, min(max_comp, c))
+        if command_band > 0.0 and pd_part is not None:
+            w = min(max(w_prev, c + pd_part[k] - command_band), c + pd_part[k] + command_band)
+            c, w_prev = w - pd_part[k], w
         injected += c * h
         c_prev, cs[k], deficit[k] = c, c, d[k] - injected
     return cs, deficit
@@ -176,13 +183,17 @@ def main() -> None:
     t, d, pd_part = parts["t"].to_numpy(), parts["D"].to_numpy(), parts["pd"].to_numpy()
     win = t >= step + 3.0
     print("open-loop replay of the recorded D (PD part as flown):")
-    for lag, stages, rate, band in (
-        (0.35, 1, 0.0, 0.0), (0.5, 1, 0.0, 0.0), (0.5, 2, 0.0, 0.0), (0.35, 1, 0.5, 0.0),
-        (0.3, 1, 0.0, 0.02), (0.35, 1, 0.0, 0.01), (0.35, 1, 0.0, 0.02),
+    for lag, stages, rate, band, command_band in (
+        (0.35, 1, 0.0, 0.0, 0.0), (0.5, 1, 0.0, 0.0, 0.0), (0.5, 2, 0.0, 0.0, 0.0),
+        (0.35, 1, 0.5, 0.0, 0.0), (0.3, 1, 0.0, 0.02, 0.0), (0.35, 1, 0.0, 0.01, 0.0),
+        (0.35, 1, 0.0, 0.02, 0.0), (0.15, 1, 0.0, 0.0, 0.07), (0.2, 1, 0.0, 0.0, 0.06),
+        (0.3, 1, 0.0, 0.0, 0.04), (0.1, 1, 0.0, 0.0, 0.07),
     ):  # fmt: skip
-        c, deficit = replay(t, d, lag, stages, rate, band)
+        c, deficit = replay(t, d, lag, stages, rate, band, pd_part=pd_part,
+                            command_band=command_band)  # fmt: skip
         print(
-            f"  lag {lag:.2f} s x{stages} rate limit {rate:g} play {band:g}: TV "
+            f"  lag {lag:.2f} s x{stages} rate limit {rate:g} play {band:g} "
+            f"command play {command_band:g}: TV "
             f"{tv((pd_part + c)[win], span):.3f}, deficit RMS "
             f"{np.sqrt(np.mean(deficit[win] ** 2)):.4f} m"
         )

@@ -12,7 +12,7 @@ PD's, time at the clamp, RMS above the inner loop's bandwidth.
 vision = true height + noise, no SLAM, no link).
 
 Usage: python benchmarks/bench_smoothness.py [--seeds 10] [--vehicle reduced_z|rigid_body]
-       [--rows pd,ftc1,inner_model,inner_model_smooth] [--smooth 0.15,0.3,0.6]
+       [--rows pd,ftc1,inner_model,inner_model_smooth,inner_model_l1] [--smooth 0.15,0.3,0.6]
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--vehicle", choices=("reduced_z", "rigid_body"), default="reduced_z")
-    ap.add_argument("--rows", default="pd,ftc1,inner_model,inner_model_smooth")
+    ap.add_argument("--rows", default="pd,ftc1,inner_model,inner_model_smooth,inner_model_l1")
     ap.add_argument("--smooth", default="", help="extra inner_model lags [s], comma-separated")
     a = ap.parse_args()
     spec = bebop_hover()

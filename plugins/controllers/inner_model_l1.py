@@ -25,7 +25,12 @@ deficit to carry a held-back request, and the play would be a dead zone of b / k
 height: then the command is the plain PD's, without the play.
 
 Parameters as ``inner_model``'s plus ``command_band_m_s`` = b >= 0 (0: the ``inner_model``
-law). The command stays within +-``max_vz_m_s``.
+law; ``smooth_band_m_s``, the play on c alone, is refused). The play acts on inner_model's
+limited command (c within +-``max_comp_m_s``, the whole within +-``max_vz_m_s``), so a
+command rising into the limit stops b short of it, off the guard's clamp in the product
+rows. That is a choice measured on the SITL
+(``docs/control-smoothness.md``): the play on the unlimited request reached the clamp for
+0.14-0.27 s on two of four flights and was no more accurate.
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ class InnerModelL1(InnerModelFTC):
 
     def __init__(self, command_band_m_s: float = 0.07, **params: Any) -> None:
         self.command_band_m_s = check_gain("command_band_m_s", command_band_m_s, upper=1.0)
+        if params.get("smooth_band_m_s", 0.0):
+            raise ValueError("smooth_band_m_s: inner_model_l1 plays the whole command, not c")
         super().__init__(**params)
 
     def reset(self) -> None:
@@ -56,7 +63,7 @@ class InnerModelL1(InnerModelFTC):
         if not injecting:  # nothing would carry what the play holds back: the plain PD
             self._w_m_s = w_star
             return c_star, w_star
-        band, limit = self.command_band_m_s, self.max_vz_m_s
-        w = max(-limit, min(limit, min(max(self._w_m_s, w_star - band), w_star + band)))
+        band = self.command_band_m_s  # on the limited command: a rise stops b short of it
+        w = min(max(self._w_m_s, w_star - band), w_star + band)
         self._w_m_s = w
         return w - (w_star - c_star), w

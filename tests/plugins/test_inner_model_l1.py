@@ -117,3 +117,19 @@ def test_l1_row_is_more_accurate_than_the_smooth_row_at_the_same_smoothness() ->
     assert tv["inner_model_l1"] < 1.05 * tv["inner_model_smooth"], tv  # 0.98
     assert tv["inner_model_l1"] < 0.5 * tv["pd"], tv  # 0.40
     assert clamp["inner_model_l1"] == 0.0, clamp
+
+
+def test_the_command_keeps_the_band_off_its_limit() -> None:
+    """A large fast rise of D asks for more than max_vz_m_s: the command rises to the limit
+    less the band (the play acts on the limited command, so it stays off the guard's clamp)
+    and comes back once D stops."""
+    law = CONTROLLERS.create("inner_model_l1", anchor_s=DT, smooth_s=L1_SMOOTH_S,
+                             command_band_m_s=L1_BAND_M_S, max_vz_m_s=0.5)  # fmt: skip
+    out = [law.update(still(k), REF, fault(min(0.05 * k, 0.5))) for k in range(60)]
+    assert max(out) == pytest.approx(0.5 - L1_BAND_M_S, abs=1e-12)
+    assert abs(out[-1]) < 0.1
+
+
+def test_a_play_on_c_alone_is_refused() -> None:
+    with pytest.raises(ValueError, match="smooth_band_m_s"):
+        CONTROLLERS.create("inner_model_l1", smooth_band_m_s=0.01)
