@@ -302,16 +302,24 @@ class SitlApp:
             return
         self._next_stats_s = now + STATS_EVERY_S
         log.info(
-            "t=%.1f physics %.0f Hz, cpu %.0f%%, clock re-anchored %d times, waited for the "
-            "GCS %d times (%d timeouts), mode %s, %s",
+            "t=%.1f physics %.0f Hz, cpu %.0f%%, clock re-anchored %d times, %s, mode %s, %s",
             self.now_s(),
             self.stats.physics_rate_hz(),
             100.0 * self.stats.cpu_fraction(),
             getattr(self.clock, "reanchors", 0),
-            self.pacer.waits if self.pacer is not None else 0,
-            self.pacer.timeouts if self.pacer is not None else 0,
+            self.pacing_summary(),
             self.personality.mode_name,
             self.endpoint.counters.summary(),
+        )
+
+    def pacing_summary(self) -> str:
+        """How often the simulation waited for the ground station (``sitl.pacing``)."""
+        p = self.pacer
+        if p is None:
+            return "waited for the GCS 0 times (0 timeouts, 0 frames it never got)"
+        return (
+            f"waited for the GCS {p.waits} times ({p.timeouts} timeouts, "
+            f"{p.frames_not_received} frames it never got)"
         )
 
     def close(self) -> None:

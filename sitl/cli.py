@@ -173,10 +173,11 @@ def main(argv: list[str] | None = None) -> int:
         app.run(args.duration)
     finally:
         log.info(
-            "SITL stopped at t=%.1f s: physics %.0f Hz, cpu %.0f%%, %s",
+            "SITL stopped at t=%.1f s: physics %.0f Hz, cpu %.0f%%, %s, %s",
             app.now_s(),
             app.stats.physics_rate_hz(),
             100.0 * app.stats.cpu_fraction(),
+            app.pacing_summary(),
             app.endpoint.counters.summary(),
         )
         app.close()

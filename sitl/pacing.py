@@ -14,6 +14,11 @@ answer's own timing still varies, and the wall clock still paces the simulation.
 Pacing starts with the first ack and stops when none comes within ``timeout_wall_s`` of
 waiting (the ground station left its vision loop, e.g. to land): no frame then waits again
 until the next ack.
+
+On a lossy link either half of the handshake can be lost. A ground station that has had no
+frame for two frame periods sends its newest ack again: a lost ack then arrives late instead of
+never, and the same ack again while a newer frame waits for its answer says that frame never
+reached the ground station (lost on the way), so the simulation stops waiting for it.
 """
 
 from __future__ import annotations
@@ -32,11 +37,17 @@ class GcsPacer:
         self._acked_seq = -1
         self.waits = 0
         self.timeouts = 0
+        self.frames_not_received = 0  # released on a repeated ack: the GCS never got them
 
     def frame_sent(self, seq: int, t_s: float) -> None:
         self._pending = (seq, t_s)
 
     def ack(self, seq: int) -> None:
+        """The ground station's FRAME_ACK of frame ``seq`` (newer ones answer older ones too);
+        the newest ack again while a newer frame waits: that frame never reached it."""
+        if self._pending is not None and seq == self._acked_seq < self._pending[0]:
+            self.frames_not_received += 1
+            seq = self._pending[0]
         self._acked_seq = max(self._acked_seq, seq)
         self.active = True
 

@@ -9,6 +9,8 @@ in force, the inner-loop models) follows the vehicle's, not the wall clock's."""
 
 from __future__ import annotations
 
+import time
+
 from pymavlink.dialects.v20 import common as mavlink2
 
 from core.mavlink.encodings import FRAME_ACK
@@ -33,6 +35,7 @@ class FrameAck:
         self.latency_s = latency_s
         self.frame_period_s = frame_period_s
         self._last: mavlink2.MAVLink_named_value_int_message | None = None
+        self._last_sent_wall_s = 0.0  # time.monotonic() of the newest (re)send
 
     def received(self, frame: Frame) -> None:
         """A frame to answer: the vehicle waits at its time + L at the latest."""
@@ -49,12 +52,18 @@ class FrameAck:
             t_ms, FRAME_ACK.encode(), frame.seq & 0x7FFFFFFF
         )
         self._send(self._last)
+        self._last_sent_wall_s = time.monotonic()
         self.clock.limit(frame.t_s + self.frame_period_s + TICK_S + self.latency_s)
 
     def repeat(self) -> None:
-        """Send the newest ack again (no frame came for a setpoint period): on a lossy link a
-        lost ack otherwise stops the paced vehicle until its 2 s wall timeout, as it waits
-        for the ack while the ground station waits for the next frame (a soak at 2 % loss:
-        533 such stalls in 27 269 frames)."""
-        if self._send is not None and self._last is not None:
+        """Send the newest ack again once no frame came for two frame periods (wall, at the
+        clock's rate): on a lossy link a lost ack otherwise stops the paced vehicle until its
+        2 s wall timeout, as it waits for the ack while the ground station waits for the next
+        frame (a soak at 2 % loss: 533 such stalls in 27 269 frames); and the same ack again
+        tells it that the frame it waits for never arrived (``sitl.pacing``)."""
+        if self._send is None or self._last is None:
+            return
+        now = time.monotonic()
+        if now - self._last_sent_wall_s >= 2.0 * self.frame_period_s / self.clock.rate:
             self._send(self._last)
+            self._last_sent_wall_s = now

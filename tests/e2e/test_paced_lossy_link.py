@@ -1,7 +1,9 @@
-"""A paced flight (``clock.gcs_latency_s``) over a lossy control link: a lost FRAME_ACK is sent
-again after a setpoint period without a frame, instead of stopping the simulation until the
-SITL's 2 s wall timeout while it waits for the ack and the ground station for the next frame
-(a 30-minute soak at 2 % loss had 533 such stalls). Built-in SITL, chaos proxy, ~25 s wall."""
+"""A paced flight (``clock.gcs_latency_s``) over a lossy control link and through a short
+blackout: a lost FRAME_ACK is sent again after two frame periods without a frame, instead of
+stopping the simulation until the SITL's 2 s wall timeout while it waits for the ack and the
+ground station for the next frame (a 30-minute soak at 2 % loss had 533 such stalls); and the
+same ack again releases a frame the blackout took (``sitl.pacing``). Built-in SITL, chaos
+proxy, ~30 s wall."""
 
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from lab.chaos.camera import IMAGE_IDS
+from lab.chaos.proxy import ChaosProxy
 from lab.chaos.spec import ChaosSpec
 from lab.reliability.flight import ChaosCase, fly_case
 from tests.support.flight_settings import flight_settings
@@ -19,16 +22,30 @@ from tests.support.flight_settings import flight_settings
 pytestmark = pytest.mark.e2e
 
 LOSSY = ChaosCase("loss 5 % on the control link", ChaosSpec(drop=0.05, exempt_ids=IMAGE_IDS))
-PACER = re.compile(r"waited for the GCS (\d+) times \((\d+) timeouts\)")
+BLACKOUT_S = 0.5
+"""Simulation seconds, in the hold: 1 s of wall time after the flight CSV's first rows."""
+PACER = re.compile(r"waited for the GCS (\d+) times \((\d+) timeouts, (\d+) frames it never got\)")
 
 
 def test_a_lost_frame_ack_does_not_stall_the_paced_simulation(tmp_path: Path) -> None:
     settings = flight_settings({"scenario.duration_s": 10.0})
-    record = asyncio.run(fly_case(settings, LOSSY, 3, tmp_path / "run"))
+    csv = tmp_path / "run" / "flight.csv"
+
+    async def black_out_in_the_hold(proxy: ChaosProxy) -> None:
+        while not csv.is_file() or csv.stat().st_size < 2000:  # the vision loop's rows
+            await asyncio.sleep(0.1)
+        await asyncio.sleep(1.0)
+        proxy.black_out(BLACKOUT_S)
+        await asyncio.Event().wait()
+
+    record = asyncio.run(
+        fly_case(settings, LOSSY, 3, tmp_path / "run", monitor=black_out_in_the_hold)
+    )
     assert record.completed and record.landed_safely, (record.error, record.events)
     lines = (tmp_path / "run" / "sitl.log").read_text(encoding="utf-8")
-    waits, timeouts = map(int, PACER.findall(lines)[-1])
+    waits, timeouts, not_received = map(int, PACER.findall(lines)[-1])
     dropped = record.proxy["to_vehicle"]["dropped"]  # setpoints, acks, ...
-    assert waits > 50 and dropped > 5, (waits, record.proxy)  # it was paced, and lossy
-    # one timeout is the end of the vision loop (the landing), none is a lost ack's
-    assert timeouts <= 1, (timeouts, dropped)
+    assert waits > 20 and dropped > 5, (waits, record.proxy)  # it was paced, and lossy
+    # one timeout is the end of the vision loop (the landing), none a lost ack's or frame's
+    assert timeouts <= 1, (timeouts, not_received, dropped)
+    assert not_received >= 1, lines[-2000:]  # the frames of the blackout, released

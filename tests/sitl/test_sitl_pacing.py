@@ -33,6 +33,12 @@ def test_pacer_waits_only_for_an_unanswered_frame_past_its_latency() -> None:
     p.ack(3)  # a newer frame's ack answers the older one too
     assert not p.must_wait(1.3)
     p.frame_sent(4, 1.3)
+    p.ack(3)  # the newest ack again while frame 4 waits: frame 4 never reached the GCS
+    assert not p.must_wait(1.4) and p.frames_not_received == 1
+    p.frame_sent(5, 1.4)
+    p.ack(5)  # a lost ack that came again late: an ordinary ack
+    assert not p.must_wait(1.5) and p.frames_not_received == 1
+    p.frame_sent(6, 1.5)
     p.gave_up()
     assert not p.must_wait(2.0) and p.timeouts == 1
     with pytest.raises(ValueError, match="gcs latency"):
