@@ -16,8 +16,8 @@ waiting (the ground station left its vision loop, e.g. to land): no frame then w
 until the next ack.
 
 On a lossy link either half of the handshake can be lost. A ground station that has had no
-frame for two frame periods sends its newest ack again: a lost ack then arrives late instead of
-never, and the same ack again while a newer frame waits for its answer says that frame never
+frame for two frame periods says which frame is its newest (``FRAME_NONE`` = n): that acks n (a
+lost ack arrives late instead of never), and a newer frame the simulation waits for never
 reached the ground station (lost on the way), so the simulation stops waiting for it.
 """
 
@@ -42,10 +42,11 @@ class GcsPacer:
     def frame_sent(self, seq: int, t_s: float) -> None:
         self._pending = (seq, t_s)
 
-    def ack(self, seq: int) -> None:
+    def ack(self, seq: int, newest: bool = False) -> None:
         """The ground station's FRAME_ACK of frame ``seq`` (newer ones answer older ones too);
-        the newest ack again while a newer frame waits: that frame never reached it."""
-        if self._pending is not None and seq == self._acked_seq < self._pending[0]:
+        ``newest``: its FRAME_NONE, ``seq`` being its newest frame, so a newer one that waits
+        for its answer never reached it."""
+        if newest and self._pending is not None and self._pending[0] > max(seq, self._acked_seq):
             self.frames_not_received += 1
             seq = self._pending[0]
         self._acked_seq = max(self._acked_seq, seq)

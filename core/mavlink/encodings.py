@@ -27,6 +27,10 @@ FRONT_CAMERA_COMPONENT = mav.MAV_COMP_ID_CAMERA2
 FRAME_ACK = "FRAME_ACK"
 """Simulator only: NAMED_VALUE_INT from the ground station, value = the seq of the downward
 camera frame its newest setpoint answered (``clock.gcs_latency_s``, ``sitl.pacing``)."""
+FRAME_NONE = "FRAME_NONE"
+"""Simulator only: NAMED_VALUE_INT from the ground station, value = the seq of its newest
+downward camera frame, sent when no newer one came for two frame periods: a frame the vehicle
+waits for beyond it never arrived, and an ack of it may have been lost (``sitl.pacing``)."""
 
 STREAMABLE: dict[str, int] = {
     "HEARTBEAT": mav.MAVLINK_MSG_ID_HEARTBEAT,

@@ -13,7 +13,7 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from core.mavlink.encodings import FRAME_ACK
+from core.mavlink.encodings import FRAME_ACK, FRAME_NONE
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.frame import Frame
 from gcs.link.api import Vehicle
@@ -34,7 +34,7 @@ class FrameAck:
         self.clock = clock
         self.latency_s = latency_s
         self.frame_period_s = frame_period_s
-        self._last: mavlink2.MAVLink_named_value_int_message | None = None
+        self._newest: Frame | None = None  # the newest frame answered
         self._last_sent_wall_s = 0.0  # time.monotonic() of the newest (re)send
 
     def received(self, frame: Frame) -> None:
@@ -47,23 +47,25 @@ class FrameAck:
         the vehicle then runs on to the next frame's time + L at the latest."""
         if self._send is None:
             return
-        t_ms = round(frame.t_s * 1e3) & 0xFFFFFFFF
-        self._last = mavlink2.MAVLink_named_value_int_message(
-            t_ms, FRAME_ACK.encode(), frame.seq & 0x7FFFFFFF
-        )
-        self._send(self._last)
-        self._last_sent_wall_s = time.monotonic()
+        self._send(_named_seq(FRAME_ACK, frame))
+        self._newest, self._last_sent_wall_s = frame, time.monotonic()
         self.clock.limit(frame.t_s + self.frame_period_s + TICK_S + self.latency_s)
 
-    def repeat(self) -> None:
-        """Send the newest ack again once no frame came for two frame periods (wall, at the
-        clock's rate): on a lossy link a lost ack otherwise stops the paced vehicle until its
-        2 s wall timeout, as it waits for the ack while the ground station waits for the next
-        frame (a soak at 2 % loss: 533 such stalls in 27 269 frames); and the same ack again
-        tells it that the frame it waits for never arrived (``sitl.pacing``)."""
-        if self._send is None or self._last is None:
+    def no_frame(self) -> None:
+        """No frame came for a while: once that lasts two frame periods (wall, at the clock's
+        rate), send ``FRAME_NONE`` with the newest frame's seq, and again every two periods. On
+        a lossy link a lost ack or frame otherwise stops the paced vehicle until its 2 s wall
+        timeout, as it waits for the ack while the ground station waits for the next frame (a
+        soak at 2 % loss: 533 such stalls in 27 269 frames)."""
+        if self._send is None or self._newest is None:
             return
         now = time.monotonic()
         if now - self._last_sent_wall_s >= 2.0 * self.frame_period_s / self.clock.rate:
-            self._send(self._last)
+            self._send(_named_seq(FRAME_NONE, self._newest))
             self._last_sent_wall_s = now
+
+
+def _named_seq(name: str, frame: Frame) -> mavlink2.MAVLink_named_value_int_message:
+    """NAMED_VALUE_INT ``name`` = ``frame``'s seq, stamped with its time [ms]."""
+    t_ms = round(frame.t_s * 1e3) & 0xFFFFFFFF
+    return mavlink2.MAVLink_named_value_int_message(t_ms, name.encode(), frame.seq & 0x7FFFFFFF)

@@ -323,7 +323,7 @@ class Mission:
             if rf is None:
                 guarded = self.vision.without_frame(now, self.live.last_rx_vehicle_s)
                 if self.frame_ack is not None:
-                    self.frame_ack.repeat()
+                    self.frame_ack.no_frame()
             else:
                 t = rf.frame.t_s
                 self.clock.observe(t, rf.received_wall_s)

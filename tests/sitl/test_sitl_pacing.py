@@ -33,10 +33,12 @@ def test_pacer_waits_only_for_an_unanswered_frame_past_its_latency() -> None:
     p.ack(3)  # a newer frame's ack answers the older one too
     assert not p.must_wait(1.3)
     p.frame_sent(4, 1.3)
-    p.ack(3)  # the newest ack again while frame 4 waits: frame 4 never reached the GCS
+    p.ack(3)  # an ordinary ack of an older frame: frame 4 still waits
+    assert p.must_wait(1.4) and p.frames_not_received == 0
+    p.ack(3, newest=True)  # FRAME_NONE: 3 is the GCS's newest, frame 4 never reached it
     assert not p.must_wait(1.4) and p.frames_not_received == 1
     p.frame_sent(5, 1.4)
-    p.ack(5)  # a lost ack that came again late: an ordinary ack
+    p.ack(5, newest=True)  # its ack was lost: FRAME_NONE acks it
     assert not p.must_wait(1.5) and p.frames_not_received == 1
     p.frame_sent(6, 1.5)
     p.gave_up()

@@ -24,8 +24,6 @@ def last(rig: LockstepRig, mtype: str) -> Any:
     return next(m for _, m in reversed(rig.log) if m.get_type() == mtype)
 
 
-
-
 @pytest.fixture
 def ardu() -> Any:
     r = LockstepRig("ardupilot")

@@ -47,4 +47,3 @@ def direct_message(msg: Any, target: tuple[int, int]) -> MavlinkMessage:
     """A pymavlink message as MavlinkDirect sends it to ``target`` (system, component)."""
     fields = {name: json_value(getattr(msg, name)) for name in msg.fieldnames}
     return MavlinkMessage(msg.get_type(), 0, 0, target[0], target[1], json.dumps(fields))
-

@@ -68,7 +68,6 @@ def _route_mavsdk_log(level: LogLevel, message: str, file: str | None, line: int
     return True
 
 
-
 AUTOPILOT_KIND_WAIT_S = 2.5
 """How long [s] to look for the autopilot's kind: over two 1 Hz heartbeat periods."""
 
@@ -84,6 +83,7 @@ async def _autopilot_kind(system: System) -> MavsdkAutopilot:
         await asyncio.sleep(0.05)
         kind = await system.autopilot_type()
     return kind
+
 
 class MavsdkVehicle:
     """A connected PX4 vehicle over mavsdk."""
