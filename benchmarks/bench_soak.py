@@ -5,7 +5,7 @@ them per simulated minute; 0.7 s blackout, black and frozen camera seconds, 2 % 
 queues over time.
 
     python benchmarks/bench_soak.py --minutes 30 --speed 2 --out runs/soak [--images side_file]
-        [--gcs-latency-ms 15]
+        [--gcs-latency-ms 15] [--trace-memory]
 
 Prints the figures over time and, as ratios against the first sample after warm-up (the
 baseline of the same run), the end/baseline resident memory of the GCS and of the SITL, and
@@ -38,12 +38,17 @@ def main() -> None:
                    help="pace the SITL: it waits this long (simulation) for each frame's "
                    "answer: a loaded machine slows the soak instead of starving its setpoints",
                    )  # fmt: skip
+    p.add_argument("--trace-memory", action="store_true",
+                   help="tracemalloc: the allocation sites that grew most (slows the GCS)",
+                   )  # fmt: skip
     a = p.parse_args()
     overrides = {"clock.speed_factor": a.speed, "rerun.mode": "off", "record.images": a.images}
     if a.gcs_latency_ms is not None:
         overrides["clock.gcs_latency_s"] = a.gcs_latency_ms / 1000.0
     settings = load_settings(overrides=overrides)
-    report = asyncio.run(soak(settings, a.out, a.seed, a.minutes * 60.0, a.every))
+    report = asyncio.run(
+        soak(settings, a.out, a.seed, a.minutes * 60.0, a.every, trace_memory=a.trace_memory)
+    )
     samples = report["samples"]
     print(f"{'wall [s]':>8} {'proxy [s]':>9} {'sim [s]':>8} {'GCS MB':>7} {'SITL MB':>7} "
           f"{'GCS cpu':>7} {'SITL cpu':>8} {'tasks':>5} {'objects':>8} {'queued':>6}")  # fmt: skip
@@ -81,6 +86,15 @@ def main() -> None:
         f"{rec['frames_sent']}"
     )
     print(f"logs read back: {report['logs']}")
+    growth = report["memory_growth"]
+    if growth:
+        print(
+            f"traced Python memory (sim {growth['sim_s'][0]:.0f} -> {growth['sim_s'][1]:.0f} s): "
+            f"{1e3 * growth['traced_mb_per_sim_min']:+.1f} kB per simulated minute; top sites:"
+        )
+        for site in growth["sites"]:
+            print(f"  {site['kb_per_sim_min']:+8.1f} kB/min {site['blocks_diff']:+6d} blocks  "
+                  + " <- ".join(reversed(site["stack"])))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ from lab.chaos.camera import IMAGE_IDS, CameraFaultSpec
 from lab.chaos.proxy import ChaosProxy
 from lab.chaos.spec import ChaosSpec, Window
 from lab.reliability.flight import ChaosCase, fly_case
+from lab.reliability.memory_trace import MemoryTrace
 from lab.reliability.sampler import ProcessSampler, children
 
 FIRST_EPISODE_S = 20.0
@@ -75,6 +76,7 @@ class Sampling:
     run_dir: Path
     every_s: float
     lines: Path | None = None
+    trace: MemoryTrace | None = None
     samples: list[SoakSample] = field(default_factory=list)
 
     async def run(self, proxy: ChaosProxy) -> None:
@@ -104,6 +106,8 @@ class Sampling:
             if self.lines is not None:
                 with self.lines.open("a", encoding="utf-8") as f:
                     f.write(json.dumps(self.samples[-1].__dict__) + "\n")
+            if self.trace is not None:
+                self.trace.observe(self.samples[-1].sim_s)
             await asyncio.sleep(self.every_s)
 
 
@@ -191,18 +195,35 @@ def summarise(samples: list[SoakSample]) -> dict[str, Any]:
 
 
 async def soak(
-    settings: Settings, out_dir: Path, seed: int, duration_s: float, sample_every_s: float = 10.0
+    settings: Settings,
+    out_dir: Path,
+    seed: int,
+    duration_s: float,
+    sample_every_s: float = 10.0,
+    trace_memory: bool = False,
 ) -> dict[str, Any]:
-    """Fly a ``duration_s`` (simulation) hold with episodes; write ``soak.json``."""
+    """Fly a ``duration_s`` (simulation) hold with episodes; write ``soak.json``.
+    ``trace_memory``: also where the Python memory grew between a fifth and nine tenths of the
+    hold (:mod:`lab.reliability.memory_trace`; slows the ground station)."""
     settings = settings.model_copy(deep=True)
     settings.scenario.duration_s = duration_s
     run_dir = out_dir / "flight"
     out_dir.mkdir(parents=True, exist_ok=True)
-    sampling = Sampling(run_dir, sample_every_s, out_dir / "soak-samples.jsonl")
-    record = await fly_case(settings, soak_case(duration_s), seed, run_dir, monitor=sampling.run)
+    trace = MemoryTrace(0.2 * duration_s, 0.9 * duration_s) if trace_memory else None
+    sampling = Sampling(run_dir, sample_every_s, out_dir / "soak-samples.jsonl", trace)
+    if trace is not None:
+        trace.start()
+    try:
+        record = await fly_case(
+            settings, soak_case(duration_s), seed, run_dir, monitor=sampling.run
+        )
+    finally:
+        if trace is not None:
+            trace.stop()
     report = {
         "record": record.as_dict(),
         "summary": summarise(sampling.samples),
+        "memory_growth": trace.growth() if trace is not None else {},
         "logs": check_logs(run_dir),
         "samples": [s.__dict__ for s in sampling.samples],
         "speed_factor": settings.clock.speed_factor,
