@@ -137,12 +137,13 @@ async def flight(settings: Settings, video: str, run_dir: Path) -> dict[str, Any
             task.cancel()
     if passive is not None and logs:
         log = logs[0]
-        keyed = [
-            (round(t * 1e6), w) for t, w in zip(log.frame_t_s, log.setpoint_wall_s, strict=True)
-        ]
+        frame_t_s = log.timing.column("frame_t_s")
+        sent_wall_s = log.timing.column("setpoint_wall_s")
+        keyed = [(round(t * 1e6), w) for t, w in zip(frame_t_s, sent_wall_s, strict=True)]
         lat = [w - passive.rendered[k] for k, w in keyed if k in passive.rendered]
     elif logs:
-        lat = [ms / 1e3 for ms in logs[0].capture_latency_ms]
+        capture_ms = logs[0].timing.column("capture_latency_ms")
+        lat = [ms / 1e3 for ms in capture_ms[np.isfinite(capture_ms)]]
     else:
         lat = []
     result["render_to_setpoint"] = _stats_ms(lat)

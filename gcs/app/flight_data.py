@@ -7,9 +7,6 @@ Times are vehicle times [s]; a plan's times are relative to the SLAM initialisat
 
 from __future__ import annotations
 
-import math
-import statistics
-from array import array
 from dataclasses import dataclass, field
 from typing import Any, Protocol, TypedDict
 
@@ -97,6 +94,9 @@ LOG_COLUMNS = (
     *("truth_x", "truth_y", "truth_z", "truth_vz", "delta_true", "fault_flag", "j"),
 )
 """Per-step columns kept in memory for the report: the CSV row plus the true x, y."""
+TIMING_COLUMNS = ("latency_ms", "capture_latency_ms", "frame_t_s", "setpoint_wall_s")
+"""Per frame answered by a setpoint: frame complete -> setpoint sent and the same from the
+frame's capture [ms]; the frame's t_s [s, vehicle] and when its setpoint was sent [s, wall]."""
 
 
 @dataclass
@@ -105,13 +105,8 @@ class FlightLog:
     compact float columns (8 bytes per value) so that a long flight's memory stays flat."""
 
     rows: Columns = field(default_factory=lambda: Columns(LOG_COLUMNS))
-    # [ms] frame complete -> setpoint sent; the same from the frame's capture
-    latency_ms: array[float] = field(default_factory=lambda: array("d"))
-    capture_latency_ms: array[float] = field(default_factory=lambda: array("d"))
-    # each frame's t_s [s, vehicle] and when its setpoint was sent [s, wall]
-    frame_t_s: array[float] = field(default_factory=lambda: array("d"))
-    setpoint_wall_s: array[float] = field(default_factory=lambda: array("d"))
-    slam_track_ms: array[float] = field(default_factory=lambda: array("d"))
+    timing: Columns = field(default_factory=lambda: Columns(TIMING_COLUMNS))  # per answered frame
+    slam_track: Columns = field(default_factory=lambda: Columns(("slam_track_ms",)))  # per call
     events: list[str] = field(default_factory=list)
     step_time_s: float | None = None
     init_time_s: float | None = None
@@ -124,10 +119,6 @@ class FlightLog:
     preflight: dict[str, Any] | None = None
     slam_scale: dict[str, float | str | None] | None = None  # ScaleHeight.as_dict at SLAM init
     truth_source: str = SIM_TRUTH  # what the truth_* columns are, when they are filled
-
-    @property
-    def median_latency_ms(self) -> float:
-        return statistics.median(self.latency_ms) if self.latency_ms else math.nan
 
     def positions(self, *masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, 3) SLAM and true positions [m] of the rows that have the truth (and are set in

@@ -117,10 +117,6 @@ async def resolve_video(vehicle: Vehicle, req: FlyRequest, builtin: bool) -> str
     return spec
 
 
-def _percentile(values: Sequence[float], q: float) -> float:
-    return float(np.percentile(values, q)) if values else math.nan
-
-
 def jsonable(value: T) -> T | None:
     """``value``, None for a non-finite float (JSON has no NaN)."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -354,11 +350,11 @@ def flight_scores(
         "slam_scale": log.slam_scale,
         "landed": log.landed,
         "landed_by": log.landed_by,
-        "median_latency_ms": log.median_latency_ms,
-        "p95_latency_ms": _percentile(log.latency_ms, 95.0),
-        "median_capture_latency_ms": _percentile(log.capture_latency_ms, 50.0),
-        "p95_capture_latency_ms": _percentile(log.capture_latency_ms, 95.0),
-        "slam_track_median_ms": _percentile(log.slam_track_ms, 50.0),
+        "median_latency_ms": log.timing.percentile("latency_ms", 50.0),
+        "p95_latency_ms": log.timing.percentile("latency_ms", 95.0),
+        "median_capture_latency_ms": log.timing.percentile("capture_latency_ms", 50.0),
+        "p95_capture_latency_ms": log.timing.percentile("capture_latency_ms", 95.0),
+        "slam_track_median_ms": log.slam_track.percentile("slam_track_ms", 50.0),
         "slam_lost_frames": log.slam_lost_frames,
         "step_errors": log.step_errors,  # vision-step exceptions (held as vision lost) -> times
         "stream_changes": changes_as_dicts(log.stream_changes),

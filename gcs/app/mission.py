@@ -105,6 +105,7 @@ class Mission:
         self._hold_since: float | None = None
         self._tasks: list[asyncio.Task[None]] = []
         self._last_vz_cmd: float | None = None
+        self._last_latency_ms: float | None = None  # frame -> setpoint, the newest
         self._frames_mark: tuple[int, float] = (0, time.monotonic())
 
     # ---- helpers --------------------------------------------------------------------------
@@ -135,7 +136,7 @@ class Mission:
                 j=step.detection.j if step is not None else None,
                 fault=step.detection.fault if step is not None else None,
                 vz_cmd_m_s=self._last_vz_cmd,
-                latency_ms=self.log.latency_ms[-1] if self.log.latency_ms else None,
+                latency_ms=self._last_latency_ms,
                 frame_rate_hz=self._frame_rate_hz(),
             )
         )
@@ -344,11 +345,18 @@ class Mission:
                 if self.frame_ack is not None:
                     self.frame_ack.send(rf.frame)
                 latency_ms = (sent_wall_s - rf.received_wall_s) * 1e3
-                self.log.latency_ms.append(latency_ms)
-                self.log.frame_t_s.append(rf.frame.t_s)
-                self.log.setpoint_wall_s.append(sent_wall_s)
-                if rf.frame.latency_s is not None:
-                    self.log.capture_latency_ms.append(latency_ms + rf.frame.latency_s * 1e3)
+                capture_s = rf.frame.latency_s  # capture -> frame complete, when known
+                self.log.timing.append(
+                    {
+                        "latency_ms": latency_ms,
+                        "capture_latency_ms": None
+                        if capture_s is None
+                        else latency_ms + capture_s * 1e3,
+                        "frame_t_s": rf.frame.t_s,
+                        "setpoint_wall_s": sent_wall_s,
+                    }
+                )
+                self._last_latency_ms = latency_ms
                 self._frame_note(rf.frame, inputs)
                 self._show_camera(rf.frame)  # the keypoints of this frame's track
                 self._step_error(self.vision.update_map())  # off the frame -> setpoint path

@@ -197,7 +197,7 @@ class VisionStep:
             pose: SlamPose | None = self.slam.track(frame.image, frame.t_s, q)
         except Exception as err:
             pose, error = None, self.caught("SLAM track", err, LOST)
-        self.log.slam_track_ms.append((time.perf_counter() - t0) * 1e3)
+        self.log.slam_track.append({"slam_track_ms": (time.perf_counter() - t0) * 1e3})
         if (
             pose is not None
             and pose.ok

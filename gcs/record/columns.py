@@ -75,6 +75,12 @@ class Columns:
         index = list(self._data).index(name)
         return np.concatenate([block.reshape(self._spilled, len(self._data))[:, index], tail])
 
+    def percentile(self, name: str, q: float) -> float:
+        """The ``q`` percentile [0-100] of the column's finite values, NaN without any."""
+        values = self.column(name)
+        values = values[np.isfinite(values)]
+        return float(np.percentile(values, q)) if values.size else math.nan
+
     @property
     def nbytes(self) -> int:
         """Bytes of values held in memory (at most ``spill_rows`` rows)."""

@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import math
 import re
-from array import array
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
@@ -25,21 +24,25 @@ _SITL_LINE = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) sitl \w+ t=([\
 
 @dataclass
 class SetpointGaps:
-    """A proxy observer: delivery times [proxy s] of velocity setpoints to the vehicle
-    (8 bytes each: a soak's instrument must not grow the memory it measures)."""
+    """A proxy observer of the velocity setpoints delivered to the vehicle: how many, and the
+    gaps between them [proxy s] longer than ``longer_than_s``, counted as they happen (a soak's
+    instrument must not grow the memory it measures)."""
 
-    times_s: array[float] = field(default_factory=lambda: array("d"))
+    longer_than_s: float
+    delivered: int = 0
+    long_gaps: int = 0
+    max_gap_s: float = math.nan
+    _last_s: float | None = None
 
     def __call__(self, direction: str, datagram: bytes, t_s: float) -> None:
-        if direction == TO_VEHICLE and message_id(datagram) == SETPOINT_ID:
-            self.times_s.append(t_s)
-
-    def gaps(self, longer_than_s: float) -> tuple[int, float]:
-        """(number of gaps longer than ``longer_than_s``, longest gap) [s]."""
-        if len(self.times_s) < 2:
-            return 0, math.nan
-        d = np.diff(np.asarray(self.times_s))
-        return int((d > longer_than_s).sum()), float(d.max())
+        if direction != TO_VEHICLE or message_id(datagram) != SETPOINT_ID:
+            return
+        if self._last_s is not None:
+            gap = t_s - self._last_s
+            self.long_gaps += gap > self.longer_than_s
+            self.max_gap_s = gap if math.isnan(self.max_gap_s) else max(self.max_gap_s, gap)
+        self.delivered += 1
+        self._last_s = t_s
 
 
 @dataclass(frozen=True, slots=True)

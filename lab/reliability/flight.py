@@ -129,7 +129,7 @@ async def fly_case(
     spec = replace(case.link, time_scale=speed)
     gcs_port, proxy_port = free_udp_port(), free_udp_port()
     camera = CameraFaults(case.camera, np.random.default_rng([seed, 1]))
-    gaps = SetpointGaps()
+    gaps = SetpointGaps(longer_than_s=3.0 / settings.safety.setpoint_rate_hz)  # 3 periods
     runner = await ProxyThread.start(
         spec, seed, ("127.0.0.1", proxy_port), ("127.0.0.1", gcs_port), [camera], [gaps]
     )
@@ -187,9 +187,8 @@ def _fill(
     tlog = read_tlog(run_dir / "flight.tlog")
     record.frames_sent = camera.stats.frames - camera.stats.stopped
     record.frames_lost = max(0, record.frames_sent - tlog.frames_complete)
-    period_s = 1.0 / settings.safety.setpoint_rate_hz
-    record.setpoints_delivered = len(gaps.times_s)
-    record.setpoint_gaps, record.max_setpoint_gap_s = gaps.gaps(3.0 * period_s)
+    record.setpoints_delivered = gaps.delivered
+    record.setpoint_gaps, record.max_setpoint_gap_s = gaps.long_gaps, gaps.max_gap_s
     record.touchdown_descent_m_s = tlog.touchdown_descent_m_s
     landed_by_sitl = any(e.text == "Landing detected" for e in sitl)
     on_ground = tlog.final_height_m is not None and tlog.final_height_m < ON_GROUND_M

@@ -133,3 +133,14 @@ def test_columns_beyond_the_memory_budget_go_to_a_file_and_read_back_whole() -> 
     assert np.isnan(z[::3]).all() and (z[1::3] == np.arange(1, 1050, 3)).all()
     cols.append({"t": 105.0, "z": 1.0})
     assert cols.column("t")[-1] == 105.0 and len(cols.column("z")) == 1051
+
+
+def test_column_percentiles_span_the_spilled_rows_and_skip_missing_values() -> None:
+    cols = Columns(("latency_ms", "capture_ms"), spill_rows=64)
+    assert np.isnan(cols.percentile("latency_ms", 50.0))
+    for i in range(1001):  # 0..1000 ms, most of them in the file
+        cols.append({"latency_ms": float(i), "capture_ms": None if i % 2 else float(i)})
+    assert cols.percentile("latency_ms", 50.0) == 500.0
+    assert cols.percentile("latency_ms", 95.0) == pytest.approx(950.0)
+    assert cols.percentile("capture_ms", 100.0) == 1000.0  # the odd rows are missing, not 0
+    assert cols.percentile("capture_ms", 0.0) == 0.0
