@@ -12,8 +12,8 @@ sees the vehicle exactly as an on-time one L after the frame. Not a lock-step: b
 answer's own timing still varies, and the wall clock still paces the simulation.
 
 Pacing starts with the first ack and stops when none comes within ``timeout_wall_s`` of
-waiting (the ground station left its vision loop, e.g. to land): no frame then waits again
-until the next ack.
+waiting (the ground station stopped answering): no frame then waits again until the next ack.
+While it lands, ``gcs fly`` acks each frame as it arrives.
 
 On a lossy link either half of the handshake can be lost. A ground station that has had no
 frame for two frame periods says which frame is its newest (``FRAME_NONE`` = n): that acks n (a

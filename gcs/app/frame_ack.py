@@ -35,11 +35,13 @@ class FrameAck:
         self.latency_s = latency_s
         self.frame_period_s = frame_period_s
         self._newest: Frame | None = None  # the newest frame answered
+        self._unanswered: Frame | None = None  # received, its ack not sent yet
         self._last_sent_wall_s = 0.0  # time.monotonic() of the newest (re)send
 
     def received(self, frame: Frame) -> None:
         """A frame to answer: the vehicle waits at its time + L at the latest."""
         if self._send is not None:
+            self._unanswered = frame
             self.clock.limit(frame.t_s + self.latency_s)
 
     def send(self, frame: Frame) -> None:
@@ -49,7 +51,14 @@ class FrameAck:
             return
         self._send(_named_seq(FRAME_ACK, frame))
         self._newest, self._last_sent_wall_s = frame, time.monotonic()
+        self._unanswered = None
         self.clock.limit(frame.t_s + self.frame_period_s + TICK_S + self.latency_s)
+
+    def answer_unanswered(self) -> None:
+        """Ack the frame received last if no setpoint answered it (the one that ended the
+        vision loop), so that the vehicle does not wait for it."""
+        if self._unanswered is not None:
+            self.send(self._unanswered)
 
     def no_frame(self) -> None:
         """No frame came for a while: once that lasts two frame periods (wall, at the clock's

@@ -450,6 +450,7 @@ class Mission:
         that fails leaves the vehicle to its own failsafe, watched in telemetry."""
         self.phase = "landing"
         deadline = time.monotonic() + self._wall(self.plan.land_timeout_s)
+        acks = None if self.frame_ack is None else asyncio.create_task(self._ack_frames())
         try:
             while True:
                 try:
@@ -467,6 +468,22 @@ class Mission:
             self._event("landed")
         except Exception as err:  # a failed landing is reported, never hides the flight data
             await self._watch_own_landing(err)
+        finally:
+            if acks is not None:
+                acks.cancel()
+
+    async def _ack_frames(self) -> None:
+        """While landing no setpoint answers a frame: ack each at once, so that a paced vehicle
+        does not stop for its 2 s wall timeout (its streams would pause and read as lowered)."""
+        assert self.frame_ack is not None
+        self.frame_ack.answer_unanswered()
+        while True:
+            rf = await self.pump.next(self._wall(1.0 / self.settings.safety.setpoint_rate_hz))
+            if rf is None:
+                self.frame_ack.no_frame()  # a lost ack: FRAME_NONE releases the vehicle
+            else:
+                self.frame_ack.received(rf.frame)
+                self.frame_ack.send(rf.frame)
 
     async def _watch_own_landing(self, err: Exception) -> None:
         """After a failed land: stop the setpoint stream (the vehicle's offboard-loss

@@ -1,9 +1,9 @@
 """A paced flight (``clock.gcs_latency_s``) over a lossy control link and through a short
 blackout: a lost FRAME_ACK is sent again after two frame periods without a frame, instead of
 stopping the simulation until the SITL's 2 s wall timeout while it waits for the ack and the
-ground station for the next frame (a 30-minute soak at 2 % loss had 533 such stalls); and the
-same ack again releases a frame the blackout took (``sitl.pacing``). Built-in SITL, chaos
-proxy, ~30 s wall."""
+ground station for the next frame (a 30-minute soak at 2 % loss had 533 such stalls);
+FRAME_NONE releases a frame the blackout took (``sitl.pacing``); and while landing the ground
+station acks each frame at once. Built-in SITL, chaos proxy, ~30 s wall."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ import re
 from pathlib import Path
 
 import pytest
+from pymavlink import mavutil
 
+from core.mavlink.encodings import FRAME_ACK, FRAME_NONE
 from lab.chaos.camera import IMAGE_IDS
 from lab.chaos.proxy import ChaosProxy
 from lab.chaos.spec import ChaosSpec
@@ -46,6 +48,13 @@ def test_a_lost_frame_ack_does_not_stall_the_paced_simulation(tmp_path: Path) ->
     waits, timeouts, not_received = map(int, PACER.findall(lines)[-1])
     dropped = record.proxy["to_vehicle"]["dropped"]  # setpoints, acks, ...
     assert waits > 20 and dropped > 5, (waits, record.proxy)  # it was paced, and lossy
-    # one timeout is the end of the vision loop (the landing), none a lost ack's or frame's
-    assert timeouts <= 1, (timeouts, not_received, dropped)
-    assert not_received >= 1, lines[-2000:]  # the frames of the blackout, released
+    # none a lost ack's or frame's, nor the landing's (it acks each frame at once)
+    assert timeouts == 0, (timeouts, not_received, dropped)
+    # The blackout took an ack (FRAME_NONE then acks that frame) or, when it fell while a frame
+    # travelled, a frame (FRAME_NONE releases it, counted by the SITL): either way FRAME_NONE.
+    assert record.proxy["to_vehicle"]["blackout_dropped"] >= 1, record.proxy
+    sent = mavutil.mavlink_connection(str(tmp_path / "run" / "flight.tlog"))
+    names = []
+    while (msg := sent.recv_match(type="NAMED_VALUE_INT")) is not None:
+        names.append(msg.name)
+    assert names.count(FRAME_NONE) >= 1 and names.count(FRAME_ACK) > 100, set(names)
