@@ -7,14 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
 from gcs.scenarios import L1_BAND_M_S, L1_SMOOTH_S, bebop_hover
 from lab.sim.rigid_twin import fly_twin
-from lab.sim.runner import run_scenario
 from plugins.base import NO_DETECTION, AltitudeMeasurements, Detection, Reference
 from plugins.controllers import CONTROLLERS
+from tests.support.command_scores import score_laws
 
-CLAMP_M_S = 0.5  # the safety guard's default v_z clamp
 DT = 0.05
 REF = Reference(0.5)
 
@@ -94,21 +92,8 @@ def test_l1_row_is_more_accurate_than_the_smooth_row_at_the_same_smoothness() ->
     pd,ftc1,inner_model_smooth,inner_model_l1``): RMSE PD 0.0262, FTC 1 0.0200, smooth
     0.0157, l1 0.0138 m; v_z total variation 0.311 / 0.336 / 0.128 / 0.125 m/s per s."""
     spec = fly_twin(bebop_hover(), None, None)
-    bandwidth = inner_loop_bandwidth_hz(10.0, 10.0)
-    rmse: dict[str, float] = {}
-    tv: dict[str, float] = {}
-    clamp: dict[str, float] = {}
-    for c in ("pd", "ftc1", "inner_model_smooth", "inner_model_l1"):
-        runs = [run_scenario(spec, c, seed=s) for s in range(4)]
-        rmse[c] = float(np.mean([r.metrics.rmse_m for r in runs]))
-        qs = []
-        for r in runs:
-            t = r.series["t"]
-            w = t >= spec.rmse_from_s
-            vz = np.clip(r.series["vz_cmd"][w], -CLAMP_M_S, CLAMP_M_S)
-            qs.append(command_quality(t[w], vz, CLAMP_M_S, bandwidth))
-        tv[c] = float(np.mean([q.tv_m_s2 for q in qs]))
-        clamp[c] = float(np.sum([q.clamp_s for q in qs]))
+    scores = score_laws(spec, ("pd", "ftc1", "inner_model_smooth", "inner_model_l1"), seeds=4)
+    rmse, tv, clamp = scores.rmse, scores.tv, scores.clamp
     row = spec.controllers["inner_model_l1"].params
     assert (row["smooth_s"], row["command_band_m_s"]) == (L1_SMOOTH_S, L1_BAND_M_S)
     assert rmse["inner_model_l1"] < 0.6 * rmse["pd"], rmse  # 0.53

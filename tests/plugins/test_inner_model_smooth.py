@@ -7,13 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcs.record.command_quality import command_quality, inner_loop_bandwidth_hz
 from gcs.scenarios import SMOOTH_BAND_M_S, SMOOTH_S, bebop_hover
-from lab.sim.runner import run_scenario
 from plugins.base import AltitudeMeasurements, Detection, Reference
 from plugins.controllers import CONTROLLERS
-
-CLAMP_M_S = 0.5  # the safety guard's default v_z clamp
+from tests.support.command_scores import score_laws
 
 
 def test_a_lag_spreads_the_deficit_instead_of_dropping_it() -> None:
@@ -43,21 +40,8 @@ def test_smooth_row_keeps_most_of_the_accuracy_with_a_pd_like_command() -> None:
     m; v_z total variation 0.304 / 0.342 / 0.701 / 0.162 m/s per s). The lag and the play
     are chosen on the SITL, where inner_model leads PD by more (docs/control-smoothness.md)."""
     spec = bebop_hover()
-    bandwidth = inner_loop_bandwidth_hz(10.0, 10.0)
-    rmse: dict[str, float] = {}
-    tv: dict[str, float] = {}
-    clamp: dict[str, float] = {}
-    for c in ("pd", "ftc1", "inner_model", "inner_model_smooth"):
-        runs = [run_scenario(spec, c, seed=s) for s in range(4)]
-        rmse[c] = float(np.mean([r.metrics.rmse_m for r in runs]))
-        qs = []
-        for r in runs:
-            t = r.series["t"]
-            w = t >= spec.rmse_from_s
-            vz = np.clip(r.series["vz_cmd"][w], -CLAMP_M_S, CLAMP_M_S)
-            qs.append(command_quality(t[w], vz, CLAMP_M_S, bandwidth))
-        tv[c] = float(np.mean([q.tv_m_s2 for q in qs]))
-        clamp[c] = float(np.sum([q.clamp_s for q in qs]))
+    scores = score_laws(spec, ("pd", "ftc1", "inner_model", "inner_model_smooth"), seeds=4)
+    rmse, tv, clamp = scores.rmse, scores.tv, scores.clamp
     assert spec.controllers["inner_model_smooth"].params["smooth_s"] == SMOOTH_S
     assert spec.controllers["inner_model_smooth"].params["smooth_band_m_s"] == SMOOTH_BAND_M_S
     assert rmse["inner_model_smooth"] < 0.75 * rmse["pd"], rmse  # 0.67
