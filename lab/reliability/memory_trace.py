@@ -2,6 +2,10 @@
 process, one after warm-up and one late in the flight, and the allocation sites that grew most
 between them (numpy's array buffers are traced too; OpenCV's and other C libraries' own heaps
 are not, so RSS growth the sites do not explain is native).
+
+Tracing starts with the vision loop (the flight CSV's first row), not before: it slows every
+allocation, and a take-off on a ground station that slow lost its mode change (its socket
+overflowed). Growth between the snapshots is all in blocks allocated after the start.
 """
 
 from __future__ import annotations
@@ -23,17 +27,19 @@ class MemoryTrace:
     snapshots: list[tracemalloc.Snapshot] = field(default_factory=list)
     snapshot_sim_s: list[float] = field(default_factory=list)
 
-    def start(self) -> None:
-        tracemalloc.start(TRACE_FRAMES)
-
     def stop(self) -> None:
         tracemalloc.stop()
 
     def observe(self, sim_s: float) -> None:
-        """Take the next snapshot once the flight has reached its time."""
+        """Start tracing at the flight's first time; take the next snapshot once the flight has
+        reached its time (NaN: no flight time yet)."""
+        if not math.isfinite(sim_s):
+            return
+        if not tracemalloc.is_tracing():
+            tracemalloc.start(TRACE_FRAMES)
         due = (self.warm_s, self.late_s)
         n = len(self.snapshots)
-        if n < len(due) and math.isfinite(sim_s) and sim_s >= due[n]:
+        if n < len(due) and sim_s >= due[n]:
             self.snapshots.append(tracemalloc.take_snapshot())
             self.snapshot_sim_s.append(sim_s)
 

@@ -211,8 +211,6 @@ async def soak(
     out_dir.mkdir(parents=True, exist_ok=True)
     trace = MemoryTrace(0.2 * duration_s, 0.9 * duration_s) if trace_memory else None
     sampling = Sampling(run_dir, sample_every_s, out_dir / "soak-samples.jsonl", trace)
-    if trace is not None:
-        trace.start()
     try:
         record = await fly_case(
             settings, soak_case(duration_s), seed, run_dir, monitor=sampling.run

@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import math
+import tracemalloc
 
 from lab.reliability.memory_trace import MemoryTrace
 
 
 def test_the_growing_site_comes_first_with_its_rate_per_simulated_minute() -> None:
     trace = MemoryTrace(warm_s=60.0, late_s=120.0)
-    trace.start()
     try:
-        trace.observe(math.nan)  # before the flight CSV has a row
-        trace.observe(30.0)  # before warm-up
-        assert trace.snapshots == []
+        trace.observe(math.nan)  # before the flight CSV has a row: not tracing yet
+        assert not tracemalloc.is_tracing()
+        trace.observe(30.0)  # the vision loop runs: tracing, before warm-up
+        assert tracemalloc.is_tracing() and trace.snapshots == []
         trace.observe(60.0)
         kept = [bytearray(100_000) for _ in range(20)]  # 2 MB over one simulated minute
         trace.observe(90.0)  # not yet late
@@ -33,7 +34,6 @@ def test_the_growing_site_comes_first_with_its_rate_per_simulated_minute() -> No
 
 def test_no_growth_is_claimed_without_the_late_snapshot() -> None:
     trace = MemoryTrace(warm_s=1.0, late_s=2.0)
-    trace.start()
     try:
         trace.observe(1.5)
     finally:
