@@ -70,7 +70,9 @@ def main() -> None:
         last = summary[proc]["rss_last_mb"]
         print(
             f"{proc}: RSS end/baseline {last / base:.3f} ({base:.1f} -> {last:.1f} MB), "
-            f"slope {summary[proc]['rss_slope_mb_per_h']:+.1f} MB/h, "
+            f"slope {summary[proc]['rss_slope_mb_per_h']:+.1f} MB/h, per simulated minute "
+            f"{summary[proc]['rss_mb_per_sim_min']:+.3f} MB (heaps "
+            f"{summary[proc]['anon_mb_per_sim_min']:+.3f} MB), "
             f"mean CPU {100 * summary[proc]['cpu_mean']:.0f} % of a core"
         )
     print(

@@ -1,6 +1,7 @@
-"""Camera pose from 2-D/3-D matches: cv2.solvePnPRansac for the inlier set, then a weighted,
-robust Gauss-Newton refinement in which each keypoint counts with the noise of its pyramid level
-(sigma = scale_factor ** octave px), so coarse-level corners do not tilt the pose."""
+"""Camera pose from 2-D/3-D matches: a weighted, robust Gauss-Newton refinement in which each
+keypoint counts with the noise of its pyramid level (sigma = scale_factor ** octave px), so
+coarse-level corners do not tilt the pose. It starts from the motion model's prediction when
+that holds most matches (ORB-SLAM's "track with motion model"), else from cv2.solvePnPRansac."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from plugins.base import FloatArray
 CHI2_2DOF_95 = 5.991  # inlier test on the normalised squared reprojection error
 HUBER_SIGMAS = 1.345 * 1.5
 GAUSS_NEWTON_STEPS = 6
+STEP_CONVERGED = 1e-8  # |(rotation [rad], translation [m])| of a Gauss-Newton step
+MOTION_MODEL_MIN_INLIER_RATIO = 0.6  # the prediction's refinement must keep this many matches
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,11 +93,12 @@ def refine_pose(
         jac[:, 0, 3], jac[:, 0, 5] = au0, au2
         jac[:, 1, 4], jac[:, 1, 5] = av1, av2
         jac /= sigma_px[:, None, None]
-        norm = np.linalg.norm(res, axis=1)
+        norm = np.sqrt(res[:, 0] ** 2 + res[:, 1] ** 2)
         w = np.where(norm <= HUBER_SIGMAS, 1.0, HUBER_SIGMAS / np.maximum(norm, 1e-12))
-        jw = jac * w[:, None, None]
-        h = np.einsum("nij,nik->jk", jw, jac)
-        g = np.einsum("nij,ni->j", jw, res)
+        jac_rows = jac.reshape(-1, 6)  # (2N, 6): a BLAS product, not an einsum
+        jw_rows = jac_rows * np.repeat(w, 2)[:, None]
+        h = jw_rows.T @ jac_rows
+        g = jw_rows.T @ res.reshape(-1)
         if tilt is not None:
             up = r[:, 2]  # r_cw @ e_z; d(up)/dw = -[up]_x
             j_tilt = np.zeros((3, 6))
@@ -108,7 +112,7 @@ def refine_pose(
             break
         r = cv2.Rodrigues(step[:3])[0] @ r
         t = t + step[3:]
-        if np.linalg.norm(step) < 1e-9:
+        if np.linalg.norm(step) < STEP_CONVERGED:
             break
     return Extrinsics(r_cw=r, t_cw=t)
 
@@ -126,9 +130,11 @@ def solve_pnp(
     """Robust pose of the camera seeing world points ``points_w`` (N, 3) at pixels ``uv_px``
     (N, 2) with per-keypoint noise ``sigma_px`` (N,).
 
-    RANSAC (cv2.solvePnPRansac, threshold ``reprojection_px``, starting from ``guess`` if given)
-    picks the inliers; the pose is then refined twice, re-selecting inliers by a chi-square test
-    on the sigma-normalised error between the passes.
+    From ``guess`` (the motion model's prediction) when its robust refinement keeps at least
+    MOTION_MODEL_MIN_INLIER_RATIO of the matches; else RANSAC (cv2.solvePnPRansac, threshold
+    ``reprojection_px``, starting from ``guess`` if given) picks the inliers. Either way the
+    pose is refined twice, re-selecting inliers by a chi-square test on the sigma-normalised
+    error between the passes.
     """
     n = len(points_w)
     none = PnpResult(None, np.zeros(n, dtype=bool))
@@ -136,6 +142,25 @@ def solve_pnp(
         return none
     obj = np.ascontiguousarray(points_w, dtype=np.float64)
     img = np.ascontiguousarray(uv_px, dtype=np.float64)
+    if guess is not None:
+        predicted = _refine_and_select(guess, np.ones(n, dtype=bool), obj, img, sigma_px, k, tilt)
+        if predicted.n_inliers >= max(6.0, MOTION_MODEL_MIN_INLIER_RATIO * n):
+            return predicted
+    start = _ransac(obj, img, k, guess, reprojection_px, iterations)
+    if start is None:
+        return none
+    return _refine_and_select(*start, obj, img, sigma_px, k, tilt)
+
+
+def _ransac(
+    obj: FloatArray,
+    img: FloatArray,
+    k: FloatArray,
+    guess: Extrinsics | None,
+    reprojection_px: float,
+    iterations: int,
+) -> tuple[Extrinsics, np.ndarray] | None:
+    """cv2.solvePnPRansac's pose and inlier mask (None when it fails or keeps under 6)."""
     if guess is not None:
         rvec0, tvec0 = rvec_of(guess), guess.t_cw.reshape(3, 1).copy()
     else:
@@ -154,13 +179,25 @@ def solve_pnp(
         flags=cv2.SOLVEPNP_ITERATIVE,
     )
     if not ok or idx is None or len(idx) < 6:
-        return none
-    inliers = np.zeros(n, dtype=bool)
+        return None
+    inliers = np.zeros(len(obj), dtype=bool)
     inliers[idx.ravel()] = True
-    pose = extrinsics_from_rvec(rvec, tvec)
+    return extrinsics_from_rvec(rvec, tvec), inliers
+
+
+def _refine_and_select(
+    pose: Extrinsics,
+    inliers: np.ndarray,
+    obj: FloatArray,
+    img: FloatArray,
+    sigma_px: FloatArray,
+    k: FloatArray,
+    tilt: TiltPrior | None,
+) -> PnpResult:
+    """Two rounds of: refine on ``inliers``, then re-select them by the chi-square test."""
     for _ in range(2):
         pose = refine_pose(pose, obj[inliers], img[inliers], sigma_px[inliers], k, tilt)
         inliers = normalised_errors(pose, obj, img, sigma_px, k) < CHI2_2DOF_95
         if inliers.sum() < 6:
-            return none
+            return PnpResult(None, np.zeros(len(obj), dtype=bool))
     return PnpResult(pose, inliers)

@@ -1,7 +1,8 @@
 """Memory and CPU of processes over time, read from Linux ``/proc`` (no extra dependency).
 
-``ProcessSampler.sample()`` returns, per process, resident memory [MB] and CPU use since the
-previous sample [fraction of one core]."""
+``ProcessSampler.sample()`` returns, per process, resident memory [MB], its anonymous part
+(the heaps: what a leak grows; the rest is mapped files such as library code, paged in as it is
+first run, and shared memory) and CPU use since the previous sample [fraction of one core]."""
 
 from __future__ import annotations
 
@@ -13,15 +14,18 @@ from pathlib import Path
 _TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 
 
-def rss_mb(pid: int) -> float | None:
-    """Resident set size [MB] of ``pid`` (None if it is gone)."""
+def resident_mb(pid: int) -> tuple[float, float] | None:
+    """Resident set size and its anonymous part (``RssAnon``) [MB] of ``pid`` (None if it is
+    gone)."""
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
     except OSError:
         return None
-    return None
+    fields = (line.partition(":") for line in lines)
+    kb = {k: int(v.split()[0]) for k, _, v in fields if k in ("VmRSS", "RssAnon")}
+    if "VmRSS" not in kb:
+        return None
+    return kb["VmRSS"] / 1024.0, kb.get("RssAnon", kb["VmRSS"]) / 1024.0
 
 
 def cpu_s(pid: int) -> float | None:
@@ -52,6 +56,7 @@ def children(pid: int) -> list[int]:
 @dataclass(frozen=True, slots=True)
 class ProcessSample:
     rss_mb: float
+    anon_mb: float
     cpu_fraction: float
 
 
@@ -65,11 +70,11 @@ class ProcessSampler:
         now = time.monotonic()
         out = {}
         for name, pid in pids.items():
-            rss, cpu = rss_mb(pid), cpu_s(pid)
+            rss, cpu = resident_mb(pid), cpu_s(pid)
             if rss is None or cpu is None:
                 continue
             prev = self._last.get(pid)
             self._last[pid] = (now, cpu)
             fraction = (cpu - prev[1]) / (now - prev[0]) if prev and now > prev[0] else 0.0
-            out[name] = ProcessSample(rss, fraction)
+            out[name] = ProcessSample(*rss, fraction)
         return out

@@ -59,6 +59,7 @@ class SoakSample:
     proxy_s: float  # the proxy's clock: wall time x the speed factor
     sim_s: float  # the flight's simulation time (its CSV's newest row; NaN before the first)
     rss_mb: dict[str, float]
+    anon_mb: dict[str, float]  # the anonymous part of rss_mb: the heaps
     cpu: dict[str, float]
     asyncio_tasks: int
     gc_objects: int
@@ -94,6 +95,7 @@ class Sampling:
                     proxy_s=proxy.now_s(),
                     sim_s=_newest_t_s(self.run_dir / "flight.csv"),
                     rss_mb={k: v.rss_mb for k, v in got.items()},
+                    anon_mb={k: v.anon_mb for k, v in got.items()},
                     cpu={k: v.cpu_fraction for k, v in got.items()},
                     asyncio_tasks=len(asyncio.all_tasks()),
                     gc_objects=len(gc.get_objects()),
@@ -169,6 +171,8 @@ def check_logs(run_dir: Path) -> dict[str, Any]:
 def summarise(samples: list[SoakSample]) -> dict[str, Any]:
     t = [s.wall_s for s in samples]
     out: dict[str, Any] = {"samples": len(samples), "wall_s": t[-1] if t else 0.0}
+    timed = [s for s in samples if math.isfinite(s.sim_s)]
+    sim = [s.sim_s for s in timed]
     for proc in ("gcs", "sitl"):
         rss = [s.rss_mb.get(proc, math.nan) for s in samples]
         cpu = [s.cpu.get(proc, math.nan) for s in samples[1:]]
@@ -176,15 +180,21 @@ def summarise(samples: list[SoakSample]) -> dict[str, Any]:
         ok = [i for i, r in enumerate(rss) if math.isfinite(r)]
         if not ok:
             continue
+        flying = [s for s in timed if proc in s.rss_mb]
         out[proc] = {
             "rss_first_mb": rss[ok[0]],
             "rss_last_mb": rss[ok[-1]],
             "rss_max_mb": max(rss[i] for i in ok),
             "rss_slope_mb_per_h": slope_per_h([ts[i] for i in ok], [rss[i] for i in ok]),
+            **{  # per simulated minute, after warm-up: all resident memory, and the heaps
+                f"{key}_mb_per_sim_min": slope_per_h(
+                    [s.sim_s for s in flying], [getattr(s, f"{key}_mb")[proc] for s in flying]
+                )
+                / 60.0
+                for key in ("rss", "anon")
+            },
             "cpu_mean": float(np.nanmean(cpu)) if cpu else math.nan,
         }
-    timed = [s for s in samples if math.isfinite(s.sim_s)]
-    sim = [s.sim_s for s in timed]
     for key in ("tlog_bytes", "frames_bytes", "csv_bytes"):  # recording growth after warm-up
         per_h = slope_per_h(sim, [getattr(s, key) / 1e6 for s in timed])
         out[key.replace("_bytes", "_mb_per_sim_min")] = per_h / 60.0

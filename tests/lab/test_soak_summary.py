@@ -16,7 +16,8 @@ def _sample(k: int) -> SoakSample:
         wall_s=wall,
         proxy_s=2.0 * wall,  # the proxy's clock at speed 2
         sim_s=0.5 * wall if k else math.nan,  # the paced simulation: a quarter of that
-        rss_mb={"gcs": 240.0},
+        rss_mb={"gcs": 240.0 + wall / 120.0},  # 1 MB per simulated minute ...
+        anon_mb={"gcs": 200.0 + wall / 240.0},  # ... of which the heaps 0.5 MB
         cpu={"gcs": 0.3},
         asyncio_tasks=13,
         gc_objects=1000,
@@ -30,6 +31,8 @@ def _sample(k: int) -> SoakSample:
 def test_growth_is_per_simulated_minute() -> None:
     out = summarise([_sample(k) for k in range(30)])
     assert math.isclose(out["tlog_mb_per_sim_min"], 1.0, rel_tol=1e-3)
+    assert math.isclose(out["gcs"]["rss_mb_per_sim_min"], 1.0, rel_tol=1e-3)
+    assert math.isclose(out["gcs"]["anon_mb_per_sim_min"], 0.5, rel_tol=1e-3)
 
 
 def test_the_newest_complete_row_gives_the_simulation_time(tmp_path: Path) -> None:

@@ -58,7 +58,16 @@ def test_hamming_matches_bitwise_count():
     assert hamming(a, b).tolist() == expected
 
 
-def test_pnp_recovers_pose_with_outliers():
+@pytest.mark.parametrize(
+    ("n_outliers", "guess_rotation", "guess_shift"),
+    [
+        (40, np.zeros(3), np.array([0.01, -0.01, 0.01])),  # the prediction's refinement holds
+        (130, np.array([0.0, 0.0, 0.35]), np.array([0.15, -0.1, 0.1])),  # too few: RANSAC
+    ],
+)
+def test_pnp_recovers_pose_with_outliers(
+    n_outliers: int, guess_rotation: np.ndarray, guess_shift: np.ndarray
+):
     rng = np.random.default_rng(2)
     camera = CameraModel()
     truth = camera.world_to_camera(
@@ -68,12 +77,12 @@ def test_pnp_recovers_pose_with_outliers():
     uv, depth = camera.project(pts, truth)
     ok = np.isfinite(uv).all(axis=1) & (depth > 0)
     pts, uv = pts[ok], uv[ok] + rng.normal(0.0, 0.3, (ok.sum(), 2))
-    uv[:40] += rng.uniform(20, 60, (40, 2))  # gross outliers
-    guess = Extrinsics(truth.r_cw, truth.t_cw + np.array([0.01, -0.01, 0.01]))
+    uv[:n_outliers] += rng.uniform(20, 60, (n_outliers, 2))  # gross outliers
+    guess = Extrinsics(cv2.Rodrigues(guess_rotation)[0] @ truth.r_cw, truth.t_cw + guess_shift)
     res = solve_pnp(pts, uv, np.ones(len(pts)), camera.k, guess, 2.0, 50)
     assert res.pose is not None
     assert np.linalg.norm(res.pose.centre_m - truth.centre_m) < 3e-3
-    assert not res.inliers[:40].any() and res.inliers[40:].mean() > 0.9
+    assert not res.inliers[:n_outliers].any() and res.inliers[n_outliers:].mean() > 0.9
 
 
 def test_refine_pose_converges_from_a_perturbed_pose():
