@@ -76,6 +76,11 @@ def main() -> None:
             f"mean CPU {100 * summary[proc]['cpu_mean']:.0f} % of a core"
         )
     print(
+        "GCS heap per simulated minute (after warm-up): C in use "
+        f"{summary['c_in_use_per_sim_min']:+.3f} MB, C free {summary['c_free_per_sim_min']:+.3f} "
+        f"MB, Python small objects {summary['python_blocks_per_sim_min']:+.0f} blocks"
+    )
+    print(
         "recording per simulated minute (after warm-up): "
         f".tlog {summary['tlog_mb_per_sim_min']:.2f} MB, side file "
         f"{summary['frames_mb_per_sim_min']:.2f} MB, CSV {summary['csv_mb_per_sim_min']:.2f} MB"

@@ -16,7 +16,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,7 @@ from lab.chaos.camera import IMAGE_IDS, CameraFaultSpec
 from lab.chaos.proxy import ChaosProxy
 from lab.chaos.spec import ChaosSpec, Window
 from lab.reliability.flight import ChaosCase, fly_case
+from lab.reliability.heap_stats import heap_stats
 from lab.reliability.memory_trace import MemoryTrace
 from lab.reliability.sampler import ProcessSampler, children
 
@@ -63,6 +64,9 @@ class SoakSample:
     cpu: dict[str, float]
     asyncio_tasks: int
     gc_objects: int
+    c_in_use_mb: float  # this process's C heap (lab.reliability.heap_stats)
+    c_free_mb: float
+    python_blocks: int
     proxy_in_flight: int
     tlog_bytes: int
     csv_bytes: int
@@ -99,6 +103,7 @@ class Sampling:
                     cpu={k: v.cpu_fraction for k, v in got.items()},
                     asyncio_tasks=len(asyncio.all_tasks()),
                     gc_objects=len(gc.get_objects()),
+                    **asdict(heap_stats()),
                     proxy_in_flight=sum(proxy.in_flight().values()),
                     tlog_bytes=_size(self.run_dir / "flight.tlog"),
                     csv_bytes=_size(self.run_dir / "flight.csv"),
@@ -198,6 +203,9 @@ def summarise(samples: list[SoakSample]) -> dict[str, Any]:
     for key in ("tlog_bytes", "frames_bytes", "csv_bytes"):  # recording growth after warm-up
         per_h = slope_per_h(sim, [getattr(s, key) / 1e6 for s in timed])
         out[key.replace("_bytes", "_mb_per_sim_min")] = per_h / 60.0
+    for key in ("c_in_use_mb", "c_free_mb", "python_blocks"):  # the GCS's heap, after warm-up
+        per_h = slope_per_h(sim, [getattr(s, key) for s in timed])
+        out[f"{key.removesuffix('_mb')}_per_sim_min"] = per_h / 60.0
     for key in ("asyncio_tasks", "gc_objects", "proxy_in_flight"):
         values = [getattr(s, key) for s in samples]
         out[key] = {"first": values[0], "last": values[-1], "max": max(values)} if values else {}

@@ -21,6 +21,9 @@ def _sample(k: int) -> SoakSample:
         cpu={"gcs": 0.3},
         asyncio_tasks=13,
         gc_objects=1000,
+        c_in_use_mb=150.0 + wall / 240.0,  # 0.5 MB per simulated minute
+        c_free_mb=2.0,
+        python_blocks=100_000,
         proxy_in_flight=0,
         tlog_bytes=int(1e6 * 0.5 * wall / 60.0),  # 1 MB per simulated minute
         csv_bytes=0,
@@ -33,6 +36,8 @@ def test_growth_is_per_simulated_minute() -> None:
     assert math.isclose(out["tlog_mb_per_sim_min"], 1.0, rel_tol=1e-3)
     assert math.isclose(out["gcs"]["rss_mb_per_sim_min"], 1.0, rel_tol=1e-3)
     assert math.isclose(out["gcs"]["anon_mb_per_sim_min"], 0.5, rel_tol=1e-3)
+    assert math.isclose(out["c_in_use_per_sim_min"], 0.5, rel_tol=1e-3)
+    assert abs(out["c_free_per_sim_min"]) < 1e-9 and abs(out["python_blocks_per_sim_min"]) < 1e-9
 
 
 def test_the_newest_complete_row_gives_the_simulation_time(tmp_path: Path) -> None:
