@@ -17,7 +17,7 @@ from plugins.base import FloatArray
 CHI2_2DOF_95 = 5.991  # inlier test on the normalised squared reprojection error
 HUBER_SIGMAS = 1.345 * 1.5
 GAUSS_NEWTON_STEPS = 6
-STEP_CONVERGED = 1e-8  # |(rotation [rad], translation [m])| of a Gauss-Newton step
+STEP_CONVERGED = 1e-5  # |(rotation [rad], translation [m])| of a Gauss-Newton step
 MOTION_MODEL_MIN_INLIER_RATIO = 0.6  # the prediction's refinement must keep this many matches
 
 
