@@ -23,7 +23,7 @@ from gcs.app.flight_data import FlightLog, FrameInputs, Plan, slam_camera_compon
 from gcs.app.frame_ack import FrameAck
 from gcs.app.frame_pump import FramePump
 from gcs.app.front_camera import FrontCameraFeed
-from gcs.app.heap_trim import trim_heap_periodically
+from gcs.app.heap import fill_numpy_buffer_cache, trim_heap_periodically
 from gcs.app.live_state import LiveState, attitude_quaternion
 from gcs.app.preflight import Preflight, PreflightRefused
 from gcs.app.slam_scale import ScaleHeight, range_height, scale_height
@@ -202,7 +202,8 @@ class Mission:
             else self.pump.from_source(self.frames)
         )
         self._tasks.append(asyncio.create_task(feed))
-        self._tasks.append(asyncio.create_task(trim_heap_periodically()))  # flat memory
+        fill_numpy_buffer_cache()  # flat memory: numpy's bounded cache full before the flight
+        self._tasks.append(asyncio.create_task(trim_heap_periodically()))
         if self.front is not None:
             self._tasks.append(asyncio.create_task(self.front.run(self._wall(1.0))))
         try:
