@@ -16,7 +16,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -75,47 +75,53 @@ class SoakSample:
 
 @dataclass
 class Sampling:
-    """Samples every ``every_s`` [s, wall]; each is also appended at once to ``lines`` (JSON
-    lines), so a soak stopped before its end keeps what it measured."""
+    """Samples every ``every_s`` [s, wall], each appended at once to ``lines`` (JSON lines), so a
+    soak stopped before its end keeps what it measured. The samples stay in that file, not in
+    memory: the sampler runs in the ground station's process, whose memory it measures (a list
+    of them grew it by ~120 small objects per simulated minute)."""
 
     run_dir: Path
     every_s: float
-    lines: Path | None = None
+    lines: Path
     trace: MemoryTrace | None = None
-    samples: list[SoakSample] = field(default_factory=list)
 
     async def run(self, proxy: ChaosProxy) -> None:
         sampler = ProcessSampler()
         t0 = time.monotonic()
+        self.lines.write_text("", encoding="utf-8")
         while True:
             pids = {"gcs": os.getpid()}
             sitl = [p for p in children(os.getpid()) if _is_sitl(p)]
             if sitl:
                 pids["sitl"] = sitl[0]
             got = sampler.sample(pids)
-            self.samples.append(
-                SoakSample(
-                    wall_s=time.monotonic() - t0,
-                    proxy_s=proxy.now_s(),
-                    sim_s=_newest_t_s(self.run_dir / "flight.csv"),
-                    rss_mb={k: v.rss_mb for k, v in got.items()},
-                    anon_mb={k: v.anon_mb for k, v in got.items()},
-                    cpu={k: v.cpu_fraction for k, v in got.items()},
-                    asyncio_tasks=len(asyncio.all_tasks()),
-                    gc_objects=len(gc.get_objects()),
-                    **asdict(heap_stats()),
-                    proxy_in_flight=sum(proxy.in_flight().values()),
-                    tlog_bytes=_size(self.run_dir / "flight.tlog"),
-                    csv_bytes=_size(self.run_dir / "flight.csv"),
-                    frames_bytes=_size(self.run_dir / FRAME_FILE),
-                )
+            sample = SoakSample(
+                wall_s=time.monotonic() - t0,
+                proxy_s=proxy.now_s(),
+                sim_s=_newest_t_s(self.run_dir / "flight.csv"),
+                rss_mb={k: v.rss_mb for k, v in got.items()},
+                anon_mb={k: v.anon_mb for k, v in got.items()},
+                cpu={k: v.cpu_fraction for k, v in got.items()},
+                asyncio_tasks=len(asyncio.all_tasks()),
+                gc_objects=len(gc.get_objects()),
+                **asdict(heap_stats()),
+                proxy_in_flight=sum(proxy.in_flight().values()),
+                tlog_bytes=_size(self.run_dir / "flight.tlog"),
+                csv_bytes=_size(self.run_dir / "flight.csv"),
+                frames_bytes=_size(self.run_dir / FRAME_FILE),
             )
-            if self.lines is not None:
-                with self.lines.open("a", encoding="utf-8") as f:
-                    f.write(json.dumps(self.samples[-1].__dict__) + "\n")
+            with self.lines.open("a", encoding="utf-8") as f:
+                f.write(json.dumps(asdict(sample)) + "\n")
             if self.trace is not None:
-                self.trace.observe(self.samples[-1].sim_s)
+                self.trace.observe(sample.sim_s)
             await asyncio.sleep(self.every_s)
+
+    def samples(self) -> list[SoakSample]:
+        """Every sample taken so far, read back from ``lines``."""
+        if not self.lines.is_file():
+            return []
+        text = self.lines.read_text(encoding="utf-8").splitlines()
+        return [SoakSample(**json.loads(line)) for line in text if line.strip()]
 
 
 def _is_sitl(pid: int) -> bool:
@@ -236,12 +242,13 @@ async def soak(
     finally:
         if trace is not None:
             trace.stop()
+    samples = sampling.samples()
     report = {
         "record": record.as_dict(),
-        "summary": summarise(sampling.samples),
+        "summary": summarise(samples),
         "memory_growth": trace.growth() if trace is not None else {},
         "logs": check_logs(run_dir),
-        "samples": [s.__dict__ for s in sampling.samples],
+        "samples": [asdict(s) for s in samples],
         "speed_factor": settings.clock.speed_factor,
         "simulated_s": duration_s,
     }

@@ -4,10 +4,12 @@ understated the growth ~3x in a 30-minute paced soak."""
 
 from __future__ import annotations
 
+import json
 import math
+from dataclasses import asdict
 from pathlib import Path
 
-from lab.reliability.soak import SoakSample, _newest_t_s, summarise
+from lab.reliability.soak import Sampling, SoakSample, _newest_t_s, summarise
 
 
 def _sample(k: int) -> SoakSample:
@@ -49,3 +51,12 @@ def test_the_newest_complete_row_gives_the_simulation_time(tmp_path: Path) -> No
     with csv.open("a") as f:
         f.write("900.5,0.4")  # a row still being written
     assert _newest_t_s(csv) == 899.0
+
+
+def test_samples_live_in_their_file_and_read_back_whole(tmp_path: Path) -> None:
+    lines = tmp_path / "soak-samples.jsonl"
+    sampling = Sampling(tmp_path, 10.0, lines)
+    assert sampling.samples() == []  # nothing sampled yet
+    written = [_sample(k) for k in range(1, 4)]
+    lines.write_text("".join(json.dumps(asdict(s)) + "\n" for s in written))
+    assert sampling.samples() == written
