@@ -12,6 +12,7 @@ import ctypes
 import ctypes.util
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 
 
@@ -25,15 +26,16 @@ class _Mallinfo2(ctypes.Structure):
     ]  # fmt: skip
 
 
-def _mallinfo2() -> ctypes._CFuncPtr | None:
+def _mallinfo2() -> Callable[[], _Mallinfo2] | None:
     name = ctypes.util.find_library("c")
     try:
         fn = getattr(ctypes.CDLL(name), "mallinfo2", None) if name else None
     except OSError:
         return None
-    if fn is not None:
-        fn.restype = _Mallinfo2
-    return fn
+    if fn is None:
+        return None
+    fn.restype = _Mallinfo2
+    return fn  # type: ignore[no-any-return]
 
 
 _MALLINFO2 = _mallinfo2()
