@@ -146,7 +146,7 @@ class SitlApp:
             self.params,
             self.now_s,
             self.camera_component,
-            self.pacer.ack if self.pacer is not None else None,
+            self.pacer.on_message if self.pacer is not None else None,
         )
         self.front_camera = (
             CameraFeed(s.front_camera, s.world, front_seed) if s.front_camera.enabled else None
@@ -319,7 +319,7 @@ class SitlApp:
             return "waited for the GCS 0 times (0 timeouts, 0 frames it never got)"
         return (
             f"waited for the GCS {p.waits} times ({p.timeouts} timeouts, "
-            f"{p.frames_not_received} frames it never got)"
+            f"{p.frames_not_received} frames it never got); FRAME_END {p.ended}"
         )
 
     def close(self) -> None:

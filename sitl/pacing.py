@@ -18,10 +18,14 @@ While it lands, ``gcs fly`` acks each frame as it arrives.
 On a lossy link either half of the handshake can be lost. A ground station that has had no
 frame for two frame periods says which frame is its newest (``FRAME_NONE`` = n): that acks n (a
 lost ack arrives late instead of never), and a newer frame the simulation waits for never
-reached the ground station (lost on the way), so the simulation stops waiting for it.
+reached the ground station (lost on the way), so the simulation stops waiting for it. A
+ground station whose mission has ended says so (``FRAME_END``): pacing stops, as after a
+timeout but without the 2 s stop, until the next ack.
 """
 
 from __future__ import annotations
+
+from core.mavlink.encodings import FRAME_ACK, FRAME_END, FRAME_NONE
 
 
 class GcsPacer:
@@ -37,7 +41,17 @@ class GcsPacer:
         self._acked_seq = -1
         self.waits = 0
         self.timeouts = 0
-        self.frames_not_received = 0  # released on a repeated ack: the GCS never got them
+        self.frames_not_received = 0  # released by FRAME_NONE: the GCS never got them
+        self.ended = 0  # FRAME_END received
+
+    def on_message(self, name: str, value: int) -> None:
+        """The ground station's NAMED_VALUE_INT ``name`` (one of
+        ``core.mavlink.encodings.PACING_MESSAGES``) = ``value``."""
+        if name == FRAME_END:
+            self.ended += 1
+            self.active = False
+        elif name in (FRAME_ACK, FRAME_NONE):
+            self.ack(value, newest=name == FRAME_NONE)
 
     def frame_sent(self, seq: int, t_s: float) -> None:
         self._pending = (seq, t_s)

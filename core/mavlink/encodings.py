@@ -31,6 +31,11 @@ FRAME_NONE = "FRAME_NONE"
 """Simulator only: NAMED_VALUE_INT from the ground station, value = the seq of its newest
 downward camera frame, sent when no newer one came for two frame periods: a frame the vehicle
 waits for beyond it never arrived, and an ack of it may have been lost (``sitl.pacing``)."""
+FRAME_END = "FRAME_END"
+"""Simulator only: NAMED_VALUE_INT from the ground station when it stops answering frames (its
+mission ended, value 0): the vehicle stops waiting for acks until the next one
+(``sitl.pacing``)."""
+PACING_MESSAGES = (FRAME_ACK, FRAME_NONE, FRAME_END)
 
 STREAMABLE: dict[str, int] = {
     "HEARTBEAT": mav.MAVLINK_MSG_ID_HEARTBEAT,

@@ -13,11 +13,14 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from core.mavlink.encodings import FRAME_ACK, FRAME_NONE
+from core.mavlink.encodings import FRAME_ACK, FRAME_END, FRAME_NONE
 from gcs.app.vehicle_clock import VehicleClock
 from gcs.frames.frame import Frame
 from gcs.link.api import Vehicle
 
+END_COPIES = 3
+"""``FRAME_END`` is sent this many times: on a lossy link one lost copy would otherwise leave
+the vehicle waiting for its 2 s timeout (at 5 % loss all three are lost once in 8000)."""
 TICK_S = 0.01
 """The SITL's control period: frame times lie on its ticks (``inner_loop.rate_hz`` 100 Hz)."""
 
@@ -72,6 +75,15 @@ class FrameAck:
         if now - self._last_sent_wall_s >= 2.0 * self.frame_period_s / self.clock.rate:
             self._send(_named_seq(FRAME_NONE, self._newest))
             self._last_sent_wall_s = now
+
+
+    def end(self) -> None:
+        """The mission has ended: no more answers. The vehicle stops waiting for them at once,
+        instead of after its 2 s wall timeout while the run's report is written."""
+        if self._send is None or self._newest is None:
+            return
+        for _ in range(END_COPIES):
+            self._send(mavlink2.MAVLink_named_value_int_message(0, FRAME_END.encode(), 0))
 
 
 def _named_seq(name: str, frame: Frame) -> mavlink2.MAVLink_named_value_int_message:

@@ -217,6 +217,8 @@ class Mission:
         finally:
             if self.log.armed:
                 await self._land()
+            if self.frame_ack is not None:
+                self.frame_ack.end()  # a paced vehicle need not wait for its timeout
             self._status(force=True)
             await self.live.stop()
             for task in self._tasks:

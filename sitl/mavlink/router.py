@@ -12,7 +12,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
-from core.mavlink.encodings import FRAME_ACK, FRAME_NONE
+from core.mavlink.encodings import PACING_MESSAGES
 from sitl.mavlink.camera_component import CameraComponent
 from sitl.mavlink.commands import CommandHandler
 from sitl.mavlink.endpoint import Endpoint, Inbound
@@ -40,11 +40,11 @@ class Router:
         params: ParamTable,
         now: Callable[[], float],
         camera: CameraComponent | None = None,
-        on_frame_ack: Callable[[int, bool], None] | None = None,
+        on_pacing: Callable[[str, int], None] | None = None,
     ) -> None:
         """``camera``: the camera component that answers commands addressed to it;
-        ``on_frame_ack``: gets the frame seq of the ground station's ``FRAME_ACK`` (False) or
-        ``FRAME_NONE`` (True) (:mod:`sitl.pacing`; None: the messages are ignored)."""
+        ``on_pacing``: gets the name and value of the ground station's ``FRAME_ACK``,
+        ``FRAME_NONE`` and ``FRAME_END`` (:mod:`sitl.pacing`; None: the messages are ignored)."""
         self.endpoint = endpoint
         self.camera = camera
         self.personality = personality
@@ -52,7 +52,7 @@ class Router:
         self.params = params
         self.now = now
         self._explained: dict[str, float] = {}
-        self.on_frame_ack = on_frame_ack
+        self.on_pacing = on_pacing
         self._handlers: dict[str, Callable[[Inbound], None]] = {
             "COMMAND_LONG": commands.handle,
             "COMMAND_INT": commands.handle,
@@ -148,12 +148,11 @@ class Router:
         )
 
     def _named_int(self, inbound: Inbound) -> None:
-        """The ground station's ``FRAME_ACK`` / ``FRAME_NONE`` (simulator only); other names
-        are unhandled."""
+        """The ground station's pacing messages (simulator only); other names are unhandled."""
         msg = inbound.msg
         name = (msg.name.decode() if isinstance(msg.name, bytes) else msg.name).rstrip("\x00")
-        if name in (FRAME_ACK, FRAME_NONE) and self.on_frame_ack is not None:
-            self.on_frame_ack(int(msg.value), name == FRAME_NONE)
+        if name in PACING_MESSAGES and self.on_pacing is not None:
+            self.on_pacing(name, int(msg.value))
         else:
             self.endpoint.counters.unhandled += 1
 

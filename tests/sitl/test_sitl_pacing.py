@@ -10,7 +10,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from core.mavlink.encodings import FRAME_ACK
+from core.mavlink.encodings import FRAME_ACK, FRAME_END, FRAME_NONE
 from core.settings import load_settings
 from sitl.app import SitlApp
 from sitl.mavlink.transports import open_transport
@@ -45,6 +45,22 @@ def test_pacer_waits_only_for_an_unanswered_frame_past_its_latency() -> None:
     assert not p.must_wait(2.0) and p.timeouts == 1
     with pytest.raises(ValueError, match="gcs latency"):
         GcsPacer(0.0)
+
+
+def test_the_pacing_messages_ack_release_and_end() -> None:
+    p = GcsPacer(0.02)
+    p.on_message(FRAME_ACK, 0)
+    p.frame_sent(1, 1.0)
+    assert p.must_wait(1.1)
+    p.on_message(FRAME_NONE, 0)  # frame 1 never reached the ground station
+    assert not p.must_wait(1.1) and p.frames_not_received == 1
+    p.frame_sent(2, 1.2)
+    assert p.must_wait(1.3)
+    p.on_message(FRAME_END, 0)  # the mission ended: no wait, and not a timeout
+    assert not p.must_wait(1.3) and p.ended == 1 and p.timeouts == 0
+    p.on_message(FRAME_ACK, 2)  # a new mission's first ack paces again
+    p.frame_sent(3, 1.4)
+    assert p.must_wait(1.5)
 
 
 def _triggers(peer: Peer, until_wall_s: float) -> list[tuple[float, int, float]]:
