@@ -53,8 +53,9 @@ def test_a_lost_frame_ack_does_not_stall_the_paced_simulation(tmp_path: Path) ->
     dropped = record.proxy["to_vehicle"]["dropped"]  # setpoints, acks, ...
     assert waits > 20 and dropped > 5, (waits, record.proxy)  # it was paced, and lossy
     # none a lost ack's or frame's, nor the landing's (it acks each frame at once), nor after
-    # the mission (FRAME_END; on a loaded machine the report took over 2 s before the SITL stop)
-    assert timeouts == 0 and ended >= 1, (timeouts, not_received, dropped, ended)
+    # the mission (FRAME_END, below; on a loaded machine the report took over 2 s before the
+    # SITL was stopped; when it is stopped at once, FRAME_END may arrive after its stop line)
+    assert timeouts == 0, (timeouts, not_received, dropped, ended)
     # The blackout took an ack (FRAME_NONE then acks that frame) or, when it fell while a frame
     # travelled, a frame (FRAME_NONE releases it, counted by the SITL): either way FRAME_NONE.
     assert record.proxy["to_vehicle"]["blackout_dropped"] >= 1, record.proxy
