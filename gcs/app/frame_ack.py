@@ -76,7 +76,6 @@ class FrameAck:
             self._send(_named_seq(FRAME_NONE, self._newest))
             self._last_sent_wall_s = now
 
-
     def end(self) -> None:
         """The mission has ended: no more answers. The vehicle stops waiting for them at once,
         instead of after its 2 s wall timeout while the run's report is written."""
