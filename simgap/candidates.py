@@ -233,7 +233,10 @@ def _latency_dynamics(name: str, cls: type[Any], vehicle: VehicleDescription) ->
 def _drift_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**plugin_kwargs(cls, vehicle, p))
-        scale = model.scale(ch.t - ch.constants.get("t0_s", float(ch.t[0])))
+        t0 = ch.constants.get("t0_s", float(ch.t[0]))
+        # relative to the thrust when the flight's map was measured (its level)
+        at_map = model.scale(np.array([ch.constants.get("map_t_s", t0) - t0]))[0]
+        scale = model.scale(ch.t - t0) / at_map
         return _thrust(ch, p) * nominal_ground_ratio(vehicle, ch.height_m) * scale
 
     specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}

@@ -366,6 +366,7 @@ def per_flight_thrust(
     if pooled.given:
         return pooled
     est: dict[str, tuple[float, float]] = {}
+    when: dict[str, float] = {}
     block = _block(signals)
     for sig in signals:
         pair = _far_samples(sig, vehicle)
@@ -378,6 +379,7 @@ def per_flight_thrust(
         se = (m.ci95_n[1] - m.ci95_n[0]) / (2 * 1.96)
         if se > 0:
             est[sig.log.name] = (m.max_thrust_n, se)
+            when[sig.log.name] = float(sig.log["t"][0]) + float(np.mean(pair[2]))
     if len(est) < 2:
         return pooled
     from scipy.stats import chi2
@@ -391,7 +393,12 @@ def per_flight_thrust(
         [s for s in signals if s.log.name in est], vehicle, block
     )
     per = {name: v for name, (v, _) in est.items()} if offsets else {}
-    return replace(pooled, per_flight_n=per, heterogeneity_p=p)
+    return replace(
+        pooled,
+        per_flight_n=per,
+        heterogeneity_p=p,
+        per_flight_t_s={name: when[name] for name in per},
+    )
 
 
 def _offsets_beat_drift(
@@ -425,7 +432,7 @@ def _offsets_beat_drift(
 
 
 def dynamics_channel(
-    sig: FlightSignals, vehicle: VehicleDescription, max_thrust_n: float
+    sig: FlightSignals, vehicle: VehicleDescription, thrust: ThrustMapEstimate
 ) -> Channel | None:
     """The dynamics residual, or None if the log has no thrust command."""
     if sig.cmd is None or sig.specific_force_m_s2 is None:
@@ -433,6 +440,7 @@ def dynamics_channel(
     keep = _in_flight(sig)
     height = sig.height_m[keep]
     cmd = sig.cmd[keep]
+    max_thrust_n = thrust.for_log(sig.log.name)
     nominal = max_thrust_n * cmd * nominal_ground_ratio(vehicle, height) / vehicle.airframe.mass_kg
     return Channel(
         name="dynamics",
@@ -449,6 +457,7 @@ def dynamics_channel(
             "max_thrust_n": max_thrust_n,
             "mass_kg": vehicle.airframe.mass_kg,
             "t0_s": float(sig.log["t"][0]),
+            "map_t_s": thrust.measured_at_s(sig.log.name, float(sig.log["t"][0])),
             "cmd_band_ratio": sig.cmd_band_ratio,
         },
         source=sig.accel_source,
@@ -516,9 +525,7 @@ def build_channels(
 ) -> dict[str, Channel]:
     """Every channel this log supports, by name."""
     channels: dict[str, Channel | None] = {
-        "dynamics": dynamics_channel(sig, vehicle, thrust.for_log(sig.log.name))
-        if thrust
-        else None,
+        "dynamics": dynamics_channel(sig, vehicle, thrust) if thrust else None,
         "altimeter": sensor_channel(sig, "altimeter", "alt"),
         "vision": sensor_channel(sig, "vision", "z_vision"),
     }

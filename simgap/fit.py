@@ -16,11 +16,12 @@ result explained, partial or unexplained.
   weights with a prior that is uniform over families (then over the members of a family), so a
   family with many models is not favoured for its size.
 - Verdict: only channels whose gap is significant (:mod:`simgap.where`) may be blamed. A
-  candidate may be named when it closes part of the gap on the test flights (closure > 0)
-  and predicts them better than "none": by ``MIN_DELTA_IC``, or by a paired test of the
+  candidate may be named when it closes at least ``MIN_CV_GAIN`` of the gap on the test
+  flights, changes their prediction somewhere by at least the channel's practical gap, and
+  predicts them better than "none": by ``MIN_DELTA_IC``, or by a paired test of the
   test-flight gaps (:func:`simgap.evidence.paired_test`: Diebold-Mariano within flights, a
-  t-test over flights as replicates) that is significant while the candidate closes at least
-  ``MIN_CV_GAIN`` of the test gap. Of those, the family with the most Akaike weight is
+  t-test over flights as replicates) that is significant. Of those, the family with the most
+  Akaike weight is
   named (a family's weights add up: its posterior probability), by its best member. When
   the best candidate of another family changes the prediction alike on the train flights
   and the test flights do not separate the two (significantly and by at least the practical
@@ -71,6 +72,7 @@ from simgap.where import (
     WINDOW_S,
     ChannelWhere,
     gap_rms,
+    gap_series,
     integrated_autocorrelation,
 )
 
@@ -334,6 +336,15 @@ def prediction(fit: FitResult, none: Candidate, ch: Channel) -> FloatArray:
     return _Model.of(fit.members, none).predict(ch, fit.params)
 
 
+def effect_change(fit: FitResult, none_fit: FitResult, none: Candidate, ch: Channel) -> FloatArray:
+    """How much the fitted effect changes the prediction of ``ch`` [channel unit]: the fit
+    against itself with the effect switched off, i.e. "none" at the fit's own shared
+    parameters (its thrust scale); the refitted "none" would absorb part of the effect and
+    show as a change everywhere."""
+    base = replace(none_fit, params={k: fit.params.get(k, v) for k, v in none_fit.params.items()})
+    return prediction(fit, none, ch) - prediction(base, none, ch)
+
+
 def far_cut_m(train: Sequence[Channel], rotor_radius_m: float) -> float:
     """Height [m] above which train samples count as far from the ground: FAR_Z_OVER_R r, or
     the top quarter of the heights when fewer than MIN_FAR_SAMPLES lie above it."""
@@ -480,6 +491,15 @@ class _Context:
         rb = [ch.measured - prediction(b, none, ch) for ch in chs]
         return paired_test(chs, ra, rb, max(a.window_s, b.window_s))
 
+    def peak_change(self, fit: FitResult) -> float:
+        """Largest change the effect makes to the prediction of the test flights, on its own
+        gap window [channel unit]."""
+        none, base = self.none_cand[fit.channel], self.none_fit[fit.channel]
+        return max(
+            float(np.max(np.abs(gap_series(ch, effect_change(fit, base, none, ch), fit.window_s))))
+            for ch in self.test[fit.channel]
+        )
+
     def correlation(self, a: FitResult, b: FitResult) -> float:
         """Correlation of the two fits' corrections to "none" on the train flights."""
         none = self.none_cand[a.channel]
@@ -494,18 +514,25 @@ class _Context:
 def _beats_none(r: Ranked, ctx: _Context) -> bool:
     """Closes part of the gap on the test flights and predicts them better than "none":
     by the information criterion (whose floor is the practical gap), or by a paired test of
-    the test-flight gaps that is significant while the candidate closes at least
+    the test-flight gaps that is significant. Either way the candidate must close at least
     ``MIN_CV_GAIN`` of the test gap (the share forward selection asks of an added effect: a
-    difference the many samples of a long log make significant but that closes 1 % is no
-    evidence of an effect; on a clean flight it named one)."""
-    if r.fit.closure_test <= 0.0:
+    difference the many samples of a long log make significant but that closes 1-8 % is no
+    evidence of an effect; on clean ArduPilot SITL flights it named one) and be of practical
+    size (:func:`_too_small`)."""
+    if r.fit.closure_test < MIN_CV_GAIN or _too_small(r, ctx):
         return False
     if r.delta_ic < -MIN_DELTA_IC:
         return True
-    if r.fit.closure_test < MIN_CV_GAIN:
-        return False
     base = ctx.none_fit[r.fit.channel]
     return ctx.versus(replace(base, window_s=r.fit.window_s), r.fit).b_better
+
+
+def _too_small(r: Ranked, ctx: _Context) -> bool:
+    """The effect never changes the test flights' prediction by the channel's practical gap
+    (the smallest mean residual worth reporting): it cannot be what holds a practical gap,
+    however well its small correction fits (e.g. a thrust drift of 0.4 % per flight, found
+    on clean ArduPilot SITL flights whose gap sits in the steps between holds)."""
+    return ctx.peak_change(r.fit) < PRACTICAL_GAP[r.fit.channel]
 
 
 def _family_weights(ranking: Sequence[Ranked]) -> dict[str, float]:
@@ -618,6 +645,16 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
     fam_w = _family_weights(ranking)
     best = max(candidates, key=lambda r: r.fit.closure_test, default=None)
     if not eligible:
+        small = [r for r in candidates if r.delta_ic < -MIN_DELTA_IC and _too_small(r, ctx)]
+        if small:
+            r = small[0]
+            reasons.append(
+                f"{r.fit.effect} ({r.fit.family}, dIC {r.delta_ic:.1f}, test closure "
+                f"{_pct(r.fit.closure_test)}) changes the test flights' prediction by at most "
+                f"{ctx.peak_change(r.fit):.3g} {ctx.test[r.fit.channel][0].unit}, below the "
+                f"practical gap {PRACTICAL_GAP[r.fit.channel]:g}: too small to be what holds "
+                "the gap"
+            )
         if best is not None:
             reasons.append(
                 f"best candidate {best.fit.effect} ({best.fit.family}, {best.fit.channel}) "
@@ -655,7 +692,7 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
     channel = pick.fit.channel
     main = forward_select(
         pick.fit,
-        ranking,
+        [r for r in ranking if r.fit.channel != channel or not _too_small(r, ctx)],
         ctx.none_cand[channel],
         ctx.train[channel],
         ctx.test[channel],

@@ -25,7 +25,14 @@ from simgap.channels import (
     pooled_rest_height,
 )
 from simgap.closed_loop import closed_loop_channel
-from simgap.fit import PARTIAL_CLOSURE, Diagnosis, FitResult, prediction, rank_and_decide
+from simgap.fit import (
+    PARTIAL_CLOSURE,
+    Diagnosis,
+    FitResult,
+    effect_change,
+    prediction,
+    rank_and_decide,
+)
 from simgap.logs import FlightLog, MissingColumnsError
 from simgap.random_fault import attribute, deterministic_part
 from simgap.stochastic import StochasticFit, identify
@@ -210,10 +217,7 @@ def _effect_band(
 ) -> EffectBand:
     none = diagnosis.none_candidates[fit.channel]
     base = diagnosis.none_by_channel[fit.channel]
-    # the effect switched off inside its own fit (same thrust scale), not the refitted "none"
-    # (whose scale absorbs part of the effect and would show up as a change everywhere)
-    base = replace(base, params={k: fit.params.get(k, v) for k, v in base.params.items()})
-    change = [prediction(fit, none, ch) - prediction(base, none, ch) for ch in test]
+    change = [effect_change(fit, base, none, ch) for ch in test]
     return effect_band(
         test, change, fit.residual_after, where, rotor_radius_m, fit.effect, fit.window_s
     )

@@ -169,10 +169,18 @@ class ThrustMapEstimate:
     maps differ (battery state): see :func:`simgap.channels.per_flight_thrust`."""
     heterogeneity_p: float | None = None
     """p-value of Cochran's Q test of equal per-flight thrust maps (None: not tested)."""
+    per_flight_t_s: Mapping[str, float] = field(default_factory=dict)
+    """Mean time [s, the log's clock] of the far samples each per-flight map comes from."""
 
     def for_log(self, name: str) -> float:
         """T_max [N] for one flight: its own when the flights differ, else the common one."""
         return self.per_flight_n.get(name, self.max_thrust_n)
+
+    def measured_at_s(self, name: str, log_start_s: float) -> float:
+        """When [s, the log's clock] the flight's map was measured: its own far samples' mean
+        time, or the log's start for the common map (whose level the fits' thrust scale
+        sets). A thrust drift within the flight is relative to the thrust at that time."""
+        return self.per_flight_t_s.get(name, log_start_s)
 
 
 def estimate_thrust_map(

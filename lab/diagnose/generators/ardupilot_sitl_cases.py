@@ -7,8 +7,10 @@ XKF1 height, SIM2 truth).
 
 Withheld effects, through ArduPilot's own sim parameters: drag (SIM_Frame ``refSpd``: the
 speed reached at ``refAngle`` tilt sets the body drag area, lower = more drag), motor lag
-(SIM_Motor ``slew_max``: the motor command's slew-rate limit), battery sag (``SIM_BATT_CAP_AH``
-with the firmware's voltage compensation off, ``MOT_BAT_VOLT_MAX`` 0), a GE-induced
+(SIM_Motor ``slew_max``: the motor command's slew-rate limit), battery sag (SIM_Frame
+``battCapacityAh``: the capacity SIM_Battery discharges, SIM_Frame.cpp ``battery->setup``; the
+``SIM_BATT_CAP_AH`` parameter is only given a default there and read nowhere else, so setting
+it changes nothing), with the firmware's voltage compensation off, ``MOT_BAT_VOLT_MAX`` 0), a GE-induced
 altimeter bias and stochastic GE-induced altimeter episodes (``SIM_BARO_GLITCH`` set by the
 script from the true height: ArduPilot's SITL has no ground effect, on thrust or barometer;
 SIM_Frame.cpp / SIM_Multicopter.cpp have no height-dependent term and SITL.cpp no such
@@ -58,12 +60,13 @@ KINDS: tuple[str, ...] = (
     "double:altimeter_ground_effect+actuator_lag",
 )
 SLEW_MAX_PER_S = (0.55, 0.85)
-BATTERY_AH = (3.0, 4.0)
-"""Ranges of the withheld motor slew limit [1/s] and battery capacity [Ah] (29.3 A at hover,
-SIM_Frame.h: a session of four flights draws ~1.4 Ah). At 1.5-3 /s no candidate closed any
-of the lag cases' test gap, and at 5-8 Ah the sag left a dynamics gap of 0.034-0.040 m/s^2,
-below the practical gap (0.05): nothing to diagnose. At 0.42 /s the vehicle did not land
-(no disarm within 240 s)."""
+BATTERY_AH = (4.0, 6.0)
+"""Ranges of the withheld motor slew limit [1/s] and battery capacity [Ah]. 29.3 A at hover
+(SIM_Frame.h): a session of four flights draws ~1.4 Ah, i.e. 8-12 minutes of hover per pack,
+a common size for a 3 kg quad; the resting voltage then falls ~4-6 % over the session
+(SIM_Battery.cpp's state-of-charge table) and the thrust with its square. At 1.5-3 /s no
+candidate closed any of the lag cases' test gap; at 0.42 /s the vehicle did not land (no
+disarm within 240 s)."""
 BASELINE_FRAME: dict[str, float] = {"mdrag_coef": 0.0}
 """SIM_Frame overrides of every case: ArduPilot's rotor momentum drag off (SIM_Motor.cpp
 applies it on the z axis too, "a 'hack' to compensate for incorrect modelling of the variation
@@ -111,7 +114,7 @@ def _withheld_for(kind: str, rng: np.random.Generator) -> tuple[Withheld, tuple[
         elif name == "actuator_lag":
             frame["slew_max"] = float(rng.uniform(*SLEW_MAX_PER_S))
         elif name == "thrust_scale_drift":
-            params["SIM_BATT_CAP_AH"] = float(rng.uniform(*BATTERY_AH))
+            frame["battCapacityAh"] = float(rng.uniform(*BATTERY_AH))
             params["MOT_BAT_VOLT_MAX"] = 0.0
         elif name == "altimeter_ground_effect":
             amp = float(rng.uniform(0.1, 0.3) * rng.choice((-1.0, 1.0)))
