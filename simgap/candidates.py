@@ -300,12 +300,27 @@ def _sensor_none(channel: str) -> Candidate:
     return Candidate("none", "none", channel, {}, predict, "none")
 
 
+ESTIMATOR_TAU = ParamSpec(default=0.0, lower=0.0, upper=10.0, unit="s")
+"""Time constant of the estimator a logged altitude comes out of (EKF3's XKF1, EKF2's
+vehicle_local_position): a height-dependent sensor bias reaches the log through its filter,
+as a first-order lag of seconds (the baro is fused with the IMU and GPS vertical velocity);
+0 for an altimeter logged as it reads."""
+
+
 def _altimeter_bias(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
     def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
         model = cls(**plugin_kwargs(cls, vehicle, p))
-        return ch.nominal + model.bias_m(ch.height_m, ch.inputs.get("thrust_over_weight", 1.0))
+        tau = p.get("estimator_tau_s", 0.0)
+        t_full = ch.inputs["t_full"]
+        if tau <= 0.0 or len(t_full) < 2:
+            return ch.nominal + model.bias_m(ch.height_m, ch.inputs.get("thrust_over_weight", 1.0))
+        # through the estimator: lagged on the log's whole time base, taken at the samples
+        bias = model.bias_m(ch.inputs["ref_full"], ch.inputs.get("wash_full", 1.0))
+        a = -math.expm1(-float(np.median(np.diff(t_full))) / tau)
+        return ch.nominal + np.interp(ch.t, t_full, lag_filter(bias, a))
 
-    return Candidate(name, cls.family, "altimeter", dict(cls.parameters), predict)
+    specs = {**cls.parameters, "estimator_tau_s": ESTIMATOR_TAU}
+    return Candidate(name, cls.family, "altimeter", specs, predict)
 
 
 def surface_extent(x_m: FloatArray, residual: FloatArray) -> tuple[float, float]:

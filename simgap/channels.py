@@ -41,6 +41,8 @@ MIN_SMOOTHING_STEPS = 20
 below about 1/8 of the log's Nyquist frequency, as a 0.1 s window has at 200 Hz; at 50 Hz a
 0.1 s window is 5 samples, which an order-3 fit passes almost unchanged)."""
 FAR_Z_OVER_R = 8.0
+HOLD_VZ_M_S = 0.1
+"""|vz| below this is holding height [m/s]."""
 """Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
 LANDED_MARGIN_M = 0.01
 CONTACT_MARGIN_S = 1.0
@@ -316,10 +318,16 @@ def _far_samples(
     sig: FlightSignals, vehicle: VehicleDescription
 ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
     """(effective command, specific force [m/s^2], time since the log's start [s]) of one
-    flight far from the ground, clear of contact."""
+    flight far from the ground, clear of contact, holding height where the flight holds for
+    at least 2 s there (nothing but thrust and weight act then: no drag, no inflow, no lag
+    to speak of; a drag fitted later would otherwise be half absorbed by the map)."""
     if sig.cmd is None or sig.specific_force_m_s2 is None:
         return None
     far = (sig.height_m >= FAR_Z_OVER_R * vehicle.airframe.rotor_radius_m) & ~sig.landed
+    hold = far & (np.abs(sig.vz_m_s) < HOLD_VZ_M_S)
+    dt = float(np.median(np.diff(sig.t))) if len(sig.t) > 1 else 0.0
+    if dt > 0 and hold.sum() * dt >= 2.0:
+        far = hold
     ratio0 = nominal_ground_ratio(vehicle, sig.height_m[far])
     since = sig.t[far] - float(sig.log["t"][0])
     return sig.cmd[far] * ratio0, sig.specific_force_m_s2[far], since
@@ -362,7 +370,8 @@ def per_flight_thrust(
     from one flight to the next (the hover command rising run by run) rejects it: then each
     such flight's residual is formed with its own map, so a flight-to-flight thrust offset is
     not read as an effect of the heights it flies at. Flights without far samples keep the
-    pooled map. A given map (``max_thrust_n``) is never replaced."""
+    pooled map, and so do all when the maps' spread is below the practical gap at hover. A
+    given map (``max_thrust_n``) is never replaced."""
     if pooled.given:
         return pooled
     est: dict[str, tuple[float, float]] = {}
@@ -389,8 +398,14 @@ def per_flight_thrust(
     mean = float(np.sum(w * k) / np.sum(w))
     q = float(np.sum(w * (k - mean) ** 2))
     p = float(chi2.sf(q, len(k) - 1))
-    offsets = p < HETEROGENEITY_ALPHA and _offsets_beat_drift(
-        [s for s in signals if s.log.name in est], vehicle, block
+    # a spread of the maps smaller than the practical gap (in specific force at hover) is no
+    # difference worth a map per flight: far samples at different heights hold such spreads
+    # from a ground effect's far field
+    spread = float(np.ptp(k)) * pooled.hover_thrust_cmd / vehicle.airframe.mass_kg
+    offsets = (
+        p < HETEROGENEITY_ALPHA
+        and spread >= PRACTICAL_GAP["dynamics"]
+        and _offsets_beat_drift([s for s in signals if s.log.name in est], vehicle, block)
     )
     per = {name: v for name, (v, _) in est.items()} if offsets else {}
     return replace(
@@ -504,6 +519,7 @@ def sensor_channel(sig: FlightSignals, name: str, column: str) -> Channel | None
     wash = thrust_over_hover(sig)
     if wash is not None:
         inputs["thrust_over_weight"] = np.interp(t[m], sig.t, wash)
+        inputs["wash_full"] = np.interp(t, sig.t, wash)
     for extra in ("x", "y"):
         if log.has(extra):
             inputs[extra] = log[extra][m]

@@ -46,6 +46,12 @@ def fragment(verdict: Verdict) -> tuple[dict[str, Any], dict[str, str]]:
                 skipped[f"thrust_scale@{m.channel}"] = (
                     f"thrust map scale {scale:.3f}: set vehicle.thrust_to_weight accordingly"
                 )
+            tau = params.pop("estimator_tau_s", None)
+            if tau is not None and tau > 0.01:
+                skipped[f"estimator_tau_s@{m.channel}"] = (
+                    f"the fault reached the log through the autopilot's estimator (lag "
+                    f"{tau:.2f} s): the simulator's own estimator filters the exported fault"
+                )
             _place(frag, skipped, m, params)
     if verdict.stochastic is not None and verdict.stochastic.recognised:
         if "fault" in frag.get("altimeter", {}):

@@ -535,6 +535,22 @@ def _too_small(r: Ranked, ctx: _Context) -> bool:
     return ctx.peak_change(r.fit) < PRACTICAL_GAP[r.fit.channel]
 
 
+def _not_named_because(r: Ranked, ctx: _Context) -> str:
+    """Why a candidate that is not eligible (:func:`_beats_none`) is not, in words."""
+    if r.fit.closure_test < MIN_CV_GAIN:
+        return f"it closes less than {_pct(MIN_CV_GAIN)} of the test gap"
+    if _too_small(r, ctx):
+        return (
+            f"it changes the test flights' prediction by at most {ctx.peak_change(r.fit):.3g} "
+            f"{ctx.test[r.fit.channel][0].unit}, below the practical gap "
+            f"{PRACTICAL_GAP[r.fit.channel]:g}: too small to be what holds the gap"
+        )
+    return (
+        "it does not predict them better than the nominal model (information criterion, or "
+        "a paired test)"
+    )
+
+
 def _family_weights(ranking: Sequence[Ranked]) -> dict[str, float]:
     out: dict[str, float] = {}
     for r in ranking:
@@ -645,23 +661,11 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
     fam_w = _family_weights(ranking)
     best = max(candidates, key=lambda r: r.fit.closure_test, default=None)
     if not eligible:
-        small = [r for r in candidates if r.delta_ic < -MIN_DELTA_IC and _too_small(r, ctx)]
-        if small:
-            r = small[0]
-            reasons.append(
-                f"{r.fit.effect} ({r.fit.family}, dIC {r.delta_ic:.1f}, test closure "
-                f"{_pct(r.fit.closure_test)}) changes the test flights' prediction by at most "
-                f"{ctx.peak_change(r.fit):.3g} {ctx.test[r.fit.channel][0].unit}, below the "
-                f"practical gap {PRACTICAL_GAP[r.fit.channel]:g}: too small to be what holds "
-                "the gap"
-            )
         if best is not None:
             reasons.append(
                 f"best candidate {best.fit.effect} ({best.fit.family}, {best.fit.channel}) "
                 f"closes {_pct(best.fit.closure_test)} on the test flights, dIC "
-                f"{best.delta_ic:.1f}: it does not predict them better than the nominal model "
-                f"(information criterion, or a paired test with a closure of at least "
-                f"{_pct(MIN_CV_GAIN)}), so nothing is named"
+                f"{best.delta_ic:.1f}: {_not_named_because(best, ctx)}, so nothing is named"
             )
         return Verdict(
             "none", "none", strongest, "unexplained", 0.0, (), tuple(significant), None,
@@ -678,8 +682,7 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
         reasons.append(
             f"top-weighted family {top_family} (weight {fam_w[top_family]:.3f}) is not named: "
             f"its best member {top.fit.effect} closes {_pct(top.fit.closure_test)} on the test "
-            f"flights (dIC {top.delta_ic:.1f}) and does not predict them better than the "
-            "nominal model"
+            f"flights (dIC {top.delta_ic:.1f}): {_not_named_because(top, ctx)}"
         )
     c0 = candidates[0]
     if family == top_family and c0.fit.family != family:

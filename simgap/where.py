@@ -22,7 +22,7 @@ import numpy as np
 from scipy.special import erfc
 
 from plugins.base import FloatArray
-from simgap.channels import PRACTICAL_GAP, Channel
+from simgap.channels import HOLD_VZ_M_S, PRACTICAL_GAP, Channel
 from simgap.signals import moving_average
 
 Z_OVER_R_EDGES: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, math.inf)
@@ -30,7 +30,6 @@ VZ_EDGES_M_S: tuple[float, ...] = (-math.inf, -0.3, -0.1, 0.1, 0.3, math.inf)
 PHASES: tuple[str, ...] = ("hold", "climb", "descent")
 FLIGHT_TIME_EDGES_S: tuple[float, ...] = (0.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0, math.inf)
 """Time since the start of each log: a gap that grows during a flight (battery sag) shows here."""
-HOLD_VZ_M_S = 0.1
 ALPHA = 0.01
 BOOTSTRAP_REPLICATES = 200
 WINDOW_S = 1.0

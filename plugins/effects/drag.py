@@ -20,11 +20,15 @@ def _velocities(vel_world_m_s: ArrayLike) -> FloatArray:
 
 @EFFECTS.register("linear_drag")
 class LinearDrag:
-    """F = -c v [N] (world frame, still air): rotor drag / induced drag, dominant at low speed."""
+    """F = -c v [N] (world frame, still air): rotor drag / induced drag, dominant at low speed.
+
+    The fit bounds (both classes) are wide enough for 0.5-10 kg vehicles: ArduPilot SITL's
+    3 kg quad at refSpd 2.5-4 m/s has 1.8-4.7 N s^2/m^2 of quadratic drag.
+    """
 
     family: ClassVar[str] = "drag"
     parameters: ClassVar[dict[str, ParamSpec]] = {
-        "coefficient": ParamSpec(default=0.1, lower=0.0, upper=2.0, unit="N s/m"),
+        "coefficient": ParamSpec(default=0.1, lower=0.0, upper=20.0, unit="N s/m"),
     }
 
     def __init__(self, geometry: RotorGeometry, **params: float) -> None:
@@ -41,7 +45,7 @@ class QuadraticDrag:
 
     family: ClassVar[str] = "drag"
     parameters: ClassVar[dict[str, ParamSpec]] = {
-        "coefficient": ParamSpec(default=0.05, lower=0.0, upper=1.0, unit="N s^2/m^2"),
+        "coefficient": ParamSpec(default=0.05, lower=0.0, upper=10.0, unit="N s^2/m^2"),
     }
 
     def __init__(self, geometry: RotorGeometry, **params: float) -> None:
