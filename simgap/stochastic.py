@@ -12,11 +12,13 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
   ``rate_hz * p(z)`` over the time free of an episode, and peak sizes ``U(0.2, 1) * magnitude_m
   * p(z)`` (Gaussian approximation), with the plugin's proximity ``p(z) = clip((zone - z/4r) /
   (zone - full), 0, 1)``; zone and full on a grid, rate and magnitude in closed form (the
-  magnitude by least squares of the peak sizes on p).
+  magnitude by least squares of the peak sizes on p). The onsets alone decide which zones are
+  plausible; the sizes pick among those (see :func:`fit_process`).
   Durations, ramp, sign and turbulence from their sample statistics.
-- **Height dependence**: likelihood ratio against the same process with p = 1 everywhere
+- **Height dependence**: likelihood ratio of the onsets against a rate with p = 1 everywhere
   (chi-square, 2 degrees of freedom): random episodes that do not grow near the ground are not
-  this plugin's fault.
+  this plugin's fault. Out of sample: the onset law fitted on train against the constant rate
+  fitted on train, on the test flights' onsets (``test_lr``).
 - **Random or scheduled**: a random process has Poisson onsets, a scheduled fault (the
   ``scheduled`` plugin's windows) starts at the same flight times in every flight. The
   statistic is the mean distance from each onset to the nearest onset of another flight; its
@@ -25,6 +27,10 @@ Instead, on the altimeter residual (after any deterministic altimeter effect):
   bunch height-driven random onsets in time, are judged against that bunching. Onsets more
   aligned than the fitted random process gives (p < ``SCHEDULE_ALPHA``) are a time-scheduled
   fault: not this plugin.
+- **Recognised** when the fitted process closes the distribution (below), or where the
+  flights are too short for any random model to (two draws of the process differ more than
+  the real residual differs from noise) when the height dependence holds on train and out of
+  sample (see :attr:`StochasticFit.recognised`).
 - **Closure in distribution**: per z/R band of the test flights, the 1-Wasserstein distance
   (``scipy.stats.wasserstein_distance``) between the real residual and the residual the
   simulator gives on the same height trajectory, without the fault (noise only) and with the
@@ -60,6 +66,11 @@ LR_ALPHA = 0.01
 RECOGNISED_CLOSURE = 0.1
 """The fitted process must lower the Wasserstein distance to the real residual by this much
 (the floor a true model leaves is often most of W_before on flights of a minute)."""
+ONSET_LL_INTERVAL = 2.0
+"""Zones whose onset log-likelihood is within this of the best are plausible (~95 %)."""
+TEST_LR_MIN = 6.0
+"""Out-of-sample evidence asked of the height law where the distribution cannot judge
+(likelihood ratio e^3, the verdict's ``MIN_DELTA_IC``)."""
 SCHEDULE_ALPHA = 0.001
 N_ONSET_DRAWS = 1999
 """Onsets this unlikely under the fitted random process are taken as scheduled (a strict
@@ -130,6 +141,9 @@ class StochasticFit:
     schedule_p_value: float = 1.0
     """p-value of onsets this aligned in flight time across flights under the fitted random
     process (small: a time-scheduled fault)."""
+    test_lr: float = 0.0
+    """The fitted height law against a height-independent rate on the test flights' onsets,
+    2 x log-likelihood ratio, both as fitted on train (:func:`_test_height_lr`)."""
 
     @property
     def closure(self) -> float:
@@ -157,21 +171,37 @@ class StochasticFit:
     @property
     def recognised(self) -> bool:
         """Enough episodes on the train flights, and on the test flights the process brings the
-        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE.
-        The onsets must not be ``time_scheduled`` (aligned in flight time beyond what the
-        fitted random process gives on the same height trajectories). (Whether it grows near
-        the ground is ``height_dependent``: flights that stay inside the fault zone cannot
-        show it. ``w_null_limit_m`` is reported, not required: a few
-        dozen episodes leave the distance of even the true process to the real flights
-        above the spread of its own draws. Nor is it enough where the flights are too short
-        for any random model to close the gap (W_floor >= W_before): on ArduPilot's EKF
-        heights, whose excursions at take-off and touchdown grow near the ground, that
-        recognised a fault in 4 of 8 flights sets without one.)"""
+        simulated residual distribution closer to the real one by RECOGNISED_CLOSURE; or,
+        where the flights are too short for any random model to close the distribution
+        (W_floor >= W_before), the episodes grow near the ground on train and the height
+        law fitted there predicts where the test flights' episodes start
+        (``predicts_heights``). The onsets must not be ``time_scheduled`` (aligned in flight
+        time beyond what the fitted random process gives on the same height trajectories).
+        (Flights that stay inside the fault zone cannot show the height dependence, hence
+        the distribution path. ``w_null_limit_m`` is reported, not required: a few dozen
+        episodes leave the distance of even the true process to the real flights above the
+        spread of its own draws. A height dependence judged on train alone, with the sizes
+        pulling on the zone, recognised ArduPilot's EKF take-off and touchdown excursions as
+        a fault in 4 of 8 flight sets without one.)"""
+        in_distribution = self.closure >= RECOGNISED_CLOSURE
         return bool(
             self.episodes_train >= MIN_EPISODES
-            and self.closure >= RECOGNISED_CLOSURE
+            and (in_distribution or (self.too_short_for_distribution and self.predicts_heights))
             and not self.time_scheduled
         )
+
+    @property
+    def too_short_for_distribution(self) -> bool:
+        """Two draws of the fitted process differ more than the real residual differs from
+        noise: no random model, the true one included, can close the distribution here."""
+        return self.w_floor_m >= self.w_before_m
+
+    @property
+    def predicts_heights(self) -> bool:
+        """The episodes grow near the ground on the train flights (likelihood ratio), and the
+        height law fitted there predicts where the test flights' episodes start better than
+        a constant rate by the verdict's evidence bar (2 x log LR >= TEST_LR_MIN)."""
+        return self.height_dependent and self.test_lr >= TEST_LR_MIN
 
     @property
     def fragment(self) -> dict[str, object]:
@@ -243,29 +273,46 @@ def _free_heights(
     return np.concatenate(zs), np.concatenate(dts)
 
 
-def _log_likelihood(
-    episodes: Sequence[Episode],
-    z_free: FloatArray,
-    dt_free: FloatArray,
-    p_of,
-    noise_m: float,
-) -> tuple[float, float, float]:
-    """(log-likelihood, rate_hz, magnitude_m) of onsets and peak sizes for one p(z)."""
+def _onset_log_likelihood(
+    episodes: Sequence[Episode], z_free: FloatArray, dt_free: FloatArray, p_of
+) -> tuple[float, float]:
+    """(log-likelihood, rate_hz) of the onsets as a Poisson process of rate ``rate p(z)``
+    over the time free of an episode, for one p(z)."""
     n = len(episodes)
     exposure = float(np.sum(p_of(z_free) * dt_free))
     if n == 0 or exposure <= 0:
-        return -math.inf, 0.0, 0.0
+        return -math.inf, 0.0
     p_on = np.maximum(p_of(np.array([e.z_onset_m for e in episodes])), 1e-3)
     rate = n / exposure
-    ll = float(np.sum(np.log(p_on))) + n * math.log(rate) - n
+    return float(np.sum(np.log(p_on))) + n * math.log(rate) - n, rate
+
+
+def _magnitude(episodes: Sequence[Episode], p_of) -> float:
+    """magnitude_m by least squares of size = UNIFORM_MEAN * magnitude * p(z at the peak): an
+    episode that peaks where p is small weighs little (a mean of size / p lets one such
+    episode set the magnitude)."""
     p_pk = np.maximum(p_of(np.array([e.z_peak_m for e in episodes])), 1e-3)
     size = np.abs(np.array([e.peak_m for e in episodes]))
-    # least squares of size = UNIFORM_MEAN * magnitude * p: an episode that peaks where p is
-    # small weighs little (a mean of size / p lets one such episode set the magnitude)
-    magnitude = float(np.sum(size * p_pk) / np.sum(p_pk**2)) / UNIFORM_MEAN
+    return float(np.sum(size * p_pk) / np.sum(p_pk**2)) / UNIFORM_MEAN
+
+
+def _size_log_likelihood(episodes: Sequence[Episode], p_of, noise_m: float) -> float:
+    """Log-likelihood of the peak sizes ``U(0.2, 1) * magnitude * p(z at the peak)``
+    (Gaussian approximation, magnitude by :func:`_magnitude`), for one p(z)."""
+    p_pk = np.maximum(p_of(np.array([e.z_peak_m for e in episodes])), 1e-3)
+    size = np.abs(np.array([e.peak_m for e in episodes]))
+    magnitude = _magnitude(episodes, p_of)
     sd = UNIFORM_STD * magnitude * p_pk + noise_m
-    ll += float(np.sum(-np.log(sd) - 0.5 * ((size - UNIFORM_MEAN * magnitude * p_pk) / sd) ** 2))
-    return ll, rate, magnitude
+    return float(np.sum(-np.log(sd) - 0.5 * ((size - UNIFORM_MEAN * magnitude * p_pk) / sd) ** 2))
+
+
+@dataclass(frozen=True)
+class OnsetLaw:
+    """Onset rate ``rate_hz * p(z)`` with the plugin's proximity p of ``zone`` / ``full``."""
+
+    rate_hz: float
+    zone_z_over_r: float
+    full_z_over_r: float
 
 
 def fit_process(
@@ -274,11 +321,17 @@ def fit_process(
     rotor_radius_m: float,
     noise_m: float,
     turbulence_m: float,
-) -> tuple[dict[str, float], float]:
-    """Plugin parameters by maximum likelihood, and the likelihood-ratio statistic against a
-    process that does not depend on the height."""
+) -> tuple[dict[str, float], float, OnsetLaw]:
+    """Plugin parameters, the likelihood-ratio statistic of the onsets against a rate that
+    does not depend on the height, and the onsets' own best law (for the test flights'
+    check, :func:`_test_height_lr`). The onsets decide which zones are plausible (within
+    ``ONSET_LL_INTERVAL`` of their best log-likelihood); among those the joint likelihood
+    with the peak sizes (the plugin scales both by p(z)) picks one. Whether episodes start
+    more often near the ground is the fault's signature; their sizes need not follow it,
+    and where they do not (rotorpy's episodes) sizes that pulled on the zone alone spread
+    the process over heights where no episode starts."""
     z_free, dt_free = _free_heights(channels, episodes)
-    best = (-math.inf, 0.0, 0.0, 4.0, 1.0)
+    grid = []
     for zone, frac in itertools.product(ZONE_GRID, FULL_FRACTIONS):
         full = min(frac * zone, 4.0)
         if full >= zone:
@@ -287,13 +340,16 @@ def fit_process(
         def p_of(z: FloatArray, zone: float = zone, full: float = full) -> FloatArray:
             return proximity(z, rotor_radius_m, zone, full)
 
-        ll, rate, mag = _log_likelihood(episodes, z_free, dt_free, p_of, noise_m)
-        if ll > best[0]:
-            best = (ll, rate, mag, float(zone), float(full))
-    ll_const, _, _ = _log_likelihood(
-        episodes, z_free, dt_free, lambda z: np.ones_like(np.asarray(z, dtype=float)), noise_m
+        ll_on, rate = _onset_log_likelihood(episodes, z_free, dt_free, p_of)
+        ll_joint = ll_on + _size_log_likelihood(episodes, p_of, noise_m)
+        grid.append((ll_on, ll_joint, rate, zone, full))
+    onset_best = max(grid, key=lambda g: g[0])
+    plausible = [g for g in grid if g[0] >= onset_best[0] - ONSET_LL_INTERVAL]
+    _, _, rate, zone, full = max(plausible, key=lambda g: g[1])
+    ll_const, _ = _onset_log_likelihood(
+        episodes, z_free, dt_free, lambda z: np.ones_like(np.asarray(z, dtype=float))
     )
-    ll, rate, mag, zone, full = best
+    mag = _magnitude(episodes, lambda z: proximity(z, rotor_radius_m, zone, full))
     specs = StochasticGroundEffectFault.parameters
     # the middle 80 % of the durations: one long run (episodes merged while the vehicle sat
     # on the floor) does not set the range every drawn episode spans
@@ -312,7 +368,8 @@ def fit_process(
         "turbulence_m": float(np.clip(turbulence_m, 0.0, specs["turbulence_m"].upper)),
         "p_upward": float(np.mean([e.peak_m > 0 for e in episodes])),
     }
-    return params, 2.0 * (ll - ll_const) if math.isfinite(ll_const) else math.inf
+    lr = 2.0 * (onset_best[0] - ll_const) if math.isfinite(ll_const) else math.inf
+    return params, lr, OnsetLaw(onset_best[2], onset_best[3], onset_best[4])
 
 
 def simulate_residual(
@@ -362,7 +419,8 @@ def identify(
         for e in detect_episodes(ch, r, noise_m, tau)
     ]
     turbulence = _turbulence(train, residual_train, eps_train, rotor_radius_m, noise_m)
-    params, lr = fit_process(train, eps_train, rotor_radius_m, noise_m, turbulence)
+    params, lr, law = fit_process(train, eps_train, rotor_radius_m, noise_m, turbulence)
+    test_lr = _test_height_lr(train, eps_train, test, eps_test, law, rotor_radius_m)
     real = np.concatenate([r - float(np.median(r)) for r in residual_test])
     labels = np.concatenate([_band_labels(ch.height_m, rotor_radius_m) for ch in test])
     before = np.concatenate(
@@ -422,10 +480,45 @@ def identify(
         w_floor_m=float(np.median(null)) / max(n_all, 1),
         w_null_limit_m=float(np.mean(null) + 3.0 * np.std(null, ddof=1)) / max(n_all, 1),
         noise_m=noise_m,
+        test_lr=test_lr,
         schedule_p_value=schedule_p_value(
             [*train, *test], [*eps_train, *eps_test], params, rotor_radius_m, seed
         ),
     )
+
+
+def _test_height_lr(
+    train: Sequence[Channel],
+    eps_train: Sequence[Episode],
+    test: Sequence[Channel],
+    eps_test: Sequence[Episode],
+    law: OnsetLaw,
+    rotor_radius_m: float,
+) -> float:
+    """2 x log-likelihood ratio of the test flights' onsets under the onset law fitted on
+    the train flights against a rate that does not depend on the height, also fitted on
+    train (nothing is fitted on test: an out-of-sample check that the episodes start more
+    often near the ground)."""
+
+    def p_fit(z: FloatArray) -> FloatArray:
+        return proximity(z, rotor_radius_m, law.zone_z_over_r, law.full_z_over_r)
+
+    def ones(z: FloatArray) -> FloatArray:
+        return np.ones_like(np.asarray(z, dtype=float))
+
+    _, dt_tr = _free_heights(train, eps_train)
+    z_te, dt_te = _free_heights(test, eps_test)
+    onsets = np.array([e.z_onset_m for e in eps_test])
+
+    def ll(p_of, rate: float) -> float:
+        p_on = np.maximum(p_of(onsets), 1e-3) if len(onsets) else np.zeros(0)
+        return float(np.sum(np.log(rate * p_on))) - rate * float(np.sum(p_of(z_te) * dt_te))
+
+    rate_fit = law.rate_hz
+    rate_const = len(eps_train) / max(float(np.sum(dt_tr)), 1e-9)
+    if rate_fit <= 0.0 or rate_const <= 0.0:
+        return 0.0
+    return 2.0 * (ll(p_fit, rate_fit) - ll(ones, rate_const))
 
 
 def _nearest_other(onsets: Sequence[np.ndarray]) -> float:
