@@ -154,3 +154,35 @@ def test_a_delay_picked_first_is_swapped_for_the_lag_once_ground_effect_is_in() 
     fit = forward_select(delay, d.ranking, none, train, test, tau, far_cut_m(train, R_M))
     assert {m.family for m in fit.members} == {"ground_effect_thrust", "actuator_lag"}, fit.effect
     assert fit.closure_test >= 0.8
+
+
+SHORT_FAULT = {"rate_hz": 1.2, "magnitude_m": 0.25, "zone_z_over_r": 1.0, "full_z_over_r": 0.5,
+               "min_duration_s": 0.5, "max_duration_s": 1.2}  # fmt: skip
+
+
+def _short_flights(fault, seed: int) -> list[Channel]:  # type: ignore[no-untyped-def]
+    """Two flights of five 6 s holds: a handful of episodes, as on rotorpy's flights."""
+    heights = [[1.2, 0.6, 0.3, 0.2, 0.9], [0.25, 1.0, 0.35, 0.8, 1.6]]
+    return [_altimeter(f"s{i}", h, 6.0, fault, seed + i) for i, h in enumerate(heights)]
+
+
+def _identify_short(fault, seed: int):  # type: ignore[no-untyped-def]
+    train, test = _short_flights(fault, 10 * seed), _short_flights(fault, 10 * seed + 5)
+    return identify(train, test, [c.residual for c in train], [c.residual for c in test], R_M)
+
+
+def test_on_flights_too_short_for_the_distribution_the_onsets_height_law_recognises_it() -> None:
+    fit = _identify_short(SHORT_FAULT, 6)
+    assert fit is not None and fit.episodes_train >= 3
+    # no random model can close the distribution on these flights, and this one does not...
+    assert fit.too_short_for_distribution and fit.closure < 0.1
+    # ...but the episodes start near the ground, on train and out of sample on test
+    assert fit.height_dependent and fit.test_lr >= 6.0
+    assert fit.recognised
+
+
+def test_episodes_that_do_not_grow_near_the_ground_do_not_predict_the_test_heights() -> None:
+    everywhere = {**SHORT_FAULT, "zone_z_over_r": 10.0, "full_z_over_r": 4.0}
+    for seed in (1, 2, 6):
+        fit = _identify_short(everywhere, seed)
+        assert fit is not None and not fit.predicts_heights, seed
