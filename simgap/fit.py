@@ -634,6 +634,16 @@ def _against(pick: Ranked, rival: Ranked, ctx: _Context, reasons: list[str]) -> 
         )
         if side:
             win, lose = (rival, pick) if side == "b" else (pick, rival)
+            base = ctx.none_fit[a.channel]
+            informative = ctx.on_reference(base, win.fit, chs)
+            if informative.better(min_gap) != "b":
+                # both miss these flights (another effect holds them): no evidence either way
+                reasons.append(
+                    f"{name} does not decide: {win.fit.effect} predicts it no better than the "
+                    f"nominal model by the practical gap (gap with it {informative.gap_b:.3g}, "
+                    f"nominal {informative.gap_a:.3g})"
+                )
+                continue
             reasons.append(
                 f"decided by {name} ({flights}): {win.fit.effect}, not {lose.fit.effect}"
             )
@@ -695,7 +705,7 @@ def _decide(ranking: Sequence[Ranked], ctx: _Context) -> Verdict:
     channel = pick.fit.channel
     main = forward_select(
         pick.fit,
-        [r for r in ranking if r.fit.channel != channel or not _too_small(r, ctx)],
+        ranking,
         ctx.none_cand[channel],
         ctx.train[channel],
         ctx.test[channel],
