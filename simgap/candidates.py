@@ -209,6 +209,29 @@ def _lag_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Ca
     return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
 
 
+def _slew_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
+    """A rate limit of the rotor thrusts (a plugin with ``limit``): the command as per-rotor
+    thrust [N] (T_max s cmd / n), limited on the unbroken series, taken at the samples."""
+    n = vehicle.airframe.n_rotors
+
+    def predict(ch: Channel, p: Mapping[str, float]) -> FloatArray:
+        t_full = ch.inputs["t_full"]
+        per_rotor = ch.constants["max_thrust_n"] * p.get("thrust_scale", 1.0) / n
+        model = cls(**plugin_kwargs(cls, vehicle, p))
+        limited = model.limit(ch.inputs["cmd_full"] * per_rotor, float(t_full[1] - t_full[0]))
+        cmd = _on_channel(ch, limited / per_rotor)
+        return _thrust(ch, p, cmd) * nominal_ground_ratio(vehicle, ch.height_m)
+
+    specs = {"thrust_scale": THRUST_SCALE, **cls.parameters}
+    return Candidate(name, cls.family, "dynamics", specs, predict, gap_window_s=0.0)
+
+
+def _actuator_candidate(name: str, cls: type[Any], vehicle: VehicleDescription) -> Candidate:
+    """A rate limit (:func:`_slew_candidate`) or a first-order lag (:func:`_lag_candidate`)."""
+    builder = _slew_candidate if hasattr(cls, "limit") else _lag_candidate
+    return builder(name, cls, vehicle)
+
+
 def _delay_of(cls: type[Any], vehicle: VehicleDescription, params: Mapping[str, float]) -> float:
     """The plugin's delay [s] (its ``delay_s`` after construction with ``params``)."""
     return float(cls(**plugin_kwargs(cls, vehicle, params)).delay_s)
@@ -368,7 +391,7 @@ FAST_DYNAMICS = frozenset({"actuator_lag", "latency"})
 """Families that live above a few Hz on the dynamics channel (need a resolved command)."""
 EFFECT_ADAPTERS = {
     "drag": _drag_candidate,
-    "actuator_lag": _lag_candidate,
+    "actuator_lag": _actuator_candidate,
     "thrust_scale_drift": _drift_candidate,
 }
 

@@ -47,6 +47,7 @@ are not obstacles: flying into one lifts the vehicle onto its top.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -124,7 +125,9 @@ class SimVehicle:
         self.attitude = AttitudeController(inner)
         self._mass_kg, self._g = v.mass_kg, v.gravity_m_s2
         self._rest_m = v.rest_height_m
-        self.effects = VehicleEffects(settings.effects, geometry, self.world.ceiling_m)
+        self.effects = VehicleEffects(
+            settings.effects, geometry, self.world.ceiling_m, self.rotors.hover_thrust_n
+        )
         self._decay_half, self._decay_full = self.rotors.decays(self.dt_s)
         self._ratios = [1.0, 1.0, 1.0, 1.0]
         self._wash = 0.0  # thrust / weight through the wash lag: the altimeter fault's scale
@@ -197,6 +200,7 @@ class SimVehicle:
         r = self.rotors
         for i in range(4):
             r.thrust_n[i] = r.command_n[i] = r.hover_thrust_n / mean_ratio
+        self.effects.start_commands_at(r.command_n)
         self._wash = 1.0
 
     # -- simulation ---------------------------------------------------------------------------
@@ -389,11 +393,21 @@ class SimVehicle:
         return sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
 
 
+def _takes_hover_thrust(name: str) -> bool:
+    """Does the effect plugin ``name`` take the rotor's hover thrust (e.g. a slew limit in
+    hover thrusts per second)?"""
+    return "hover_thrust_n" in inspect.signature(EFFECTS[name].__init__).parameters
+
+
 class VehicleEffects:
     """The ``settings.effects`` plugins the 6-DOF vehicle applies, grouped by family."""
 
     def __init__(
-        self, choices: Sequence[Any], geometry: RotorGeometry, ceiling_m: float | None
+        self,
+        choices: Sequence[Any],
+        geometry: RotorGeometry,
+        ceiling_m: float | None,
+        hover_thrust_n: float,
     ) -> None:
         self.drag: list[Any] = []
         self.ceiling: list[Any] = []
@@ -408,7 +422,8 @@ class VehicleEffects:
             "latency": self.latency,
         }
         for i, choice in enumerate(choices):
-            effect = EFFECTS.create(choice.name, geometry=geometry, **choice.params)
+            extra = {"hover_thrust_n": hover_thrust_n} if _takes_hover_thrust(choice.name) else {}
+            effect = EFFECTS.create(choice.name, geometry=geometry, **extra, **choice.params)
             family = getattr(effect, "family", None)
             if family not in groups:
                 raise ValueError(
@@ -447,6 +462,11 @@ class VehicleEffects:
             s = float(d.scale(t_s))
             for i in range(len(ratios)):
                 ratios[i] *= s
+
+    def start_commands_at(self, command_n: list[float]) -> None:
+        """The lagged rotor commands start at ``command_n`` [N] (a vehicle placed in hover)."""
+        for lag in self.actuator_lag:
+            lag.reset(list(command_n))
 
     def lag_commands(self, command_n: list[float], dt_s: float) -> None:
         """Replace the rotor commands [N] by their lagged values, in place."""

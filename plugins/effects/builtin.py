@@ -1,5 +1,21 @@
 """Imports the built-in plugins so that they register themselves."""
 
-from plugins.effects import actuator_lag, altimeter_ge_bias, ceiling, drag, latency, thrust_drift
+from plugins.effects import (
+    actuator_lag,
+    altimeter_ge_bias,
+    ceiling,
+    drag,
+    latency,
+    motor_slew,
+    thrust_drift,
+)
 
-__all__ = ["actuator_lag", "altimeter_ge_bias", "ceiling", "drag", "latency", "thrust_drift"]
+__all__ = [
+    "actuator_lag",
+    "altimeter_ge_bias",
+    "ceiling",
+    "drag",
+    "latency",
+    "motor_slew",
+    "thrust_drift",
+]

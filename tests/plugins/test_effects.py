@@ -103,3 +103,21 @@ def test_effect_contract(name):
             cls(BEBOP, **{pname: spec.upper + 1.0})
     with pytest.raises(ValueError, match="unknown parameter"):
         cls(BEBOP, not_a_parameter=1.0)
+
+
+def test_motor_slew_clips_fast_changes_only_and_its_series_matches_its_steps():
+    slew = EFFECTS.create("motor_slew", geometry=BEBOP, hover_thrust_n=2.0, rate_per_s=5.0)
+    assert slew.max_rate_n_s == pytest.approx(10.0)  # 5 hover thrusts of 2 N per second
+    slew.reset([2.0, 2.0])
+    # 0.1 s: at most 1 N; a 3 N jump is clipped, a 0.5 N one passes
+    assert np.allclose(slew.step([5.0, 2.5], 0.1), [3.0, 2.5])
+    assert np.allclose(slew.step([5.0, 2.5], 0.1), [4.0, 2.5])
+    u = 2.0 + np.r_[np.zeros(5), 3.0 * np.ones(10), np.linspace(3.0, 3.2, 10)]
+    series = slew.limit(u, 0.05)
+    slew.reset([u[0]])
+    stepped = [float(slew.step([x], 0.05)[0]) for x in u]
+    assert np.allclose(series, stepped)
+    assert np.max(np.abs(np.diff(series))) <= 0.5 + 1e-12  # 10 N/s x 0.05 s
+    assert series[-1] == pytest.approx(u[-1])  # slow ramps pass untouched
+    with pytest.raises(ValueError):
+        effect("motor_slew", rate_per_s=0.0)

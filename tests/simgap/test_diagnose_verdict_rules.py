@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from plugins.effects import EFFECTS
 from simgap.candidates import build_library
 from simgap.channels import PRACTICAL_GAP, Channel
 from simgap.fit import rank_and_decide
@@ -124,3 +125,46 @@ def test_an_altimeter_bias_through_the_estimators_lag_is_found_with_its_time_con
     fit = d.verdict.combination[0]
     assert fit.closure_test >= 0.8
     assert fit.params["estimator_tau_s"] == pytest.approx(3.0, rel=0.3)
+
+
+def _slewed(rate_per_s: float | None, seed: int) -> list[Channel]:
+    """Dynamics flights whose command steps by 0.15 at each height change, the thrust
+    slew-limited at ``rate_per_s`` hover thrusts per second (None: not limited)."""
+    rng = np.random.default_rng(seed)
+    t_max = VEHICLE.airframe.weight_n / HOVER_CMD
+    per_rotor = t_max / VEHICLE.airframe.n_rotors
+    hover_n = VEHICLE.airframe.weight_n / VEHICLE.airframe.n_rotors
+    out = []
+    for i in range(2):
+        t = np.arange(round(40.0 / DT_S)) * DT_S
+        z = np.full(len(t), 1.5)
+        steps = np.sign(np.sin(2 * np.pi * t / (4.0 + i)))  # +-1 every 2-2.5 s
+        cmd = HOVER_CMD + 0.075 * steps + 0.005 * rng.standard_normal(len(t))
+        thrust_cmd = cmd
+        if rate_per_s is not None:
+            geometry = VEHICLE.airframe.geometry
+            slew = EFFECTS.create(
+                "motor_slew", geometry=geometry, hover_thrust_n=hover_n, rate_per_s=rate_per_s
+            )
+            thrust_cmd = slew.limit(cmd * per_rotor, DT_S) / per_rotor
+        nominal = t_max * cmd / VEHICLE.airframe.mass_kg
+        noise = 0.05 * rng.standard_normal(len(t))
+        measured = t_max * thrust_cmd / VEHICLE.airframe.mass_kg + noise
+        out.append(
+            Channel(
+                "dynamics", f"s{seed}-{i}", t, measured, nominal, z, np.zeros_like(z),
+                inputs={"cmd": cmd, "t_full": t, "cmd_full": cmd},
+                constants={"max_thrust_n": t_max, "mass_kg": VEHICLE.airframe.mass_kg,
+                           "t0_s": 0.0},
+            )
+        )  # fmt: skip
+    return out
+
+
+def test_a_slew_limit_is_named_as_actuator_lag_by_its_rate() -> None:
+    d = _decide(_slewed(1.0, 1), _slewed(1.0, 2), "dynamics")
+    assert d.verdict.family == "actuator_lag" and d.verdict.effect == "motor_slew", d.verdict
+    assert d.verdict.combination[0].params["rate_per_s"] == pytest.approx(1.0, rel=0.2)
+    assert d.verdict.closure_test >= 0.8
+    clean = _decide(_slewed(None, 1), _slewed(None, 2), "dynamics")
+    assert clean.verdict.family == "none"
