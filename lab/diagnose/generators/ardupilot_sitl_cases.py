@@ -8,14 +8,15 @@ XKF1 height, SIM2 truth).
 Withheld effects, through ArduPilot's own sim parameters: drag (SIM_Frame ``refSpd``: the
 speed reached at ``refAngle`` tilt sets the body drag area, lower = more drag), motor lag
 (SIM_Motor ``slew_max``: the motor command's slew-rate limit), battery sag (SIM_Frame
-``battCapacityAh``: the capacity SIM_Battery discharges, SIM_Frame.cpp ``battery->setup``; the
-``SIM_BATT_CAP_AH`` parameter is only given a default there and read nowhere else, so setting
-it changes nothing), with the firmware's voltage compensation off, ``MOT_BAT_VOLT_MAX`` 0),
-a GE-induced altimeter bias and stochastic GE-induced altimeter episodes (``SIM_BARO_GLITCH`` set by the
-script from the true height: ArduPilot's SITL has no ground effect, on thrust or barometer;
-SIM_Frame.cpp / SIM_Multicopter.cpp have no height-dependent term and SITL.cpp no such
-parameter). Ground-effect thrust is therefore not a case here (the project's physics behind
-the JSON bridge has it). Needs GEBRIDGE_ARDUCOPTER (the binary) and ``unshare``.
+``battCapacityAh``: the capacity SIM_Battery discharges, SIM_Frame.cpp ``battery->setup``;
+the ``SIM_BATT_CAP_AH`` parameter is only given a default there and read nowhere else, so
+setting it changes nothing; the firmware's voltage compensation off, ``MOT_BAT_VOLT_MAX``
+0), a GE-induced altimeter bias and stochastic GE-induced altimeter episodes
+(``SIM_BARO_GLITCH`` set by the script from the true height: ArduPilot's SITL has no ground
+effect, on thrust or barometer; SIM_Frame.cpp / SIM_Multicopter.cpp have no height-dependent
+term and SITL.cpp no such parameter). Ground-effect thrust is therefore not a case here (the
+project's physics behind the JSON bridge has it). Needs GEBRIDGE_ARDUCOPTER (the binary) and
+``unshare``.
 """
 
 from __future__ import annotations
