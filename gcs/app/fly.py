@@ -151,7 +151,10 @@ async def fly_once(
     sitl: BuiltinSitl | None = None  # started in the try below: always stopped
     url = req.url
     builtin = url is None or bool(req.sitl_urls)
-    rate = settings.clock.speed_factor if builtin else 1.0
+    # the built-in SITL's pace is known; a firmware's is observed (its speedup or lock-step
+    # falls behind the request on a busy machine)
+    known_rate = settings.clock.speed_factor if builtin else None
+    rate = known_rate or 1.0
     if builtin:
         settings = with_sitl_video(settings, req.video)
     elif settings.clock.gcs_latency_s is not None:  # FRAME_ACK is for the built-in SITL only
@@ -172,7 +175,7 @@ async def fly_once(
         frame_file = FrameFileWriter(Path(files["frames"]))
         tap = without_image_chunks(tlog.write)
     csv = FlightLogWriter(files["csv"])
-    clock = VehicleClock(rate)
+    clock = VehicleClock(known_rate)
     plan = scenario.plan(settings)
     outer = scenario.outer_loop(settings, req.controller, req.seed)
     slam = flight_slam(settings)
