@@ -142,8 +142,8 @@ class StochasticFit:
     """p-value of onsets this aligned in flight time across flights under the fitted random
     process (small: a time-scheduled fault)."""
     test_lr: float = 0.0
-    """The fitted height law against a height-independent rate on the test flights' onsets,
-    2 x log-likelihood ratio, both as fitted on train (:func:`_test_height_lr`)."""
+    """The onsets' own height law against a height-independent rate on the test flights'
+    onsets, 2 x log-likelihood ratio, both as fitted on train (:func:`_test_height_lr`)."""
 
     @property
     def closure(self) -> float:
