@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Iterator
 from importlib import import_module
 from importlib.metadata import entry_points
 from typing import Any, Generic, TypeVar
 
 T = TypeVar("T")
+
+
+def takes_keyword(cls: type[Any], name: str) -> bool:
+    """Does the plugin class's constructor name ``name`` among its own parameters (not only
+    through ``**params``, which holds the fitted ones), e.g. ``hover_thrust_n``?"""
+    return name in inspect.signature(cls.__init__).parameters
 
 
 class UnknownPluginError(KeyError):

@@ -27,6 +27,7 @@ from plugins.base import FloatArray, ParamSpec
 from plugins.effects import EFFECTS
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.ground_effect import GROUND_EFFECTS
+from plugins.registry import takes_keyword
 from simgap.channels import ALIASED_BAND_RATIO, FAR_Z_OVER_R, Channel, nominal_ground_ratio
 from simgap.signals import lag_filter
 from simgap.vehicle import VehicleDescription
@@ -101,8 +102,7 @@ def plugin_kwargs(
     kwargs: dict[str, Any] = {k: float(v) for k, v in params.items() if k in cls.parameters}
     if _accepts(cls, "geometry"):
         kwargs["geometry"] = vehicle.airframe.geometry
-    sig = inspect.signature(cls.__init__).parameters
-    if "hover_thrust_n" in sig:
+    if takes_keyword(cls, "hover_thrust_n"):
         kwargs["hover_thrust_n"] = vehicle.airframe.weight_n / vehicle.airframe.n_rotors
     return kwargs
 

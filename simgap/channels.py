@@ -41,9 +41,9 @@ MIN_SMOOTHING_STEPS = 20
 below about 1/8 of the log's Nyquist frequency, as a 0.1 s window has at 200 Hz; at 50 Hz a
 0.1 s window is 5 samples, which an order-3 fit passes almost unchanged)."""
 FAR_Z_OVER_R = 8.0
+"""Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
 HOLD_VZ_M_S = 0.1
 """|vz| below this is holding height [m/s]."""
-"""Data at or above this z/r (r rotor radius) is "far from the ground" for the thrust map."""
 LANDED_MARGIN_M = 0.01
 CONTACT_MARGIN_S = 1.0
 """Samples this close to ground contact are left out of the dynamics channel."""

@@ -478,6 +478,7 @@ class _Context:
     where: Mapping[str, ChannelWhere]
     far_cuts: Mapping[str, float | None]
     references: References
+    _peaks: dict[tuple[tuple[str, ...], float], float] = field(default_factory=dict)
 
     def versus(self, a: FitResult, b: FitResult) -> PairedTest:
         """Paired test of b against a on the test flights (a's window: the slower one)."""
@@ -493,12 +494,16 @@ class _Context:
 
     def peak_change(self, fit: FitResult) -> float:
         """Largest change the effect makes to the prediction of the test flights, on its own
-        gap window [channel unit]."""
-        none, base = self.none_cand[fit.channel], self.none_fit[fit.channel]
-        return max(
-            float(np.max(np.abs(gap_series(ch, effect_change(fit, base, none, ch), fit.window_s))))
-            for ch in self.test[fit.channel]
-        )
+        gap window [channel unit]; computed once per fit (the verdict and its reasons ask
+        again)."""
+        key = (tuple(m.key for m in fit.members), fit.window_s)
+        if key not in self._peaks:
+            none, base = self.none_cand[fit.channel], self.none_fit[fit.channel]
+            changes = [(ch, effect_change(fit, base, none, ch)) for ch in self.test[fit.channel]]
+            self._peaks[key] = max(
+                float(np.max(np.abs(gap_series(ch, d, fit.window_s)))) for ch, d in changes
+            )
+        return self._peaks[key]
 
     def correlation(self, a: FitResult, b: FitResult) -> float:
         """Correlation of the two fits' corrections to "none" on the train flights."""

@@ -274,17 +274,22 @@ def _free_heights(
 
 
 def _onset_log_likelihood(
-    episodes: Sequence[Episode], z_free: FloatArray, dt_free: FloatArray, p_of
+    episodes: Sequence[Episode],
+    z_free: FloatArray,
+    dt_free: FloatArray,
+    p_of,
+    rate_hz: float | None = None,
 ) -> tuple[float, float]:
     """(log-likelihood, rate_hz) of the onsets as a Poisson process of rate ``rate p(z)``
-    over the time free of an episode, for one p(z)."""
+    over the time free of an episode, for one p(z); the rate fitted (maximum likelihood,
+    onsets / exposure) unless ``rate_hz`` is given."""
     n = len(episodes)
     exposure = float(np.sum(p_of(z_free) * dt_free))
-    if n == 0 or exposure <= 0:
+    rate = n / exposure if rate_hz is None and exposure > 0 else (rate_hz or 0.0)
+    if (n == 0 and rate_hz is None) or exposure <= 0 or rate <= 0:
         return -math.inf, 0.0
     p_on = np.maximum(p_of(np.array([e.z_onset_m for e in episodes])), 1e-3)
-    rate = n / exposure
-    return float(np.sum(np.log(p_on))) + n * math.log(rate) - n, rate
+    return float(np.sum(np.log(p_on))) + n * math.log(rate) - rate * exposure, rate
 
 
 def _magnitude(episodes: Sequence[Episode], p_of) -> float:
@@ -506,19 +511,13 @@ def _test_height_lr(
     def ones(z: FloatArray) -> FloatArray:
         return np.ones_like(np.asarray(z, dtype=float))
 
-    _, dt_tr = _free_heights(train, eps_train)
+    _, rate_const = _onset_log_likelihood(eps_train, *_free_heights(train, eps_train), ones)
     z_te, dt_te = _free_heights(test, eps_test)
-    onsets = np.array([e.z_onset_m for e in eps_test])
-
-    def ll(p_of, rate: float) -> float:
-        p_on = np.maximum(p_of(onsets), 1e-3) if len(onsets) else np.zeros(0)
-        return float(np.sum(np.log(rate * p_on))) - rate * float(np.sum(p_of(z_te) * dt_te))
-
-    rate_fit = law.rate_hz
-    rate_const = len(eps_train) / max(float(np.sum(dt_tr)), 1e-9)
-    if rate_fit <= 0.0 or rate_const <= 0.0:
+    ll_fit, _ = _onset_log_likelihood(eps_test, z_te, dt_te, p_fit, law.rate_hz)
+    ll_const, _ = _onset_log_likelihood(eps_test, z_te, dt_te, ones, rate_const)
+    if not (math.isfinite(ll_fit) and math.isfinite(ll_const)):
         return 0.0
-    return 2.0 * (ll(p_fit, rate_fit) - ll(ones, rate_const))
+    return 2.0 * (ll_fit - ll_const)
 
 
 def _nearest_other(onsets: Sequence[np.ndarray]) -> float:

@@ -47,7 +47,6 @@ are not obstacles: flying into one lifts the vehicle onto its top.
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -59,6 +58,7 @@ from plugins.base import RotorGeometry
 from plugins.effects import EFFECTS
 from plugins.faults import ALTIMETER_FAULTS
 from plugins.ground_effect import GROUND_EFFECTS
+from plugins.registry import takes_keyword
 from sitl.altimeter import Altimeter
 from sitl.attitude_control import AttitudeController, yaw_of
 from sitl.imu import BlockNoise, Imu
@@ -393,12 +393,6 @@ class SimVehicle:
         return sum(t * g for t, g in zip(self.rotors.thrust_n, self._ratios, strict=True))
 
 
-def _takes_hover_thrust(name: str) -> bool:
-    """Does the effect plugin ``name`` take the rotor's hover thrust (e.g. a slew limit in
-    hover thrusts per second)?"""
-    return "hover_thrust_n" in inspect.signature(EFFECTS[name].__init__).parameters
-
-
 class VehicleEffects:
     """The ``settings.effects`` plugins the 6-DOF vehicle applies, grouped by family."""
 
@@ -422,7 +416,8 @@ class VehicleEffects:
             "latency": self.latency,
         }
         for i, choice in enumerate(choices):
-            extra = {"hover_thrust_n": hover_thrust_n} if _takes_hover_thrust(choice.name) else {}
+            takes = takes_keyword(EFFECTS[choice.name], "hover_thrust_n")  # e.g. a slew limit
+            extra = {"hover_thrust_n": hover_thrust_n} if takes else {}
             effect = EFFECTS.create(choice.name, geometry=geometry, **extra, **choice.params)
             family = getattr(effect, "family", None)
             if family not in groups:
